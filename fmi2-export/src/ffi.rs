@@ -1,0 +1,464 @@
+//! The C side: argument checks and conversions, then a call into [`Instance`].
+//!
+//! Every function catches panics (nothing unwinds across the ABI), refuses null pointers, and
+//! turns an `Err` into `fmi2Error` with a log line that names the function.
+
+use crate::abi::*;
+use crate::instance::Instance;
+use crate::snapshot;
+use crate::variable::{Type, Value};
+use crate::Model;
+use std::ffi::CStr;
+use std::os::raw::c_char;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+pub fn types_platform() -> *const c_char {
+    c"default".as_ptr()
+}
+
+pub fn version() -> *const c_char {
+    c"2.0".as_ptr()
+}
+
+fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
+    p.downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| p.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown panic".into())
+}
+
+/// Run `f` on the instance behind `c`: the one place that dereferences a component pointer.
+unsafe fn with<M: Model>(
+    c: fmi2Component,
+    function: &str,
+    f: impl FnOnce(&mut Instance<M>) -> Result<fmi2Status, String>,
+) -> fmi2Status {
+    if c.is_null() {
+        return fmi2Error;
+    }
+    // SAFETY: c was returned by instantiate::<M> and not yet freed (the caller's contract).
+    let inst = unsafe { &mut *(c as *mut Instance<M>) };
+    match catch_unwind(AssertUnwindSafe(|| f(inst))) {
+        Ok(Ok(s)) => s,
+        Ok(Err(msg)) => {
+            inst.logger.error(&format!("{function}: {msg}"));
+            fmi2Error
+        }
+        Err(p) => {
+            inst.core.phase = crate::Phase::Error;
+            inst.logger.error(&format!("{function}: internal error: {}", panic_text(&*p)));
+            fmi2Error
+        }
+    }
+}
+
+/// A slice from a C array, refusing NULL unless the array is empty.
+unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str) -> Result<&'a [T], String> {
+    if n == 0 {
+        return Ok(&[]);
+    }
+    if p.is_null() {
+        return Err(format!("{what} is NULL but {n} values were requested"));
+    }
+    // SAFETY: the caller passes an array of n elements (FMI contract), non-null checked above.
+    Ok(unsafe { std::slice::from_raw_parts(p, n) })
+}
+
+unsafe fn slice_mut<'a, T>(p: *mut T, n: usize, what: &str) -> Result<&'a mut [T], String> {
+    if n == 0 {
+        return Ok(&mut []);
+    }
+    if p.is_null() {
+        return Err(format!("{what} is NULL but {n} values were requested"));
+    }
+    // SAFETY: as in slice.
+    Ok(unsafe { std::slice::from_raw_parts_mut(p, n) })
+}
+
+unsafe fn text(p: fmi2String, what: &str) -> Result<String, String> {
+    if p.is_null() {
+        return Err(format!("{what} is NULL"));
+    }
+    // SAFETY: a non-null fmi2String is a NUL-terminated C string (FMI contract).
+    Ok(unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned())
+}
+
+pub unsafe fn instantiate<M: Model>(
+    name: fmi2String,
+    kind: fmi2Type,
+    guid: fmi2String,
+    _resources: fmi2String,
+    functions: *const fmi2CallbackFunctions,
+    _visible: fmi2Boolean,
+    logging: fmi2Boolean,
+) -> fmi2Component {
+    let made = catch_unwind(AssertUnwindSafe(|| -> Result<Box<Instance<M>>, String> {
+        if functions.is_null() {
+            return Err("functions is NULL".into());
+        }
+        // SAFETY: non-null, points to the caller's callback struct; we copy it.
+        let callbacks = unsafe { *functions };
+        let name = unsafe { text(name, "instanceName") }.unwrap_or_default();
+        let logger = crate::logger::Logger::new(&callbacks, &name, false);
+        let refuse = |msg: String| {
+            logger.error(&format!("fmi2Instantiate: {msg}"));
+            Err(msg)
+        };
+        if name.is_empty() {
+            return refuse("instanceName is NULL or empty".into());
+        }
+        if kind != fmi2CoSimulation {
+            return refuse(format!(
+                "fmuType {} is not fmi2CoSimulation: this FMU is co-simulation only",
+                kind.0
+            ));
+        }
+        let guid = match unsafe { text(guid, "fmuGUID") } {
+            Ok(g) => g,
+            Err(e) => return refuse(e),
+        };
+        Instance::<M>::new(&name, &guid, &callbacks, logging != 0).map(Box::new)
+    }));
+    match made {
+        Ok(Ok(b)) => Box::into_raw(b) as fmi2Component,
+        _ => std::ptr::null_mut(),
+    }
+}
+
+pub unsafe fn free_instance<M: Model>(c: fmi2Component) {
+    if c.is_null() {
+        return;
+    }
+    // SAFETY: c came from Box::into_raw in instantiate and is freed once (caller's contract).
+    let _ = catch_unwind(AssertUnwindSafe(|| drop(unsafe { Box::from_raw(c as *mut Instance<M>) })));
+}
+
+pub unsafe fn set_debug_logging<M: Model>(
+    c: fmi2Component,
+    on: fmi2Boolean,
+    n: usize,
+    cats: *const fmi2String,
+) -> fmi2Status {
+    unsafe {
+        with::<M>(c, "fmi2SetDebugLogging", |i| {
+            let cats = slice(cats, n, "categories")?;
+            let names = cats.iter().map(|&p| text(p, "category")).collect::<Result<Vec<_>, _>>()?;
+            i.set_debug_logging(on != 0, &names)
+        })
+    }
+}
+
+pub unsafe fn setup_experiment<M: Model>(
+    c: fmi2Component,
+    _tol_defined: fmi2Boolean,
+    _tol: fmi2Real,
+    start: fmi2Real,
+    stop_defined: fmi2Boolean,
+    stop: fmi2Real,
+) -> fmi2Status {
+    // The models carry their own tolerances as parameters; the master's tolerance is advisory.
+    unsafe {
+        with::<M>(c, "fmi2SetupExperiment", |i| {
+            i.setup_experiment(start, (stop_defined != 0).then_some(stop))
+        })
+    }
+}
+
+pub unsafe fn enter_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status {
+    unsafe { with::<M>(c, "fmi2EnterInitializationMode", |i| i.enter_initialization_mode()) }
+}
+
+pub unsafe fn exit_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status {
+    unsafe { with::<M>(c, "fmi2ExitInitializationMode", |i| i.exit_initialization_mode()) }
+}
+
+pub unsafe fn terminate<M: Model>(c: fmi2Component) -> fmi2Status {
+    unsafe { with::<M>(c, "fmi2Terminate", |i| i.terminate()) }
+}
+
+pub unsafe fn reset<M: Model>(c: fmi2Component) -> fmi2Status {
+    unsafe { with::<M>(c, "fmi2Reset", |i| i.reset()) }
+}
+
+macro_rules! getter {
+    ($fn:ident, $cname:literal, $ty:ident, $c:ty, $conv:expr) => {
+        pub unsafe fn $fn<M: Model>(
+            c: fmi2Component,
+            vr: *const fmi2ValueReference,
+            n: usize,
+            v: *mut $c,
+        ) -> fmi2Status {
+            unsafe {
+                with::<M>(c, $cname, |i| {
+                    let vrs = slice(vr, n, "vr")?;
+                    let out = slice_mut(v, n, "value")?;
+                    i.get($cname, Type::$ty, vrs, &mut |k, val| {
+                        if let Value::$ty(x) = val {
+                            out[k] = $conv(x);
+                        }
+                    })
+                })
+            }
+        }
+    };
+}
+
+getter!(get_real, "fmi2GetReal", Real, fmi2Real, |x| x);
+getter!(get_integer, "fmi2GetInteger", Integer, fmi2Integer, |x| x);
+getter!(get_boolean, "fmi2GetBoolean", Boolean, fmi2Boolean, |x: bool| x as fmi2Boolean);
+
+pub unsafe fn get_string<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    v: *mut fmi2String,
+) -> fmi2Status {
+    unsafe {
+        with::<M>(c, "fmi2GetString", |i| {
+            let vrs = slice(vr, n, "vr")?;
+            let out = slice_mut(v, n, "value")?;
+            let mut texts = vec![String::new(); n];
+            let s = i.get("fmi2GetString", Type::String, vrs, &mut |k, val| {
+                if let Value::String(x) = val {
+                    texts[k] = x;
+                }
+            })?;
+            i.clear_strings();
+            for (k, t) in texts.into_iter().enumerate() {
+                out[k] = i.hold_string(t);
+            }
+            Ok(s)
+        })
+    }
+}
+
+macro_rules! setter {
+    ($fn:ident, $cname:literal, $ty:ident, $c:ty, $conv:expr) => {
+        pub unsafe fn $fn<M: Model>(
+            c: fmi2Component,
+            vr: *const fmi2ValueReference,
+            n: usize,
+            v: *const $c,
+        ) -> fmi2Status {
+            unsafe {
+                with::<M>(c, $cname, |i| {
+                    let vrs = slice(vr, n, "vr")?;
+                    let vals = slice(v, n, "value")?;
+                    i.set($cname, Type::$ty, vrs, &|k| Value::$ty($conv(vals[k])))
+                })
+            }
+        }
+    };
+}
+
+setter!(set_real, "fmi2SetReal", Real, fmi2Real, |x| x);
+setter!(set_integer, "fmi2SetInteger", Integer, fmi2Integer, |x| x);
+setter!(set_boolean, "fmi2SetBoolean", Boolean, fmi2Boolean, |x| x != 0);
+
+pub unsafe fn set_string<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    v: *const fmi2String,
+) -> fmi2Status {
+    unsafe {
+        with::<M>(c, "fmi2SetString", |i| {
+            let vrs = slice(vr, n, "vr")?;
+            let ptrs = slice(v, n, "value")?;
+            // Copy now: the caller may free its strings after the call.
+            let texts = ptrs.iter().map(|&p| text(p, "value")).collect::<Result<Vec<_>, _>>()?;
+            i.set("fmi2SetString", Type::String, vrs, &|k| Value::String(texts[k].clone()))
+        })
+    }
+}
+
+pub unsafe fn do_step<M: Model>(
+    c: fmi2Component,
+    t: fmi2Real,
+    h: fmi2Real,
+    _no_prior: fmi2Boolean,
+) -> fmi2Status {
+    unsafe { with::<M>(c, "fmi2DoStep", |i| i.do_step(t, h)) }
+}
+
+pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, s: *mut fmi2FMUstate) -> fmi2Status {
+    unsafe {
+        with::<M>(c, "fmi2GetFMUstate", |i| {
+            if s.is_null() {
+                return Err("FMUstate is NULL".into());
+            }
+            let into = (!(*s).is_null()).then(|| *s as usize);
+            *s = i.save_state(into)? as fmi2FMUstate;
+            Ok(fmi2OK)
+        })
+    }
+}
+
+pub unsafe fn set_fmu_state<M: Model>(c: fmi2Component, s: fmi2FMUstate) -> fmi2Status {
+    unsafe { with::<M>(c, "fmi2SetFMUstate", |i| i.restore_state(s as usize)) }
+}
+
+pub unsafe fn free_fmu_state<M: Model>(c: fmi2Component, s: *mut fmi2FMUstate) -> fmi2Status {
+    unsafe {
+        with::<M>(c, "fmi2FreeFMUstate", |i| {
+            if s.is_null() || (*s).is_null() {
+                return Ok(fmi2OK); // freeing nothing is allowed
+            }
+            i.free_state(*s as usize)?;
+            *s = std::ptr::null_mut();
+            Ok(fmi2OK)
+        })
+    }
+}
+
+pub unsafe fn serialized_fmu_state_size<M: Model>(
+    c: fmi2Component,
+    s: fmi2FMUstate,
+    size: *mut usize,
+) -> fmi2Status {
+    unsafe {
+        with::<M>(c, "fmi2SerializedFMUstateSize", |i| {
+            if size.is_null() {
+                return Err("size is NULL".into());
+            }
+            let guid = i.guid().to_string();
+            let bytes = snapshot::encode(i.own_state(s as usize)?, &guid)?;
+            *size = bytes.len();
+            Ok(fmi2OK)
+        })
+    }
+}
+
+pub unsafe fn serialize_fmu_state<M: Model>(
+    c: fmi2Component,
+    s: fmi2FMUstate,
+    out: *mut fmi2Byte,
+    size: usize,
+) -> fmi2Status {
+    unsafe {
+        with::<M>(c, "fmi2SerializeFMUstate", |i| {
+            let guid = i.guid().to_string();
+            let bytes = snapshot::encode(i.own_state(s as usize)?, &guid)?;
+            if size < bytes.len() {
+                return Err(format!("buffer of {size} bytes is too small: the state needs {}", bytes.len()));
+            }
+            let out = slice_mut(out as *mut u8, bytes.len(), "serializedState")?;
+            out.copy_from_slice(&bytes);
+            Ok(fmi2OK)
+        })
+    }
+}
+
+pub unsafe fn deserialize_fmu_state<M: Model>(
+    c: fmi2Component,
+    bytes: *const fmi2Byte,
+    size: usize,
+    s: *mut fmi2FMUstate,
+) -> fmi2Status {
+    unsafe {
+        with::<M>(c, "fmi2DeSerializeFMUstate", |i| {
+            if s.is_null() {
+                return Err("FMUstate is NULL".into());
+            }
+            let data = slice(bytes as *const u8, size, "serializedState")?;
+            let core = snapshot::decode::<M>(data, i.guid())?;
+            if !(*s).is_null() {
+                *i.own_state(*s as usize)? = core;
+            } else {
+                *s = i.adopt_state(Box::new(core)) as fmi2FMUstate;
+            }
+            Ok(fmi2OK)
+        })
+    }
+}
+
+/// Functions this FMU declares it does not support (capability flags false): fmi2Error.
+pub unsafe fn unsupported<M: Model>(c: fmi2Component, function: &str) -> fmi2Status {
+    unsafe { with::<M>(c, function, |_| Err("not supported by this FMU (see its capability flags)".into())) }
+}
+
+fn status_phase<M: Model>(i: &Instance<M>, function: &str) -> Result<(), String> {
+    use crate::Phase::*;
+    match i.core.phase {
+        StepComplete | Terminated | Error => Ok(()),
+        p => Err(format!("{function} is not allowed in state {p:?}")),
+    }
+}
+
+pub unsafe fn get_status<M: Model>(c: fmi2Component, k: fmi2StatusKind, _v: *mut fmi2Status) -> fmi2Status {
+    unsafe {
+        with::<M>(c, "fmi2GetStatus", |i| {
+            status_phase(i, "fmi2GetStatus")?;
+            Err(format!(
+                "status kind {} is only defined for asynchronous steps, which this FMU does not do",
+                k.0
+            ))
+        })
+    }
+}
+
+pub unsafe fn get_real_status<M: Model>(c: fmi2Component, k: fmi2StatusKind, v: *mut fmi2Real) -> fmi2Status {
+    unsafe {
+        with::<M>(c, "fmi2GetRealStatus", |i| {
+            status_phase(i, "fmi2GetRealStatus")?;
+            if v.is_null() {
+                return Err("value is NULL".into());
+            }
+            if k != fmi2LastSuccessfulTime {
+                return Err(format!("status kind {} has no Real value (only fmi2LastSuccessfulTime)", k.0));
+            }
+            *v = i.core.time;
+            Ok(fmi2OK)
+        })
+    }
+}
+
+pub unsafe fn get_integer_status<M: Model>(
+    c: fmi2Component,
+    k: fmi2StatusKind,
+    _v: *mut fmi2Integer,
+) -> fmi2Status {
+    unsafe {
+        with::<M>(c, "fmi2GetIntegerStatus", |i| {
+            status_phase(i, "fmi2GetIntegerStatus")?;
+            Err(format!("status kind {} has no Integer value", k.0))
+        })
+    }
+}
+
+pub unsafe fn get_boolean_status<M: Model>(
+    c: fmi2Component,
+    k: fmi2StatusKind,
+    v: *mut fmi2Boolean,
+) -> fmi2Status {
+    unsafe {
+        with::<M>(c, "fmi2GetBooleanStatus", |i| {
+            status_phase(i, "fmi2GetBooleanStatus")?;
+            if v.is_null() {
+                return Err("value is NULL".into());
+            }
+            if k != fmi2Terminated {
+                return Err(format!("status kind {} has no Boolean value (only fmi2Terminated)", k.0));
+            }
+            // This FMU never asks to end a simulation early.
+            *v = fmi2False;
+            Ok(fmi2OK)
+        })
+    }
+}
+
+pub unsafe fn get_string_status<M: Model>(
+    c: fmi2Component,
+    k: fmi2StatusKind,
+    _v: *mut fmi2String,
+) -> fmi2Status {
+    unsafe {
+        with::<M>(c, "fmi2GetStringStatus", |i| {
+            status_phase(i, "fmi2GetStringStatus")?;
+            Err(format!(
+                "status kind {} has no String value (fmi2PendingStatus needs asynchronous steps)",
+                k.0
+            ))
+        })
+    }
+}

@@ -1,0 +1,323 @@
+//! One FMU instance: the FMI 2.0 co-simulation calling-sequence state machine over a [`Model`].
+//!
+//! Everything here is safe Rust on Rust types; [`crate::ffi`] only converts C arguments. An
+//! `Err(message)` becomes `fmi2Error` plus a log line naming the function.
+
+use crate::abi::{fmi2CallbackFunctions, fmi2Status};
+use crate::description;
+use crate::logger::Logger;
+use crate::variable::{assign_value_references, Causality, Initial, Type, Value, Variability, Variable};
+use crate::Model;
+use serde::{Deserialize, Serialize};
+use std::collections::HashSet;
+use std::ffi::CString;
+
+/// The states of the FMI 2.0 co-simulation state machine that this layer distinguishes.
+/// (`stepFailed`/`stepCanceled` never occur: steps are synchronous and never return Discard.)
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Phase {
+    Instantiated,
+    InitializationMode,
+    StepComplete,
+    Terminated,
+    /// After a call returned `fmi2Error` that left the model inconsistent: only `Get*`,
+    /// `Reset`, `FreeInstance` and the state functions remain.
+    Error,
+}
+
+/// What a snapshot (`fmi2GetFMUstate`) captures: the model and the whole calling-sequence state.
+#[derive(Clone, Serialize, Deserialize)]
+pub struct Core<M> {
+    pub model: M,
+    pub phase: Phase,
+    pub time: f64,
+    pub start_time: f64,
+    pub stop_time: Option<f64>,
+    /// Inputs or parameters were set since the outputs were last computed.
+    pub dirty: bool,
+}
+
+impl<M: Model> Core<M> {
+    fn fresh() -> Self {
+        Core {
+            model: M::new(),
+            phase: Phase::Instantiated,
+            time: 0.0,
+            start_time: 0.0,
+            stop_time: None,
+            dirty: true,
+        }
+    }
+}
+
+/// Relative tolerance on `currentCommunicationPoint` (masters accumulate `t += h` and send
+/// e.g. 0.10000000000000003 for 0.1).
+pub const TIME_TOLERANCE: f64 = 1e-9;
+
+pub struct Instance<M: Model> {
+    pub logger: Logger,
+    vars: Vec<Variable<M>>,
+    guid: String,
+    pub core: Core<M>,
+    /// Strings handed out by `fmi2GetString`, alive until the next call on this instance.
+    strings: Vec<CString>,
+    /// FMU states allocated by this instance, so a stale or foreign pointer is refused.
+    states: HashSet<usize>,
+}
+
+use Phase::*;
+
+impl<M: Model> Instance<M> {
+    /// `fmi2Instantiate`: refuses a GUID other than the one its own XML carries.
+    pub fn new(
+        name: &str,
+        guid: &str,
+        callbacks: &fmi2CallbackFunctions,
+        logging: bool,
+    ) -> Result<Self, String> {
+        let logger = Logger::new(callbacks, name, logging);
+        let own = description::guid::<M>()?;
+        if guid != own {
+            let msg = format!("fmi2Instantiate: GUID {guid} does not match this binary's {own}");
+            logger.error(&msg);
+            return Err(msg);
+        }
+        let mut vars = M::variables();
+        assign_value_references(&mut vars);
+        Ok(Instance {
+            logger,
+            vars,
+            guid: own,
+            core: Core::fresh(),
+            strings: Vec::new(),
+            states: HashSet::new(),
+        })
+    }
+
+    pub fn guid(&self) -> &str {
+        &self.guid
+    }
+
+    pub fn variables(&self) -> &[Variable<M>] {
+        &self.vars
+    }
+
+    fn require(&self, function: &str, allowed: &[Phase]) -> Result<(), String> {
+        if allowed.contains(&self.core.phase) {
+            Ok(())
+        } else {
+            Err(format!("{function} is not allowed in state {:?} (allowed in {allowed:?})", self.core.phase))
+        }
+    }
+
+    pub fn set_debug_logging(&mut self, on: bool, categories: &[String]) -> Result<fmi2Status, String> {
+        self.logger.set_debug(on, categories)?;
+        Ok(fmi2Status::fmi2OK)
+    }
+
+    pub fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> Result<fmi2Status, String> {
+        self.require("fmi2SetupExperiment", &[Instantiated])?;
+        if !start.is_finite() {
+            return Err(format!("startTime = {start} is not finite"));
+        }
+        if let Some(stop) = stop {
+            if !(stop >= start) {
+                return Err(format!("stopTime = {stop} is before startTime = {start}"));
+            }
+        }
+        self.core.start_time = start;
+        self.core.time = start;
+        self.core.stop_time = stop;
+        Ok(fmi2Status::fmi2OK)
+    }
+
+    pub fn enter_initialization_mode(&mut self) -> Result<fmi2Status, String> {
+        self.require("fmi2EnterInitializationMode", &[Instantiated])?;
+        self.core.phase = InitializationMode;
+        self.core.time = self.core.start_time;
+        self.core.dirty = true;
+        Ok(fmi2Status::fmi2OK)
+    }
+
+    pub fn exit_initialization_mode(&mut self) -> Result<fmi2Status, String> {
+        self.require("fmi2ExitInitializationMode", &[InitializationMode])?;
+        if let Err(e) = self.core.model.exit_initialization(self.core.start_time) {
+            self.core.phase = Error;
+            return Err(e);
+        }
+        self.core.dirty = false;
+        self.core.phase = StepComplete;
+        self.logger.event(&format!("initialized at t = {}", self.core.time));
+        Ok(fmi2Status::fmi2OK)
+    }
+
+    pub fn terminate(&mut self) -> Result<fmi2Status, String> {
+        self.require("fmi2Terminate", &[StepComplete])?;
+        self.core.phase = Terminated;
+        Ok(fmi2Status::fmi2OK)
+    }
+
+    pub fn reset(&mut self) -> Result<fmi2Status, String> {
+        self.core = Core::fresh();
+        Ok(fmi2Status::fmi2OK)
+    }
+
+    fn variable(&self, vr: u32, ty: Type) -> Result<&Variable<M>, String> {
+        match self.vars.get(vr as usize) {
+            Some(v) if v.ty() == ty => Ok(v),
+            Some(v) => Err(format!("value reference {vr} is {} ({}), not a {ty}", v.name, v.ty())),
+            None => Err(format!("unknown {ty} value reference {vr}")),
+        }
+    }
+
+    /// `fmi2Get*`: every value reference is checked before any value is written.
+    pub fn get(
+        &mut self,
+        function: &str,
+        ty: Type,
+        vrs: &[u32],
+        out: &mut dyn FnMut(usize, Value),
+    ) -> Result<fmi2Status, String> {
+        self.require(function, &[InitializationMode, StepComplete, Terminated, Error])?;
+        for &vr in vrs {
+            self.variable(vr, ty)?;
+        }
+        if self.core.dirty && self.core.phase != Error {
+            self.core.model.update_outputs()?;
+            self.core.dirty = false;
+        }
+        for (i, &vr) in vrs.iter().enumerate() {
+            out(i, self.vars[vr as usize].get(&self.core.model));
+        }
+        Ok(fmi2Status::fmi2OK)
+    }
+
+    /// Whether `v` may be set in the current phase (FMI 2.0 section 4.2.4 / checklist).
+    fn may_set(&self, v: &Variable<M>) -> bool {
+        match self.core.phase {
+            Instantiated | InitializationMode => {
+                v.causality == Causality::Input
+                    || (v.variability != Variability::Constant
+                        && matches!(v.initial, Some(Initial::Exact | Initial::Approx)))
+            }
+            StepComplete => {
+                v.causality == Causality::Input
+                    || (v.causality == Causality::Parameter && v.variability == Variability::Tunable)
+            }
+            Terminated | Error => false,
+        }
+    }
+
+    /// `fmi2Set*`: all references and phases are checked first, then values are range-checked
+    /// and written in order; the first refusal stops and names the variable.
+    pub fn set(
+        &mut self,
+        function: &str,
+        ty: Type,
+        vrs: &[u32],
+        value: &dyn Fn(usize) -> Value,
+    ) -> Result<fmi2Status, String> {
+        self.require(function, &[Instantiated, InitializationMode, StepComplete])?;
+        for &vr in vrs {
+            let v = self.variable(vr, ty)?;
+            if !self.may_set(v) {
+                return Err(format!(
+                    "{} ({} {}) cannot be set in state {:?}",
+                    v.name,
+                    v.variability.as_str(),
+                    v.causality.as_str(),
+                    self.core.phase
+                ));
+            }
+        }
+        for (i, &vr) in vrs.iter().enumerate() {
+            self.vars[vr as usize].set(&mut self.core.model, value(i))?;
+            self.core.dirty = true;
+        }
+        Ok(fmi2Status::fmi2OK)
+    }
+
+    /// Keep returned C strings alive until the next call, as the standard requires.
+    pub fn hold_string(&mut self, s: String) -> *const std::os::raw::c_char {
+        self.strings.push(crate::logger::to_cstring(&s));
+        self.strings.last().map_or(std::ptr::null(), |c| c.as_ptr())
+    }
+
+    pub fn clear_strings(&mut self) {
+        self.strings.clear();
+    }
+
+    pub fn do_step(&mut self, t: f64, h: f64) -> Result<fmi2Status, String> {
+        self.require("fmi2DoStep", &[StepComplete])?;
+        if !t.is_finite() || !h.is_finite() || h <= 0.0 {
+            return Err(format!("currentCommunicationPoint = {t}, communicationStepSize = {h}: need finite values and a step > 0"));
+        }
+        let expected = self.core.time;
+        if (t - expected).abs() > TIME_TOLERANCE * expected.abs().max(h) {
+            return Err(format!("currentCommunicationPoint = {t} but the instance is at t = {expected}"));
+        }
+        if let Some(stop) = self.core.stop_time {
+            if t + h > stop + TIME_TOLERANCE * stop.abs().max(h) {
+                return Err(format!("step to t = {} passes the stop time {stop}", t + h));
+            }
+        }
+        if let Err(e) = self.core.model.do_step(t, h) {
+            self.core.phase = Error;
+            return Err(format!("at t = {t}: {e}"));
+        }
+        self.core.time = t + h;
+        self.core.dirty = false;
+        Ok(fmi2Status::fmi2OK)
+    }
+
+    /// `fmi2GetFMUstate`: a new state, or `into` overwritten (must be one of ours).
+    pub fn save_state(&mut self, into: Option<usize>) -> Result<usize, String> {
+        match into {
+            None => Ok(self.adopt_state(Box::new(self.core.clone()))),
+            Some(p) => {
+                let now = self.core.clone();
+                *self.own_state(p)? = now;
+                Ok(p)
+            }
+        }
+    }
+
+    pub fn adopt_state(&mut self, state: Box<Core<M>>) -> usize {
+        let p = Box::into_raw(state) as usize;
+        self.states.insert(p);
+        p
+    }
+
+    /// A state allocated by this instance and not yet freed.
+    pub fn own_state(&mut self, p: usize) -> Result<&mut Core<M>, String> {
+        if !self.states.contains(&p) {
+            return Err(format!("FMU state {p:#x} was not created by this instance or was already freed"));
+        }
+        // SAFETY: p came from Box::into_raw in adopt_state and is still in the live set.
+        Ok(unsafe { &mut *(p as *mut Core<M>) })
+    }
+
+    pub fn restore_state(&mut self, p: usize) -> Result<fmi2Status, String> {
+        let s = self.own_state(p)?.clone();
+        self.core = s;
+        Ok(fmi2Status::fmi2OK)
+    }
+
+    pub fn free_state(&mut self, p: usize) -> Result<fmi2Status, String> {
+        if !self.states.remove(&p) {
+            return Err(format!("FMU state {p:#x} was not created by this instance or was already freed"));
+        }
+        // SAFETY: as in own_state; removed from the set first, so it is freed once.
+        drop(unsafe { Box::from_raw(p as *mut Core<M>) });
+        Ok(fmi2Status::fmi2OK)
+    }
+}
+
+impl<M: Model> Drop for Instance<M> {
+    fn drop(&mut self) {
+        for p in std::mem::take(&mut self.states) {
+            // SAFETY: every pointer in the set is a live Box<Core<M>> of this instance.
+            drop(unsafe { Box::from_raw(p as *mut Core<M>) });
+        }
+    }
+}

@@ -1,0 +1,70 @@
+//! Serialized FMU states: a versioned, length- and checksum-checked blob.
+//!
+//! Layout: `MAGIC` (8 bytes) | format version (u32 LE) | GUID length (u32 LE) | GUID |
+//! payload length (u64 LE) | payload (postcard of [`Core`]) | FNV-1a 64 of everything before (u64 LE).
+//! The GUID ties a blob to the FMU (and interface) that wrote it.
+
+use crate::instance::Core;
+use crate::Model;
+
+pub const MAGIC: &[u8; 8] = b"FMI2RSST";
+pub const FORMAT_VERSION: u32 = 1;
+
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3))
+}
+
+pub fn encode<M: Model>(core: &Core<M>, guid: &str) -> Result<Vec<u8>, String> {
+    let payload = postcard::to_stdvec(core).map_err(|e| format!("cannot serialize the FMU state: {e}"))?;
+    let mut out = Vec::with_capacity(payload.len() + guid.len() + 32);
+    out.extend_from_slice(MAGIC);
+    out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    out.extend_from_slice(&(guid.len() as u32).to_le_bytes());
+    out.extend_from_slice(guid.as_bytes());
+    out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    out.extend_from_slice(&payload);
+    let sum = fnv1a(&out);
+    out.extend_from_slice(&sum.to_le_bytes());
+    Ok(out)
+}
+
+/// Split `n` bytes off the front of `rest`, or say what was truncated.
+fn take<'a>(rest: &mut &'a [u8], n: usize, what: &str) -> Result<&'a [u8], String> {
+    if rest.len() < n {
+        return Err(format!("serialized FMU state truncated in the {what}"));
+    }
+    let (head, tail) = rest.split_at(n);
+    *rest = tail;
+    Ok(head)
+}
+
+pub fn decode<M: Model>(bytes: &[u8], guid: &str) -> Result<Core<M>, String> {
+    let mut rest = bytes;
+    if take(&mut rest, 8, "header")? != MAGIC {
+        return Err("not a serialized FMU state of this exporter (bad magic)".into());
+    }
+    let version = u32::from_le_bytes(take(&mut rest, 4, "header")?.try_into().unwrap_or_default());
+    if version != FORMAT_VERSION {
+        return Err(format!("serialized FMU state has format version {version}, expected {FORMAT_VERSION}"));
+    }
+    let glen = u32::from_le_bytes(take(&mut rest, 4, "header")?.try_into().unwrap_or_default()) as usize;
+    let g = take(&mut rest, glen, "GUID")?;
+    if g != guid.as_bytes() {
+        return Err(format!(
+            "serialized FMU state belongs to GUID {}, not {guid}",
+            String::from_utf8_lossy(g)
+        ));
+    }
+    let plen = u64::from_le_bytes(take(&mut rest, 8, "header")?.try_into().unwrap_or_default());
+    let plen = usize::try_from(plen).map_err(|_| "serialized FMU state: length overflows".to_string())?;
+    let payload = take(&mut rest, plen, "payload")?;
+    let sum = take(&mut rest, 8, "checksum")?;
+    if !rest.is_empty() {
+        return Err(format!("serialized FMU state has {} trailing bytes", rest.len()));
+    }
+    let body = &bytes[..bytes.len() - 8];
+    if fnv1a(body).to_le_bytes() != sum {
+        return Err("serialized FMU state is corrupt (checksum mismatch)".into());
+    }
+    postcard::from_bytes(payload).map_err(|e| format!("serialized FMU state does not decode: {e}"))
+}

@@ -1,0 +1,373 @@
+//! The variable table: one declaration per FMU variable, carrying both its
+//! `modelDescription.xml` attributes and the accessors the binary uses.
+
+use std::fmt;
+
+/// A value of one of the four FMI 2.0 base types.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Value {
+    Real(f64),
+    Integer(i32),
+    Boolean(bool),
+    String(String),
+}
+
+/// FMI 2.0 base type.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Type {
+    Real,
+    Integer,
+    Boolean,
+    String,
+}
+
+impl fmt::Display for Type {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Type::Real => "Real",
+            Type::Integer => "Integer",
+            Type::Boolean => "Boolean",
+            Type::String => "String",
+        })
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Causality {
+    Parameter,
+    CalculatedParameter,
+    Input,
+    Output,
+    Local,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Variability {
+    Constant,
+    Fixed,
+    Tunable,
+    Discrete,
+    Continuous,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Initial {
+    Exact,
+    Approx,
+    Calculated,
+}
+
+impl Causality {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Causality::Parameter => "parameter",
+            Causality::CalculatedParameter => "calculatedParameter",
+            Causality::Input => "input",
+            Causality::Output => "output",
+            Causality::Local => "local",
+        }
+    }
+}
+
+impl Variability {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Variability::Constant => "constant",
+            Variability::Fixed => "fixed",
+            Variability::Tunable => "tunable",
+            Variability::Discrete => "discrete",
+            Variability::Continuous => "continuous",
+        }
+    }
+}
+
+impl Initial {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Initial::Exact => "exact",
+            Initial::Approx => "approx",
+            Initial::Calculated => "calculated",
+        }
+    }
+}
+
+type Getter<M, T> = Box<dyn Fn(&M) -> T + Send + Sync>;
+type Setter<M, T> = Box<dyn Fn(&mut M, T) + Send + Sync>;
+
+/// How the binary reads and writes a variable. A variable without a setter is read-only.
+pub enum Access<M> {
+    Real(Getter<M, f64>, Option<Setter<M, f64>>),
+    Integer(Getter<M, i32>, Option<Setter<M, i32>>),
+    Boolean(Getter<M, bool>, Option<Setter<M, bool>>),
+    String(Getter<M, String>, Option<Setter<M, String>>),
+}
+
+/// One FMU variable. Build it with [`Variable::real`] (or `integer`, `boolean`, `string`) and
+/// the role methods ([`parameter`](Variable::parameter), [`input`](Variable::input),
+/// [`output`](Variable::output), ...).
+pub struct Variable<M> {
+    pub name: String,
+    pub description: String,
+    pub causality: Causality,
+    pub variability: Variability,
+    pub initial: Option<Initial>,
+    pub unit: Option<&'static str>,
+    pub min: Option<f64>,
+    pub max: Option<f64>,
+    /// Filled in by [`assign_value_references`].
+    pub value_reference: u32,
+    pub access: Access<M>,
+}
+
+impl<M> Variable<M> {
+    fn with(name: &str, access: Access<M>) -> Self {
+        Variable {
+            name: name.to_string(),
+            description: String::new(),
+            causality: Causality::Local,
+            variability: Variability::Continuous,
+            initial: None,
+            unit: None,
+            min: None,
+            max: None,
+            value_reference: 0,
+            access,
+        }
+    }
+
+    /// A Real variable read by `get`.
+    pub fn real(name: &str, get: impl Fn(&M) -> f64 + Send + Sync + 'static) -> Self {
+        Self::with(name, Access::Real(Box::new(get), None))
+    }
+
+    /// An Integer variable read by `get`.
+    pub fn integer(name: &str, get: impl Fn(&M) -> i32 + Send + Sync + 'static) -> Self {
+        let mut v = Self::with(name, Access::Integer(Box::new(get), None));
+        v.variability = Variability::Discrete;
+        v
+    }
+
+    /// A Boolean variable read by `get`.
+    pub fn boolean(name: &str, get: impl Fn(&M) -> bool + Send + Sync + 'static) -> Self {
+        let mut v = Self::with(name, Access::Boolean(Box::new(get), None));
+        v.variability = Variability::Discrete;
+        v
+    }
+
+    /// A String variable read by `get`.
+    pub fn string(name: &str, get: impl Fn(&M) -> String + Send + Sync + 'static) -> Self {
+        let mut v = Self::with(name, Access::String(Box::new(get), None));
+        v.variability = Variability::Discrete;
+        v
+    }
+
+    pub fn ty(&self) -> Type {
+        match self.access {
+            Access::Real(..) => Type::Real,
+            Access::Integer(..) => Type::Integer,
+            Access::Boolean(..) => Type::Boolean,
+            Access::String(..) => Type::String,
+        }
+    }
+
+    /// A fixed parameter (`causality="parameter" variability="fixed" initial="exact"`).
+    pub fn parameter(mut self) -> Self {
+        self.causality = Causality::Parameter;
+        self.variability = Variability::Fixed;
+        self.initial = Some(Initial::Exact);
+        self
+    }
+
+    /// A tunable parameter: may also be set between steps.
+    pub fn tunable(mut self) -> Self {
+        self = self.parameter();
+        self.variability = Variability::Tunable;
+        self
+    }
+
+    /// A parameter computed from others (`calculatedParameter`, `initial="calculated"`).
+    pub fn calculated_parameter(mut self) -> Self {
+        self.causality = Causality::CalculatedParameter;
+        self.variability = Variability::Fixed;
+        self.initial = Some(Initial::Calculated);
+        self
+    }
+
+    /// An input (continuous for Real, discrete otherwise); its start is the default's value.
+    pub fn input(mut self) -> Self {
+        self.causality = Causality::Input;
+        self.variability = self.time_variability();
+        self.initial = None;
+        self
+    }
+
+    /// An output computed by the model (`initial="calculated"`, no start value).
+    pub fn output(mut self) -> Self {
+        self.causality = Causality::Output;
+        self.variability = self.time_variability();
+        self.initial = Some(Initial::Calculated);
+        self
+    }
+
+    /// Declare a Real output or input as piecewise constant (`variability="discrete"`).
+    pub fn discrete(mut self) -> Self {
+        self.variability = Variability::Discrete;
+        self
+    }
+
+    fn time_variability(&self) -> Variability {
+        match self.ty() {
+            Type::Real => Variability::Continuous,
+            _ => Variability::Discrete,
+        }
+    }
+
+    pub fn unit(mut self, unit: &'static str) -> Self {
+        self.unit = Some(unit);
+        self
+    }
+
+    pub fn doc(mut self, text: &str) -> Self {
+        self.description = text.to_string();
+        self
+    }
+
+    /// Inclusive bounds, written to the XML and enforced on every set.
+    pub fn range(mut self, min: f64, max: f64) -> Self {
+        self.min = Some(min);
+        self.max = Some(max);
+        self
+    }
+
+    pub fn min(mut self, min: f64) -> Self {
+        self.min = Some(min);
+        self
+    }
+
+    pub fn max(mut self, max: f64) -> Self {
+        self.max = Some(max);
+        self
+    }
+
+    /// Whether `fmi2Set*` may write this variable at all (in some phase).
+    pub fn settable(&self) -> bool {
+        match &self.access {
+            Access::Real(_, s) => s.is_some(),
+            Access::Integer(_, s) => s.is_some(),
+            Access::Boolean(_, s) => s.is_some(),
+            Access::String(_, s) => s.is_some(),
+        }
+    }
+
+    /// Read the variable's current value.
+    pub fn get(&self, m: &M) -> Value {
+        match &self.access {
+            Access::Real(g, _) => Value::Real(g(m)),
+            Access::Integer(g, _) => Value::Integer(g(m)),
+            Access::Boolean(g, _) => Value::Boolean(g(m)),
+            Access::String(g, _) => Value::String(g(m)),
+        }
+    }
+
+    /// Check `value` against the declared type and range, then write it.
+    pub fn set(&self, m: &mut M, value: Value) -> Result<(), String> {
+        let range = || match (self.min, self.max) {
+            (Some(lo), Some(hi)) => format!("[{lo}, {hi}]"),
+            (Some(lo), None) => format!(">= {lo}"),
+            (None, Some(hi)) => format!("<= {hi}"),
+            (None, None) => "a finite number".to_string(),
+        };
+        let in_range = |x: f64| self.min.is_none_or(|lo| x >= lo) && self.max.is_none_or(|hi| x <= hi);
+        let refuse =
+            |shown: String| Err(format!("{} = {} is out of range: allowed {}", self.name, shown, range()));
+        match (&self.access, value) {
+            (Access::Real(_, Some(s)), Value::Real(x)) => {
+                if !x.is_finite() || !in_range(x) {
+                    return refuse(x.to_string());
+                }
+                s(m, x);
+            }
+            (Access::Integer(_, Some(s)), Value::Integer(x)) => {
+                if !in_range(x as f64) {
+                    return refuse(x.to_string());
+                }
+                s(m, x);
+            }
+            (Access::Boolean(_, Some(s)), Value::Boolean(x)) => s(m, x),
+            (Access::String(_, Some(s)), Value::String(x)) => s(m, x),
+            (_, v) if self.settable() => {
+                return Err(format!("{} is a {} variable, not {:?}", self.name, self.ty(), v));
+            }
+            _ => return Err(format!("{} cannot be set (causality {})", self.name, self.causality.as_str())),
+        }
+        Ok(())
+    }
+}
+
+macro_rules! setter {
+    ($fn:ident, $variant:ident, $t:ty) => {
+        /// Make the variable writable through `set`.
+        pub fn $fn(mut self, set: impl Fn(&mut M, $t) + Send + Sync + 'static) -> Self {
+            if let Access::$variant(_, s) = &mut self.access {
+                *s = Some(Box::new(set));
+            } else {
+                panic!("{}: {} setter on a {} variable", self.name, stringify!($t), self.ty());
+            }
+            self
+        }
+    };
+}
+
+impl<M> Variable<M> {
+    setter!(set_real, Real, f64);
+    setter!(set_integer, Integer, i32);
+    setter!(set_boolean, Boolean, bool);
+    setter!(set_string, String, String);
+}
+
+/// Number the variables by their position in the table: unique across all types, hence unique
+/// per type as FMI requires, and stable as long as the table's order is.
+pub fn assign_value_references<M>(vars: &mut [Variable<M>]) {
+    for (i, v) in vars.iter_mut().enumerate() {
+        v.value_reference = i as u32;
+    }
+}
+
+/// Check the table against the rules third-party tools enforce (FMI-CHECKLIST.md): legal
+/// causality/variability/initial combinations, unique names, setters exactly where settable.
+pub fn check_table<M>(vars: &[Variable<M>]) -> Result<(), String> {
+    let mut names = std::collections::HashSet::new();
+    for v in vars {
+        if !names.insert(v.name.as_str()) {
+            return Err(format!("variable {} is declared twice", v.name));
+        }
+        use Causality as C;
+        use Variability as V;
+        let legal = match (v.causality, v.variability, v.initial) {
+            (C::Parameter, V::Fixed | V::Tunable, Some(Initial::Exact)) => true,
+            (C::CalculatedParameter, V::Fixed | V::Tunable, Some(Initial::Calculated | Initial::Approx)) => {
+                true
+            }
+            (C::Input, V::Discrete | V::Continuous, None) => true,
+            (C::Output, V::Discrete | V::Continuous, Some(_)) => true,
+            (C::Local, _, _) => true,
+            _ => false,
+        };
+        if !legal {
+            return Err(format!("variable {}: illegal causality/variability/initial combination", v.name));
+        }
+        if v.variability == V::Continuous && v.ty() != Type::Real {
+            return Err(format!("variable {}: only Real variables can be continuous", v.name));
+        }
+        let needs_setter = matches!(v.causality, C::Parameter | C::Input);
+        if needs_setter != v.settable() {
+            return Err(format!(
+                "variable {}: a {} {} a setter",
+                v.name,
+                v.causality.as_str(),
+                if needs_setter { "needs" } else { "must not have" }
+            ));
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,56 @@
+//! Project chores: `cargo xtask pack` builds the FMU cdylibs in release mode and writes
+//! `target/fmu/<name>.fmu`; `cargo xtask symbols` lists what each binary exports.
+
+use std::path::{Path, PathBuf};
+use std::process::{exit, Command};
+
+/// (cargo package, its packing binary, model identifier). The packing binary links the FMU
+/// crate's own rlib, so the XML comes from the very table the `.so` was built from.
+const FMUS: &[(&str, &str, &str)] = &[("fmu-dahlquist", "dahlquist-fmu", "dahlquist")];
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("xtask lives in the workspace").to_path_buf()
+}
+
+fn run(cmd: &mut Command) -> Result<(), String> {
+    let status = cmd.status().map_err(|e| format!("{cmd:?}: {e}"))?;
+    if status.success() {
+        Ok(())
+    } else {
+        Err(format!("{cmd:?} failed with {status}"))
+    }
+}
+
+fn target_dir() -> PathBuf {
+    std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from).unwrap_or_else(|| root().join("target"))
+}
+
+fn pack() -> Result<(), String> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let mut build = Command::new(cargo);
+    build.current_dir(root()).args(["build", "--release", "--quiet"]);
+    for (pkg, _, _) in FMUS {
+        build.args(["-p", pkg]);
+    }
+    run(&mut build)?;
+    let release = target_dir().join("release");
+    let out = target_dir().join("fmu");
+    for (pkg, bin, id) in FMUS {
+        let so = release.join(format!("lib{}.so", pkg.replace('-', "_")));
+        let fmu = out.join(format!("{id}.fmu"));
+        run(Command::new(release.join(bin)).arg("pack").arg(&so).arg(&fmu))?;
+        println!("{}", fmu.display());
+    }
+    Ok(())
+}
+
+fn main() {
+    let result = match std::env::args().nth(1).as_deref() {
+        Some("pack") => pack(),
+        _ => Err("usage: cargo xtask pack".into()),
+    };
+    if let Err(e) = result {
+        eprintln!("xtask: {e}");
+        exit(1);
+    }
+}
