@@ -76,7 +76,7 @@ pub trait Model: Clone + Send + serde::Serialize + serde::de::DeserializeOwned +
 macro_rules! export_fmu {
     ($model:ty) => {
         #[allow(non_snake_case, clippy::missing_safety_doc)]
-        mod __fmi2_exports {
+        pub mod fmi2_functions {
             use super::*;
             use $crate::abi::*;
             use $crate::ffi;

@@ -6,7 +6,12 @@ use std::process::{exit, Command};
 
 /// (cargo package, its packing binary, model identifier). The packing binary links the FMU
 /// crate's own rlib, so the XML comes from the very table the `.so` was built from.
-const FMUS: &[(&str, &str, &str)] = &[("fmu-dahlquist", "dahlquist-fmu", "dahlquist")];
+const FMUS: &[(&str, &str, &str)] = &[
+    ("fmu-dahlquist", "dahlquist-fmu", "dahlquist"),
+    ("fmu-rotor", "rotor-fmu", "rotor"),
+    ("fmu-pins", "pins-fmu", "pins"),
+    ("fmu-controller", "controller-fmu", "controller"),
+];
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("xtask lives in the workspace").to_path_buf()

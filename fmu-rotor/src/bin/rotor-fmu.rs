@@ -1,0 +1,3 @@
+fn main() {
+    fmi2_export::pack::main::<fmu_rotor::RotorFmu>()
+}

@@ -1,0 +1,158 @@
+//! The alarm state machine of PHYSICS.md 2.4, its retract policies, and the length-control law.
+
+use serde::{Deserialize, Serialize};
+use std::f64::consts::TAU;
+
+use super::ControllerParams;
+use crate::params::ParamError;
+
+/// When an insert order is withdrawn.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum RetractPolicy {
+    /// The seed: retract only at standstill.
+    #[default]
+    Standstill,
+    /// Also retract once the alarm has been clear for `hold_time`, "clear" with hysteresis:
+    /// the speed outside every band widened to `band + hysteresis`, and the radius below
+    /// `(pos_ratio − hysteresis) · gap`.
+    AfterHold,
+}
+
+impl RetractPolicy {
+    /// From the FMU's integer parameter (0 standstill, 1 after hold).
+    pub fn from_index(i: i64) -> Result<Self, ParamError> {
+        match i {
+            0 => Ok(Self::Standstill),
+            1 => Ok(Self::AfterHold),
+            _ => Err(ParamError {
+                name: "retract_policy".into(),
+                value: i as f64,
+                allowed: "0 (at standstill) or 1 (after hold time)".into(),
+            }),
+        }
+    }
+
+    /// The FMU's integer value.
+    pub fn index(self) -> i64 {
+        match self {
+            Self::Standstill => 0,
+            Self::AfterHold => 1,
+        }
+    }
+}
+
+/// What the controller drives.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ControlMode {
+    /// The seed: insert / retract orders (`command`).
+    #[default]
+    Alarm,
+    /// PI law on the pins' target length from the radius estimate (`target`); the alarm machine
+    /// and `command` run as well, for information.
+    Length,
+}
+
+impl ControlMode {
+    /// From the FMU's integer parameter (0 alarm, 1 length control).
+    pub fn from_index(i: i64) -> Result<Self, ParamError> {
+        match i {
+            0 => Ok(Self::Alarm),
+            1 => Ok(Self::Length),
+            _ => Err(ParamError {
+                name: "mode".into(),
+                value: i as f64,
+                allowed: "0 (alarm) or 1 (length control)".into(),
+            }),
+        }
+    }
+
+    /// The FMU's integer value.
+    pub fn index(self) -> i64 {
+        match self {
+            Self::Alarm => 0,
+            Self::Length => 1,
+        }
+    }
+}
+
+/// Alarm conditions at one sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Flags {
+    pub resonance: bool,
+    pub position: bool,
+    /// Clear with hysteresis (AfterHold policy).
+    pub clear: bool,
+    pub standstill: bool,
+}
+
+/// Evaluate the alarm conditions of PHYSICS.md 2.4 for a speed and radius estimate.
+pub fn flags(p: &ControllerParams, omega_est: f64, r_est: f64) -> Flags {
+    let f = omega_est / TAU;
+    let listed = p.f_res.iter().filter(|&&fk| fk > 0.0);
+    let resonance = listed.clone().any(|&fk| (f - fk).abs() <= p.band * fk);
+    let position = r_est >= p.pos_ratio * p.gap;
+    let res_clear = listed.into_iter().all(|&fk| (f - fk).abs() > (p.band + p.hysteresis) * fk);
+    let pos_clear = r_est < (p.pos_ratio - p.hysteresis) * p.gap;
+    Flags { resonance, position, clear: res_clear && pos_clear, standstill: omega_est < p.omega_min }
+}
+
+/// State of the decision logic.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Logic {
+    /// Level: 1 insert order stands, −1 retract order stands, 0 no order yet.
+    pub command: i32,
+    /// Time since when the alarm has been clear while the insert order stood (AfterHold).
+    clear_since: Option<f64>,
+    /// Integral part of the length PI, m.
+    integ: f64,
+    /// Length-mode target, m.
+    pub target: f64,
+}
+
+impl Logic {
+    /// No order yet.
+    pub fn new() -> Self {
+        Self { command: 0, clear_since: None, integ: 0.0, target: 0.0 }
+    }
+
+    /// One sample at time `t`.
+    pub fn sample(&mut self, p: &ControllerParams, t: f64, fl: &Flags, r_est: f64, inserted: bool) {
+        let alarm = fl.resonance || fl.position;
+        if fl.standstill {
+            // Pins always retracted at standstill.
+            self.command = -1;
+            self.clear_since = None;
+        } else if alarm && !inserted {
+            self.command = 1;
+            self.clear_since = None;
+        } else if p.retract_policy == RetractPolicy::AfterHold && self.command == 1 && fl.clear {
+            let since = *self.clear_since.get_or_insert(t);
+            // The tolerance keeps a hold time that is a multiple of Ts from costing one more sample.
+            if t - since >= p.hold_time - 1e-6 * p.ts {
+                self.command = -1;
+                self.clear_since = None;
+            }
+        } else if !fl.clear {
+            // Alarm (or inside the hysteresis) with the pins in: no action, restart the hold.
+            self.clear_since = None;
+        }
+
+        if p.mode == ControlMode::Length {
+            if fl.standstill {
+                self.integ = 0.0;
+                self.target = 0.0;
+            } else {
+                // PI with the integrator clamped to the output range (anti-windup).
+                let e = r_est - p.length_ref;
+                self.integ = (self.integ + p.ki * e * p.ts).clamp(0.0, p.length_max);
+                self.target = (p.kp * e + self.integ).clamp(0.0, p.length_max);
+            }
+        }
+    }
+}
+
+impl Default for Logic {
+    fn default() -> Self {
+        Self::new()
+    }
+}

@@ -1,0 +1,306 @@
+//! The alarm controller and its signal conditioning (PHYSICS.md 2.4, 2.5).
+//!
+//! # Timing
+//!
+//! The controller samples at the fixed instants `t_k = k · Ts` (`k` from the time with a small
+//! tolerance, never accumulated). [`Controller::advance`] from `t` to `t_end` processes every
+//! sample instant in **`[t, t_end)`** with the inputs the master set for that step (zero-order
+//! hold): a sample at a communication point reads the exact inputs of that instant, and its
+//! decision is held until the next sample and is visible at the next communication point (the
+//! controller's one-sample computation delay). With this choice a communication step that divides
+//! `Ts` gives the same results as `Ts` itself. When a step spans several samples, `x`, `y` and
+//! `inserted` are held; the shaft angle is extrapolated, `θ + ω (t_k − t)`, which is exact at
+//! constant speed (set `extrapolate = false` to hold it too; connect `omega` for this to work).
+//!
+//! # Signals
+//!
+//! * Position: `x`, `y` through the optional probe model ([`ProbeParams`]), plus Gaussian noise of
+//!   std dev `noise` (m) on each axis; `r_est = hypot(x_est, y_est)`.
+//! * Speed: Hall pulses from the sampled angle, `magnets` per revolution, estimated by sample
+//!   count (the rig) or edge timing, averaged over `avg_len` readings, optional relative noise
+//!   `speed_noise` per reading; see [`sensors::HallSpeed`] for zero speed.
+//! * Noise comes from one [`SplitMix64`] seeded with `seed`: the same seed gives the same run.
+//!
+//! # Decisions (PHYSICS.md 2.4), at each sample
+//!
+//! `alarm.resonance` = the averaged speed within `±band` of a listed `f_res[k]`;
+//! `alarm.position` = `r_est >= pos_ratio · gap`; `alarm` = either.
+//! `command` is a **level** (so a pins FMU sees it whatever the communication steps):
+//! `0` no order yet (only before the first sample), `1` the insert order stands, `−1` the retract
+//! order stands. Standstill (`omega_est < omega_min`, in practice exactly 0 after the zero-speed
+//! timeout) sets −1; an alarm with the pins not in (`inserted == false`) sets 1; an alarm with the
+//! pins in, or no alarm, changes nothing (the seed), except that with
+//! [`RetractPolicy::AfterHold`] a standing insert order turns to −1 once the alarm has been clear
+//! (with hysteresis) for `hold_time`. In [`ControlMode::Length`] the output `target` is a PI law on
+//! `r_est − length_ref`, clipped to `[0, length_max]`, reset to 0 at standstill; in alarm mode it
+//! stays 0.
+
+pub mod alarm;
+pub mod sensors;
+
+use serde::{Deserialize, Serialize};
+
+use crate::params::{check, non_negative, positive, ParamError};
+pub use alarm::{ControlMode, RetractPolicy};
+pub use sensors::{ProbeParams, SpeedEstimator, SplitMix64};
+
+/// Tolerance, in sample periods, when a time is mapped onto the sample clock.
+const CLOCK_TOL: f64 = 1e-6;
+
+/// Parameters of the controller (SI units, frequencies in Hz).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ControllerParams {
+    /// Listed resonance frequencies, Hz; 0 = unused.
+    pub f_res: [f64; 4],
+    /// Half-width of the resonance band, relative (0.2).
+    pub band: f64,
+    /// Radial gap r₀, m (5 mm).
+    pub gap: f64,
+    /// Position alarm threshold, fraction of the gap (0.9).
+    pub pos_ratio: f64,
+    /// Zero-speed threshold, rad/s; also sets the zero-speed timeout 2π/(magnets·omega_min).
+    pub omega_min: f64,
+    /// Sampling period, s (10 ms).
+    pub ts: f64,
+    /// Moving-average length, readings (5).
+    pub avg_len: usize,
+    /// Hall pulses per revolution (1).
+    pub magnets: u32,
+    /// Std dev of the Gaussian position noise on each of x and y, m (0 = off).
+    pub noise: f64,
+    /// Seed of the noise generator.
+    pub seed: u64,
+    /// When an insert order is withdrawn.
+    pub retract_policy: RetractPolicy,
+    /// Time the alarm must stay clear before retracting (AfterHold), s.
+    pub hold_time: f64,
+    /// Hysteresis of the "clear" test (AfterHold), relative: added to `band`, taken off `pos_ratio`.
+    pub hysteresis: f64,
+    /// Alarm orders or length control.
+    pub mode: ControlMode,
+    /// Speed estimator.
+    pub estimator: SpeedEstimator,
+    /// Relative std dev of the Gaussian noise on each speed reading (0 = off).
+    pub speed_noise: f64,
+    /// Extrapolate the angle inside a communication step (see the module documentation).
+    pub extrapolate: bool,
+    /// Inductive-probe model.
+    pub probe: ProbeParams,
+    /// Length mode: radius set point, m.
+    pub length_ref: f64,
+    /// Length mode: proportional gain, m of pin per m of radius error.
+    pub kp: f64,
+    /// Length mode: integral gain, 1/s.
+    pub ki: f64,
+    /// Length mode: largest target, m.
+    pub length_max: f64,
+}
+
+impl Default for ControllerParams {
+    fn default() -> Self {
+        Self {
+            f_res: [2.2290, 0.0, 0.0, 0.0],
+            band: 0.2,
+            gap: 5e-3,
+            pos_ratio: 0.9,
+            // Slow enough not to be reached in a run-up (a timeout of 2π s with one magnet).
+            omega_min: 1.0,
+            ts: 0.01,
+            avg_len: 5,
+            magnets: 1,
+            noise: 0.0,
+            seed: 0,
+            retract_policy: RetractPolicy::Standstill,
+            hold_time: 5.0,
+            hysteresis: 0.05,
+            mode: ControlMode::Alarm,
+            estimator: SpeedEstimator::SampleCount,
+            speed_noise: 0.0,
+            extrapolate: true,
+            probe: ProbeParams::default(),
+            length_ref: 2.5e-3,
+            kp: 1.0,
+            ki: 1.0,
+            // 1.1 L_min for 4 pins, Appendix A (PHYSICS.md 1.7).
+            length_max: 1.74859e-3,
+        }
+    }
+}
+
+impl ControllerParams {
+    /// Refuse values outside their ranges; the error names the variable and the range.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        for (k, &f) in self.f_res.iter().enumerate() {
+            non_negative(&format!("f_res[{}]", k + 1), f)?;
+        }
+        check("band", self.band, (0.0..1.0).contains(&self.band), "[0, 1)")?;
+        positive("gap", self.gap)?;
+        check("pos_ratio", self.pos_ratio, self.pos_ratio > 0.0 && self.pos_ratio <= 2.0, "(0, 2]")?;
+        positive("omega_min", self.omega_min)?;
+        positive("Ts", self.ts)?;
+        check("avg_len", self.avg_len as f64, (1..=1000).contains(&self.avg_len), "integer in [1, 1000]")?;
+        check("magnets", f64::from(self.magnets), (1..=360).contains(&self.magnets), "integer in [1, 360]")?;
+        non_negative("noise", self.noise)?;
+        non_negative("hold_time", self.hold_time)?;
+        check("hysteresis", self.hysteresis, (0.0..1.0).contains(&self.hysteresis), "[0, 1)")?;
+        non_negative("speed_noise", self.speed_noise)?;
+        self.probe.validate()?;
+        non_negative("length_ref", self.length_ref)?;
+        non_negative("kp", self.kp)?;
+        non_negative("ki", self.ki)?;
+        positive("length_max", self.length_max)?;
+        Ok(())
+    }
+}
+
+/// Inputs of one communication step, held over it.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ControllerInputs {
+    /// Disc centre, m.
+    pub x: f64,
+    pub y: f64,
+    /// Shaft angle, rad (the Hall pulses come from it).
+    pub theta: f64,
+    /// Shaft speed, rad/s (used only to extrapolate the angle inside a step).
+    pub omega: f64,
+    /// The pins report "in".
+    pub inserted: bool,
+}
+
+/// Outputs, held between samples.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ControllerOutputs {
+    /// 1 insert order stands, −1 retract order stands, 0 no order yet.
+    pub command: i32,
+    pub alarm: bool,
+    pub alarm_resonance: bool,
+    pub alarm_position: bool,
+    /// Moving average of the speed readings, rad/s (>= 0).
+    pub omega_est: f64,
+    /// Newest single speed reading, rad/s.
+    pub omega_reading: f64,
+    /// Radius estimate, m.
+    pub r_est: f64,
+    /// Position estimates, m.
+    pub x_est: f64,
+    pub y_est: f64,
+    /// Length-mode target for the pins, m (0 in alarm mode).
+    pub target: f64,
+    /// The speed estimate is below `omega_min`.
+    pub standstill: bool,
+    /// Hall edges seen since the start.
+    pub edges: i64,
+}
+
+/// The controller: sampler, sensors and decision logic.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Controller {
+    p: ControllerParams,
+    t: f64,
+    /// Index of the next sample to process.
+    next_k: i64,
+    rng: SplitMix64,
+    hall: sensors::HallSpeed,
+    logic: alarm::Logic,
+    out: ControllerOutputs,
+}
+
+impl Controller {
+    /// A controller at time 0 with no history and no order.
+    pub fn new(p: ControllerParams) -> Result<Self, ParamError> {
+        p.validate()?;
+        Ok(Self {
+            rng: SplitMix64::new(p.seed),
+            hall: sensors::HallSpeed::new(p.avg_len),
+            logic: alarm::Logic::new(),
+            out: ControllerOutputs::default(),
+            p,
+            t: 0.0,
+            next_k: 0,
+        })
+    }
+
+    /// Parameters in use.
+    pub fn params(&self) -> &ControllerParams {
+        &self.p
+    }
+
+    /// Current time, s.
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+
+    /// Set the current time (start of a simulation); the next sample is the first at or after it.
+    pub fn set_time(&mut self, t: f64) {
+        self.t = t;
+        self.next_k = (t / self.p.ts - CLOCK_TOL).ceil() as i64;
+    }
+
+    /// Advance to `t_end`, processing every sample instant in `[t, t_end)` (module documentation).
+    /// Bad inputs are refused before anything changes.
+    pub fn advance(&mut self, t_end: f64, inputs: &ControllerInputs) -> Result<(), ParamError> {
+        check("time", t_end, t_end >= self.t, &format!(">= current time {}", self.t))?;
+        check("x", inputs.x, true, "finite")?;
+        check("y", inputs.y, true, "finite")?;
+        check("theta", inputs.theta, true, "finite")?;
+        check("omega", inputs.omega, true, "finite")?;
+        let k_end = (t_end / self.p.ts - CLOCK_TOL).ceil() as i64;
+        while self.next_k < k_end {
+            let k = self.next_k;
+            self.sample(k, inputs);
+            self.next_k += 1;
+        }
+        self.t = t_end;
+        Ok(())
+    }
+
+    fn sample(&mut self, k: i64, u: &ControllerInputs) {
+        let p = &self.p;
+        let t_k = k as f64 * p.ts;
+        let (mut x, mut y) = if p.probe.enabled {
+            (p.probe.axis(u.x, p.gap, &mut self.rng), p.probe.axis(u.y, p.gap, &mut self.rng))
+        } else {
+            (u.x, u.y)
+        };
+        if p.noise > 0.0 {
+            x += p.noise * self.rng.normal();
+            y += p.noise * self.rng.normal();
+        }
+        let r_est = x.hypot(y);
+
+        let theta = if p.extrapolate { u.theta + u.omega * (t_k - self.t) } else { u.theta };
+        let cfg = sensors::HallConfig {
+            magnets: p.magnets,
+            ts: p.ts,
+            avg_len: p.avg_len,
+            omega_min: p.omega_min,
+            estimator: p.estimator,
+            speed_noise: p.speed_noise,
+        };
+        self.hall.sample(&cfg, k, t_k, theta, &mut self.rng);
+        let omega_est = self.hall.estimate();
+
+        let fl = alarm::flags(p, omega_est, r_est);
+        self.logic.sample(p, t_k, &fl, r_est, u.inserted);
+
+        self.out = ControllerOutputs {
+            command: self.logic.command,
+            alarm: fl.resonance || fl.position,
+            alarm_resonance: fl.resonance,
+            alarm_position: fl.position,
+            omega_est,
+            omega_reading: self.hall.last_reading(),
+            r_est,
+            x_est: x,
+            y_est: y,
+            target: self.logic.target,
+            standstill: fl.standstill,
+            edges: self.hall.edges(),
+        };
+    }
+
+    /// Outputs at the current time (those of the last sample processed).
+    pub fn outputs(&self) -> ControllerOutputs {
+        self.out.clone()
+    }
+}

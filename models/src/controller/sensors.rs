@@ -1,0 +1,248 @@
+//! Sensors of the controller (PHYSICS.md 2.5): seeded noise, the inductive-probe set, and the
+//! Hall-pulse speed estimator.
+
+use std::collections::VecDeque;
+use std::f64::consts::TAU;
+
+use serde::{Deserialize, Serialize};
+
+use crate::params::{check, non_negative, ParamError};
+
+/// SplitMix64 (Steele, Lea & Flood 2014), with Box–Muller for Gaussian values.
+///
+/// Written here rather than taken from `rand`: its whole state is one `u64`, so `Clone` and serde
+/// snapshot it exactly (FMU get/set state), its stream can never change with a crate upgrade
+/// (`rand` does not promise value stability of its distributions), and a Gaussian would need
+/// `rand_distr` as well.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SplitMix64 {
+    state: u64,
+}
+
+impl SplitMix64 {
+    /// Generator for `seed`; different seeds give unrelated streams.
+    pub fn new(seed: u64) -> Self {
+        Self { state: seed }
+    }
+
+    /// Next 64 random bits.
+    pub fn next_u64(&mut self) -> u64 {
+        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in `[0, 1)`, 53 random bits.
+    pub fn uniform(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+    }
+
+    /// Standard normal (Box–Muller; the second value is dropped to keep the state one word).
+    pub fn normal(&mut self) -> f64 {
+        let u1 = 1.0 - self.uniform(); // (0, 1]: ln is finite
+        let u2 = self.uniform();
+        (-2.0 * u1.ln()).sqrt() * (TAU * u2).cos()
+    }
+}
+
+/// Inductive-probe set (PHYSICS.md 2.5, seed eqs. 99–101): two probes per axis, on opposite sides.
+///
+/// Along x the probe on the +x side reads the distance `mount + r₀ − (x − offset)` and the one
+/// on −x reads `mount + r₀ + (x − offset)` (`mount` = distance at the nearest disc position,
+/// `x = r₀ + offset`). Each reading is linear inside `[lin_min, lin_max]` and saturates outside,
+/// then gets its own Gaussian noise (std dev `noise`). The axis estimate is half the difference of
+/// the pair (the seed averages the two normalised readings), so it is exact while both probes are
+/// linear and under-reads when the far probe saturates (the rig's far side of the orbit).
+/// `offset` is the zero error of the set (its centre sits at `(offset, offset)`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ProbeParams {
+    /// Use the probe model (otherwise x and y are read directly).
+    pub enabled: bool,
+    /// Lower end of the linear range, m (1.75 mm).
+    pub lin_min: f64,
+    /// Upper end of the linear range, m (6 mm).
+    pub lin_max: f64,
+    /// Probe distance at the nearest disc position, m (1.75 mm).
+    pub mount: f64,
+    /// Zero error of the probe set along each axis, m.
+    pub offset: f64,
+    /// Std dev of each probe's Gaussian noise, m.
+    pub noise: f64,
+}
+
+impl Default for ProbeParams {
+    fn default() -> Self {
+        Self { enabled: false, lin_min: 1.75e-3, lin_max: 6e-3, mount: 1.75e-3, offset: 0.0, noise: 0.0 }
+    }
+}
+
+impl ProbeParams {
+    /// Refuse values outside their ranges.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        non_negative("probe.lin_min", self.lin_min)?;
+        check(
+            "probe.lin_max",
+            self.lin_max,
+            self.lin_max > self.lin_min,
+            &format!("> probe.lin_min = {}", self.lin_min),
+        )?;
+        non_negative("probe.mount", self.mount)?;
+        check("probe.offset", self.offset, true, "finite")?;
+        non_negative("probe.noise", self.noise)?;
+        Ok(())
+    }
+
+    /// Axis estimate from the probe pair at true coordinate `c` (gap `r0`).
+    pub fn axis(&self, c: f64, r0: f64, rng: &mut SplitMix64) -> f64 {
+        let u = c - self.offset;
+        let mut read = |d: f64| {
+            let n = if self.noise > 0.0 { self.noise * rng.normal() } else { 0.0 };
+            d.clamp(self.lin_min, self.lin_max) + n
+        };
+        let plus = read(self.mount + r0 - u);
+        let minus = read(self.mount + r0 + u);
+        0.5 * (minus - plus)
+    }
+}
+
+/// How a speed reading is made from the Hall pulses.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum SpeedEstimator {
+    /// The rig: count samples between pulse edges, `Ω = 2π Δe / (n_mag · n · Ts)` (PHYSICS.md 1.8,
+    /// eq. 102 corrected); quantised (20 or 25 Hz at 23 Hz, Ts = 10 ms, one magnet).
+    #[default]
+    SampleCount,
+    /// A counter-timed edge: the crossing instant is interpolated linearly between the two samples
+    /// around it (exact at constant speed), `Ω = 2π Δe / (n_mag · Δt_edges)`.
+    EdgeTiming,
+}
+
+impl SpeedEstimator {
+    /// From the FMU's integer parameter (0 sample count, 1 edge timing).
+    pub fn from_index(i: i64) -> Result<Self, ParamError> {
+        match i {
+            0 => Ok(Self::SampleCount),
+            1 => Ok(Self::EdgeTiming),
+            _ => Err(ParamError {
+                name: "estimator".into(),
+                value: i as f64,
+                allowed: "0 (sample count) or 1 (edge timing)".into(),
+            }),
+        }
+    }
+
+    /// The FMU's integer value.
+    pub fn index(self) -> i64 {
+        match self {
+            Self::SampleCount => 0,
+            Self::EdgeTiming => 1,
+        }
+    }
+}
+
+/// Hall-pulse speed estimator with its moving average.
+///
+/// The pulse is derived from the sampled shaft angle: the edge count is
+/// `e = floor(θ · n_mag / 2π)`, an edge is seen at the first sample where `e` changed (either
+/// direction: a Hall sensor does not know the sense, so readings are >= 0). The first edge only
+/// starts the timing; each later edge gives one reading. The estimate is the mean of the last
+/// `avg_len` readings (of those there are, after a start or reset; 0 when there are none).
+/// Zero speed: when no edge has been seen for longer than `2π / (n_mag · ω_min)` (the true speed
+/// must then be below `ω_min`) the readings are dropped and the estimate is exactly 0, which is
+/// the seed's `Ω_meas == 0`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HallSpeed {
+    /// Previous sample: (time, angle, edge count).
+    prev: Option<(f64, f64, i64)>,
+    /// Last edge: (sample index it was seen at, crossing instant).
+    last_edge: Option<(i64, f64)>,
+    readings: VecDeque<f64>,
+    last_reading: f64,
+    /// Hall edges seen since the start.
+    edges: i64,
+}
+
+/// Configuration the estimator needs at each sample.
+pub struct HallConfig {
+    pub magnets: u32,
+    pub ts: f64,
+    pub avg_len: usize,
+    pub omega_min: f64,
+    pub estimator: SpeedEstimator,
+    /// Relative std dev of each reading's Gaussian noise.
+    pub speed_noise: f64,
+}
+
+impl HallSpeed {
+    /// Estimator with no history.
+    pub fn new(avg_len: usize) -> Self {
+        Self {
+            prev: None,
+            last_edge: None,
+            readings: VecDeque::with_capacity(avg_len),
+            last_reading: 0.0,
+            edges: 0,
+        }
+    }
+
+    /// Process sample `k` at time `t` with shaft angle `theta`.
+    pub fn sample(&mut self, c: &HallConfig, k: i64, t: f64, theta: f64, rng: &mut SplitMix64) {
+        let m = f64::from(c.magnets);
+        let e = (theta * m / TAU).floor() as i64;
+        if let Some((t0, th0, e0)) = self.prev {
+            if e != e0 {
+                self.edges += (e - e0).abs();
+                // Angle of the boundary crossed last: e (upward) or e0 (downward).
+                let edge_angle = TAU * e.max(e0) as f64 / m;
+                let frac = ((edge_angle - th0) / (theta - th0)).clamp(0.0, 1.0);
+                let t_cross = t0 + (t - t0) * frac;
+                if let Some((k_last, t_last)) = self.last_edge {
+                    let dt = match c.estimator {
+                        SpeedEstimator::SampleCount => (k - k_last) as f64 * c.ts,
+                        SpeedEstimator::EdgeTiming => t_cross - t_last,
+                    };
+                    if dt > 0.0 {
+                        let mut w = TAU * (e - e0).unsigned_abs() as f64 / (m * dt);
+                        if c.speed_noise > 0.0 {
+                            w = (w * (1.0 + c.speed_noise * rng.normal())).max(0.0);
+                        }
+                        if self.readings.len() == c.avg_len {
+                            self.readings.pop_front();
+                        }
+                        self.readings.push_back(w);
+                        self.last_reading = w;
+                    }
+                }
+                self.last_edge = Some((k, t_cross));
+            } else if let Some((k_last, _)) = self.last_edge {
+                if (k - k_last) as f64 * c.ts > TAU / (m * c.omega_min) {
+                    self.readings.clear();
+                    self.last_edge = None;
+                    self.last_reading = 0.0;
+                }
+            }
+        }
+        self.prev = Some((t, theta, e));
+    }
+
+    /// Moving average of the readings, rad/s (0 with none).
+    pub fn estimate(&self) -> f64 {
+        if self.readings.is_empty() {
+            0.0
+        } else {
+            self.readings.iter().sum::<f64>() / self.readings.len() as f64
+        }
+    }
+
+    /// Hall edges seen since the start.
+    pub fn edges(&self) -> i64 {
+        self.edges
+    }
+
+    /// The newest single reading, rad/s (0 before the first and after a zero-speed reset).
+    pub fn last_reading(&self) -> f64 {
+        self.last_reading
+    }
+}

@@ -1,0 +1,80 @@
+//! Pin geometry in the retainer bearing (PHYSICS.md 1.7): minimum protrusion and the free region.
+//!
+//! All lengths in m, angles in rad. Pins are points at angle `a_i` and radius `R_b - L_i`
+//! (the tip radius). These are the rigid-contact formulas; the plant's own gap functions
+//! ([`crate::rotor::penetrations`]) agree with them to round-off (oracle O5).
+
+use std::f64::consts::PI;
+
+/// Radial clearance r0 = R_b - R_d.
+pub fn gap(r_disc: f64, r_bearing: f64) -> f64 {
+    r_bearing - r_disc
+}
+
+/// Tip radius rho = R_b - L of a pin protruding L beyond the wall.
+pub fn tip_radius(r_bearing: f64, protrusion: f64) -> f64 {
+    r_bearing - protrusion
+}
+
+/// L_min = R_b - r0 cos(pi/N) - sqrt(R_d^2 - r0^2 sin^2(pi/N)): the shortest protrusion of N equal,
+/// equally spaced pins that keeps the disc centre off the wall (it touches two pins and the wall at
+/// the midpoint between neighbours). Only N >= 3 protects the wall without pinching the centred disc
+/// (for N = 2 the tip radius comes out below R_d). Returns NaN for N = 0 or when r0 >= R_d.
+pub fn min_protrusion(r_disc: f64, r_bearing: f64, n: usize) -> f64 {
+    if n == 0 {
+        return f64::NAN;
+    }
+    let r0 = gap(r_disc, r_bearing);
+    let (s, c) = (PI / n as f64).sin_cos();
+    let disc = r_disc * r_disc - r0 * r0 * s * s;
+    if disc < 0.0 {
+        return f64::NAN;
+    }
+    r_bearing - r0 * c - disc.sqrt()
+}
+
+/// Equally spaced pin angles 2 pi i / N, i = 0..N (the default layout starts at 0 rad).
+pub fn equal_pin_angles(n: usize) -> Vec<f64> {
+    (0..n).map(|i| 2.0 * PI * i as f64 / n as f64).collect()
+}
+
+/// Distance from the bearing centre, along the ray at angle `phi`, at which a disc centre first
+/// touches something (rigid contacts): min(r0, min_i [rho_i cos D_i - sqrt(R_d^2 - rho_i^2 sin^2 D_i)]),
+/// D_i = phi - a_i, where pin i only counts when rho_i |sin D_i| < R_d and the bracket is >= 0.
+/// `protrusions[i]` belongs to `angles[i]` (the shorter slice sets the pin count).
+pub fn free_radius(phi: f64, r_disc: f64, r_bearing: f64, angles: &[f64], protrusions: &[f64]) -> f64 {
+    let mut r = gap(r_disc, r_bearing);
+    for (&a, &l) in angles.iter().zip(protrusions) {
+        let rho = tip_radius(r_bearing, l);
+        let (s, c) = (phi - a).sin_cos();
+        let h = rho * s;
+        if h.abs() >= r_disc {
+            continue;
+        }
+        let b = rho * c - (r_disc * r_disc - h * h).sqrt();
+        if b >= 0.0 {
+            r = r.min(b);
+        }
+    }
+    r
+}
+
+/// [`free_radius`] with every pin at the same protrusion.
+pub fn free_radius_uniform(phi: f64, r_disc: f64, r_bearing: f64, angles: &[f64], protrusion: f64) -> f64 {
+    let l = vec![protrusion; angles.len()];
+    free_radius(phi, r_disc, r_bearing, angles, &l)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn appendix_a_four_pins() {
+        let l = min_protrusion(0.05, 0.055, 4);
+        assert!((l - 1.58962e-3).abs() < 6e-9, "{l}");
+        let a = equal_pin_angles(4);
+        // At L_min the 45 deg corner reaches the wall exactly.
+        assert!((free_radius_uniform(PI / 4.0, 0.05, 0.055, &a, l) - 0.005).abs() < 1e-15);
+    }
+}

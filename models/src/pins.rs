@@ -1,0 +1,354 @@
+//! Stepper-driven lead-screw pins (PHYSICS.md 2.3): up to 8 independent pins, driven open loop.
+//!
+//! # Model
+//!
+//! * A pin's position is an integer step count; its protrusion is `steps * step_length`,
+//!   `step_length = lead * step_angle / 2π` (6.25 µm by default), within `[0, stroke]`.
+//! * Steps happen only at the instants of a fixed pulse clock `t_k = k / pulse_rate`
+//!   (`k` an integer). [`PinBank::advance`] processes every `t_k` in `(t, t_end]`, using the inputs
+//!   held over that step. The clock index is computed from the time with a small tolerance
+//!   ([`CLOCK_TOL`]), never accumulated, so the outputs at a communication point are the same
+//!   whatever the communication steps that led there. An order given at `t` moves the pin first at
+//!   the next clock instant strictly after `t`: inserting from `t = 0` at 100 pulses/s reaches
+//!   280 steps at exactly 2.80 s.
+//! * Command mode (`command` is a level): `1` = the insert order stands: every pin goes to
+//!   `insert_steps = ceil(insert_length / step_length)` (the nearest whole step at or above it);
+//!   `-1` = the retract order stands: every pin goes to 0; `0` = no new order: the drive keeps
+//!   going to the last target it was given (the rig's Arduino finishes the pulse chain it started).
+//!   A new order reverses a pin in mid-travel at the next pulse instant.
+//! * Length mode: pin `i` goes to `round(target[i] / step_length)` (nearest step, halves away
+//!   from zero), clipped to `[0, stroke]`; `command` is ignored.
+//! * Lost steps: at each pulse instant (whether or not the drive is moving) a pin whose axial load
+//!   exceeds `holding_force` is back-driven by one step toward the wall (not below 0) and does not
+//!   execute the drive's step of that instant. The drive does not know: its own count
+//!   (`drive_steps`) moves as commanded. `steps` is the actual position. `lost_steps` counts
+//!   the steps lost, cumulatively: at each instant it grows by `max(0, Δdrive − Δactual)`, so
+//!   an overloaded inserting pin loses 2 per instant (the step it did not make and the one it was
+//!   pushed back), a holding one 1, a retracting one 0 (the load moves it where the drive wants).
+//!   Zero protrusion is a hard stop: a pin there cannot be pushed further, and a retracting drive
+//!   that believes it is above zero stalls against it, which re-zeroes the pin (the rig's pins
+//!   "returned to zero on reversal").
+//! * Status, as the rig's digital lines (from the drive's belief, which is all the rig knows):
+//!   `moving` = some pin's drive count differs from its target; `inserted` = every pin's drive
+//!   count is at least `insert_steps` ("pins in"); `pins_out` = every drive count is 0;
+//!   `done` = a pulse chain has run and ended (false before the first chain and while moving).
+
+use serde::{Deserialize, Serialize};
+
+use crate::params::{check, positive, ParamError};
+
+/// Largest number of pins.
+pub const MAX_PINS: usize = 8;
+
+/// Tolerance, in clock periods, when a time is mapped onto a clock: a communication point that is
+/// a clock instant up to rounding (e.g. 400 accumulated steps of 7 ms) counts as that instant.
+/// 1e-6 periods is far above the rounding of any realistic simulated time and far below a period.
+pub const CLOCK_TOL: f64 = 1e-6;
+
+/// Number of the last clock instant at or before `t`: `floor(t * rate)`, with [`CLOCK_TOL`].
+pub fn clock_index(t: f64, rate: f64) -> i64 {
+    (t * rate + CLOCK_TOL).floor() as i64
+}
+
+/// Operating mode of the pin drive.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum PinMode {
+    /// Insert / retract orders through `command` (the seed's rig).
+    #[default]
+    Command,
+    /// Each pin follows its own `target` length (future work in the seed).
+    Length,
+}
+
+impl PinMode {
+    /// From the FMU's integer parameter (0 command, 1 length control).
+    pub fn from_index(i: i64) -> Result<Self, ParamError> {
+        match i {
+            0 => Ok(Self::Command),
+            1 => Ok(Self::Length),
+            _ => Err(ParamError {
+                name: "mode".into(),
+                value: i as f64,
+                allowed: "0 (command) or 1 (length control)".into(),
+            }),
+        }
+    }
+
+    /// The FMU's integer value.
+    pub fn index(self) -> i64 {
+        match self {
+            Self::Command => 0,
+            Self::Length => 1,
+        }
+    }
+}
+
+/// Parameters of the pin bank (SI units).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PinParams {
+    /// Number of pins, 1..=8.
+    pub count: usize,
+    /// Motor step angle, rad (1.8°).
+    pub step_angle: f64,
+    /// Lead-screw lead, m per turn (1.25 mm).
+    pub lead: f64,
+    /// Pulse rate of the drive, Hz (100).
+    pub pulse_rate: f64,
+    /// Largest protrusion, m (5 mm).
+    pub stroke: f64,
+    /// Insertion length, m (1.1 L_min = 1.74859 mm for 4 pins, Appendix A).
+    pub insert_length: f64,
+    /// Largest axial load the stepper holds, N; above it the pin is back-driven.
+    pub holding_force: f64,
+    /// Command or length-control mode.
+    pub mode: PinMode,
+    /// Radial gap r₀ of the bearing, m (5 mm): the stroke may not exceed it (a pin standing out
+    /// more than the gap would pinch the centred disc).
+    pub gap: f64,
+}
+
+impl Default for PinParams {
+    fn default() -> Self {
+        Self {
+            count: 4,
+            step_angle: 1.8_f64.to_radians(),
+            lead: 1.25e-3,
+            pulse_rate: 100.0,
+            stroke: 5e-3,
+            insert_length: 1.74859e-3,
+            // The seed gives no value. 2π·T_hold/lead for a 0.3 N m holding torque (a small
+            // 1.8° stepper), screw friction neglected: ~1.5 kN. Pin impacts reach tens of kN, so
+            // series of impacts can lose steps, as the seed reports.
+            holding_force: 1500.0,
+            mode: PinMode::Command,
+            gap: 5e-3,
+        }
+    }
+}
+
+impl PinParams {
+    /// Refuse values outside their ranges; the error names the variable and the range.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        check("count", self.count as f64, (1..=MAX_PINS).contains(&self.count), "integer in [1, 8]")?;
+        check(
+            "step_angle",
+            self.step_angle,
+            self.step_angle > 0.0 && self.step_angle <= std::f64::consts::TAU,
+            "(0, 2π] rad",
+        )?;
+        positive("lead", self.lead)?;
+        // The upper bound keeps one communication step's pulse loop bounded.
+        check("pulse_rate", self.pulse_rate, self.pulse_rate > 0.0 && self.pulse_rate <= 1e6, "(0, 1e6] Hz")?;
+        positive("gap", self.gap)?;
+        check(
+            "stroke",
+            self.stroke,
+            self.stroke > 0.0 && self.stroke <= self.gap,
+            &format!("(0, gap = {}] m", self.gap),
+        )?;
+        check(
+            "stroke",
+            self.stroke,
+            self.stroke >= self.step_length(),
+            &format!(">= one step = {} m", self.step_length()),
+        )?;
+        check(
+            "insert_length",
+            self.insert_length,
+            self.insert_length > 0.0 && self.insert_length <= self.stroke,
+            &format!("(0, stroke = {}] m", self.stroke),
+        )?;
+        // The insertion, rounded up to a whole step, must still fit in the stroke.
+        check(
+            "insert_length",
+            self.insert_length,
+            self.insert_steps() <= self.max_steps(),
+            &format!("at most stroke = {} m after rounding up to a whole step", self.stroke),
+        )?;
+        positive("holding_force", self.holding_force)?;
+        Ok(())
+    }
+
+    /// Pin travel per motor step, m (`lead * step_angle / 2π`).
+    pub fn step_length(&self) -> f64 {
+        self.lead * self.step_angle / std::f64::consts::TAU
+    }
+
+    /// Steps to the insertion length: the nearest whole step at or above it.
+    pub fn insert_steps(&self) -> i64 {
+        // The tolerance keeps an exact multiple (e.g. 1.75 mm = 280 steps) from rounding up.
+        (self.insert_length / self.step_length() - 1e-9).ceil() as i64
+    }
+
+    /// Steps in the full stroke (whole steps only).
+    pub fn max_steps(&self) -> i64 {
+        (self.stroke / self.step_length() + 1e-9).floor() as i64
+    }
+}
+
+/// Inputs of one communication step, held constant over it.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PinInputs {
+    /// 1 insert, 0 hold (no new order), −1 retract; a level (Command mode).
+    pub command: i32,
+    /// Per-pin target protrusion, m (Length mode), clipped to `[0, stroke]`.
+    pub target: [f64; MAX_PINS],
+    /// Per-pin axial load from the plant, N, >= 0.
+    pub force: [f64; MAX_PINS],
+}
+
+/// Outputs at the current time.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PinOutputs {
+    /// Actual protrusion of each pin, m (0 for unused pins).
+    pub protrusion: [f64; MAX_PINS],
+    /// Actual position of each pin, steps.
+    pub steps: [i64; MAX_PINS],
+    /// Cumulative steps lost to overload (see the module documentation).
+    pub lost_steps: [i64; MAX_PINS],
+    /// The open-loop drive's count of each pin (what the drive believes), steps.
+    pub drive_steps: [i64; MAX_PINS],
+    /// Some pin is not yet at its target (drive count).
+    pub moving: bool,
+    /// Every pin at or beyond the insertion length, as the drive believes ("pins in").
+    pub inserted: bool,
+    /// Every pin at zero, as the drive believes ("pins out").
+    pub pins_out: bool,
+    /// A pulse chain has run and ended.
+    pub done: bool,
+}
+
+/// The bank of pins, with its pulse clock.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PinBank {
+    p: PinParams,
+    step_length: f64,
+    insert_steps: i64,
+    max_steps: i64,
+    /// Current time, s.
+    t: f64,
+    /// Index of the last pulse instant already processed.
+    tick: i64,
+    actual: [i64; MAX_PINS],
+    drive: [i64; MAX_PINS],
+    target: [i64; MAX_PINS],
+    lost: [i64; MAX_PINS],
+    /// Some drive pulse was ever issued (for `done`).
+    pulsed: bool,
+}
+
+impl PinBank {
+    /// A bank at rest, all pins out, time 0.
+    pub fn new(p: PinParams) -> Result<Self, ParamError> {
+        p.validate()?;
+        Ok(Self {
+            step_length: p.step_length(),
+            insert_steps: p.insert_steps(),
+            max_steps: p.max_steps(),
+            p,
+            t: 0.0,
+            tick: 0,
+            actual: [0; MAX_PINS],
+            drive: [0; MAX_PINS],
+            target: [0; MAX_PINS],
+            lost: [0; MAX_PINS],
+            pulsed: false,
+        })
+    }
+
+    /// Parameters in use.
+    pub fn params(&self) -> &PinParams {
+        &self.p
+    }
+
+    /// Current time, s.
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+
+    /// Steps to the insertion length.
+    pub fn insert_steps(&self) -> i64 {
+        self.insert_steps
+    }
+
+    /// Set the current time (start of a simulation); pulse instants at or before `t` count as past.
+    pub fn set_time(&mut self, t: f64) {
+        self.t = t;
+        self.tick = clock_index(t, self.p.pulse_rate);
+    }
+
+    /// Advance to `t_end`, processing every pulse instant in `(t, t_end]` with `inputs` held.
+    /// Bad inputs are refused before anything changes.
+    pub fn advance(&mut self, t_end: f64, inputs: &PinInputs) -> Result<(), ParamError> {
+        check("time", t_end, t_end >= self.t, &format!(">= current time {}", self.t))?;
+        check("command", f64::from(inputs.command), (-1..=1).contains(&inputs.command), "-1, 0 or 1")?;
+        let n = self.p.count;
+        for i in 0..n {
+            check(&format!("pin[{}].force", i + 1), inputs.force[i], inputs.force[i] >= 0.0, ">= 0 N")?;
+            if self.p.mode == PinMode::Length {
+                check(&format!("pin[{}].target", i + 1), inputs.target[i], true, "finite")?;
+            }
+        }
+
+        match self.p.mode {
+            PinMode::Command => match inputs.command {
+                1 => self.target[..n].fill(self.insert_steps),
+                -1 => self.target[..n].fill(0),
+                _ => {} // no new order: keep going to the last target
+            },
+            PinMode::Length => {
+                for i in 0..n {
+                    let tgt = inputs.target[i].clamp(0.0, self.p.stroke);
+                    let s = (tgt / self.step_length).round() as i64;
+                    self.target[i] = s.clamp(0, self.max_steps);
+                }
+            }
+        }
+
+        let tick_end = clock_index(t_end, self.p.pulse_rate).max(self.tick);
+        let mut overloaded = [false; MAX_PINS];
+        for (o, &f) in overloaded.iter_mut().zip(&inputs.force[..n]) {
+            *o = f > self.p.holding_force;
+        }
+        let idle = self.target[..n] == self.drive[..n] && !overloaded.iter().any(|&o| o);
+        if !idle {
+            for _ in self.tick..tick_end {
+                self.pulse(&overloaded[..n]);
+            }
+        }
+        self.tick = tick_end;
+        self.t = t_end;
+        Ok(())
+    }
+
+    /// One pulse instant for every pin.
+    fn pulse(&mut self, overloaded: &[bool]) {
+        for (i, &over) in overloaded.iter().enumerate() {
+            let d = (self.target[i] - self.drive[i]).signum();
+            self.drive[i] += d;
+            self.pulsed |= d != 0;
+            let before = self.actual[i];
+            self.actual[i] = if over { (before - 1).max(0) } else { (before + d).clamp(0, self.max_steps) };
+            self.lost[i] += (d - (self.actual[i] - before)).max(0);
+        }
+    }
+
+    /// Outputs at the current time.
+    pub fn outputs(&self) -> PinOutputs {
+        let n = self.p.count;
+        let mut o = PinOutputs {
+            steps: self.actual,
+            lost_steps: self.lost,
+            drive_steps: self.drive,
+            ..PinOutputs::default()
+        };
+        for i in 0..n {
+            o.protrusion[i] = self.actual[i] as f64 * self.step_length;
+        }
+        o.moving = self.target[..n] != self.drive[..n];
+        o.inserted = self.drive[..n].iter().all(|&s| s >= self.insert_steps);
+        o.pins_out = self.drive[..n].iter().all(|&s| s == 0);
+        o.done = self.pulsed && !o.moving;
+        o
+    }
+}

@@ -1,0 +1,342 @@
+//! Equations of motion (PHYSICS.md 1.2-1.5): shaft, damper, drive, wall and pin contacts.
+//!
+//! The integrated state is `y = [x, y, theta, vx, vy, omega, D, W]`: the six mechanical states
+//! plus two quadratures, D = work dissipated (damper, contact damping, friction) and W = work put in
+//! (drive torque and external load), so that E(t) + D(t) - W(t) = E(0) is checkable.
+
+use super::params::{DriveMode, RotorInputs, RotorParams};
+use serde::{Deserialize, Serialize};
+
+/// Length of the integrated state vector.
+pub(crate) const NY: usize = 8;
+/// Number of contact switching functions: index 0 is the wall, 1 + i is pin i.
+pub(crate) const NC: usize = 9;
+
+/// Contact forces at one state, from [`contact_forces`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ContactSum {
+    /// Total contact force on the disc (Fx, Fy), N.
+    pub force: [f64; 2],
+    /// Moment of the contact forces about the mass centre C, N m.
+    pub moment: f64,
+    /// Wall normal force N >= 0, N.
+    pub wall_normal: f64,
+    /// Wall tangential (friction) force f along t = z x n, N.
+    pub wall_friction: f64,
+    /// Normal force on each pin (as given by the pin's index), N.
+    pub pin_normal: [f64; 8],
+    /// Friction force at each pin along t = z x u, N.
+    pub pin_friction: [f64; 8],
+    /// Rate of dissipation in the contacts (damping + friction), W (>= 0).
+    pub dissipation: f64,
+}
+
+/// Everything the right-hand side needs, precomputed from parameters and the held inputs.
+#[derive(Clone, Debug)]
+pub(crate) struct Plant {
+    m: f64,
+    inv_m: f64,
+    inv_i: f64,
+    inertia: f64,
+    eps: f64,
+    k1: f64,
+    c1: f64,
+    r_d: f64,
+    r0: f64,
+    kw: f64,
+    cw: f64,
+    muw: f64,
+    kp: f64,
+    cp: f64,
+    mup: f64,
+    v_reg2: f64,
+    /// Active pins: (original index, tip x, tip y).
+    npins: usize,
+    pins: [(usize, f64, f64); 8],
+    drive: Drive,
+    load: [f64; 2],
+    pub(crate) contacts: bool,
+}
+
+#[derive(Clone, Copy, Debug)]
+enum Drive {
+    Torque(f64),
+    Speed { set: f64, gain: f64, tmax: f64 },
+    Prescribed,
+}
+
+impl Plant {
+    pub(crate) fn new(p: &RotorParams, u: &RotorInputs) -> Plant {
+        let mut pins = [(0usize, 0.0, 0.0); 8];
+        let mut npins = 0;
+        for i in 0..p.pin_count.min(8) {
+            // A pin at zero protrusion is flush with the wall: the wall carries the load.
+            if u.protrusion[i] > 0.0 {
+                let rho = p.r_bearing - u.protrusion[i];
+                let (s, c) = p.pin_angles[i].sin_cos();
+                pins[npins] = (i, rho * c, rho * s);
+                npins += 1;
+            }
+        }
+        let drive = match p.drive_mode {
+            DriveMode::Torque => Drive::Torque(u.torque),
+            DriveMode::Speed => Drive::Speed { set: u.speed_set, gain: p.drive_gain, tmax: p.drive_torque_max },
+            DriveMode::Prescribed => Drive::Prescribed,
+        };
+        Plant {
+            m: p.m,
+            inv_m: 1.0 / p.m,
+            inv_i: 1.0 / p.inertia,
+            inertia: p.inertia,
+            eps: p.eps,
+            k1: p.k1,
+            c1: p.c1,
+            r_d: p.r_disc,
+            r0: p.gap(),
+            kw: p.wall.k,
+            cw: 2.0 * p.wall.zeta * (p.wall.k * p.m).sqrt(),
+            muw: p.wall.mu,
+            kp: p.pin.k,
+            cp: 2.0 * p.pin.zeta * (p.pin.k * p.m).sqrt(),
+            mup: p.pin.mu,
+            v_reg2: p.v_reg * p.v_reg,
+            npins,
+            pins,
+            drive,
+            load: u.load,
+            contacts: true,
+        }
+    }
+
+    /// Contact stiffness of switching function `j` (for the step-size hint at onset).
+    pub(crate) fn stiffness(&self, j: usize) -> f64 {
+        if j == 0 {
+            self.kw
+        } else {
+            self.kp
+        }
+    }
+
+    pub(crate) fn mass(&self) -> f64 {
+        self.m
+    }
+
+    /// Penetrations (> 0 in contact) of the wall (index 0) and the pins (1 + original index);
+    /// unused entries are -inf. Depends on x, y only.
+    #[inline]
+    pub(crate) fn penetrations(&self, x: f64, y: f64, g: &mut [f64; NC]) {
+        *g = [f64::NEG_INFINITY; NC];
+        if !self.contacts {
+            return;
+        }
+        g[0] = (x * x + y * y).sqrt() - self.r0;
+        for &(i, tx, ty) in &self.pins[..self.npins] {
+            let (dx, dy) = (tx - x, ty - y);
+            g[1 + i] = self.r_d - (dx * dx + dy * dy).sqrt();
+        }
+    }
+
+    /// Contact law at one contact: outward normal n (unit, disc centre toward obstacle), lever
+    /// from B to the contact point, penetration and its rate. Returns (N, f): the normal force
+    /// magnitude and the tangential force along t = z x n. Adds force, moment about B and
+    /// dissipation to the accumulators.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn law(
+        &self,
+        n: [f64; 2],
+        lever: f64,
+        delta: f64,
+        q: &[f64],
+        k: f64,
+        c: f64,
+        mu: f64,
+        acc: &mut [f64; 4],
+    ) -> (f64, f64) {
+        let (vx, vy, om) = (q[3], q[4], q[5]);
+        let ddot = n[0] * vx + n[1] * vy;
+        let nf = (k * delta + c * ddot).max(0.0);
+        // t = z x n = (-n_y, n_x); slip of the disc material at the contact point.
+        let vt = -n[1] * vx + n[0] * vy + om * lever;
+        let f = -mu * nf * vt / (vt * vt + self.v_reg2).sqrt();
+        acc[0] += -nf * n[0] - f * n[1];
+        acc[1] += -nf * n[1] + f * n[0];
+        acc[2] += lever * f;
+        // Power balance of PHYSICS 1.3: -(k delta - N) delta_dot - f v_t.
+        acc[3] += -(k * delta - nf) * ddot - f * vt;
+        (nf, f)
+    }
+
+    /// Sum of all contact forces at state `q`; `detail` receives per-contact values if given.
+    #[inline(always)]
+    fn contacts(&self, q: &[f64], mut detail: Option<&mut ContactSum>) -> [f64; 4] {
+        let mut acc = [0.0; 4];
+        if !self.contacts {
+            return acc;
+        }
+        let (x, y) = (q[0], q[1]);
+        let r2 = x * x + y * y;
+        if r2 > self.r0 * self.r0 {
+            let r = r2.sqrt();
+            let delta = r - self.r0;
+            let n = [x / r, y / r];
+            let (nf, f) = self.law(n, self.r_d - delta, delta, q, self.kw, self.cw, self.muw, &mut acc);
+            if let Some(d) = detail.as_deref_mut() {
+                d.wall_normal = nf;
+                d.wall_friction = f;
+            }
+        }
+        let rd2 = self.r_d * self.r_d;
+        for &(i, tx, ty) in &self.pins[..self.npins] {
+            let (dx, dy) = (tx - x, ty - y);
+            let d2 = dx * dx + dy * dy;
+            if d2 < rd2 {
+                let d = d2.sqrt();
+                let delta = self.r_d - d;
+                let (nf, f) = self.law([dx / d, dy / d], d, delta, q, self.kp, self.cp, self.mup, &mut acc);
+                if let Some(det) = detail.as_deref_mut() {
+                    det.pin_normal[i] = nf;
+                    det.pin_friction[i] = f;
+                }
+            }
+        }
+        acc
+    }
+
+    /// Moment of a force applied at B about C: (B - C) x F = -eps e(theta) x F.
+    #[inline(always)]
+    fn lever_c(&self, s: f64, c: f64, fx: f64, fy: f64) -> f64 {
+        -self.eps * (c * fy - s * fx)
+    }
+
+    /// Drive torque at state `q` given the moment `tau` of everything else about C.
+    #[inline(always)]
+    fn torque(&self, omega: f64, tau: f64) -> f64 {
+        match self.drive {
+            Drive::Torque(t) => t,
+            Drive::Speed { set, gain, tmax } => (gain * (set - omega)).clamp(-tmax, tmax),
+            Drive::Prescribed => -tau,
+        }
+    }
+
+    /// Right-hand side dy/dt of the 8-state system. Allocation-free.
+    #[inline]
+    pub(crate) fn rhs(&self, y: &[f64; NY], dy: &mut [f64; NY]) {
+        let (x, yy, th, vx, vy, om) = (y[0], y[1], y[2], y[3], y[4], y[5]);
+        let con = self.contacts(y, None);
+        let fx = -self.k1 * x - self.c1 * vx + self.load[0] + con[0];
+        let fy = -self.k1 * yy - self.c1 * vy + self.load[1] + con[1];
+        let (s, c) = th.sin_cos();
+        let tau = self.lever_c(s, c, fx, fy) + con[2];
+        let t_a = self.torque(om, tau);
+        let thdd = match self.drive {
+            Drive::Prescribed => 0.0,
+            _ => (t_a + tau) * self.inv_i,
+        };
+        let om2 = om * om;
+        dy[0] = vx;
+        dy[1] = vy;
+        dy[2] = om;
+        dy[3] = fx * self.inv_m + self.eps * (om2 * c + thdd * s);
+        dy[4] = fy * self.inv_m + self.eps * (om2 * s - thdd * c);
+        dy[5] = thdd;
+        dy[6] = self.c1 * (vx * vx + vy * vy) + con[3];
+        dy[7] = t_a * om + self.load[0] * vx + self.load[1] * vy;
+    }
+
+    /// Contact forces with per-contact detail.
+    pub(crate) fn contact_sum(&self, q: &[f64]) -> ContactSum {
+        let mut d = ContactSum::default();
+        let acc = self.contacts(q, Some(&mut d));
+        let (s, c) = q[2].sin_cos();
+        d.force = [acc[0], acc[1]];
+        d.moment = acc[2] + self.lever_c(s, c, acc[0], acc[1]);
+        d.dissipation = acc[3];
+        d
+    }
+
+    /// Drive torque that acts at state `q`.
+    pub(crate) fn drive_torque(&self, q: &[f64]) -> f64 {
+        let con = self.contacts(q, None);
+        let fx = -self.k1 * q[0] - self.c1 * q[3] + self.load[0] + con[0];
+        let fy = -self.k1 * q[1] - self.c1 * q[4] + self.load[1] + con[1];
+        let (s, c) = q[2].sin_cos();
+        let tau = self.lever_c(s, c, fx, fy) + con[2];
+        self.torque(q[5], tau)
+    }
+
+    /// E of PHYSICS 1.3: kinetic + shaft + contact spring energy.
+    pub(crate) fn energy(&self, q: &[f64]) -> f64 {
+        let (s, c) = q[2].sin_cos();
+        let vcx = q[3] - self.eps * q[5] * s;
+        let vcy = q[4] + self.eps * q[5] * c;
+        let mut e = 0.5 * self.m * (vcx * vcx + vcy * vcy)
+            + 0.5 * self.inertia * q[5] * q[5]
+            + 0.5 * self.k1 * (q[0] * q[0] + q[1] * q[1]);
+        let mut g = [0.0; NC];
+        self.penetrations(q[0], q[1], &mut g);
+        for (j, &d) in g.iter().enumerate() {
+            if d > 0.0 {
+                e += 0.5 * self.stiffness(j) * d * d;
+            }
+        }
+        e
+    }
+
+    /// Angular momentum about the bearing centre O: m (r_C x v_C) + I omega.
+    pub(crate) fn angular_momentum(&self, q: &[f64]) -> f64 {
+        let (s, c) = q[2].sin_cos();
+        let (rx, ry) = (q[0] + self.eps * c, q[1] + self.eps * s);
+        let vcx = q[3] - self.eps * q[5] * s;
+        let vcy = q[4] + self.eps * q[5] * c;
+        self.m * (rx * vcy - ry * vcx) + self.inertia * q[5]
+    }
+}
+
+fn full(q: &[f64; 6]) -> [f64; NY] {
+    [q[0], q[1], q[2], q[3], q[4], q[5], 0.0, 0.0]
+}
+
+/// Contact forces at state `q = (x, y, theta, vx, vy, omega)` with the given pin protrusions
+/// (static evaluation of the contact routine used by the integrator; oracle O4).
+pub fn contact_forces(p: &RotorParams, q: &[f64; 6], protrusion: &[f64; 8]) -> ContactSum {
+    let u = RotorInputs { protrusion: *protrusion, ..Default::default() };
+    Plant::new(p, &u).contact_sum(&full(q))
+}
+
+/// Penetrations of the wall (index 0) and pins (1 + i; -inf for absent or retracted pins), m:
+/// the switching functions the integrator locates, positive in contact.
+pub fn penetrations(p: &RotorParams, x: f64, y: f64, protrusion: &[f64; 8]) -> [f64; 9] {
+    let u = RotorInputs { protrusion: *protrusion, ..Default::default() };
+    let mut g = [0.0; NC];
+    Plant::new(p, &u).penetrations(x, y, &mut g);
+    g
+}
+
+/// dq/dt of the mechanical state (the same function the integrator uses).
+pub fn rhs(p: &RotorParams, inputs: &RotorInputs, q: &[f64; 6]) -> [f64; 6] {
+    let mut dy = [0.0; NY];
+    Plant::new(p, inputs).rhs(&full(q), &mut dy);
+    [dy[0], dy[1], dy[2], dy[3], dy[4], dy[5]]
+}
+
+/// E of PHYSICS 1.3 at state `q` (kinetic, shaft and contact spring energy), J.
+pub fn energy(p: &RotorParams, q: &[f64; 6], protrusion: &[f64; 8]) -> f64 {
+    let u = RotorInputs { protrusion: *protrusion, ..Default::default() };
+    Plant::new(p, &u).energy(q)
+}
+
+/// Angular momentum about the bearing centre, L_O = m (r_C x v_C) + I omega, kg m^2/s.
+pub fn angular_momentum(p: &RotorParams, q: &[f64; 6]) -> f64 {
+    Plant::new(p, &RotorInputs::default()).angular_momentum(q)
+}
+
+/// Whirl rate of the disc centre (x vy - y vx)/r^2, rad/s (0 at the origin).
+pub fn whirl_rate(q: &[f64; 6]) -> f64 {
+    let r2 = q[0] * q[0] + q[1] * q[1];
+    if r2 > 0.0 {
+        (q[0] * q[4] - q[1] * q[3]) / r2
+    } else {
+        0.0
+    }
+}

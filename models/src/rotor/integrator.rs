@@ -1,0 +1,700 @@
+//! Adaptive integrator with contact-event location: Dormand-Prince 5(4) while non-stiff,
+//! Rosenbrock RODAS4 while a contact is stiff.
+//!
+//! Why our own: the crates looked at do not fit the plant. `ode_solvers` (Dopri5/Dop853) has no
+//! event location and no access to its step state; `differential-equations` has events (Brent on
+//! the dense output) but its solver state (step size, controller memory) is not serialisable, so
+//! an FMU snapshot could not resume bit-for-bit; `diffsol` (BDF/SDIRK, events) is a large generic
+//! stack built around its DSL and heap vectors, heavy for a 6-state system called every 1 ms of
+//! co-simulation; `russell_ode` (DoPri5/8, Radau5) pulls `russell_lab`, which links OpenBLAS/LAPACK
+//! through FFI (the crate must stay pure Rust, nalgebra + serde only). An 8-state problem is
+//! small enough that a hand-written stepper on `[f64; 8]` arrays is allocation-free and fast.
+//!
+//! Method. The state is `[x, y, theta, vx, vy, omega, D, W]` (D, W are quadratures of dissipated and
+//! input work; they are integrated with the same stages but are not error-controlled).
+//! * Non-stiff phases (free flight, impacts): DOPRI5 with FSAL, PI step control (beta 0.04) and
+//!   its 4th-order dense output (Hairer-Norsett-Wanner, "Solving ODEs I", II.5 and the dopri5 code).
+//! * Sustained friction contact (rolling) is stiff: regularised friction gives an eigenvalue
+//!   ~ mu N / (m_eff v_reg) ~ 4e6 1/s (PHYSICS.md 2.7). DOPRI5's own stiffness test
+//!   (h |lambda| > 3.25 on 15 accepted steps while a contact is active) switches to RODAS4
+//!   (Hairer-Wanner "Solving ODEs II", 6 stages, order 4(3), L-stable, stiffly accurate, 3rd-order
+//!   dense output), with a finite-difference Jacobian (6 extra RHS calls) and an 8x8 LU (nalgebra,
+//!   stack-allocated). It switches back when no contact is active.
+//! * Contacts: the switching functions are the penetrations (wall r - r0, pin R_d - d_i). After a
+//!   step passes the error test the functions are sampled on its dense output at s = 1/4, 1/2, 3/4, 1
+//!   and compared with the current contact set; the earliest sign change is bisected on the dense
+//!   output to 1e-14 (relative) and the step is redone to end exactly there, so no step straddles a
+//!   contact onset or release. An onset counts as an impact and caps the next step at
+//!   0.05 pi sqrt(m/k) (1/20 of a contact half-period) to avoid a run of rejections.
+//! * Tolerances: error norm RMS(err_i / (atol_i + rtol max(|y0_i|, |y1_i|))) over the six mechanical
+//!   states, atol_i = atol * (1, 1, 1e3, 10, 10, 1e3) for (x, y [m], theta [rad], vx, vy [m/s],
+//!   omega [rad/s]) -- the reference implementation's ratios (PHYSICS.md section 3).
+//! * Bounds: steps are at most [`H_MAX`]; an `advance` call takes at most `max_steps` steps
+//!   (default [`DEFAULT_MAX_STEPS`]) and fails if a step falls below 1e-14 (1 + |t|) s or a state
+//!   turns NaN, so a call always returns.
+
+use super::dynamics::{Plant, NC, NY};
+use serde::{Deserialize, Serialize};
+
+/// Largest step, s (keeps the contact sampling dense enough to catch grazing contacts).
+pub const H_MAX: f64 = 0.01;
+/// Contact-free time after which the Rosenbrock phase ends, s.
+pub const FREE_HOLD: f64 = 0.02;
+/// Default bound on internal steps per `advance` call.
+pub const DEFAULT_MAX_STEPS: u64 = 20_000_000;
+/// Scale of atol per mechanical state (see module docs).
+const ATOL_SCALE: [f64; 6] = [1.0, 1.0, 1e3, 10.0, 10.0, 1e3];
+
+/// Which stepper is in use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Method {
+    /// Dormand-Prince 5(4).
+    Explicit,
+    /// RODAS4 Rosenbrock (stiff contact).
+    Rosenbrock,
+}
+
+/// Cumulative solver counters.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SolverStats {
+    /// Right-hand-side evaluations (including those for Jacobians).
+    pub rhs_evals: u64,
+    /// Jacobian evaluations (Rosenbrock).
+    pub jacobians: u64,
+    /// Accepted steps.
+    pub accepted: u64,
+    /// Steps rejected by the error test.
+    pub rejected: u64,
+    /// Accepted Rosenbrock steps.
+    pub stiff_steps: u64,
+    /// Located contact events (onsets and releases).
+    pub events: u64,
+    /// Switches between the two methods.
+    pub switches: u64,
+}
+
+/// The integrator's persistent state (part of an FMU snapshot).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub(crate) struct Integrator {
+    /// Next step size to try (0 = not yet chosen).
+    pub h: f64,
+    pub method: Method,
+    fac_old: f64,
+    err_old: f64,
+    h_old: f64,
+    first: bool,
+    rejected_last: bool,
+    stiff: u32,
+    nonstiff: u32,
+    /// Time since the last contact while in Rosenbrock mode (switch back after [`FREE_HOLD`]).
+    free_time: f64,
+    /// Contact set as located by the event logic (wall, pins by index).
+    pub active: [bool; NC],
+    pub impacts_wall: u64,
+    pub impacts_pins: u64,
+    pub stats: SolverStats,
+    pub max_steps: u64,
+}
+
+impl Default for Integrator {
+    fn default() -> Self {
+        Integrator {
+            h: 0.0,
+            method: Method::Explicit,
+            fac_old: 1e-4,
+            err_old: 1e-2,
+            h_old: 0.0,
+            first: true,
+            rejected_last: false,
+            stiff: 0,
+            nonstiff: 0,
+            free_time: 0.0,
+            active: [false; NC],
+            impacts_wall: 0,
+            impacts_pins: 0,
+            stats: SolverStats::default(),
+            max_steps: DEFAULT_MAX_STEPS,
+        }
+    }
+}
+
+type Y = [f64; NY];
+type Mat = [[f64; 6]; NY];
+
+#[derive(Clone, Copy)]
+enum Dense {
+    Dp([Y; 5]),
+    Ros([Y; 4]),
+}
+
+impl Dense {
+    #[inline]
+    fn eval(&self, s: f64, i: usize) -> f64 {
+        match self {
+            Dense::Dp(r) => r[0][i] + s * (r[1][i] + (1.0 - s) * (r[2][i] + s * (r[3][i] + (1.0 - s) * r[4][i]))),
+            Dense::Ros(c) => c[0][i] * (1.0 - s) + s * (c[1][i] + (1.0 - s) * (c[2][i] + s * c[3][i])),
+        }
+    }
+}
+
+struct Trial {
+    y1: Y,
+    /// f(y1) (DOPRI5 FSAL); for RODAS4 filled after acceptance.
+    f1: Y,
+    err: f64,
+    dense: Dense,
+    /// h |lambda| estimate (DOPRI5 stiffness test).
+    hlamb: f64,
+}
+
+struct Tol {
+    rtol: f64,
+    atol: [f64; 6],
+}
+
+impl Tol {
+    #[inline]
+    fn norm(&self, y0: &Y, y1: &Y, e: &Y) -> f64 {
+        let mut s = 0.0;
+        for i in 0..6 {
+            let sk = self.atol[i] + self.rtol * y0[i].abs().max(y1[i].abs());
+            let r = e[i] / sk;
+            s += r * r;
+        }
+        (s / 6.0).sqrt()
+    }
+}
+
+// Dormand-Prince 5(4) coefficients.
+const C2: f64 = 1.0 / 5.0;
+const C3: f64 = 3.0 / 10.0;
+const C4: f64 = 4.0 / 5.0;
+const C5: f64 = 8.0 / 9.0;
+const A21: f64 = 1.0 / 5.0;
+const A31: f64 = 3.0 / 40.0;
+const A32: f64 = 9.0 / 40.0;
+const A41: f64 = 44.0 / 45.0;
+const A42: f64 = -56.0 / 15.0;
+const A43: f64 = 32.0 / 9.0;
+const A51: f64 = 19372.0 / 6561.0;
+const A52: f64 = -25360.0 / 2187.0;
+const A53: f64 = 64448.0 / 6561.0;
+const A54: f64 = -212.0 / 729.0;
+const A61: f64 = 9017.0 / 3168.0;
+const A62: f64 = -355.0 / 33.0;
+const A63: f64 = 46732.0 / 5247.0;
+const A64: f64 = 49.0 / 176.0;
+const A65: f64 = -5103.0 / 18656.0;
+const A71: f64 = 35.0 / 384.0;
+const A73: f64 = 500.0 / 1113.0;
+const A74: f64 = 125.0 / 192.0;
+const A75: f64 = -2187.0 / 6784.0;
+const A76: f64 = 11.0 / 84.0;
+const E1: f64 = 71.0 / 57600.0;
+const E3: f64 = -71.0 / 16695.0;
+const E4: f64 = 71.0 / 1920.0;
+const E5: f64 = -17253.0 / 339200.0;
+const E6: f64 = 22.0 / 525.0;
+const E7: f64 = -1.0 / 40.0;
+const D1: f64 = -12715105075.0 / 11282082432.0;
+const D3: f64 = 87487479700.0 / 32700410799.0;
+const D4: f64 = -10690763975.0 / 1880347072.0;
+const D5: f64 = 701980252875.0 / 199316789632.0;
+const D6: f64 = -1453857185.0 / 822651844.0;
+const D7: f64 = 69997945.0 / 29380423.0;
+// C6 = C7 = 1 (not needed: the system is autonomous).
+const _: () = assert!(C2 < C3 && C3 < C4 && C4 < C5);
+
+// RODAS4 (Hairer & Wanner, rodas.f, METH = 1), in the formulation with increments k_i.
+const RG: f64 = 0.25;
+const RA: [[f64; 4]; 4] = [
+    [1.544, 0.0, 0.0, 0.0],
+    [0.9466785280815826, 0.2557011698983284, 0.0, 0.0],
+    [3.314825187068521, 2.896124015972201, 0.9986419139977817, 0.0],
+    [1.221224509226641, 6.019134481288629, 12.53708332932087, -0.6878860361058950],
+];
+const RC: [[f64; 5]; 5] = [
+    [-5.6688, 0.0, 0.0, 0.0, 0.0],
+    [-2.430093356833875, -0.2063599157091915, 0.0, 0.0, 0.0],
+    [-0.1073529058151375, -9.594562251023355, -20.47028614809616, 0.0, 0.0],
+    [7.496443313967647, -10.24680431464352, -33.99990352819905, 11.70890893206160, 0.0],
+    [8.083246795921522, -7.981132988064893, -31.52159432874371, 16.31930543123136, -6.058818238834054],
+];
+const RD2: [f64; 5] =
+    [10.12623508344586, -7.487995877610167, -34.80091861555747, -7.992771707568823, 1.025137723295662];
+const RD3: [f64; 5] =
+    [-0.6762803392801253, 6.087714651680015, 16.43084320892478, 24.76722511418386, -6.594389125716872];
+
+/// LU factors of a 6x6 matrix with partial pivoting (stack only).
+struct Lu6 {
+    a: [[f64; 6]; 6],
+    piv: [usize; 6],
+}
+
+impl Lu6 {
+    fn factor(mut a: [[f64; 6]; 6]) -> Option<Lu6> {
+        let mut piv = [0usize; 6];
+        for k in 0..6 {
+            let mut p = k;
+            for r in k + 1..6 {
+                if a[r][k].abs() > a[p][k].abs() {
+                    p = r;
+                }
+            }
+            if !(a[p][k].abs() > 0.0) {
+                return None;
+            }
+            a.swap(k, p);
+            piv[k] = p;
+            let inv = 1.0 / a[k][k];
+            for r in k + 1..6 {
+                let l = a[r][k] * inv;
+                a[r][k] = l;
+                if l != 0.0 {
+                    for c in k + 1..6 {
+                        a[r][c] -= l * a[k][c];
+                    }
+                }
+            }
+        }
+        Some(Lu6 { a, piv })
+    }
+
+    #[inline]
+    fn solve(&self, b: &mut [f64; 6]) {
+        for k in 0..6 {
+            b.swap(k, self.piv[k]);
+            for r in k + 1..6 {
+                b[r] -= self.a[r][k] * b[k];
+            }
+        }
+        for k in (0..6).rev() {
+            let mut s = b[k];
+            for c in k + 1..6 {
+                s -= self.a[k][c] * b[c];
+            }
+            b[k] = s / self.a[k][k];
+        }
+    }
+}
+
+#[inline(always)]
+fn comb(y: &Y, h: f64, terms: &[(f64, &Y)]) -> Y {
+    let mut o = *y;
+    for i in 0..NY {
+        let mut s = 0.0;
+        for (a, k) in terms {
+            s += a * k[i];
+        }
+        o[i] += h * s;
+    }
+    o
+}
+
+impl Integrator {
+    fn tol(rtol: f64, atol: f64) -> Tol {
+        let mut a = [0.0; 6];
+        for i in 0..6 {
+            a[i] = atol * ATOL_SCALE[i];
+        }
+        Tol { rtol, atol: a }
+    }
+
+    #[inline]
+    fn f(&mut self, plant: &Plant, y: &Y) -> Y {
+        self.stats.rhs_evals += 1;
+        let mut d = [0.0; NY];
+        plant.rhs(y, &mut d);
+        d
+    }
+
+    fn dopri(&mut self, plant: &Plant, tol: &Tol, y0: &Y, k1: &Y, h: f64) -> Trial {
+        let k2 = self.f(plant, &comb(y0, h, &[(A21, k1)]));
+        let k3 = self.f(plant, &comb(y0, h, &[(A31, k1), (A32, &k2)]));
+        let k4 = self.f(plant, &comb(y0, h, &[(A41, k1), (A42, &k2), (A43, &k3)]));
+        let k5 = self.f(plant, &comb(y0, h, &[(A51, k1), (A52, &k2), (A53, &k3), (A54, &k4)]));
+        let y6 = comb(y0, h, &[(A61, k1), (A62, &k2), (A63, &k3), (A64, &k4), (A65, &k5)]);
+        let k6 = self.f(plant, &y6);
+        let y1 = comb(y0, h, &[(A71, k1), (A73, &k3), (A74, &k4), (A75, &k5), (A76, &k6)]);
+        let k7 = self.f(plant, &y1);
+        let mut e = [0.0; NY];
+        let (mut num, mut den) = (0.0, 0.0);
+        for i in 0..NY {
+            e[i] = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
+            if i < 6 {
+                let w = 1.0 / (tol.atol[i] + tol.rtol * y1[i].abs());
+                num += ((k7[i] - k6[i]) * w).powi(2);
+                den += ((y1[i] - y6[i]) * w).powi(2);
+            }
+        }
+        let err = tol.norm(y0, &y1, &e);
+        let mut r = [[0.0; NY]; 5];
+        for i in 0..NY {
+            let dy = y1[i] - y0[i];
+            let bspl = h * k1[i] - dy;
+            r[0][i] = y0[i];
+            r[1][i] = dy;
+            r[2][i] = bspl;
+            r[3][i] = dy - h * k7[i] - bspl;
+            r[4][i] = h * (D1 * k1[i] + D3 * k3[i] + D4 * k4[i] + D5 * k5[i] + D6 * k6[i] + D7 * k7[i]);
+        }
+        let hlamb = if den > 0.0 { h * (num / den).sqrt() } else { 0.0 };
+        Trial { y1, f1: k7, err, dense: Dense::Dp(r), hlamb }
+    }
+
+    fn jacobian(&mut self, plant: &Plant, y: &Y, f0: &Y) -> Mat {
+        const TYP: [f64; 6] = [1e-3, 1e-3, 1.0, 1e-2, 1e-2, 1.0];
+        self.stats.jacobians += 1;
+        let mut j: Mat = [[0.0; 6]; NY];
+        for c in 0..6 {
+            let d = 1.5e-8 * y[c].abs().max(TYP[c]);
+            let mut yp = *y;
+            yp[c] += d;
+            let d = yp[c] - y[c];
+            let fp = self.f(plant, &yp);
+            for r in 0..NY {
+                j[r][c] = (fp[r] - f0[r]) / d;
+            }
+        }
+        j
+    }
+
+    fn rodas(&mut self, plant: &Plant, tol: &Tol, y0: &Y, f0: &Y, jac: &Mat, h: f64) -> Option<Trial> {
+        // The quadratures (rows 6, 7) do not feed back: factor the 6x6 block, substitute the rest.
+        let gi = 1.0 / (RG * h);
+        let mut a = [[0.0; 6]; 6];
+        for r in 0..6 {
+            for c in 0..6 {
+                a[r][c] = -jac[r][c];
+            }
+            a[r][r] += gi;
+        }
+        let lu = Lu6::factor(a)?;
+        let solve = |b: &Y| -> Option<Y> {
+            let mut v = [b[0], b[1], b[2], b[3], b[4], b[5]];
+            lu.solve(&mut v);
+            let mut o = [v[0], v[1], v[2], v[3], v[4], v[5], 0.0, 0.0];
+            for r in 6..NY {
+                let mut s = b[r];
+                for c in 0..6 {
+                    s += jac[r][c] * v[c];
+                }
+                o[r] = s / gi;
+            }
+            Some(o)
+        };
+        let mut k = [[0.0; NY]; 6];
+        k[0] = solve(f0)?;
+        let mut yi = *y0;
+        for s in 1..6 {
+            // Stage argument: y0 + sum a_sj k_j (stage 6 uses y5 + k5).
+            if s < 5 {
+                yi = *y0;
+                for (jj, kk) in k.iter().enumerate().take(s) {
+                    for i in 0..NY {
+                        yi[i] += RA[s - 1][jj] * kk[i];
+                    }
+                }
+            } else {
+                for i in 0..NY {
+                    yi[i] += k[4][i];
+                }
+            }
+            let fi = self.f(plant, &yi);
+            let mut b = fi;
+            for (jj, kk) in k.iter().enumerate().take(s) {
+                let c = RC[s - 1][jj] / h;
+                for i in 0..NY {
+                    b[i] += c * kk[i];
+                }
+            }
+            k[s] = solve(&b)?;
+        }
+        let mut y1 = yi;
+        for i in 0..NY {
+            y1[i] += k[5][i];
+        }
+        let err = tol.norm(y0, &y1, &k[5]);
+        let mut c = [[0.0; NY]; 4];
+        for i in 0..NY {
+            c[0][i] = y0[i];
+            c[1][i] = y1[i];
+            let (mut s2, mut s3) = (0.0, 0.0);
+            for j in 0..5 {
+                s2 += RD2[j] * k[j][i];
+                s3 += RD3[j] * k[j][i];
+            }
+            c[2][i] = s2;
+            c[3][i] = s3;
+        }
+        Some(Trial { y1, f1: [0.0; NY], err, dense: Dense::Ros(c), hlamb: 0.0 })
+    }
+
+    /// Earliest contact switch within the trial step: (s in (0, 1], contact index).
+    fn find_event(&self, plant: &Plant, tr: &Trial, h: f64, t: f64, exclude: Option<usize>) -> Option<(f64, usize)> {
+        if !plant.contacts {
+            return None;
+        }
+        let mut g = [0.0; NC];
+        let mut prev = 0.0;
+        let tol = 1e-14 * (1.0 + t.abs()) / h;
+        for &s in &[0.25, 0.5, 0.75, 1.0] {
+            let (x, y) = if s == 1.0 { (tr.y1[0], tr.y1[1]) } else { (tr.dense.eval(s, 0), tr.dense.eval(s, 1)) };
+            plant.penetrations(x, y, &mut g);
+            let mut best: Option<(f64, usize)> = None;
+            for j in 0..NC {
+                if Some(j) == exclude || !g[j].is_finite() || (g[j] > 0.0) == self.active[j] {
+                    continue;
+                }
+                // Bisect on "still on the side of the current contact set".
+                let (mut lo, mut hi) = (prev, s);
+                let mut gg = [0.0; NC];
+                for _ in 0..80 {
+                    if hi - lo <= tol {
+                        break;
+                    }
+                    let mid = 0.5 * (lo + hi);
+                    plant.penetrations(tr.dense.eval(mid, 0), tr.dense.eval(mid, 1), &mut gg);
+                    if (gg[j] > 0.0) == self.active[j] {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                if best.map_or(true, |(b, _)| hi < b) {
+                    best = Some((hi, j));
+                }
+            }
+            if best.is_some() {
+                return best;
+            }
+            prev = s;
+        }
+        None
+    }
+
+    /// Bring the contact set in line with the state (inputs such as pin protrusion may have changed).
+    pub(crate) fn sync_contacts(&mut self, plant: &Plant, y: &Y) {
+        let mut g = [0.0; NC];
+        plant.penetrations(y[0], y[1], &mut g);
+        for j in 0..NC {
+            let now = g[j] > 0.0;
+            if now != self.active[j] {
+                self.flip(j, now);
+            }
+        }
+    }
+
+    fn flip(&mut self, j: usize, on: bool) {
+        self.active[j] = on;
+        self.stats.events += 1;
+        if on {
+            if j == 0 {
+                self.impacts_wall += 1;
+            } else {
+                self.impacts_pins += 1;
+            }
+        }
+    }
+
+    fn any_active(&self) -> bool {
+        self.active.iter().any(|&a| a)
+    }
+
+    /// DOPRI5 PI controller: new step after a trial with error `err` (order 5, exponent 1/5).
+    fn dp_control(&mut self, h: f64, err: f64, accepted: bool) -> f64 {
+        const BETA: f64 = 0.04;
+        let expo = 0.2 - 0.75 * BETA;
+        let fac11 = err.max(1e-300).powf(expo);
+        if accepted {
+            let fac = (fac11 / self.fac_old.powf(BETA) / 0.9).clamp(0.1, 5.0);
+            self.fac_old = err.max(1e-4);
+            let hn = h / fac;
+            if self.rejected_last {
+                hn.min(h)
+            } else {
+                hn
+            }
+        } else {
+            h / (fac11 / 0.9).min(5.0)
+        }
+    }
+
+    /// RODAS4 controller (predictive, Gustafsson), exponent 1/4.
+    fn ros_control(&mut self, h: f64, err: f64, accepted: bool) -> f64 {
+        let mut fac = (err.max(1e-300).powf(0.25) / 0.9).clamp(1.0 / 6.0, 5.0);
+        if accepted {
+            if !self.first {
+                let pred = ((self.h_old / h) * (err * err / self.err_old).powf(0.25) / 0.9).clamp(1.0 / 6.0, 5.0);
+                fac = fac.max(pred);
+            }
+            self.first = false;
+            self.h_old = h;
+            self.err_old = err.max(1e-2);
+            let hn = h / fac;
+            if self.rejected_last {
+                hn.min(h)
+            } else {
+                hn
+            }
+        } else {
+            h / fac
+        }
+    }
+
+    fn set_method(&mut self, m: Method) {
+        if self.method != m {
+            self.method = m;
+            self.stats.switches += 1;
+            self.stiff = 0;
+            self.nonstiff = 0;
+            self.first = true;
+            self.fac_old = 1e-4;
+            self.free_time = 0.0;
+        }
+    }
+
+    /// Integrate from `*t` to exactly `t_end` with the plant's inputs held.
+    pub(crate) fn advance(
+        &mut self,
+        plant: &Plant,
+        rtol: f64,
+        atol: f64,
+        t: &mut f64,
+        y: &mut Y,
+        t_end: f64,
+    ) -> Result<(), String> {
+        let tol = Self::tol(rtol, atol);
+        self.sync_contacts(plant, y);
+        let mut f0 = self.f(plant, y);
+        if !(self.h > 0.0) {
+            self.h = 1e-5;
+        }
+        let mut jac: Option<Mat> = None;
+        // Pending event: (end time of the redo step, contact index, step size to resume with).
+        let mut pending: Option<(f64, usize)> = None;
+        let mut steps: u64 = 0;
+        while *t < t_end {
+            steps += 1;
+            if steps > self.max_steps {
+                return Err(format!("rotor: more than {} internal steps in one call (t = {})", self.max_steps, *t));
+            }
+            let remaining = t_end - *t;
+            let mut h = self.h.min(H_MAX);
+            let mut to_end = false;
+            if let Some((te, _)) = pending {
+                h = te - *t;
+            } else if h >= remaining * (1.0 - 1e-9) || remaining - h < 1e-3 * h {
+                h = remaining;
+                to_end = true;
+            }
+            if !(h > 1e-14 * (1.0 + t.abs())) {
+                return Err(format!("rotor: step size underflow (h = {h:e}) at t = {}", *t));
+            }
+            let trial = match self.method {
+                Method::Explicit => Some(self.dopri(plant, &tol, y, &f0, h)),
+                Method::Rosenbrock => {
+                    if jac.is_none() {
+                        jac = Some(self.jacobian(plant, y, &f0));
+                    }
+                    let j = jac.as_ref().expect("set above");
+                    self.rodas(plant, &tol, y, &f0, j, h)
+                }
+            };
+            let ok = trial.as_ref().is_some_and(|tr| tr.err <= 1.0 && tr.y1.iter().all(|v| v.is_finite()));
+            if !ok {
+                self.stats.rejected += 1;
+                let err = trial.map_or(f64::INFINITY, |tr| tr.err);
+                let err = if err.is_finite() { err } else { 1e10 };
+                self.h = match self.method {
+                    Method::Explicit => self.dp_control(h, err, false),
+                    Method::Rosenbrock => self.ros_control(h, err, false),
+                };
+                self.rejected_last = true;
+                pending = None;
+                continue;
+            }
+            let mut tr = trial.expect("checked");
+            let event_j = pending.take().map(|(_, j)| j);
+            let mut end_j = None;
+            if let Some((s, j)) = self.find_event(plant, &tr, h, *t, event_j) {
+                let tol_s = 1e-14 * (1.0 + t.abs()) / h;
+                if s <= 2.0 * tol_s {
+                    // The switch is at the start of the step.
+                    self.flip(j, !self.active[j]);
+                    self.cap_after_onset(plant, j);
+                    continue;
+                }
+                if s < 1.0 - tol_s {
+                    pending = Some((*t + s * h, j));
+                    continue;
+                }
+                // At the end of the step: accept and switch there.
+                end_j = Some(j);
+            }
+            // Accept.
+            self.stats.accepted += 1;
+            if self.method == Method::Rosenbrock {
+                self.stats.stiff_steps += 1;
+                tr.f1 = self.f(plant, &tr.y1);
+                jac = None;
+            }
+            let h_new = match self.method {
+                Method::Explicit => self.dp_control(h, tr.err, true),
+                Method::Rosenbrock => self.ros_control(h, tr.err, true),
+            };
+            self.rejected_last = false;
+            *t = if to_end { t_end } else { *t + h };
+            *y = tr.y1;
+            f0 = tr.f1;
+            let h_prev = self.h;
+            self.h = if to_end { h_new.max(h_prev) } else { h_new };
+            for j in [event_j, end_j].into_iter().flatten() {
+                self.flip(j, !self.active[j]);
+                self.cap_after_onset(plant, j);
+            }
+            match self.method {
+                Method::Explicit => {
+                    if self.any_active() {
+                        if tr.hlamb > 3.25 {
+                            self.nonstiff = 0;
+                            self.stiff += 1;
+                            if self.stiff >= 15 {
+                                self.set_method(Method::Rosenbrock);
+                            }
+                        } else {
+                            self.nonstiff += 1;
+                            if self.nonstiff >= 6 {
+                                self.stiff = 0;
+                            }
+                        }
+                    } else {
+                        self.stiff = 0;
+                    }
+                }
+                Method::Rosenbrock => {
+                    // Chattering contact re-enters the stiff phase within milliseconds: stay
+                    // implicit until the disc has been free for a while.
+                    if self.any_active() {
+                        self.free_time = 0.0;
+                    } else {
+                        self.free_time += h;
+                        if self.free_time > FREE_HOLD {
+                            self.set_method(Method::Explicit);
+                        }
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn cap_after_onset(&mut self, plant: &Plant, j: usize) {
+        if self.active[j] {
+            let k = plant.stiffness(j);
+            if k > 0.0 {
+                self.h = self.h.min(0.05 * std::f64::consts::PI * (plant.mass() / k).sqrt());
+            }
+        }
+    }
+}

@@ -1,0 +1,185 @@
+//! The rotor-bearing plant: a Jeffcott/Laval disc with unbalance and a spin degree of freedom in a
+//! retainer bearing with up to 8 radial pins (PHYSICS.md section 1), and its integrator.
+//!
+//! [`Rotor`] holds the whole state (mechanical state, dissipated/input work, integrator state,
+//! contact set, counters), so `Clone` and serde give an exact FMU snapshot: a restored copy advanced
+//! with the same inputs reproduces the original bit-for-bit.
+
+mod dynamics;
+mod integrator;
+mod params;
+
+pub use dynamics::{angular_momentum, contact_forces, energy, penetrations, rhs, whirl_rate, ContactSum};
+pub use integrator::{Method, SolverStats, DEFAULT_MAX_STEPS, H_MAX};
+pub use params::{default_pin_stiffness, ContactParams, DriveMode, RotorInputs, RotorParams, PIN_DIAMETER, PIN_E};
+
+use crate::params::ParamError;
+use dynamics::{Plant, NY};
+use integrator::Integrator;
+use serde::{Deserialize, Serialize};
+
+/// Outputs at the current time (for the inputs given to [`Rotor::outputs`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RotorOutputs {
+    pub x: f64,
+    pub y: f64,
+    pub vx: f64,
+    pub vy: f64,
+    /// Radius |r_B|, m.
+    pub r: f64,
+    pub theta: f64,
+    pub omega: f64,
+    /// Disc penetrates the wall now.
+    pub wall_contact: bool,
+    /// Wall normal force magnitude, N.
+    pub wall_force: f64,
+    /// Axial (normal) force on each pin, N.
+    pub pin_force: [f64; 8],
+    /// Contact onsets with the wall so far.
+    pub impacts_wall: u64,
+    /// Contact onsets with any pin so far.
+    pub impacts_pins: u64,
+    /// E of PHYSICS 1.3 (kinetic + shaft + contact spring), J.
+    pub energy: f64,
+    /// Work dissipated by the damper, contact damping and friction so far, J.
+    pub dissipated: f64,
+    /// Angular momentum about the bearing centre L_O, kg m^2/s.
+    pub angular_momentum: f64,
+    /// Drive torque acting now, N m.
+    pub drive_torque: f64,
+    /// Work done by the drive and the external load so far, J (E + dissipated - work_in = E(0)).
+    pub work_in: f64,
+}
+
+/// The plant with its integrator.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Rotor {
+    params: RotorParams,
+    t: f64,
+    y: [f64; NY],
+    integ: Integrator,
+    contacts: bool,
+}
+
+impl Rotor {
+    /// Validates the parameters; state = q0, t = 0.
+    pub fn new(params: RotorParams) -> Result<Rotor, ParamError> {
+        params.validate()?;
+        let q = params.q0;
+        Ok(Rotor {
+            params,
+            t: 0.0,
+            y: [q[0], q[1], q[2], q[3], q[4], q[5], 0.0, 0.0],
+            integ: Integrator::default(),
+            contacts: true,
+        })
+    }
+
+    pub fn params(&self) -> &RotorParams {
+        &self.params
+    }
+
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+
+    /// (x, y, theta, vx, vy, omega).
+    pub fn state(&self) -> [f64; 6] {
+        [self.y[0], self.y[1], self.y[2], self.y[3], self.y[4], self.y[5]]
+    }
+
+    /// Start time.
+    pub fn set_time(&mut self, t: f64) {
+        self.t = t;
+    }
+
+    /// Overwrite the mechanical state (e.g. to reverse velocities); work accounts are kept.
+    pub fn set_state(&mut self, q: [f64; 6]) {
+        self.y[..6].copy_from_slice(&q);
+    }
+
+    /// Work dissipated so far, J.
+    pub fn dissipated(&self) -> f64 {
+        self.y[6]
+    }
+
+    /// Work put in by the drive and the load so far, J.
+    pub fn work_in(&self) -> f64 {
+        self.y[7]
+    }
+
+    /// Stepper currently in use.
+    pub fn method(&self) -> Method {
+        self.integ.method
+    }
+
+    /// Bound on internal steps per [`Rotor::advance`] call (default [`DEFAULT_MAX_STEPS`]).
+    pub fn set_max_steps(&mut self, n: u64) {
+        self.integ.max_steps = n.max(1);
+    }
+
+    /// Switch all contact evaluation off (the plain Jeffcott rotor; for the bit-for-bit check that
+    /// the contact code leaves contact-free runs untouched).
+    pub fn set_contacts_enabled(&mut self, on: bool) {
+        self.contacts = on;
+    }
+
+    fn plant(&self, inputs: &RotorInputs) -> Plant {
+        let mut p = Plant::new(&self.params, inputs);
+        p.contacts = self.contacts;
+        p
+    }
+
+    /// Integrate with inputs held constant from [`Rotor::time`] to exactly `t_end`, adaptive and
+    /// error-controlled, locating contact onset and release (see `integrator.rs`). In prescribed
+    /// mode omega is first set to `speed_set` (the kinetic-energy jump is booked as input work).
+    /// Fails (state left at the last accepted step) on invalid inputs, `t_end` before the current
+    /// time, step-size underflow, NaN, or more than the internal step bound in this call.
+    pub fn advance(&mut self, t_end: f64, inputs: &RotorInputs) -> Result<(), String> {
+        inputs.validate(&self.params).map_err(|e| e.to_string())?;
+        if !t_end.is_finite() || t_end < self.t {
+            return Err(format!("rotor: cannot advance from t = {} to t = {}", self.t, t_end));
+        }
+        let plant = self.plant(inputs);
+        if self.params.drive_mode == DriveMode::Prescribed && self.y[5] != inputs.speed_set {
+            let e0 = plant.energy(&self.y);
+            self.y[5] = inputs.speed_set;
+            self.y[7] += plant.energy(&self.y) - e0;
+        }
+        if t_end == self.t {
+            return Ok(());
+        }
+        let (rtol, atol) = (self.params.rtol, self.params.atol);
+        self.integ.advance(&plant, rtol, atol, &mut self.t, &mut self.y, t_end)
+    }
+
+    /// Outputs at the current state for these inputs (pin forces depend on the protrusions).
+    pub fn outputs(&self, inputs: &RotorInputs) -> RotorOutputs {
+        let plant = self.plant(inputs);
+        let q = &self.y;
+        let c = plant.contact_sum(q);
+        RotorOutputs {
+            x: q[0],
+            y: q[1],
+            vx: q[3],
+            vy: q[4],
+            r: q[0].hypot(q[1]),
+            theta: q[2],
+            omega: q[5],
+            wall_contact: self.contacts && q[0].hypot(q[1]) > self.params.gap(),
+            wall_force: c.wall_normal,
+            pin_force: c.pin_normal,
+            impacts_wall: self.integ.impacts_wall,
+            impacts_pins: self.integ.impacts_pins,
+            energy: plant.energy(q),
+            dissipated: q[6],
+            angular_momentum: plant.angular_momentum(q),
+            drive_torque: plant.drive_torque(q),
+            work_in: q[7],
+        }
+    }
+
+    pub fn stats(&self) -> SolverStats {
+        self.integ.stats
+    }
+}

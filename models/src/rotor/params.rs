@@ -1,0 +1,202 @@
+//! Parameters and inputs of the rotor-bearing plant, their defaults (PHYSICS.md section 0) and validation.
+
+use crate::params::{check, non_negative, positive, within, ParamError};
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// How the drive torque T_a is produced.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum DriveMode {
+    /// T_a = input `drive.torque`.
+    Torque,
+    /// Inverter-fed motor: T_a = gain (speed_set - omega), clipped to +-torque_max.
+    Speed,
+    /// Kinematic spin: omega is held exactly at `speed_set` (theta_ddot = 0); T_a is whatever
+    /// torque that takes (reported as `drive_torque`, its work is booked as input). Used by the
+    /// oracles that prescribe the spin (O1, O7b, O9).
+    Prescribed,
+}
+
+/// Penalty contact: N = max(0, k delta + c delta_dot), c = 2 zeta sqrt(k m); Coulomb friction mu.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ContactParams {
+    /// Penalty stiffness, N/m.
+    pub k: f64,
+    /// Damping ratio of the contact (c = 2 zeta sqrt(k m)).
+    pub zeta: f64,
+    /// Coulomb friction coefficient.
+    pub mu: f64,
+}
+
+/// Physical and numerical parameters of the plant. Field comments give the FMU variable names.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RotorParams {
+    /// `m`: disc mass, kg.
+    pub m: f64,
+    /// `R_d`: disc radius, m.
+    pub r_disc: f64,
+    /// `R_b`: retainer bearing (wall) radius, m.
+    pub r_bearing: f64,
+    /// `eps`: unbalance, distance from the geometric centre B to the mass centre C, m.
+    pub eps: f64,
+    /// `k1`: shaft stiffness, N/m.
+    pub k1: f64,
+    /// `c1`: external viscous damping at B, N s/m.
+    pub c1: f64,
+    /// `I`: polar moment of inertia about the mass centre C, kg m^2.
+    pub inertia: f64,
+    /// `wall.k`, `wall.zeta`, `wall.mu`.
+    pub wall: ContactParams,
+    /// `pin.k`, `pin.zeta`, `pin.mu` (all pins alike).
+    pub pin: ContactParams,
+    /// `pin.count`: number of pins, 0..=8.
+    pub pin_count: usize,
+    /// `pin[i].angle` (i = 1..8), rad, counter-clockwise from +x. Entries beyond `pin_count` are unused.
+    pub pin_angles: [f64; 8],
+    /// `v_reg`: friction regularisation speed, m/s (s(v) = v / sqrt(v^2 + v_reg^2)).
+    pub v_reg: f64,
+    /// `drive.mode`.
+    pub drive_mode: DriveMode,
+    /// `drive.gain`: speed-mode gain, N m per rad/s.
+    pub drive_gain: f64,
+    /// `drive.torque_max`: speed-mode torque limit, N m.
+    pub drive_torque_max: f64,
+    /// `rtol`: relative tolerance of the integrator.
+    pub rtol: f64,
+    /// `atol`: absolute tolerance on x, y in m; the other states use it scaled (see integrator.rs).
+    pub atol: f64,
+    /// `x0, y0, theta0, vx0, vy0, omega0`: initial state.
+    pub q0: [f64; 6],
+}
+
+/// Young's modulus of the default steel pins, Pa.
+pub const PIN_E: f64 = 200e9;
+/// Diameter of the default pins (0.375 in), m.
+pub const PIN_DIAMETER: f64 = 0.375 * 0.0254;
+
+/// Default pin stiffness K_p = E A / L with the elastic length equal to the Appendix-A insertion
+/// 1.1 L_min (PHYSICS.md 2.7: 8.1501e9 N/m).
+pub fn default_pin_stiffness() -> f64 {
+    let a = PI * PIN_DIAMETER * PIN_DIAMETER / 4.0;
+    PIN_E * a / (1.1 * crate::geometry::min_protrusion(0.05, 0.055, 4))
+}
+
+impl Default for RotorParams {
+    /// Appendix A of the seed (PHYSICS.md section 0).
+    ///
+    /// Numerics: rtol = 1e-8 and atol = 1e-11 m are the reference implementation's values
+    /// (PHYSICS.md section 3); the convergence tests show the oracles hold from rtol 1e-7 down.
+    /// Speed mode: gain 0.05 N m s/rad (spin time constant I/gain = 62 ms), limit 0.05 N m (7.4 T_min).
+    fn default() -> Self {
+        let m = 2.46;
+        let r_disc = 0.050;
+        RotorParams {
+            m,
+            r_disc,
+            r_bearing: 0.055,
+            eps: 1.0e-3,
+            k1: 482.54,
+            c1: 0.012,
+            inertia: m * r_disc * r_disc / 2.0,
+            wall: ContactParams { k: 1e8, zeta: 0.0, mu: 0.56 },
+            pin: ContactParams { k: default_pin_stiffness(), zeta: 0.0, mu: 0.08 },
+            pin_count: 4,
+            pin_angles: [0.0, PI / 2.0, PI, 1.5 * PI, 0.0, 0.0, 0.0, 0.0],
+            v_reg: 1e-3,
+            drive_mode: DriveMode::Torque,
+            drive_gain: 0.05,
+            drive_torque_max: 0.05,
+            rtol: 1e-8,
+            atol: 1e-11,
+            q0: [0.0; 6],
+        }
+    }
+}
+
+impl RotorParams {
+    /// Refuse values the model cannot run with; the error names the FMU variable and the allowed range.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        positive("m", self.m)?;
+        positive("R_d", self.r_disc)?;
+        check("R_b", self.r_bearing, self.r_bearing > self.r_disc, &format!("> R_d = {}", self.r_disc))?;
+        check("eps", self.eps, self.eps >= 0.0 && self.eps < self.r_disc, &format!("[0, R_d = {})", self.r_disc))?;
+        non_negative("k1", self.k1)?;
+        non_negative("c1", self.c1)?;
+        positive("I", self.inertia)?;
+        non_negative("wall.k", self.wall.k)?;
+        within("wall.zeta", self.wall.zeta, 0.0, 10.0)?;
+        within("wall.mu", self.wall.mu, 0.0, 10.0)?;
+        within("pin.count", self.pin_count as f64, 0.0, 8.0)?;
+        for (i, &a) in self.pin_angles.iter().enumerate() {
+            within(&format!("pin[{}].angle", i + 1), a, -2.0 * PI, 2.0 * PI)?;
+        }
+        non_negative("pin.k", self.pin.k)?;
+        within("pin.zeta", self.pin.zeta, 0.0, 10.0)?;
+        within("pin.mu", self.pin.mu, 0.0, 10.0)?;
+        positive("v_reg", self.v_reg)?;
+        non_negative("drive.gain", self.drive_gain)?;
+        non_negative("drive.torque_max", self.drive_torque_max)?;
+        within("rtol", self.rtol, 1e-13, 1e-2)?;
+        within("atol", self.atol, 1e-20, 1e-3)?;
+        let names = ["x0", "y0", "theta0", "vx0", "vy0", "omega0"];
+        for (n, &v) in names.iter().zip(&self.q0) {
+            check(n, v, true, "finite")?;
+        }
+        let r = self.q0[0].hypot(self.q0[1]);
+        let allowed = format!("|(x0, y0)| <= R_b = {}", self.r_bearing);
+        check("x0", self.q0[0], r <= self.r_bearing, &allowed)?;
+        check("y0", self.q0[1], r <= self.r_bearing, &allowed)?;
+        Ok(())
+    }
+
+    /// Radial clearance r0 = R_b - R_d.
+    pub fn gap(&self) -> f64 {
+        self.r_bearing - self.r_disc
+    }
+
+    /// Natural frequency of the non-rotating shaft, omega = sqrt(k1/m), rad/s.
+    pub fn omega_n(&self) -> f64 {
+        (self.k1 / self.m).sqrt()
+    }
+
+    /// Markert's minimum run-up torque T_min = 1.3 (eps/R_g)^(4/3) I omega^2 with R_g = sqrt(I/m)
+    /// (PHYSICS.md 2.1; 6.757406e-3 N m for Appendix A).
+    pub fn t_min(&self) -> f64 {
+        let kappa = self.m * self.eps * self.eps / self.inertia;
+        1.3 * kappa.powf(2.0 / 3.0) * self.inertia * self.omega_n().powi(2)
+    }
+}
+
+/// Inputs, held constant during one [`super::Rotor::advance`] call.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RotorInputs {
+    /// `drive.torque`, N m (torque mode).
+    pub torque: f64,
+    /// `drive.speed_set`, rad/s (speed and prescribed modes).
+    pub speed_set: f64,
+    /// `pin[i].protrusion`, m beyond the wall, in [0, r0]. A pin at exactly 0 is retracted into the
+    /// wall and takes no load (the wall carries it).
+    pub protrusion: [f64; 8],
+    /// `load.fx`, `load.fy`: external force on the disc at B, N.
+    pub load: [f64; 2],
+}
+
+impl RotorInputs {
+    /// NaN and out-of-range values are refused with the variable's name.
+    pub fn validate(&self, p: &RotorParams) -> Result<(), ParamError> {
+        check("drive.torque", self.torque, true, "finite")?;
+        check("drive.speed_set", self.speed_set, true, "finite")?;
+        let r0 = p.gap();
+        for (i, &l) in self.protrusion.iter().enumerate() {
+            let name = format!("pin[{}].protrusion", i + 1);
+            if i < p.pin_count {
+                within(&name, l, 0.0, r0)?;
+            } else {
+                check(&name, l, true, "finite")?;
+            }
+        }
+        check("load.fx", self.load[0], true, "finite")?;
+        check("load.fy", self.load[1], true, "finite")?;
+        Ok(())
+    }
+}

@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# Run every test of the project on a fresh machine: formatting and lints, the Rust unit,
+# integration and system tests, and the Python interoperability suite (fmpy, libcosim,
+# pythonfmu) against the packed FMUs. Installs what it needs: libxml2-utils, a venv in .venv.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+if ! command -v xmllint >/dev/null; then
+  echo "== installing libxml2-utils (xmllint)"
+  if [ "$(id -u)" = 0 ]; then SUDO=""; else SUDO="sudo"; fi
+  $SUDO apt-get update -qq && $SUDO apt-get install -y -qq libxml2-utils >/dev/null
+fi
+
+PY=${PYTHON:-python3}
+if [ ! -x .venv/bin/python ] || ! .venv/bin/python -c "import fmpy, libcosimpy, pythonfmu, pytest" 2>/dev/null; then
+  echo "== creating .venv with the FMI tools"
+  "$PY" -m venv .venv
+  .venv/bin/pip install -q --disable-pip-version-check -r tests/python/requirements.txt
+fi
+
+echo "== cargo fmt --check"
+cargo fmt --all -- --check
+echo "== cargo clippy"
+cargo clippy --quiet --release --workspace --all-targets -- -D warnings
+echo "== cargo xtask pack"
+cargo xtask pack
+echo "== cargo test"
+# Release: the physics oracles integrate tens of simulated seconds.
+cargo test --quiet --release --workspace
+echo "== python interoperability suite"
+export FMU_DIR="$PWD/target/fmu"
+(cd tests/python && ../../.venv/bin/python -m pytest -q -p no:cacheprovider)
