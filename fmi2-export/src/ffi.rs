@@ -2,6 +2,13 @@
 //!
 //! Every function catches panics (nothing unwinds across the ABI), refuses null pointers, and
 //! turns an `Err` into `fmi2Error` with a log line that names the function.
+//!
+//! # Safety
+//!
+//! One contract for every function here, the FMI 2.0 standard's: a component is a pointer
+//! returned by `instantiate` for the same `M` and not yet freed, and each non-null array holds
+//! the number of elements the call says. NULL pointers are checked, not assumed away.
+#![allow(clippy::missing_safety_doc)]
 
 use crate::abi::*;
 use crate::instance::Instance;

@@ -121,7 +121,8 @@ impl<M: Model> Instance<M> {
             return Err(format!("startTime = {start} is not finite"));
         }
         if let Some(stop) = stop {
-            if !(stop >= start) {
+            // NaN fails this test too
+            if stop.is_nan() || stop < start {
                 return Err(format!("stopTime = {stop} is before startTime = {start}"));
             }
         }

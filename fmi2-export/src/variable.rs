@@ -343,16 +343,18 @@ pub fn check_table<M>(vars: &[Variable<M>]) -> Result<(), String> {
         }
         use Causality as C;
         use Variability as V;
-        let legal = match (v.causality, v.variability, v.initial) {
-            (C::Parameter, V::Fixed | V::Tunable, Some(Initial::Exact)) => true,
-            (C::CalculatedParameter, V::Fixed | V::Tunable, Some(Initial::Calculated | Initial::Approx)) => {
-                true
-            }
-            (C::Input, V::Discrete | V::Continuous, None) => true,
-            (C::Output, V::Discrete | V::Continuous, Some(_)) => true,
-            (C::Local, _, _) => true,
-            _ => false,
-        };
+        let legal = matches!(
+            (v.causality, v.variability, v.initial),
+            (C::Parameter, V::Fixed | V::Tunable, Some(Initial::Exact))
+                | (
+                    C::CalculatedParameter,
+                    V::Fixed | V::Tunable,
+                    Some(Initial::Calculated | Initial::Approx)
+                )
+                | (C::Input, V::Discrete | V::Continuous, None)
+                | (C::Output, V::Discrete | V::Continuous, Some(_))
+                | (C::Local, _, _)
+        );
         if !legal {
             return Err(format!("variable {}: illegal causality/variability/initial combination", v.name));
         }

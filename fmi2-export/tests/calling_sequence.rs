@@ -135,7 +135,8 @@ fn refused_calls(f: &Fmu) -> Vec<&'static str> {
 
 #[test]
 fn calls_out_of_sequence_are_refused_and_logged() {
-    let all = ["GetReal", "GetInteger", "GetBoolean", "GetString", "DoStep", "GetRealStatus", "GetBooleanStatus"];
+    let all =
+        ["GetReal", "GetInteger", "GetBoolean", "GetString", "DoStep", "GetRealStatus", "GetBooleanStatus"];
     // Instantiated: no Get*, no DoStep, no status, no ExitInitializationMode, no Terminate.
     let f = Fmu::new("seq");
     assert_eq!(refused_calls(&f), all);
@@ -199,7 +200,7 @@ fn bad_arguments_are_refused_without_crashing() {
         assert_eq!(fmi2CancelStep(f.c), fmi2Error);
         assert!(f.last_log().contains("fmi2CancelStep: not supported"));
         fmi2FreeInstance(null_mut()); // allowed, does nothing
-        // Still usable after all that.
+                                      // Still usable after all that.
         assert_eq!(fmi2DoStep(f.c, 0.0, 0.1, 0), fmi2OK);
     }
     assert_eq!(f.real(X), (-0.1f64).exp());
@@ -215,7 +216,8 @@ fn wrong_guid_and_wrong_type_give_null() {
         componentEnvironment: null_mut(),
     };
     unsafe {
-        let c = fmi2Instantiate(c"x".as_ptr(), fmi2CoSimulation, c"{not-the-guid}".as_ptr(), null(), &cb, 0, 0);
+        let c =
+            fmi2Instantiate(c"x".as_ptr(), fmi2CoSimulation, c"{not-the-guid}".as_ptr(), null(), &cb, 0, 0);
         assert!(c.is_null());
         let c = fmi2Instantiate(c"x".as_ptr(), fmi2ModelExchange, guid().as_ptr(), null(), &cb, 0, 0);
         assert!(c.is_null());
@@ -347,7 +349,8 @@ fn the_xml_lists_the_binarys_variables() {
     loop {
         match reader.read_event().unwrap() {
             quick_xml::events::Event::Start(e) if e.name().as_ref() == b"ScalarVariable" => {
-                let attr = |k: &str| e.try_get_attribute(k).unwrap().unwrap().unescape_value().unwrap().into_owned();
+                let attr =
+                    |k: &str| e.try_get_attribute(k).unwrap().unwrap().unescape_value().unwrap().into_owned();
                 let vr: u32 = attr("valueReference").parse().unwrap();
                 assert_eq!(f.name_of(vr), attr("name"));
                 seen += 1;

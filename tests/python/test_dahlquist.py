@@ -10,7 +10,7 @@ from conftest import fmu_path
 @pytest.mark.parametrize("step", [0.01, 0.037, 0.5])
 def test_exact_decay_any_step(step):
     k, x0 = 2.5, 3.0
-    res = simulate_fmu(fmu_path("dahlquist"), start_values={"k": k, "x0": x0}, step_size=step,
+    res = simulate_fmu(fmu_path("dahlquist"), start_values={"k": k, "x0": x0}, output_interval=step,
                        stop_time=2.0, output=["x"])
     for t, x in zip(res["time"], res["x"]):
         assert x == pytest.approx(x0 * math.exp(-k * t), rel=1e-12, abs=1e-15)

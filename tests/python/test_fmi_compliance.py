@@ -121,7 +121,7 @@ def test_libcosim_loads_steps_and_reads_outputs(fmu):
     values = obs.last_real_values(idx, reals)
     assert len(values) == len(reals) and all(np.isfinite(values))
     # the same 20 steps in fmpy give the same outputs (both are fixed-step, no inputs)
-    res = simulate_fmu(fmu, stop_time=steps * step, step_size=step, output=[v.name for v in outputs if v.type == "Real"])
+    res = simulate_fmu(fmu, stop_time=steps * step, output_interval=step, output=[v.name for v in outputs if v.type == "Real"])
     for v, x in zip([v for v in outputs if v.type == "Real"], values):
         assert x == pytest.approx(res[v.name][-1], rel=1e-12, abs=1e-300), v.name
 

@@ -1,5 +1,5 @@
 //! Project chores: `cargo xtask pack` builds the FMU cdylibs in release mode and writes
-//! `target/fmu/<name>.fmu`; `cargo xtask symbols` lists what each binary exports.
+//! `target/fmu/<name>.fmu`; `cargo xtask flagship` also runs the flagship study and its plots.
 
 use std::path::{Path, PathBuf};
 use std::process::{exit, Command};
@@ -49,10 +49,23 @@ fn pack() -> Result<(), String> {
     Ok(())
 }
 
+/// Pack the FMUs, run the flagship study with the master and post-process it.
+fn flagship() -> Result<(), String> {
+    pack()?;
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    run(Command::new(cargo).current_dir(root()).args(["build", "--release", "--quiet", "-p", "studies"]))?;
+    let study = root().join("studies").join("flagship.toml");
+    run(Command::new(target_dir().join("release").join("pinstudy"))
+        .current_dir(root())
+        .arg("run")
+        .arg(&study))
+}
+
 fn main() {
     let result = match std::env::args().nth(1).as_deref() {
         Some("pack") => pack(),
-        _ => Err("usage: cargo xtask pack".into()),
+        Some("flagship") => flagship(),
+        _ => Err("usage: cargo xtask pack | flagship".into()),
     };
     if let Err(e) = result {
         eprintln!("xtask: {e}");

@@ -80,7 +80,9 @@ impl Plant {
         }
         let drive = match p.drive_mode {
             DriveMode::Torque => Drive::Torque(u.torque),
-            DriveMode::Speed => Drive::Speed { set: u.speed_set, gain: p.drive_gain, tmax: p.drive_torque_max },
+            DriveMode::Speed => {
+                Drive::Speed { set: u.speed_set, gain: p.drive_gain, tmax: p.drive_torque_max }
+            }
             DriveMode::Prescribed => Drive::Prescribed,
         };
         Plant {

@@ -11,7 +11,7 @@
 //! small enough that a hand-written stepper on `[f64; 8]` arrays is allocation-free and fast.
 //!
 //! Method. The state is `[x, y, theta, vx, vy, omega, D, W]` (D, W are quadratures of dissipated and
-//! input work; they are integrated with the same stages but are not error-controlled).
+//! input work, integrated with the same stages).
 //! * Non-stiff phases (free flight, impacts): DOPRI5 with FSAL, PI step control (beta 0.04) and
 //!   its 4th-order dense output (Hairer-Norsett-Wanner, "Solving ODEs I", II.5 and the dopri5 code).
 //! * Sustained friction contact (rolling) is stiff: regularised friction gives an eigenvalue
@@ -26,12 +26,17 @@
 //!   output to 1e-14 (relative) and the step is redone to end exactly there, so no step straddles a
 //!   contact onset or release. An onset counts as an impact and caps the next step at
 //!   0.05 pi sqrt(m/k) (1/20 of a contact half-period) to avoid a run of rejections.
-//! * Tolerances: error norm RMS(err_i / (atol_i + rtol max(|y0_i|, |y1_i|))) over the six mechanical
-//!   states, atol_i = atol * (1, 1, 1e3, 10, 10, 1e3) for (x, y [m], theta [rad], vx, vy [m/s],
-//!   omega [rad/s]) -- the reference implementation's ratios (PHYSICS.md section 3).
+//! * Tolerances: error norm RMS(err_i / (atol_i + rtol max(|y0_i|, |y1_i|))) over all eight states,
+//!   atol_i = atol * (1, 1, 1e3, 10, 10, 1e3, 1e3, 1e3) for (x, y [m], theta [rad], vx, vy [m/s],
+//!   omega [rad/s], D, W [J]) -- the reference implementation's ratios (PHYSICS.md section 3) for
+//!   the mechanical states. D is controlled too: in rolling it follows the stiff creep slip, and
+//!   without control the energy balance drifts by ~1e-4 of the input work.
 //! * Bounds: steps are at most [`H_MAX`]; an `advance` call takes at most `max_steps` steps
 //!   (default [`DEFAULT_MAX_STEPS`]) and fails if a step falls below 1e-14 (1 + |t|) s or a state
 //!   turns NaN, so a call always returns.
+
+// Index loops over fixed-size state arrays read like the formulas; coefficients are as published.
+#![allow(clippy::needless_range_loop, clippy::excessive_precision)]
 
 use super::dynamics::{Plant, NC, NY};
 use serde::{Deserialize, Serialize};
@@ -43,7 +48,7 @@ pub const FREE_HOLD: f64 = 0.02;
 /// Default bound on internal steps per `advance` call.
 pub const DEFAULT_MAX_STEPS: u64 = 20_000_000;
 /// Scale of atol per mechanical state (see module docs).
-const ATOL_SCALE: [f64; 6] = [1.0, 1.0, 1e3, 10.0, 10.0, 1e3];
+const ATOL_SCALE: [f64; NY] = [1.0, 1.0, 1e3, 10.0, 10.0, 1e3, 1e3, 1e3];
 
 /// Which stepper is in use.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -131,7 +136,9 @@ impl Dense {
     #[inline]
     fn eval(&self, s: f64, i: usize) -> f64 {
         match self {
-            Dense::Dp(r) => r[0][i] + s * (r[1][i] + (1.0 - s) * (r[2][i] + s * (r[3][i] + (1.0 - s) * r[4][i]))),
+            Dense::Dp(r) => {
+                r[0][i] + s * (r[1][i] + (1.0 - s) * (r[2][i] + s * (r[3][i] + (1.0 - s) * r[4][i])))
+            }
             Dense::Ros(c) => c[0][i] * (1.0 - s) + s * (c[1][i] + (1.0 - s) * (c[2][i] + s * c[3][i])),
         }
     }
@@ -149,19 +156,19 @@ struct Trial {
 
 struct Tol {
     rtol: f64,
-    atol: [f64; 6],
+    atol: [f64; NY],
 }
 
 impl Tol {
     #[inline]
     fn norm(&self, y0: &Y, y1: &Y, e: &Y) -> f64 {
         let mut s = 0.0;
-        for i in 0..6 {
+        for i in 0..NY {
             let sk = self.atol[i] + self.rtol * y0[i].abs().max(y1[i].abs());
             let r = e[i] / sk;
             s += r * r;
         }
-        (s / 6.0).sqrt()
+        (s / NY as f64).sqrt()
     }
 }
 
@@ -241,7 +248,7 @@ impl Lu6 {
                     p = r;
                 }
             }
-            if !(a[p][k].abs() > 0.0) {
+            if a[p][k] == 0.0 || a[p][k].is_nan() {
                 return None;
             }
             a.swap(k, p);
@@ -262,8 +269,11 @@ impl Lu6 {
 
     #[inline]
     fn solve(&self, b: &mut [f64; 6]) {
+        // All interchanges first: the stored multipliers are in final row order.
         for k in 0..6 {
             b.swap(k, self.piv[k]);
+        }
+        for k in 0..6 {
             for r in k + 1..6 {
                 b[r] -= self.a[r][k] * b[k];
             }
@@ -293,8 +303,8 @@ fn comb(y: &Y, h: f64, terms: &[(f64, &Y)]) -> Y {
 
 impl Integrator {
     fn tol(rtol: f64, atol: f64) -> Tol {
-        let mut a = [0.0; 6];
-        for i in 0..6 {
+        let mut a = [0.0; NY];
+        for i in 0..NY {
             a[i] = atol * ATOL_SCALE[i];
         }
         Tol { rtol, atol: a }
@@ -431,7 +441,14 @@ impl Integrator {
     }
 
     /// Earliest contact switch within the trial step: (s in (0, 1], contact index).
-    fn find_event(&self, plant: &Plant, tr: &Trial, h: f64, t: f64, exclude: Option<usize>) -> Option<(f64, usize)> {
+    fn find_event(
+        &self,
+        plant: &Plant,
+        tr: &Trial,
+        h: f64,
+        t: f64,
+        exclude: Option<usize>,
+    ) -> Option<(f64, usize)> {
         if !plant.contacts {
             return None;
         }
@@ -439,7 +456,8 @@ impl Integrator {
         let mut prev = 0.0;
         let tol = 1e-14 * (1.0 + t.abs()) / h;
         for &s in &[0.25, 0.5, 0.75, 1.0] {
-            let (x, y) = if s == 1.0 { (tr.y1[0], tr.y1[1]) } else { (tr.dense.eval(s, 0), tr.dense.eval(s, 1)) };
+            let (x, y) =
+                if s == 1.0 { (tr.y1[0], tr.y1[1]) } else { (tr.dense.eval(s, 0), tr.dense.eval(s, 1)) };
             plant.penetrations(x, y, &mut g);
             let mut best: Option<(f64, usize)> = None;
             for j in 0..NC {
@@ -461,7 +479,7 @@ impl Integrator {
                         hi = mid;
                     }
                 }
-                if best.map_or(true, |(b, _)| hi < b) {
+                if best.is_none_or(|(b, _)| hi < b) {
                     best = Some((hi, j));
                 }
             }
@@ -525,7 +543,8 @@ impl Integrator {
         let mut fac = (err.max(1e-300).powf(0.25) / 0.9).clamp(1.0 / 6.0, 5.0);
         if accepted {
             if !self.first {
-                let pred = ((self.h_old / h) * (err * err / self.err_old).powf(0.25) / 0.9).clamp(1.0 / 6.0, 5.0);
+                let pred =
+                    ((self.h_old / h) * (err * err / self.err_old).powf(0.25) / 0.9).clamp(1.0 / 6.0, 5.0);
                 fac = fac.max(pred);
             }
             self.first = false;
@@ -567,7 +586,7 @@ impl Integrator {
         let tol = Self::tol(rtol, atol);
         self.sync_contacts(plant, y);
         let mut f0 = self.f(plant, y);
-        if !(self.h > 0.0) {
+        if self.h.is_nan() || self.h <= 0.0 {
             self.h = 1e-5;
         }
         let mut jac: Option<Mat> = None;
@@ -577,7 +596,10 @@ impl Integrator {
         while *t < t_end {
             steps += 1;
             if steps > self.max_steps {
-                return Err(format!("rotor: more than {} internal steps in one call (t = {})", self.max_steps, *t));
+                return Err(format!(
+                    "rotor: more than {} internal steps in one call (t = {})",
+                    self.max_steps, *t
+                ));
             }
             let remaining = t_end - *t;
             let mut h = self.h.min(H_MAX);
@@ -588,7 +610,7 @@ impl Integrator {
                 h = remaining;
                 to_end = true;
             }
-            if !(h > 1e-14 * (1.0 + t.abs())) {
+            if h.is_nan() || h <= 1e-14 * (1.0 + t.abs()) {
                 return Err(format!("rotor: step size underflow (h = {h:e}) at t = {}", *t));
             }
             let trial = match self.method {
@@ -656,6 +678,7 @@ impl Integrator {
             match self.method {
                 Method::Explicit => {
                     if self.any_active() {
+                        self.free_time = 0.0;
                         if tr.hlamb > 3.25 {
                             self.nonstiff = 0;
                             self.stiff += 1;
@@ -669,7 +692,11 @@ impl Integrator {
                             }
                         }
                     } else {
-                        self.stiff = 0;
+                        // Keep the stiffness count across the short flights of a chattering contact.
+                        self.free_time += h;
+                        if self.free_time > FREE_HOLD {
+                            self.stiff = 0;
+                        }
                     }
                 }
                 Method::Rosenbrock => {
@@ -695,6 +722,33 @@ impl Integrator {
             if k > 0.0 {
                 self.h = self.h.min(0.05 * std::f64::consts::PI * (plant.mass() / k).sqrt());
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lu6_solves() {
+        let mut a = [[0.0; 6]; 6];
+        for r in 0..6 {
+            for c in 0..6 {
+                a[r][c] = ((r * 7 + c * 3) % 5) as f64 - 2.0 + if r == (c + 2) % 6 { 9.0 } else { 0.0 };
+            }
+        }
+        let x = [1.0, -2.0, 3.0, 0.5, -1.5, 2.5];
+        let mut b = [0.0; 6];
+        for r in 0..6 {
+            for c in 0..6 {
+                b[r] += a[r][c] * x[c];
+            }
+        }
+        let lu = Lu6::factor(a).expect("regular");
+        lu.solve(&mut b);
+        for i in 0..6 {
+            assert!((b[i] - x[i]).abs() < 1e-12, "{b:?}");
         }
     }
 }

@@ -11,7 +11,9 @@ mod params;
 
 pub use dynamics::{angular_momentum, contact_forces, energy, penetrations, rhs, whirl_rate, ContactSum};
 pub use integrator::{Method, SolverStats, DEFAULT_MAX_STEPS, H_MAX};
-pub use params::{default_pin_stiffness, ContactParams, DriveMode, RotorInputs, RotorParams, PIN_DIAMETER, PIN_E};
+pub use params::{
+    default_pin_stiffness, ContactParams, DriveMode, RotorInputs, RotorParams, PIN_DIAMETER, PIN_E,
+};
 
 use crate::params::ParamError;
 use dynamics::{Plant, NY};

@@ -119,7 +119,12 @@ impl RotorParams {
         positive("m", self.m)?;
         positive("R_d", self.r_disc)?;
         check("R_b", self.r_bearing, self.r_bearing > self.r_disc, &format!("> R_d = {}", self.r_disc))?;
-        check("eps", self.eps, self.eps >= 0.0 && self.eps < self.r_disc, &format!("[0, R_d = {})", self.r_disc))?;
+        check(
+            "eps",
+            self.eps,
+            self.eps >= 0.0 && self.eps < self.r_disc,
+            &format!("[0, R_d = {})", self.r_disc),
+        )?;
         non_negative("k1", self.k1)?;
         non_negative("c1", self.c1)?;
         positive("I", self.inertia)?;

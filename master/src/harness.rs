@@ -1,0 +1,726 @@
+//! Unit-testing one FMU alone: load it, set parameters, drive its inputs from signals, a table
+//! or a closure, step, and read outputs, in a few lines:
+//!
+//! ```no_run
+//! use master::harness::{Harness, Signal};
+//! let mut h = Harness::new("target/fmu/dahlquist.fmu".as_ref())?;
+//! h.set("k", 2.0)?.input("u", Signal::Step { time: 0.5, before: 0.0, after: 1.0 })?;
+//! h.init(0.0, 1e-3)?;
+//! h.run_until(1.0)?;
+//! let x = h.real("x")?;
+//! # Ok::<(), master::Error>(())
+//! ```
+//!
+//! `cosim test FMU CASES.toml` runs case files through the same harness ([`run_cases`]).
+//! Inputs are set to their signal's value at each communication point, right after the step
+//! that reached it, and held by the FMU over the next step.
+
+use crate::error::{Error, Result};
+use crate::instance::{Fmu, Instance, InstanceOptions};
+use crate::model_description::{BaseType, ScalarVariable, Value, VarType};
+use crate::study::{toml_error, Lines};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::sync::Arc;
+use toml::Spanned;
+
+/// A value for [`Harness::set`]: converted to the variable's declared type.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Param {
+    Real(f64),
+    Integer(i64),
+    Boolean(bool),
+    String(String),
+}
+
+impl From<f64> for Param {
+    fn from(v: f64) -> Self {
+        Param::Real(v)
+    }
+}
+impl From<i32> for Param {
+    fn from(v: i32) -> Self {
+        Param::Integer(v.into())
+    }
+}
+impl From<i64> for Param {
+    fn from(v: i64) -> Self {
+        Param::Integer(v)
+    }
+}
+impl From<bool> for Param {
+    fn from(v: bool) -> Self {
+        Param::Boolean(v)
+    }
+}
+impl From<&str> for Param {
+    fn from(v: &str) -> Self {
+        Param::String(v.to_string())
+    }
+}
+
+impl Param {
+    fn to_toml(&self) -> toml::Value {
+        match self {
+            Param::Real(v) => toml::Value::Float(*v),
+            Param::Integer(v) => toml::Value::Integer(*v),
+            Param::Boolean(v) => toml::Value::Boolean(*v),
+            Param::String(v) => toml::Value::String(v.clone()),
+        }
+    }
+}
+
+/// An input signal of time.
+pub enum Signal {
+    Constant(f64),
+    /// `before` until `time`, then `after`.
+    Step {
+        time: f64,
+        before: f64,
+        after: f64,
+    },
+    /// `offset` until `start`, then rising with `slope`, held after `stop` (if any).
+    Ramp {
+        start: f64,
+        slope: f64,
+        offset: f64,
+        stop: Option<f64>,
+    },
+    /// `(time, value)` points, sorted by time; held before the first and after the last.
+    Table {
+        points: Vec<(f64, f64)>,
+        linear: bool,
+    },
+    Fn(Box<dyn FnMut(f64) -> f64 + Send>),
+}
+
+impl std::fmt::Debug for Signal {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Signal::Constant(v) => write!(f, "Constant({v})"),
+            Signal::Step { time, before, after } => write!(f, "Step({before} -> {after} at {time})"),
+            Signal::Ramp { start, slope, offset, stop } => {
+                write!(f, "Ramp(offset {offset}, slope {slope} from {start}, until {stop:?})")
+            }
+            Signal::Table { points, linear } => write!(f, "Table({} points, linear {linear})", points.len()),
+            Signal::Fn(_) => write!(f, "Fn"),
+        }
+    }
+}
+
+impl Signal {
+    pub fn at(&mut self, t: f64) -> f64 {
+        match self {
+            Signal::Constant(v) => *v,
+            Signal::Step { time, before, after } => {
+                if t < *time {
+                    *before
+                } else {
+                    *after
+                }
+            }
+            Signal::Ramp { start, slope, offset, stop } => {
+                let tt = stop.map_or(t, |s| t.min(s));
+                if tt <= *start {
+                    *offset
+                } else {
+                    *offset + *slope * (tt - *start)
+                }
+            }
+            Signal::Table { points, linear } => table_at(points, *linear, t),
+            Signal::Fn(f) => f(t),
+        }
+    }
+}
+
+fn table_at(points: &[(f64, f64)], linear: bool, t: f64) -> f64 {
+    let Some(first) = points.first() else {
+        return 0.0;
+    };
+    if t <= first.0 {
+        return first.1;
+    }
+    let k = points.partition_point(|p| p.0 <= t);
+    if k >= points.len() {
+        return points[points.len() - 1].1;
+    }
+    let (a, b) = (points[k - 1], points[k]);
+    if !linear || b.0 == a.0 {
+        a.1
+    } else {
+        a.1 + (b.1 - a.1) * (t - a.0) / (b.0 - a.0)
+    }
+}
+
+/// One FMU instance under test.
+pub struct Harness {
+    inst: Instance,
+    inputs: Vec<(ScalarVariable, Signal)>,
+    time: f64,
+    step: f64,
+    start: f64,
+    steps: u64,
+    initialized: bool,
+}
+
+impl std::fmt::Debug for Harness {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Harness").field("instance", &self.inst.name()).field("time", &self.time).finish()
+    }
+}
+
+impl Harness {
+    /// Unpacks and loads `fmu`, and instantiates it as `instance`.
+    pub fn new(fmu: &Path) -> Result<Harness> {
+        Harness::from_fmu(&Fmu::load(fmu)?, "instance")
+    }
+
+    /// A new instance of an already loaded FMU (instances are independent).
+    pub fn from_fmu(fmu: &Arc<Fmu>, name: &str) -> Result<Harness> {
+        let inst = Instance::new(fmu, name, InstanceOptions::default())?;
+        Ok(Harness {
+            inst,
+            inputs: Vec::new(),
+            time: 0.0,
+            step: 0.0,
+            start: 0.0,
+            steps: 0,
+            initialized: false,
+        })
+    }
+
+    fn variable(&self, name: &str) -> Result<ScalarVariable> {
+        let md = self.inst.model_description();
+        md.variable(name).cloned().ok_or_else(|| {
+            let hint = crate::error::suggest(name, md.names()).map(|h| format!(" ({h})")).unwrap_or_default();
+            Error::Usage(format!("the FMU `{}` has no variable `{name}`{hint}", md.model_name))
+        })
+    }
+
+    pub fn instance(&mut self) -> &mut Instance {
+        &mut self.inst
+    }
+
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Sets a parameter (or an input's initial value) before [`Harness::init`], or a tunable
+    /// parameter or input afterwards.
+    pub fn set(&mut self, name: &str, value: impl Into<Param>) -> Result<&mut Self> {
+        let var = self.variable(name)?;
+        let ok = if self.initialized { var.settable_while_stepping() } else { var.settable_before_init() };
+        if !ok {
+            return Err(Error::Usage(format!(
+                "`{name}` (causality {}, variability {}) cannot be set {}",
+                var.causality,
+                var.variability,
+                if self.initialized { "while stepping" } else { "before initialization" }
+            )));
+        }
+        let v = crate::study::convert_value(&var, &value.into().to_toml()).map_err(Error::Usage)?;
+        self.inst.set(&var, &v)?;
+        Ok(self)
+    }
+
+    /// Drives an input (Real, Integer or Boolean) from a signal, sampled at each step start.
+    pub fn input(&mut self, name: &str, signal: Signal) -> Result<&mut Self> {
+        let var = self.variable(name)?;
+        if !var.settable_while_stepping() {
+            return Err(Error::Usage(format!(
+                "`{name}` is not an input or tunable parameter (causality {})",
+                var.causality
+            )));
+        }
+        if var.ty == VarType::String {
+            return Err(Error::Usage(format!("`{name}` is a String: signals are numbers")));
+        }
+        self.inputs.retain(|(v, _)| v.name != var.name);
+        self.inputs.push((var, signal));
+        Ok(self)
+    }
+
+    /// Drives an input from a closure of time.
+    pub fn input_fn(&mut self, name: &str, f: impl FnMut(f64) -> f64 + Send + 'static) -> Result<&mut Self> {
+        self.input(name, Signal::Fn(Box::new(f)))
+    }
+
+    fn apply_inputs(&mut self) -> Result<()> {
+        let t = self.time;
+        for (var, sig) in &mut self.inputs {
+            let x = sig.at(t);
+            let v = match var.ty.base() {
+                BaseType::Real => Value::Real(x),
+                BaseType::Integer => {
+                    if x.fract() != 0.0 || !x.is_finite() {
+                        return Err(Error::Usage(format!(
+                            "input `{}` is an Integer; its signal gave {x} at t = {t}",
+                            var.name
+                        )));
+                    }
+                    Value::Integer(x as i32)
+                }
+                BaseType::Boolean => Value::Boolean(x != 0.0),
+                BaseType::String => continue,
+            };
+            self.inst.set(var, &v)?;
+        }
+        Ok(())
+    }
+
+    /// Sets up the experiment at `start` with communication step `step`, applies the input
+    /// signals' start values, and runs initialization mode.
+    pub fn init(&mut self, start: f64, step: f64) -> Result<&mut Self> {
+        if !(step.is_finite() && step > 0.0) {
+            return Err(Error::Usage(format!("the step must be positive, not {step}")));
+        }
+        self.inst.setup_experiment(None, start, None)?;
+        self.time = start;
+        self.start = start;
+        self.step = step;
+        self.apply_inputs()?;
+        self.inst.enter_initialization_mode()?;
+        self.inst.exit_initialization_mode()?;
+        self.initialized = true;
+        Ok(self)
+    }
+
+    /// One communication step. `Ok(false)` when the FMU ended the run (Discard + Terminated).
+    pub fn step(&mut self) -> Result<bool> {
+        if !self.initialized {
+            return Err(Error::Usage("call init() before step()".into()));
+        }
+        let t_next = self.start + (self.steps + 1) as f64 * self.step;
+        match self.inst.do_step(self.time, t_next - self.time)? {
+            crate::instance::StepOutcome::Done => {}
+            crate::instance::StepOutcome::Discarded { terminated: true, .. } => return Ok(false),
+            crate::instance::StepOutcome::Discarded { .. } => {
+                return Err(Error::Usage(format!(
+                    "`{}` discarded the step at t = {} without terminating",
+                    self.inst.name(),
+                    self.time
+                )))
+            }
+        }
+        self.steps += 1;
+        self.time = t_next;
+        // Inputs take their value at the new time at once, so outputs read now (with direct
+        // feedthrough) see them; the FMU holds them over the next step.
+        self.apply_inputs()?;
+        Ok(true)
+    }
+
+    /// Steps until the time reaches `t` (to within a millionth of a step).
+    pub fn run_until(&mut self, t: f64) -> Result<bool> {
+        while self.time < t - self.step * 1e-6 {
+            if !self.step()? {
+                return Ok(false);
+            }
+        }
+        Ok(true)
+    }
+
+    pub fn get(&mut self, name: &str) -> Result<Value> {
+        let var = self.variable(name)?;
+        self.inst.get(&var)
+    }
+
+    /// A numeric variable as f64 (Integer and Boolean converted).
+    pub fn real(&mut self, name: &str) -> Result<f64> {
+        let v = self.get(name)?;
+        v.as_f64().ok_or_else(|| Error::Usage(format!("`{name}` is a String, not a number")))
+    }
+
+    pub fn integer(&mut self, name: &str) -> Result<i32> {
+        match self.get(name)? {
+            Value::Integer(i) => Ok(i),
+            other => Err(Error::Usage(format!("`{name}` is {other}, not an Integer"))),
+        }
+    }
+
+    pub fn boolean(&mut self, name: &str) -> Result<bool> {
+        match self.get(name)? {
+            Value::Boolean(b) => Ok(b),
+            other => Err(Error::Usage(format!("`{name}` is {other}, not a Boolean"))),
+        }
+    }
+
+    /// fmi2Terminate (the instance is freed when the harness is dropped).
+    pub fn terminate(&mut self) -> Result<()> {
+        self.inst.terminate()
+    }
+}
+
+// ---- case files (`cosim test`) ----------------------------------------------------------
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawCases {
+    defaults: Option<RawDefaults>,
+    #[serde(default)]
+    case: Vec<Spanned<RawCase>>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawDefaults {
+    start: Option<f64>,
+    step: Option<f64>,
+    #[serde(default)]
+    parameters: BTreeMap<Spanned<String>, Spanned<toml::Value>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawCase {
+    name: Option<String>,
+    start: Option<f64>,
+    step: Option<Spanned<f64>>,
+    stop: Option<f64>,
+    #[serde(default)]
+    parameters: BTreeMap<Spanned<String>, Spanned<toml::Value>>,
+    #[serde(default)]
+    inputs: BTreeMap<Spanned<String>, Spanned<toml::Value>>,
+    #[serde(default)]
+    expect: Vec<Spanned<RawExpect>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawExpect {
+    variable: Spanned<String>,
+    time: f64,
+    /// Check at every communication point in `[time, until]`.
+    until: Option<f64>,
+    value: f64,
+    tolerance: Option<f64>,
+    rtol: Option<f64>,
+}
+
+/// One expectation that did not hold.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Failure {
+    pub variable: String,
+    pub time: f64,
+    pub got: f64,
+    pub expected: f64,
+    pub tolerance: f64,
+    pub line: usize,
+    /// The run ended before the expectation's time.
+    pub not_reached: bool,
+}
+
+impl std::fmt::Display for Failure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.not_reached {
+            return write!(
+                f,
+                "line {}: `{}` at t = {}: not reached (the run ended at t = {})",
+                self.line, self.variable, self.expected, self.time
+            );
+        }
+        write!(
+            f,
+            "line {}: `{}` at t = {}: got {}, expected {} ± {} (off by {:.3e})",
+            self.line,
+            self.variable,
+            self.time,
+            self.got,
+            self.expected,
+            self.tolerance,
+            (self.got - self.expected).abs()
+        )
+    }
+}
+
+/// The result of one case.
+#[derive(Debug)]
+pub struct CaseReport {
+    pub name: String,
+    pub checked: usize,
+    pub failures: Vec<Failure>,
+    /// The FMU failed (the case could not finish).
+    pub error: Option<Error>,
+}
+
+impl CaseReport {
+    pub fn passed(&self) -> bool {
+        self.failures.is_empty() && self.error.is_none()
+    }
+}
+
+struct Expect {
+    var: String,
+    from: f64,
+    until: f64,
+    value: f64,
+    abs: f64,
+    rtol: f64,
+    line: usize,
+}
+
+fn signal_from(v: &toml::Value) -> std::result::Result<Signal, String> {
+    use toml::Value as T;
+    let num = |t: &toml::Table, k: &str| -> std::result::Result<Option<f64>, String> {
+        match t.get(k) {
+            None => Ok(None),
+            Some(T::Float(x)) => Ok(Some(*x)),
+            Some(T::Integer(x)) => Ok(Some(*x as f64)),
+            Some(T::Boolean(b)) => Ok(Some(*b as i32 as f64)),
+            Some(o) => Err(format!("`{k}` must be a number, not {o}")),
+        }
+    };
+    let check_keys = |t: &toml::Table, allowed: &[&str]| -> std::result::Result<(), String> {
+        for k in t.keys() {
+            if !allowed.contains(&k.as_str()) {
+                return Err(format!("unknown key `{k}` (allowed: {})", allowed.join(", ")));
+            }
+        }
+        Ok(())
+    };
+    match v {
+        T::Float(x) => Ok(Signal::Constant(*x)),
+        T::Integer(x) => Ok(Signal::Constant(*x as f64)),
+        T::Boolean(b) => Ok(Signal::Constant(*b as i32 as f64)),
+        T::Table(t) if t.contains_key("step") => {
+            check_keys(t, &["step", "before", "after"])?;
+            Ok(Signal::Step {
+                time: num(t, "step")?.unwrap_or(0.0),
+                before: num(t, "before")?.unwrap_or(0.0),
+                after: num(t, "after")?.ok_or("a step needs `after`")?,
+            })
+        }
+        T::Table(t) if t.contains_key("ramp") => {
+            check_keys(t, &["ramp", "slope", "offset", "until"])?;
+            Ok(Signal::Ramp {
+                start: num(t, "ramp")?.unwrap_or(0.0),
+                slope: num(t, "slope")?.ok_or("a ramp needs `slope`")?,
+                offset: num(t, "offset")?.unwrap_or(0.0),
+                stop: num(t, "until")?,
+            })
+        }
+        T::Table(t) if t.contains_key("table") => {
+            check_keys(t, &["table", "interpolation"])?;
+            let linear = match t.get("interpolation").and_then(|v| v.as_str()) {
+                None | Some("linear") => true,
+                Some("hold") => false,
+                Some(o) => return Err(format!("interpolation `{o}`: use \"linear\" or \"hold\"")),
+            };
+            let rows = t["table"].as_array().ok_or("`table` must be a list of [time, value]")?;
+            let mut points = Vec::with_capacity(rows.len());
+            for r in rows {
+                let pair = r.as_array().filter(|p| p.len() == 2).ok_or("each table row is [time, value]")?;
+                let f = |x: &T| {
+                    x.as_float()
+                        .or_else(|| x.as_integer().map(|i| i as f64))
+                        .ok_or("table entries must be numbers")
+                };
+                points.push((f(&pair[0])?, f(&pair[1])?));
+            }
+            if points.is_empty() {
+                return Err("the table is empty".into());
+            }
+            if points.windows(2).any(|w| w[1].0 < w[0].0) {
+                return Err("table times must not decrease".into());
+            }
+            Ok(Signal::Table { points, linear })
+        }
+        other => {
+            Err(format!("an input signal is a number or a table with `step`, `ramp` or `table`, not {other}"))
+        }
+    }
+}
+
+/// Runs every case of a case file on `fmu` (one fresh instance per case).
+pub fn run_cases(fmu_path: &Path, cases_file: &Path) -> Result<Vec<CaseReport>> {
+    let text = std::fs::read_to_string(cases_file)
+        .map_err(|e| Error::io(format!("reading {}", cases_file.display()), e))?;
+    let lines = Lines::new(&text);
+    let raw: RawCases = toml::from_str(&text).map_err(|e| toml_error(cases_file, &lines, &e))?;
+    if raw.case.is_empty() {
+        return Err(Error::file(cases_file, 0, 0, "no [[case]] in the file", None));
+    }
+    let defaults = raw.defaults.unwrap_or_default();
+    let fmu = Fmu::load(fmu_path)?;
+    let md = &fmu.md;
+    let ferr = |span: std::ops::Range<usize>, msg: String, hint: Option<String>| {
+        let (l, c) = lines.at(span.start);
+        Error::file(cases_file, l, c, msg, hint)
+    };
+    let lookup = |name: &Spanned<String>| -> Result<ScalarVariable> {
+        md.variable(name.get_ref()).cloned().ok_or_else(|| {
+            ferr(
+                name.span(),
+                format!("the FMU has no variable `{}`", name.get_ref()),
+                crate::error::suggest(name.get_ref(), md.names()),
+            )
+        })
+    };
+
+    // Check the whole file before running anything.
+    struct Planned {
+        name: String,
+        start: f64,
+        step: f64,
+        stop: f64,
+        params: Vec<(ScalarVariable, Value)>,
+        inputs: Vec<(ScalarVariable, Signal)>,
+        expects: Vec<Expect>,
+    }
+    let mut planned = Vec::new();
+    for (ci, c) in raw.case.into_iter().enumerate() {
+        let cspan = c.span();
+        let c = c.into_inner();
+        let name = c.name.unwrap_or_else(|| format!("case-{}", ci + 1));
+        let start = c.start.or(defaults.start).unwrap_or(0.0);
+        let step = match (&c.step, defaults.step) {
+            (Some(s), _) => {
+                if !(*s.get_ref() > 0.0 && s.get_ref().is_finite()) {
+                    return Err(ferr(s.span(), format!("case `{name}`: step must be positive"), None));
+                }
+                *s.get_ref()
+            }
+            (None, Some(s)) if s > 0.0 && s.is_finite() => s,
+            (None, Some(_)) => return Err(ferr(0..0, "defaults.step must be positive".into(), None)),
+            (None, None) => md.default_experiment.as_ref().and_then(|d| d.step_size).ok_or_else(|| {
+                ferr(
+                    cspan.clone(),
+                    format!("case `{name}` gives no step (and the FMU has no default step)"),
+                    None,
+                )
+            })?,
+        };
+        let mut params = Vec::new();
+        for (k, v) in defaults.parameters.iter().chain(c.parameters.iter()) {
+            let var = lookup(k)?;
+            if !var.settable_before_init() {
+                return Err(ferr(
+                    k.span(),
+                    format!("`{}` is not a parameter or input (causality {})", var.name, var.causality),
+                    None,
+                ));
+            }
+            let val = crate::study::convert_value(&var, v.get_ref()).map_err(|m| ferr(v.span(), m, None))?;
+            params.retain(|(p, _): &(ScalarVariable, Value)| p.name != var.name);
+            params.push((var, val));
+        }
+        let mut inputs = Vec::new();
+        for (k, v) in &c.inputs {
+            let var = lookup(k)?;
+            if !var.settable_while_stepping() {
+                return Err(ferr(
+                    k.span(),
+                    format!("`{}` is not an input (causality {})", var.name, var.causality),
+                    None,
+                ));
+            }
+            let sig = signal_from(v.get_ref())
+                .map_err(|m| ferr(v.span(), format!("input `{}`: {m}", var.name), None))?;
+            inputs.push((var, sig));
+        }
+        let mut expects = Vec::new();
+        let mut last = start;
+        for e in c.expect {
+            let (l, _) = lines.at(e.span().start);
+            let e = e.into_inner();
+            let var = lookup(&e.variable)?;
+            if var.ty == VarType::String {
+                return Err(ferr(e.variable.span(), format!("`{}` is a String", var.name), None));
+            }
+            let until = e.until.unwrap_or(e.time);
+            if e.time < start || until < e.time {
+                return Err(ferr(
+                    e.variable.span(),
+                    format!(
+                        "expectation for `{}`: time {} (until {until}) is outside the case",
+                        var.name, e.time
+                    ),
+                    None,
+                ));
+            }
+            let k = (e.time - start) / step;
+            if (k - k.round()).abs() > 1e-6 {
+                return Err(ferr(
+                    e.variable.span(),
+                    format!(
+                        "expectation for `{}`: t = {} is not a communication point of step {step}",
+                        var.name, e.time
+                    ),
+                    None,
+                ));
+            }
+            last = last.max(until);
+            expects.push(Expect {
+                var: var.name.clone(),
+                from: e.time,
+                until,
+                value: e.value,
+                abs: e.tolerance.unwrap_or(if e.rtol.is_some() { 0.0 } else { 1e-9 }),
+                rtol: e.rtol.unwrap_or(0.0),
+                line: l,
+            });
+        }
+        let stop = c.stop.unwrap_or(last).max(last);
+        planned.push(Planned { name, start, step, stop, params, inputs, expects });
+    }
+
+    let mut reports = Vec::new();
+    for (ci, p) in planned.into_iter().enumerate() {
+        let mut report = CaseReport { name: p.name.clone(), checked: 0, failures: Vec::new(), error: None };
+        let res = (|| -> Result<()> {
+            let mut h = Harness::from_fmu(&fmu, &format!("case{}", ci + 1))?;
+            for (var, val) in &p.params {
+                h.inst.set(var, val)?;
+            }
+            h.inputs = p.inputs;
+            h.init(p.start, p.step)?;
+            let tol = p.step * 1e-6;
+            let check = |h: &mut Harness, report: &mut CaseReport| -> Result<()> {
+                let t = h.time();
+                for e in p.expects.iter().filter(|e| t >= e.from - tol && t <= e.until + tol) {
+                    let got = h.real(&e.var)?;
+                    let allowed = e.abs + e.rtol * e.value.abs();
+                    report.checked += 1;
+                    if (got - e.value).abs() > allowed || got.is_nan() {
+                        report.failures.push(Failure {
+                            variable: e.var.clone(),
+                            time: if e.until == e.from { e.from } else { t },
+                            got,
+                            expected: e.value,
+                            tolerance: allowed,
+                            line: e.line,
+                            not_reached: false,
+                        });
+                    }
+                }
+                Ok(())
+            };
+            check(&mut h, &mut report)?;
+            while h.time() < p.stop - tol {
+                if !h.step()? {
+                    break;
+                }
+                check(&mut h, &mut report)?;
+            }
+            for e in p.expects.iter().filter(|e| e.until > h.time() + tol) {
+                report.failures.push(Failure {
+                    variable: e.var.clone(),
+                    time: h.time(),
+                    got: f64::NAN,
+                    expected: e.until,
+                    tolerance: 0.0,
+                    line: e.line,
+                    not_reached: true,
+                });
+            }
+            let _ = h.terminate();
+            Ok(())
+        })();
+        if let Err(e) = res {
+            report.error = Some(e);
+        }
+        reports.push(report);
+    }
+    Ok(reports)
+}

@@ -1,0 +1,720 @@
+//! Loading an unpacked FMU's binary and driving one instance through safe, typed calls.
+//!
+//! Every function pointer is resolved when the binary is loaded, so a missing required symbol
+//! is a load error rather than a crash mid-run. Calls return `Result`; a failed call carries
+//! the FMU's own recent log messages, the instance name and (when known) the time.
+
+use crate::archive::{self, Limits};
+use crate::error::{Error, FmuCallError, LogRecord, Result};
+use crate::model_description::{BaseType, ModelDescription, ScalarVariable, Value};
+use fmi2_abi as abi;
+use libloading::Library;
+use std::collections::VecDeque;
+use std::ffi::{CStr, CString};
+use std::os::raw::{c_char, c_int, c_void};
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+use tempfile::TempDir;
+
+/// The FMI 2.0 platform folder for this host.
+pub const PLATFORM: &str = if cfg!(target_os = "windows") {
+    "win64"
+} else if cfg!(target_os = "macos") {
+    "darwin64"
+} else {
+    "linux64"
+};
+/// Shared-library suffix on this host.
+pub const LIB_SUFFIX: &str = if cfg!(target_os = "windows") {
+    "dll"
+} else if cfg!(target_os = "macos") {
+    "dylib"
+} else {
+    "so"
+};
+
+// The C enums are `int` newtypes in fmi2-abi, so any status an FMU returns is defined
+// behaviour; the standard's function types are used as they are.
+type St = abi::fmi2Status;
+
+struct Functions {
+    get_types_platform: abi::fmi2GetTypesPlatformTYPE,
+    get_version: abi::fmi2GetVersionTYPE,
+    set_debug_logging: abi::fmi2SetDebugLoggingTYPE,
+    instantiate: abi::fmi2InstantiateTYPE,
+    free_instance: abi::fmi2FreeInstanceTYPE,
+    setup_experiment: abi::fmi2SetupExperimentTYPE,
+    enter_initialization_mode: abi::fmi2EnterInitializationModeTYPE,
+    exit_initialization_mode: abi::fmi2ExitInitializationModeTYPE,
+    terminate: abi::fmi2TerminateTYPE,
+    reset: abi::fmi2ResetTYPE,
+    get_real: abi::fmi2GetRealTYPE,
+    get_integer: abi::fmi2GetIntegerTYPE,
+    get_boolean: abi::fmi2GetBooleanTYPE,
+    get_string: abi::fmi2GetStringTYPE,
+    set_real: abi::fmi2SetRealTYPE,
+    set_integer: abi::fmi2SetIntegerTYPE,
+    set_boolean: abi::fmi2SetBooleanTYPE,
+    set_string: abi::fmi2SetStringTYPE,
+    do_step: abi::fmi2DoStepTYPE,
+    // Optional for this master: used when present.
+    get_boolean_status: Option<abi::fmi2GetBooleanStatusTYPE>,
+    get_real_status: Option<abi::fmi2GetRealStatusTYPE>,
+}
+
+extern "C" {
+    // src/logger.c
+    fn cosim_logger(
+        env: abi::fmi2ComponentEnvironment,
+        instance: abi::fmi2String,
+        status: abi::fmi2Status,
+        category: abi::fmi2String,
+        message: abi::fmi2String,
+        ...
+    );
+    fn cosim_calloc(n: usize, size: usize) -> *mut c_void;
+    fn cosim_free(p: *mut c_void);
+}
+
+/// An unpacked FMU with its binary loaded. Shared by all instances made from it.
+pub struct Fmu {
+    pub md: ModelDescription,
+    /// The `.fmu` file it came from.
+    pub archive: PathBuf,
+    /// Where it is unpacked.
+    pub dir: PathBuf,
+    pub binary: PathBuf,
+    /// Standard functions the binary does not export (empty for a complete FMU).
+    pub missing_functions: Vec<&'static str>,
+    f: Functions,
+    // Field order is drop order: the library is unloaded before its folder is removed.
+    _lib: Library,
+    _guard: Option<Arc<TempDir>>,
+}
+
+impl std::fmt::Debug for Fmu {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Fmu").field("archive", &self.archive).field("model", &self.md.model_name).finish()
+    }
+}
+
+fn bin_err(path: &Path, message: impl Into<String>) -> Error {
+    Error::Binary { path: path.to_path_buf(), message: message.into() }
+}
+
+impl Fmu {
+    /// Unpacks `archive` into a fresh temporary folder and loads it.
+    pub fn load(archive: &Path) -> Result<Arc<Fmu>> {
+        let tmp = tempfile::Builder::new()
+            .prefix("cosim-")
+            .tempdir()
+            .map_err(|e| Error::io("creating a temporary folder", e))?;
+        let dir = tmp.path().to_path_buf();
+        Fmu::load_into(archive, &dir, Some(Arc::new(tmp)), &Limits::default())
+    }
+
+    /// Unpacks `archive` into `dir` (an empty folder) and loads it; `guard` is kept alive as
+    /// long as the FMU (a temporary folder to remove afterwards).
+    pub fn load_into(
+        archive: &Path,
+        dir: &Path,
+        guard: Option<Arc<TempDir>>,
+        limits: &Limits,
+    ) -> Result<Arc<Fmu>> {
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(format!("creating {}", dir.display()), e))?;
+        archive::unpack(archive, dir, limits)?;
+        let md_path = dir.join("modelDescription.xml");
+        let len = std::fs::metadata(&md_path)
+            .map_err(|_| Error::Archive {
+                path: archive.to_path_buf(),
+                message: "no modelDescription.xml at the root of the archive".into(),
+            })?
+            .len();
+        if len > limits.max_model_description_bytes {
+            return Err(Error::Archive {
+                path: archive.to_path_buf(),
+                message: format!(
+                    "modelDescription.xml has {len} bytes, more than the limit of {}",
+                    limits.max_model_description_bytes
+                ),
+            });
+        }
+        let xml = std::fs::read_to_string(&md_path)
+            .map_err(|e| Error::io(format!("reading {}", md_path.display()), e))?;
+        let md = ModelDescription::parse(&xml, archive)?;
+        let cs = md.co_simulation.as_ref().ok_or_else(|| Error::ModelDescription {
+            path: archive.to_path_buf(),
+            line: None,
+            message: "not a co-simulation FMU (no <CoSimulation> element)".into(),
+        })?;
+        let binary =
+            dir.join("binaries").join(PLATFORM).join(format!("{}.{LIB_SUFFIX}", cs.model_identifier));
+        if !binary.is_file() {
+            let have: Vec<String> = std::fs::read_dir(dir.join("binaries"))
+                .map(|rd| {
+                    rd.filter_map(|e| e.ok()).map(|e| e.file_name().to_string_lossy().into_owned()).collect()
+                })
+                .unwrap_or_default();
+            return Err(bin_err(
+                archive,
+                format!(
+                    "no binary binaries/{PLATFORM}/{}.{LIB_SUFFIX} for this platform (binaries/ holds: {})",
+                    cs.model_identifier,
+                    if have.is_empty() { "nothing".to_string() } else { have.join(", ") }
+                ),
+            ));
+        }
+        // SAFETY: loading a library runs its initializers; that is what loading an FMU means.
+        let lib = unsafe { Library::new(&binary) }.map_err(|e| {
+            let mut m = format!("cannot load binaries/{PLATFORM}/{}.{LIB_SUFFIX}: {e}", cs.model_identifier);
+            if m.contains("undefined symbol: Py") {
+                m.push_str(" (a pythonfmu FMU needs libpython in the host process: run with LD_PRELOAD=<libpython3.x.so.1.0> and PYTHONPATH=<site-packages>)");
+            }
+            bin_err(archive, m)
+        })?;
+        let missing_functions: Vec<&'static str> = abi::CS_FUNCTIONS
+            .iter()
+            .copied()
+            .filter(|name| {
+                // SAFETY: only the symbol's presence is checked; it is not called.
+                unsafe { lib.get::<*const c_void>(name.as_bytes()) }.is_err()
+            })
+            .collect();
+        let f = resolve(&lib).map_err(|name| {
+            bin_err(archive, format!("the binary does not export the required function {name}"))
+        })?;
+        // SAFETY: both return pointers to static C strings per the standard; NULL is handled.
+        let platform = unsafe { cstr_opt((f.get_types_platform)()) };
+        if platform.as_deref() != Some(abi::TYPES_PLATFORM) {
+            return Err(bin_err(
+                archive,
+                format!("fmi2GetTypesPlatform returned {platform:?}, expected \"default\""),
+            ));
+        }
+        let version = unsafe { cstr_opt((f.get_version)()) };
+        if !version.as_deref().unwrap_or("").starts_with("2.") {
+            return Err(bin_err(archive, format!("fmi2GetVersion returned {version:?}, expected \"2.0\"")));
+        }
+        Ok(Arc::new(Fmu {
+            md,
+            archive: archive.to_path_buf(),
+            dir: dir.to_path_buf(),
+            binary,
+            missing_functions,
+            f,
+            _lib: lib,
+            _guard: guard,
+        }))
+    }
+
+    /// `file://` URI of the resources folder, as fmpy passes it (absolute, percent-encoded).
+    pub fn resource_uri(&self) -> String {
+        let p = self.dir.join("resources");
+        let abs = std::fs::canonicalize(&self.dir).map(|d| d.join("resources")).unwrap_or(p);
+        file_uri(&abs)
+    }
+}
+
+/// `file:///abs/path` with every byte outside the URI "unreserved" set and `/` percent-encoded.
+pub fn file_uri(path: &Path) -> String {
+    let s = path.to_string_lossy();
+    let mut out = String::from("file://");
+    if !s.starts_with('/') {
+        out.push('/');
+    }
+    for b in s.bytes() {
+        if b.is_ascii_alphanumeric() || b"-._~/".contains(&b) {
+            out.push(b as char);
+        } else {
+            out.push_str(&format!("%{b:02X}"));
+        }
+    }
+    out
+}
+
+unsafe fn cstr_opt(p: *const c_char) -> Option<String> {
+    if p.is_null() {
+        None
+    } else {
+        Some(CStr::from_ptr(p).to_string_lossy().into_owned())
+    }
+}
+
+fn resolve(lib: &Library) -> std::result::Result<Functions, &'static str> {
+    macro_rules! req {
+        ($name:literal) => {
+            // SAFETY: the type is the standard's signature for this symbol (see the note on St).
+            *unsafe { lib.get(concat!($name, "\0").as_bytes()) }.map_err(|_| $name)?
+        };
+    }
+    macro_rules! opt {
+        ($name:literal) => {
+            unsafe { lib.get(concat!($name, "\0").as_bytes()) }.ok().map(|s| *s)
+        };
+    }
+    Ok(Functions {
+        get_types_platform: req!("fmi2GetTypesPlatform"),
+        get_version: req!("fmi2GetVersion"),
+        set_debug_logging: req!("fmi2SetDebugLogging"),
+        instantiate: req!("fmi2Instantiate"),
+        free_instance: req!("fmi2FreeInstance"),
+        setup_experiment: req!("fmi2SetupExperiment"),
+        enter_initialization_mode: req!("fmi2EnterInitializationMode"),
+        exit_initialization_mode: req!("fmi2ExitInitializationMode"),
+        terminate: req!("fmi2Terminate"),
+        reset: req!("fmi2Reset"),
+        get_real: req!("fmi2GetReal"),
+        get_integer: req!("fmi2GetInteger"),
+        get_boolean: req!("fmi2GetBoolean"),
+        get_string: req!("fmi2GetString"),
+        set_real: req!("fmi2SetReal"),
+        set_integer: req!("fmi2SetInteger"),
+        set_boolean: req!("fmi2SetBoolean"),
+        set_string: req!("fmi2SetString"),
+        do_step: req!("fmi2DoStep"),
+        get_boolean_status: opt!("fmi2GetBooleanStatus"),
+        get_real_status: opt!("fmi2GetRealStatus"),
+    })
+}
+
+/// How many of an instance's latest log messages are kept to explain an error.
+const KEPT_MESSAGES: usize = 64;
+
+/// What `componentEnvironment` points to. `#[repr(C)]` with `forward` first: logger.c calls it.
+#[repr(C)]
+struct LogEnv {
+    forward: unsafe extern "C" fn(*mut c_void, *const c_char, c_int, *const c_char, *const c_char),
+    name: String,
+    records: Mutex<VecDeque<LogRecord>>,
+}
+
+unsafe extern "C" fn forward_log(
+    env: *mut c_void,
+    instance: *const c_char,
+    status: c_int,
+    category: *const c_char,
+    message: *const c_char,
+) {
+    // Never unwind into the FMU's C code.
+    let _ = std::panic::catch_unwind(|| {
+        // SAFETY: env is the LogEnv this module passed to fmi2Instantiate; it outlives the
+        // instance. The strings come from the FMU (possibly NULL) and from logger.c.
+        let env = unsafe { &*(env as *const LogEnv) };
+        let category = unsafe { cstr_opt(category) }.unwrap_or_default();
+        let message = unsafe { cstr_opt(message) }.unwrap_or_default();
+        let claimed = unsafe { cstr_opt(instance) };
+        let who = match claimed {
+            Some(n) if n != env.name && !n.is_empty() => format!("{} ({n})", env.name),
+            _ => env.name.clone(),
+        };
+        let level = match status {
+            0 => log::Level::Debug,
+            1 | 2 => log::Level::Warn,
+            _ => log::Level::Error,
+        };
+        log::log!(target: "fmu", level, "[{who}] {category}: {message}");
+        let record = LogRecord { status: abi::fmi2Status(status).name(), category, message };
+        if let Ok(mut r) = env.records.lock() {
+            if r.len() == KEPT_MESSAGES {
+                r.pop_front();
+            }
+            r.push_back(record);
+        }
+    });
+}
+
+/// Options for [`Instance::new`].
+#[derive(Debug, Clone, Copy, Default)]
+pub struct InstanceOptions {
+    /// `loggingOn` for fmi2Instantiate (the FMU's debug logging).
+    pub logging_on: bool,
+}
+
+/// What a `fmi2DoStep` call came to (errors are `Err`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum StepOutcome {
+    Done,
+    /// `fmi2Discard`; `terminated` from `fmi2GetBooleanStatus(fmi2Terminated)`.
+    Discarded {
+        terminated: bool,
+        last_successful_time: Option<f64>,
+    },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Health {
+    Ok,
+    /// After fmi2Error: only fmi2FreeInstance (and Reset) are allowed.
+    Failed,
+    /// After fmi2Fatal: not even fmi2FreeInstance.
+    Fatal,
+}
+
+/// One FMI 2.0 co-simulation instance.
+pub struct Instance {
+    comp: abi::fmi2Component,
+    health: Health,
+    time: Option<f64>,
+    // Kept alive as long as the instance: FMUs may hold on to the pointers they were given.
+    env: Box<LogEnv>,
+    _callbacks: Box<abi::fmi2CallbackFunctions>,
+    _name: CString,
+    _guid: CString,
+    _resources: CString,
+    fmu: Arc<Fmu>,
+}
+
+// SAFETY: FMI 2.0 allows an instance to be called from any thread as long as calls are not
+// concurrent, which `&mut self` on every call guarantees.
+unsafe impl Send for Instance {}
+
+impl std::fmt::Debug for Instance {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Instance").field("name", &self.env.name).finish()
+    }
+}
+
+impl Instance {
+    pub fn new(fmu: &Arc<Fmu>, name: &str, opts: InstanceOptions) -> Result<Instance> {
+        let cname = CString::new(name)
+            .map_err(|_| Error::Usage(format!("instance name `{name}` contains a NUL byte")))?;
+        let guid = CString::new(fmu.md.guid.clone())
+            .map_err(|_| Error::Usage("the FMU's guid contains a NUL byte".into()))?;
+        let resources = CString::new(fmu.resource_uri())
+            .map_err(|_| Error::Usage("the resources path contains a NUL byte".into()))?;
+        let env = Box::new(LogEnv {
+            forward: forward_log,
+            name: name.to_string(),
+            records: Mutex::new(VecDeque::new()),
+        });
+        let callbacks = Box::new(abi::fmi2CallbackFunctions {
+            logger: Some(cosim_logger),
+            allocateMemory: Some(cosim_calloc),
+            freeMemory: Some(cosim_free),
+            stepFinished: None,
+            componentEnvironment: &*env as *const LogEnv as *mut c_void,
+        });
+        // Instantiation is serialized process-wide: exporters often do one-time global set-up
+        // there (pythonfmu starts its interpreter) that races when sweep workers start together.
+        static INSTANTIATE: Mutex<()> = Mutex::new(());
+        let serial = INSTANTIATE.lock().unwrap_or_else(|e| e.into_inner());
+        // SAFETY: all pointers are valid, NUL-terminated and outlive the instance.
+        let comp = unsafe {
+            (fmu.f.instantiate)(
+                cname.as_ptr(),
+                abi::fmi2CoSimulation,
+                guid.as_ptr(),
+                resources.as_ptr(),
+                &*callbacks,
+                abi::fmi2False,
+                if opts.logging_on { abi::fmi2True } else { abi::fmi2False },
+            )
+        };
+        drop(serial);
+        let mut inst = Instance {
+            comp,
+            health: Health::Ok,
+            time: None,
+            env,
+            _callbacks: callbacks,
+            _name: cname,
+            _guid: guid,
+            _resources: resources,
+            fmu: fmu.clone(),
+        };
+        if comp.is_null() {
+            inst.health = Health::Fatal;
+            return Err(inst.error("fmi2Instantiate", "NULL (instantiation failed)".into()));
+        }
+        if !opts.logging_on {
+            // Some exporters (pythonfmu among them) stay silent about their own failures
+            // unless logging is on: turn on just the categories that report problems.
+            let problems: Vec<&str> = fmu
+                .md
+                .log_categories
+                .iter()
+                .map(String::as_str)
+                .filter(|c| {
+                    let c = c.to_ascii_lowercase();
+                    ["error", "fatal", "warning", "discard"].iter().any(|w| c.contains(w))
+                })
+                .collect();
+            if !problems.is_empty() {
+                inst.set_debug_logging(true, &problems)?;
+            }
+        }
+        Ok(inst)
+    }
+
+    pub fn name(&self) -> &str {
+        &self.env.name
+    }
+
+    pub fn fmu(&self) -> &Arc<Fmu> {
+        &self.fmu
+    }
+
+    pub fn model_description(&self) -> &ModelDescription {
+        &self.fmu.md
+    }
+
+    /// The time shown in error messages of later calls.
+    pub fn set_time(&mut self, t: f64) {
+        self.time = Some(t);
+    }
+
+    /// The FMU's latest log messages (up to 64), oldest first.
+    pub fn recent_messages(&self) -> Vec<LogRecord> {
+        self.env.records.lock().map(|r| r.iter().cloned().collect()).unwrap_or_default()
+    }
+
+    fn error(&self, function: &'static str, status: String) -> Error {
+        let messages = self.env.records.lock().map(|mut r| r.drain(..).collect()).unwrap_or_default();
+        Error::Fmu(Box::new(FmuCallError {
+            instance: self.env.name.clone(),
+            function,
+            status,
+            time: self.time,
+            messages,
+        }))
+    }
+
+    fn guard(&self, function: &'static str) -> Result<()> {
+        match self.health {
+            Health::Ok => Ok(()),
+            _ => Err(self.error(function, "not called: the instance failed earlier".into())),
+        }
+    }
+
+    #[inline]
+    fn check(&mut self, function: &'static str, st: St) -> Result<()> {
+        match st.0 {
+            0 | 1 => Ok(()),
+            2 => Err(self.error(function, st.name())),
+            4 => {
+                self.health = Health::Fatal;
+                Err(self.error(function, st.name()))
+            }
+            _ => {
+                self.health = Health::Failed;
+                Err(self.error(function, st.name()))
+            }
+        }
+    }
+
+    pub fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Result<()> {
+        self.guard("fmi2SetDebugLogging")?;
+        let cats: Vec<CString> = categories
+            .iter()
+            .map(|c| CString::new(*c).map_err(|_| Error::Usage("category with NUL".into())))
+            .collect::<Result<_>>()?;
+        let ptrs: Vec<*const c_char> = cats.iter().map(|c| c.as_ptr()).collect();
+        let st = unsafe { (self.fmu.f.set_debug_logging)(self.comp, on as c_int, ptrs.len(), ptrs.as_ptr()) };
+        self.check("fmi2SetDebugLogging", st)
+    }
+
+    pub fn setup_experiment(&mut self, tolerance: Option<f64>, start: f64, stop: Option<f64>) -> Result<()> {
+        self.guard("fmi2SetupExperiment")?;
+        self.time = Some(start);
+        let st = unsafe {
+            (self.fmu.f.setup_experiment)(
+                self.comp,
+                tolerance.is_some() as c_int,
+                tolerance.unwrap_or(0.0),
+                start,
+                stop.is_some() as c_int,
+                stop.unwrap_or(0.0),
+            )
+        };
+        self.check("fmi2SetupExperiment", st)
+    }
+
+    pub fn enter_initialization_mode(&mut self) -> Result<()> {
+        self.guard("fmi2EnterInitializationMode")?;
+        let st = unsafe { (self.fmu.f.enter_initialization_mode)(self.comp) };
+        self.check("fmi2EnterInitializationMode", st)
+    }
+
+    pub fn exit_initialization_mode(&mut self) -> Result<()> {
+        self.guard("fmi2ExitInitializationMode")?;
+        let st = unsafe { (self.fmu.f.exit_initialization_mode)(self.comp) };
+        self.check("fmi2ExitInitializationMode", st)
+    }
+
+    pub fn terminate(&mut self) -> Result<()> {
+        self.guard("fmi2Terminate")?;
+        let st = unsafe { (self.fmu.f.terminate)(self.comp) };
+        self.check("fmi2Terminate", st)
+    }
+
+    pub fn reset(&mut self) -> Result<()> {
+        if self.health == Health::Fatal {
+            return Err(self.error("fmi2Reset", "not called after fmi2Fatal".into()));
+        }
+        let st = unsafe { (self.fmu.f.reset)(self.comp) };
+        if st.0 <= 1 {
+            self.health = Health::Ok;
+        }
+        self.check("fmi2Reset", st)
+    }
+
+    fn lengths(vrs: usize, values: usize) -> Result<()> {
+        if vrs != values {
+            return Err(Error::Usage(format!("{vrs} value references but room for {values} values")));
+        }
+        Ok(())
+    }
+
+    #[inline]
+    pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<()> {
+        Self::lengths(vrs.len(), out.len())?;
+        self.guard("fmi2GetReal")?;
+        let st = unsafe { (self.fmu.f.get_real)(self.comp, vrs.as_ptr(), vrs.len(), out.as_mut_ptr()) };
+        self.check("fmi2GetReal", st)
+    }
+
+    #[inline]
+    pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<()> {
+        Self::lengths(vrs.len(), out.len())?;
+        self.guard("fmi2GetInteger")?;
+        let st = unsafe { (self.fmu.f.get_integer)(self.comp, vrs.as_ptr(), vrs.len(), out.as_mut_ptr()) };
+        self.check("fmi2GetInteger", st)
+    }
+
+    /// Booleans as the C `fmi2Boolean` (an `int`, 0 false): avoids a conversion per value.
+    #[inline]
+    pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<()> {
+        Self::lengths(vrs.len(), out.len())?;
+        self.guard("fmi2GetBoolean")?;
+        let st = unsafe { (self.fmu.f.get_boolean)(self.comp, vrs.as_ptr(), vrs.len(), out.as_mut_ptr()) };
+        self.check("fmi2GetBoolean", st)
+    }
+
+    pub fn get_string(&mut self, vrs: &[u32]) -> Result<Vec<String>> {
+        self.guard("fmi2GetString")?;
+        let mut ptrs: Vec<abi::fmi2String> = vec![std::ptr::null(); vrs.len()];
+        let st = unsafe { (self.fmu.f.get_string)(self.comp, vrs.as_ptr(), vrs.len(), ptrs.as_mut_ptr()) };
+        self.check("fmi2GetString", st)?;
+        // Copied at once: the FMU's strings are only valid until its next call.
+        Ok(ptrs.into_iter().map(|p| unsafe { cstr_opt(p) }.unwrap_or_default()).collect())
+    }
+
+    #[inline]
+    pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<()> {
+        Self::lengths(vrs.len(), values.len())?;
+        self.guard("fmi2SetReal")?;
+        let st = unsafe { (self.fmu.f.set_real)(self.comp, vrs.as_ptr(), vrs.len(), values.as_ptr()) };
+        self.check("fmi2SetReal", st)
+    }
+
+    #[inline]
+    pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Result<()> {
+        Self::lengths(vrs.len(), values.len())?;
+        self.guard("fmi2SetInteger")?;
+        let st = unsafe { (self.fmu.f.set_integer)(self.comp, vrs.as_ptr(), vrs.len(), values.as_ptr()) };
+        self.check("fmi2SetInteger", st)
+    }
+
+    #[inline]
+    pub fn set_boolean(&mut self, vrs: &[u32], values: &[i32]) -> Result<()> {
+        Self::lengths(vrs.len(), values.len())?;
+        self.guard("fmi2SetBoolean")?;
+        let st = unsafe { (self.fmu.f.set_boolean)(self.comp, vrs.as_ptr(), vrs.len(), values.as_ptr()) };
+        self.check("fmi2SetBoolean", st)
+    }
+
+    pub fn set_string(&mut self, vrs: &[u32], values: &[&str]) -> Result<()> {
+        Self::lengths(vrs.len(), values.len())?;
+        self.guard("fmi2SetString")?;
+        let owned: Vec<CString> = values
+            .iter()
+            .map(|s| CString::new(*s).map_err(|_| Error::Usage("string value with a NUL byte".into())))
+            .collect::<Result<_>>()?;
+        let ptrs: Vec<abi::fmi2String> = owned.iter().map(|c| c.as_ptr()).collect();
+        let st = unsafe { (self.fmu.f.set_string)(self.comp, vrs.as_ptr(), vrs.len(), ptrs.as_ptr()) };
+        self.check("fmi2SetString", st)
+    }
+
+    /// Reads one variable, whatever its type.
+    pub fn get(&mut self, var: &ScalarVariable) -> Result<Value> {
+        let vr = [var.value_reference];
+        Ok(match var.ty.base() {
+            BaseType::Real => {
+                let mut v = [0.0];
+                self.get_real(&vr, &mut v)?;
+                Value::Real(v[0])
+            }
+            BaseType::Integer => {
+                let mut v = [0];
+                self.get_integer(&vr, &mut v)?;
+                Value::Integer(v[0])
+            }
+            BaseType::Boolean => {
+                let mut v = [0];
+                self.get_boolean(&vr, &mut v)?;
+                Value::Boolean(v[0] != 0)
+            }
+            BaseType::String => Value::String(self.get_string(&vr)?.remove(0)),
+        })
+    }
+
+    /// Writes one variable; the value must already have the variable's base type.
+    pub fn set(&mut self, var: &ScalarVariable, value: &Value) -> Result<()> {
+        let vr = [var.value_reference];
+        match (var.ty.base(), value) {
+            (BaseType::Real, Value::Real(x)) => self.set_real(&vr, &[*x]),
+            (BaseType::Integer, Value::Integer(x)) => self.set_integer(&vr, &[*x]),
+            (BaseType::Boolean, Value::Boolean(x)) => self.set_boolean(&vr, &[*x as i32]),
+            (BaseType::String, Value::String(x)) => self.set_string(&vr, &[x.as_str()]),
+            (b, v) => Err(Error::Usage(format!("variable `{}` is {b:?}, cannot set it to {v}", var.name))),
+        }
+    }
+
+    /// `fmi2DoStep(t, h, noSetFMUStatePriorToCurrentPoint = true)`.
+    #[inline]
+    pub fn do_step(&mut self, t: f64, h: f64) -> Result<StepOutcome> {
+        self.guard("fmi2DoStep")?;
+        self.time = Some(t);
+        let st = unsafe { (self.fmu.f.do_step)(self.comp, t, h, abi::fmi2True) };
+        if st.0 == 0 || st.0 == 1 {
+            return Ok(StepOutcome::Done);
+        }
+        if st == abi::fmi2Discard {
+            let terminated = self.boolean_status(abi::fmi2Terminated)?;
+            let last = self.real_status(abi::fmi2LastSuccessfulTime);
+            return Ok(StepOutcome::Discarded {
+                terminated: terminated.unwrap_or(false),
+                last_successful_time: last,
+            });
+        }
+        self.check("fmi2DoStep", st)?;
+        Ok(StepOutcome::Done)
+    }
+
+    /// `fmi2GetBooleanStatus`; `None` when the FMU does not export it or refuses the kind.
+    pub fn boolean_status(&mut self, kind: abi::fmi2StatusKind) -> Result<Option<bool>> {
+        let Some(f) = self.fmu.f.get_boolean_status else {
+            return Ok(None);
+        };
+        let mut v: c_int = 0;
+        let st = unsafe { f(self.comp, kind, &mut v) };
+        Ok(if st.0 <= 1 { Some(v != 0) } else { None })
+    }
+
+    /// `fmi2GetRealStatus`; `None` when not available.
+    pub fn real_status(&mut self, kind: abi::fmi2StatusKind) -> Option<f64> {
+        let f = self.fmu.f.get_real_status?;
+        let mut v = 0.0;
+        let st = unsafe { f(self.comp, kind, &mut v) };
+        (st.0 <= 1).then_some(v)
+    }
+}
+
+impl Drop for Instance {
+    fn drop(&mut self) {
+        // After fmi2Fatal the standard forbids every call, fmi2FreeInstance included: leak it.
+        if self.health != Health::Fatal && !self.comp.is_null() {
+            unsafe { (self.fmu.f.free_instance)(self.comp) };
+        }
+    }
+}

@@ -1,0 +1,20 @@
+//! A co-simulation master for FMI 2.0 co-simulation FMUs.
+//!
+//! It knows nothing about any particular model: it unpacks FMUs safely ([`archive`]), reads
+//! their `modelDescription.xml` ([`model_description`]), loads their binaries ([`instance`]),
+//! builds a coupled system from a TOML study file ([`study`], [`system`]), steps it with
+//! Gauss-Seidel or Jacobi, records CSV ([`recorder`]) and a JSON summary ([`summary`]), runs
+//! sweeps in parallel ([`sweep`]) and unit-tests one FMU alone ([`harness`]).
+
+pub mod archive;
+pub mod error;
+pub mod instance;
+pub mod model_description;
+
+pub use error::{Error, Result};
+pub mod harness;
+pub mod recorder;
+pub mod study;
+pub mod summary;
+pub mod sweep;
+pub mod system;

@@ -1,0 +1,352 @@
+//! `cosim`: the co-simulation master's command line.
+
+use clap::{Parser, Subcommand};
+use master::error::Error;
+use master::instance::{Fmu, Instance, InstanceOptions, StepOutcome};
+use master::model_description::{Causality, ModelDescription};
+use master::study::Study;
+use master::sweep::{run_study, Shard, StudyOptions};
+use master::system::{RunOptions, RunStatus};
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+const EXIT_CODES: &str = "Exit codes:
+  0  success (all runs completed or ended cleanly; all checks or expectations passed)
+  1  a run failed: an FMU returned fmi2Error/fmi2Fatal (or failed its smoke run in `check`)
+  2  bad input: study or case file, unusable FMU (archive, XML, binary), command-line usage
+  3  `test`: the FMU ran but an expectation failed
+  4  I/O error writing results";
+
+#[derive(Parser)]
+#[command(name = "cosim", version, about = "FMI 2.0 co-simulation master", after_help = EXIT_CODES)]
+struct Cli {
+    /// More log output (-v: FMU debug messages, -vv: trace).
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    verbose: u8,
+    /// Only errors.
+    #[arg(short, long, global = true)]
+    quiet: bool,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a study file (one run, or every case of its sweep).
+    Run {
+        study: PathBuf,
+        /// Cases run in parallel (sweeps).
+        #[arg(long, short, default_value_t = 1)]
+        jobs: usize,
+        /// Run only shard I of N of the sweep's cases (case k when k mod N = I-1).
+        #[arg(long)]
+        shard: Option<Shard>,
+        /// Output folder (overrides the study's [output] dir).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Turn on the FMUs' own debug logging (loggingOn = true).
+        #[arg(long)]
+        fmu_logging: bool,
+    },
+    /// Check an FMU: archive, modelDescription.xml, binary, and a short smoke run.
+    Check { fmu: PathBuf },
+    /// Show an FMU's variables, defaults and capabilities.
+    Info { fmu: PathBuf },
+    /// Unit-test an FMU with a case file (input signals, expected outputs).
+    Test { fmu: PathBuf, cases: PathBuf },
+}
+
+struct StderrLog {
+    level: log::LevelFilter,
+}
+
+impl log::Log for StderrLog {
+    fn enabled(&self, m: &log::Metadata) -> bool {
+        m.level() <= self.level
+    }
+    fn log(&self, r: &log::Record) {
+        if self.enabled(r.metadata()) {
+            let lvl = match r.level() {
+                log::Level::Error => "error",
+                log::Level::Warn => "warning",
+                log::Level::Info => "info",
+                log::Level::Debug => "debug",
+                log::Level::Trace => "trace",
+            };
+            eprintln!("{lvl}: {}", r.args());
+        }
+    }
+    fn flush(&self) {}
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let level = if cli.quiet {
+        log::LevelFilter::Error
+    } else {
+        match cli.verbose {
+            0 => log::LevelFilter::Warn,
+            1 => log::LevelFilter::Debug,
+            _ => log::LevelFilter::Trace,
+        }
+    };
+    let logger: &'static StderrLog = Box::leak(Box::new(StderrLog { level }));
+    if log::set_logger(logger).is_ok() {
+        log::set_max_level(level);
+    }
+    let code = match cli.command {
+        Command::Run { study, jobs, shard, out, fmu_logging } => run(study, jobs, shard, out, fmu_logging),
+        Command::Check { fmu } => check(fmu),
+        Command::Info { fmu } => info(fmu),
+        Command::Test { fmu, cases } => test(fmu, cases),
+    };
+    ExitCode::from(code)
+}
+
+fn fail(e: &Error) -> u8 {
+    eprintln!("error: {e}");
+    e.exit_code() as u8
+}
+
+fn run(study: PathBuf, jobs: usize, shard: Option<Shard>, out: Option<PathBuf>, fmu_logging: bool) -> u8 {
+    let study = match Study::load(&study) {
+        Ok(s) => s,
+        Err(e) => return fail(&e),
+    };
+    let opts = StudyOptions {
+        jobs: jobs.max(1),
+        shard,
+        out,
+        run: RunOptions { logging_on: fmu_logging, ..RunOptions::default() },
+        progress: std::io::stderr().is_terminal(),
+    };
+    let outcome = match run_study(&study, &opts) {
+        Ok(o) => o,
+        Err(e) => return fail(&e),
+    };
+    for c in &outcome.cases {
+        let r = &c.report;
+        let what = match &r.status {
+            RunStatus::Completed => "completed".to_string(),
+            RunStatus::Terminated { instance } => format!("ended early by `{instance}` (fmi2Terminated)"),
+            RunStatus::Failed(_) => "FAILED".to_string(),
+        };
+        println!(
+            "{}{}: {what} at t = {} after {} steps in {:.3} s -> {}",
+            if study.sweep.is_some() { format!("case {} ", c.index) } else { String::new() },
+            c.name,
+            r.end_time,
+            r.steps,
+            r.wall_time.as_secs_f64(),
+            c.csv.display()
+        );
+        if let RunStatus::Failed(e) = &r.status {
+            eprintln!("error: {e}");
+        }
+    }
+    if let Some(t) = &outcome.table {
+        println!("sweep table: {}", t.display());
+    }
+    if outcome.failed() > 0 {
+        eprintln!("{} of {} runs failed", outcome.failed(), outcome.cases.len());
+        1
+    } else {
+        0
+    }
+}
+
+fn check(path: PathBuf) -> u8 {
+    let mut problems = 0;
+    let say = |ok: bool, what: &str| println!("[{}] {what}", if ok { " ok " } else { "FAIL" });
+    match master::archive::entry_names(&path) {
+        Ok(names) => say(true, &format!("archive: zip with {} entries", names.len())),
+        Err(e) => {
+            say(false, &format!("archive: {e}"));
+            return 2;
+        }
+    }
+    let fmu = match Fmu::load(&path) {
+        Ok(f) => f,
+        Err(e) => {
+            say(false, &e.to_string());
+            return fail(&e);
+        }
+    };
+    say(true, "archive: unpacked safely (no absolute paths, `..`, links; within the size limit)");
+    let md = &fmu.md;
+    say(
+        true,
+        &format!(
+            "modelDescription.xml: FMI {} model `{}`, {} variables",
+            md.fmi_version,
+            md.model_name,
+            md.variables.len()
+        ),
+    );
+    for w in &md.warnings {
+        say(false, &format!("modelDescription.xml: {w}"));
+        problems += 1;
+    }
+    for l in md.lint() {
+        say(false, &format!("modelDescription.xml: {l}"));
+        problems += 1;
+    }
+    say(
+        true,
+        &format!("binary: {} loaded", fmu.binary.strip_prefix(&fmu.dir).unwrap_or(&fmu.binary).display()),
+    );
+    if fmu.missing_functions.is_empty() {
+        say(true, "binary: all 34 FMI 2.0 co-simulation functions exported");
+    } else {
+        say(false, &format!("binary: missing {}", fmu.missing_functions.join(", ")));
+        problems += 1;
+    }
+    // Smoke run: instantiate, initialize, 10 steps, terminate.
+    let de = md.default_experiment.clone().unwrap_or_default();
+    let start = de.start_time.unwrap_or(0.0);
+    let step = de
+        .step_size
+        .or_else(|| de.stop_time.map(|s| (s - start) / 100.0))
+        .filter(|h| *h > 0.0)
+        .unwrap_or(1e-3);
+    let smoke = (|| -> master::Result<String> {
+        let mut inst = Instance::new(&fmu, "smoke", InstanceOptions::default())?;
+        inst.setup_experiment(de.tolerance, start, None)?;
+        inst.enter_initialization_mode()?;
+        inst.exit_initialization_mode()?;
+        let outputs: Vec<_> = md.outputs().cloned().collect();
+        let mut t = start;
+        for k in 0..10 {
+            if let StepOutcome::Discarded { .. } = inst.do_step(t, step)? {
+                return Ok(format!("ended by the FMU after {k} steps"));
+            }
+            t = start + (k + 1) as f64 * step;
+        }
+        for o in &outputs {
+            inst.get(o)?;
+        }
+        inst.terminate()?;
+        Ok(format!("10 steps of {step} from t = {start}, {} outputs read", outputs.len()))
+    })();
+    match smoke {
+        Ok(m) => say(true, &format!("smoke run: {m}")),
+        Err(e) => {
+            say(false, &format!("smoke run: {e}"));
+            return 1;
+        }
+    }
+    if problems > 0 {
+        println!("{problems} problem(s) found");
+        2
+    } else {
+        println!("all checks passed");
+        0
+    }
+}
+
+fn info(path: PathBuf) -> u8 {
+    let fmu = match Fmu::load(&path) {
+        Ok(f) => f,
+        Err(e) => return fail(&e),
+    };
+    print_info(&fmu.md);
+    0
+}
+
+fn print_info(md: &ModelDescription) {
+    println!("model:      {}", md.model_name);
+    println!("FMI:        {}", md.fmi_version);
+    println!("guid:       {}", md.guid);
+    if let Some(t) = &md.generation_tool {
+        println!("generator:  {t}");
+    }
+    if let Some(d) = &md.description {
+        println!("about:      {d}");
+    }
+    if let Some(cs) = &md.co_simulation {
+        println!("co-simulation: modelIdentifier {}", cs.model_identifier);
+        let caps = [
+            ("canHandleVariableCommunicationStepSize", cs.can_handle_variable_communication_step_size),
+            ("canGetAndSetFMUstate", cs.can_get_and_set_fmu_state),
+            ("canSerializeFMUstate", cs.can_serialize_fmu_state),
+            ("canBeInstantiatedOnlyOncePerProcess", cs.can_be_instantiated_only_once_per_process),
+            ("canInterpolateInputs", cs.can_interpolate_inputs),
+            ("needsExecutionTool", cs.needs_execution_tool),
+            ("providesDirectionalDerivative", cs.provides_directional_derivative),
+        ];
+        for (n, v) in caps {
+            println!("  {n} = {v}");
+        }
+    }
+    if let Some(d) = &md.default_experiment {
+        println!(
+            "default experiment: start {:?} stop {:?} step {:?} tolerance {:?}",
+            d.start_time, d.stop_time, d.step_size, d.tolerance
+        );
+    }
+    println!();
+    println!(
+        "{:<32} {:<20} {:<11} {:<10} {:>14} {:<8} description",
+        "name", "causality", "variability", "type", "start", "unit"
+    );
+    let order = [
+        Causality::Parameter,
+        Causality::CalculatedParameter,
+        Causality::Input,
+        Causality::Output,
+        Causality::Local,
+        Causality::Independent,
+    ];
+    for c in order {
+        for v in md.variables.iter().filter(|v| v.causality == c) {
+            println!(
+                "{:<32} {:<20} {:<11} {:<10} {:>14} {:<8} {}",
+                v.name,
+                v.causality.to_string(),
+                v.variability.to_string(),
+                v.ty.to_string(),
+                v.start.as_ref().map(|s| s.to_string()).unwrap_or_default(),
+                v.unit.clone().unwrap_or_default(),
+                v.description.clone().unwrap_or_default()
+            );
+        }
+    }
+    for w in &md.warnings {
+        println!("warning: {w}");
+    }
+}
+
+fn test(fmu: PathBuf, cases: PathBuf) -> u8 {
+    let reports = match master::harness::run_cases(&fmu, &cases) {
+        Ok(r) => r,
+        Err(e) => return fail(&e),
+    };
+    let (mut passed, mut failed, mut errors) = (0, 0, 0);
+    for r in &reports {
+        if let Some(e) = &r.error {
+            errors += 1;
+            println!("ERROR {}: {e}", r.name);
+        } else if r.failures.is_empty() {
+            passed += 1;
+            println!("ok    {} ({} checks)", r.name, r.checked);
+        } else {
+            failed += 1;
+            println!("FAIL  {} ({} of {} checks failed)", r.name, r.failures.len(), r.checked);
+        }
+        for f in r.failures.iter().take(20) {
+            println!("      {f}");
+        }
+        if r.failures.len() > 20 {
+            println!("      ... and {} more", r.failures.len() - 20);
+        }
+    }
+    println!("{passed} passed, {} failed", failed + errors);
+    if errors > 0 {
+        1
+    } else if failed > 0 {
+        3
+    } else {
+        0
+    }
+}

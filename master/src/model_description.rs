@@ -1,0 +1,796 @@
+//! `modelDescription.xml` (FMI 2.0) parsed with quick-xml into typed structs.
+//!
+//! Structural errors (not well-formed XML, missing `guid`, a variable without a type) are
+//! errors; attributes this parser does not know (vendor extensions, or typos) are collected
+//! as warnings so that an FMU from a lenient exporter still loads.
+
+use crate::error::{Error, Result};
+use quick_xml::events::{BytesStart, Event};
+use quick_xml::Reader;
+use std::collections::{HashMap, HashSet};
+use std::fmt;
+use std::path::Path;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum VarType {
+    Real,
+    Integer,
+    Boolean,
+    String,
+    Enumeration,
+}
+
+/// The `fmi2Get*`/`fmi2Set*` family a type is accessed through.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum BaseType {
+    Real,
+    Integer,
+    Boolean,
+    String,
+}
+
+impl VarType {
+    pub fn base(self) -> BaseType {
+        match self {
+            VarType::Real => BaseType::Real,
+            VarType::Integer | VarType::Enumeration => BaseType::Integer,
+            VarType::Boolean => BaseType::Boolean,
+            VarType::String => BaseType::String,
+        }
+    }
+}
+
+impl fmt::Display for VarType {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            VarType::Real => "Real",
+            VarType::Integer => "Integer",
+            VarType::Boolean => "Boolean",
+            VarType::String => "String",
+            VarType::Enumeration => "Enumeration",
+        })
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Causality {
+    Parameter,
+    CalculatedParameter,
+    Input,
+    Output,
+    Local,
+    Independent,
+}
+
+impl fmt::Display for Causality {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Causality::Parameter => "parameter",
+            Causality::CalculatedParameter => "calculatedParameter",
+            Causality::Input => "input",
+            Causality::Output => "output",
+            Causality::Local => "local",
+            Causality::Independent => "independent",
+        })
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Variability {
+    Constant,
+    Fixed,
+    Tunable,
+    Discrete,
+    Continuous,
+}
+
+impl fmt::Display for Variability {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Variability::Constant => "constant",
+            Variability::Fixed => "fixed",
+            Variability::Tunable => "tunable",
+            Variability::Discrete => "discrete",
+            Variability::Continuous => "continuous",
+        })
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Initial {
+    Exact,
+    Approx,
+    Calculated,
+}
+
+impl fmt::Display for Initial {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Initial::Exact => "exact",
+            Initial::Approx => "approx",
+            Initial::Calculated => "calculated",
+        })
+    }
+}
+
+/// A value of any FMI type.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Value {
+    Real(f64),
+    Integer(i32),
+    Boolean(bool),
+    String(String),
+}
+
+impl Value {
+    /// As a number (for CSV columns and comparisons); strings have none.
+    pub fn as_f64(&self) -> Option<f64> {
+        match self {
+            Value::Real(v) => Some(*v),
+            Value::Integer(v) => Some(*v as f64),
+            Value::Boolean(v) => Some(if *v { 1.0 } else { 0.0 }),
+            Value::String(_) => None,
+        }
+    }
+}
+
+impl fmt::Display for Value {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Value::Real(v) => write!(f, "{v}"),
+            Value::Integer(v) => write!(f, "{v}"),
+            Value::Boolean(v) => write!(f, "{v}"),
+            Value::String(v) => write!(f, "{v:?}"),
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScalarVariable {
+    pub name: String,
+    pub value_reference: u32,
+    pub description: Option<String>,
+    pub causality: Causality,
+    pub variability: Variability,
+    /// As written in the file; see [`ScalarVariable::initial`] for the effective one.
+    pub initial_attr: Option<Initial>,
+    pub ty: VarType,
+    pub start: Option<Value>,
+    /// The unit, from the variable or its declared type.
+    pub unit: Option<String>,
+    pub declared_type: Option<String>,
+    /// 1-based position in ModelVariables (what ModelStructure refers to).
+    pub index: usize,
+}
+
+impl ScalarVariable {
+    /// The effective `initial` (FMI 2.0 section 2.2.7, the default table).
+    pub fn initial(&self) -> Option<Initial> {
+        if self.initial_attr.is_some() {
+            return self.initial_attr;
+        }
+        use Causality::*;
+        use Variability::*;
+        match (self.causality, self.variability) {
+            (Parameter, _) => Some(Initial::Exact),
+            (CalculatedParameter, _) => Some(Initial::Calculated),
+            (Output | Local, Constant) => Some(Initial::Exact),
+            (Output | Local, _) => Some(Initial::Calculated),
+            (Input | Independent, _) => None,
+        }
+    }
+
+    /// May be set between instantiation and the end of initialization.
+    pub fn settable_before_init(&self) -> bool {
+        self.causality == Causality::Input
+            || (self.variability != Variability::Constant
+                && matches!(self.initial(), Some(Initial::Exact | Initial::Approx)))
+    }
+
+    /// May be set while stepping (inputs and tunable parameters).
+    pub fn settable_while_stepping(&self) -> bool {
+        self.causality == Causality::Input
+            || (self.causality == Causality::Parameter && self.variability == Variability::Tunable)
+    }
+}
+
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct CoSimulation {
+    pub model_identifier: String,
+    pub needs_execution_tool: bool,
+    pub can_handle_variable_communication_step_size: bool,
+    pub can_interpolate_inputs: bool,
+    pub max_output_derivative_order: u32,
+    pub can_run_asynchronuously: bool,
+    pub can_be_instantiated_only_once_per_process: bool,
+    pub can_not_use_memory_management_functions: bool,
+    pub can_get_and_set_fmu_state: bool,
+    pub can_serialize_fmu_state: bool,
+    pub provides_directional_derivative: bool,
+}
+
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct DefaultExperiment {
+    pub start_time: Option<f64>,
+    pub stop_time: Option<f64>,
+    pub tolerance: Option<f64>,
+    pub step_size: Option<f64>,
+}
+
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ModelDescription {
+    pub fmi_version: String,
+    pub model_name: String,
+    pub guid: String,
+    pub description: Option<String>,
+    pub generation_tool: Option<String>,
+    pub variable_naming_convention: Option<String>,
+    pub co_simulation: Option<CoSimulation>,
+    pub has_model_exchange: bool,
+    pub unit_names: Vec<String>,
+    /// Names from LogCategories.
+    pub log_categories: Vec<String>,
+    pub default_experiment: Option<DefaultExperiment>,
+    pub variables: Vec<ScalarVariable>,
+    /// 1-based indices from ModelStructure/Outputs.
+    pub structure_outputs: Vec<usize>,
+    /// Unknown attributes and other tolerated oddities.
+    pub warnings: Vec<String>,
+    by_name: HashMap<String, usize>,
+}
+
+impl ModelDescription {
+    pub fn variable(&self, name: &str) -> Option<&ScalarVariable> {
+        self.by_name.get(name).map(|&i| &self.variables[i])
+    }
+
+    pub fn outputs(&self) -> impl Iterator<Item = &ScalarVariable> {
+        self.variables.iter().filter(|v| v.causality == Causality::Output)
+    }
+
+    pub fn names(&self) -> impl Iterator<Item = &str> {
+        self.variables.iter().map(|v| v.name.as_str())
+    }
+
+    /// Parses the text of a `modelDescription.xml`; `path` is used in messages only.
+    pub fn parse(xml: &str, path: &Path) -> Result<ModelDescription> {
+        Parser::new(xml, path).run()
+    }
+
+    /// Standard conformance problems that do not stop a load (for `cosim check`).
+    pub fn lint(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        let mut vrs: HashSet<(BaseType, u32)> = HashSet::new();
+        for v in &self.variables {
+            if !vrs.insert((v.ty.base(), v.value_reference)) {
+                out.push(format!(
+                    "variable `{}`: value reference {} is used twice for {:?} variables",
+                    v.name,
+                    v.value_reference,
+                    v.ty.base()
+                ));
+            }
+            use Causality::*;
+            use Variability::*;
+            let ok = match (v.causality, v.variability) {
+                (Parameter, Fixed | Tunable) => v.initial() == Some(Initial::Exact),
+                (Parameter, _) => false,
+                (CalculatedParameter, Fixed | Tunable) => {
+                    matches!(v.initial(), Some(Initial::Calculated | Initial::Approx))
+                }
+                (CalculatedParameter, _) => false,
+                (Input, Discrete | Continuous) => v.initial_attr.is_none(),
+                (Input, _) => false,
+                (Output, Constant) => v.initial() == Some(Initial::Exact),
+                (Output, Fixed | Tunable) => false,
+                (Output | Local, _) => true,
+                (Independent, Continuous) => true,
+                (Independent, _) => false,
+            };
+            if !ok {
+                out.push(format!(
+                    "variable `{}`: causality {} with variability {} and initial {} is not allowed",
+                    v.name,
+                    v.causality,
+                    v.variability,
+                    v.initial().map(|i| i.to_string()).unwrap_or("(none)".into())
+                ));
+            }
+            if v.variability == Continuous && v.ty != VarType::Real {
+                out.push(format!(
+                    "variable `{}`: a {} variable cannot be continuous (state variability)",
+                    v.name, v.ty
+                ));
+            }
+            let needs_start =
+                v.causality == Input || matches!(v.initial(), Some(Initial::Exact | Initial::Approx));
+            if needs_start && v.start.is_none() {
+                out.push(format!("variable `{}`: start value required", v.name));
+            }
+            if v.initial() == Some(Initial::Calculated) && v.start.is_some() {
+                out.push(format!("variable `{}`: a calculated variable must not have a start value", v.name));
+            }
+            if let Some(u) = &v.unit {
+                if !self.unit_names.iter().any(|n| n == u) {
+                    out.push(format!("variable `{}`: unit `{u}` is not declared in UnitDefinitions", v.name));
+                }
+            }
+        }
+        let mut declared: Vec<usize> =
+            self.variables.iter().filter(|v| v.causality == Causality::Output).map(|v| v.index).collect();
+        let mut listed = self.structure_outputs.clone();
+        declared.sort_unstable();
+        listed.sort_unstable();
+        if declared != listed {
+            out.push(format!(
+                "ModelStructure/Outputs lists indices {listed:?} but the outputs are at {declared:?}"
+            ));
+        }
+        out
+    }
+}
+
+struct Parser<'a> {
+    xml: &'a str,
+    path: &'a Path,
+    md: ModelDescription,
+    /// Units of SimpleTypes by name, to resolve `declaredType`.
+    type_units: HashMap<String, String>,
+    current_type: Option<String>,
+    current_var: Option<ScalarVariable>,
+    var_has_type: bool,
+    variability_explicit: bool,
+    seen_root: bool,
+}
+
+const ROOT_ATTRS: &[&str] = &[
+    "fmiVersion",
+    "modelName",
+    "guid",
+    "description",
+    "author",
+    "version",
+    "copyright",
+    "license",
+    "generationTool",
+    "generationDateAndTime",
+    "variableNamingConvention",
+    "numberOfEventIndicators",
+];
+const CS_ATTRS: &[&str] = &[
+    "modelIdentifier",
+    "needsExecutionTool",
+    "canHandleVariableCommunicationStepSize",
+    "canInterpolateInputs",
+    "maxOutputDerivativeOrder",
+    "canRunAsynchronuously",
+    "canBeInstantiatedOnlyOncePerProcess",
+    "canNotUseMemoryManagementFunctions",
+    "canGetAndSetFMUstate",
+    "canSerializeFMUstate",
+    "providesDirectionalDerivative",
+];
+const SV_ATTRS: &[&str] = &[
+    "name",
+    "valueReference",
+    "description",
+    "causality",
+    "variability",
+    "initial",
+    "canHandleMultipleSetPerTimeInstant",
+];
+const REAL_ATTRS: &[&str] = &[
+    "declaredType",
+    "quantity",
+    "unit",
+    "displayUnit",
+    "relativeQuantity",
+    "min",
+    "max",
+    "nominal",
+    "unbounded",
+    "start",
+    "derivative",
+    "reinit",
+];
+const INT_ATTRS: &[&str] = &["declaredType", "quantity", "min", "max", "start"];
+const BOOL_ATTRS: &[&str] = &["declaredType", "start"];
+const DEFAULT_EXPERIMENT_ATTRS: &[&str] = &["startTime", "stopTime", "tolerance", "stepSize"];
+
+impl<'a> Parser<'a> {
+    fn new(xml: &'a str, path: &'a Path) -> Self {
+        Parser {
+            xml,
+            path,
+            md: ModelDescription::default(),
+            type_units: HashMap::new(),
+            current_type: None,
+            current_var: None,
+            var_has_type: false,
+            variability_explicit: false,
+            seen_root: false,
+        }
+    }
+
+    fn line_at(&self, pos: u64) -> usize {
+        let mut pos = (pos as usize).min(self.xml.len());
+        // Positions are where the previous event ended: skip to where this one starts.
+        let bytes = self.xml.as_bytes();
+        while pos < bytes.len() && bytes[pos].is_ascii_whitespace() {
+            pos += 1;
+        }
+        self.xml.as_bytes()[..pos].iter().filter(|&&b| b == b'\n').count() + 1
+    }
+
+    fn err(&self, pos: u64, message: impl Into<String>) -> Error {
+        Error::ModelDescription {
+            path: self.path.to_path_buf(),
+            line: Some(self.line_at(pos)),
+            message: message.into(),
+        }
+    }
+
+    /// Attributes as (name, value), warning about the ones not in `known`.
+    fn attrs(&mut self, e: &BytesStart, known: &[&str], pos: u64) -> Result<Vec<(String, String)>> {
+        let element = String::from_utf8_lossy(e.name().as_ref()).into_owned();
+        let mut out = Vec::new();
+        for a in e.attributes() {
+            let a = a.map_err(|er| self.err(pos, format!("<{element}>: bad attribute: {er}")))?;
+            let key = String::from_utf8_lossy(a.key.as_ref()).into_owned();
+            let value = a
+                .unescape_value()
+                .map_err(|er| self.err(pos, format!("<{element} {key}>: {er}")))?
+                .into_owned();
+            // Namespaced attributes (xmlns, xsi:...) belong to XML, not to FMI.
+            if !key.contains(':') && key != "xmlns" && !known.contains(&key.as_str()) {
+                self.md.warnings.push(format!(
+                    "line {}: unknown attribute `{key}` on <{element}> ignored",
+                    self.line_at(pos)
+                ));
+            }
+            out.push((key, value));
+        }
+        Ok(out)
+    }
+
+    fn bool_attr(&self, key: &str, value: &str, pos: u64) -> Result<bool> {
+        match value.trim() {
+            "true" | "1" => Ok(true),
+            "false" | "0" => Ok(false),
+            other => Err(self.err(pos, format!("`{key}` must be true or false, not `{other}`"))),
+        }
+    }
+
+    fn f64_attr(&self, key: &str, value: &str, pos: u64) -> Result<f64> {
+        value
+            .trim()
+            .parse::<f64>()
+            .map_err(|_| self.err(pos, format!("`{key}` must be a number, not `{value}`")))
+    }
+
+    fn run(mut self) -> Result<ModelDescription> {
+        let mut reader = Reader::from_str(self.xml);
+        reader.config_mut().trim_text(true);
+        let mut stack: Vec<String> = Vec::new();
+        loop {
+            let pos = reader.buffer_position();
+            let ev = reader
+                .read_event()
+                .map_err(|e| self.err(reader.error_position(), format!("not well-formed XML: {e}")))?;
+            match ev {
+                Event::Start(e) => {
+                    let name = String::from_utf8_lossy(e.name().as_ref()).into_owned();
+                    self.open(&name, &e, &stack, pos)?;
+                    stack.push(name);
+                }
+                Event::Empty(e) => {
+                    let name = String::from_utf8_lossy(e.name().as_ref()).into_owned();
+                    self.open(&name, &e, &stack, pos)?;
+                    self.close(&name, pos)?;
+                }
+                Event::End(e) => {
+                    let name = String::from_utf8_lossy(e.name().as_ref()).into_owned();
+                    stack.pop();
+                    self.close(&name, pos)?;
+                }
+                Event::Eof => break,
+                _ => {}
+            }
+        }
+        if !self.seen_root {
+            return Err(self.err(0, "no <fmiModelDescription> element"));
+        }
+        let md = &mut self.md;
+        md.by_name = HashMap::with_capacity(md.variables.len());
+        for (i, v) in md.variables.iter().enumerate() {
+            if md.by_name.insert(v.name.clone(), i).is_some() {
+                return Err(Error::ModelDescription {
+                    path: self.path.to_path_buf(),
+                    line: None,
+                    message: format!("variable name `{}` is declared twice", v.name),
+                });
+            }
+        }
+        Ok(self.md)
+    }
+
+    fn open(&mut self, name: &str, e: &BytesStart, stack: &[String], pos: u64) -> Result<()> {
+        let parent = stack.last().map(String::as_str);
+        match (parent, name) {
+            (None, "fmiModelDescription") => {
+                self.seen_root = true;
+                let mut guid = None;
+                let mut model_name = None;
+                let mut version = None;
+                for (k, v) in self.attrs(e, ROOT_ATTRS, pos)? {
+                    match k.as_str() {
+                        "fmiVersion" => version = Some(v),
+                        "modelName" => model_name = Some(v),
+                        "guid" => guid = Some(v),
+                        "description" => self.md.description = Some(v),
+                        "generationTool" => self.md.generation_tool = Some(v),
+                        "variableNamingConvention" => self.md.variable_naming_convention = Some(v),
+                        _ => {}
+                    }
+                }
+                let version = version.ok_or_else(|| self.err(pos, "missing attribute `fmiVersion`"))?;
+                if !version.starts_with("2.") {
+                    return Err(
+                        self.err(pos, format!("fmiVersion is `{version}`: only FMI 2.0 is supported"))
+                    );
+                }
+                self.md.fmi_version = version;
+                self.md.guid = guid.ok_or_else(|| self.err(pos, "missing attribute `guid`"))?;
+                self.md.model_name =
+                    model_name.ok_or_else(|| self.err(pos, "missing attribute `modelName`"))?;
+            }
+            (None, other) => {
+                return Err(
+                    self.err(pos, format!("root element is <{other}>, expected <fmiModelDescription>"))
+                )
+            }
+            (Some("fmiModelDescription"), "CoSimulation") => {
+                let mut cs = CoSimulation::default();
+                for (k, v) in self.attrs(e, CS_ATTRS, pos)? {
+                    match k.as_str() {
+                        "modelIdentifier" => cs.model_identifier = v,
+                        "needsExecutionTool" => cs.needs_execution_tool = self.bool_attr(&k, &v, pos)?,
+                        "canHandleVariableCommunicationStepSize" => {
+                            cs.can_handle_variable_communication_step_size = self.bool_attr(&k, &v, pos)?
+                        }
+                        "canInterpolateInputs" => cs.can_interpolate_inputs = self.bool_attr(&k, &v, pos)?,
+                        "maxOutputDerivativeOrder" => {
+                            cs.max_output_derivative_order = v.trim().parse().map_err(|_| {
+                                self.err(pos, "`maxOutputDerivativeOrder` must be an unsigned integer")
+                            })?
+                        }
+                        "canRunAsynchronuously" => {
+                            cs.can_run_asynchronuously = self.bool_attr(&k, &v, pos)?
+                        }
+                        "canBeInstantiatedOnlyOncePerProcess" => {
+                            cs.can_be_instantiated_only_once_per_process = self.bool_attr(&k, &v, pos)?
+                        }
+                        "canNotUseMemoryManagementFunctions" => {
+                            cs.can_not_use_memory_management_functions = self.bool_attr(&k, &v, pos)?
+                        }
+                        "canGetAndSetFMUstate" => {
+                            cs.can_get_and_set_fmu_state = self.bool_attr(&k, &v, pos)?
+                        }
+                        "canSerializeFMUstate" => cs.can_serialize_fmu_state = self.bool_attr(&k, &v, pos)?,
+                        "providesDirectionalDerivative" => {
+                            cs.provides_directional_derivative = self.bool_attr(&k, &v, pos)?
+                        }
+                        _ => {}
+                    }
+                }
+                if cs.model_identifier.is_empty() {
+                    return Err(self.err(pos, "<CoSimulation> has no `modelIdentifier`"));
+                }
+                self.md.co_simulation = Some(cs);
+            }
+            (Some("fmiModelDescription"), "ModelExchange") => self.md.has_model_exchange = true,
+            (Some("fmiModelDescription"), "DefaultExperiment") => {
+                let mut d = DefaultExperiment::default();
+                for (k, v) in self.attrs(e, DEFAULT_EXPERIMENT_ATTRS, pos)? {
+                    let x = match k.as_str() {
+                        "startTime" => &mut d.start_time,
+                        "stopTime" => &mut d.stop_time,
+                        "tolerance" => &mut d.tolerance,
+                        "stepSize" => &mut d.step_size,
+                        _ => continue,
+                    };
+                    *x = Some(self.f64_attr(&k, &v, pos)?);
+                }
+                self.md.default_experiment = Some(d);
+            }
+            (Some("UnitDefinitions"), "Unit") => {
+                for (k, v) in self.attrs(e, &["name"], pos)? {
+                    if k == "name" {
+                        self.md.unit_names.push(v);
+                    }
+                }
+            }
+            (Some("LogCategories"), "Category") => {
+                for (k, v) in self.attrs(e, &["name", "description"], pos)? {
+                    if k == "name" {
+                        self.md.log_categories.push(v);
+                    }
+                }
+            }
+            (Some("TypeDefinitions"), "SimpleType") => {
+                self.current_type = None;
+                for (k, v) in self.attrs(e, &["name", "description"], pos)? {
+                    if k == "name" {
+                        self.current_type = Some(v);
+                    }
+                }
+            }
+            (Some("SimpleType"), "Real") => {
+                let tname = self.current_type.clone();
+                for (k, v) in self.attrs(e, REAL_ATTRS, pos)? {
+                    if let (Some(t), "unit") = (&tname, k.as_str()) {
+                        self.type_units.insert(t.clone(), v);
+                    }
+                }
+            }
+            (Some("ModelVariables"), "ScalarVariable") => {
+                let mut name = None;
+                let mut vr = None;
+                let mut description = None;
+                let mut causality = Causality::Local;
+                let mut variability = None;
+                let mut initial = None;
+                for (k, v) in self.attrs(e, SV_ATTRS, pos)? {
+                    match k.as_str() {
+                        "name" => name = Some(v),
+                        "valueReference" => {
+                            vr = Some(v.trim().parse::<u32>().map_err(|_| {
+                                self.err(
+                                    pos,
+                                    format!("valueReference `{v}` is not an unsigned 32-bit integer"),
+                                )
+                            })?)
+                        }
+                        "description" => description = Some(v),
+                        "causality" => {
+                            causality = match v.as_str() {
+                                "parameter" => Causality::Parameter,
+                                "calculatedParameter" => Causality::CalculatedParameter,
+                                "input" => Causality::Input,
+                                "output" => Causality::Output,
+                                "local" => Causality::Local,
+                                "independent" => Causality::Independent,
+                                o => return Err(self.err(pos, format!("unknown causality `{o}`"))),
+                            }
+                        }
+                        "variability" => {
+                            variability = Some(match v.as_str() {
+                                "constant" => Variability::Constant,
+                                "fixed" => Variability::Fixed,
+                                "tunable" => Variability::Tunable,
+                                "discrete" => Variability::Discrete,
+                                "continuous" => Variability::Continuous,
+                                o => return Err(self.err(pos, format!("unknown variability `{o}`"))),
+                            })
+                        }
+                        "initial" => {
+                            initial = Some(match v.as_str() {
+                                "exact" => Initial::Exact,
+                                "approx" => Initial::Approx,
+                                "calculated" => Initial::Calculated,
+                                o => return Err(self.err(pos, format!("unknown initial `{o}`"))),
+                            })
+                        }
+                        _ => {}
+                    }
+                }
+                let name = name.ok_or_else(|| self.err(pos, "<ScalarVariable> without `name`"))?;
+                let vr =
+                    vr.ok_or_else(|| self.err(pos, format!("variable `{name}` has no `valueReference`")))?;
+                self.variability_explicit = variability.is_some();
+                self.current_var = Some(ScalarVariable {
+                    name,
+                    value_reference: vr,
+                    description,
+                    causality,
+                    variability: variability.unwrap_or(Variability::Continuous),
+                    initial_attr: initial,
+                    ty: VarType::Real,
+                    start: None,
+                    unit: None,
+                    declared_type: None,
+                    index: self.md.variables.len() + 1,
+                });
+                self.var_has_type = false;
+            }
+            (Some("ScalarVariable"), ty @ ("Real" | "Integer" | "Boolean" | "String" | "Enumeration")) => {
+                let (vt, known) = match ty {
+                    "Real" => (VarType::Real, REAL_ATTRS),
+                    "Integer" => (VarType::Integer, INT_ATTRS),
+                    "Enumeration" => (VarType::Enumeration, INT_ATTRS),
+                    "Boolean" => (VarType::Boolean, BOOL_ATTRS),
+                    _ => (VarType::String, BOOL_ATTRS),
+                };
+                let attrs = self.attrs(e, known, pos)?;
+                let Some(mut var) = self.current_var.take() else {
+                    return Ok(());
+                };
+                var.ty = vt;
+                for (k, v) in attrs {
+                    match k.as_str() {
+                        "start" => {
+                            var.start = Some(match vt {
+                                VarType::Real => Value::Real(self.f64_attr("start", &v, pos)?),
+                                VarType::Integer | VarType::Enumeration => {
+                                    Value::Integer(v.trim().parse().map_err(|_| {
+                                        self.err(
+                                            pos,
+                                            format!(
+                                                "variable `{}`: start `{v}` is not a 32-bit integer",
+                                                var.name
+                                            ),
+                                        )
+                                    })?)
+                                }
+                                VarType::Boolean => Value::Boolean(self.bool_attr("start", &v, pos)?),
+                                VarType::String => Value::String(v),
+                            })
+                        }
+                        "unit" => var.unit = Some(v),
+                        "declaredType" => var.declared_type = Some(v),
+                        _ => {}
+                    }
+                }
+                if var.unit.is_none() {
+                    if let Some(t) = &var.declared_type {
+                        var.unit = self.type_units.get(t).cloned();
+                    }
+                }
+                // Variability defaults to continuous, which only Real may be; an exporter that
+                // omits it on an Integer means discrete.
+                if vt != VarType::Real
+                    && var.variability == Variability::Continuous
+                    && !self.variability_explicit
+                {
+                    var.variability = Variability::Discrete;
+                    self.md.warnings.push(format!(
+                        "line {}: {vt} variable `{}` states no variability; taken as discrete",
+                        self.line_at(pos),
+                        var.name
+                    ));
+                }
+                self.var_has_type = true;
+                self.current_var = Some(var);
+            }
+            (Some("Outputs"), "Unknown") => {
+                for (k, v) in self.attrs(e, &["index", "dependencies", "dependenciesKind"], pos)? {
+                    if k == "index" {
+                        let i = v.trim().parse::<usize>().map_err(|_| {
+                            self.err(pos, format!("ModelStructure index `{v}` is not a positive integer"))
+                        })?;
+                        self.md.structure_outputs.push(i);
+                    }
+                }
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    fn close(&mut self, name: &str, pos: u64) -> Result<()> {
+        if name == "ScalarVariable" {
+            if let Some(v) = self.current_var.take() {
+                if !self.var_has_type {
+                    return Err(self.err(
+                        pos,
+                        format!("variable `{}` has no type element (Real, Integer, ...)", v.name),
+                    ));
+                }
+                self.md.variables.push(v);
+            }
+        } else if name == "SimpleType" {
+            self.current_type = None;
+        }
+        Ok(())
+    }
+}

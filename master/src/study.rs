@@ -1,0 +1,1058 @@
+//! The TOML study file: FMUs, parameters, connections, algorithm, recording, output, sweeps.
+//!
+//! Parsing keeps the position of every name and value, so that checking the study against the
+//! FMUs' model descriptions ([`Study::spec`]) can name the file, line and variable, and suggest
+//! the closest existing name. Unknown keys are errors (a typo must not be silently ignored).
+
+use crate::archive::{self, Limits};
+use crate::error::{suggest, Error, Result};
+use crate::model_description::{Causality, ModelDescription, ScalarVariable, Value, VarType};
+use crate::system::{Algorithm, ConnectionSpec, InstanceSpec, SystemSpec, VarRef};
+use serde::de::{self, Deserializer, MapAccess, SeqAccess, Visitor};
+use serde::Deserialize;
+use std::collections::{BTreeMap, HashMap};
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use toml::Spanned;
+
+/// A name or value with its position in the study file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Located<T> {
+    pub value: T,
+    pub line: usize,
+    pub column: usize,
+}
+
+/// One `instance.variable = value` assignment (parameters, sweep values).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Assignment {
+    /// `instance.variable`.
+    pub name: Located<String>,
+    pub value: Located<toml::Value>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct FmuEntry {
+    pub name: Located<String>,
+    /// Resolved against the study file's folder.
+    pub path: PathBuf,
+    pub path_loc: Located<String>,
+    /// Variable names here are without the instance prefix.
+    pub parameters: Vec<Assignment>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Experiment {
+    pub start: f64,
+    pub stop: f64,
+    pub step: f64,
+    pub tolerance: Option<f64>,
+    pub algorithm: Algorithm,
+    pub order: Option<Vec<Located<String>>>,
+    pub loc: Located<()>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Connection {
+    pub from: Located<String>,
+    pub to: Located<String>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Record {
+    /// `None`: all outputs of all instances.
+    pub variables: Option<Vec<Located<String>>>,
+    pub every: u64,
+}
+
+/// One case of a sweep: a name and the values it sets on top of the base study.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Case {
+    pub name: String,
+    pub values: Vec<Assignment>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Study {
+    pub file: PathBuf,
+    pub name: String,
+    pub experiment: Experiment,
+    /// In file order.
+    pub fmus: Vec<FmuEntry>,
+    pub connections: Vec<Connection>,
+    pub record: Record,
+    /// From `[output] dir` (relative to the study file), else `results/<study name>` in the
+    /// current folder.
+    pub output_dir: PathBuf,
+    /// `None` for a single run.
+    pub sweep: Option<Vec<Case>>,
+}
+
+// ---- raw serde shapes -------------------------------------------------------------------
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawStudy {
+    experiment: Spanned<RawExperiment>,
+    #[serde(default)]
+    fmu: BTreeMap<Spanned<String>, Spanned<RawFmu>>,
+    #[serde(default)]
+    connections: Option<RawConnections>,
+    record: Option<RawRecord>,
+    output: Option<RawOutput>,
+    sweep: Option<RawSweep>,
+    /// Left to post-processors (e.g. `pinstudy`): the master runs any FMU and reads none of it.
+    #[serde(default, rename = "analysis")]
+    _analysis: Option<toml::Value>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawExperiment {
+    start: Option<Spanned<f64>>,
+    stop: Spanned<f64>,
+    step: Spanned<f64>,
+    tolerance: Option<Spanned<f64>>,
+    algorithm: Option<Spanned<String>>,
+    order: Option<Vec<Spanned<String>>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawFmu {
+    path: Spanned<String>,
+    #[serde(default)]
+    parameters: BTreeMap<Spanned<String>, Spanned<toml::Value>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawRecord {
+    variables: Option<Vec<Spanned<String>>>,
+    every: Option<Spanned<i64>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawOutput {
+    dir: Option<String>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSweep {
+    mode: Option<Spanned<String>>,
+    #[serde(default)]
+    values: BTreeMap<Spanned<String>, Spanned<Vec<Spanned<toml::Value>>>>,
+    #[serde(default)]
+    case: Vec<Spanned<RawCase>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawCase {
+    name: Option<String>,
+    #[serde(default)]
+    values: BTreeMap<Spanned<String>, Spanned<toml::Value>>,
+}
+
+/// `[connections]` as a table (`"a.y" = "b.u"` or `"a.y" = ["b.u", "c.u"]`) or as a list of
+/// pairs (`connections = [["a.y", "b.u"]]`).
+struct RawConnections(Vec<(Spanned<String>, Spanned<String>)>);
+
+/// One or several inputs fed by one output.
+struct OneOrMany(Vec<Spanned<String>>);
+
+impl<'de> Deserialize<'de> for OneOrMany {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = OneOrMany;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("an input name or a list of input names")
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> std::result::Result<OneOrMany, A::Error> {
+                let mut v = Vec::new();
+                while let Some(s) = seq.next_element::<Spanned<String>>()? {
+                    v.push(s);
+                }
+                Ok(OneOrMany(v))
+            }
+        }
+        d.deserialize_seq(V)
+    }
+}
+
+impl<'de> Deserialize<'de> for RawConnections {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = RawConnections;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a table `\"output\" = \"input\"` or a list of [output, input] pairs")
+            }
+            fn visit_map<A: MapAccess<'de>>(
+                self,
+                mut map: A,
+            ) -> std::result::Result<RawConnections, A::Error> {
+                let mut out = Vec::new();
+                while let Some(k) = map.next_key::<Spanned<String>>()? {
+                    let v: Spanned<StringOrList> = map.next_value()?;
+                    let span = v.span();
+                    match v.into_inner() {
+                        StringOrList::One(s) => out.push((k.clone(), Spanned::new(span, s))),
+                        StringOrList::Many(list) => {
+                            for s in list {
+                                out.push((k.clone(), s));
+                            }
+                        }
+                    }
+                }
+                Ok(RawConnections(out))
+            }
+            fn visit_seq<A: SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> std::result::Result<RawConnections, A::Error> {
+                let mut out = Vec::new();
+                while let Some(pair) = seq.next_element::<Vec<Spanned<String>>>()? {
+                    if pair.len() != 2 {
+                        return Err(de::Error::custom(format!(
+                            "a connection pair has two names [output, input], this one has {}",
+                            pair.len()
+                        )));
+                    }
+                    let mut it = pair.into_iter();
+                    let (a, b) = (
+                        it.next().unwrap_or_else(|| unreachable!()),
+                        it.next().unwrap_or_else(|| unreachable!()),
+                    );
+                    out.push((a, b));
+                }
+                Ok(RawConnections(out))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+enum StringOrList {
+    One(String),
+    Many(Vec<Spanned<String>>),
+}
+
+impl<'de> Deserialize<'de> for StringOrList {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = StringOrList;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("an input name or a list of input names")
+            }
+            fn visit_str<E: de::Error>(self, s: &str) -> std::result::Result<StringOrList, E> {
+                Ok(StringOrList::One(s.to_string()))
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, seq: A) -> std::result::Result<StringOrList, A::Error> {
+                let OneOrMany(v) = OneOrMany::deserialize(de::value::SeqAccessDeserializer::new(seq))?;
+                Ok(StringOrList::Many(v))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+// ---- parsing ----------------------------------------------------------------------------
+
+/// Turns byte spans into 1-based line and column.
+pub(crate) struct Lines {
+    starts: Vec<usize>,
+}
+
+impl Lines {
+    pub(crate) fn new(text: &str) -> Self {
+        let mut starts = vec![0];
+        starts.extend(text.match_indices('\n').map(|(i, _)| i + 1));
+        Lines { starts }
+    }
+
+    pub(crate) fn at(&self, offset: usize) -> (usize, usize) {
+        let line = self.starts.partition_point(|&s| s <= offset);
+        let col = offset - self.starts[line.saturating_sub(1)] + 1;
+        (line.max(1), col)
+    }
+
+    pub(crate) fn locate<T>(&self, span: Range<usize>, value: T) -> Located<T> {
+        let (line, column) = self.at(span.start);
+        Located { value, line, column }
+    }
+}
+
+/// A toml parse error as a located file error.
+pub(crate) fn toml_error(file: &Path, lines: &Lines, e: &toml::de::Error) -> Error {
+    let (line, column) = e.span().map(|s| lines.at(s.start)).unwrap_or((0, 0));
+    Error::file(file, line, column, e.message().trim().to_string(), None)
+}
+
+impl Study {
+    /// Reads and parses a study file (structure only; [`Study::spec`] checks it against FMUs).
+    pub fn load(file: &Path) -> Result<Study> {
+        let text = std::fs::read_to_string(file)
+            .map_err(|e| Error::io(format!("reading study file {}", file.display()), e))?;
+        Study::parse(&text, file)
+    }
+
+    /// Parses study text; `file` names it in messages and anchors relative paths.
+    pub fn parse(text: &str, file: &Path) -> Result<Study> {
+        let lines = Lines::new(text);
+        let raw: RawStudy = toml::from_str(text).map_err(|e| toml_error(file, &lines, &e))?;
+        let base = file.parent().map(Path::to_path_buf).unwrap_or_default();
+        let ferr = |loc: (usize, usize), msg: String, hint: Option<String>| {
+            Error::file(file, loc.0, loc.1, msg, hint)
+        };
+
+        let ex_span = raw.experiment.span();
+        let ex = raw.experiment.into_inner();
+        let start = ex.start.as_ref().map(|s| *s.get_ref()).unwrap_or(0.0);
+        let stop = *ex.stop.get_ref();
+        let step = *ex.step.get_ref();
+        if !start.is_finite() {
+            let s = ex.start.as_ref().map(|s| s.span()).unwrap_or(ex_span.clone());
+            return Err(ferr(lines.at(s.start), "experiment.start must be a finite number".into(), None));
+        }
+        if !stop.is_finite() || stop <= start {
+            return Err(ferr(
+                lines.at(ex.stop.span().start),
+                format!("experiment.stop ({stop}) must be a finite time after experiment.start ({start})"),
+                None,
+            ));
+        }
+        if !(step.is_finite() && step > 0.0) {
+            return Err(ferr(
+                lines.at(ex.step.span().start),
+                format!("experiment.step must be a positive communication step, not {step}"),
+                None,
+            ));
+        }
+        if step > stop - start {
+            return Err(ferr(
+                lines.at(ex.step.span().start),
+                format!("experiment.step ({step}) is longer than the run ({})", stop - start),
+                None,
+            ));
+        }
+        let tolerance = match &ex.tolerance {
+            Some(t) if !(t.get_ref().is_finite() && *t.get_ref() > 0.0) => {
+                return Err(ferr(
+                    lines.at(t.span().start),
+                    "experiment.tolerance must be positive".into(),
+                    None,
+                ))
+            }
+            Some(t) => Some(*t.get_ref()),
+            None => None,
+        };
+        let algorithm = match &ex.algorithm {
+            None => Algorithm::GaussSeidel,
+            Some(a) => match a.get_ref().as_str() {
+                "gauss-seidel" | "gauss_seidel" | "gaussseidel" => Algorithm::GaussSeidel,
+                "jacobi" => Algorithm::Jacobi,
+                other => {
+                    return Err(ferr(
+                        lines.at(a.span().start),
+                        format!("unknown algorithm `{other}`: use \"gauss-seidel\" or \"jacobi\""),
+                        suggest(other, ["gauss-seidel", "jacobi"]),
+                    ))
+                }
+            },
+        };
+        let order = ex.order.map(|o| {
+            o.into_iter()
+                .map(|s| {
+                    let span = s.span();
+                    lines.locate(span, s.into_inner())
+                })
+                .collect()
+        });
+        let experiment =
+            Experiment { start, stop, step, tolerance, algorithm, order, loc: lines.locate(ex_span, ()) };
+
+        let mut fmus = Vec::new();
+        for (k, v) in raw.fmu {
+            let name = lines.locate(k.span(), k.into_inner());
+            if name.value.is_empty() || name.value.contains('.') {
+                return Err(Error::file(
+                    file,
+                    name.line,
+                    name.column,
+                    format!("instance name `{}` must be non-empty and contain no `.`", name.value),
+                    None,
+                ));
+            }
+            let f = v.into_inner();
+            let path_loc = lines.locate(f.path.span(), f.path.get_ref().clone());
+            let parameters = f
+                .parameters
+                .into_iter()
+                .map(|(pk, pv)| Assignment {
+                    name: lines.locate(pk.span(), pk.into_inner()),
+                    value: lines.locate(pv.span(), pv.into_inner()),
+                })
+                .collect::<Vec<_>>();
+            fmus.push(FmuEntry {
+                path: base.join(f.path.get_ref()),
+                path_loc,
+                name,
+                parameters: sorted(parameters),
+            });
+        }
+        // Declaration order (BTreeMap sorted them by name): it is the default stepping order
+        // among independent instances, and the order of columns.
+        fmus.sort_by_key(|f| (f.name.line, f.name.column));
+        if fmus.is_empty() {
+            return Err(Error::file(
+                file,
+                0,
+                0,
+                "the study declares no FMU: add a [fmu.NAME] table with a path",
+                None,
+            ));
+        }
+
+        let connections = raw
+            .connections
+            .map(|c| {
+                c.0.into_iter()
+                    .map(|(a, b)| Connection {
+                        from: lines.locate(a.span(), a.into_inner()),
+                        to: lines.locate(b.span(), b.into_inner()),
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
+
+        let record = match raw.record {
+            None => Record { variables: None, every: 1 },
+            Some(r) => {
+                let every = match r.every {
+                    None => 1,
+                    Some(e) if *e.get_ref() >= 1 => *e.get_ref() as u64,
+                    Some(e) => {
+                        return Err(ferr(
+                            lines.at(e.span().start),
+                            format!("record.every must be at least 1, not {}", e.get_ref()),
+                            None,
+                        ))
+                    }
+                };
+                Record {
+                    variables: r.variables.map(|v| {
+                        v.into_iter()
+                            .map(|s| {
+                                let span = s.span();
+                                lines.locate(span, s.into_inner())
+                            })
+                            .collect()
+                    }),
+                    every,
+                }
+            }
+        };
+
+        let name =
+            file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "study".into());
+        let output_dir = match raw.output.and_then(|o| o.dir) {
+            Some(d) => base.join(d),
+            None => PathBuf::from("results").join(&name),
+        };
+
+        let sweep = match raw.sweep {
+            None => None,
+            Some(s) => Some(parse_sweep(s, file, &lines)?),
+        };
+
+        Ok(Study { file: file.to_path_buf(), name, experiment, fmus, connections, record, output_dir, sweep })
+    }
+
+    /// Reads every FMU's model description straight from its archive.
+    pub fn model_descriptions(&self) -> Result<HashMap<String, Arc<ModelDescription>>> {
+        let mut out = HashMap::new();
+        for f in &self.fmus {
+            if !f.path.is_file() {
+                return Err(Error::file(
+                    &self.file,
+                    f.path_loc.line,
+                    f.path_loc.column,
+                    format!("fmu `{}`: no file {}", f.name.value, f.path.display()),
+                    None,
+                ));
+            }
+            let xml = archive::read_model_description(&f.path, &Limits::default())?;
+            let md = ModelDescription::parse(&xml, &f.path)?;
+            if md.co_simulation.is_none() {
+                return Err(Error::file(
+                    &self.file,
+                    f.path_loc.line,
+                    f.path_loc.column,
+                    format!("fmu `{}`: {} is not a co-simulation FMU", f.name.value, f.path.display()),
+                    None,
+                ));
+            }
+            for w in &md.warnings {
+                log::warn!("{}: {w}", f.path.display());
+            }
+            out.insert(f.name.value.clone(), Arc::new(md));
+        }
+        Ok(out)
+    }
+
+    /// Checks the study against the model descriptions and resolves it into a runnable
+    /// system, with `overrides` (a sweep case's values) applied on top of the parameters.
+    pub fn spec(
+        &self,
+        mds: &HashMap<String, Arc<ModelDescription>>,
+        overrides: &[Assignment],
+    ) -> Result<SystemSpec> {
+        Checker { study: self, mds }.spec(overrides)
+    }
+
+    /// The cases to run: the sweep's, or one case `base` without overrides.
+    pub fn cases(&self) -> Vec<Case> {
+        match &self.sweep {
+            Some(c) => c.clone(),
+            None => vec![Case { name: "base".into(), values: Vec::new() }],
+        }
+    }
+}
+
+fn sorted(mut v: Vec<Assignment>) -> Vec<Assignment> {
+    v.sort_by_key(|a| (a.name.line, a.name.column));
+    v
+}
+
+fn parse_sweep(s: RawSweep, file: &Path, lines: &Lines) -> Result<Vec<Case>> {
+    let mode = s.mode.as_ref().map(|m| m.get_ref().as_str()).unwrap_or(if s.case.is_empty() {
+        "product"
+    } else {
+        "cases"
+    });
+    // Without a `mode` key, errors point at the first value or case.
+    let anchor = s
+        .mode
+        .as_ref()
+        .map(|m| m.span().start)
+        .or_else(|| s.values.keys().next().map(|k| k.span().start))
+        .or_else(|| s.case.first().map(|c| c.span().start))
+        .unwrap_or(0);
+    let (mline, mcol) = lines.at(anchor);
+    match mode {
+        "product" => {
+            if !s.case.is_empty() {
+                return Err(Error::file(
+                    file,
+                    mline,
+                    mcol,
+                    "sweep.mode = \"product\" takes [sweep.values], not [[sweep.case]]",
+                    None,
+                ));
+            }
+            let mut axes: Vec<(Located<String>, Vec<Located<toml::Value>>)> = Vec::new();
+            for (k, v) in s.values {
+                let name = lines.locate(k.span(), k.into_inner());
+                let vspan = v.span();
+                let vals: Vec<Located<toml::Value>> = v
+                    .into_inner()
+                    .into_iter()
+                    .map(|x| {
+                        let sp = x.span();
+                        lines.locate(sp, x.into_inner())
+                    })
+                    .collect();
+                if vals.is_empty() {
+                    let (l, c) = lines.at(vspan.start);
+                    return Err(Error::file(
+                        file,
+                        l,
+                        c,
+                        format!("sweep value list for `{}` is empty", name.value),
+                        None,
+                    ));
+                }
+                axes.push((name, vals));
+            }
+            if axes.is_empty() {
+                return Err(Error::file(file, mline, mcol, "the sweep has no [sweep.values]", None));
+            }
+            axes.sort_by_key(|(n, _)| (n.line, n.column));
+            // Cartesian product, the last axis varying fastest.
+            let total: usize = axes.iter().map(|(_, v)| v.len()).product();
+            if total > 1_000_000 {
+                return Err(Error::file(
+                    file,
+                    mline,
+                    mcol,
+                    format!("the sweep has {total} cases, more than 1000000"),
+                    None,
+                ));
+            }
+            let mut cases = Vec::with_capacity(total);
+            for mut idx in 0..total {
+                let mut picks = vec![0usize; axes.len()];
+                for (a, (_, vals)) in axes.iter().enumerate().rev() {
+                    picks[a] = idx % vals.len();
+                    idx /= vals.len();
+                }
+                let values: Vec<Assignment> = axes
+                    .iter()
+                    .zip(&picks)
+                    .map(|((n, vals), &p)| Assignment { name: n.clone(), value: vals[p].clone() })
+                    .collect();
+                let name = values
+                    .iter()
+                    .map(|a| format!("{}={}", a.name.value, a.value.value))
+                    .collect::<Vec<_>>()
+                    .join(",");
+                cases.push(Case { name, values });
+            }
+            Ok(cases)
+        }
+        "cases" => {
+            if !s.values.is_empty() {
+                return Err(Error::file(
+                    file,
+                    mline,
+                    mcol,
+                    "sweep.mode = \"cases\" takes [[sweep.case]], not [sweep.values]",
+                    None,
+                ));
+            }
+            if s.case.is_empty() {
+                return Err(Error::file(file, mline, mcol, "the sweep has no [[sweep.case]]", None));
+            }
+            let mut names = HashMap::new();
+            let mut cases = Vec::new();
+            for (i, c) in s.case.into_iter().enumerate() {
+                let (l, col) = lines.at(c.span().start);
+                let c = c.into_inner();
+                let name = c.name.unwrap_or_else(|| format!("case-{}", i + 1));
+                if let Some(prev) = names.insert(name.clone(), l) {
+                    return Err(Error::file(
+                        file,
+                        l,
+                        col,
+                        format!("case name `{name}` is used twice (first on line {prev})"),
+                        None,
+                    ));
+                }
+                let values = c
+                    .values
+                    .into_iter()
+                    .map(|(k, v)| Assignment {
+                        name: lines.locate(k.span(), k.into_inner()),
+                        value: lines.locate(v.span(), v.into_inner()),
+                    })
+                    .collect();
+                cases.push(Case { name, values: sorted(values) });
+            }
+            Ok(cases)
+        }
+        other => Err(Error::file(
+            file,
+            mline,
+            mcol,
+            format!("unknown sweep.mode `{other}`: use \"product\" or \"cases\""),
+            suggest(other, ["product", "cases"]),
+        )),
+    }
+}
+
+// ---- checking against the FMUs ----------------------------------------------------------
+
+struct Checker<'a> {
+    study: &'a Study,
+    mds: &'a HashMap<String, Arc<ModelDescription>>,
+}
+
+/// A TOML value converted to a variable's declared type; `Err` says why not.
+pub fn convert_value(var: &ScalarVariable, v: &toml::Value) -> std::result::Result<Value, String> {
+    use toml::Value as T;
+    let kind = |v: &T| match v {
+        T::Float(_) => "a float",
+        T::Integer(_) => "an integer",
+        T::Boolean(_) => "a boolean",
+        T::String(_) => "a string",
+        T::Array(_) => "an array",
+        T::Table(_) => "a table",
+        T::Datetime(_) => "a date",
+    };
+    match (var.ty, v) {
+        (VarType::Real, T::Float(x)) => Ok(Value::Real(*x)),
+        (VarType::Real, T::Integer(x)) => Ok(Value::Real(*x as f64)),
+        (VarType::Integer | VarType::Enumeration, T::Integer(x)) => {
+            i32::try_from(*x).map(Value::Integer).map_err(|_| format!("{x} does not fit a 32-bit Integer"))
+        }
+        (VarType::Boolean, T::Boolean(b)) => Ok(Value::Boolean(*b)),
+        (VarType::String, T::String(s)) => Ok(Value::String(s.clone())),
+        (ty, other) => Err(format!(
+            "`{}` is {} {ty} variable; {} is {}",
+            var.name,
+            if matches!(ty, VarType::Integer | VarType::Enumeration) { "an" } else { "a" },
+            other,
+            kind(other)
+        )),
+    }
+}
+
+impl Checker<'_> {
+    fn err<T>(&self, loc: &Located<T>, msg: String, hint: Option<String>) -> Error {
+        Error::file(&self.study.file, loc.line, loc.column, msg, hint)
+    }
+
+    fn instance_index(&self, name: &Located<String>, inst: &str) -> Result<usize> {
+        self.study.fmus.iter().position(|f| f.name.value == inst).ok_or_else(|| {
+            self.err(
+                name,
+                format!("unknown FMU instance `{inst}` in `{}`", name.value),
+                suggest(inst, self.study.fmus.iter().map(|f| f.name.value.as_str())),
+            )
+        })
+    }
+
+    /// Resolves `instance.variable`.
+    fn resolve(&self, name: &Located<String>) -> Result<VarRef> {
+        let Some((inst, var)) = name.value.split_once('.') else {
+            return Err(self.err(name, format!("`{}` must be `instance.variable`", name.value), None));
+        };
+        let i = self.instance_index(name, inst)?;
+        self.var_in(name, i, var)
+    }
+
+    fn var_in(&self, name: &Located<String>, i: usize, var: &str) -> Result<VarRef> {
+        let inst = &self.study.fmus[i].name.value;
+        let md = &self.mds[inst];
+        match md.variables.iter().position(|v| v.name == var) {
+            Some(v) => Ok(VarRef { instance: i, variable: v }),
+            None => {
+                let hint = suggest(var, md.names()).map(|h| h.replacen('`', &format!("`{inst}."), 1));
+                Err(self.err(name, format!("FMU instance `{inst}` has no variable `{var}`"), hint))
+            }
+        }
+    }
+
+    fn var(&self, r: VarRef) -> &ScalarVariable {
+        &self.mds[&self.study.fmus[r.instance].name.value].variables[r.variable]
+    }
+
+    fn full(&self, r: VarRef) -> String {
+        format!("{}.{}", self.study.fmus[r.instance].name.value, self.var(r).name)
+    }
+
+    fn assignment(&self, a: &Assignment, r: VarRef) -> Result<Value> {
+        let var = self.var(r);
+        if !var.settable_before_init() {
+            return Err(self.err(
+                &a.name,
+                format!(
+                    "`{}` cannot be set: it is {} (causality {}, variability {}); only parameters and inputs can be given values",
+                    self.full(r),
+                    match var.causality {
+                        Causality::Output => "an output",
+                        Causality::CalculatedParameter => "a calculated parameter",
+                        Causality::Local => "a local variable",
+                        _ => "not settable",
+                    },
+                    var.causality,
+                    var.variability
+                ),
+                None,
+            ));
+        }
+        convert_value(var, &a.value.value).map_err(|m| self.err(&a.value, m, None))
+    }
+
+    fn spec(&self, overrides: &[Assignment]) -> Result<SystemSpec> {
+        let st = self.study;
+        let mut instances: Vec<InstanceSpec> = st
+            .fmus
+            .iter()
+            .map(|f| InstanceSpec {
+                name: f.name.value.clone(),
+                path: f.path.clone(),
+                md: self.mds[&f.name.value].clone(),
+                parameters: Vec::new(),
+            })
+            .collect();
+        let mut warnings = Vec::new();
+
+        // Connections.
+        let mut fed: HashMap<VarRef, &Connection> = HashMap::new();
+        let mut connections = Vec::new();
+        for c in &st.connections {
+            let from = self.resolve(&c.from)?;
+            let to = self.resolve(&c.to)?;
+            let (fv, tv) = (self.var(from), self.var(to));
+            if fv.causality != Causality::Output {
+                return Err(self.err(
+                    &c.from,
+                    format!(
+                        "`{}` is {} (causality {}), not an output: a connection reads `\"output\" = \"input\"`",
+                        c.from.value,
+                        if fv.causality == Causality::Input { "an input" } else { "not an output" },
+                        fv.causality
+                    ),
+                    None,
+                ));
+            }
+            if tv.causality != Causality::Input {
+                return Err(self.err(
+                    &c.to,
+                    format!(
+                        "`{}` is not an input (causality {}): a connection reads `\"output\" = \"input\"`",
+                        c.to.value, tv.causality
+                    ),
+                    None,
+                ));
+            }
+            if from.instance == to.instance {
+                warnings.push(format!(
+                    "line {}: `{}` feeds an input of its own instance (applied with one step of delay)",
+                    c.from.line, c.from.value
+                ));
+            }
+            if fv.ty.base() != tv.ty.base() {
+                return Err(self.err(
+                    &c.to,
+                    format!(
+                        "type mismatch: `{}` is {} but `{}` is {}",
+                        c.from.value, fv.ty, c.to.value, tv.ty
+                    ),
+                    None,
+                ));
+            }
+            if fv.unit != tv.unit {
+                let w = format!(
+                    "{}:{}: unit mismatch: `{}` is in {} but `{}` is in {}",
+                    st.file.display(),
+                    c.to.line,
+                    c.from.value,
+                    fv.unit.as_deref().unwrap_or("(no unit)"),
+                    c.to.value,
+                    tv.unit.as_deref().unwrap_or("(no unit)")
+                );
+                log::warn!("{w}");
+                warnings.push(w);
+            }
+            if let Some(prev) = fed.insert(to, c) {
+                return Err(self.err(
+                    &c.to,
+                    format!(
+                        "input `{}` is fed twice: by `{}` (line {}) and by `{}`",
+                        c.to.value, prev.from.value, prev.from.line, c.from.value
+                    ),
+                    None,
+                ));
+            }
+            connections.push(ConnectionSpec { from, to, base: fv.ty.base() });
+        }
+
+        // Parameters, then the case's overrides on top.
+        let mut set_at: HashMap<VarRef, usize> = HashMap::new();
+        let mut apply = |r: VarRef, value: Value, instances: &mut Vec<InstanceSpec>| {
+            let params = &mut instances[r.instance].parameters;
+            match set_at.get(&r) {
+                Some(&k) => params[k].1 = value,
+                None => {
+                    set_at.insert(r, params.len());
+                    params.push((r.variable, value));
+                }
+            }
+        };
+        for (i, f) in st.fmus.iter().enumerate() {
+            for a in &f.parameters {
+                let r = self.var_in(&a.name, i, &a.name.value)?;
+                self.not_connected(&fed, r, &a.name)?;
+                let v = self.assignment(a, r)?;
+                apply(r, v, &mut instances);
+            }
+        }
+        for a in overrides {
+            let r = self.resolve(&a.name)?;
+            self.not_connected(&fed, r, &a.name)?;
+            let v = self.assignment(a, r)?;
+            apply(r, v, &mut instances);
+        }
+
+        // Stepping order.
+        let n = st.fmus.len();
+        let order = match (&st.experiment.order, st.experiment.algorithm) {
+            (Some(o), _) => {
+                let mut seen = vec![false; n];
+                let mut order = Vec::with_capacity(n);
+                for name in o {
+                    let i = self.instance_index(name, &name.value)?;
+                    if seen[i] {
+                        return Err(self.err(name, format!("`{}` appears twice in experiment.order", name.value), None));
+                    }
+                    seen[i] = true;
+                    order.push(i);
+                }
+                let missing: Vec<&str> = (0..n)
+                    .filter(|&i| !seen[i])
+                    .map(|i| st.fmus[i].name.value.as_str())
+                    .collect();
+                if !missing.is_empty() {
+                    let loc = o.first().map(|l| (l.line, l.column)).unwrap_or((st.experiment.loc.line, st.experiment.loc.column));
+                    return Err(Error::file(
+                        &st.file,
+                        loc.0,
+                        loc.1,
+                        format!("experiment.order leaves out {}", missing.join(", ")),
+                        None,
+                    ));
+                }
+                order
+            }
+            (None, Algorithm::Jacobi) => (0..n).collect(),
+            (None, Algorithm::GaussSeidel) => topological_order(n, &connections).map_err(|cycle| {
+                let names: Vec<&str> = cycle.iter().map(|&i| st.fmus[i].name.value.as_str()).collect();
+                Error::file(
+                    &st.file,
+                    st.experiment.loc.line,
+                    st.experiment.loc.column,
+                    format!(
+                        "the connections form a cycle {}: Gauss-Seidel cannot derive an order from them",
+                        names.join(" -> ")
+                    ),
+                    Some(format!(
+                        "give one with experiment.order = [{}] (an input fed by a later instance gets the previous step's value), or use algorithm = \"jacobi\"",
+                        names[..names.len() - 1].iter().map(|n| format!("\"{n}\"")).collect::<Vec<_>>().join(", ")
+                    )),
+                )
+            })?,
+        };
+
+        // Recorded variables.
+        let mut record = Vec::new();
+        let push = |r: VarRef, record: &mut Vec<VarRef>| {
+            if !record.contains(&r) {
+                record.push(r);
+            }
+        };
+        match &st.record.variables {
+            None => {
+                for (i, f) in st.fmus.iter().enumerate() {
+                    for (v, var) in self.mds[&f.name.value].variables.iter().enumerate() {
+                        if var.causality == Causality::Output && var.ty != VarType::String {
+                            push(VarRef { instance: i, variable: v }, &mut record);
+                        }
+                    }
+                }
+            }
+            Some(list) => {
+                for name in list {
+                    if let Some(inst) = name.value.strip_suffix(".*") {
+                        let i = self.instance_index(name, inst)?;
+                        for (v, var) in self.mds[inst].variables.iter().enumerate() {
+                            if var.causality == Causality::Output && var.ty != VarType::String {
+                                push(VarRef { instance: i, variable: v }, &mut record);
+                            }
+                        }
+                        continue;
+                    }
+                    let r = self.resolve(name)?;
+                    if self.var(r).ty == VarType::String {
+                        return Err(self.err(
+                            name,
+                            format!(
+                                "`{}` is a String variable: only numbers and booleans are recorded",
+                                name.value
+                            ),
+                            None,
+                        ));
+                    }
+                    push(r, &mut record);
+                }
+            }
+        }
+
+        Ok(SystemSpec {
+            instances,
+            connections,
+            algorithm: st.experiment.algorithm,
+            order,
+            start: st.experiment.start,
+            stop: st.experiment.stop,
+            step: st.experiment.step,
+            tolerance: st.experiment.tolerance,
+            record,
+            record_every: st.record.every,
+            warnings,
+        })
+    }
+
+    fn not_connected(
+        &self,
+        fed: &HashMap<VarRef, &Connection>,
+        r: VarRef,
+        name: &Located<String>,
+    ) -> Result<()> {
+        if let Some(c) = fed.get(&r) {
+            return Err(self.err(
+                name,
+                format!(
+                    "`{}` is fed by the connection from `{}` (line {}), so it cannot also be given a value",
+                    self.full(r),
+                    c.from.value,
+                    c.from.line
+                ),
+                None,
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Kahn's algorithm over instance indices, ties broken by declaration order; on a cycle,
+/// returns it as a closed path `[a, b, ..., a]`.
+pub fn topological_order(
+    n: usize,
+    connections: &[ConnectionSpec],
+) -> std::result::Result<Vec<usize>, Vec<usize>> {
+    let mut succ = vec![Vec::new(); n];
+    let mut indeg = vec![0usize; n];
+    for c in connections {
+        if c.from.instance != c.to.instance && !succ[c.from.instance].contains(&c.to.instance) {
+            succ[c.from.instance].push(c.to.instance);
+            indeg[c.to.instance] += 1;
+        }
+    }
+    let mut done = vec![false; n];
+    let mut order = Vec::with_capacity(n);
+    while order.len() < n {
+        let Some(next) = (0..n).find(|&i| !done[i] && indeg[i] == 0) else {
+            // Every node left has a predecessor left: walking backwards must repeat a node.
+            let start = (0..n).find(|&i| !done[i]).unwrap_or(0);
+            let mut path = vec![start];
+            let mut cur = start;
+            while let Some(p) = (0..n).find(|&p| !done[p] && p != cur && succ[p].contains(&cur)) {
+                if let Some(pos) = path.iter().position(|&q| q == p) {
+                    let mut cycle: Vec<usize> = path[pos..].iter().rev().copied().collect();
+                    // Start at the first declared instance, for a stable message.
+                    let m = (0..cycle.len()).min_by_key(|&i| cycle[i]).unwrap_or(0);
+                    cycle.rotate_left(m);
+                    cycle.push(cycle[0]);
+                    return Err(cycle);
+                }
+                path.push(p);
+                cur = p;
+            }
+            return Err(path);
+        };
+        done[next] = true;
+        order.push(next);
+        for &s in &succ[next] {
+            indeg[s] -= 1;
+        }
+    }
+    Ok(order)
+}

@@ -1,0 +1,96 @@
+//! The JSON summary written beside each run's CSV.
+
+use crate::error::{Error, Result};
+use crate::system::{RunReport, RunStatus, SystemSpec};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+#[derive(Debug, Serialize)]
+pub struct InstanceSummary {
+    pub name: String,
+    pub fmu: String,
+    pub model: String,
+    pub guid: String,
+}
+
+#[derive(Debug, Serialize)]
+pub struct Summary {
+    pub study: String,
+    pub case: String,
+    /// "completed", "terminated" (a clean early end requested by an FMU) or "failed".
+    pub status: String,
+    pub error: Option<String>,
+    pub terminated_by: Option<String>,
+    pub algorithm: crate::system::Algorithm,
+    pub start: f64,
+    pub stop: f64,
+    pub step: f64,
+    pub end_time: f64,
+    pub steps: u64,
+    pub rows: u64,
+    pub wall_time_s: f64,
+    /// Wall time per communication step, all instances together.
+    pub us_per_step: f64,
+    pub csv: Option<String>,
+    /// The values this case set on top of the study (a sweep case's values).
+    pub case_values: BTreeMap<String, String>,
+    /// Last recorded values (null for NaN).
+    pub final_values: BTreeMap<String, f64>,
+    pub instances: Vec<InstanceSummary>,
+    pub warnings: Vec<String>,
+}
+
+impl Summary {
+    pub fn new(
+        study: &str,
+        case: &str,
+        case_values: &[(String, String)],
+        spec: &SystemSpec,
+        report: &RunReport,
+        csv: Option<&Path>,
+    ) -> Summary {
+        let (error, terminated_by) = match &report.status {
+            RunStatus::Failed(e) => (Some(e.to_string()), None),
+            RunStatus::Terminated { instance } => (None, Some(instance.clone())),
+            RunStatus::Completed => (None, None),
+        };
+        let wall = report.wall_time.as_secs_f64();
+        Summary {
+            study: study.to_string(),
+            case: case.to_string(),
+            status: report.status.label().to_string(),
+            error,
+            terminated_by,
+            algorithm: spec.algorithm,
+            start: spec.start,
+            stop: spec.stop,
+            step: spec.step,
+            end_time: report.end_time,
+            steps: report.steps,
+            rows: report.rows,
+            wall_time_s: wall,
+            us_per_step: if report.steps > 0 { wall * 1e6 / report.steps as f64 } else { 0.0 },
+            csv: csv.and_then(|p| p.file_name()).map(|f| f.to_string_lossy().into_owned()),
+            case_values: case_values.iter().cloned().collect(),
+            final_values: report.final_values.iter().cloned().collect(),
+            instances: spec
+                .instances
+                .iter()
+                .map(|i| InstanceSummary {
+                    name: i.name.clone(),
+                    fmu: i.path.display().to_string(),
+                    model: i.md.model_name.clone(),
+                    guid: i.md.guid.clone(),
+                })
+                .collect(),
+            warnings: spec.warnings.clone(),
+        }
+    }
+
+    pub fn write(&self, path: &Path) -> Result<()> {
+        let text = serde_json::to_string_pretty(self)
+            .map_err(|e| Error::io("formatting the summary", std::io::Error::other(e)))?;
+        std::fs::write(path, text + "\n").map_err(|e| Error::io(format!("writing {}", path.display()), e))
+    }
+}

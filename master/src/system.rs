@@ -1,0 +1,605 @@
+//! A coupled system of FMU instances: instantiation, initialization with connected values
+//! propagated in dependency order, and fixed-step Gauss-Seidel or Jacobi stepping.
+
+use crate::archive::Limits;
+use crate::error::{Error, Result};
+use crate::instance::{Fmu, Instance, InstanceOptions, StepOutcome};
+use crate::model_description::{BaseType, ModelDescription, ScalarVariable, Value};
+use crate::recorder::Recorder;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use tempfile::TempDir;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Algorithm {
+    /// Instances step one after another; each sees the outputs its predecessors in the order
+    /// just computed for the new time.
+    GaussSeidel,
+    /// All inputs are set from the outputs at the start of the step, then all instances step.
+    Jacobi,
+}
+
+/// A variable of one instance: indices into [`SystemSpec::instances`] and its variables.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct VarRef {
+    pub instance: usize,
+    pub variable: usize,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct InstanceSpec {
+    pub name: String,
+    pub path: PathBuf,
+    pub md: Arc<ModelDescription>,
+    /// (variable index, value), set before initialization.
+    pub parameters: Vec<(usize, Value)>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ConnectionSpec {
+    pub from: VarRef,
+    pub to: VarRef,
+    pub base: BaseType,
+}
+
+/// Everything a run needs, checked: built by [`crate::study::Study::spec`] or by hand.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SystemSpec {
+    pub instances: Vec<InstanceSpec>,
+    pub connections: Vec<ConnectionSpec>,
+    pub algorithm: Algorithm,
+    /// Stepping order for Gauss-Seidel (every instance once).
+    pub order: Vec<usize>,
+    pub start: f64,
+    pub stop: f64,
+    pub step: f64,
+    pub tolerance: Option<f64>,
+    pub record: Vec<VarRef>,
+    pub record_every: u64,
+    /// Non-fatal findings (unit mismatches...).
+    pub warnings: Vec<String>,
+}
+
+impl SystemSpec {
+    pub fn var(&self, r: VarRef) -> &ScalarVariable {
+        &self.instances[r.instance].md.variables[r.variable]
+    }
+
+    /// `instance.variable`.
+    pub fn full_name(&self, r: VarRef) -> String {
+        format!("{}.{}", self.instances[r.instance].name, self.var(r).name)
+    }
+
+    /// The communication points: `n` full steps, plus a shorter last one when the run is not
+    /// a whole number of steps.
+    pub fn steps(&self) -> (u64, Option<f64>) {
+        let span = self.stop - self.start;
+        let r = span / self.step;
+        let n = r.round();
+        if (r - n).abs() <= 1e-9 * r.max(1.0) {
+            return (n as u64, None);
+        }
+        let full = r.floor();
+        let rest = span - full * self.step;
+        (full as u64, Some(rest))
+    }
+}
+
+/// Values moved from one source instance to one destination, for one base type.
+struct Transfer {
+    src: usize,
+    base: BaseType,
+    src_vrs: Vec<u32>,
+    dst_vrs: Vec<u32>,
+    reals: Vec<f64>,
+    ints: Vec<i32>,
+    strings: Vec<String>,
+}
+
+impl Transfer {
+    fn fetch(&mut self, instances: &mut [Instance]) -> Result<()> {
+        let src = &mut instances[self.src];
+        match self.base {
+            BaseType::Real => src.get_real(&self.src_vrs, &mut self.reals),
+            BaseType::Integer => src.get_integer(&self.src_vrs, &mut self.ints),
+            BaseType::Boolean => src.get_boolean(&self.src_vrs, &mut self.ints),
+            BaseType::String => {
+                self.strings = src.get_string(&self.src_vrs)?;
+                Ok(())
+            }
+        }
+    }
+
+    fn put(&self, dst: &mut Instance) -> Result<()> {
+        match self.base {
+            BaseType::Real => dst.set_real(&self.dst_vrs, &self.reals),
+            BaseType::Integer => dst.set_integer(&self.dst_vrs, &self.ints),
+            BaseType::Boolean => {
+                // fmi2Boolean is 0 or 1 on the way in, whatever non-zero the source returned.
+                let v: Vec<i32> = self.ints.iter().map(|&b| (b != 0) as i32).collect();
+                dst.set_boolean(&self.dst_vrs, &v)
+            }
+            BaseType::String => {
+                let v: Vec<&str> = self.strings.iter().map(String::as_str).collect();
+                dst.set_string(&self.dst_vrs, &v)
+            }
+        }
+    }
+
+    /// A fingerprint of the values, to see when initialization has settled.
+    fn snapshot(&self) -> Vec<u64> {
+        match self.base {
+            BaseType::Real => self.reals.iter().map(|v| v.to_bits()).collect(),
+            BaseType::Integer | BaseType::Boolean => self.ints.iter().map(|&v| v as u64).collect(),
+            BaseType::String => self.strings.iter().map(|s| s.len() as u64).collect(),
+        }
+    }
+}
+
+/// Reads the recorded variables with one call per instance and type.
+struct RecordGroup {
+    instance: usize,
+    base: BaseType,
+    vrs: Vec<u32>,
+    columns: Vec<usize>,
+    reals: Vec<f64>,
+    ints: Vec<i32>,
+}
+
+/// Options for instantiating and running.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct RunOptions {
+    pub logging_on: bool,
+    pub limits: Limits,
+}
+
+/// How a step of the whole system went.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SystemStep {
+    Done,
+    /// An instance returned fmi2Discard and reports fmi2Terminated: a clean early end.
+    Terminated {
+        instance: String,
+    },
+}
+
+/// Live instances of a [`SystemSpec`], each FMU unpacked into one temporary folder per
+/// system, so that systems running side by side share no files and no loaded library.
+pub struct System {
+    spec: SystemSpec,
+    instances: Vec<Instance>,
+    /// Per destination instance.
+    inputs: Vec<Vec<Transfer>>,
+    record: Vec<RecordGroup>,
+    row: Vec<f64>,
+    time: f64,
+    // Dropped after the instances (declaration order): the folder outlives the libraries.
+    _tmp: Arc<TempDir>,
+}
+
+impl System {
+    /// Unpacks, loads and instantiates every FMU of `spec`.
+    pub fn new(spec: SystemSpec, opts: &RunOptions) -> Result<System> {
+        let tmp = Arc::new(
+            tempfile::Builder::new()
+                .prefix("cosim-")
+                .tempdir()
+                .map_err(|e| Error::io("creating a temporary folder", e))?,
+        );
+        let mut loaded: HashMap<PathBuf, Arc<Fmu>> = HashMap::new();
+        let mut instances = Vec::with_capacity(spec.instances.len());
+        for (i, is) in spec.instances.iter().enumerate() {
+            let fmu = match loaded.get(&is.path) {
+                Some(f) => f.clone(),
+                None => {
+                    let dir = tmp.path().join(format!("{i}-{}", is.name));
+                    let f = Fmu::load_into(&is.path, &dir, Some(tmp.clone()), &opts.limits)?;
+                    if f.md.guid != is.md.guid {
+                        return Err(Error::ModelDescription {
+                            path: is.path.clone(),
+                            line: None,
+                            message: format!(
+                                "the FMU changed while the study was checked (guid {} became {})",
+                                is.md.guid, f.md.guid
+                            ),
+                        });
+                    }
+                    loaded.insert(is.path.clone(), f.clone());
+                    f
+                }
+            };
+            instances.push(Instance::new(&fmu, &is.name, InstanceOptions { logging_on: opts.logging_on })?);
+        }
+
+        // Group connections per destination, then per (source, type), keeping file order.
+        let n = spec.instances.len();
+        let mut inputs: Vec<Vec<Transfer>> = (0..n).map(|_| Vec::new()).collect();
+        for c in &spec.connections {
+            let list = &mut inputs[c.to.instance];
+            let k = match list.iter().position(|t| t.src == c.from.instance && t.base == c.base) {
+                Some(k) => k,
+                None => {
+                    list.push(Transfer {
+                        src: c.from.instance,
+                        base: c.base,
+                        src_vrs: Vec::new(),
+                        dst_vrs: Vec::new(),
+                        reals: Vec::new(),
+                        ints: Vec::new(),
+                        strings: Vec::new(),
+                    });
+                    list.len() - 1
+                }
+            };
+            let t = &mut list[k];
+            t.src_vrs.push(spec.var(c.from).value_reference);
+            t.dst_vrs.push(spec.var(c.to).value_reference);
+            t.reals.push(0.0);
+            t.ints.push(0);
+        }
+
+        let mut record: Vec<RecordGroup> = Vec::new();
+        for (col, r) in spec.record.iter().enumerate() {
+            let base = spec.var(*r).ty.base();
+            let k = match record.iter().position(|g| g.instance == r.instance && g.base == base) {
+                Some(k) => k,
+                None => {
+                    record.push(RecordGroup {
+                        instance: r.instance,
+                        base,
+                        vrs: Vec::new(),
+                        columns: Vec::new(),
+                        reals: Vec::new(),
+                        ints: Vec::new(),
+                    });
+                    record.len() - 1
+                }
+            };
+            let g = &mut record[k];
+            g.vrs.push(spec.var(*r).value_reference);
+            g.columns.push(col);
+            g.reals.push(0.0);
+            g.ints.push(0);
+        }
+        let row = vec![f64::NAN; spec.record.len()];
+        let time = spec.start;
+        Ok(System { spec, instances, inputs, record, row, time, _tmp: tmp })
+    }
+
+    pub fn spec(&self) -> &SystemSpec {
+        &self.spec
+    }
+
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    pub fn instances_mut(&mut self) -> &mut [Instance] {
+        &mut self.instances
+    }
+
+    /// Column names of the recorded variables (`instance.variable`).
+    pub fn record_columns(&self) -> Vec<String> {
+        self.spec.record.iter().map(|r| self.spec.full_name(*r)).collect()
+    }
+
+    /// Sets up the experiment, sets parameters, and runs initialization mode, passing
+    /// connected values along in dependency order until they settle.
+    pub fn initialize(&mut self) -> Result<()> {
+        let (start, stop, tol) = (self.spec.start, self.spec.stop, self.spec.tolerance);
+        for (inst, is) in self.instances.iter_mut().zip(&self.spec.instances) {
+            inst.setup_experiment(tol, start, Some(stop))?;
+            for (v, value) in &is.parameters {
+                inst.set(&is.md.variables[*v], value)?;
+            }
+        }
+        for inst in &mut self.instances {
+            inst.enter_initialization_mode()?;
+        }
+        // Acyclic: one pass in topological order suffices. With cycles: repeat until the
+        // connected values stop changing (bounded by the number of instances + 1).
+        let n = self.instances.len();
+        let (order, passes) = match crate::study::topological_order(n, &self.spec.connections) {
+            Ok(o) => (o, 1),
+            Err(_) => (self.spec.order.clone(), n + 1),
+        };
+        let mut last: Vec<Vec<Vec<u64>>> = Vec::new();
+        for pass in 0..passes {
+            let mut now = Vec::with_capacity(n);
+            for &i in &order {
+                let mut list = std::mem::take(&mut self.inputs[i]);
+                let res = (|| {
+                    for t in list.iter_mut() {
+                        t.fetch(&mut self.instances)?;
+                        t.put(&mut self.instances[i])?;
+                    }
+                    Ok::<_, Error>(())
+                })();
+                now.push(list.iter().map(Transfer::snapshot).collect::<Vec<_>>());
+                self.inputs[i] = list;
+                res?;
+            }
+            if pass > 0 && now == last {
+                break;
+            }
+            if pass + 1 == passes && passes > 1 {
+                log::warn!("initialization: connected values in a cycle still changed after {passes} passes");
+            }
+            last = now;
+        }
+        for inst in &mut self.instances {
+            inst.exit_initialization_mode()?;
+        }
+        self.time = start;
+        Ok(())
+    }
+
+    #[inline]
+    fn feed(&mut self, i: usize) -> Result<()> {
+        let mut list = std::mem::take(&mut self.inputs[i]);
+        let mut res = Ok(());
+        for t in list.iter_mut() {
+            res = t.fetch(&mut self.instances);
+            if res.is_err() {
+                break;
+            }
+            res = t.put(&mut self.instances[i]);
+            if res.is_err() {
+                break;
+            }
+        }
+        self.inputs[i] = list;
+        res
+    }
+
+    /// One communication step of length `h` from the current time.
+    pub fn step(&mut self, h: f64) -> Result<SystemStep> {
+        let t = self.time;
+        match self.spec.algorithm {
+            Algorithm::GaussSeidel => {
+                for k in 0..self.spec.order.len() {
+                    let i = self.spec.order[k];
+                    self.feed(i)?;
+                    if let Some(end) = self.do_step(i, t, h)? {
+                        return Ok(end);
+                    }
+                }
+            }
+            Algorithm::Jacobi => {
+                // Read every input's source before anything is set: outputs with direct
+                // feedthrough would otherwise see this step's inputs.
+                for i in 0..self.instances.len() {
+                    let mut list = std::mem::take(&mut self.inputs[i]);
+                    let res = list.iter_mut().try_for_each(|tr| tr.fetch(&mut self.instances));
+                    self.inputs[i] = list;
+                    res?;
+                }
+                for i in 0..self.instances.len() {
+                    for tr in &self.inputs[i] {
+                        tr.put(&mut self.instances[i])?;
+                    }
+                }
+                for i in 0..self.instances.len() {
+                    if let Some(end) = self.do_step(i, t, h)? {
+                        return Ok(end);
+                    }
+                }
+            }
+        }
+        self.time = t + h;
+        Ok(SystemStep::Done)
+    }
+
+    #[inline]
+    fn do_step(&mut self, i: usize, t: f64, h: f64) -> Result<Option<SystemStep>> {
+        let inst = &mut self.instances[i];
+        match inst.do_step(t, h)? {
+            StepOutcome::Done => Ok(None),
+            StepOutcome::Discarded { terminated: true, .. } => {
+                Ok(Some(SystemStep::Terminated { instance: inst.name().to_string() }))
+            }
+            StepOutcome::Discarded { terminated: false, last_successful_time } => {
+                Err(Error::Fmu(Box::new(crate::error::FmuCallError {
+                    instance: inst.name().to_string(),
+                    function: "fmi2DoStep",
+                    status: format!(
+                        "fmi2Discard without fmi2Terminated{} (this master does not retry a step)",
+                        last_successful_time
+                            .map(|t| format!(", last successful time {t}"))
+                            .unwrap_or_default()
+                    ),
+                    time: Some(t),
+                    messages: inst.recent_messages(),
+                })))
+            }
+        }
+    }
+
+    /// Reads the recorded variables (one call per instance and type) into a row.
+    pub fn sample(&mut self) -> Result<&[f64]> {
+        for g in &mut self.record {
+            let inst = &mut self.instances[g.instance];
+            match g.base {
+                BaseType::Real => {
+                    inst.get_real(&g.vrs, &mut g.reals)?;
+                    for (k, &c) in g.columns.iter().enumerate() {
+                        self.row[c] = g.reals[k];
+                    }
+                }
+                BaseType::Integer | BaseType::Boolean => {
+                    if g.base == BaseType::Integer {
+                        inst.get_integer(&g.vrs, &mut g.ints)?;
+                    } else {
+                        inst.get_boolean(&g.vrs, &mut g.ints)?;
+                    }
+                    for (k, &c) in g.columns.iter().enumerate() {
+                        let v = g.ints[k];
+                        self.row[c] =
+                            if g.base == BaseType::Boolean { (v != 0) as i32 as f64 } else { v as f64 };
+                    }
+                }
+                BaseType::String => {}
+            }
+        }
+        Ok(&self.row)
+    }
+
+    /// fmi2Terminate on every instance that is still healthy; failures are only logged,
+    /// since the results are complete by then.
+    pub fn terminate(&mut self) {
+        for inst in &mut self.instances {
+            if let Err(e) = inst.terminate() {
+                log::warn!("{e}");
+            }
+        }
+    }
+}
+
+/// How a run ended.
+#[derive(Debug)]
+pub enum RunStatus {
+    Completed,
+    /// An FMU ended the run early and cleanly (fmi2Discard + fmi2Terminated).
+    Terminated {
+        instance: String,
+    },
+    /// An FMU call failed; results up to `end_time` are on disk.
+    Failed(Error),
+}
+
+impl RunStatus {
+    pub fn label(&self) -> &'static str {
+        match self {
+            RunStatus::Completed => "completed",
+            RunStatus::Terminated { .. } => "terminated",
+            RunStatus::Failed(_) => "failed",
+        }
+    }
+
+    pub fn is_ok(&self) -> bool {
+        !matches!(self, RunStatus::Failed(_))
+    }
+}
+
+/// The outcome of [`simulate`].
+#[derive(Debug)]
+pub struct RunReport {
+    pub status: RunStatus,
+    /// Time of the last completed communication point.
+    pub end_time: f64,
+    pub steps: u64,
+    pub rows: u64,
+    pub wall_time: Duration,
+    /// Last recorded value of each recorded variable, by column name.
+    pub final_values: Vec<(String, f64)>,
+    pub columns: Vec<String>,
+}
+
+/// Loads, initializes and runs `spec` to its stop time, streaming a CSV to `csv` (if given).
+/// `progress` is called with the simulation time now and then (every 1024 steps).
+///
+/// `Err` means the run could not start (archive, binary, output file); an FMU that fails at
+/// instantiation or later gives `Ok` with [`RunStatus::Failed`] and whatever was recorded.
+pub fn simulate(
+    spec: &SystemSpec,
+    opts: &RunOptions,
+    csv: Option<&Path>,
+    progress: &mut dyn FnMut(f64),
+) -> Result<RunReport> {
+    let wall = Instant::now();
+    let mut sys = match System::new(spec.clone(), opts) {
+        Ok(s) => s,
+        Err(e @ Error::Fmu(_)) => {
+            return Ok(RunReport {
+                status: RunStatus::Failed(e),
+                end_time: spec.start,
+                steps: 0,
+                rows: 0,
+                wall_time: wall.elapsed(),
+                final_values: Vec::new(),
+                columns: Vec::new(),
+            })
+        }
+        Err(e) => return Err(e),
+    };
+    let columns = sys.record_columns();
+    let mut rec = match csv {
+        Some(p) => Some(Recorder::create(p, &columns)?),
+        None => None,
+    };
+    let every = spec.record_every.max(1);
+    let (n_full, last_partial) = spec.steps();
+    let last_partial = last_partial.is_some();
+    let mut steps = 0u64;
+    let mut last_row_step = None;
+    let mut have_row = false;
+
+    let mut run = |sys: &mut System, rec: &mut Option<Recorder>| -> Result<RunStatus> {
+        sys.initialize()?;
+        let row = sys.sample()?;
+        if let Some(r) = rec.as_mut() {
+            r.row(spec.start, row)?;
+        }
+        have_row = true;
+        last_row_step = Some(0);
+        let total = n_full + last_partial as u64;
+        for k in 1..=total {
+            // Communication points are start + k step, not a running sum, so they do not
+            // drift; the step is the difference of two points, so an FMU that computes t + h
+            // lands on the point exactly (as fmpy does it).
+            let t_next = if k <= n_full { spec.start + k as f64 * spec.step } else { spec.stop };
+            let t0 = sys.time();
+            match sys.step(t_next - t0)? {
+                SystemStep::Done => {}
+                SystemStep::Terminated { instance } => {
+                    sys.time = t0;
+                    return Ok(RunStatus::Terminated { instance });
+                }
+            }
+            sys.time = t_next;
+            steps = k;
+            if k % every == 0 || k == total {
+                let t = sys.time();
+                let row = sys.sample()?;
+                if let Some(r) = rec.as_mut() {
+                    r.row(t, row)?;
+                }
+                last_row_step = Some(k);
+            }
+            if k & 1023 == 0 {
+                progress(sys.time());
+            }
+        }
+        Ok(RunStatus::Completed)
+    };
+
+    let status = match run(&mut sys, &mut rec) {
+        Ok(s) => s,
+        Err(e @ Error::Fmu(_)) => RunStatus::Failed(e),
+        Err(e) => return Err(e),
+    };
+    // A clean early end records the state it ended in, if that row is not written yet.
+    if matches!(status, RunStatus::Terminated { .. }) && last_row_step != Some(steps) {
+        let t = sys.time();
+        if let Ok(row) = sys.sample() {
+            if let Some(r) = rec.as_mut() {
+                r.row(t, row)?;
+            }
+        }
+    }
+    let end_time = sys.time();
+    if status.is_ok() {
+        sys.terminate();
+    }
+    let rows = match rec {
+        Some(r) => r.finish()?,
+        None => 0,
+    };
+    let final_values =
+        if have_row { columns.iter().cloned().zip(sys.row.iter().copied()).collect() } else { Vec::new() };
+    progress(end_time);
+    Ok(RunReport { status, end_time, steps, rows, wall_time: wall.elapsed(), final_values, columns })
+}

@@ -1,0 +1,148 @@
+//! Test helpers: fake FMUs (a zip with only a modelDescription.xml), and pythonfmu FMUs built
+//! from `tests/fmus/*.py` with the venv named by `COSIM_VENV` (default `/tmp/venv`).
+#![allow(dead_code)]
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::{Mutex, OnceLock};
+
+/// A zip holding `entries` (name, bytes), deflated.
+pub fn zip_with(path: &Path, entries: &[(&str, &[u8])]) {
+    let f = std::fs::File::create(path).unwrap();
+    let mut z = zip::ZipWriter::new(f);
+    let opts = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+    for (name, data) in entries {
+        z.start_file(*name, opts).unwrap();
+        z.write_all(data).unwrap();
+    }
+    z.finish().unwrap();
+}
+
+/// A model description with the given `<ScalarVariable>` elements (and matching Outputs).
+pub fn model_description(name: &str, vars: &str) -> String {
+    let mut outputs = String::new();
+    for (i, sv) in vars.split("<ScalarVariable").skip(1).enumerate() {
+        if sv.contains("causality=\"output\"") {
+            outputs.push_str(&format!("<Unknown index=\"{}\"/>", i + 1));
+        }
+    }
+    format!(
+        r#"<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="{name}" guid="{{guid-{name}}}">
+  <CoSimulation modelIdentifier="{name}"/>
+  <UnitDefinitions><Unit name="m"/><Unit name="mm"/></UnitDefinitions>
+  <ModelVariables>
+{vars}
+  </ModelVariables>
+  <ModelStructure><Outputs>{outputs}</Outputs></ModelStructure>
+</fmiModelDescription>
+"#
+    )
+}
+
+/// Writes a fake `.fmu` (XML only, no binary) into `dir`.
+pub fn fake_fmu(dir: &Path, name: &str, vars: &str) -> PathBuf {
+    let p = dir.join(format!("{name}.fmu"));
+    zip_with(&p, &[("modelDescription.xml", model_description(name, vars).as_bytes())]);
+    p
+}
+
+pub struct Python {
+    pub venv: PathBuf,
+    pub libpython: PathBuf,
+    pub site_packages: PathBuf,
+}
+
+/// The venv with pythonfmu and fmpy, or `None` (with a message) when it is absent.
+pub fn python() -> Option<&'static Python> {
+    static PY: OnceLock<Option<Python>> = OnceLock::new();
+    PY.get_or_init(|| {
+        let venv = PathBuf::from(std::env::var("COSIM_VENV").unwrap_or_else(|_| "/tmp/venv".into()));
+        let py = venv.join("bin/python");
+        if !venv.join("bin/pythonfmu").exists() || !py.exists() {
+            eprintln!("SKIP: no pythonfmu venv at {} (set COSIM_VENV)", venv.display());
+            return None;
+        }
+        let out = Command::new(&py)
+            .args([
+                "-c",
+                "import sysconfig,site;print(sysconfig.get_config_var('LIBDIR')+'/'+sysconfig.get_config_var('INSTSONAME'));print(site.getsitepackages()[0])",
+            ])
+            .output()
+            .ok()?;
+        let text = String::from_utf8_lossy(&out.stdout).to_string();
+        let mut lines = text.lines();
+        let libpython = PathBuf::from(lines.next()?);
+        let site_packages = PathBuf::from(lines.next()?);
+        if !libpython.exists() {
+            eprintln!("SKIP: libpython {} not found", libpython.display());
+            return None;
+        }
+        Some(Python { venv, libpython, site_packages })
+    })
+    .as_ref()
+}
+
+/// Builds `tests/fmus/<name>.py` into a cached `.fmu` (rebuilt when the script is newer).
+pub fn pythonfmu(name: &str) -> Option<PathBuf> {
+    static LOCK: Mutex<()> = Mutex::new(());
+    let py = python()?;
+    let _g = LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fmus").join(format!("{name}.py"));
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("pythonfmu");
+    std::fs::create_dir_all(&dir).unwrap();
+    let fmu = dir.join(format!("{name}.fmu"));
+    let fresh =
+        match (fmu.metadata().and_then(|m| m.modified()), script.metadata().and_then(|m| m.modified())) {
+            (Ok(a), Ok(b)) => a > b,
+            _ => false,
+        };
+    if !fresh {
+        let st = Command::new(py.venv.join("bin/pythonfmu"))
+            .args(["build", "-f"])
+            .arg(&script)
+            .arg("-d")
+            .arg(&dir)
+            .output()
+            .expect("running pythonfmu");
+        assert!(st.status.success(), "pythonfmu build {name}: {}", String::from_utf8_lossy(&st.stderr));
+    }
+    Some(fmu)
+}
+
+/// Makes libpython's symbols global in this process (what LD_PRELOAD does for a host), so
+/// pythonfmu binaries load in-process.
+pub fn python_in_process() -> bool {
+    static DONE: OnceLock<bool> = OnceLock::new();
+    *DONE.get_or_init(|| {
+        let Some(py) = python() else { return false };
+        std::env::set_var("PYTHONPATH", &py.site_packages);
+        let lib = unsafe {
+            libloading::os::unix::Library::open(
+                Some(&py.libpython),
+                libloading::os::unix::RTLD_NOW | libloading::os::unix::RTLD_GLOBAL,
+            )
+        }
+        .expect("loading libpython");
+        std::mem::forget(lib);
+        true
+    })
+}
+
+/// The `cosim` binary, with the environment a pythonfmu FMU needs.
+pub fn cosim() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_cosim"));
+    if let Some(py) = python() {
+        c.env("LD_PRELOAD", &py.libpython).env("PYTHONPATH", &py.site_packages);
+    }
+    c
+}
+
+/// Runs a Python snippet in the venv; returns stdout.
+pub fn run_python(code: &str) -> String {
+    let py = python().expect("venv");
+    let out = Command::new(py.venv.join("bin/python")).args(["-c", code]).output().unwrap();
+    assert!(out.status.success(), "python failed: {}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}

@@ -1,0 +1,72 @@
+//! The project's Dahlquist FMU (dx/dt = -k x + u, stepped exactly), when `cargo xtask pack`
+//! has written it: the master's results against the closed form. Skips if absent.
+
+use master::harness::Harness;
+use std::path::PathBuf;
+
+fn dahlquist() -> Option<PathBuf> {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/fmu/dahlquist.fmu");
+    if p.is_file() {
+        Some(p)
+    } else {
+        eprintln!("SKIP: {} not found (run `cargo xtask pack`)", p.display());
+        None
+    }
+}
+
+#[test]
+fn two_chained_dahlquist_fmus_match_the_closed_form() {
+    let Some(fmu) = dahlquist() else { return };
+    let d = tempfile::tempdir().unwrap();
+    let study = d.path().join("chain.toml");
+    std::fs::write(
+        &study,
+        format!(
+            "[experiment]\nstop = 2.0\nstep = 0.01\n[fmu.a]\npath = \"{0}\"\n[fmu.a.parameters]\nk = 2.0\nx0 = 1.0\n\
+             [fmu.b]\npath = \"{0}\"\n[fmu.b.parameters]\nk = 1.0\nx0 = 0\n[connections]\n\"a.x\" = \"b.u\"\n\
+             [record]\nvariables = [\"a.x\", \"b.x\", \"b.steps\"]\nevery = 10\n",
+            fmu.display()
+        ),
+    )
+    .unwrap();
+    let s = master::study::Study::load(&study).unwrap();
+    let spec = s.spec(&s.model_descriptions().unwrap(), &[]).unwrap();
+    let csv = d.path().join("out.csv");
+    let report = master::system::simulate(&spec, &Default::default(), Some(&csv), &mut |_| {}).unwrap();
+    assert!(report.status.is_ok(), "{:?}", report.status);
+    assert_eq!(report.steps, 200);
+    assert_eq!(report.rows, 21);
+    let mut r = csv::Reader::from_path(&csv).unwrap();
+    let (h, k_a, k_b) = (0.01f64, 2.0f64, 1.0f64);
+    let (ea, eb) = ((-k_a * h).exp(), (-k_b * h).exp());
+    // Gauss-Seidel: b sees a's new x_{n+1} as its input over step n, held.
+    let (mut xa, mut xb) = (1.0f64, 0.0f64);
+    let mut n = 0;
+    for (row, rec) in r.records().enumerate() {
+        let rec = rec.unwrap();
+        let v: Vec<f64> = rec.iter().map(|f| f.parse().unwrap()).collect();
+        while n < row * 10 {
+            xa *= ea;
+            xb = eb * xb + (1.0 - eb) / k_b * xa;
+            n += 1;
+        }
+        assert!((v[0] - n as f64 * h).abs() < 1e-12);
+        assert!((v[1] - (-k_a * v[0]).exp()).abs() < 1e-12, "a.x at {}", v[0]);
+        assert!((v[2] - xb).abs() < 1e-12, "b.x at {}: {} vs {xb}", v[0], v[2]);
+        assert_eq!(v[3], n as f64);
+    }
+}
+
+#[test]
+fn harness_on_dahlquist() {
+    let Some(fmu) = dahlquist() else { return };
+    let mut h = Harness::new(&fmu).unwrap();
+    h.set("k", 0.5).unwrap().set("x0", 4.0).unwrap().set("label", "under test").unwrap();
+    h.init(0.0, 0.1).unwrap();
+    h.run_until(1.0).unwrap();
+    assert!((h.real("x").unwrap() - 4.0 * (-0.5f64).exp()).abs() < 1e-12);
+    assert_eq!(h.integer("steps").unwrap(), 10);
+    assert_eq!(h.get("label").unwrap(), master::model_description::Value::String("under test".into()));
+    let e = h.set("k", 1.0).unwrap_err().to_string();
+    assert!(e.contains("cannot be set while stepping"), "{e}");
+}

@@ -1,0 +1,247 @@
+//! Bad study files: each gives one clear error naming file, line and variable. The FMUs here
+//! are fake (a zip with only modelDescription.xml): checking a study needs no binary.
+
+mod common;
+
+use master::error::Error;
+use master::study::Study;
+use std::path::{Path, PathBuf};
+
+const SRC: &str = r#"
+<ScalarVariable name="k" valueReference="0" causality="parameter" variability="fixed"><Real start="1"/></ScalarVariable>
+<ScalarVariable name="count" valueReference="1" causality="parameter" variability="fixed"><Integer start="1"/></ScalarVariable>
+<ScalarVariable name="y" valueReference="2" causality="output"><Real unit="m"/></ScalarVariable>
+<ScalarVariable name="n" valueReference="3" causality="output" variability="discrete"><Integer/></ScalarVariable>
+<ScalarVariable name="omega" valueReference="4" causality="output"><Real/></ScalarVariable>
+"#;
+const DST: &str = r#"
+<ScalarVariable name="u" valueReference="0" causality="input"><Real start="0" unit="mm"/></ScalarVariable>
+<ScalarVariable name="m" valueReference="1" causality="input" variability="discrete"><Integer start="0"/></ScalarVariable>
+<ScalarVariable name="z" valueReference="2" causality="output"><Real/></ScalarVariable>
+<ScalarVariable name="flag" valueReference="3" causality="input" variability="discrete"><Boolean start="false"/></ScalarVariable>
+"#;
+
+struct Fixture {
+    dir: tempfile::TempDir,
+}
+
+impl Fixture {
+    fn new() -> Fixture {
+        let dir = tempfile::tempdir().unwrap();
+        common::fake_fmu(dir.path(), "src", SRC);
+        common::fake_fmu(dir.path(), "dst", DST);
+        Fixture { dir }
+    }
+
+    fn study(&self, body: &str) -> PathBuf {
+        let p = self.dir.path().join("s.toml");
+        std::fs::write(&p, body).unwrap();
+        p
+    }
+
+    /// Parses and checks `body`, returning the error.
+    fn error(&self, body: &str) -> Box<master::error::FileError> {
+        match check(&self.study(body)) {
+            Err(Error::File(f)) => f,
+            Err(e) => panic!("expected a file error, got {e}"),
+            Ok(()) => panic!("expected an error"),
+        }
+    }
+}
+
+fn check(p: &Path) -> master::Result<()> {
+    let s = Study::load(p)?;
+    let mds = s.model_descriptions()?;
+    for c in s.cases() {
+        s.spec(&mds, &c.values)?;
+    }
+    Ok(())
+}
+
+const HEAD: &str = r#"[experiment]
+stop = 1.0
+step = 0.1
+[fmu.a]
+path = "src.fmu"
+[fmu.b]
+path = "dst.fmu"
+"#;
+
+#[test]
+fn a_good_study_checks() {
+    let f = Fixture::new();
+    let p = f.study(&format!("{HEAD}[connections]\n\"a.y\" = [\"b.u\"]\n\"a.n\" = \"b.m\"\n[record]\nvariables = [\"a.*\", \"b.z\"]\nevery = 2\n"));
+    let s = Study::load(&p).unwrap();
+    let spec = s.spec(&s.model_descriptions().unwrap(), &[]).unwrap();
+    assert_eq!(spec.connections.len(), 2);
+    assert_eq!(spec.order, vec![0, 1]);
+    assert_eq!(spec.record.len(), 4);
+    assert_eq!(spec.record_every, 2);
+    // m -> mm is a unit mismatch: a warning, not an error.
+    assert!(spec.warnings.iter().any(|w| w.contains("unit mismatch")), "{:?}", spec.warnings);
+}
+
+#[test]
+fn unknown_fmu() {
+    let f = Fixture::new();
+    let e = f.error(&format!("{HEAD}[connections]\n\"c.y\" = \"b.u\"\n"));
+    assert_eq!(e.line, 9);
+    assert!(e.message.contains("unknown FMU instance `c`"), "{e}");
+}
+
+#[test]
+fn unknown_variable_with_suggestion() {
+    let f = Fixture::new();
+    let e = f.error(&format!("{HEAD}[connections]\n\"a.omgea\" = \"b.u\"\n"));
+    assert_eq!((e.line, e.column), (9, 1));
+    assert!(e.message.contains("no variable `omgea`"), "{e}");
+    assert_eq!(e.hint.as_deref(), Some("did you mean `a.omega`?"));
+    let text = e.to_string();
+    assert!(text.contains("s.toml:9:1"), "{text}");
+}
+
+#[test]
+fn unknown_parameter_with_suggestion() {
+    let f = Fixture::new();
+    let e = f.error(&format!("{HEAD}[fmu.a.parameters]\ncont = 3\n"));
+    assert_eq!(e.line, 9);
+    assert_eq!(e.hint.as_deref(), Some("did you mean `a.count`?"));
+}
+
+#[test]
+fn input_to_input() {
+    let f = Fixture::new();
+    let e = f.error(&format!("{HEAD}[connections]\n\"b.u\" = \"b.m\"\n"));
+    assert!(e.message.contains("`b.u` is an input"), "{e}");
+    assert_eq!(e.line, 9);
+}
+
+#[test]
+fn output_to_output() {
+    let f = Fixture::new();
+    let e = f.error(&format!("{HEAD}[connections]\n\"a.y\" = \"b.z\"\n"));
+    assert!(e.message.contains("`b.z` is not an input"), "{e}");
+}
+
+#[test]
+fn type_mismatch() {
+    let f = Fixture::new();
+    let e = f.error(&format!("{HEAD}[connections]\n\"a.y\" = \"b.m\"\n"));
+    assert!(e.message.contains("type mismatch: `a.y` is Real but `b.m` is Integer"), "{e}");
+}
+
+#[test]
+fn input_fed_twice() {
+    let f = Fixture::new();
+    let e = f.error(&format!("{HEAD}[connections]\n\"a.y\" = \"b.u\"\n\"a.omega\" = \"b.u\"\n"));
+    assert!(e.message.contains("fed twice"), "{e}");
+}
+
+#[test]
+fn cycle_in_gauss_seidel_order() {
+    let f = Fixture::new();
+    common::fake_fmu(
+        f.dir.path(),
+        "loop",
+        r#"
+<ScalarVariable name="u" valueReference="0" causality="input"><Real start="0"/></ScalarVariable>
+<ScalarVariable name="y" valueReference="1" causality="output"><Real/></ScalarVariable>"#,
+    );
+    let body = "[experiment]\nstop = 1.0\nstep = 0.1\n[fmu.p]\npath = \"loop.fmu\"\n[fmu.q]\npath = \"loop.fmu\"\n[fmu.r]\npath = \"loop.fmu\"\n[connections]\n\"p.y\" = \"q.u\"\n\"q.y\" = \"r.u\"\n\"r.y\" = \"p.u\"\n";
+    let e = f.error(body);
+    assert_eq!(e.line, 1);
+    assert!(e.message.contains("cycle p -> q -> r -> p"), "{e}");
+    assert!(e.hint.as_deref().unwrap_or("").contains("experiment.order"), "{e}");
+    // An explicit order breaks the cycle; so does Jacobi.
+    let ordered = body.replace("step = 0.1\n", "step = 0.1\norder = [\"q\", \"r\", \"p\"]\n");
+    check(&f.study(&ordered)).unwrap();
+    let jacobi = body.replace("step = 0.1\n", "step = 0.1\nalgorithm = \"jacobi\"\n");
+    check(&f.study(&jacobi)).unwrap();
+}
+
+#[test]
+fn bad_order() {
+    let f = Fixture::new();
+    let e = f.error(&HEAD.replace("step = 0.1\n", "step = 0.1\norder = [\"a\", \"bb\"]\n"));
+    assert!(e.message.contains("unknown FMU instance `bb`"), "{e}");
+    assert_eq!(e.hint.as_deref(), Some("did you mean `b`?"));
+    let e = f.error(&HEAD.replace("step = 0.1\n", "step = 0.1\norder = [\"a\"]\n"));
+    assert!(e.message.contains("leaves out b"), "{e}");
+}
+
+#[test]
+fn zero_step() {
+    let f = Fixture::new();
+    let e = f.error(&HEAD.replace("step = 0.1", "step = 0.0"));
+    assert_eq!((e.line, e.column), (3, 8));
+    assert!(e.message.contains("positive communication step"), "{e}");
+    let e = f.error(&HEAD.replace("step = 0.1", "step = -1e-3"));
+    assert!(e.message.contains("positive"), "{e}");
+    let e = f.error(&HEAD.replace("stop = 1.0", "stop = 0.0"));
+    assert!(e.message.contains("after experiment.start"), "{e}");
+}
+
+#[test]
+fn float_into_integer_names_the_variable() {
+    let f = Fixture::new();
+    let e = f.error(&format!("{HEAD}[fmu.a.parameters]\ncount = 2.5\n"));
+    assert_eq!((e.line, e.column), (9, 9));
+    assert!(e.message.contains("`count` is an Integer variable; 2.5 is a float"), "{e}");
+    // An integer into a Real is fine.
+    check(&f.study(&format!("{HEAD}[fmu.a.parameters]\nk = 2\n"))).unwrap();
+    let e = f.error(&format!("{HEAD}[fmu.b.parameters]\nflag = 1\n"));
+    assert!(e.message.contains("Boolean"), "{e}");
+}
+
+#[test]
+fn outputs_cannot_be_set_and_connected_inputs_cannot_be_set() {
+    let f = Fixture::new();
+    let e = f.error(&format!("{HEAD}[fmu.a.parameters]\ny = 2.0\n"));
+    assert!(e.message.contains("cannot be set: it is an output"), "{e}");
+    let e = f.error(&format!("{HEAD}[fmu.b.parameters]\nu = 2.0\n[connections]\n\"a.y\" = \"b.u\"\n"));
+    assert!(e.message.contains("fed by the connection"), "{e}");
+}
+
+#[test]
+fn unknown_keys_and_wrong_types() {
+    let f = Fixture::new();
+    let e = f.error(&format!("{HEAD}[recrod]\nvariables = []\n"));
+    assert!(e.message.contains("unknown field `recrod`"), "{e}");
+    assert_eq!(e.line, 8);
+    let e = f.error(&HEAD.replace("step = 0.1", "step = \"fast\""));
+    assert_eq!(e.line, 3);
+    let e = f.error(&HEAD.replace("step = 0.1\n", "step = 0.1\nalgorithm = \"jakobi\"\n"));
+    assert_eq!(e.hint.as_deref(), Some("did you mean `jacobi`?"));
+}
+
+#[test]
+fn missing_fmu_file() {
+    let f = Fixture::new();
+    let e = f.error(&HEAD.replace("dst.fmu", "nowhere.fmu"));
+    assert_eq!(e.line, 7);
+    assert!(e.message.contains("no file"), "{e}");
+}
+
+#[test]
+fn sweep_values_are_checked_before_running() {
+    let f = Fixture::new();
+    let e = f.error(&format!(
+        "{HEAD}[sweep]\nmode = \"product\"\n[sweep.values]\n\"a.k\" = [1.0, 2.0]\n\"a.count\" = [1, 2.5]\n"
+    ));
+    assert_eq!(e.line, 12);
+    assert!(e.message.contains("2.5 is a float"), "{e}");
+    let e = f.error(&format!("{HEAD}[[sweep.case]]\nname = \"x\"\nvalues = {{ \"a.kk\" = 1.0 }}\n"));
+    assert_eq!(e.hint.as_deref(), Some("did you mean `a.k`?"));
+}
+
+#[test]
+fn product_sweep_enumerates_in_order() {
+    let f = Fixture::new();
+    let p = f.study(&format!("{HEAD}[sweep.values]\n\"a.k\" = [1.0, 2.0, 3.0]\n\"a.count\" = [1, 2]\n"));
+    let s = Study::load(&p).unwrap();
+    let cases = s.cases();
+    assert_eq!(cases.len(), 6);
+    assert_eq!(cases[0].name, "a.k=1.0,a.count=1");
+    assert_eq!(cases[1].name, "a.k=1.0,a.count=2");
+    assert_eq!(cases[5].name, "a.k=3.0,a.count=2");
+}

@@ -1,0 +1,200 @@
+//! `pinstudy`: rotor post-processing of master output folders.
+//!
+//! `pinstudy analyze run.csv` prints a run's metrics as JSON and writes its plots;
+//! `pinstudy report OUT_DIR` gathers a study folder (results.csv or cases/*.csv) into
+//! `OUT_DIR/report.md` with plots in `OUT_DIR/plots/`, plus a sweep plot on request.
+
+use clap::{Parser, Subcommand};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use studies::plots::{self, Figure, SweepLabels};
+use studies::report::{self, StudyReport};
+use studies::{Layout, Metrics, Options, Setup, Table};
+
+/// Geometry, instance names and metric thresholds; every table and key is optional
+/// (defaults: Appendix A with 4 pins at 1.1 L_min, instances rotor/pins/controller).
+#[derive(Debug, Default, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+struct Config {
+    setup: Setup,
+    layout: Layout,
+    options: Options,
+}
+
+#[derive(Parser)]
+#[command(
+    name = "pinstudy",
+    about = "Metrics, plots and reports of rotor runs recorded by the co-simulation master"
+)]
+struct Cli {
+    /// TOML file with [setup], [layout], [options] (see studies::metrics).
+    #[arg(long, global = true)]
+    config: Option<PathBuf>,
+    /// Use the rig-like geometry (PHYSICS.md 4.2) instead of Appendix A.
+    #[arg(long, global = true)]
+    rig: bool,
+    /// The run has no pins.
+    #[arg(long, global = true)]
+    no_pins: bool,
+    /// Also write each plot as PNG (needs `rsvg-convert`, Debian package librsvg2-bin).
+    #[arg(long, global = true)]
+    png: bool,
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Run a study file with the master, then write each case's metrics and plots and the
+    /// study's report.md into its output folder.
+    Run {
+        study: PathBuf,
+        /// Cases run in parallel.
+        #[arg(long, default_value_t = 2)]
+        jobs: usize,
+        /// Run only shard I of N of the cases (I/N).
+        #[arg(long)]
+        shard: Option<master::sweep::Shard>,
+        /// Output folder (default: the study's [output] dir).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Metrics (JSON on stdout and <out>/<name>.metrics.json) and plots of one results CSV.
+    Analyze {
+        csv: PathBuf,
+        /// Output folder (default: the CSV's folder).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Name for titles and files (default: the CSV's stem).
+        #[arg(long)]
+        name: Option<String>,
+    },
+    /// A Markdown report of a master output folder.
+    Report {
+        dir: PathBuf,
+        #[arg(long)]
+        title: Option<String>,
+        /// Sweep plot: the case value on the x axis...
+        #[arg(long)]
+        sweep_x: Option<String>,
+        /// ...one line per value of this case value...
+        #[arg(long)]
+        sweep_group: Option<String>,
+        /// ...and this metric (a field of Metrics) on the y axis.
+        #[arg(long, default_value = "wall_contact_time")]
+        sweep_metric: String,
+    },
+}
+
+fn load_config(cli: &Cli) -> Result<Config, String> {
+    let mut cfg = match &cli.config {
+        Some(p) => {
+            let text = std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?;
+            toml::from_str(&text).map_err(|e| format!("{}: {e}", p.display()))?
+        }
+        None => Config::default(),
+    };
+    if cli.rig && cli.config.is_none() {
+        cfg.setup = Setup::rig();
+    }
+    if cli.no_pins {
+        cfg.setup = cfg.setup.without_pins();
+    }
+    Ok(cfg)
+}
+
+fn run(cli: &Cli) -> Result<(), String> {
+    let cfg = load_config(cli)?;
+    let e = |e: studies::Error| e.to_string();
+    match &cli.cmd {
+        Cmd::Run { study, jobs, shard, out } => {
+            let opts = master::sweep::StudyOptions {
+                jobs: (*jobs).max(1),
+                shard: *shard,
+                out: out.clone(),
+                progress: true,
+                ..Default::default()
+            };
+            let outcome = studies::runner::run(study, &opts, cli.png).map_err(e)?;
+            for r in &outcome.runs {
+                for f in &r.figures {
+                    println!("{}: {} ({})", r.name, f.path.display(), f.caption);
+                }
+            }
+            println!("report: {}", outcome.report.display());
+            if outcome.failed > 0 {
+                return Err(format!("{} case(s) failed; see the report", outcome.failed));
+            }
+        }
+        Cmd::Analyze { csv, out, name } => {
+            let dir = out.clone().unwrap_or_else(|| csv.parent().unwrap_or(Path::new(".")).to_path_buf());
+            let name = name
+                .clone()
+                .unwrap_or_else(|| csv.file_stem().map_or("run".into(), |s| s.to_string_lossy().into()));
+            let table = Table::from_path(csv).map_err(e)?;
+            let m = Metrics::compute(&table, &cfg.layout, &cfg.setup, &cfg.options).map_err(e)?;
+            let json = serde_json::to_string_pretty(&m).map_err(|x| x.to_string())?;
+            std::fs::create_dir_all(&dir).map_err(|x| format!("{}: {x}", dir.display()))?;
+            let mpath = dir.join(format!("{name}.metrics.json"));
+            std::fs::write(&mpath, &json).map_err(|x| format!("{}: {x}", mpath.display()))?;
+            println!("{json}");
+            let figs = plots::run_plots(&table, &cfg.layout, &cfg.setup, &m, &name, &dir).map_err(e)?;
+            for f in &figs {
+                eprintln!("{}: {}", f.caption, f.path.display());
+            }
+            if cli.png {
+                pngs(&figs)?;
+            }
+            eprintln!("metrics: {}", mpath.display());
+        }
+        Cmd::Report { dir, title, sweep_x, sweep_group, sweep_metric } => {
+            let plots_dir = dir.join("plots");
+            let runs = report::collect_runs(dir, &cfg.layout, &cfg.setup, &cfg.options, Some(&plots_dir))
+                .map_err(e)?;
+            let mut figures = Vec::new();
+            if let Some(x) = sweep_x {
+                let pts = report::sweep_points(&runs, x, sweep_group.as_deref(), sweep_metric).map_err(e)?;
+                let path = plots_dir.join(format!("sweep-{sweep_metric}.svg"));
+                let labels = SweepLabels {
+                    x: x.clone(),
+                    y: sweep_metric.clone(),
+                    group: sweep_group.clone().unwrap_or_else(|| "runs".into()),
+                };
+                plots::sweep(&pts, &labels, &format!("{sweep_metric} against {x}"), &path).map_err(e)?;
+                figures.push(Figure { caption: format!("{sweep_metric} against {x}"), path });
+            }
+            let title = title.clone().unwrap_or_else(|| format!("Study {}", dir.display()));
+            let rep = StudyReport { title, description: String::new(), runs, figures };
+            if cli.png {
+                pngs(&rep.figures)?;
+                for r in &rep.runs {
+                    pngs(&r.figures)?;
+                }
+            }
+            let page = dir.join("report.md");
+            report::write(&rep, &page).map_err(e)?;
+            println!("{}", page.display());
+        }
+    }
+    Ok(())
+}
+
+/// PNG beside each SVG.
+fn pngs(figs: &[Figure]) -> Result<(), String> {
+    for f in figs {
+        plots::svg_to_png(&f.path, &f.path.with_extension("png")).map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(&cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(msg) => {
+            eprintln!("pinstudy: {msg}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,58 @@
+//! Rotor-specific post-processing of co-simulation runs (the master knows nothing of rotors).
+//!
+//! * [`table`]: a results CSV as named `f64` columns (time first).
+//! * [`metrics`]: run metrics of a rotor in a retainer bearing with pins ([`metrics::Metrics`]).
+//! * [`plots`]: orbit, radius, speed and sweep plots as SVG.
+//! * [`report`]: a Markdown page gathering a study's runs.
+//! * [`runner`]: run a study file through the master and analyse every case.
+//!
+//! Column names follow DESIGN.md (`rotor.x`, `pins.pin[1].protrusion`, ...); the instance
+//! names are set in [`metrics::Layout`], the geometry in [`metrics::Setup`].
+
+pub mod metrics;
+pub mod plots;
+pub mod report;
+pub mod runner;
+pub mod table;
+
+pub use metrics::{Layout, Metrics, Options, Setup};
+pub use table::Table;
+
+/// Errors of this crate; each names the file or column involved.
+#[derive(Debug)]
+pub enum Error {
+    Io { what: String, source: std::io::Error },
+    Csv { path: String, line: Option<u64>, message: String },
+    MissingColumn(String),
+    Invalid(String),
+    Plot { path: String, message: String },
+}
+
+impl std::fmt::Display for Error {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Error::Io { what, source } => write!(f, "{what}: {source}"),
+            Error::Csv { path, line: Some(l), message } => write!(f, "{path}:{l}: {message}"),
+            Error::Csv { path, line: None, message } => write!(f, "{path}: {message}"),
+            Error::MissingColumn(c) => write!(f, "the results have no column `{c}`"),
+            Error::Invalid(m) => write!(f, "{m}"),
+            Error::Plot { path, message } => write!(f, "plotting {path}: {message}"),
+        }
+    }
+}
+
+impl std::error::Error for Error {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            Error::Io { source, .. } => Some(source),
+            _ => None,
+        }
+    }
+}
+
+pub type Result<T> = std::result::Result<T, Error>;
+
+pub(crate) fn io_err(what: impl Into<String>) -> impl FnOnce(std::io::Error) -> Error {
+    let what = what.into();
+    move |source| Error::Io { what, source }
+}

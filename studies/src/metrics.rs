@@ -1,0 +1,884 @@
+//! Run metrics of a rotor in a retainer bearing with pins, from the recorded signals.
+//!
+//! Every metric is a function of the sampled columns only, so its time resolution is one
+//! recording step: an episode (contact, alarm, pins in) is taken to last from its first "on"
+//! sample to its first "off" sample (sample and hold). Contacts shorter than a step (a pin
+//! impact lasts ~55 µs) are invisible in the sampled flags; the FMU's onset counters
+//! (`impacts.wall`, `impacts.pins`) are exact and are preferred where they exist.
+
+use crate::table::Table;
+use crate::{Error, Result};
+use serde::{Deserialize, Serialize};
+use std::f64::consts::{PI, TAU};
+
+/// Instance names of the recorded FMUs; column names are `<instance>.<variable>` as in DESIGN.md.
+/// A column that is absent from the table makes the metrics that need it `None`/empty.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Layout {
+    pub rotor: String,
+    pub pins: String,
+    pub controller: String,
+}
+
+impl Default for Layout {
+    fn default() -> Self {
+        Layout { rotor: "rotor".into(), pins: "pins".into(), controller: "controller".into() }
+    }
+}
+
+impl Layout {
+    pub fn rotor(&self, var: &str) -> String {
+        format!("{}.{var}", self.rotor)
+    }
+    pub fn pins(&self, var: &str) -> String {
+        format!("{}.{var}", self.pins)
+    }
+    pub fn controller(&self, var: &str) -> String {
+        format!("{}.{var}", self.controller)
+    }
+    /// `rotor.pin[i].force`, i from 1.
+    pub fn pin_force(&self, i: usize) -> String {
+        self.rotor(&format!("pin[{i}].force"))
+    }
+    /// `pins.pin[i].protrusion`, i from 1.
+    pub fn pin_protrusion(&self, i: usize) -> String {
+        self.pins(&format!("pin[{i}].protrusion"))
+    }
+}
+
+/// Geometry and resonance of the rotor-bearing system (SI units).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Setup {
+    /// Disc radius R_d, m.
+    pub r_disc: f64,
+    /// Bearing (retainer) inner radius R_b, m.
+    pub r_bearing: f64,
+    /// Pin angles, rad; empty = no pins.
+    pub pin_angles: Vec<f64>,
+    /// Protrusion of fixed pins (used when no protrusion column is recorded) and the insertion
+    /// target of moving ones, m. `None`: the largest recorded protrusion is the target.
+    pub protrusion: Option<f64>,
+    /// The resonance ω_n, rad/s: speeds are reported as Ω/ω_n and passage is Ω > 1.5 ω_n.
+    pub omega_n: f64,
+    /// Half-width of the controller's resonance band, relative (0.2 = ±20 %).
+    pub band: f64,
+    /// The controller's listed resonances f_res, Hz (0 = unused), shaded on speed plots;
+    /// empty: ω_n alone.
+    pub resonances_hz: Vec<f64>,
+}
+
+impl Default for Setup {
+    fn default() -> Self {
+        Setup::appendix_a()
+    }
+}
+
+impl Setup {
+    /// The seed's Appendix A system (PHYSICS.md 0): R_d = 50 mm, R_b = 55 mm, 4 pins at 1.1 L_min,
+    /// ω_n = √(k₁/m) = √(482.54/2.46) rad/s.
+    pub fn appendix_a() -> Setup {
+        let (rd, rb) = (0.050, 0.055);
+        Setup {
+            r_disc: rd,
+            r_bearing: rb,
+            pin_angles: models::geometry::equal_pin_angles(4),
+            protrusion: Some(1.1 * models::geometry::min_protrusion(rd, rb, 4)),
+            omega_n: (482.54f64 / 2.46).sqrt(),
+            band: 0.2,
+            resonances_hz: Vec::new(),
+        }
+    }
+
+    /// The rig-like system of PHYSICS.md 4.2: R_b = 52.75 mm, ω_n = 2π·23 rad/s, 4 pins at 1.1 L_min.
+    pub fn rig() -> Setup {
+        let (rd, rb) = (0.050, 0.05275);
+        Setup {
+            r_disc: rd,
+            r_bearing: rb,
+            pin_angles: models::geometry::equal_pin_angles(4),
+            protrusion: Some(1.1 * models::geometry::min_protrusion(rd, rb, 4)),
+            omega_n: TAU * 23.0,
+            band: 0.2,
+            resonances_hz: vec![23.0, 75.0],
+        }
+    }
+
+    /// The same system without pins.
+    pub fn without_pins(mut self) -> Setup {
+        self.pin_angles.clear();
+        self.protrusion = None;
+        self
+    }
+
+    /// Radial clearance r0 = R_b - R_d, m.
+    pub fn gap(&self) -> f64 {
+        models::geometry::gap(self.r_disc, self.r_bearing)
+    }
+
+    pub fn pin_count(&self) -> usize {
+        self.pin_angles.len()
+    }
+
+    /// Resonances to shade, rad/s (the listed f_res, or ω_n).
+    pub fn resonances(&self) -> Vec<f64> {
+        let listed: Vec<f64> = self.resonances_hz.iter().filter(|f| **f > 0.0).map(|f| TAU * f).collect();
+        if listed.is_empty() {
+            vec![self.omega_n]
+        } else {
+            listed
+        }
+    }
+
+    /// Free-region boundary r_free(φ) with every pin at `protrusion` (m).
+    pub fn free_radius(&self, phi: f64, protrusion: f64) -> f64 {
+        models::geometry::free_radius_uniform(phi, self.r_disc, self.r_bearing, &self.pin_angles, protrusion)
+    }
+
+    /// Free-region bounds (toward a pin, at the corner midway between the first two pins), m;
+    /// `None` without pins.
+    pub fn free_bounds(&self, protrusion: f64) -> Option<(f64, f64)> {
+        let a = self.pin_angles.first()?;
+        let corner = match self.pin_angles.get(1) {
+            Some(b) => 0.5 * (a + b),
+            None => a + PI,
+        };
+        Some((self.free_radius(*a, protrusion), self.free_radius(corner, protrusion)))
+    }
+}
+
+/// Thresholds of the metrics' definitions.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Options {
+    /// Passage of the resonance: Ω > passage_ratio · ω_n (oracle O8 uses 1.5).
+    pub passage_ratio: f64,
+    /// Full annular rub: near the wall for at least `rub_fraction` of the time over
+    /// `rub_revolutions` whirl revolutions.
+    pub rub_revolutions: f64,
+    pub rub_fraction: f64,
+    /// "Near the wall" for rub: in wall contact or r ≥ rub_radius_ratio · r0 (a chattering
+    /// rolling contact is often "off" at the sampled instant while r stays at r0).
+    pub rub_radius_ratio: f64,
+    /// Whirl window at the end of the run, s; `None`: the last `whirl_fraction` of the run.
+    pub whirl_window: Option<f64>,
+    pub whirl_fraction: f64,
+    /// A pin counts as at its target when within this of it, m (a stepper step is 6.25 µm).
+    pub protrusion_tol: f64,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            passage_ratio: 1.5,
+            rub_revolutions: 3.0,
+            rub_fraction: 0.9,
+            rub_radius_ratio: 0.98,
+            whirl_window: None,
+            whirl_fraction: 0.1,
+            protrusion_tol: 1e-7,
+        }
+    }
+}
+
+/// Metrics of one run. Lengths in m, times in s, speeds in rad/s. `None`: not measurable from
+/// the recorded columns, or the event never happened.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Metrics {
+    /// First and last recorded time, and the number of rows.
+    pub t_start: f64,
+    pub t_end: f64,
+    pub samples: usize,
+    /// Radial clearance r0 = R_b - R_d.
+    pub r0: f64,
+    /// Largest |(x, y)| of the disc centre, when it happened, and its ratio to r0.
+    pub max_radius: f64,
+    pub max_radius_at: f64,
+    pub max_radius_ratio: f64,
+    /// Total time in wall contact (sample and hold of the contact flag).
+    pub wall_contact_time: f64,
+    /// Number of wall contacts: increase of `impacts.wall` if recorded, else rising edges of the flag.
+    pub wall_contacts: u64,
+    /// Which signal gave the contact flag: "wall.contact", "wall.force", or "radius" (r > r0).
+    pub wall_contact_source: String,
+    /// First and last sample in wall contact.
+    pub first_wall_contact_at: Option<f64>,
+    pub last_wall_contact_at: Option<f64>,
+    /// Full annular rub: some window spanning `rub_revolutions` whirl revolutions (travelled whirl
+    /// angle ≥ 2π·N) is near the wall for ≥ `rub_fraction` of its time; the onset is the start of
+    /// the first such window.
+    pub full_rub: bool,
+    pub full_rub_onset: Option<f64>,
+    /// The same test on the last N whirl revolutions of the run (the rub persists to the end).
+    pub full_rub_at_end: bool,
+    /// Whirl window [from, to] at the end of the run.
+    pub whirl_from: f64,
+    pub whirl_to: f64,
+    /// Mean whirl rate over the window: ∫ r² φ' dt / ∫ r² dt with φ = unwrap(atan2(y, x)) (the
+    /// plain mean of φ' on a circular orbit; passes near the centre carry little weight).
+    pub whirl_rate: f64,
+    /// Mean spin ∫Ω dt/Δt over the window.
+    pub spin_rate: Option<f64>,
+    /// whirl_rate / spin_rate; `None` if the spin is (nearly) zero.
+    pub whirl_ratio: Option<f64>,
+    /// whirl_ratio < 0: the centre circulates against the spin.
+    pub backward_whirl: Option<bool>,
+    /// The rolling-without-slip reference -R_d/r0 (oracle O7).
+    pub rolling_ratio: f64,
+    /// ω_n, the largest Ω/ω_n, the first time Ω > passage_ratio·ω_n, and whether that happened.
+    pub omega_n: f64,
+    pub passage_ratio: f64,
+    pub max_speed_ratio: Option<f64>,
+    pub passage_at: Option<f64>,
+    pub passed_resonance: bool,
+    /// Last recorded Ω and Ω/ω_n.
+    pub final_speed: Option<f64>,
+    pub final_speed_ratio: Option<f64>,
+    /// Pin contact onsets: increase of `impacts.pins` (exact, all pins together).
+    pub pin_impacts: Option<u64>,
+    /// Per pin: rising edges of the sampled `pin[i].force > 0` (misses impacts shorter than a step).
+    pub pin_impacts_per_pin: Vec<u64>,
+    /// Per pin: largest recorded normal force, N.
+    pub pin_force_max: Vec<f64>,
+    /// Pins are fixed inputs (no protrusion or `inserted` column): in for the whole run.
+    pub pins_fixed: bool,
+    /// Insertion target used for `pins_full_at`, m.
+    pub pins_target: Option<f64>,
+    /// First controller command to advance (command = +1).
+    pub pins_command_at: Option<f64>,
+    /// First time `inserted` is true (from the pins FMU, else derived from the protrusions).
+    pub pins_inserted_at: Option<f64>,
+    /// First time every pin's protrusion is within `protrusion_tol` of the target.
+    pub pins_full_at: Option<f64>,
+    /// pins_inserted_at - pins_command_at (as the pins report it; lost steps show in pins_full_at).
+    pub insertion_duration: Option<f64>,
+    /// First retract command (command = -1) after the first advance.
+    pub pins_retract_command_at: Option<f64>,
+    /// First time after insertion that every protrusion is back to ≤ protrusion_tol (or, without
+    /// protrusion columns, `inserted` falls).
+    pub pins_retracted_at: Option<f64>,
+    /// Total time with the pins in, and the intervals [on, off].
+    pub pins_in_time: f64,
+    pub pins_in_intervals: Vec<[f64; 2]>,
+    /// Wall contact time, count (flag edges) and max radius from the first "pins in" on.
+    pub wall_contact_time_after_pins_in: Option<f64>,
+    pub wall_contacts_after_pins_in: Option<u64>,
+    pub max_radius_after_pins_in: Option<f64>,
+    /// Controller alarm: first time, rising edges, total time; first resonance / position alarm.
+    pub alarm_first_at: Option<f64>,
+    pub alarm_count: Option<u64>,
+    pub alarm_time: Option<f64>,
+    pub alarm_resonance_first_at: Option<f64>,
+    pub alarm_position_first_at: Option<f64>,
+}
+
+/// Mean whirl and spin over a time window.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Whirl {
+    pub rate: f64,
+    pub spin: Option<f64>,
+    pub ratio: Option<f64>,
+}
+
+fn on(v: f64) -> bool {
+    v > 0.5 // booleans as 0/1; NaN is off
+}
+
+/// Angle differences wrapped to (-π, π]: the whirl step between two samples.
+fn wrapped(d: f64) -> f64 {
+    let w = (d + PI).rem_euclid(TAU) - PI;
+    if w == -PI {
+        PI
+    } else {
+        w
+    }
+}
+
+/// Unwrapped polar angle of (x, y).
+pub fn unwrapped_angle(x: &[f64], y: &[f64]) -> Vec<f64> {
+    let mut out = Vec::with_capacity(x.len());
+    let mut prev = None;
+    let mut acc = 0.0;
+    for (&xi, &yi) in x.iter().zip(y) {
+        let a = yi.atan2(xi);
+        if let Some(p) = prev {
+            acc += wrapped(a - p);
+        } else {
+            acc = a;
+        }
+        prev = Some(a);
+        out.push(acc);
+    }
+    out
+}
+
+/// Intervals [first on sample, first off sample) of a flag; the last one closes at the end.
+pub fn on_intervals(t: &[f64], flag: impl Fn(usize) -> bool) -> Vec<[f64; 2]> {
+    let mut out = Vec::new();
+    let mut start = None;
+    for (k, &tk) in t.iter().enumerate() {
+        match (flag(k), start) {
+            (true, None) => start = Some(tk),
+            (false, Some(s)) => {
+                out.push([s, tk]);
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    if let (Some(s), Some(&e)) = (start, t.last()) {
+        out.push([s, e]);
+    }
+    out
+}
+
+fn total(iv: &[[f64; 2]]) -> f64 {
+    // fold from +0.0: an empty f64 `sum()` is -0.0, which prints as "-0.000".
+    iv.iter().fold(0.0, |s, [a, b]| s + (b - a))
+}
+
+/// Time in the intervals from `t0` on.
+fn total_after(iv: &[[f64; 2]], t0: f64) -> f64 {
+    iv.iter().fold(0.0, |s, [a, b]| s + (b - a.max(t0)).max(0.0))
+}
+
+fn first_where(t: &[f64], mut f: impl FnMut(usize) -> bool) -> Option<f64> {
+    (0..t.len()).find(|&k| f(k)).map(|k| t[k])
+}
+
+/// Increase of a cumulative counter over the run (last finite minus first finite value).
+fn counter_increase(c: &[f64]) -> Option<u64> {
+    let first = c.iter().find(|v| v.is_finite())?;
+    let last = c.iter().rev().find(|v| v.is_finite())?;
+    Some((last - first).max(0.0).round() as u64)
+}
+
+/// Mean whirl rate and spin over [t0, t1] (clipped to the run): the r²-weighted mean of
+/// d/dt unwrap(atan2(y, x)), i.e. ∫ r² φ' dt / ∫ r² dt (equal to Δφ/Δt on a circle), and
+/// ∫Ω dt/Δt (trapezoid). `None` if the window holds fewer than two samples.
+pub fn whirl(table: &Table, layout: &Layout, t0: f64, t1: f64) -> Result<Option<Whirl>> {
+    let t = table.time();
+    let x = table.require(&layout.rotor("x"))?;
+    let y = table.require(&layout.rotor("y"))?;
+    let omega = table.column(&layout.rotor("omega"));
+    let i0 = t.iter().position(|&tk| tk >= t0);
+    let i1 = t.iter().rposition(|&tk| tk <= t1);
+    let (Some(i0), Some(i1)) = (i0, i1) else { return Ok(None) };
+    if i1 <= i0 || t[i1] <= t[i0] {
+        return Ok(None);
+    }
+    Ok(Some(whirl_between(t, x, y, omega, i0, i1)))
+}
+
+fn whirl_between(t: &[f64], x: &[f64], y: &[f64], omega: Option<&[f64]>, i0: usize, i1: usize) -> Whirl {
+    // Each step's dφ is weighted by r_k r_(k+1) (≈ r², the areal velocity): on a circle this is the
+    // plain mean of dφ/dt, but an orbit through the centre (a line, a bounce) no longer contributes
+    // ±π jumps from near-zero radii.
+    let (mut num, mut den) = (0.0, 0.0);
+    for k in i0..i1 {
+        let (cross, dot) = (x[k] * y[k + 1] - y[k] * x[k + 1], x[k] * x[k + 1] + y[k] * y[k + 1]);
+        let w = x[k].hypot(y[k]) * x[k + 1].hypot(y[k + 1]);
+        if w.is_finite() && w > 0.0 {
+            num += w * cross.atan2(dot);
+            den += w * (t[k + 1] - t[k]);
+        }
+    }
+    let dt = t[i1] - t[i0];
+    let rate = if den > 0.0 { num / den } else { 0.0 };
+    let spin = omega.map(|w| (i0..i1).map(|k| 0.5 * (w[k] + w[k + 1]) * (t[k + 1] - t[k])).sum::<f64>() / dt);
+    // Below ~1e-9 rad/s the spin is numerically zero and the ratio meaningless.
+    let ratio = spin.filter(|s| s.abs() > 1e-9).map(|s| rate / s);
+    Whirl { rate, spin, ratio }
+}
+
+impl Metrics {
+    /// Computes every metric; needs `time`, and `x`, `y` of the rotor.
+    pub fn compute(table: &Table, layout: &Layout, setup: &Setup, opts: &Options) -> Result<Metrics> {
+        let t = table.time();
+        let n = t.len();
+        if n < 2 {
+            return Err(Error::Invalid(format!("{n} rows: a run needs at least two")));
+        }
+        let x = table.require(&layout.rotor("x"))?;
+        let y = table.require(&layout.rotor("y"))?;
+        let r: Vec<f64> = x.iter().zip(y).map(|(a, b)| a.hypot(*b)).collect();
+        let r0 = setup.gap();
+        let (t_start, t_end) = (t[0], t[n - 1]);
+
+        let (k_max, &max_radius) = r
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| v.is_finite())
+            .fold((0, &0.0), |a, b| if b.1 > a.1 { b } else { a });
+
+        // Wall contact flag: the FMU's flag, else the force, else the model's own definition r > r0.
+        let (contact, source): (Vec<bool>, &str) =
+            if let Some(c) = table.column(&layout.rotor("wall.contact")) {
+                (c.iter().map(|&v| on(v)).collect(), "wall.contact")
+            } else if let Some(f) = table.column(&layout.rotor("wall.force")) {
+                (f.iter().map(|&v| v > 0.0).collect(), "wall.force")
+            } else {
+                (r.iter().map(|&v| v > r0).collect(), "radius")
+            };
+        let contact_iv = on_intervals(t, |k| contact[k]);
+        let wall_impacts = table.column(&layout.rotor("impacts.wall"));
+        let wall_contacts = wall_impacts.and_then(counter_increase).unwrap_or(contact_iv.len() as u64);
+
+        // Full annular rub: two pointers over the travelled whirl angle (monotone).
+        let near: Vec<bool> = (0..n).map(|k| contact[k] || r[k] >= opts.rub_radius_ratio * r0).collect();
+        let phi = unwrapped_angle(x, y);
+        let mut travelled = vec![0.0; n];
+        let mut near_time = vec![0.0; n];
+        for k in 1..n {
+            travelled[k] = travelled[k - 1] + (phi[k] - phi[k - 1]).abs();
+            near_time[k] = near_time[k - 1] + if near[k - 1] { t[k] - t[k - 1] } else { 0.0 };
+        }
+        let span = TAU * opts.rub_revolutions;
+        let rubbing = |i: usize, j: usize| {
+            let dt = t[j] - t[i];
+            dt > 0.0 && (near_time[j] - near_time[i]) >= opts.rub_fraction * dt
+        };
+        let mut full_rub_onset = None;
+        let mut j = 0;
+        for i in 0..n {
+            while j < n && travelled[j] - travelled[i] < span {
+                j += 1;
+            }
+            if j == n {
+                break;
+            }
+            if rubbing(i, j) {
+                full_rub_onset = Some(t[i]);
+                break;
+            }
+        }
+        let full_rub_at_end = (0..n)
+            .rev()
+            .find(|&i| travelled[n - 1] - travelled[i] >= span)
+            .is_some_and(|i| rubbing(i, n - 1));
+
+        // Whirl over the end window.
+        let omega = table.column(&layout.rotor("omega"));
+        let w = opts.whirl_window.unwrap_or(opts.whirl_fraction * (t_end - t_start));
+        let i0 = t.iter().position(|&tk| tk >= t_end - w).unwrap_or(0).min(n - 2);
+        let wh = whirl_between(t, x, y, omega, i0, n - 1);
+
+        // Speed.
+        let wn = setup.omega_n;
+        let max_speed_ratio =
+            omega.map(|w| w.iter().filter(|v| v.is_finite()).fold(f64::MIN, |a, &b| a.max(b)) / wn);
+        let passage_at = omega.and_then(|w| first_where(t, |k| w[k] > opts.passage_ratio * wn));
+        let final_speed = omega.and_then(|w| w.iter().rev().find(|v| v.is_finite()).copied());
+
+        // Pins.
+        let np = setup.pin_count();
+        let forces: Vec<&[f64]> = (1..=np).filter_map(|i| table.column(&layout.pin_force(i))).collect();
+        let pin_impacts_per_pin: Vec<u64> =
+            forces.iter().map(|f| on_intervals(t, |k| f[k] > 0.0).len() as u64).collect();
+        let pin_force_max: Vec<f64> = forces
+            .iter()
+            .map(|f| f.iter().filter(|v| v.is_finite()).fold(0.0, |a: f64, &b| a.max(b)))
+            .collect();
+        let pin_impacts = table.column(&layout.rotor("impacts.pins")).and_then(counter_increase);
+
+        let prot: Vec<&[f64]> = (1..=np).filter_map(|i| table.column(&layout.pin_protrusion(i))).collect();
+        let prot = if prot.len() == np && np > 0 { Some(prot) } else { None };
+        let inserted_col = table.column(&layout.pins("inserted"));
+        let min_prot = |k: usize| prot.as_ref().map(|p| p.iter().map(|c| c[k]).fold(f64::INFINITY, f64::min));
+        let pins_target = setup.protrusion.or_else(|| {
+            let m = (0..n).filter_map(min_prot).filter(|v| v.is_finite()).fold(0.0, f64::max);
+            (m > 0.0).then_some(m)
+        });
+        let pins_fixed = np > 0 && prot.is_none() && inserted_col.is_none();
+        let full = |k: usize| match (min_prot(k), pins_target) {
+            (Some(m), Some(tg)) => m >= tg - opts.protrusion_tol,
+            _ => false,
+        };
+        let inserted: Vec<bool> = if np == 0 {
+            vec![false; n]
+        } else if let Some(c) = inserted_col {
+            c.iter().map(|&v| on(v)).collect()
+        } else if prot.is_some() {
+            (0..n).map(full).collect()
+        } else {
+            vec![setup.protrusion.is_some_and(|l| l > 0.0); n]
+        };
+        let pins_in_intervals = on_intervals(t, |k| inserted[k]);
+        let (pins_inserted_at, pins_full_at) = if pins_fixed {
+            (None, None)
+        } else {
+            (first_where(t, |k| inserted[k]), if prot.is_some() { first_where(t, full) } else { None })
+        };
+        let command = table.column(&layout.controller("command"));
+        let pins_command_at = command.and_then(|c| first_where(t, |k| c[k] > 0.5));
+        let pins_retract_command_at = command.and_then(|c| {
+            let from = pins_command_at?;
+            first_where(t, |k| t[k] > from && c[k] < -0.5)
+        });
+        let pins_retracted_at = pins_full_at.or(pins_inserted_at).and_then(|from| {
+            if prot.is_some() {
+                first_where(t, |k| {
+                    t[k] > from && min_prot(k).is_some() && {
+                        let p = prot.as_ref().unwrap();
+                        p.iter().all(|c| c[k] <= opts.protrusion_tol)
+                    }
+                })
+            } else {
+                first_where(t, |k| t[k] > from && !inserted[k])
+            }
+        });
+        let insertion_duration = match (pins_inserted_at.or(pins_full_at), pins_command_at) {
+            (Some(f), Some(c)) => Some(f - c),
+            _ => None,
+        };
+        let t_in = pins_inserted_at.or(pins_full_at).or(if pins_fixed { Some(t_start) } else { None });
+        let wall_after = t_in.map(|t0| {
+            let count = contact_iv.iter().filter(|[a, _]| *a >= t0).count() as u64;
+            let rmax = (0..n).filter(|&k| t[k] >= t0).map(|k| r[k]).fold(0.0, f64::max);
+            (total_after(&contact_iv, t0), count, rmax)
+        });
+
+        // Alarm.
+        let alarm = table.column(&layout.controller("alarm"));
+        let alarm_iv = alarm.map(|a| on_intervals(t, |k| on(a[k])));
+        let first_on =
+            |name: &str| table.column(&layout.controller(name)).and_then(|c| first_where(t, |k| on(c[k])));
+
+        Ok(Metrics {
+            t_start,
+            t_end,
+            samples: n,
+            r0,
+            max_radius,
+            max_radius_at: t[k_max],
+            max_radius_ratio: max_radius / r0,
+            wall_contact_time: total(&contact_iv),
+            wall_contacts,
+            wall_contact_source: source.to_string(),
+            first_wall_contact_at: contact_iv.first().map(|iv| iv[0]),
+            last_wall_contact_at: (0..n).rev().find(|&k| contact[k]).map(|k| t[k]),
+            full_rub: full_rub_onset.is_some(),
+            full_rub_onset,
+            full_rub_at_end,
+            whirl_from: t[i0],
+            whirl_to: t_end,
+            whirl_rate: wh.rate,
+            spin_rate: wh.spin,
+            whirl_ratio: wh.ratio,
+            backward_whirl: wh.ratio.map(|q| q < 0.0),
+            rolling_ratio: -setup.r_disc / r0,
+            omega_n: wn,
+            passage_ratio: opts.passage_ratio,
+            max_speed_ratio,
+            passage_at,
+            passed_resonance: passage_at.is_some(),
+            final_speed,
+            final_speed_ratio: final_speed.map(|w| w / wn),
+            pin_impacts,
+            pin_impacts_per_pin,
+            pin_force_max,
+            pins_fixed,
+            pins_target,
+            pins_command_at,
+            pins_inserted_at,
+            pins_full_at,
+            insertion_duration,
+            pins_retract_command_at,
+            pins_retracted_at,
+            pins_in_time: total(&pins_in_intervals),
+            pins_in_intervals,
+            wall_contact_time_after_pins_in: wall_after.map(|w| w.0),
+            wall_contacts_after_pins_in: wall_after.map(|w| w.1),
+            max_radius_after_pins_in: wall_after.map(|w| w.2),
+            alarm_first_at: alarm_iv.as_ref().and_then(|iv| iv.first().map(|i| i[0])),
+            alarm_count: alarm_iv.as_ref().map(|iv| iv.len() as u64),
+            alarm_time: alarm_iv.as_ref().map(|iv| total(iv)),
+            alarm_resonance_first_at: first_on("alarm.resonance"),
+            alarm_position_first_at: first_on("alarm.position"),
+        })
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+
+    /// Builds a table from (name, column) pairs; time first.
+    pub(crate) fn table(cols: Vec<(&str, Vec<f64>)>) -> Table {
+        let (names, cols): (Vec<String>, Vec<Vec<f64>>) =
+            cols.into_iter().map(|(n, c)| (n.to_string(), c)).unzip();
+        Table::from_columns(names, cols).unwrap()
+    }
+
+    fn times(n: usize, dt: f64) -> Vec<f64> {
+        (0..n).map(|k| k as f64 * dt).collect()
+    }
+
+    /// A synthetic run like S6/E1 without pins: the centre spirals out to r0 in forward whirl at
+    /// the spin speed while Ω ramps through ω_n, then rolls backward on the wall at -R_d/r0 · Ω.
+    /// Returns the table and the time of the first wall contact.
+    pub(crate) fn spiral_then_backward_roll(setup: &Setup) -> (Table, f64) {
+        let dt = 1e-3;
+        let n = 20_001; // 20 s
+        let t = times(n, dt);
+        let r0 = setup.gap();
+        let wn = setup.omega_n;
+        let t_hit = 8.0;
+        let (mut x, mut y, mut om, mut r, mut c) = (vec![], vec![], vec![], vec![], vec![]);
+        let mut phi: f64 = 0.0;
+        let mut imp = vec![];
+        for &tk in &t {
+            // Spin: linear ramp 0.2 ω_n → 1.1 ω_n to the hit, then held (captured: no passage).
+            let w = if tk < t_hit { wn * (0.2 + 0.9 * tk / t_hit) } else { 1.1 * wn };
+            let (rad, whirl) =
+                if tk < t_hit { (r0 * (0.05 + 0.95 * tk / t_hit), w) } else { (r0, -setup.r_disc / r0 * w) };
+            phi += whirl * dt;
+            x.push(rad * phi.cos());
+            y.push(rad * phi.sin());
+            r.push(rad);
+            om.push(w);
+            let touching = tk >= t_hit;
+            c.push(if touching { 1.0 } else { 0.0 });
+            imp.push(if touching { 1.0 } else { 0.0 });
+        }
+        let tab = table(vec![
+            ("time", t),
+            ("rotor.x", x),
+            ("rotor.y", y),
+            ("rotor.r", r),
+            ("rotor.omega", om),
+            ("rotor.wall.contact", c),
+            ("rotor.impacts.wall", imp),
+        ]);
+        (tab, t_hit)
+    }
+
+    #[test]
+    fn circle_traversed_backward() {
+        // r = 2 mm, whirl -3 rad/s against a spin of +10 rad/s: ratio -0.3.
+        let t = times(10_001, 1e-3);
+        let x: Vec<f64> = t.iter().map(|&s| 2e-3 * (-3.0 * s).cos()).collect();
+        let y: Vec<f64> = t.iter().map(|&s| 2e-3 * (-3.0 * s).sin()).collect();
+        let om = vec![10.0; t.len()];
+        let tab = table(vec![("time", t), ("rotor.x", x), ("rotor.y", y), ("rotor.omega", om)]);
+        let m =
+            Metrics::compute(&tab, &Layout::default(), &Setup::appendix_a(), &Options::default()).unwrap();
+        assert!((m.whirl_rate + 3.0).abs() < 1e-9, "{}", m.whirl_rate);
+        assert!((m.whirl_ratio.unwrap() + 0.3).abs() < 1e-9);
+        assert_eq!(m.backward_whirl, Some(true));
+        assert!((m.max_radius - 2e-3).abs() < 1e-15);
+        assert_eq!(m.wall_contact_source, "radius");
+        assert_eq!(m.wall_contacts, 0);
+        assert!(!m.full_rub);
+        assert!((m.whirl_from - 9.0).abs() < 2e-3);
+        // A forward window on a forward circle.
+        let xf: Vec<f64> = tab.time().iter().map(|&s| 2e-3 * (5.0 * s).cos()).collect();
+        let yf: Vec<f64> = tab.time().iter().map(|&s| 2e-3 * (5.0 * s).sin()).collect();
+        let tab2 = table(vec![("time", tab.time().to_vec()), ("rotor.x", xf), ("rotor.y", yf)]);
+        let w = whirl(&tab2, &Layout::default(), 2.0, 4.0).unwrap().unwrap();
+        assert!((w.rate - 5.0).abs() < 1e-9 && w.spin.is_none() && w.ratio.is_none());
+    }
+
+    #[test]
+    fn a_line_through_the_centre_does_not_whirl() {
+        // x = y = A sin(ωt): a straight-line orbit; each pass through the centre flips atan2 by π.
+        let t = times(10_001, 1e-3);
+        let x: Vec<f64> = t.iter().map(|&s| 1e-3 * (14.0 * s + 0.1).sin()).collect();
+        let y = x.clone();
+        let om = vec![6.0; t.len()];
+        let tab = table(vec![("time", t), ("rotor.x", x), ("rotor.y", y), ("rotor.omega", om)]);
+        let m =
+            Metrics::compute(&tab, &Layout::default(), &Setup::appendix_a(), &Options::default()).unwrap();
+        assert!(m.whirl_ratio.unwrap().abs() < 1e-3, "{:?}", m.whirl_ratio);
+    }
+
+    #[test]
+    fn contact_square_wave() {
+        // Contact on for 0.2 s of every 1 s, starting at 0.5 s; 10 s; flag as the FMU writes it.
+        let t = times(10_001, 1e-3);
+        let c: Vec<f64> =
+            (0..t.len()).map(|k| if k >= 500 && (k - 500) % 1000 < 200 { 1.0 } else { 0.0 }).collect();
+        let x = vec![1e-3; t.len()];
+        let y = vec![0.0; t.len()];
+        let tab = table(vec![("time", t), ("rotor.x", x), ("rotor.y", y), ("rotor.wall.contact", c)]);
+        let m =
+            Metrics::compute(&tab, &Layout::default(), &Setup::appendix_a(), &Options::default()).unwrap();
+        assert_eq!(m.wall_contact_source, "wall.contact");
+        assert_eq!(m.wall_contacts, 10);
+        assert!((m.wall_contact_time - 2.0).abs() < 1e-9, "{}", m.wall_contact_time);
+        assert!((m.first_wall_contact_at.unwrap() - 0.5).abs() < 1e-12);
+        assert!((m.last_wall_contact_at.unwrap() - 9.699).abs() < 1e-9);
+        // A disc that does not move cannot whirl, so this is no annular rub.
+        assert!(!m.full_rub);
+    }
+
+    #[test]
+    fn spiral_then_backward_roll_metrics() {
+        let setup = Setup::appendix_a().without_pins();
+        let (tab, t_hit) = spiral_then_backward_roll(&setup);
+        let m = Metrics::compute(&tab, &Layout::default(), &setup, &Options::default()).unwrap();
+        assert!((m.max_radius - 5e-3).abs() < 1e-12);
+        assert!((m.max_radius_ratio - 1.0).abs() < 1e-9);
+        assert_eq!(m.wall_contacts, 1);
+        assert!((m.first_wall_contact_at.unwrap() - t_hit).abs() < 1e-9);
+        assert!((m.wall_contact_time - 12.0).abs() < 1e-6);
+        // Rolling starts at the hit; the spiral before it is below 0.98 r0 until 7.83 s, and 3
+        // whirl revolutions at the spiral's end take ~0.5 s, so the first rubbing window starts
+        // a little before the hit.
+        let onset = m.full_rub_onset.unwrap();
+        assert!(m.full_rub && m.full_rub_at_end);
+        assert!(onset > 7.5 && onset <= t_hit, "{onset}");
+        assert!((m.whirl_ratio.unwrap() - (-10.0)).abs() < 1e-6, "{:?}", m.whirl_ratio);
+        assert!((m.rolling_ratio + 10.0).abs() < 1e-12);
+        assert_eq!(m.backward_whirl, Some(true));
+        assert!(!m.passed_resonance && m.passage_at.is_none());
+        assert!((m.max_speed_ratio.unwrap() - 1.1).abs() < 1e-9);
+        assert!((m.final_speed_ratio.unwrap() - 1.1).abs() < 1e-9);
+        assert!(m.pin_impacts_per_pin.is_empty() && !m.pins_fixed && m.pins_in_time == 0.0);
+        assert!(m.wall_contact_time_after_pins_in.is_none());
+    }
+
+    #[test]
+    fn passage_of_the_resonance() {
+        // Ω = ω_n t/4: 1.5 ω_n first exceeded just after t = 6 s.
+        let setup = Setup::appendix_a();
+        let t = times(10_001, 1e-3);
+        let om: Vec<f64> = t.iter().map(|&s| setup.omega_n * s / 4.0).collect();
+        let z = vec![0.0; t.len()];
+        let tab = table(vec![("time", t), ("rotor.x", z.clone()), ("rotor.y", z), ("rotor.omega", om)]);
+        let m = Metrics::compute(&tab, &Layout::default(), &setup, &Options::default()).unwrap();
+        assert!((m.passage_at.unwrap() - 6.0005).abs() < 1e-3, "{:?}", m.passage_at);
+        assert!((m.max_speed_ratio.unwrap() - 2.5).abs() < 1e-9);
+        assert!(m.passed_resonance);
+        // Centred: no whirl, not backward.
+        assert_eq!(m.whirl_rate, 0.0);
+        assert_eq!(m.backward_whirl, Some(false));
+    }
+
+    #[test]
+    fn pins_insert_retract_alarm_and_impacts() {
+        // Command at 1 s, one 6.25 µm step per 10 ms to 280 steps (1.75 mm ≥ 1.1 L_min) by
+        // 3.8 s, retract command at 6 s, back at 0 by 8.8 s. Pin 2 is hit three times.
+        let setup = Setup::appendix_a();
+        let step = 6.25e-6;
+        let t = times(10_001, 1e-3);
+        // Integer sample indices keep the edges off floating-point ties.
+        let steps = |s: f64| -> f64 {
+            let k = (s * 1e3).round() as i64;
+            let up = ((k - 1000) / 10).clamp(0, 280);
+            let down = ((k - 6000) / 10).clamp(0, 280);
+            (if k < 6000 { up } else { 280 - down }) as f64
+        };
+        let p: Vec<f64> = t.iter().map(|&s| steps(s) * step).collect();
+        let inserted: Vec<f64> = t.iter().map(|&s| if steps(s) >= 280.0 { 1.0 } else { 0.0 }).collect();
+        let cmd: Vec<f64> = t
+            .iter()
+            .map(|&s| {
+                if (1.0..1.01).contains(&s) {
+                    1.0
+                } else if s >= 6.0 {
+                    -1.0
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let alarm: Vec<f64> = t
+            .iter()
+            .map(|&s| if (0.9..5.0).contains(&s) || (7.0..7.5).contains(&s) { 1.0 } else { 0.0 })
+            .collect();
+        let alarm_res: Vec<f64> =
+            t.iter().map(|&s| if (0.9..5.0).contains(&s) { 1.0 } else { 0.0 }).collect();
+        let hit = |s: f64| [2.0, 2.5, 4.0].iter().any(|h| (s - h).abs() < 0.0015);
+        let f2: Vec<f64> = t.iter().map(|&s| if hit(s) { 1e3 } else { 0.0 }).collect();
+        let z = vec![0.0; t.len()];
+        let imp: Vec<f64> =
+            t.iter().map(|&s| [2.0, 2.5, 4.0].iter().filter(|&&h| s > h - 0.0015).count() as f64).collect();
+        // Wall contacts at 0.5 s (before insertion) and 5 s (after).
+        let c: Vec<f64> = t
+            .iter()
+            .map(|&s| if (0.5..0.6).contains(&s) || (5.0..5.05).contains(&s) { 1.0 } else { 0.0 })
+            .collect();
+        let x: Vec<f64> = t.iter().map(|&s| if s > 4.5 { 2e-3 } else { 1e-3 }).collect();
+        let mut cols =
+            vec![("time", t.clone()), ("rotor.x", x), ("rotor.y", z.clone()), ("rotor.wall.contact", c)];
+        let names: Vec<String> = (1..=4).map(|i| format!("pins.pin[{i}].protrusion")).collect();
+        let fnames: Vec<String> = (1..=4).map(|i| format!("rotor.pin[{i}].force")).collect();
+        for i in 0..4 {
+            cols.push((names[i].as_str(), p.clone()));
+            cols.push((fnames[i].as_str(), if i == 1 { f2.clone() } else { z.clone() }));
+        }
+        cols.extend([
+            ("rotor.impacts.pins", imp),
+            ("pins.inserted", inserted),
+            ("controller.command", cmd),
+            ("controller.alarm", alarm),
+            ("controller.alarm.resonance", alarm_res),
+        ]);
+        let tab = table(cols);
+        let m = Metrics::compute(&tab, &Layout::default(), &setup, &Options::default()).unwrap();
+        assert_eq!(m.pins_command_at, Some(1.0));
+        assert!((m.pins_inserted_at.unwrap() - 3.8).abs() < 1e-9, "{:?}", m.pins_inserted_at);
+        assert!((m.pins_full_at.unwrap() - 3.8).abs() < 1e-9);
+        assert!((m.insertion_duration.unwrap() - 2.8).abs() < 1e-9);
+        assert!((m.pins_retract_command_at.unwrap() - 6.0).abs() < 1e-9);
+        assert!((m.pins_retracted_at.unwrap() - 8.8).abs() < 1e-9, "{:?}", m.pins_retracted_at);
+        assert!((m.pins_in_time - 2.21).abs() < 1e-9, "{}", m.pins_in_time);
+        assert_eq!(m.pins_in_intervals.len(), 1);
+        assert_eq!(m.pin_impacts_per_pin, vec![0, 3, 0, 0]);
+        assert_eq!(m.pin_impacts, Some(3));
+        assert_eq!(m.pin_force_max[1], 1e3);
+        assert_eq!(m.wall_contacts, 2);
+        assert_eq!(m.wall_contacts_after_pins_in, Some(1));
+        assert!((m.wall_contact_time_after_pins_in.unwrap() - 0.05).abs() < 1e-9);
+        assert!((m.max_radius_after_pins_in.unwrap() - 2e-3).abs() < 1e-15);
+        assert!((m.alarm_first_at.unwrap() - 0.9).abs() < 1e-9);
+        assert_eq!(m.alarm_count, Some(2));
+        assert!((m.alarm_time.unwrap() - 4.6).abs() < 1e-9);
+        assert!((m.alarm_resonance_first_at.unwrap() - 0.9).abs() < 1e-9);
+        assert_eq!(m.alarm_position_first_at, None);
+        assert!(!m.pins_fixed);
+    }
+
+    #[test]
+    fn fixed_pins_are_in_for_the_whole_run() {
+        let t = times(101, 0.01);
+        let z = vec![0.0; t.len()];
+        let tab = table(vec![("time", t), ("rotor.x", z.clone()), ("rotor.y", z)]);
+        let m =
+            Metrics::compute(&tab, &Layout::default(), &Setup::appendix_a(), &Options::default()).unwrap();
+        assert!(m.pins_fixed);
+        assert!((m.pins_in_time - 1.0).abs() < 1e-12);
+        assert_eq!(m.pins_inserted_at, None);
+        assert_eq!(m.wall_contact_time_after_pins_in, Some(0.0));
+    }
+
+    #[test]
+    fn setup_geometry_matches_physics_md() {
+        let s = Setup::appendix_a();
+        let (pin, corner) = s.free_bounds(s.protrusion.unwrap()).unwrap();
+        assert!((pin - 3.25141e-3).abs() < 1e-8 && (corner - 4.75849e-3).abs() < 1e-8, "{pin} {corner}");
+        assert!((s.omega_n / TAU - 2.229047).abs() < 1e-6);
+        assert!(Setup::appendix_a().without_pins().free_bounds(0.0).is_none());
+        assert_eq!(Setup::rig().resonances().len(), 2);
+    }
+
+    #[test]
+    fn wrap_and_unwrap() {
+        assert_eq!(wrapped(-PI), PI);
+        assert!((wrapped(3.0 * PI / 2.0) + PI / 2.0).abs() < 1e-15);
+        let a: Vec<f64> = (0..100).map(|k| -0.3 * k as f64).collect();
+        let (x, y): (Vec<f64>, Vec<f64>) = a.iter().map(|p| (p.cos(), p.sin())).unzip();
+        let u = unwrapped_angle(&x, &y);
+        assert!((u[99] - a[99]).abs() < 1e-9);
+    }
+
+    #[test]
+    fn errors_name_the_missing_column() {
+        let tab = table(vec![("time", vec![0.0, 1.0]), ("rotor.x", vec![0.0, 0.0])]);
+        let e =
+            Metrics::compute(&tab, &Layout::default(), &Setup::default(), &Options::default()).unwrap_err();
+        assert!(e.to_string().contains("rotor.y"), "{e}");
+    }
+}

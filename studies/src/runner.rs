@@ -1,0 +1,216 @@
+//! Run a study file through the master, then analyse every case with the geometry its own
+//! parameters give (study values, case values, else the FMUs' defaults).
+//!
+//! A study may carry an `[analysis]` table, which the master leaves to post-processors:
+//!
+//! ```toml
+//! [analysis]
+//! title = "Are the pins fast enough?"
+//! [[analysis.sweep_plot]]
+//! x = "pins.pulse_rate"          # a swept value
+//! group = "rotor.pin.count"      # optional: one line per value
+//! metric = "wall_contact_time"   # a field of Metrics
+//! ```
+
+use crate::metrics::{Layout, Metrics, Options, Setup};
+use crate::plots::{self, Figure, SweepLabels};
+use crate::report::{self, RunEntry, StudyReport};
+use crate::table::Table;
+use crate::{Error, Result};
+use master::model_description::ModelDescription;
+use master::study::{Case, Study};
+use master::sweep::{run_study, StudyOptions};
+use serde::Deserialize;
+use std::collections::{BTreeMap, HashMap};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// One sweep plot: `metric` against the swept value `x`, a line per value of `group`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepPlot {
+    pub x: String,
+    pub group: Option<String>,
+    pub metric: String,
+}
+
+/// The study's `[analysis]` table; every key is optional.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Analysis {
+    pub title: Option<String>,
+    pub layout: Layout,
+    pub options: Options,
+    pub sweep_plot: Vec<SweepPlot>,
+}
+
+impl Analysis {
+    /// The `[analysis]` table of a study file, or the defaults.
+    pub fn of_file(path: &Path) -> Result<Analysis> {
+        let text =
+            std::fs::read_to_string(path).map_err(crate::io_err(format!("reading {}", path.display())))?;
+        let doc: toml::Table =
+            toml::from_str(&text).map_err(|e| Error::Invalid(format!("{}: {e}", path.display())))?;
+        match doc.get("analysis") {
+            None => Ok(Analysis::default()),
+            Some(v) => v
+                .clone()
+                .try_into()
+                .map_err(|e| Error::Invalid(format!("{}: [analysis]: {e}", path.display()))),
+        }
+    }
+}
+
+/// The leading `#` comment block of a study file: what the study asks, for its report.
+pub fn description_of(path: &Path) -> String {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    text.lines()
+        .take_while(|l| l.starts_with('#'))
+        .map(|l| l.trim_start_matches('#').trim())
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// A parameter's value in one case: the case's assignment, else the study's, else the default.
+struct Values<'a> {
+    study: &'a Study,
+    mds: &'a HashMap<String, Arc<ModelDescription>>,
+    case: &'a Case,
+}
+
+impl Values<'_> {
+    fn get(&self, instance: &str, var: &str) -> Option<f64> {
+        let full = format!("{instance}.{var}");
+        if let Some(a) = self.case.values.iter().find(|a| a.name.value == full) {
+            return number(&a.value.value);
+        }
+        let fmu = self.study.fmus.iter().find(|f| f.name.value == instance)?;
+        if let Some(a) = fmu.parameters.iter().find(|a| a.name.value == var) {
+            return number(&a.value.value);
+        }
+        self.mds.get(instance)?.variable(var)?.start.as_ref()?.as_f64()
+    }
+
+    fn has(&self, instance: &str) -> bool {
+        self.study.fmus.iter().any(|f| f.name.value == instance)
+    }
+}
+
+fn number(v: &toml::Value) -> Option<f64> {
+    match v {
+        toml::Value::Float(x) => Some(*x),
+        toml::Value::Integer(i) => Some(*i as f64),
+        toml::Value::Boolean(b) => Some(f64::from(u8::from(*b))),
+        _ => None,
+    }
+}
+
+/// The rotor geometry, resonances and pin target of one case.
+pub fn setup_for(
+    study: &Study,
+    mds: &HashMap<String, Arc<ModelDescription>>,
+    case: &Case,
+    layout: &Layout,
+) -> Result<Setup> {
+    let v = Values { study, mds, case };
+    let rotor = layout.rotor.as_str();
+    let need = |var: &str| {
+        v.get(rotor, var).ok_or_else(|| Error::Invalid(format!("study has no value for {rotor}.{var}")))
+    };
+    let n = need("pin.count")? as usize;
+    let pin_angles = (1..=n).map(|i| need(&format!("pin[{i}].angle"))).collect::<Result<Vec<_>>>()?;
+    // Moving pins go to the actuators' insertion length; fixed pins stand at the rotor's input.
+    let protrusion = if v.has(&layout.pins) {
+        v.get(&layout.pins, "insert_length")
+    } else {
+        v.get(rotor, "pin[1].protrusion")
+    };
+    let ctl = layout.controller.as_str();
+    let resonances_hz: Vec<f64> =
+        (1..=4).filter_map(|k| v.get(ctl, &format!("f_res[{k}]"))).filter(|f| *f > 0.0).collect();
+    let setup = Setup {
+        r_disc: need("R_d")?,
+        r_bearing: need("R_b")?,
+        pin_angles,
+        protrusion: protrusion.filter(|p| *p > 0.0),
+        omega_n: (need("k1")? / need("m")?).sqrt(),
+        band: v.get(ctl, "band").unwrap_or(0.2),
+        resonances_hz,
+    };
+    Ok(if n == 0 { setup.without_pins() } else { setup })
+}
+
+/// What `run` produced.
+pub struct Outcome {
+    pub report: PathBuf,
+    pub runs: Vec<RunEntry>,
+    pub failed: usize,
+}
+
+/// Run `study_file` with the master, then write per-case metrics and plots and `report.md`.
+/// `png` also converts each plot to PNG (needs `rsvg-convert`).
+pub fn run(study_file: &Path, opts: &StudyOptions, png: bool) -> Result<Outcome> {
+    let me = |e: master::Error| Error::Invalid(e.to_string());
+    let study = Study::load(study_file).map_err(me)?;
+    let analysis = Analysis::of_file(study_file)?;
+    let outcome = run_study(&study, opts).map_err(me)?;
+    let mds = study.model_descriptions().map_err(me)?;
+    let cases = study.cases();
+    let plots_dir = outcome.out_dir.join("plots");
+    let mut runs = Vec::new();
+    for c in &outcome.cases {
+        let case = &cases[c.index];
+        let setup = setup_for(&study, &mds, case, &analysis.layout)?;
+        let table = Table::from_path(&c.csv)?;
+        let metrics = Metrics::compute(&table, &analysis.layout, &setup, &analysis.options)?;
+        // The name titles the plots and prefixes their files, which all cases share one folder for.
+        let name =
+            if study.sweep.is_some() { format!("{}-{}", study.name, c.name) } else { study.name.clone() };
+        let figures =
+            plots::run_plots(&table, &analysis.layout, &setup, &metrics, &sanitize(&name), &plots_dir)?;
+        let metrics_path = c.csv.with_extension("metrics.json");
+        let json = serde_json::to_string_pretty(&metrics).map_err(|e| Error::Invalid(e.to_string()))?;
+        std::fs::write(&metrics_path, json)
+            .map_err(crate::io_err(format!("writing {}", metrics_path.display())))?;
+        let case_values: BTreeMap<String, String> =
+            case.values.iter().map(|a| (a.name.value.clone(), a.value.value.to_string())).collect();
+        runs.push(RunEntry {
+            name: c.name.clone(),
+            case_values,
+            status: Some(c.report.status.label().to_string()),
+            metrics,
+            figures,
+        });
+    }
+    let mut figures = Vec::new();
+    for sp in &analysis.sweep_plot {
+        let pts = report::sweep_points(&runs, &sp.x, sp.group.as_deref(), &sp.metric)?;
+        let path = plots_dir.join(format!("sweep-{}-vs-{}.svg", sp.metric, sanitize(&sp.x)));
+        let labels = SweepLabels {
+            x: sp.x.clone(),
+            y: sp.metric.clone(),
+            group: sp.group.clone().unwrap_or_else(|| "runs".into()),
+        };
+        let caption = format!("{} against {}", sp.metric, sp.x);
+        plots::sweep(&pts, &labels, &caption, &path)?;
+        figures.push(Figure { caption, path });
+    }
+    let rep = StudyReport {
+        title: analysis.title.clone().unwrap_or_else(|| study.name.clone()),
+        description: description_of(study_file),
+        runs,
+        figures,
+    };
+    if png {
+        for f in rep.figures.iter().chain(rep.runs.iter().flat_map(|r| r.figures.iter())) {
+            plots::svg_to_png(&f.path, &f.path.with_extension("png"))?;
+        }
+    }
+    let page = outcome.out_dir.join("report.md");
+    report::write(&rep, &page)?;
+    Ok(Outcome { report: page, failed: outcome.failed(), runs: rep.runs })
+}
+
+fn sanitize(s: &str) -> String {
+    s.chars().map(|c| if c.is_ascii_alphanumeric() || c == '.' || c == '-' { c } else { '_' }).collect()
+}

@@ -1,0 +1,79 @@
+"""controller.fmu under fmpy: speed quantisation of the rig's sampled Hall pulse, edge timing,
+alarm and command through a resonance and through 0.9 r0, seeded noise (issue 5)."""
+import math
+
+import numpy as np
+import pytest
+from fmpy import simulate_fmu
+
+from conftest import fmu_path
+
+TAU = 2 * math.pi
+
+
+def spin_table(theta_of_t, omega_of_t, stop, dt=1e-3, x=0.0):
+    t = np.arange(0.0, stop + dt / 2, dt)
+    rows = [(ti, theta_of_t(ti), omega_of_t(ti), x) for ti in t]
+    return np.array(rows, dtype=[("time", float), ("theta", float), ("omega", float), ("x", float)])
+
+
+def run(inputs, stop, **start):
+    return simulate_fmu(fmu_path("controller"), output_interval=1e-3, stop_time=stop, input=inputs,
+                        start_values=start,
+                        output=["omega_reading", "omega_est", "command", "alarm", "alarm.resonance",
+                                "alarm.position", "r_est"])
+
+
+def test_single_readings_at_23_hz_are_20_or_25_hz_and_edge_timing_removes_it():
+    f = 23.0
+    table = spin_table(lambda t: TAU * f * t, lambda t: TAU * f, 2.0)
+    r = run(table, 2.0, **{"f_res[1]": 23.0})
+    late = r["omega_reading"][r["time"] > 0.5] / TAU
+    # 10 ms sampling, one pulse per revolution: 100/23 = 4.35 samples per turn -> 4 or 5
+    assert set(np.round(late, 9)) == {20.0, 25.0}
+    r = run(table, 2.0, **{"f_res[1]": 23.0, "estimator": 1})
+    late = r["omega_reading"][r["time"] > 0.5] / TAU
+    assert np.all(np.abs(late - f) < 1e-6 * f)
+
+
+def test_alarm_and_command_through_a_resonance():
+    # speed f(t) = 30 t Hz: enters the +-20 % band of 23 Hz at 18.4 Hz (t = 0.613 s)
+    a = 30.0
+    table = spin_table(lambda t: TAU * a * t * t / 2, lambda t: TAU * a * t, 1.5)
+    r = run(table, 1.5, **{"f_res[1]": 23.0, "estimator": 1})
+    t, cmd, res = r["time"], r["command"], r["alarm.resonance"]
+    t_enter = 0.8 * 23.0 / a
+    t_leave = 1.2 * 23.0 / a
+    assert np.all(cmd[(t > 0.02) & (t < t_enter)] == -1)  # standstill-then-slow: retract order stands
+    first_alarm = t[np.argmax(res)]
+    # Independently: edges where theta = 2 pi n, i.e. t_n = sqrt(2 n / a); edge timing reads
+    # 1/(t_n - t_{n-1}) Hz; the alarm is the first edge whose 5-reading mean reaches 18.4 Hz,
+    # seen by the next 10 ms sample and output at the following communication point.
+    tn = [math.sqrt(2 * n / a) for n in range(200)]
+    readings = [1 / (tn[n] - tn[n - 1]) for n in range(1, 200)]
+    t_edge = next(tn[n] for n in range(5, 199) if sum(readings[n - 5:n]) / 5 >= 0.8 * 23.0)
+    assert t_enter < t_edge <= first_alarm <= t_edge + 0.01 + 1e-3 + 1e-9
+    first_insert = t[np.argmax(cmd == 1)]
+    assert first_alarm <= first_insert <= first_alarm + 0.011
+    assert not res[-1] and t[len(res) - 1 - np.argmax(res[::-1])] >= t_leave
+    # the pins were never reported in: the order stands after the alarm clears (no retract while spinning)
+    assert np.all(cmd[t > first_insert] == 1)
+
+
+def test_position_alarm_at_90_percent_of_the_gap():
+    table = spin_table(lambda t: 0.0, lambda t: 0.0, 0.2, x=0.0)
+    table["x"] = np.where(table["time"] < 0.1, 0.85 * 5e-3, 0.95 * 5e-3)
+    r = run(table, 0.2)
+    t, pos = r["time"], r["alarm.position"]
+    assert not np.any(pos[t < 0.1])
+    assert np.all(pos[t > 0.111])  # the next 10 ms sample sees it
+
+
+def test_same_seed_same_noise_other_seed_other_noise():
+    table = spin_table(lambda t: 0.0, lambda t: 0.0, 0.3, x=2e-3)
+    a = run(table, 0.3, noise=1e-4, seed=1)["r_est"]
+    b = run(table, 0.3, noise=1e-4, seed=1)["r_est"]
+    c = run(table, 0.3, noise=1e-4, seed=2)["r_est"]
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a, c)
+    assert np.std(a[a > 0]) > 1e-5

@@ -1,0 +1,84 @@
+"""pins.fmu under fmpy: the stepper staircase, identical values whatever the communication step,
+retraction, reversal, length control and lost steps (issue 4)."""
+import numpy as np
+import pytest
+from fmpy import simulate_fmu
+
+from conftest import fmu_path
+
+STEP = 1.25e-3 * 1.8 / 360.0  # lead x step angle / full turn = 6.25 um
+
+
+def run(step, stop, start_values=None, inputs=None, outputs=None):
+    return simulate_fmu(fmu_path("pins"), output_interval=step, stop_time=stop,
+                        start_values=start_values or {}, input=inputs,
+                        output=outputs or ["pin[1].protrusion", "pin[1].steps", "pin[4].steps",
+                                           "inserted", "done", "moving", "pin[1].lost_steps",
+                                           "pin[2].lost_steps"])
+
+
+def command_table(*points):
+    """Piecewise-constant integer command: [(t, command), ...]."""
+    return np.array(list(points), dtype=[("time", np.float64), ("command", np.int32)])
+
+
+def test_insertion_takes_280_steps_and_2_80_s():
+    r = run(0.01, 3.0, inputs=command_table((0.0, 1), (3.0, 1)))
+    # 1.1 L_min = 1.74859 mm -> ceil(279.77) = 280 steps at 100 pulses/s
+    i279, i280 = (int(np.argmin(np.abs(r["time"] - t))) for t in (2.79, 2.8))
+    assert r["pin[1].steps"][i279] == 279 and not r["inserted"][i279]
+    assert r["pin[1].steps"][i280] == 280 and r["pin[4].steps"][i280] == 280
+    assert r["inserted"][i280] and r["done"][i280] and not r["moving"][i280]
+    assert r["pin[1].protrusion"][-1] == pytest.approx(280 * STEP, rel=1e-12)
+
+
+@pytest.mark.parametrize("step", [1e-3, 7e-3, 50e-3])
+def test_staircase_is_exact_at_every_communication_step(step):
+    r = run(step, 3.5, inputs=command_table((0.0, 1), (3.5, 1)))
+    for t, p, n in zip(r["time"], r["pin[1].protrusion"], r["pin[1].steps"]):
+        k = min(int(np.floor(t * 100 + 1e-6)), 280)  # pulses at k / 100 s, first at 0.01 s
+        assert n == k, t
+        assert p == pytest.approx(k * STEP, rel=1e-12, abs=1e-15)
+
+
+def test_common_instants_agree_between_steps():
+    runs = {h: run(h, 3.5, inputs=command_table((0.0, 1), (3.5, 1))) for h in (1e-3, 7e-3, 50e-3)}
+    common = [0.35 * k for k in range(11)]  # multiples of 1, 7 and 50 ms
+    def at(r, t):
+        return r["pin[1].steps"][int(np.argmin(np.abs(r["time"] - t)))]
+    for t in common:
+        assert at(runs[1e-3], t) == at(runs[7e-3], t) == at(runs[50e-3], t), t
+
+
+def test_retract_and_reversal():
+    r = run(0.01, 7.0, inputs=command_table((0.0, 1), (3.0, -1), (7.0, -1)))
+    i3, i58, i59 = (int(np.argmin(np.abs(r["time"] - t))) for t in (3.0, 5.79, 5.8))
+    assert r["pin[1].steps"][i3] == 280
+    assert r["pin[1].steps"][i58] == 1 and r["pin[1].steps"][i59] == 0  # 280 pulses back
+    # reversal mid-way: insert for 1 s (100 steps), retract: back at 0 one second later
+    r = run(0.01, 3.0, inputs=command_table((0.0, 1), (1.0, -1), (3.0, -1)))
+    i1, i2 = (int(np.argmin(np.abs(r["time"] - t))) for t in (1.0, 2.0))
+    assert r["pin[1].steps"][i1] == 100 and r["pin[1].steps"][i2] == 0
+
+
+def test_length_control_to_per_pin_targets():
+    targets = {"pin[1].target": 1e-3, "pin[2].target": 0.5e-3, "pin[3].target": 0.0, "pin[4].target": 6e-3}
+    r = run(0.01, 10.0, start_values={"mode": 1, **targets},
+            outputs=[f"pin[{i}].steps" for i in range(1, 5)])
+    assert r["pin[1].steps"][-1] == 160  # 1 mm / 6.25 um
+    assert r["pin[2].steps"][-1] == 80
+    assert r["pin[3].steps"][-1] == 0
+    assert r["pin[4].steps"][-1] == 800  # clipped to the 5 mm stroke
+
+
+def test_lost_steps_only_above_the_holding_force():
+    r = run(0.01, 1.0, start_values={"holding_force": 1500.0, "pin[1].force": 2000.0, "pin[2].force": 1000.0},
+            inputs=command_table((0.0, 1), (1.0, 1)))
+    assert r["pin[1].lost_steps"][-1] > 0
+    assert r["pin[2].lost_steps"][-1] == 0
+
+
+def test_bad_parameters_are_refused():
+    for bad in ({"pulse_rate": -1.0}, {"stroke": 6e-3}, {"insert_length": 5.5e-3, "stroke": 5e-3}):
+        with pytest.raises(Exception):
+            run(0.01, 0.1, start_values=bad)

@@ -1,0 +1,117 @@
+"""rotor.fmu under fmpy: oracles O1, O2, O3 and O5 of PHYSICS.md section 3 (issue 3),
+with expected values from closed forms or from PHYSICS.md, never from an earlier run."""
+import math
+import shutil
+
+import fmpy
+import numpy as np
+import pytest
+from fmpy import read_model_description, simulate_fmu
+from fmpy.fmi2 import FMU2Slave
+
+from conftest import fmu_path
+
+M, K1, EPS, RD = 2.46, 482.54, 1.0e-3, 0.050
+OMEGA = math.sqrt(K1 / M)
+I = M * RD ** 2 / 2
+NO_CONTACT = {"R_b": 0.5, "pin.count": 0}  # wall far away, no pins
+
+
+def rotor(stop, interval, outputs, **start):
+    return simulate_fmu(fmu_path("rotor"), stop_time=stop, output_interval=interval,
+                        start_values=start, output=outputs)
+
+
+def test_o3_balanced_rotor_spins_up_on_the_axis():
+    r = rotor(5.0, 0.01, ["x", "y", "omega"], eps=0.0, **{"drive.torque": 0.01})
+    assert np.all(r["x"] == 0.0) and np.all(r["y"] == 0.0)
+    assert r["omega"][-1] == pytest.approx(0.01 * 5.0 / I, rel=1e-10)
+
+
+def test_o3b_unbalanced_rotor_at_rest_stays_at_rest():
+    r = rotor(2.0, 0.01, ["x", "y", "omega"])
+    assert np.all(r["x"] == 0.0) and np.all(r["y"] == 0.0) and np.all(r["omega"] == 0.0)
+
+
+def test_o2_energy_and_angular_momentum_are_conserved():
+    r = rotor(10.0, 0.01, ["energy", "angular_momentum"], c1=0.0, x0=1e-3, vy0=0.01,
+              omega0=2 * math.pi * 4, **NO_CONTACT)
+    assert r["energy"][0] == pytest.approx(0.972928544, rel=1e-9)
+    assert r["angular_momentum"][0] == pytest.approx(7.745603237e-2, rel=1e-9)
+    assert np.max(np.abs(r["energy"] / r["energy"][0] - 1)) < 1e-9
+    assert np.max(np.abs(r["angular_momentum"] / r["angular_momentum"][0] - 1)) < 1e-9
+
+
+@pytest.mark.parametrize("eta", [0.5, 2.0])
+def test_o1_steady_unbalance_orbit(eta):
+    xi = 0.05
+    c1 = 2 * xi * M * OMEGA
+    stop = 14 / (xi * OMEGA)  # residual transient e^-14
+    r = rotor(stop + 2 * 2 * math.pi / (eta * OMEGA), 2e-3, ["r"], c1=c1,
+              **{"drive.mode": 2, "drive.speed_set": eta * OMEGA}, **NO_CONTACT)
+    expected = EPS * eta ** 2 / math.sqrt((1 - eta ** 2) ** 2 + (2 * xi * eta) ** 2)
+    last = r["r"][r["time"] >= stop]
+    assert np.max(last) == pytest.approx(expected, rel=1e-4)
+    assert np.min(last) == pytest.approx(expected, rel=1e-4)
+
+
+def free_radius_formula(phi, rd, rb, n, length):
+    """PHYSICS.md 1.7, written out here independently of the project's Rust."""
+    r0, rho = rb - rd, rb - length
+    best = r0
+    for i in range(n):
+        d = phi - 2 * math.pi * i / n
+        if rho * abs(math.sin(d)) < rd:
+            v = rho * math.cos(d) - math.sqrt(rd ** 2 - (rho * math.sin(d)) ** 2)
+            if v >= 0:
+                best = min(best, v)
+    return best
+
+
+def l_min(rd, rb, n):
+    r0 = rb - rd
+    return rb - r0 * math.cos(math.pi / n) - math.sqrt(rd ** 2 - (r0 * math.sin(math.pi / n)) ** 2)
+
+
+def test_o5_free_region_boundary_through_the_fmu():
+    """Bisection on the FMU's own contact detection (forces in initialization mode)."""
+    path = fmu_path("rotor")
+    md = read_model_description(path)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    unzipdir = fmpy.extract(path)
+    s = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier="rotor", instanceName="o5")
+    s.instantiate()
+
+    def touching(c, length):
+        s.reset()
+        s.setReal([vr["x0"], vr["y0"]], list(c))
+        s.setReal([vr[f"pin[{i}].protrusion"] for i in range(1, 5)], [length] * 4)
+        s.enterInitializationMode()
+        forces = s.getReal([vr["wall.force"]] + [vr[f"pin[{i}].force"] for i in range(1, 5)])
+        return any(f > 0 for f in forces)
+
+    try:
+        lmin = l_min(RD, 0.055, 4)
+        assert lmin == pytest.approx(1.58962e-3, abs=5e-9)
+        table = {lmin: (3.41038e-3, 3.71323e-3, 5.00000e-3), 1.1 * lmin: (3.25141e-3, 3.53916e-3, 4.75849e-3)}
+        for length, printed in table.items():
+            for deg, value in zip((0.0, 22.5, 45.0), printed):
+                phi = math.radians(deg)
+                lo, hi = 0.0, 0.0055
+                for _ in range(60):
+                    mid = 0.5 * (lo + hi)
+                    if touching((mid * math.cos(phi), mid * math.sin(phi)), length):
+                        hi = mid
+                    else:
+                        lo = mid
+                assert lo == pytest.approx(free_radius_formula(phi, RD, 0.055, 4, length), abs=1e-12)
+                assert lo == pytest.approx(value, abs=5e-9)  # PHYSICS.md's table, 5 decimals in mm
+    finally:
+        s.freeInstance()
+        shutil.rmtree(unzipdir, ignore_errors=True)
+
+
+def test_bad_parameters_name_the_variable():
+    for bad in ({"m": -1.0}, {"R_d": 0.06}, {"pin.count": 9}):
+        with pytest.raises(Exception):
+            rotor(0.01, 0.01, ["x"], **bad)

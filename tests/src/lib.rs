@@ -1,0 +1,1 @@
+//! Tests across crates: see tests/tests and tests/python.

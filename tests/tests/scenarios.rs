@@ -1,0 +1,163 @@
+//! The seed's simulations S1-S11 (PHYSICS.md 4.1), each run from its study file in `studies/`
+//! through the master and the packed `rotor.fmu`, each asserting the scenario's assertion.
+//! Needs `cargo xtask pack` first (scripts/test.sh does it).
+
+use master::study::Study;
+use master::sweep::{run_study, StudyOptions};
+use std::path::PathBuf;
+use studies::metrics::{whirl, Layout, Metrics, Options, Setup};
+use studies::table::Table;
+
+const R_D: f64 = 0.050;
+const R0: f64 = 0.005;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
+}
+
+/// Run a study into a temporary folder; one table per case, in case order.
+fn run(file: &str) -> Vec<(String, Table)> {
+    let fmu = root().join("target/fmu/rotor.fmu");
+    assert!(fmu.exists(), "{} is missing: run `cargo xtask pack` first", fmu.display());
+    let study = Study::load(&root().join("studies").join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
+    let out = tempfile::tempdir().unwrap();
+    let opts = StudyOptions { jobs: 2, out: Some(out.path().to_path_buf()), ..Default::default() };
+    let outcome = run_study(&study, &opts).unwrap_or_else(|e| panic!("{file}: {e}"));
+    assert_eq!(
+        outcome.failed(),
+        0,
+        "{file}: a case failed: {:?}",
+        outcome.cases.iter().map(|c| &c.report.status).collect::<Vec<_>>()
+    );
+    outcome.cases.iter().map(|c| (c.name.clone(), Table::from_path(&c.csv).unwrap())).collect()
+}
+
+fn metrics(t: &Table, pins: bool) -> Metrics {
+    let setup = if pins { Setup::appendix_a() } else { Setup::appendix_a().without_pins() };
+    Metrics::compute(t, &Layout::default(), &setup, &Options::default()).unwrap()
+}
+
+fn col<'a>(t: &'a Table, name: &str) -> &'a [f64] {
+    t.require(name).unwrap()
+}
+
+fn last(t: &Table, name: &str) -> f64 {
+    *col(t, name).last().unwrap()
+}
+
+fn max(t: &Table, name: &str) -> f64 {
+    col(t, name).iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+}
+
+fn omega_n() -> f64 {
+    (482.54f64 / 2.46).sqrt()
+}
+
+#[test]
+fn s1_shaftless_disc_hits_and_conserves_without_friction() {
+    let runs = run("s01-shaftless-no-spin.toml");
+    let (_, friction) = &runs[0];
+    assert!(last(friction, "rotor.impacts.wall") >= 2.0, "a series of hits");
+    let (_, ideal) = &runs[1];
+    assert!(last(ideal, "rotor.impacts.wall") >= 2.0);
+    // O6: mu = 0, no damping: E and L_O constant (tolerances of PHYSICS.md section 3)
+    let e = col(ideal, "rotor.energy");
+    let l = col(ideal, "rotor.angular_momentum");
+    let drift = |v: &[f64]| v.iter().map(|x| (x / v[0] - 1.0).abs()).fold(0.0, f64::max);
+    assert!(drift(e) < 1e-8, "energy drift {}", drift(e));
+    assert!(drift(l) < 1e-10, "angular momentum drift {}", drift(l));
+}
+
+#[test]
+fn s2_spinning_shaftless_disc_falls_into_backward_rolling_whirl() {
+    for (name, t) in run("s02-shaftless-spin.toml") {
+        let w = whirl(&t, &Layout::default(), 2.0, 3.0).unwrap().expect("a whirl");
+        let ratio = w.ratio.expect("spinning");
+        // rolling: whirl/spin = -(R_d - delta)/(r0 + delta) ~ -R_d/r0 = -10 (O7)
+        assert!(ratio < 0.0 && (ratio / (-R_D / R0) - 1.0).abs() < 0.03, "{name}: whirl/spin = {ratio}");
+    }
+}
+
+#[test]
+fn s3_and_s5_free_spin_away_from_resonance_never_hit() {
+    for file in ["s03-free-spin-1hz.toml", "s05-free-spin-4hz.toml"] {
+        let (_, t) = &run(file)[0];
+        let m = metrics(t, false);
+        assert_eq!(m.wall_contacts, 0, "{file}");
+        assert!(m.max_radius < R0, "{file}: max r = {}", m.max_radius);
+    }
+}
+
+#[test]
+fn s4_free_spin_near_resonance_hits_and_reverses_its_whirl() {
+    let (_, t) = &run("s04-free-spin-2hz.toml")[0];
+    let m = metrics(t, false);
+    assert!(m.wall_contacts >= 1);
+    let first_hit = m.first_wall_contact_at.unwrap();
+    let before = whirl(t, &Layout::default(), 0.0, first_hit).unwrap().unwrap();
+    let after = whirl(t, &Layout::default(), first_hit + 1.0, 10.0).unwrap().unwrap();
+    assert!(before.rate > 0.0, "forward whirl before the hit: {}", before.rate);
+    assert!(after.rate < 0.0, "backward whirl after the hit: {}", after.rate);
+}
+
+#[test]
+fn s6_minimum_torque_run_up_without_pins_ends_in_backward_whirl() {
+    for (name, t) in run("s06-minimum-torque-run-up.toml") {
+        let m = metrics(&t, false);
+        assert!(max(&t, "rotor.omega") < omega_n(), "{name}: exceeded omega_n");
+        assert!(m.wall_contacts >= 1, "{name}");
+        assert_eq!(m.backward_whirl, Some(true), "{name}: whirl/spin = {:?}", m.whirl_ratio);
+    }
+}
+
+#[test]
+fn s7_energy_only_decreases_and_only_at_impacts() {
+    let (_, t) = &run("s07-offset-and-bump.toml")[0];
+    let e = col(t, "rotor.energy");
+    let contact = col(t, "rotor.wall.contact");
+    let hits = col(t, "rotor.impacts.wall");
+    assert!(*hits.last().unwrap() >= 1.0);
+    let e0 = e[0];
+    for k in 1..e.len() {
+        assert!(e[k] - e[k - 1] < 1e-8 * e0, "E rose at sample {k}");
+        let free = contact[k] == 0.0 && contact[k - 1] == 0.0 && hits[k] == hits[k - 1];
+        if free {
+            assert!((e[k] - e[k - 1]).abs() < 1e-8 * e0, "E changed without contact at sample {k}");
+        }
+    }
+    assert!(e.last().unwrap() < &(0.99 * e0), "friction dissipates at impacts");
+}
+
+#[test]
+fn s8_backward_whirl_at_minus_r_d_over_r0() {
+    let (_, t) = &run("s08-backward-whirl.toml")[0];
+    let w = whirl(t, &Layout::default(), 1.5, 2.0).unwrap().unwrap();
+    let ratio = w.ratio.unwrap();
+    assert!((ratio / (-R_D / R0) - 1.0).abs() < 0.02, "whirl/spin = {ratio}");
+}
+
+#[test]
+fn s9_pins_released_at_resonance_keep_the_disc_off_the_wall() {
+    let (_, t) = &run("s09-pins-released-at-resonance.toml")[0];
+    let m = metrics(t, true);
+    assert_eq!(m.wall_contacts, 0);
+    assert!(m.pin_impacts.unwrap() >= 1, "it hits the pins");
+    assert!(last(t, "rotor.omega") < col(t, "rotor.omega")[0]);
+}
+
+#[test]
+fn s10_pins_with_minimum_torque_no_wall_and_captured() {
+    let (_, t) = &run("s10-pins-minimum-torque.toml")[0];
+    let m = metrics(t, true);
+    assert_eq!(m.wall_contacts, 0);
+    assert!(max(t, "rotor.omega") < 1.3 * omega_n());
+}
+
+#[test]
+fn s11_pins_with_five_times_minimum_torque_stay_inside_the_free_region() {
+    let (_, t) = &run("s11-pins-five-times-minimum-torque.toml")[0];
+    let m = metrics(t, true);
+    assert_eq!(m.wall_contacts, 0);
+    // r_free(45 deg) at 1.1 L_min, PHYSICS.md 1.7
+    assert!(m.max_radius < 4.75849e-3, "max r = {}", m.max_radius);
+}
