@@ -1,14 +1,20 @@
 #!/usr/bin/env bash
 # Run every test of the project on a fresh machine: formatting and lints, the Rust unit,
 # integration and system tests, and the Python interoperability suite (fmpy, libcosim,
-# pythonfmu) against the packed FMUs. Installs what it needs: libxml2-utils, a venv in .venv.
+# pythonfmu) against the packed FMUs. Installs what it needs: xmllint, valgrind, gcc and
+# rsvg-convert from Debian if missing, and a venv in .venv with the pinned FMI tools.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-if ! command -v xmllint >/dev/null; then
-  echo "== installing libxml2-utils (xmllint)"
+missing=""
+command -v xmllint >/dev/null || missing="$missing libxml2-utils"
+command -v valgrind >/dev/null || missing="$missing valgrind"
+command -v gcc >/dev/null || missing="$missing gcc"
+command -v rsvg-convert >/dev/null || missing="$missing librsvg2-bin"
+if [ -n "$missing" ]; then
+  echo "== installing$missing"
   if [ "$(id -u)" = 0 ]; then SUDO=""; else SUDO="sudo"; fi
-  $SUDO apt-get update -qq && $SUDO apt-get install -y -qq libxml2-utils >/dev/null
+  $SUDO apt-get update -qq && $SUDO apt-get install -y -qq $missing >/dev/null
 fi
 
 PY=${PYTHON:-python3}

@@ -3,7 +3,7 @@
 
 use fmi2_export::{export_fmu, Model, ModelInfo, Variable};
 use models::geometry::min_protrusion;
-use models::rotor::{DriveMode, Rotor, RotorInputs, RotorOutputs, RotorParams};
+use models::rotor::{DriveMode, Rotor, RotorInputs, RotorOutputs, RotorParams, DEFAULT_MAX_STEPS};
 use serde::{Deserialize, Serialize};
 
 const MAX_PINS: usize = 8;
@@ -15,6 +15,8 @@ pub struct RotorFmu {
     /// Built at `fmi2ExitInitializationMode`, from the parameters then set.
     rotor: Option<Rotor>,
     out: RotorOutputs,
+    /// Bound on the integrator's internal steps per `fmi2DoStep`.
+    max_steps: i32,
 }
 
 fn drive_index(m: &DriveMode) -> i32 {
@@ -61,6 +63,7 @@ impl Model for RotorFmu {
             inputs: RotorInputs::default(),
             rotor: None,
             out: RotorOutputs::default(),
+            max_steps: DEFAULT_MAX_STEPS as i32,
         }
     }
 
@@ -131,6 +134,11 @@ impl Model for RotorFmu {
             param!("drive.torque_max", drive_torque_max, "N.m", "speed mode: torque limit"),
             param!("rtol", rtol, "1", "integrator relative tolerance"),
             param!("atol", atol, "1", "integrator absolute tolerance (SI units of each state)"),
+            V::integer("max_steps", |s| s.max_steps)
+                .parameter()
+                .min(1.0)
+                .set_integer(|s, x| s.max_steps = x)
+                .doc("bound on internal integrator steps per fmi2DoStep: a step that needs more fails with fmi2Error instead of hanging"),
             V::real("r0", |s| s.params.gap()).calculated_parameter().unit("m").doc("radial gap R_b - R_d"),
             V::real("omega_n", |s| s.params.omega_n()).calculated_parameter().unit("rad/s").doc("shaft natural frequency sqrt(k1/m)"),
             V::real("T_min", |s| s.params.t_min()).calculated_parameter().unit("N.m").doc("Markert's minimum torque to run through the resonance"),
@@ -202,6 +210,7 @@ impl Model for RotorFmu {
         let mut rotor = Rotor::new(self.params.clone()).map_err(|e| e.to_string())?;
         self.inputs.validate(&self.params).map_err(|e| e.to_string())?;
         rotor.set_time(start_time);
+        rotor.set_max_steps(self.max_steps as u64);
         self.out = rotor.outputs(&self.inputs);
         self.rotor = Some(rotor);
         Ok(())

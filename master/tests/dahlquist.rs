@@ -70,3 +70,37 @@ fn harness_on_dahlquist() {
     let e = h.set("k", 1.0).unwrap_err().to_string();
     assert!(e.contains("cannot be set while stepping"), "{e}");
 }
+
+#[test]
+fn sweep_results_do_not_depend_on_jobs() {
+    let Some(fmu) = dahlquist() else { return };
+    let d = tempfile::tempdir().unwrap();
+    let study = d.path().join("sweep.toml");
+    std::fs::write(
+        &study,
+        format!(
+            "[experiment]\nstop = 1.0\nstep = 0.001\n[fmu.a]\npath = \"{0}\"\n[fmu.b]\npath = \"{0}\"\n\
+             [connections]\n\"a.x\" = \"b.u\"\n[sweep]\nmode = \"product\"\n[sweep.values]\n\
+             \"a.k\" = [0.5, 1.0, 2.0, 4.0]\n\"b.k\" = [1.0, 3.0, 9.0]\n",
+            fmu.display()
+        ),
+    )
+    .unwrap();
+    let s = master::study::Study::load(&study).unwrap();
+    let out = |jobs: usize, name: &str| {
+        let opts = master::sweep::StudyOptions { jobs, out: Some(d.path().join(name)), ..Default::default() };
+        let o = master::sweep::run_study(&s, &opts).unwrap();
+        assert_eq!(o.failed(), 0);
+        assert_eq!(o.cases.len(), 12);
+    };
+    out(1, "j1");
+    out(3, "j3");
+    for k in 0..12 {
+        let a = std::fs::read(d.path().join(format!("j1/cases/{k:04}.csv"))).unwrap();
+        let b = std::fs::read(d.path().join(format!("j3/cases/{k:04}.csv"))).unwrap();
+        assert_eq!(a, b, "case {k} differs between --jobs 1 and 3");
+    }
+    let t1 = std::fs::read_to_string(d.path().join("j1/sweep.csv")).unwrap();
+    let t3 = std::fs::read_to_string(d.path().join("j3/sweep.csv")).unwrap();
+    assert_eq!(t1, t3);
+}

@@ -37,6 +37,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::params::{check, positive, ParamError};
 
+/// Most pulse instants one [`PinBank::advance`] call processes while pins move.
+pub const MAX_PULSES_PER_STEP: i64 = 10_000_000;
+
 /// Largest number of pins.
 pub const MAX_PINS: usize = 8;
 
@@ -311,6 +314,15 @@ impl PinBank {
             *o = f > self.p.holding_force;
         }
         let idle = self.target[..n] == self.drive[..n] && !overloaded.iter().any(|&o| o);
+        // Pulses are processed one by one: bound the work so a huge step fails instead of hanging.
+        check(
+            "step",
+            t_end - self.t,
+            idle || tick_end.saturating_sub(self.tick) <= MAX_PULSES_PER_STEP,
+            &format!(
+                "at most {MAX_PULSES_PER_STEP} pulse instants per step while a pin moves or is overloaded"
+            ),
+        )?;
         if !idle {
             for _ in self.tick..tick_end {
                 self.pulse(&overloaded[..n]);

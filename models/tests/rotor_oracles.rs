@@ -248,7 +248,8 @@ fn o6c_restitution_with_contact_damping() {
 
 /// Whirl angle increment / spin angle increment over a window, and mean radius and wall force.
 fn whirl_ratio(r: &mut Rotor, u: &RotorInputs, t0: f64, t1: f64, dt: f64) -> (f64, f64, f64, f64) {
-    r.advance(t0, u).unwrap();
+    // in communication-sized calls, as a master would: one call is bounded in internal steps
+    run(r, u, t0, 0.01, |_, _| {});
     let q = r.state();
     let (mut a_prev, th0) = (q[1].atan2(q[0]), q[2]);
     let mut alpha = 0.0;

@@ -34,8 +34,10 @@ def test_o3b_unbalanced_rotor_at_rest_stays_at_rest():
 
 
 def test_o2_energy_and_angular_momentum_are_conserved():
+    # The invariant is exact; what remains is integrator error: 1.9e-9 at the default rtol 1e-8
+    # over 10 s, so the 1e-9 oracle is checked at rtol 1e-10 (the SciPy reference needs the same).
     r = rotor(10.0, 0.01, ["energy", "angular_momentum"], c1=0.0, x0=1e-3, vy0=0.01,
-              omega0=2 * math.pi * 4, **NO_CONTACT)
+              omega0=2 * math.pi * 4, rtol=1e-10, **NO_CONTACT)
     assert r["energy"][0] == pytest.approx(0.972928544, rel=1e-9)
     assert r["angular_momentum"][0] == pytest.approx(7.745603237e-2, rel=1e-9)
     assert np.max(np.abs(r["energy"] / r["energy"][0] - 1)) < 1e-9

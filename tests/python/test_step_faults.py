@@ -71,7 +71,7 @@ def test_a_step_fails_cleanly_or_answers_in_time(results, case):
     name, values, h, expected = CASES[case]
     r = results[case]
     assert not r["hang"], (f"{name}: fmi2DoStep(t=0, h={h}) with {values} gave no answer within "
-                           f"{STEP_BUDGET + 5:.0f} s (killed): a hang")
+                           f"{STEP_BUDGET + 5:.0f} s and was killed (a hang, or a step bound far too large)")
     assert r["rc"] == 0, f"the FMU process died (rc {r['rc']}): {r['stderr'][-2000:]}"
     out = json.loads(r["stdout"].strip().splitlines()[-1])
     assert out["seconds"] <= STEP_BUDGET, (f"{name}: fmi2DoStep took {out['seconds']:.1f} s, more than the "

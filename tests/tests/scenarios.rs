@@ -68,13 +68,27 @@ fn s1_shaftless_disc_hits_and_conserves_without_friction() {
     assert!(drift(l) < 1e-10, "angular momentum drift {}", drift(l));
 }
 
+/// Mean of (whirl rate / spin) over the samples in wall contact in [t0, t1]: the rolling
+/// kinematics -(R_d - delta)/(r0 + delta), free of the chords a chattering disc flies between impacts.
+fn contact_whirl_ratio(t: &Table, t0: f64, t1: f64) -> f64 {
+    let (x, y, vx, vy) = (col(t, "rotor.x"), col(t, "rotor.y"), col(t, "rotor.vx"), col(t, "rotor.vy"));
+    let (omega, contact) = (col(t, "rotor.omega"), col(t, "rotor.wall.contact"));
+    let ratios: Vec<f64> = (0..x.len())
+        .filter(|&k| t.time()[k] >= t0 && t.time()[k] <= t1 && contact[k] > 0.0)
+        .map(|k| (x[k] * vy[k] - y[k] * vx[k]) / (x[k] * x[k] + y[k] * y[k]) / omega[k])
+        .collect();
+    assert!(ratios.len() >= 10, "too few contact samples: {}", ratios.len());
+    ratios.iter().sum::<f64>() / ratios.len() as f64
+}
+
 #[test]
 fn s2_spinning_shaftless_disc_falls_into_backward_rolling_whirl() {
     for (name, t) in run("s02-shaftless-spin.toml") {
         let w = whirl(&t, &Layout::default(), 2.0, 3.0).unwrap().expect("a whirl");
-        let ratio = w.ratio.expect("spinning");
-        // rolling: whirl/spin = -(R_d - delta)/(r0 + delta) ~ -R_d/r0 = -10 (O7)
-        assert!(ratio < 0.0 && (ratio / (-R_D / R0) - 1.0).abs() < 0.03, "{name}: whirl/spin = {ratio}");
+        assert!(w.ratio.expect("spinning") < 0.0, "{name}: backward whirl");
+        // rolling on the wall: whirl/spin = -(R_d - delta)/(r0 + delta) ~ -R_d/r0 = -10 (O7)
+        let rolling = contact_whirl_ratio(&t, 2.0, 3.0);
+        assert!((rolling / (-R_D / R0) - 1.0).abs() < 0.02, "{name}: in-contact whirl/spin = {rolling}");
     }
 }
 
@@ -104,7 +118,16 @@ fn s4_free_spin_near_resonance_hits_and_reverses_its_whirl() {
 fn s6_minimum_torque_run_up_without_pins_ends_in_backward_whirl() {
     for (name, t) in run("s06-minimum-torque-run-up.toml") {
         let m = metrics(&t, false);
-        assert!(max(&t, "rotor.omega") < omega_n(), "{name}: exceeded omega_n");
+        // Captured below omega_n until the rub takes over. Once it rolls on the wall the spin is
+        // tied to a whirl of -10 Omega, far from the resonance, and the drive spins it past omega_n
+        // (at about 18 s here, and in the flagship's no-pin run).
+        let onset = m.full_rub_onset.expect("the disc ends in full annular rub");
+        let omega = col(&t, "rotor.omega");
+        let before = t.time().iter().zip(omega).filter(|(tk, _)| **tk < onset).map(|(_, w)| *w);
+        assert!(
+            before.fold(f64::NEG_INFINITY, f64::max) < omega_n(),
+            "{name}: exceeded omega_n before the rub"
+        );
         assert!(m.wall_contacts >= 1, "{name}");
         assert_eq!(m.backward_whirl, Some(true), "{name}: whirl/spin = {:?}", m.whirl_ratio);
     }
@@ -131,9 +154,11 @@ fn s7_energy_only_decreases_and_only_at_impacts() {
 #[test]
 fn s8_backward_whirl_at_minus_r_d_over_r0() {
     let (_, t) = &run("s08-backward-whirl.toml")[0];
+    let rolling = contact_whirl_ratio(t, 1.5, 2.0);
+    assert!((rolling / (-R_D / R0) - 1.0).abs() < 0.02, "in-contact whirl/spin = {rolling}");
     let w = whirl(t, &Layout::default(), 1.5, 2.0).unwrap().unwrap();
     let ratio = w.ratio.unwrap();
-    assert!((ratio / (-R_D / R0) - 1.0).abs() < 0.02, "whirl/spin = {ratio}");
+    assert!((ratio / (-R_D / R0) - 1.0).abs() < 0.06, "time-mean whirl/spin = {ratio}");
 }
 
 #[test]

@@ -263,7 +263,8 @@ int main(int argc, char **argv) {
 #ifdef LEAK_CONTROL
     /* a deliberate definite leak: proves that the valgrind run really fails on one */
     {
-        char *lost = malloc(4242);
+        static char *volatile lost;
+        lost = malloc(4242);
         memset(lost, 1, 4242);
         lost = NULL;
     }

@@ -44,6 +44,9 @@ use crate::params::{check, non_negative, positive, ParamError};
 pub use alarm::{ControlMode, RetractPolicy};
 pub use sensors::{ProbeParams, SpeedEstimator, SplitMix64};
 
+/// Most sample instants one [`Controller::advance`] call processes (about a second of CPU).
+pub const MAX_SAMPLES_PER_STEP: i64 = 10_000_000;
+
 /// Tolerance, in sample periods, when a time is mapped onto the sample clock.
 const CLOCK_TOL: f64 = 1e-6;
 
@@ -245,6 +248,15 @@ impl Controller {
         check("theta", inputs.theta, true, "finite")?;
         check("omega", inputs.omega, true, "finite")?;
         let k_end = (t_end / self.p.ts - CLOCK_TOL).ceil() as i64;
+        // One call processes every sample one by one: bound the work so a huge step fails
+        // instead of hanging its caller.
+        let samples = k_end.saturating_sub(self.next_k);
+        check(
+            "step",
+            t_end - self.t,
+            samples <= MAX_SAMPLES_PER_STEP,
+            &format!("at most {MAX_SAMPLES_PER_STEP} samples of Ts = {} s per step", self.p.ts),
+        )?;
         while self.next_k < k_end {
             let k = self.next_k;
             self.sample(k, inputs);

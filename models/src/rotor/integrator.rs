@@ -8,7 +8,8 @@
 //! stack built around its DSL and heap vectors, heavy for a 6-state system called every 1 ms of
 //! co-simulation; `russell_ode` (DoPri5/8, Radau5) pulls `russell_lab`, which links OpenBLAS/LAPACK
 //! through FFI (the crate must stay pure Rust, nalgebra + serde only). An 8-state problem is
-//! small enough that a hand-written stepper on `[f64; 8]` arrays is allocation-free and fast.
+//! small enough that a hand-written stepper on `[f64; 8]` arrays is allocation-free and fast
+//! (nalgebra's generic LU was not needed: a 6x6 pivoted LU is 40 lines).
 //!
 //! Method. The state is `[x, y, theta, vx, vy, omega, D, W]` (D, W are quadratures of dissipated and
 //! input work, integrated with the same stages).
@@ -18,8 +19,9 @@
 //!   ~ mu N / (m_eff v_reg) ~ 4e6 1/s (PHYSICS.md 2.7). DOPRI5's own stiffness test
 //!   (h |lambda| > 3.25 on 15 accepted steps while a contact is active) switches to RODAS4
 //!   (Hairer-Wanner "Solving ODEs II", 6 stages, order 4(3), L-stable, stiffly accurate, 3rd-order
-//!   dense output), with a finite-difference Jacobian (6 extra RHS calls) and an 8x8 LU (nalgebra,
-//!   stack-allocated). It switches back when no contact is active.
+//!   dense output), with a finite-difference Jacobian (6 extra RHS calls) and a stack 6x6 LU with
+//!   partial pivoting (the two quadrature rows are substituted). It switches back to DOPRI5 after
+//!   [`FREE_HOLD`] without contact (a chattering contact would otherwise flip methods every bounce).
 //! * Contacts: the switching functions are the penetrations (wall r - r0, pin R_d - d_i). After a
 //!   step passes the error test the functions are sampled on its dense output at s = 1/4, 1/2, 3/4, 1
 //!   and compared with the current contact set; the earliest sign change is bisected on the dense
@@ -45,8 +47,11 @@ use serde::{Deserialize, Serialize};
 pub const H_MAX: f64 = 0.01;
 /// Contact-free time after which the Rosenbrock phase ends, s.
 pub const FREE_HOLD: f64 = 0.02;
-/// Default bound on internal steps per `advance` call.
-pub const DEFAULT_MAX_STEPS: u64 = 20_000_000;
+/// Default bound on internal steps per `advance` call: about 1-3 s of CPU, so an impossible
+/// step (a stiffness no tolerance can follow, a step of 1e300 s) fails instead of hanging the
+/// master, which cannot cancel a synchronous `fmi2DoStep`. The 20 s run-ups need ~1e5 steps
+/// per second of rolling contact, so one call may still cover several seconds.
+pub const DEFAULT_MAX_STEPS: u64 = 1_000_000;
 /// Scale of atol per mechanical state (see module docs).
 const ATOL_SCALE: [f64; NY] = [1.0, 1.0, 1e3, 10.0, 10.0, 1e3, 1e3, 1e3];
 
