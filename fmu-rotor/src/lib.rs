@@ -176,6 +176,11 @@ impl Model for RotorFmu {
             out!("omega", omega, "rad/s", "spin speed"),
             V::boolean("wall.contact", |s| s.out.wall_contact).output().doc("the disc touches the wall"),
             out!("wall.force", wall_force, "N", "wall normal force"),
+            V::real("wall.force_peak", |s| s.out.wall_force_peak)
+                .output()
+                .discrete()
+                .unit("N")
+                .doc("peak wall normal force during the last communication step"),
         ]);
         for i in 0..MAX_PINS {
             v.push(
@@ -183,6 +188,20 @@ impl Model for RotorFmu {
                     .output()
                     .unit("N")
                     .doc("axial (normal) force on pin i"),
+            );
+            v.push(
+                V::real(&format!("pin[{}].force_peak", i + 1), move |s| s.out.pin_force_peak[i])
+                    .output()
+                    .discrete()
+                    .unit("N")
+                    .doc("peak axial force on pin i during the last communication step (an impact lasts ~55 us)"),
+            );
+            v.push(
+                V::integer(&format!("pin[{}].impacts", i + 1), move |s| {
+                    s.out.pin_impacts[i].min(i32::MAX as u64) as i32
+                })
+                .output()
+                .doc("contact onsets on pin i so far"),
             );
         }
         v.extend([

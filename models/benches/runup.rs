@@ -41,7 +41,7 @@ fn bench(c: &mut Criterion) {
         );
         let mut g = c.benchmark_group("rotor");
         g.sample_size(10);
-        g.measurement_time(Duration::from_secs(if pins { 5 } else { 30 }));
+        g.measurement_time(Duration::from_secs(5));
         g.bench_function(name, |b| b.iter(|| runup(r.clone(), &u)));
         g.finish();
     }

@@ -160,6 +160,17 @@ pub fn run(study_file: &Path, opts: &StudyOptions, png: bool) -> Result<Outcome>
     let mut runs = Vec::new();
     for c in &outcome.cases {
         let case = &cases[c.index];
+        if c.report.rows < 2 {
+            // Nothing to analyse: say why the case stopped instead of "too few rows".
+            let why = match &c.report.status {
+                master::system::RunStatus::Failed(e) => e.to_string(),
+                s => s.label().to_string(),
+            };
+            return Err(Error::Invalid(format!(
+                "case `{}` stopped at t = {}: {why}",
+                c.name, c.report.end_time
+            )));
+        }
         let setup = setup_for(&study, &mds, case, &analysis.layout)?;
         let table = Table::from_path(&c.csv)?;
         let metrics = Metrics::compute(&table, &analysis.layout, &setup, &analysis.options)?;

@@ -102,6 +102,12 @@ pub(crate) struct Integrator {
     pub active: [bool; NC],
     pub impacts_wall: u64,
     pub impacts_pins: u64,
+    /// Contact onsets per contact (wall, then the pins by index).
+    pub impacts: [u64; NC],
+    /// Largest penetration of each contact seen during the current `advance` call (sampled at
+    /// the dense-output points the event search uses), m: the peak load of an impact shorter
+    /// than a communication step, which the state at the communication point misses.
+    pub peak: [f64; NC],
     pub stats: SolverStats,
     pub max_steps: u64,
 }
@@ -122,6 +128,8 @@ impl Default for Integrator {
             active: [false; NC],
             impacts_wall: 0,
             impacts_pins: 0,
+            impacts: [0; NC],
+            peak: [0.0; NC],
             stats: SolverStats::default(),
             max_steps: DEFAULT_MAX_STEPS,
         }
@@ -447,7 +455,7 @@ impl Integrator {
 
     /// Earliest contact switch within the trial step: (s in (0, 1], contact index).
     fn find_event(
-        &self,
+        &mut self,
         plant: &Plant,
         tr: &Trial,
         h: f64,
@@ -464,6 +472,9 @@ impl Integrator {
             let (x, y) =
                 if s == 1.0 { (tr.y1[0], tr.y1[1]) } else { (tr.dense.eval(s, 0), tr.dense.eval(s, 1)) };
             plant.penetrations(x, y, &mut g);
+            for (p, &gj) in self.peak.iter_mut().zip(&g) {
+                *p = p.max(gj);
+            }
             let mut best: Option<(f64, usize)> = None;
             for j in 0..NC {
                 if Some(j) == exclude || !g[j].is_finite() || (g[j] > 0.0) == self.active[j] {
@@ -512,6 +523,7 @@ impl Integrator {
         self.active[j] = on;
         self.stats.events += 1;
         if on {
+            self.impacts[j] += 1;
             if j == 0 {
                 self.impacts_wall += 1;
             } else {
@@ -590,6 +602,9 @@ impl Integrator {
     ) -> Result<(), String> {
         let tol = Self::tol(rtol, atol);
         self.sync_contacts(plant, y);
+        let mut g = [0.0; NC];
+        plant.penetrations(y[0], y[1], &mut g);
+        self.peak = g.map(|gj| gj.max(0.0));
         let mut f0 = self.f(plant, y);
         if self.h.is_nan() || self.h <= 0.0 {
             self.h = 1e-5;

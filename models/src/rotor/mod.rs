@@ -49,6 +49,13 @@ pub struct RotorOutputs {
     pub angular_momentum: f64,
     /// Drive torque acting now, N m.
     pub drive_torque: f64,
+    /// Contact onsets on each pin so far.
+    pub pin_impacts: [u64; 8],
+    /// Peak normal force of each pin during the last `advance` call, N (spring part K delta_max:
+    /// at the deepest point of an impact the penetration rate, hence the damper force, is zero).
+    pub pin_force_peak: [f64; 8],
+    /// Peak wall normal force during the last `advance` call, N (k_w delta_max).
+    pub wall_force_peak: f64,
     /// Work done by the drive and the external load so far, J (E + dissipated - work_in = E(0)).
     pub work_in: f64,
 }
@@ -177,6 +184,9 @@ impl Rotor {
             dissipated: q[6],
             angular_momentum: plant.angular_momentum(q),
             drive_torque: plant.drive_torque(q),
+            pin_impacts: std::array::from_fn(|i| self.integ.impacts[1 + i]),
+            pin_force_peak: std::array::from_fn(|i| self.params.pin.k * self.integ.peak[1 + i]),
+            wall_force_peak: self.params.wall.k * self.integ.peak[0],
             work_in: q[7],
         }
     }

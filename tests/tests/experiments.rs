@@ -1,0 +1,84 @@
+//! The seed's experiments E1-E3 (PHYSICS.md 4.2) on the rig-like parameters their study files
+//! document, through the master and the three packed FMUs.
+
+use master::study::Study;
+use master::sweep::{run_study, StudyOptions};
+use std::f64::consts::TAU;
+use std::path::PathBuf;
+use studies::table::Table;
+
+const R0_RIG: f64 = 2.75e-3;
+const F_RES: f64 = 23.0;
+
+fn run(file: &str) -> Table {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf();
+    for f in ["rotor", "pins", "controller"] {
+        let p = root.join(format!("target/fmu/{f}.fmu"));
+        assert!(p.exists(), "{} is missing: run `cargo xtask pack` first", p.display());
+    }
+    let study = Study::load(&root.join("studies").join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
+    let out = tempfile::tempdir().unwrap();
+    let opts = StudyOptions { out: Some(out.path().to_path_buf()), ..Default::default() };
+    let outcome = run_study(&study, &opts).unwrap_or_else(|e| panic!("{file}: {e}"));
+    assert_eq!(outcome.failed(), 0, "{file}: {:?}", outcome.cases[0].report.status);
+    Table::from_path(&outcome.cases[0].csv).unwrap()
+}
+
+fn col<'a>(t: &'a Table, name: &str) -> &'a [f64] {
+    t.require(name).unwrap()
+}
+
+/// Times at which a 0/1 column is on.
+fn on_times(t: &Table, name: &str) -> Vec<f64> {
+    t.time().iter().zip(col(t, name)).filter(|(_, v)| **v > 0.0).map(|(tk, _)| *tk).collect()
+}
+
+#[test]
+fn e1_without_pins_the_run_up_keeps_hitting_the_wall() {
+    let t = run("e1-rig-run-up-no-pins.toml");
+    let contact = on_times(&t, "rotor.wall.contact");
+    let hits = *col(&t, "rotor.impacts.wall").last().unwrap();
+    let end = *t.time().last().unwrap();
+    assert!(hits >= 50.0, "a long series of hits: {hits}");
+    assert!(*contact.last().unwrap() > end - 1.0, "the rub persists to the end");
+    // slow to leave the critical region: the low-torque drive stays captured near 23 Hz
+    let w_max = col(&t, "rotor.omega").iter().cloned().fold(0.0, f64::max);
+    assert!(w_max < 1.1 * TAU * F_RES, "max speed {} Hz", w_max / TAU);
+}
+
+#[test]
+fn e2_active_pins_go_in_at_80_percent_of_the_resonance_and_keep_the_wall_free() {
+    let t = run("e2-rig-active-pins.toml");
+    let time = t.time();
+    let cmd = col(&t, "controller.command");
+    let k = cmd.iter().position(|c| *c == 1.0).expect("an insert order");
+    // the alarm rule: the averaged estimate is within +-20 % of 23 Hz
+    let est = col(&t, "controller.omega_est")[k];
+    assert!(est >= 0.8 * TAU * F_RES && est <= 1.2 * TAU * F_RES, "estimate {} Hz", est / TAU);
+    let true_speed = col(&t, "rotor.omega")[k];
+    assert!(true_speed >= 0.75 * TAU * F_RES, "true speed at the order {} Hz", true_speed / TAU);
+    let inserted = on_times(&t, "pins.inserted");
+    let t_in = *inserted.first().expect("the pins get in");
+    assert!(
+        on_times(&t, "rotor.wall.contact").iter().all(|tc| *tc < t_in),
+        "wall contact after the pins are in"
+    );
+    // the position alarm fires only at r >= 0.9 r0
+    let r_est = col(&t, "controller.r_est");
+    for (i, p) in col(&t, "controller.alarm.position").iter().enumerate() {
+        if *p > 0.0 {
+            assert!(r_est[i] >= 0.9 * R0_RIG, "position alarm at r_est = {} at t = {}", r_est[i], time[i]);
+        }
+    }
+}
+
+#[test]
+fn e3_after_a_bump_at_50_hz_the_wall_is_touched_only_until_the_pins_are_in() {
+    let t = run("e3-rig-impulse-at-50hz.toml");
+    let contact = on_times(&t, "rotor.wall.contact");
+    assert!(!contact.is_empty(), "the bump reaches the wall first");
+    let t_in = *on_times(&t, "pins.inserted").first().expect("the pins get in");
+    // 149 steps at 100 pulses/s after the order: about 1.5 s
+    assert!(t_in <= 1.7, "pins in at {t_in} s");
+    assert!(*contact.last().unwrap() <= t_in, "wall contact after the pins were in");
+}
