@@ -54,7 +54,7 @@ fn e2_active_pins_go_in_at_80_percent_of_the_resonance_and_keep_the_wall_free() 
     let k = cmd.iter().position(|c| *c == 1.0).expect("an insert order");
     // the alarm rule: the averaged estimate is within +-20 % of 23 Hz
     let est = col(&t, "controller.omega_est")[k];
-    assert!(est >= 0.8 * TAU * F_RES && est <= 1.2 * TAU * F_RES, "estimate {} Hz", est / TAU);
+    assert!((0.8 * TAU * F_RES..=1.2 * TAU * F_RES).contains(&est), "estimate {} Hz", est / TAU);
     let true_speed = col(&t, "rotor.omega")[k];
     assert!(true_speed >= 0.75 * TAU * F_RES, "true speed at the order {} Hz", true_speed / TAU);
     let inserted = on_times(&t, "pins.inserted");
