@@ -146,6 +146,30 @@ fn discard_with_terminated_ends_the_run_cleanly() {
 }
 
 #[test]
+fn an_fmu_that_aborts_the_process_leaves_only_whole_rows() {
+    use std::os::unix::process::ExitStatusExt;
+    let Some(faulty) = pythonfmu("Faulty") else { return };
+    let d = tempfile::tempdir().unwrap();
+    let s = d.path().join("a.toml");
+    // long enough (20 000 steps) for the recorder's timed flushes to have written rows
+    std::fs::write(&s, format!("[experiment]\nstop = 30.0\nstep = 0.001\n[fmu.f]\npath = \"{}\"\n[fmu.f.parameters]\nabort_at = 20.0\n[output]\ndir = \"a\"\n", faulty.display())).unwrap();
+    let out = cosim().arg("run").arg(&s).output().unwrap(); // a child process: the abort kills only it
+    assert_eq!(out.status.signal(), Some(6), "killed by SIGABRT: {:?}", out.status);
+    let text = std::fs::read_to_string(d.path().join("a/results.csv")).unwrap_or_default();
+    let mut last = -1.0;
+    for (i, line) in text.lines().enumerate() {
+        let fields: Vec<&str> = line.split(',').collect();
+        assert_eq!(fields.len(), 2, "row {i} is cut: {line:?}");
+        if i > 0 {
+            let t: f64 = fields[0].parse().unwrap();
+            assert!(t > last && t < 20.0, "row {i}: t = {t}");
+            last = t;
+        }
+    }
+    assert!(text.ends_with('\n') || text.is_empty(), "the file ends with a whole row");
+}
+
+#[test]
 fn an_fmu_error_stops_the_run_and_keeps_a_valid_csv() {
     let Some(faulty) = pythonfmu("Faulty") else { return };
     let d = tempfile::tempdir().unwrap();
