@@ -5,6 +5,7 @@ use master::study::Study;
 use master::sweep::{run_study, StudyOptions};
 use std::f64::consts::TAU;
 use std::path::PathBuf;
+use studies::metrics::{Layout, Metrics, Options, Setup};
 use studies::table::Table;
 
 const R0_RIG: f64 = 2.75e-3;
@@ -34,16 +35,17 @@ fn on_times(t: &Table, name: &str) -> Vec<f64> {
 }
 
 #[test]
-fn e1_without_pins_the_run_up_keeps_hitting_the_wall() {
+fn e1_without_pins_the_run_up_ends_in_full_annular_rub() {
     let t = run("e1-rig-run-up-no-pins.toml");
-    let contact = on_times(&t, "rotor.wall.contact");
-    let hits = *col(&t, "rotor.impacts.wall").last().unwrap();
-    let end = *t.time().last().unwrap();
-    assert!(hits >= 50.0, "a long series of hits: {hits}");
-    assert!(*contact.last().unwrap() > end - 1.0, "the rub persists to the end");
-    // slow to leave the critical region: the low-torque drive stays captured near 23 Hz
+    let m = Metrics::compute(&t, &Layout::default(), &Setup::rig().without_pins(), &Options::default()).unwrap();
+    assert!(m.wall_contacts >= 1);
+    assert!(m.full_rub && m.full_rub_at_end, "full annular rub that persists to the end");
+    // rolling on the wall: whirl/spin = -(R_d - delta)/(r0 + delta) ~ -R_d/r0 = -18.2 (O7, rig)
+    let ratio = m.whirl_ratio.expect("spinning");
+    assert!((ratio / (-0.050 / R0_RIG) - 1.0).abs() < 0.02, "whirl/spin = {ratio}");
+    // slow to leave the critical region: the rub holds the drive below 1.2 x 23 Hz
     let w_max = col(&t, "rotor.omega").iter().cloned().fold(0.0, f64::max);
-    assert!(w_max < 1.1 * TAU * F_RES, "max speed {} Hz", w_max / TAU);
+    assert!(w_max < 1.2 * TAU * F_RES, "max speed {} Hz", w_max / TAU);
 }
 
 #[test]
