@@ -37,7 +37,8 @@ fn on_times(t: &Table, name: &str) -> Vec<f64> {
 #[test]
 fn e1_without_pins_the_run_up_ends_in_full_annular_rub() {
     let t = run("e1-rig-run-up-no-pins.toml");
-    let m = Metrics::compute(&t, &Layout::default(), &Setup::rig().without_pins(), &Options::default()).unwrap();
+    let m =
+        Metrics::compute(&t, &Layout::default(), &Setup::rig().without_pins(), &Options::default()).unwrap();
     assert!(m.wall_contacts >= 1);
     assert!(m.full_rub && m.full_rub_at_end, "full annular rub that persists to the end");
     // rolling on the wall: whirl/spin = -(R_d - delta)/(r0 + delta) ~ -R_d/r0 = -18.2 (O7, rig)

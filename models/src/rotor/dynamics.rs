@@ -246,6 +246,155 @@ impl Plant {
         dy[7] = t_a * om + self.load[0] * vx + self.load[1] * vy;
     }
 
+    /// Jacobian-vector pieces of one contact (see [`Plant::law`]): adds the gradients (with
+    /// respect to `q = (x, y, theta, vx, vy, omega)`) of Fx, Fy, the moment about B and the
+    /// dissipation rate to `dacc`. `w` is d n / d B = w (I - n n^T): 1/r for the wall, -1/d for
+    /// a pin; for both the penetration has gradient n and the lever -n in (x, y).
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn law_jac(
+        &self,
+        n: [f64; 2],
+        w: f64,
+        lever: f64,
+        delta: f64,
+        q: &[f64],
+        k: f64,
+        c: f64,
+        mu: f64,
+        dacc: &mut [[f64; 6]; 4],
+    ) {
+        let (vx, vy, om) = (q[3], q[4], q[5]);
+        // Gradients of n_x, n_y, delta and the lever.
+        let mut dnx = [0.0; 6];
+        let mut dny = [0.0; 6];
+        dnx[0] = w * (1.0 - n[0] * n[0]);
+        dnx[1] = -w * n[0] * n[1];
+        dny[0] = dnx[1];
+        dny[1] = w * (1.0 - n[1] * n[1]);
+        let mut ddel = [0.0; 6];
+        ddel[0] = n[0];
+        ddel[1] = n[1];
+        let ddot = n[0] * vx + n[1] * vy;
+        let nraw = k * delta + c * ddot;
+        let nf = nraw.max(0.0);
+        let vt = -n[1] * vx + n[0] * vy + om * lever;
+        let root2 = vt * vt + self.v_reg2;
+        let root = root2.sqrt();
+        let sg = vt / root;
+        let dsg = self.v_reg2 / (root2 * root);
+        let f = -mu * nf * sg;
+        let mut dd = [0.0; 6];
+        let mut dvt = [0.0; 6];
+        let mut dnf = [0.0; 6];
+        let mut df = [0.0; 6];
+        for i in 0..6 {
+            dd[i] = dnx[i] * vx + dny[i] * vy;
+            // d lever = -d delta.
+            dvt[i] = -dny[i] * vx + dnx[i] * vy - om * ddel[i];
+        }
+        dd[3] += n[0];
+        dd[4] += n[1];
+        dvt[3] -= n[1];
+        dvt[4] += n[0];
+        dvt[5] += lever;
+        for i in 0..6 {
+            if nraw > 0.0 {
+                dnf[i] = k * ddel[i] + c * dd[i];
+            }
+            df[i] = -mu * (dnf[i] * sg + nf * dsg * dvt[i]);
+            dacc[0][i] += -dnf[i] * n[0] - nf * dnx[i] - df[i] * n[1] - f * dny[i];
+            dacc[1][i] += -dnf[i] * n[1] - nf * dny[i] + df[i] * n[0] + f * dnx[i];
+            dacc[2][i] += -ddel[i] * f + lever * df[i];
+            dacc[3][i] += -(k * ddel[i] - dnf[i]) * ddot - (k * delta - nf) * dd[i] - df[i] * vt - f * dvt[i];
+        }
+    }
+
+    /// Analytic Jacobian d(dy)/d(q) of [`Plant::rhs`] with respect to the six mechanical states
+    /// (all eight rows; the quadratures do not feed back). Exact except at the kinks of the
+    /// normal-force clip and the drive-torque clamp, where it takes the one-sided value.
+    pub(crate) fn jacobian(&self, y: &[f64; NY]) -> [[f64; 6]; NY] {
+        let (x, yy, th, vx, vy, om) = (y[0], y[1], y[2], y[3], y[4], y[5]);
+        let con = self.contacts(y, None);
+        let mut dcon = [[0.0; 6]; 4];
+        if self.contacts {
+            let r2 = x * x + yy * yy;
+            if r2 > self.r0 * self.r0 {
+                let r = r2.sqrt();
+                let delta = r - self.r0;
+                let n = [x / r, yy / r];
+                self.law_jac(n, 1.0 / r, self.r_d - delta, delta, y, self.kw, self.cw, self.muw, &mut dcon);
+            }
+            let rd2 = self.r_d * self.r_d;
+            for &(_, tx, ty) in &self.pins[..self.npins] {
+                let (dx, dy) = (tx - x, ty - yy);
+                let d2 = dx * dx + dy * dy;
+                if d2 < rd2 {
+                    let d = d2.sqrt();
+                    let delta = self.r_d - d;
+                    let n = [dx / d, dy / d];
+                    self.law_jac(n, -1.0 / d, d, delta, y, self.kp, self.cp, self.mup, &mut dcon);
+                }
+            }
+        }
+        let fx = -self.k1 * x - self.c1 * vx + self.load[0] + con[0];
+        let fy = -self.k1 * yy - self.c1 * vy + self.load[1] + con[1];
+        let mut dfx = dcon[0];
+        let mut dfy = dcon[1];
+        dfx[0] -= self.k1;
+        dfx[3] -= self.c1;
+        dfy[1] -= self.k1;
+        dfy[4] -= self.c1;
+        let (s, c) = th.sin_cos();
+        let tau = self.lever_c(s, c, fx, fy) + con[2];
+        let mut dtau = [0.0; 6];
+        for i in 0..6 {
+            dtau[i] = -self.eps * (c * dfy[i] - s * dfx[i]) + dcon[2][i];
+        }
+        dtau[2] += self.eps * (s * fy + c * fx);
+        let t_a = self.torque(om, tau);
+        let mut dta = [0.0; 6];
+        match self.drive {
+            Drive::Torque(_) => {}
+            Drive::Speed { set, gain, tmax } => {
+                if (gain * (set - om)).abs() < tmax {
+                    dta[5] = -gain;
+                }
+            }
+            Drive::Prescribed => {
+                for i in 0..6 {
+                    dta[i] = -dtau[i];
+                }
+            }
+        }
+        let (thdd, dthdd) = match self.drive {
+            Drive::Prescribed => (0.0, [0.0; 6]),
+            _ => ((t_a + tau) * self.inv_i, std::array::from_fn(|i| (dta[i] + dtau[i]) * self.inv_i)),
+        };
+        let om2 = om * om;
+        let mut j = [[0.0; 6]; NY];
+        j[0][3] = 1.0;
+        j[1][4] = 1.0;
+        j[2][5] = 1.0;
+        for i in 0..6 {
+            j[3][i] = dfx[i] * self.inv_m + self.eps * dthdd[i] * s;
+            j[4][i] = dfy[i] * self.inv_m - self.eps * dthdd[i] * c;
+            j[5][i] = dthdd[i];
+            j[6][i] = dcon[3][i];
+            j[7][i] = dta[i] * om;
+        }
+        j[3][2] += self.eps * (-om2 * s + thdd * c);
+        j[3][5] += self.eps * 2.0 * om * c;
+        j[4][2] += self.eps * (om2 * c + thdd * s);
+        j[4][5] += self.eps * 2.0 * om * s;
+        j[6][3] += 2.0 * self.c1 * vx;
+        j[6][4] += 2.0 * self.c1 * vy;
+        j[7][3] += self.load[0];
+        j[7][4] += self.load[1];
+        j[7][5] += t_a;
+        j
+    }
+
     /// Contact forces with per-contact detail.
     pub(crate) fn contact_sum(&self, q: &[f64]) -> ContactSum {
         let mut d = ContactSum::default();

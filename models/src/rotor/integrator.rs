@@ -19,9 +19,10 @@
 //!   ~ mu N / (m_eff v_reg) ~ 4e6 1/s (PHYSICS.md 2.7). DOPRI5's own stiffness test
 //!   (h |lambda| > 3.25 on 15 accepted steps while a contact is active) switches to RODAS4
 //!   (Hairer-Wanner "Solving ODEs II", 6 stages, order 4(3), L-stable, stiffly accurate, 3rd-order
-//!   dense output), with a finite-difference Jacobian (6 extra RHS calls) and a stack 6x6 LU with
-//!   partial pivoting (the two quadrature rows are substituted). It switches back to DOPRI5 after
-//!   [`FREE_HOLD`] without contact (a chattering contact would otherwise flip methods every bounce).
+//!   dense output), with the analytic Jacobian of `Plant::jacobian` (checked against central
+//!   differences in a unit test; a forward-difference one cost 6 of the 12 RHS calls per step) and
+//!   a stack 6x6 LU with partial pivoting (the two quadrature rows are substituted). It switches
+//!   back to DOPRI5 after [`FREE_HOLD`] without contact (a chattering contact would otherwise flip methods every bounce).
 //! * Contacts: the switching functions are the penetrations (wall r - r0, pin R_d - d_i). After a
 //!   step passes the error test the functions are sampled on its dense output at s = 1/4, 1/2, 3/4, 1
 //!   and compared with the current contact set; the earliest sign change is bisected on the dense
@@ -248,7 +249,10 @@ const RD3: [f64; 5] =
 /// LU factors of a 6x6 matrix with partial pivoting (stack only).
 struct Lu6 {
     a: [[f64; 6]; 6],
-    piv: [usize; 6],
+    /// Row permutation: row i of the factors is row `perm[i]` of the matrix.
+    perm: [usize; 6],
+    /// Reciprocals of U's diagonal (the back substitution multiplies: no divide latency chain).
+    inv_diag: [f64; 6],
 }
 
 impl Lu6 {
@@ -277,14 +281,20 @@ impl Lu6 {
                 }
             }
         }
-        Some(Lu6 { a, piv })
+        let inv_diag = std::array::from_fn(|k| 1.0 / a[k][k]);
+        let mut perm = [0, 1, 2, 3, 4, 5];
+        for k in 0..6 {
+            perm.swap(k, piv[k]);
+        }
+        Some(Lu6 { a, perm, inv_diag })
     }
 
     #[inline]
     fn solve(&self, b: &mut [f64; 6]) {
-        // All interchanges first: the stored multipliers are in final row order.
-        for k in 0..6 {
-            b.swap(k, self.piv[k]);
+        // All interchanges at once (the stored multipliers are in final row order).
+        let src = *b;
+        for i in 0..6 {
+            b[i] = src[self.perm[i]];
         }
         for k in 0..6 {
             for r in k + 1..6 {
@@ -296,7 +306,7 @@ impl Lu6 {
             for c in k + 1..6 {
                 s -= self.a[k][c] * b[c];
             }
-            b[k] = s / self.a[k][k];
+            b[k] = s * self.inv_diag[k];
         }
     }
 }
@@ -365,26 +375,15 @@ impl Integrator {
         Trial { y1, f1: k7, err, dense: Dense::Dp(r), hlamb }
     }
 
-    fn jacobian(&mut self, plant: &Plant, y: &Y, f0: &Y) -> Mat {
-        const TYP: [f64; 6] = [1e-3, 1e-3, 1.0, 1e-2, 1e-2, 1.0];
+    fn jacobian(&mut self, plant: &Plant, y: &Y) -> Mat {
         self.stats.jacobians += 1;
-        let mut j: Mat = [[0.0; 6]; NY];
-        for c in 0..6 {
-            let d = 1.5e-8 * y[c].abs().max(TYP[c]);
-            let mut yp = *y;
-            yp[c] += d;
-            let d = yp[c] - y[c];
-            let fp = self.f(plant, &yp);
-            for r in 0..NY {
-                j[r][c] = (fp[r] - f0[r]) / d;
-            }
-        }
-        j
+        plant.jacobian(y)
     }
 
     fn rodas(&mut self, plant: &Plant, tol: &Tol, y0: &Y, f0: &Y, jac: &Mat, h: f64) -> Option<Trial> {
         // The quadratures (rows 6, 7) do not feed back: factor the 6x6 block, substitute the rest.
         let gi = 1.0 / (RG * h);
+        let rgh = RG * h;
         let mut a = [[0.0; 6]; 6];
         for r in 0..6 {
             for c in 0..6 {
@@ -402,7 +401,7 @@ impl Integrator {
                 for c in 0..6 {
                     s += jac[r][c] * v[c];
                 }
-                o[r] = s / gi;
+                o[r] = s * rgh;
             }
             Some(o)
         };
@@ -637,7 +636,7 @@ impl Integrator {
                 Method::Explicit => Some(self.dopri(plant, &tol, y, &f0, h)),
                 Method::Rosenbrock => {
                     if jac.is_none() {
-                        jac = Some(self.jacobian(plant, y, &f0));
+                        jac = Some(self.jacobian(plant, y));
                     }
                     let j = jac.as_ref().expect("set above");
                     self.rodas(plant, &tol, y, &f0, j, h)
@@ -769,6 +768,100 @@ mod tests {
         lu.solve(&mut b);
         for i in 0..6 {
             assert!((b[i] - x[i]).abs() < 1e-12, "{b:?}");
+        }
+    }
+
+    /// Central-difference Jacobian, for checking the analytic one.
+    fn fd_jacobian(plant: &Plant, y: &Y) -> Mat {
+        const TYP: [f64; 6] = [1e-3, 1e-3, 1.0, 1e-2, 1e-2, 1.0];
+        let mut j: Mat = [[0.0; 6]; NY];
+        for c in 0..6 {
+            let d = 1e-7 * y[c].abs().max(TYP[c]);
+            let (mut yp, mut ym) = (*y, *y);
+            yp[c] += d;
+            ym[c] -= d;
+            let (mut fp, mut fm) = ([0.0; NY], [0.0; NY]);
+            plant.rhs(&yp, &mut fp);
+            plant.rhs(&ym, &mut fm);
+            for r in 0..NY {
+                j[r][c] = (fp[r] - fm[r]) / (yp[c] - ym[c]);
+            }
+        }
+        j
+    }
+
+    /// The analytic Jacobian of the RODAS4 steps against central differences: free flight, wall
+    /// contact sliding and rolling (slip of order v_reg), one pin, two pins at the 45 degree
+    /// corner; torque, speed and prescribed drive; with and without contact damping.
+    #[test]
+    fn analytic_jacobian_matches_finite_differences() {
+        use super::super::params::{DriveMode, RotorInputs, RotorParams};
+        use std::f64::consts::PI;
+        const TYP: [f64; 6] = [1e-3, 1e-3, 1.0, 1e-2, 1e-2, 1.0];
+        let base = RotorParams { c1: 0.3, ..Default::default() };
+        let r0 = base.gap();
+        let l = 1.1 * crate::geometry::min_protrusion(base.r_disc, base.r_bearing, 4);
+        let rho = base.r_bearing - l;
+        let nopin = RotorParams { pin_count: 0, ..base.clone() };
+        let mut damped = nopin.clone();
+        damped.wall.zeta = 0.05;
+        let u = RotorInputs { torque: 0.7, load: [3.0, -2.0], ..Default::default() };
+        let mut pins = u;
+        pins.protrusion[..4].fill(l);
+        let mut cases: Vec<(&str, RotorParams, RotorInputs, Y)> = Vec::new();
+        cases.push(("free", nopin.clone(), u, [1e-3, -2e-3, 0.3, 0.05, -0.02, 40.0, 0.0, 0.0]));
+        // Wall contact 20 um deep, sliding (|v_t| >> v_reg).
+        let (pen, (sa, ca)) = (20e-6, 0.7_f64.sin_cos());
+        let rw = r0 + pen;
+        let wall = [rw * ca, rw * sa, 1.1, -0.3 * sa + 0.01 * ca, 0.3 * ca + 0.01 * sa, 30.0, 0.0, 0.0];
+        cases.push(("wall slip", nopin.clone(), u, wall));
+        cases.push(("wall slip damped", damped.clone(), u, wall));
+        // Rolling: slip t.v + omega l = 4e-4 m/s, inside the regularisation.
+        let om = 60.0;
+        let vtb = -om * (base.r_disc - pen) + 4e-4;
+        let roll = [rw * ca, rw * sa, 2.0, -vtb * sa + 0.02 * ca, vtb * ca + 0.02 * sa, om, 0.0, 0.0];
+        cases.push(("rolling", nopin.clone(), u, roll));
+        cases.push(("rolling damped", damped.clone(), u, roll));
+        let speed = RotorParams { drive_mode: DriveMode::Speed, ..nopin.clone() };
+        let us = RotorInputs { speed_set: 65.0, ..u };
+        cases.push(("rolling speed drive", speed, us, roll));
+        let presc = RotorParams { drive_mode: DriveMode::Prescribed, ..nopin.clone() };
+        cases.push(("rolling prescribed", presc, us, roll));
+        // Pin 0 (angle 0), 2 um deep; then the 45 degree corner on pins 0 and 1.
+        let xp = rho - base.r_disc + 2e-6;
+        let pin = [xp, 1e-4, 0.4, 0.03, 0.2, 25.0, 0.0, 0.0];
+        cases.push(("pin", base.clone(), pins, pin));
+        let mut dpin = base.clone();
+        dpin.pin.zeta = 0.02;
+        cases.push(("pin damped", dpin, pins, pin));
+        let rc = 4.7595e-3; // r_free at 45 degrees is 4.75849 mm (PHYSICS.md 1.7)
+        let corner = [rc * (PI / 4.0).cos(), rc * (PI / 4.0).sin(), 5.0, 0.02, 0.01, -12.0, 0.0, 0.0];
+        cases.push(("two pins", base.clone(), pins, corner));
+        for (name, p, u, y) in cases {
+            let plant = Plant::new(&p, &u);
+            let mut g = [0.0; NC];
+            plant.penetrations(y[0], y[1], &mut g);
+            let touching = g.iter().filter(|&&v| v > 0.0).count();
+            let expect = match name {
+                "free" => 0,
+                "two pins" => 2,
+                _ => 1,
+            };
+            assert_eq!(touching, expect, "{name}: contacts {g:?}");
+            let ja = plant.jacobian(&y);
+            let jf = fd_jacobian(&plant, &y);
+            for r in 0..NY {
+                let scale = (0..6).map(|c| (ja[r][c] * TYP[c]).abs()).fold(0.0, f64::max);
+                for c in 0..6 {
+                    let d = ((ja[r][c] - jf[r][c]) * TYP[c]).abs();
+                    assert!(
+                        d <= 1e-6 * scale + 1e-12,
+                        "{name}: J[{r}][{c}] analytic {:e} vs fd {:e} (row scale {scale:e})",
+                        ja[r][c],
+                        jf[r][c]
+                    );
+                }
+            }
         }
     }
 }
