@@ -675,7 +675,10 @@ impl Instance {
     pub fn do_step(&mut self, t: f64, h: f64) -> Result<StepOutcome> {
         self.guard("fmi2DoStep")?;
         self.time = Some(t);
-        let st = unsafe { (self.fmu.f.do_step)(self.comp, t, h, abi::fmi2True) };
+        let st = {
+            let _in_step = crate::crash::entering_step(&self.env.name, t);
+            unsafe { (self.fmu.f.do_step)(self.comp, t, h, abi::fmi2True) }
+        };
         if st.0 == 0 || st.0 == 1 {
             return Ok(StepOutcome::Done);
         }

@@ -7,6 +7,7 @@
 //! sweeps in parallel ([`sweep`]) and unit-tests one FMU alone ([`harness`]).
 
 pub mod archive;
+pub mod crash;
 pub mod error;
 pub mod instance;
 pub mod model_description;

@@ -81,6 +81,7 @@ impl log::Log for StderrLog {
 }
 
 fn main() -> ExitCode {
+    master::crash::install();
     let cli = Cli::parse();
     let level = if cli.quiet {
         log::LevelFilter::Error

@@ -155,6 +155,11 @@ fn an_fmu_that_aborts_the_process_leaves_only_whole_rows() {
     std::fs::write(&s, format!("[experiment]\nstop = 30.0\nstep = 0.001\n[fmu.f]\npath = \"{}\"\n[fmu.f.parameters]\nabort_at = 20.0\n[output]\ndir = \"a\"\n", faulty.display())).unwrap();
     let out = cosim().arg("run").arg(&s).output().unwrap(); // a child process: the abort kills only it
     assert_eq!(out.status.signal(), Some(6), "killed by SIGABRT: {:?}", out.status);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("during fmi2DoStep of instance `f` at t = 19.999000"),
+        "names the call: {stderr}"
+    );
     let text = std::fs::read_to_string(d.path().join("a/results.csv")).unwrap_or_default();
     let mut last = -1.0;
     for (i, line) in text.lines().enumerate() {
