@@ -31,6 +31,8 @@ cargo clippy --quiet --release --workspace --all-targets -- -D warnings
 echo "== cargo xtask pack"
 cargo xtask pack
 echo "== cargo test"
+# The master's tests build pythonfmu FMUs with this venv (and fail under CI without it).
+export COSIM_VENV="$PWD/.venv"
 # Release: the physics oracles integrate tens of simulated seconds.
 cargo test --quiet --release --workspace
 echo "== python interoperability suite"

@@ -25,7 +25,7 @@ fn fatal_fmu(dir: &Path) -> Option<PathBuf> {
     let so = dir.join("fatal.so");
     let ok = Command::new("gcc").args(["-shared", "-fPIC", "-O1", "-o"]).arg(&so).arg(&src).status();
     if !ok.is_ok_and(|s| s.success()) {
-        eprintln!("SKIP: gcc could not build {}", src.display());
+        common::skip(&format!("gcc could not build {}", src.display()));
         return None;
     }
     let fmu = dir.join("fatal.fmu");

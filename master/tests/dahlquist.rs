@@ -1,6 +1,8 @@
 //! The project's Dahlquist FMU (dx/dt = -k x + u, stepped exactly), when `cargo xtask pack`
 //! has written it: the master's results against the closed form. Skips if absent.
 
+mod common;
+
 use master::harness::Harness;
 use std::path::PathBuf;
 
@@ -9,7 +11,7 @@ fn dahlquist() -> Option<PathBuf> {
     if p.is_file() {
         Some(p)
     } else {
-        eprintln!("SKIP: {} not found (run `cargo xtask pack`)", p.display());
+        common::skip(&format!("{} not found (run `cargo xtask pack`)", p.display()));
         None
     }
 }

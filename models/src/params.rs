@@ -22,7 +22,15 @@ impl fmt::Display for ParamError {
 impl std::error::Error for ParamError {}
 
 /// Check `value` is finite and satisfies `ok`; otherwise a [`ParamError`] with `allowed` text.
-pub fn check(name: &str, value: f64, ok: bool, allowed: &str) -> Result<(), ParamError> {
+///
+/// Name and range are only turned into text on failure: inputs are checked on every step, so
+/// pass `format_args!(..)` rather than `&format!(..)` there.
+pub fn check(
+    name: impl fmt::Display,
+    value: f64,
+    ok: bool,
+    allowed: impl fmt::Display,
+) -> Result<(), ParamError> {
     if value.is_finite() && ok {
         Ok(())
     } else {
@@ -31,16 +39,16 @@ pub fn check(name: &str, value: f64, ok: bool, allowed: &str) -> Result<(), Para
 }
 
 /// `value > 0`.
-pub fn positive(name: &str, value: f64) -> Result<(), ParamError> {
+pub fn positive(name: impl fmt::Display, value: f64) -> Result<(), ParamError> {
     check(name, value, value > 0.0, "> 0")
 }
 
 /// `value >= 0`.
-pub fn non_negative(name: &str, value: f64) -> Result<(), ParamError> {
+pub fn non_negative(name: impl fmt::Display, value: f64) -> Result<(), ParamError> {
     check(name, value, value >= 0.0, ">= 0")
 }
 
 /// `lo <= value <= hi`.
-pub fn within(name: &str, value: f64, lo: f64, hi: f64) -> Result<(), ParamError> {
-    check(name, value, (lo..=hi).contains(&value), &format!("[{lo}, {hi}]"))
+pub fn within(name: impl fmt::Display, value: f64, lo: f64, hi: f64) -> Result<(), ParamError> {
+    check(name, value, (lo..=hi).contains(&value), format_args!("[{lo}, {hi}]"))
 }

@@ -283,13 +283,13 @@ impl PinBank {
     /// Advance to `t_end`, processing every pulse instant in `(t, t_end]` with `inputs` held.
     /// Bad inputs are refused before anything changes.
     pub fn advance(&mut self, t_end: f64, inputs: &PinInputs) -> Result<(), ParamError> {
-        check("time", t_end, t_end >= self.t, &format!(">= current time {}", self.t))?;
+        check("time", t_end, t_end >= self.t, format_args!(">= current time {}", self.t))?;
         check("command", f64::from(inputs.command), (-1..=1).contains(&inputs.command), "-1, 0 or 1")?;
         let n = self.p.count;
         for i in 0..n {
-            check(&format!("pin[{}].force", i + 1), inputs.force[i], inputs.force[i] >= 0.0, ">= 0 N")?;
+            check(format_args!("pin[{}].force", i + 1), inputs.force[i], inputs.force[i] >= 0.0, ">= 0 N")?;
             if self.p.mode == PinMode::Length {
-                check(&format!("pin[{}].target", i + 1), inputs.target[i], true, "finite")?;
+                check(format_args!("pin[{}].target", i + 1), inputs.target[i], true, "finite")?;
             }
         }
 
@@ -319,7 +319,7 @@ impl PinBank {
             "step",
             t_end - self.t,
             idle || tick_end.saturating_sub(self.tick) <= MAX_PULSES_PER_STEP,
-            &format!(
+            format_args!(
                 "at most {MAX_PULSES_PER_STEP} pulse instants per step while a pin moves or is overloaded"
             ),
         )?;

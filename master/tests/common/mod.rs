@@ -54,14 +54,25 @@ pub struct Python {
     pub site_packages: PathBuf,
 }
 
+/// Skip a test whose tool is missing, with a message; under CI (`CI` set) a missing tool fails,
+/// so a suite cannot pass by skipping everything.
+pub fn skip(why: &str) {
+    if std::env::var_os("CI").is_some() {
+        panic!("{why}: required under CI");
+    }
+    eprintln!("SKIP: {why}");
+}
+
 /// The venv with pythonfmu and fmpy, or `None` (with a message) when it is absent.
 pub fn python() -> Option<&'static Python> {
     static PY: OnceLock<Option<Python>> = OnceLock::new();
     PY.get_or_init(|| {
-        let venv = PathBuf::from(std::env::var("COSIM_VENV").unwrap_or_else(|_| "/tmp/venv".into()));
+        // scripts/test.sh makes the workspace's .venv and exports COSIM_VENV.
+        let default = Path::new(env!("CARGO_MANIFEST_DIR")).join("../.venv");
+        let venv = std::env::var_os("COSIM_VENV").map(PathBuf::from).unwrap_or(default);
         let py = venv.join("bin/python");
         if !venv.join("bin/pythonfmu").exists() || !py.exists() {
-            eprintln!("SKIP: no pythonfmu venv at {} (set COSIM_VENV)", venv.display());
+            skip(&format!("no pythonfmu venv at {} (set COSIM_VENV)", venv.display()));
             return None;
         }
         let out = Command::new(&py)
@@ -76,7 +87,7 @@ pub fn python() -> Option<&'static Python> {
         let libpython = PathBuf::from(lines.next()?);
         let site_packages = PathBuf::from(lines.next()?);
         if !libpython.exists() {
-            eprintln!("SKIP: libpython {} not found", libpython.display());
+            skip(&format!("libpython {} not found", libpython.display()));
             return None;
         }
         Some(Python { venv, libpython, site_packages })

@@ -40,7 +40,7 @@ pub mod sensors;
 
 use serde::{Deserialize, Serialize};
 
-use crate::params::{check, non_negative, positive, ParamError};
+use crate::params::{check, non_negative, positive, within, ParamError};
 pub use alarm::{ControlMode, RetractPolicy};
 pub use sensors::{ProbeParams, SpeedEstimator, SplitMix64};
 
@@ -136,7 +136,7 @@ impl ControllerParams {
         for (k, &f) in self.f_res.iter().enumerate() {
             non_negative(&format!("f_res[{}]", k + 1), f)?;
         }
-        check("band", self.band, (0.0..1.0).contains(&self.band), "[0, 1)")?;
+        within("band", self.band, 0.0, 1.0)?;
         positive("gap", self.gap)?;
         check("pos_ratio", self.pos_ratio, self.pos_ratio > 0.0 && self.pos_ratio <= 2.0, "(0, 2]")?;
         positive("omega_min", self.omega_min)?;
@@ -145,7 +145,7 @@ impl ControllerParams {
         check("magnets", f64::from(self.magnets), (1..=360).contains(&self.magnets), "integer in [1, 360]")?;
         non_negative("noise", self.noise)?;
         non_negative("hold_time", self.hold_time)?;
-        check("hysteresis", self.hysteresis, (0.0..1.0).contains(&self.hysteresis), "[0, 1)")?;
+        within("hysteresis", self.hysteresis, 0.0, 1.0)?;
         non_negative("speed_noise", self.speed_noise)?;
         self.probe.validate()?;
         non_negative("length_ref", self.length_ref)?;
@@ -242,7 +242,7 @@ impl Controller {
     /// Advance to `t_end`, processing every sample instant in `[t, t_end)` (module documentation).
     /// Bad inputs are refused before anything changes.
     pub fn advance(&mut self, t_end: f64, inputs: &ControllerInputs) -> Result<(), ParamError> {
-        check("time", t_end, t_end >= self.t, &format!(">= current time {}", self.t))?;
+        check("time", t_end, t_end >= self.t, format_args!(">= current time {}", self.t))?;
         check("x", inputs.x, true, "finite")?;
         check("y", inputs.y, true, "finite")?;
         check("theta", inputs.theta, true, "finite")?;
@@ -255,7 +255,7 @@ impl Controller {
             "step",
             t_end - self.t,
             samples <= MAX_SAMPLES_PER_STEP,
-            &format!("at most {MAX_SAMPLES_PER_STEP} samples of Ts = {} s per step", self.p.ts),
+            format_args!("at most {MAX_SAMPLES_PER_STEP} samples of Ts = {} s per step", self.p.ts),
         )?;
         while self.next_k < k_end {
             let k = self.next_k;

@@ -193,11 +193,10 @@ impl RotorInputs {
         check("drive.speed_set", self.speed_set, true, "finite")?;
         let r0 = p.gap();
         for (i, &l) in self.protrusion.iter().enumerate() {
-            let name = format!("pin[{}].protrusion", i + 1);
             if i < p.pin_count {
-                within(&name, l, 0.0, r0)?;
+                within(format_args!("pin[{}].protrusion", i + 1), l, 0.0, r0)?;
             } else {
-                check(&name, l, true, "finite")?;
+                check(format_args!("pin[{}].protrusion", i + 1), l, true, "finite")?;
             }
         }
         check("load.fx", self.load[0], true, "finite")?;
