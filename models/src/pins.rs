@@ -147,26 +147,26 @@ impl PinParams {
             "stroke",
             self.stroke,
             self.stroke > 0.0 && self.stroke <= self.gap,
-            &format!("(0, gap = {}] m", self.gap),
+            format!("(0, gap = {}] m", self.gap),
         )?;
         check(
             "stroke",
             self.stroke,
             self.stroke >= self.step_length(),
-            &format!(">= one step = {} m", self.step_length()),
+            format!(">= one step = {} m", self.step_length()),
         )?;
         check(
             "insert_length",
             self.insert_length,
             self.insert_length > 0.0 && self.insert_length <= self.stroke,
-            &format!("(0, stroke = {}] m", self.stroke),
+            format!("(0, stroke = {}] m", self.stroke),
         )?;
         // The insertion, rounded up to a whole step, must still fit in the stroke.
         check(
             "insert_length",
             self.insert_length,
             self.insert_steps() <= self.max_steps(),
-            &format!("at most stroke = {} m after rounding up to a whole step", self.stroke),
+            format!("at most stroke = {} m after rounding up to a whole step", self.stroke),
         )?;
         positive("holding_force", self.holding_force)?;
         Ok(())

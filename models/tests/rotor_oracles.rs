@@ -1,6 +1,9 @@
 //! Oracles O1-O3, O6-O9 of PHYSICS.md section 3, on runs of the model. Expected values are closed
 //! forms or the numbers printed in PHYSICS.md; tolerances are the oracles' own.
 
+mod common;
+
+use common::run;
 use models::rotor::*;
 use nalgebra::Complex;
 use std::f64::consts::PI;
@@ -9,18 +12,6 @@ type C = Complex<f64>;
 
 fn base() -> RotorParams {
     RotorParams::default()
-}
-
-/// Advance in steps of `dt` to `t_end`, calling `f` after each step.
-fn run(r: &mut Rotor, u: &RotorInputs, t_end: f64, dt: f64, mut f: impl FnMut(&Rotor, &RotorOutputs)) {
-    let n = ((t_end - r.time()) / dt).round() as usize;
-    let t0 = r.time();
-    for k in 1..=n {
-        let t = if k == n { t_end } else { t0 + k as f64 * dt };
-        r.advance(t, u).unwrap();
-        let o = r.outputs(u);
-        f(r, &o);
-    }
 }
 
 /// Closed-form response from rest of the damped Jeffcott rotor at constant spin eta*omega, theta(0) = 0

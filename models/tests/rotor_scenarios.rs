@@ -2,19 +2,11 @@
 //! halved rtol, snapshots, energy balance and parameter validation.
 
 use models::geometry::{equal_pin_angles, free_radius_uniform, min_protrusion};
+mod common;
+
+use common::run;
 use models::rotor::*;
 use std::f64::consts::PI;
-
-fn run(r: &mut Rotor, u: &RotorInputs, t_end: f64, dt: f64, mut f: impl FnMut(&Rotor, &RotorOutputs)) {
-    let n = ((t_end - r.time()) / dt).round() as usize;
-    let t0 = r.time();
-    for k in 1..=n {
-        let t = if k == n { t_end } else { t0 + k as f64 * dt };
-        r.advance(t, u).unwrap();
-        let o = r.outputs(u);
-        f(r, &o);
-    }
-}
 
 fn no_pins() -> RotorParams {
     RotorParams { pin_count: 0, ..Default::default() }

@@ -76,16 +76,17 @@ impl Default for Setup {
 }
 
 impl Setup {
-    /// The seed's Appendix A system (PHYSICS.md 0): R_d = 50 mm, R_b = 55 mm, 4 pins at 1.1 L_min,
-    /// ω_n = √(k₁/m) = √(482.54/2.46) rad/s.
+    /// The seed's Appendix A system (PHYSICS.md 0), i.e. the rotor's defaults: R_d = 50 mm,
+    /// R_b = 55 mm, 4 pins at 1.1 L_min, ω_n = √(k₁/m).
     pub fn appendix_a() -> Setup {
-        let (rd, rb) = (0.050, 0.055);
+        let p = models::rotor::RotorParams::default();
+        let (rd, rb) = (p.r_disc, p.r_bearing);
         Setup {
             r_disc: rd,
             r_bearing: rb,
             pin_angles: models::geometry::equal_pin_angles(4),
             protrusion: Some(1.1 * models::geometry::min_protrusion(rd, rb, 4)),
-            omega_n: (482.54f64 / 2.46).sqrt(),
+            omega_n: p.omega_n(),
             band: 0.2,
             resonances_hz: Vec::new(),
         }

@@ -1,32 +1,17 @@
 //! The seed's experiments E1-E3 (PHYSICS.md 4.2) on the rig-like parameters their study files
 //! document, through the master and the three packed FMUs.
 
-use master::study::Study;
-use master::sweep::{run_study, StudyOptions};
 use std::f64::consts::TAU;
-use std::path::PathBuf;
 use studies::metrics::{Layout, Metrics, Options, Setup};
 use studies::table::Table;
+use system_tests::col;
 
 const R0_RIG: f64 = 2.75e-3;
 const F_RES: f64 = 23.0;
 
+/// The single case of a study file.
 fn run(file: &str) -> Table {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf();
-    for f in ["rotor", "pins", "controller"] {
-        let p = root.join(format!("target/fmu/{f}.fmu"));
-        assert!(p.exists(), "{} is missing: run `cargo xtask pack` first", p.display());
-    }
-    let study = Study::load(&root.join("studies").join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
-    let out = tempfile::tempdir().unwrap();
-    let opts = StudyOptions { out: Some(out.path().to_path_buf()), ..Default::default() };
-    let outcome = run_study(&study, &opts).unwrap_or_else(|e| panic!("{file}: {e}"));
-    assert_eq!(outcome.failed(), 0, "{file}: {:?}", outcome.cases[0].report.status);
-    Table::from_path(&outcome.cases[0].csv).unwrap()
-}
-
-fn col<'a>(t: &'a Table, name: &str) -> &'a [f64] {
-    t.require(name).unwrap()
+    system_tests::run_study_file(file).remove(0).1
 }
 
 /// Times at which a 0/1 column is on.

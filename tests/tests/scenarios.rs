@@ -2,43 +2,16 @@
 //! through the master and the packed `rotor.fmu`, each asserting the scenario's assertion.
 //! Needs `cargo xtask pack` first (scripts/test.sh does it).
 
-use master::study::Study;
-use master::sweep::{run_study, StudyOptions};
-use std::path::PathBuf;
 use studies::metrics::{whirl, Layout, Metrics, Options, Setup};
 use studies::table::Table;
+use system_tests::{col, run_study_file as run};
 
 const R_D: f64 = 0.050;
 const R0: f64 = 0.005;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
-}
-
-/// Run a study into a temporary folder; one table per case, in case order.
-fn run(file: &str) -> Vec<(String, Table)> {
-    let fmu = root().join("target/fmu/rotor.fmu");
-    assert!(fmu.exists(), "{} is missing: run `cargo xtask pack` first", fmu.display());
-    let study = Study::load(&root().join("studies").join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
-    let out = tempfile::tempdir().unwrap();
-    let opts = StudyOptions { jobs: 2, out: Some(out.path().to_path_buf()), ..Default::default() };
-    let outcome = run_study(&study, &opts).unwrap_or_else(|e| panic!("{file}: {e}"));
-    assert_eq!(
-        outcome.failed(),
-        0,
-        "{file}: a case failed: {:?}",
-        outcome.cases.iter().map(|c| &c.report.status).collect::<Vec<_>>()
-    );
-    outcome.cases.iter().map(|c| (c.name.clone(), Table::from_path(&c.csv).unwrap())).collect()
-}
-
 fn metrics(t: &Table, pins: bool) -> Metrics {
     let setup = if pins { Setup::appendix_a() } else { Setup::appendix_a().without_pins() };
     Metrics::compute(t, &Layout::default(), &setup, &Options::default()).unwrap()
-}
-
-fn col<'a>(t: &'a Table, name: &str) -> &'a [f64] {
-    t.require(name).unwrap()
 }
 
 fn last(t: &Table, name: &str) -> f64 {
@@ -50,7 +23,7 @@ fn max(t: &Table, name: &str) -> f64 {
 }
 
 fn omega_n() -> f64 {
-    (482.54f64 / 2.46).sqrt()
+    Setup::appendix_a().omega_n
 }
 
 #[test]

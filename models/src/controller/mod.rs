@@ -134,7 +134,7 @@ impl ControllerParams {
     /// Refuse values outside their ranges; the error names the variable and the range.
     pub fn validate(&self) -> Result<(), ParamError> {
         for (k, &f) in self.f_res.iter().enumerate() {
-            non_negative(&format!("f_res[{}]", k + 1), f)?;
+            non_negative(format!("f_res[{}]", k + 1), f)?;
         }
         within("band", self.band, 0.0, 1.0)?;
         positive("gap", self.gap)?;

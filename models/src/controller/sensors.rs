@@ -86,7 +86,7 @@ impl ProbeParams {
             "probe.lin_max",
             self.lin_max,
             self.lin_max > self.lin_min,
-            &format!("> probe.lin_min = {}", self.lin_min),
+            format!("> probe.lin_min = {}", self.lin_min),
         )?;
         non_negative("probe.mount", self.mount)?;
         check("probe.offset", self.offset, true, "finite")?;

@@ -118,12 +118,12 @@ impl RotorParams {
     pub fn validate(&self) -> Result<(), ParamError> {
         positive("m", self.m)?;
         positive("R_d", self.r_disc)?;
-        check("R_b", self.r_bearing, self.r_bearing > self.r_disc, &format!("> R_d = {}", self.r_disc))?;
+        check("R_b", self.r_bearing, self.r_bearing > self.r_disc, format!("> R_d = {}", self.r_disc))?;
         check(
             "eps",
             self.eps,
             self.eps >= 0.0 && self.eps < self.r_disc,
-            &format!("[0, R_d = {})", self.r_disc),
+            format!("[0, R_d = {})", self.r_disc),
         )?;
         non_negative("k1", self.k1)?;
         non_negative("c1", self.c1)?;
@@ -133,7 +133,7 @@ impl RotorParams {
         within("wall.mu", self.wall.mu, 0.0, 10.0)?;
         within("pin.count", self.pin_count as f64, 0.0, 8.0)?;
         for (i, &a) in self.pin_angles.iter().enumerate() {
-            within(&format!("pin[{}].angle", i + 1), a, -2.0 * PI, 2.0 * PI)?;
+            within(format!("pin[{}].angle", i + 1), a, -2.0 * PI, 2.0 * PI)?;
         }
         non_negative("pin.k", self.pin.k)?;
         within("pin.zeta", self.pin.zeta, 0.0, 10.0)?;
