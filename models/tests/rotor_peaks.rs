@@ -33,3 +33,21 @@ fn head_on_pin_impact_peaks_at_v_sqrt_k_m() {
     r.advance(0.08, &u).unwrap();
     assert_eq!(r.outputs(&u).pin_force_peak, [0.0; 8]);
 }
+
+#[test]
+fn prescribed_drive_torque_is_the_torque_that_holds_the_spin() {
+    // In wall contact with friction, an unbalance and a load: every moment term is present.
+    let p = RotorParams {
+        drive_mode: models::rotor::DriveMode::Prescribed,
+        q0: [5.001e-3, 0.0, 0.3, 0.01, 0.05, 20.0],
+        ..Default::default()
+    };
+    let u = RotorInputs { speed_set: 20.0, load: [3.0, -2.0], ..Default::default() };
+    let o = Rotor::new(p.clone()).unwrap().outputs(&u);
+    assert!(o.wall_force > 0.0 && o.drive_torque != 0.0);
+    // the same state under that torque as an input: no angular acceleration
+    let torque_mode = RotorParams { drive_mode: models::rotor::DriveMode::Torque, ..p.clone() };
+    let held = RotorInputs { torque: o.drive_torque, ..u };
+    let dq = models::rotor::rhs(&torque_mode, &held, &p.q0);
+    assert!(dq[5].abs() < 1e-9 * o.drive_torque.abs() / p.inertia, "theta'' = {}", dq[5]);
+}

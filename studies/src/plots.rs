@@ -164,7 +164,7 @@ fn orbit_inner(table: &Table, layout: &Layout, setup: &Setup, title: &str, path:
     chart
         .draw_series(LineSeries::new(circle(r0), WALL.stroke_width(2)))?
         .label(format!("wall contact r0 = {r0:.3} mm"))
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], WALL.stroke_width(2)));
+        .legend(line_key(WALL.stroke_width(2)));
 
     if has_pins {
         let free: Vec<(f64, f64)> = (0..=720)
@@ -183,7 +183,7 @@ fn orbit_inner(table: &Table, layout: &Layout, setup: &Setup, title: &str, path:
         chart
             .draw_series(DashedLineSeries::new(free, 6, 4, FREE.stroke_width(2)))?
             .label("free-region boundary r_free(φ)")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], FREE.stroke_width(2)));
+            .legend(line_key(FREE.stroke_width(2)));
         let lmax = prot.iter().copied().fold(0.0, f64::max);
         for (k, (&a, &l)) in setup.pin_angles.iter().zip(&prot).enumerate() {
             let (s, c) = a.sin_cos();
@@ -193,7 +193,7 @@ fn orbit_inner(table: &Table, layout: &Layout, setup: &Setup, title: &str, path:
             if k == 0 {
                 drawn
                     .label(format!("pins, protrusion up to {:.3} mm", mm(lmax)))
-                    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], PIN.stroke_width(6)));
+                    .legend(line_key(PIN.stroke_width(6)));
             }
         }
     }
@@ -207,7 +207,7 @@ fn orbit_inner(table: &Table, layout: &Layout, setup: &Setup, title: &str, path:
     chart
         .draw_series(LineSeries::new(pts.iter().copied(), ORBIT.stroke_width(1)))?
         .label("disc centre path")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], ORBIT.stroke_width(2)));
+        .legend(line_key(ORBIT.stroke_width(2)));
     if let (Some(&first), Some(&last)) = (pts.first(), pts.last()) {
         chart
             .draw_series(std::iter::once(Circle::new(first, 4, FREE.filled())))?
@@ -252,6 +252,11 @@ where
         .label(label)
         .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 20, y + 6)], style));
     Ok(())
+}
+
+/// A legend key: a short line drawn in `style`.
+fn line_key(style: ShapeStyle) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
+    move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style)
 }
 
 fn pins_in_label(m: &Metrics) -> &'static str {
@@ -306,24 +311,24 @@ fn radius_inner(
     chart
         .draw_series(LineSeries::new(hline(r0), WALL.stroke_width(2)))?
         .label(format!("r0 = {r0:.3} mm (wall contact)"))
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], WALL.stroke_width(2)));
+        .legend(line_key(WALL.stroke_width(2)));
     let prot = drawn_protrusions(table, layout, setup);
     if let Some(l) = prot.iter().copied().reduce(f64::min).filter(|l| *l > 0.0) {
         if let Some((pin, corner)) = setup.free_bounds(l) {
             chart
                 .draw_series(DashedLineSeries::new(hline(mm(pin)), 8, 5, PIN.stroke_width(2)))?
                 .label(format!("r_free toward a pin = {:.3} mm", mm(pin)))
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], PIN.stroke_width(2)));
+                .legend(line_key(PIN.stroke_width(2)));
             chart
                 .draw_series(DashedLineSeries::new(hline(mm(corner)), 8, 5, CORNER.stroke_width(2)))?
                 .label(format!("r_free between pins = {:.3} mm", mm(corner)))
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], CORNER.stroke_width(2)));
+                .legend(line_key(CORNER.stroke_width(2)));
         }
     }
     chart
         .draw_series(LineSeries::new(decimate(t, &r, 1500), ORBIT.stroke_width(1)))?
         .label("r(t)")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], ORBIT.stroke_width(2)));
+        .legend(line_key(ORBIT.stroke_width(2)));
     chart
         .configure_series_labels()
         .position(SeriesLabelPosition::UpperRight)
@@ -401,11 +406,11 @@ fn speed_inner(
     chart
         .draw_series(DashedLineSeries::new(vec![(t0, passage), (t1, passage)], 8, 5, PIN.stroke_width(1)))?
         .label(format!("passage Ω = {passage:.2} ω_n"))
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], PIN.stroke_width(1)));
+        .legend(line_key(PIN.stroke_width(1)));
     chart
         .draw_series(LineSeries::new(decimate(t, &om, 1500), ORBIT.stroke_width(2)))?
         .label("Ω/ω_n")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], ORBIT.stroke_width(2)));
+        .legend(line_key(ORBIT.stroke_width(2)));
     chart
         .configure_series_labels()
         .position(SeriesLabelPosition::UpperLeft)
@@ -478,7 +483,7 @@ fn sweep_inner(points: &[SweepPoint], labels: &SweepLabels, title: &str, path: &
         chart
             .draw_series(LineSeries::new(line.clone(), color.stroke_width(2)))?
             .label(format!("{} = {g}", labels.group))
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+            .legend(line_key(color.stroke_width(2)));
         chart.draw_series(line.iter().map(|&p| Circle::new(p, 4, color.filled())))?;
     }
     chart

@@ -406,13 +406,13 @@ impl Plant {
         d
     }
 
-    /// Drive torque that acts at state `q`.
-    pub(crate) fn drive_torque(&self, q: &[f64]) -> f64 {
-        let con = self.contacts(q, None);
-        let fx = -self.k1 * q[0] - self.c1 * q[3] + self.load[0] + con[0];
-        let fy = -self.k1 * q[1] - self.c1 * q[4] + self.load[1] + con[1];
+    /// Drive torque that acts at state `q`, given the contacts already summed there: the lever
+    /// about C is linear in the force, so only the shaft, damper and load part is added.
+    pub(crate) fn drive_torque(&self, q: &[f64], contacts: &ContactSum) -> f64 {
+        let fx = -self.k1 * q[0] - self.c1 * q[3] + self.load[0];
+        let fy = -self.k1 * q[1] - self.c1 * q[4] + self.load[1];
         let (s, c) = q[2].sin_cos();
-        let tau = self.lever_c(s, c, fx, fy) + con[2];
+        let tau = self.lever_c(s, c, fx, fy) + contacts.moment;
         self.torque(q[5], tau)
     }
 

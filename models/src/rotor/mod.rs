@@ -183,7 +183,7 @@ impl Rotor {
             energy: plant.energy(q),
             dissipated: q[6],
             angular_momentum: plant.angular_momentum(q),
-            drive_torque: plant.drive_torque(q),
+            drive_torque: plant.drive_torque(q, &c),
             pin_impacts: std::array::from_fn(|i| self.integ.impacts[1 + i]),
             pin_force_peak: std::array::from_fn(|i| self.params.pin.k * self.integ.peak[1 + i]),
             wall_force_peak: self.params.wall.k * self.integ.peak[0],
