@@ -298,8 +298,11 @@ impl Plant {
         dvt[3] -= n[1];
         dvt[4] += n[0];
         dvt[5] += lever;
+        // At an onset the contact is in the set with delta ~ 0 (either sign by rounding): take
+        // the in-contact side, as the step that follows is.
+        let loaded = nraw > 0.0 || delta <= 0.0;
         for i in 0..6 {
-            if nraw > 0.0 {
+            if loaded {
                 dnf[i] = k * ddel[i] + c * dd[i];
             }
             df[i] = -mu * (dnf[i] * sg + nf * dsg * dvt[i]);
@@ -313,23 +316,27 @@ impl Plant {
     /// Analytic Jacobian d(dy)/d(q) of [`Plant::rhs`] with respect to the six mechanical states
     /// (all eight rows; the quadratures do not feed back). Exact except at the kinks of the
     /// normal-force clip and the drive-torque clamp, where it takes the one-sided value.
-    pub(crate) fn jacobian(&self, y: &[f64; NY]) -> [[f64; 6]; NY] {
+    ///
+    /// The contacts are those of `active` (the integrator's located contact set), not of the
+    /// geometry at `y`: a step starts exactly on an onset or a release, where the penetration is
+    /// zero to rounding, and a Rosenbrock step needs the Jacobian of the side it integrates on
+    /// (with the stiffness of a just-touched wall missing, its order and error estimate fail).
+    pub(crate) fn jacobian(&self, y: &[f64; NY], active: &[bool; NC]) -> [[f64; 6]; NY] {
         let (x, yy, th, vx, vy, om) = (y[0], y[1], y[2], y[3], y[4], y[5]);
         let con = self.contacts(y, None);
         let mut dcon = [[0.0; 6]; 4];
         if self.contacts {
             let r2 = x * x + yy * yy;
-            if r2 > self.r0 * self.r0 {
+            if active[0] && r2 > 0.0 {
                 let r = r2.sqrt();
                 let delta = r - self.r0;
                 let n = [x / r, yy / r];
                 self.law_jac(n, 1.0 / r, self.r_d - delta, delta, y, self.kw, self.cw, self.muw, &mut dcon);
             }
-            let rd2 = self.r_d * self.r_d;
-            for &(_, tx, ty) in &self.pins[..self.npins] {
+            for &(i, tx, ty) in &self.pins[..self.npins] {
                 let (dx, dy) = (tx - x, ty - yy);
                 let d2 = dx * dx + dy * dy;
-                if d2 < rd2 {
+                if active[1 + i] && d2 > 0.0 {
                     let d = d2.sqrt();
                     let delta = self.r_d - d;
                     let n = [dx / d, dy / d];

@@ -1,5 +1,5 @@
-//! Adaptive integrator with contact-event location: Dormand-Prince 5(4) while non-stiff,
-//! Rosenbrock RODAS4 while a contact is stiff.
+//! Adaptive integrator with contact-event location: Dormand-Prince 5(4) in free flight,
+//! Rosenbrock RODAS5 while a contact is active.
 //!
 //! Why our own: the crates looked at do not fit the plant. `ode_solvers` (Dopri5/Dop853) has no
 //! event location and no access to its step state; `differential-equations` has events (Brent on
@@ -9,20 +9,23 @@
 //! co-simulation; `russell_ode` (DoPri5/8, Radau5) pulls `russell_lab`, which links OpenBLAS/LAPACK
 //! through FFI (the crate must stay pure Rust, nalgebra + serde only). An 8-state problem is
 //! small enough that a hand-written stepper on `[f64; 8]` arrays is allocation-free and fast
-//! (nalgebra's generic LU was not needed: a 6x6 pivoted LU is 40 lines).
+//! (the stage matrix reduces to a 3x3 block, see [`StageSolver`]).
 //!
 //! Method. The state is `[x, y, theta, vx, vy, omega, D, W]` (D, W are quadratures of dissipated and
 //! input work, integrated with the same stages).
-//! * Non-stiff phases (free flight, impacts): DOPRI5 with FSAL, PI step control (beta 0.04) and
-//!   its 4th-order dense output (Hairer-Norsett-Wanner, "Solving ODEs I", II.5 and the dopri5 code).
-//! * Sustained friction contact (rolling) is stiff: regularised friction gives an eigenvalue
-//!   ~ mu N / (m_eff v_reg) ~ 4e6 1/s (PHYSICS.md 2.7). DOPRI5's own stiffness test
-//!   (h |lambda| > 3.25 on 15 accepted steps while a contact is active) switches to RODAS4
-//!   (Hairer-Wanner "Solving ODEs II", 6 stages, order 4(3), L-stable, stiffly accurate, 3rd-order
-//!   dense output), with the analytic Jacobian of `Plant::jacobian` (checked against central
-//!   differences in a unit test; a forward-difference one cost 6 of the 12 RHS calls per step) and
-//!   a stack 6x6 LU with partial pivoting (the two quadrature rows are substituted). It switches
-//!   back to DOPRI5 after [`FREE_HOLD`] without contact (a chattering contact would otherwise flip methods every bounce).
+//! * Free flight: DOPRI5 with FSAL, PI step control (beta 0.04) and its 4th-order dense output
+//!   (Hairer-Norsett-Wanner, "Solving ODEs I", II.5 and the dopri5 code).
+//! * Contact: regularised friction with a slip below v_reg is stiff, with an eigenvalue
+//!   ~ mu N / (m_eff v_reg) ~ 4e6 1/s in rolling (PHYSICS.md 2.7). Every contact onset hands the
+//!   step to RODAS5 (Di Marzo's coefficients, Hairer-Wanner "Solving ODEs II"; 8 stages, order
+//!   5(4), L-stable, stiffly accurate), with the analytic Jacobian of `Plant::jacobian` (checked
+//!   against central differences in a unit test) taken on the located contact set, and a cubic
+//!   Hermite dense output for the event search. It switches back to DOPRI5 after [`FREE_HOLD`]
+//!   without contact (a chattering contact would otherwise flip methods every bounce).
+//!   Measured on the 20 s no-pin run-up (`cargo bench -p models --bench runup`): the rolling phase is accuracy-bound, not stability-bound (the omega error sets
+//!   the step in 95 % of steps, following the 1 kHz radial contact oscillation), so order 5
+//!   needs 2.6x fewer steps than RODAS4 did, and eager switching needs 4x fewer steps than
+//!   DOPRI5 at its stability limit in the chattering phase.
 //! * Contacts: the switching functions are the penetrations (wall r - r0, pin R_d - d_i). After a
 //!   step passes the error test the functions are sampled on its dense output at s = 1/4, 1/2, 3/4, 1
 //!   and compared with the current contact set; the earliest sign change is bisected on the dense
@@ -61,7 +64,7 @@ const ATOL_SCALE: [f64; NY] = [1.0, 1.0, 1e3, 10.0, 10.0, 1e3, 1e3, 1e3];
 pub enum Method {
     /// Dormand-Prince 5(4).
     Explicit,
-    /// RODAS4 Rosenbrock (stiff contact).
+    /// RODAS5 Rosenbrock (contact).
     Rosenbrock,
 }
 
@@ -91,12 +94,11 @@ pub(crate) struct Integrator {
     pub h: f64,
     pub method: Method,
     fac_old: f64,
+    /// Previous accepted Rosenbrock error to the power 1/5 (at least 1e-2^(1/5)).
     err_old: f64,
     h_old: f64,
     first: bool,
     rejected_last: bool,
-    stiff: u32,
-    nonstiff: u32,
     /// Time since the last contact while in Rosenbrock mode (switch back after [`FREE_HOLD`]).
     free_time: f64,
     /// Contact set as located by the event logic (wall, pins by index).
@@ -119,12 +121,10 @@ impl Default for Integrator {
             h: 0.0,
             method: Method::Explicit,
             fac_old: 1e-4,
-            err_old: 1e-2,
+            err_old: 0.3981071705534972,
             h_old: 0.0,
             first: true,
             rejected_last: false,
-            stiff: 0,
-            nonstiff: 0,
             free_time: 0.0,
             active: [false; NC],
             impacts_wall: 0,
@@ -143,7 +143,8 @@ type Mat = [[f64; 6]; NY];
 #[derive(Clone, Copy)]
 enum Dense {
     Dp([Y; 5]),
-    Ros([Y; 4]),
+    /// Cubic Hermite on (y0, y1, h f0, h f1), for the Rosenbrock steps.
+    Hermite([Y; 4]),
 }
 
 impl Dense {
@@ -153,19 +154,20 @@ impl Dense {
             Dense::Dp(r) => {
                 r[0][i] + s * (r[1][i] + (1.0 - s) * (r[2][i] + s * (r[3][i] + (1.0 - s) * r[4][i])))
             }
-            Dense::Ros(c) => c[0][i] * (1.0 - s) + s * (c[1][i] + (1.0 - s) * (c[2][i] + s * c[3][i])),
+            Dense::Hermite([y0, y1, hf0, hf1]) => {
+                let d = y1[i] - y0[i];
+                y0[i] + s * d + s * (s - 1.0) * ((1.0 - 2.0 * s) * d + (s - 1.0) * hf0[i] + s * hf1[i])
+            }
         }
     }
 }
 
 struct Trial {
     y1: Y,
-    /// f(y1) (DOPRI5 FSAL); for RODAS4 filled after acceptance.
+    /// f(y1): the next step's f0 (DOPRI5 FSAL; RODAS5 evaluates it once the error test passes).
     f1: Y,
     err: f64,
     dense: Dense,
-    /// h |lambda| estimate (DOPRI5 stiffness test).
-    hlamb: f64,
 }
 
 struct Tol {
@@ -226,88 +228,117 @@ const D7: f64 = 69997945.0 / 29380423.0;
 // C6 = C7 = 1 (not needed: the system is autonomous).
 const _: () = assert!(C2 < C3 && C3 < C4 && C4 < C5);
 
-// RODAS4 (Hairer & Wanner, rodas.f, METH = 1), in the formulation with increments k_i.
-const RG: f64 = 0.25;
-const RA: [[f64; 4]; 4] = [
-    [1.544, 0.0, 0.0, 0.0],
-    [0.9466785280815826, 0.2557011698983284, 0.0, 0.0],
-    [3.314825187068521, 2.896124015972201, 0.9986419139977817, 0.0],
-    [1.221224509226641, 6.019134481288629, 12.53708332932087, -0.6878860361058950],
+// RODAS5 (Di Marzo 1993, as listed in Hairer & Wanner's rodas.f and in OrdinaryDiffEq.jl's
+// Rodas5 tableau), in the formulation with increments k_i: 8 stages, order 5(4), L-stable,
+// stiffly accurate (stages 7 and 8 and the solution add the previous increment).
+const RG: f64 = 0.19;
+const RA: [[f64; 5]; 5] = [
+    [2.0, 0.0, 0.0, 0.0, 0.0],
+    [3.040894194418781, 1.041747909077569, 0.0, 0.0, 0.0],
+    [2.576417536461461, 1.622083060776640, -0.9089668560264532, 0.0, 0.0],
+    [2.760842080225597, 1.446624659844071, -0.3036980084553738, 0.2877498600325443, 0.0],
+    [-14.09640773051259, 6.925207756232704, -41.47510893210728, 2.343771018586405, 24.13215229196062],
 ];
-const RC: [[f64; 5]; 5] = [
-    [-5.6688, 0.0, 0.0, 0.0, 0.0],
-    [-2.430093356833875, -0.2063599157091915, 0.0, 0.0, 0.0],
-    [-0.1073529058151375, -9.594562251023355, -20.47028614809616, 0.0, 0.0],
-    [7.496443313967647, -10.24680431464352, -33.99990352819905, 11.70890893206160, 0.0],
-    [8.083246795921522, -7.981132988064893, -31.52159432874371, 16.31930543123136, -6.058818238834054],
+const RC: [[f64; 7]; 7] = [
+    [-10.31323885133993, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+    [-21.04823117650003, -7.234992135176716, 0.0, 0.0, 0.0, 0.0, 0.0],
+    [32.22751541853323, -4.943732386540191, 19.44922031041879, 0.0, 0.0, 0.0, 0.0],
+    [-20.69865579590063, -8.816374604402768, 1.260436877740897, -0.7495647613787146, 0.0, 0.0, 0.0],
+    [
+        -46.22004352711257,
+        -17.49534862857472,
+        -289.6389582892057,
+        93.60855400400906,
+        318.3822534212147,
+        0.0,
+        0.0,
+    ],
+    [
+        34.20013733472935,
+        -14.15535402717690,
+        57.82335640988400,
+        25.83362985412365,
+        1.408950972071624,
+        -6.551835421242162,
+        0.0,
+    ],
+    [
+        42.57076742291101,
+        -13.80770672017997,
+        93.98938432427124,
+        18.77919633714503,
+        -31.58359187223370,
+        -6.685968952921985,
+        -5.810979938412932,
+    ],
 ];
-const RD2: [f64; 5] =
-    [10.12623508344586, -7.487995877610167, -34.80091861555747, -7.992771707568823, 1.025137723295662];
-const RD3: [f64; 5] =
-    [-0.6762803392801253, 6.087714651680015, 16.43084320892478, 24.76722511418386, -6.594389125716872];
+/// Stages of [`RA`]/[`RC`].
+const RS: usize = 8;
 
-/// LU factors of a 6x6 matrix with partial pivoting (stack only).
-struct Lu6 {
-    a: [[f64; 6]; 6],
-    /// Row permutation: row i of the factors is row `perm[i]` of the matrix.
-    perm: [usize; 6],
-    /// Reciprocals of U's diagonal (the back substitution multiplies: no divide latency chain).
-    inv_diag: [f64; 6],
+/// The stage matrix (I/(gamma h) - J) of a Rosenbrock step, solved through a 3x3 Schur
+/// complement: the Jacobian is [[0, I], [P, V]] in (position, velocity) blocks (x' = v exactly),
+/// so (g I - J)(a, b) = (r1, r2) gives (g I - V - P/g) b = r2 + P r1 / g and a = (r1 + b) / g.
+/// Solving for the velocity increments b (not the positions) keeps a velocity that no force
+/// changes exactly unchanged (a free spin stays bit-exact). The 3x3 inverse is formed once per
+/// step; each stage solve is then two 3x3 products.
+struct StageSolver {
+    ig: f64,
+    /// P / g.
+    pg: [[f64; 3]; 3],
+    /// (g I - V - P/g)^-1.
+    inv: [[f64; 3]; 3],
 }
 
-impl Lu6 {
-    fn factor(mut a: [[f64; 6]; 6]) -> Option<Lu6> {
-        let mut piv = [0usize; 6];
-        for k in 0..6 {
-            let mut p = k;
-            for r in k + 1..6 {
-                if a[r][k].abs() > a[p][k].abs() {
-                    p = r;
-                }
+impl StageSolver {
+    fn new(jac: &Mat, g: f64) -> Option<StageSolver> {
+        debug_assert!((0..3).all(|r| (0..6).all(|c| jac[r][c] == if c == r + 3 { 1.0 } else { 0.0 })));
+        let ig = 1.0 / g;
+        let mut pg = [[0.0; 3]; 3];
+        let mut m = [[0.0; 3]; 3];
+        for r in 0..3 {
+            for c in 0..3 {
+                pg[r][c] = jac[3 + r][c] * ig;
+                m[r][c] = -jac[3 + r][3 + c] - pg[r][c];
             }
-            if a[p][k] == 0.0 || a[p][k].is_nan() {
-                return None;
-            }
-            a.swap(k, p);
-            piv[k] = p;
-            let inv = 1.0 / a[k][k];
-            for r in k + 1..6 {
-                let l = a[r][k] * inv;
-                a[r][k] = l;
-                if l != 0.0 {
-                    for c in k + 1..6 {
-                        a[r][c] -= l * a[k][c];
-                    }
-                }
-            }
+            m[r][r] += g;
         }
-        let inv_diag = std::array::from_fn(|k| 1.0 / a[k][k]);
-        let mut perm = [0, 1, 2, 3, 4, 5];
-        for k in 0..6 {
-            perm.swap(k, piv[k]);
+        let cof = |r: usize, c: usize| {
+            let (r1, r2) = ((r + 1) % 3, (r + 2) % 3);
+            let (c1, c2) = ((c + 1) % 3, (c + 2) % 3);
+            m[r1][c1] * m[r2][c2] - m[r1][c2] * m[r2][c1]
+        };
+        let det = m[0][0] * cof(0, 0) + m[0][1] * cof(0, 1) + m[0][2] * cof(0, 2);
+        if det == 0.0 || !det.is_finite() {
+            return None;
         }
-        Some(Lu6 { a, perm, inv_diag })
+        let id = 1.0 / det;
+        // inverse = adjugate / det; adj[r][c] = cofactor(c, r).
+        let inv = std::array::from_fn(|r| std::array::from_fn(|c| cof(c, r) * id));
+        Some(StageSolver { ig, pg, inv })
     }
 
+    /// Solves (g I - J) k = b for the six mechanical rows; the quadratures (rows 6, 7, which do
+    /// not feed back) follow by substitution: g k_r = b_r + J_r k.
     #[inline]
-    fn solve(&self, b: &mut [f64; 6]) {
-        // All interchanges at once (the stored multipliers are in final row order).
-        let src = *b;
-        for i in 0..6 {
-            b[i] = src[self.perm[i]];
+    fn solve(&self, jac: &Mat, b: &Y) -> Y {
+        let mut rhs = [0.0; 3];
+        for r in 0..3 {
+            rhs[r] = b[3 + r] + self.pg[r][0] * b[0] + self.pg[r][1] * b[1] + self.pg[r][2] * b[2];
         }
-        for k in 0..6 {
-            for r in k + 1..6 {
-                b[r] -= self.a[r][k] * b[k];
+        let mut o = [0.0; NY];
+        for r in 0..3 {
+            let v = self.inv[r][0] * rhs[0] + self.inv[r][1] * rhs[1] + self.inv[r][2] * rhs[2];
+            o[3 + r] = v;
+            o[r] = (b[r] + v) * self.ig;
+        }
+        for r in 6..NY {
+            let mut s = b[r];
+            for c in 0..6 {
+                s += jac[r][c] * o[c];
             }
+            o[r] = s * self.ig;
         }
-        for k in (0..6).rev() {
-            let mut s = b[k];
-            for c in k + 1..6 {
-                s -= self.a[k][c] * b[c];
-            }
-            b[k] = s * self.inv_diag[k];
-        }
+        o
     }
 }
 
@@ -351,14 +382,8 @@ impl Integrator {
         let y1 = comb(y0, h, &[(A71, k1), (A73, &k3), (A74, &k4), (A75, &k5), (A76, &k6)]);
         let k7 = self.f(plant, &y1);
         let mut e = [0.0; NY];
-        let (mut num, mut den) = (0.0, 0.0);
         for i in 0..NY {
             e[i] = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
-            if i < 6 {
-                let w = 1.0 / (tol.atol[i] + tol.rtol * y1[i].abs());
-                num += ((k7[i] - k6[i]) * w).powi(2);
-                den += ((y1[i] - y6[i]) * w).powi(2);
-            }
         }
         let err = tol.norm(y0, &y1, &e);
         let mut r = [[0.0; NY]; 5];
@@ -371,46 +396,22 @@ impl Integrator {
             r[3][i] = dy - h * k7[i] - bspl;
             r[4][i] = h * (D1 * k1[i] + D3 * k3[i] + D4 * k4[i] + D5 * k5[i] + D6 * k6[i] + D7 * k7[i]);
         }
-        let hlamb = if den > 0.0 { h * (num / den).sqrt() } else { 0.0 };
-        Trial { y1, f1: k7, err, dense: Dense::Dp(r), hlamb }
+        Trial { y1, f1: k7, err, dense: Dense::Dp(r) }
     }
 
     fn jacobian(&mut self, plant: &Plant, y: &Y) -> Mat {
         self.stats.jacobians += 1;
-        plant.jacobian(y)
+        plant.jacobian(y, &self.active)
     }
 
     fn rodas(&mut self, plant: &Plant, tol: &Tol, y0: &Y, f0: &Y, jac: &Mat, h: f64) -> Option<Trial> {
-        // The quadratures (rows 6, 7) do not feed back: factor the 6x6 block, substitute the rest.
-        let gi = 1.0 / (RG * h);
-        let rgh = RG * h;
-        let mut a = [[0.0; 6]; 6];
-        for r in 0..6 {
-            for c in 0..6 {
-                a[r][c] = -jac[r][c];
-            }
-            a[r][r] += gi;
-        }
-        let lu = Lu6::factor(a)?;
-        let solve = |b: &Y| -> Option<Y> {
-            let mut v = [b[0], b[1], b[2], b[3], b[4], b[5]];
-            lu.solve(&mut v);
-            let mut o = [v[0], v[1], v[2], v[3], v[4], v[5], 0.0, 0.0];
-            for r in 6..NY {
-                let mut s = b[r];
-                for c in 0..6 {
-                    s += jac[r][c] * v[c];
-                }
-                o[r] = s * rgh;
-            }
-            Some(o)
-        };
-        let mut k = [[0.0; NY]; 6];
-        k[0] = solve(f0)?;
+        let st = StageSolver::new(jac, 1.0 / (RG * h))?;
+        let mut k = [[0.0; NY]; RS];
+        k[0] = st.solve(jac, f0);
         let mut yi = *y0;
-        for s in 1..6 {
-            // Stage argument: y0 + sum a_sj k_j (stage 6 uses y5 + k5).
-            if s < 5 {
+        for s in 1..RS {
+            // Stage argument: y0 + sum a_sj k_j; stages 7 and 8 add the previous increment.
+            if s < 6 {
                 yi = *y0;
                 for (jj, kk) in k.iter().enumerate().take(s) {
                     for i in 0..NY {
@@ -419,37 +420,35 @@ impl Integrator {
                 }
             } else {
                 for i in 0..NY {
-                    yi[i] += k[4][i];
+                    yi[i] += k[s - 1][i];
                 }
             }
-            let fi = self.f(plant, &yi);
-            let mut b = fi;
+            let mut b = self.f(plant, &yi);
             for (jj, kk) in k.iter().enumerate().take(s) {
                 let c = RC[s - 1][jj] / h;
                 for i in 0..NY {
                     b[i] += c * kk[i];
                 }
             }
-            k[s] = solve(&b)?;
+            k[s] = st.solve(jac, &b);
         }
         let mut y1 = yi;
         for i in 0..NY {
-            y1[i] += k[5][i];
+            y1[i] += k[RS - 1][i];
         }
-        let err = tol.norm(y0, &y1, &k[5]);
+        // The last increment is the difference to the embedded 4th-order solution.
+        let err = tol.norm(y0, &y1, &k[RS - 1]);
+        // f(y1) is the next step's f0 and the Hermite dense output's end slope; only an
+        // accepted step needs it.
+        let f1 = if err <= 1.0 && y1.iter().all(|v| v.is_finite()) { self.f(plant, &y1) } else { [0.0; NY] };
         let mut c = [[0.0; NY]; 4];
         for i in 0..NY {
             c[0][i] = y0[i];
             c[1][i] = y1[i];
-            let (mut s2, mut s3) = (0.0, 0.0);
-            for j in 0..5 {
-                s2 += RD2[j] * k[j][i];
-                s3 += RD3[j] * k[j][i];
-            }
-            c[2][i] = s2;
-            c[3][i] = s3;
+            c[2][i] = h * f0[i];
+            c[3][i] = h * f1[i];
         }
-        Some(Trial { y1, f1: [0.0; NY], err, dense: Dense::Ros(c), hlamb: 0.0 })
+        Some(Trial { y1, f1, err, dense: Dense::Hermite(c) })
     }
 
     /// Earliest contact switch within the trial step: (s in (0, 1], contact index).
@@ -554,18 +553,20 @@ impl Integrator {
         }
     }
 
-    /// RODAS4 controller (predictive, Gustafsson), exponent 1/4.
+    /// RODAS5 controller (predictive, Gustafsson), exponent 1/5 (error estimate of order 4).
+    /// `err_old` holds the previous accepted error to the power 1/5: one `powf` per step.
     fn ros_control(&mut self, h: f64, err: f64, accepted: bool) -> f64 {
-        let mut fac = (err.max(1e-300).powf(0.25) / 0.9).clamp(1.0 / 6.0, 5.0);
+        let e5 = err.max(1e-300).powf(0.2);
+        let mut fac = (e5 / 0.9).clamp(1.0 / 6.0, 5.0);
         if accepted {
             if !self.first {
-                let pred =
-                    ((self.h_old / h) * (err * err / self.err_old).powf(0.25) / 0.9).clamp(1.0 / 6.0, 5.0);
+                let pred = ((self.h_old / h) * (e5 * e5 / self.err_old) / 0.9).clamp(1.0 / 6.0, 5.0);
                 fac = fac.max(pred);
             }
             self.first = false;
             self.h_old = h;
-            self.err_old = err.max(1e-2);
+            // (max(err, 1e-2))^(1/5)
+            self.err_old = e5.max(0.3981071705534972);
             let hn = h / fac;
             if self.rejected_last {
                 hn.min(h)
@@ -581,8 +582,6 @@ impl Integrator {
         if self.method != m {
             self.method = m;
             self.stats.switches += 1;
-            self.stiff = 0;
-            self.nonstiff = 0;
             self.first = true;
             self.fac_old = 1e-4;
             self.free_time = 0.0;
@@ -655,7 +654,7 @@ impl Integrator {
                 pending = None;
                 continue;
             }
-            let mut tr = trial.expect("checked");
+            let tr = trial.expect("checked");
             let event_j = pending.take().map(|(_, j)| j);
             let mut end_j = None;
             if let Some((s, j)) = self.find_event(plant, &tr, h, *t, event_j) {
@@ -677,7 +676,6 @@ impl Integrator {
             self.stats.accepted += 1;
             if self.method == Method::Rosenbrock {
                 self.stats.stiff_steps += 1;
-                tr.f1 = self.f(plant, &tr.y1);
                 jac = None;
             }
             let h_new = match self.method {
@@ -695,32 +693,16 @@ impl Integrator {
                 self.cap_after_onset(plant, j);
             }
             match self.method {
+                // Any contact is handed to RODAS5 at once: slip below v_reg is stiff, and even an
+                // elastic impact takes fewer RODAS5 than DOPRI5 steps at these tolerances.
                 Method::Explicit => {
                     if self.any_active() {
-                        self.free_time = 0.0;
-                        if tr.hlamb > 3.25 {
-                            self.nonstiff = 0;
-                            self.stiff += 1;
-                            if self.stiff >= 15 {
-                                self.set_method(Method::Rosenbrock);
-                            }
-                        } else {
-                            self.nonstiff += 1;
-                            if self.nonstiff >= 6 {
-                                self.stiff = 0;
-                            }
-                        }
-                    } else {
-                        // Keep the stiffness count across the short flights of a chattering contact.
-                        self.free_time += h;
-                        if self.free_time > FREE_HOLD {
-                            self.stiff = 0;
-                        }
+                        self.set_method(Method::Rosenbrock);
                     }
                 }
                 Method::Rosenbrock => {
-                    // Chattering contact re-enters the stiff phase within milliseconds: stay
-                    // implicit until the disc has been free for a while.
+                    // Chattering contact returns within milliseconds: stay implicit until the
+                    // disc has been free for a while.
                     if self.any_active() {
                         self.free_time = 0.0;
                     } else {
@@ -749,25 +731,104 @@ impl Integrator {
 mod tests {
     use super::*;
 
+    /// Gaussian elimination with partial pivoting on the full 8x8 stage matrix (g I - J).
+    fn dense_solve(jac: &Mat, g: f64, b: &Y) -> Y {
+        let mut a = [[0.0; NY + 1]; NY];
+        for r in 0..NY {
+            for c in 0..6 {
+                a[r][c] = -jac[r][c];
+            }
+            a[r][r] += g;
+            a[r][NY] = b[r];
+        }
+        for k in 0..NY {
+            let p = (k..NY).max_by(|&i, &j| a[i][k].abs().total_cmp(&a[j][k].abs())).expect("rows");
+            a.swap(k, p);
+            for r in k + 1..NY {
+                let l = a[r][k] / a[k][k];
+                for c in k..=NY {
+                    a[r][c] -= l * a[k][c];
+                }
+            }
+        }
+        let mut x = [0.0; NY];
+        for k in (0..NY).rev() {
+            let s: f64 = (k + 1..NY).map(|c| a[k][c] * x[c]).sum();
+            x[k] = (a[k][NY] - s) / a[k][k];
+        }
+        x
+    }
+
+    /// The Schur-complement stage solve against Gaussian elimination on the whole matrix, for
+    /// Jacobians of the plant's block shape: soft and pin-stiff contacts, short and long steps.
     #[test]
-    fn lu6_solves() {
-        let mut a = [[0.0; 6]; 6];
-        for r in 0..6 {
-            for c in 0..6 {
-                a[r][c] = ((r * 7 + c * 3) % 5) as f64 - 2.0 + if r == (c + 2) % 6 { 9.0 } else { 0.0 };
+    fn stage_solver_matches_gaussian_elimination() {
+        for stiff in [2e2, 4e7, 3.3e9] {
+            let mut jac: Mat = [[0.0; 6]; NY];
+            for r in 0..3 {
+                jac[r][3 + r] = 1.0;
+            }
+            for r in 3..NY {
+                for c in 0..6 {
+                    jac[r][c] = ((r * 7 + c * 3) % 5) as f64 - 2.0;
+                }
+            }
+            jac[3][0] -= stiff;
+            jac[4][1] -= 0.5 * stiff;
+            jac[5][4] -= 4e6; // friction: slip couples vy into omega
+            for g in [3.0, 4e2, 1e6] {
+                let st = StageSolver::new(&jac, g).expect("regular");
+                let b = [1.0, -2.0, 3.0, 0.5, -1.5, 2.5, 0.7, -0.3];
+                let k = st.solve(&jac, &b);
+                let k_ref = dense_solve(&jac, g, &b);
+                for group in [0..3, 3..6, 6..8] {
+                    let scale = k_ref[group.clone()].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                    for r in group {
+                        assert!(
+                            (k[r] - k_ref[r]).abs() <= 1e-10 * scale,
+                            "stiffness {stiff:e}, g {g}, row {r}: {:e} vs {:e}",
+                            k[r],
+                            k_ref[r]
+                        );
+                    }
+                }
             }
         }
-        let x = [1.0, -2.0, 3.0, 0.5, -1.5, 2.5];
-        let mut b = [0.0; 6];
-        for r in 0..6 {
-            for c in 0..6 {
-                b[r] += a[r][c] * x[c];
+    }
+
+    /// RODAS5 at fixed steps on the plant in free flight (nonlinear through the unbalance):
+    /// halving the step divides the global error by 2^5 (order 5), which a wrong coefficient
+    /// would break.
+    #[test]
+    fn rodas5_converges_with_order_five() {
+        use super::super::params::{RotorInputs, RotorParams};
+        let p = RotorParams { c1: 0.3, eps: 5e-3, ..Default::default() };
+        let u = RotorInputs { torque: 0.7, load: [3.0, -2.0], ..Default::default() };
+        let mut plant = Plant::new(&p, &u);
+        plant.contacts = false;
+        let y0: Y = [1e-3, -2e-3, 0.3, 0.05, -0.02, 60.0, 0.0, 0.0];
+        let t_end = 0.2;
+        let run = |n: usize| -> Y {
+            let mut it = Integrator::default();
+            let tol = Integrator::tol(1.0, 1.0);
+            let h = t_end / n as f64;
+            let mut y = y0;
+            for _ in 0..n {
+                let f0 = it.f(&plant, &y);
+                let jac = plant.jacobian(&y, &[false; NC]);
+                y = it.rodas(&plant, &tol, &y, &f0, &jac, h).expect("regular").y1;
             }
-        }
-        let lu = Lu6::factor(a).expect("regular");
-        lu.solve(&mut b);
-        for i in 0..6 {
-            assert!((b[i] - x[i]).abs() < 1e-12, "{b:?}");
+            y
+        };
+        let exact = run(4096);
+        let err = |n: usize| {
+            let y = run(n);
+            (0..6).map(|i| ((y[i] - exact[i]) / (exact[i].abs() + 1e-3)).abs()).fold(0.0, f64::max)
+        };
+        let (e1, e2, e3) = (err(32), err(64), err(128));
+        for (a, b) in [(e1, e2), (e2, e3)] {
+            let order = (a / b).log2();
+            assert!((4.6..5.6).contains(&order), "observed order {order} ({a:e} -> {b:e})");
         }
     }
 
@@ -790,7 +851,7 @@ mod tests {
         j
     }
 
-    /// The analytic Jacobian of the RODAS4 steps against central differences: free flight, wall
+    /// The analytic Jacobian of the RODAS5 steps against central differences: free flight, wall
     /// contact sliding and rolling (slip of order v_reg), one pin, two pins at the 45 degree
     /// corner; torque, speed and prescribed drive; with and without contact damping.
     #[test]
@@ -848,7 +909,7 @@ mod tests {
                 _ => 1,
             };
             assert_eq!(touching, expect, "{name}: contacts {g:?}");
-            let ja = plant.jacobian(&y);
+            let ja = plant.jacobian(&y, &g.map(|v| v > 0.0));
             let jf = fd_jacobian(&plant, &y);
             for r in 0..NY {
                 let scale = (0..6).map(|c| (ja[r][c] * TYP[c]).abs()).fold(0.0, f64::max);
