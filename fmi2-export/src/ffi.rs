@@ -13,7 +13,7 @@
 use crate::abi::*;
 use crate::instance::Instance;
 use crate::snapshot;
-use crate::variable::{Type, Value};
+use crate::variable::{Access, Type, Value};
 use crate::Model;
 use std::ffi::CStr;
 use std::os::raw::c_char;
@@ -199,10 +199,9 @@ macro_rules! getter {
                 with::<M>(c, $cname, |i| {
                     let vrs = slice(vr, n, "vr")?;
                     let out = slice_mut(v, n, "value")?;
-                    i.get($cname, Type::$ty, vrs, &mut |k, val| {
-                        if let Value::$ty(x) = val {
-                            out[k] = $conv(x);
-                        }
+                    i.get_scalars($cname, Type::$ty, vrs, out, |a, m| match a {
+                        Access::$ty(g, _) => Some($conv(g(m))),
+                        _ => None,
                     })
                 })
             }
@@ -251,7 +250,7 @@ macro_rules! setter {
                 with::<M>(c, $cname, |i| {
                     let vrs = slice(vr, n, "vr")?;
                     let vals = slice(v, n, "value")?;
-                    i.set($cname, Type::$ty, vrs, &|k| Value::$ty($conv(vals[k])))
+                    i.set_scalars($cname, Type::$ty, vrs, vals, |var, m, x| var.set(m, Value::$ty($conv(x))))
                 })
             }
         }

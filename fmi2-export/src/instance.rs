@@ -6,7 +6,9 @@
 use crate::abi::{fmi2CallbackFunctions, fmi2Status};
 use crate::description;
 use crate::logger::Logger;
-use crate::variable::{assign_value_references, Causality, Initial, Type, Value, Variability, Variable};
+use crate::variable::{
+    assign_value_references, Access, Causality, Initial, Type, Value, Variability, Variable,
+};
 use crate::Model;
 use serde::{Deserialize, Serialize};
 use std::collections::HashSet;
@@ -171,7 +173,77 @@ impl<M: Model> Instance<M> {
         }
     }
 
-    /// `fmi2Get*`: every value reference is checked before any value is written.
+    /// `fmi2GetReal/Integer/Boolean`, the per-step path: `read` returns the value of a
+    /// variable whose accessor is of the requested type, None otherwise. One pass over the
+    /// references, no boxing of values: an unknown or mistyped reference fails the call, and
+    /// the values already written are, as after any fmi2Error, undefined to the caller.
+    #[inline]
+    pub fn get_scalars<T>(
+        &mut self,
+        function: &str,
+        ty: Type,
+        vrs: &[u32],
+        out: &mut [T],
+        read: impl Fn(&Access<M>, &M) -> Option<T>,
+    ) -> Result<fmi2Status, String> {
+        self.require(function, &[InitializationMode, StepComplete, Terminated, Error])?;
+        self.refresh_outputs()?;
+        for (o, &vr) in out.iter_mut().zip(vrs) {
+            match self.vars.get(vr as usize).and_then(|v| read(&v.access, &self.core.model)) {
+                Some(x) => *o = x,
+                None => return Err(self.variable(vr, ty).err().unwrap_or_default()),
+            }
+        }
+        Ok(fmi2Status::fmi2OK)
+    }
+
+    fn refresh_outputs(&mut self) -> Result<(), String> {
+        if self.core.dirty && self.core.phase != Error {
+            self.core.model.update_outputs()?;
+            self.core.dirty = false;
+        }
+        Ok(())
+    }
+
+    /// `fmi2SetReal/Integer/Boolean`: every reference and phase is checked first, then
+    /// `write` range-checks and writes each value in order; the first refusal stops the call
+    /// and names the variable.
+    #[inline]
+    pub fn set_scalars<T: Copy>(
+        &mut self,
+        function: &str,
+        ty: Type,
+        vrs: &[u32],
+        values: &[T],
+        write: impl Fn(&Variable<M>, &mut M, T) -> Result<(), String>,
+    ) -> Result<fmi2Status, String> {
+        self.check_settable(function, ty, vrs)?;
+        for (&vr, &x) in vrs.iter().zip(values) {
+            write(&self.vars[vr as usize], &mut self.core.model, x)?;
+            self.core.dirty = true;
+        }
+        Ok(fmi2Status::fmi2OK)
+    }
+
+    fn check_settable(&self, function: &str, ty: Type, vrs: &[u32]) -> Result<(), String> {
+        self.require(function, &[Instantiated, InitializationMode, StepComplete])?;
+        for &vr in vrs {
+            let v = self.variable(vr, ty)?;
+            if !self.may_set(v) {
+                return Err(format!(
+                    "{} ({} {}) cannot be set in state {:?}",
+                    v.name,
+                    v.variability.as_str(),
+                    v.causality.as_str(),
+                    self.core.phase
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// `fmi2GetString` (and any type, through [`Value`]): every value reference is checked
+    /// before any value is written.
     pub fn get(
         &mut self,
         function: &str,
@@ -183,10 +255,7 @@ impl<M: Model> Instance<M> {
         for &vr in vrs {
             self.variable(vr, ty)?;
         }
-        if self.core.dirty && self.core.phase != Error {
-            self.core.model.update_outputs()?;
-            self.core.dirty = false;
-        }
+        self.refresh_outputs()?;
         for (i, &vr) in vrs.iter().enumerate() {
             out(i, self.vars[vr as usize].get(&self.core.model));
         }
@@ -209,8 +278,7 @@ impl<M: Model> Instance<M> {
         }
     }
 
-    /// `fmi2Set*`: all references and phases are checked first, then values are range-checked
-    /// and written in order; the first refusal stops and names the variable.
+    /// `fmi2SetString` (and any type, through [`Value`]): as [`Instance::set_scalars`].
     pub fn set(
         &mut self,
         function: &str,
@@ -218,19 +286,7 @@ impl<M: Model> Instance<M> {
         vrs: &[u32],
         value: &dyn Fn(usize) -> Value,
     ) -> Result<fmi2Status, String> {
-        self.require(function, &[Instantiated, InitializationMode, StepComplete])?;
-        for &vr in vrs {
-            let v = self.variable(vr, ty)?;
-            if !self.may_set(v) {
-                return Err(format!(
-                    "{} ({} {}) cannot be set in state {:?}",
-                    v.name,
-                    v.variability.as_str(),
-                    v.causality.as_str(),
-                    self.core.phase
-                ));
-            }
-        }
+        self.check_settable(function, ty, vrs)?;
         for (i, &vr) in vrs.iter().enumerate() {
             self.vars[vr as usize].set(&mut self.core.model, value(i))?;
             self.core.dirty = true;

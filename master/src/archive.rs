@@ -152,6 +152,61 @@ pub fn unpack(archive: &Path, dest: &Path, limits: &Limits) -> Result<Unpacked> 
     Ok(Unpacked { files, bytes: total })
 }
 
+/// Archives inflated once and copied for every use. A sweep gives each case its own copy of
+/// every FMU (no shared files, no shared loaded library: `dlopen` of one path twice returns
+/// the same library), and a plain file copy costs a fraction of inflating the archive again.
+#[derive(Debug)]
+pub struct UnpackCache {
+    dir: tempfile::TempDir,
+    /// Archive path -> its inflated tree inside `dir`.
+    trees: std::sync::Mutex<std::collections::HashMap<PathBuf, PathBuf>>,
+}
+
+impl UnpackCache {
+    pub fn new() -> Result<UnpackCache> {
+        let dir = tempfile::Builder::new()
+            .prefix("cosim-cache-")
+            .tempdir()
+            .map_err(|e| Error::io("creating a temporary folder", e))?;
+        Ok(UnpackCache { dir, trees: Default::default() })
+    }
+
+    /// The same as [`unpack`] into `dest`, inflating `archive` only on its first use.
+    pub fn unpack(&self, archive: &Path, dest: &Path, limits: &Limits) -> Result<()> {
+        let tree = {
+            let mut trees = self.trees.lock().map_err(|_| Error::Usage("unpack cache poisoned".into()))?;
+            match trees.get(archive) {
+                Some(t) => t.clone(),
+                None => {
+                    let t = self.dir.path().join(trees.len().to_string());
+                    fs::create_dir(&t).map_err(|e| Error::io(format!("creating {}", t.display()), e))?;
+                    unpack(archive, &t, limits)?;
+                    trees.insert(archive.to_path_buf(), t.clone());
+                    t
+                }
+            }
+        };
+        copy_tree(&tree, dest)
+    }
+}
+
+/// Copies the files and folders under `from` into `to` (which exists).
+fn copy_tree(from: &Path, to: &Path) -> Result<()> {
+    let entries = fs::read_dir(from).map_err(|e| Error::io(format!("reading {}", from.display()), e))?;
+    for entry in entries {
+        let entry = entry.map_err(|e| Error::io(format!("reading {}", from.display()), e))?;
+        let (src, dst) = (entry.path(), to.join(entry.file_name()));
+        let kind = entry.file_type().map_err(|e| Error::io(format!("reading {}", src.display()), e))?;
+        if kind.is_dir() {
+            fs::create_dir(&dst).map_err(|e| Error::io(format!("creating {}", dst.display()), e))?;
+            copy_tree(&src, &dst)?;
+        } else {
+            fs::copy(&src, &dst).map_err(|e| Error::io(format!("copying to {}", dst.display()), e))?;
+        }
+    }
+    Ok(())
+}
+
 /// Reads `modelDescription.xml` straight from the archive (no unpacking), bounded in size.
 pub fn read_model_description(archive: &Path, limits: &Limits) -> Result<String> {
     let mut zip = open(archive)?;
@@ -176,4 +231,43 @@ pub fn read_model_description(archive: &Path, limits: &Limits) -> Result<String>
 pub fn entry_names(archive: &Path) -> Result<Vec<String>> {
     let zip = open(archive)?;
     Ok(zip.file_names().map(str::to_string).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::os::unix::fs::MetadataExt;
+
+    fn write_zip(path: &Path) {
+        let mut w = zip::ZipWriter::new(fs::File::create(path).unwrap());
+        let opts = zip::write::SimpleFileOptions::default();
+        w.start_file("modelDescription.xml", opts).unwrap();
+        w.write_all(b"<fmiModelDescription/>").unwrap();
+        w.start_file("binaries/linux64/m.so", opts).unwrap();
+        w.write_all(&[7u8; 1000]).unwrap();
+        w.finish().unwrap();
+    }
+
+    /// The cache inflates an archive once (the second use works with the archive gone) and
+    /// gives every use its own files (distinct inodes: no library is shared by dlopen).
+    #[test]
+    fn unpack_cache_inflates_once_and_copies_per_use() {
+        let tmp = tempfile::tempdir().unwrap();
+        let archive = tmp.path().join("m.fmu");
+        write_zip(&archive);
+        let cache = UnpackCache::new().unwrap();
+        let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+        for d in [&a, &b] {
+            fs::create_dir(d).unwrap();
+        }
+        cache.unpack(&archive, &a, &Limits::default()).unwrap();
+        fs::remove_file(&archive).unwrap();
+        cache.unpack(&archive, &b, &Limits::default()).unwrap();
+        for rel in ["modelDescription.xml", "binaries/linux64/m.so"] {
+            let (fa, fb) = (a.join(rel), b.join(rel));
+            assert_eq!(fs::read(&fa).unwrap(), fs::read(&fb).unwrap(), "{rel}");
+            assert_ne!(fs::metadata(&fa).unwrap().ino(), fs::metadata(&fb).unwrap().ino(), "{rel}");
+        }
+        assert_eq!(fs::read(b.join("binaries/linux64/m.so")).unwrap(), vec![7u8; 1000]);
+    }
 }

@@ -110,19 +110,25 @@ impl Fmu {
             .tempdir()
             .map_err(|e| Error::io("creating a temporary folder", e))?;
         let dir = tmp.path().to_path_buf();
-        Fmu::load_into(archive, &dir, Some(Arc::new(tmp)), &Limits::default())
+        Fmu::load_into(archive, &dir, Some(Arc::new(tmp)), &Limits::default(), None)
     }
 
-    /// Unpacks `archive` into `dir` (an empty folder) and loads it; `guard` is kept alive as
-    /// long as the FMU (a temporary folder to remove afterwards).
+    /// Unpacks `archive` into `dir` (an empty folder; through `cache` if given) and loads it;
+    /// `guard` is kept alive as long as the FMU (a temporary folder to remove afterwards).
     pub fn load_into(
         archive: &Path,
         dir: &Path,
         guard: Option<Arc<TempDir>>,
         limits: &Limits,
+        cache: Option<&archive::UnpackCache>,
     ) -> Result<Arc<Fmu>> {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(format!("creating {}", dir.display()), e))?;
-        archive::unpack(archive, dir, limits)?;
+        match cache {
+            Some(c) => c.unpack(archive, dir, limits)?,
+            None => {
+                archive::unpack(archive, dir, limits)?;
+            }
+        }
         let md_path = dir.join("modelDescription.xml");
         let len = std::fs::metadata(&md_path)
             .map_err(|_| Error::Archive {

@@ -5,6 +5,7 @@
 //! the sweep table is written in case order after all cases ran, so the results are the same
 //! whatever `--jobs` is.
 
+use crate::archive::UnpackCache;
 use crate::error::{Error, Result};
 use crate::recorder::format_f64;
 use crate::study::{Case, Study};
@@ -13,7 +14,7 @@ use crate::system::{simulate, RunOptions, RunReport, RunStatus, SystemSpec};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 /// `--shard I/N`: this machine runs the cases whose 0-based index `k` has `k % N == I - 1`.
@@ -141,9 +142,15 @@ pub fn run_study(study: &Study, opts: &StudyOptions) -> Result<StudyOutcome> {
         }
     };
 
+    // Each case gets its own copy of the FMUs, inflated once for the whole sweep.
+    let run = if is_sweep && opts.run.unpacked.is_none() {
+        RunOptions { unpacked: Some(Arc::new(UnpackCache::new()?)), ..opts.run.clone() }
+    } else {
+        opts.run.clone()
+    };
     let run_one = |k: usize, progress: &mut dyn FnMut(f64)| -> Result<CaseResult> {
         let (csv, json) = paths(k);
-        let report = simulate(&specs[k], &opts.run, Some(&csv), progress)?;
+        let report = simulate(&specs[k], &run, Some(&csv), progress)?;
         let summary = Summary::new(
             &study.name,
             &cases[k].name,

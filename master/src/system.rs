@@ -1,7 +1,7 @@
 //! A coupled system of FMU instances: instantiation, initialization with connected values
 //! propagated in dependency order, and fixed-step Gauss-Seidel or Jacobi stepping.
 
-use crate::archive::Limits;
+use crate::archive::{Limits, UnpackCache};
 use crate::error::{Error, Result};
 use crate::instance::{Fmu, Instance, InstanceOptions, StepOutcome};
 use crate::model_description::{BaseType, ModelDescription, ScalarVariable, Value};
@@ -105,7 +105,14 @@ impl Transfer {
         match self.base {
             BaseType::Real => src.get_real(&self.src_vrs, &mut self.reals),
             BaseType::Integer => src.get_integer(&self.src_vrs, &mut self.ints),
-            BaseType::Boolean => src.get_boolean(&self.src_vrs, &mut self.ints),
+            BaseType::Boolean => {
+                src.get_boolean(&self.src_vrs, &mut self.ints)?;
+                // fmi2Boolean is 0 or 1 on the way in, whatever non-zero the source returned.
+                for b in &mut self.ints {
+                    *b = (*b != 0) as i32;
+                }
+                Ok(())
+            }
             BaseType::String => {
                 self.strings = src.get_string(&self.src_vrs)?;
                 Ok(())
@@ -117,11 +124,7 @@ impl Transfer {
         match self.base {
             BaseType::Real => dst.set_real(&self.dst_vrs, &self.reals),
             BaseType::Integer => dst.set_integer(&self.dst_vrs, &self.ints),
-            BaseType::Boolean => {
-                // fmi2Boolean is 0 or 1 on the way in, whatever non-zero the source returned.
-                let v: Vec<i32> = self.ints.iter().map(|&b| (b != 0) as i32).collect();
-                dst.set_boolean(&self.dst_vrs, &v)
-            }
+            BaseType::Boolean => dst.set_boolean(&self.dst_vrs, &self.ints),
             BaseType::String => {
                 let v: Vec<&str> = self.strings.iter().map(String::as_str).collect();
                 dst.set_string(&self.dst_vrs, &v)
@@ -150,10 +153,12 @@ struct RecordGroup {
 }
 
 /// Options for instantiating and running.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Default)]
 pub struct RunOptions {
     pub logging_on: bool,
     pub limits: Limits,
+    /// Inflate each archive once for many systems (a sweep), copying it per system.
+    pub unpacked: Option<Arc<UnpackCache>>,
 }
 
 /// How a step of the whole system went.
@@ -196,7 +201,13 @@ impl System {
                 Some(f) => f.clone(),
                 None => {
                     let dir = tmp.path().join(format!("{i}-{}", is.name));
-                    let f = Fmu::load_into(&is.path, &dir, Some(tmp.clone()), &opts.limits)?;
+                    let f = Fmu::load_into(
+                        &is.path,
+                        &dir,
+                        Some(tmp.clone()),
+                        &opts.limits,
+                        opts.unpacked.as_deref(),
+                    )?;
                     if f.md.guid != is.md.guid {
                         return Err(Error::ModelDescription {
                             path: is.path.clone(),
