@@ -174,9 +174,9 @@ impl<M: Model> Instance<M> {
     }
 
     /// `fmi2GetReal/Integer/Boolean`, the per-step path: `read` returns the value of a
-    /// variable whose accessor is of the requested type, None otherwise. One pass over the
-    /// references, no boxing of values: an unknown or mistyped reference fails the call, and
-    /// the values already written are, as after any fmi2Error, undefined to the caller.
+    /// variable whose accessor is of the requested type, None otherwise. Every reference is
+    /// checked before any value is written (a refused call leaves the caller's array as it
+    /// was); no boxing of values on the way.
     #[inline]
     pub fn get_scalars<T>(
         &mut self,
@@ -187,11 +187,14 @@ impl<M: Model> Instance<M> {
         read: impl Fn(&Access<M>, &M) -> Option<T>,
     ) -> Result<fmi2Status, String> {
         self.require(function, &[InitializationMode, StepComplete, Terminated, Error])?;
+        for &vr in vrs {
+            self.variable(vr, ty)?;
+        }
         self.refresh_outputs()?;
         for (o, &vr) in out.iter_mut().zip(vrs) {
-            match self.vars.get(vr as usize).and_then(|v| read(&v.access, &self.core.model)) {
-                Some(x) => *o = x,
-                None => return Err(self.variable(vr, ty).err().unwrap_or_default()),
+            // Checked above: the reference exists and has this type.
+            if let Some(x) = read(&self.vars[vr as usize].access, &self.core.model) {
+                *o = x;
             }
         }
         Ok(fmi2Status::fmi2OK)

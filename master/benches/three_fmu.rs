@@ -185,6 +185,7 @@ fn instrumented_run(spec: &SystemSpec, pts: &[f64]) -> Instrumented {
             do_step[i] += t0.elapsed();
         }
         let t0 = Instant::now();
+        sys.refresh_outputs().unwrap();
         std::hint::black_box(sys.sample().unwrap());
         sample += t0.elapsed();
         calls += 2 * groups.len() as u64 + n as u64 + 1;

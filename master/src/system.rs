@@ -93,6 +93,8 @@ struct Transfer {
     src: usize,
     base: BaseType,
     src_vrs: Vec<u32>,
+    /// Where each source value sits in the source's [`Outputs`] of this type (not String).
+    src_at: Vec<usize>,
     dst_vrs: Vec<u32>,
     reals: Vec<f64>,
     ints: Vec<i32>,
@@ -100,6 +102,27 @@ struct Transfer {
 }
 
 impl Transfer {
+    /// Takes the source values from the outputs read after the source's last step (Strings,
+    /// which are not cached, are read now).
+    fn gather(&mut self, outputs: &[Vec<Outputs>], instances: &mut [Instance]) -> Result<()> {
+        let cached = |base| outputs[self.src].iter().find(|o| o.base == base);
+        match (self.base, cached(self.base)) {
+            (BaseType::Real, Some(o)) => {
+                for (v, &k) in self.reals.iter_mut().zip(&self.src_at) {
+                    *v = o.reals[k];
+                }
+            }
+            (BaseType::Integer | BaseType::Boolean, Some(o)) => {
+                for (v, &k) in self.ints.iter_mut().zip(&self.src_at) {
+                    *v = o.ints[k];
+                }
+            }
+            _ => return self.fetch(instances),
+        }
+        Ok(())
+    }
+
+    /// Reads the source values from the source instance now (initialization mode, Strings).
     fn fetch(&mut self, instances: &mut [Instance]) -> Result<()> {
         let src = &mut instances[self.src];
         match self.base {
@@ -107,7 +130,6 @@ impl Transfer {
             BaseType::Integer => src.get_integer(&self.src_vrs, &mut self.ints),
             BaseType::Boolean => {
                 src.get_boolean(&self.src_vrs, &mut self.ints)?;
-                // fmi2Boolean is 0 or 1 on the way in, whatever non-zero the source returned.
                 for b in &mut self.ints {
                     *b = (*b != 0) as i32;
                 }
@@ -142,14 +164,56 @@ impl Transfer {
     }
 }
 
-/// Reads the recorded variables with one call per instance and type.
-struct RecordGroup {
-    instance: usize,
+/// One instance's connected and recorded variables of one type, read with one fmi2Get call
+/// right after each of its steps (and after initialization). Connections and the recorder
+/// take their values from here, so each value is read once per step, as libcosim's slave
+/// value cache does. Equivalent to reading at use: an instance's outputs change only in its
+/// doStep or when its inputs are set, which happens just before its next doStep.
+struct Outputs {
     base: BaseType,
     vrs: Vec<u32>,
-    columns: Vec<usize>,
     reals: Vec<f64>,
+    /// Integers, and Booleans normalised to 0 or 1 (fmi2Boolean on the way in, whatever
+    /// non-zero the source returned).
     ints: Vec<i32>,
+}
+
+impl Outputs {
+    /// Position of `vr` in the group of `base` of `list`, added if new.
+    fn slot(list: &mut Vec<Outputs>, base: BaseType, vr: u32) -> usize {
+        let g = match list.iter().position(|o| o.base == base) {
+            Some(g) => g,
+            None => {
+                list.push(Outputs { base, vrs: Vec::new(), reals: Vec::new(), ints: Vec::new() });
+                list.len() - 1
+            }
+        };
+        let o = &mut list[g];
+        match o.vrs.iter().position(|&v| v == vr) {
+            Some(k) => k,
+            None => {
+                o.vrs.push(vr);
+                o.reals.push(f64::NAN);
+                o.ints.push(0);
+                o.vrs.len() - 1
+            }
+        }
+    }
+
+    fn read(&mut self, inst: &mut Instance) -> Result<()> {
+        match self.base {
+            BaseType::Real => inst.get_real(&self.vrs, &mut self.reals),
+            BaseType::Integer => inst.get_integer(&self.vrs, &mut self.ints),
+            BaseType::Boolean => {
+                inst.get_boolean(&self.vrs, &mut self.ints)?;
+                for b in &mut self.ints {
+                    *b = (*b != 0) as i32;
+                }
+                Ok(())
+            }
+            BaseType::String => Ok(()),
+        }
+    }
 }
 
 /// Options for instantiating and running.
@@ -178,7 +242,12 @@ pub struct System {
     instances: Vec<Instance>,
     /// Per destination instance.
     inputs: Vec<Vec<Transfer>>,
-    record: Vec<RecordGroup>,
+    /// Per instance: its cached outputs, one group per type.
+    outputs: Vec<Vec<Outputs>>,
+    /// Per recorded column: (instance, group in its outputs, position); None for Strings.
+    record: Vec<Option<(usize, usize, usize)>>,
+    /// An instance whose outputs could not be read after its last step: no row until it is.
+    stale: Option<usize>,
     row: Vec<f64>,
     time: f64,
     // Dropped after the instances (declaration order): the folder outlives the libraries.
@@ -228,6 +297,7 @@ impl System {
         // Group connections per destination, then per (source, type), keeping file order.
         let n = spec.instances.len();
         let mut inputs: Vec<Vec<Transfer>> = (0..n).map(|_| Vec::new()).collect();
+        let mut outputs: Vec<Vec<Outputs>> = (0..n).map(|_| Vec::new()).collect();
         for c in &spec.connections {
             let list = &mut inputs[c.to.instance];
             let k = match list.iter().position(|t| t.src == c.from.instance && t.base == c.base) {
@@ -237,6 +307,7 @@ impl System {
                         src: c.from.instance,
                         base: c.base,
                         src_vrs: Vec::new(),
+                        src_at: Vec::new(),
                         dst_vrs: Vec::new(),
                         reals: Vec::new(),
                         ints: Vec::new(),
@@ -246,38 +317,31 @@ impl System {
                 }
             };
             let t = &mut list[k];
-            t.src_vrs.push(spec.var(c.from).value_reference);
+            let vr = spec.var(c.from).value_reference;
+            if c.base != BaseType::String {
+                t.src_at.push(Outputs::slot(&mut outputs[c.from.instance], c.base, vr));
+            }
+            t.src_vrs.push(vr);
             t.dst_vrs.push(spec.var(c.to).value_reference);
             t.reals.push(0.0);
             t.ints.push(0);
         }
 
-        let mut record: Vec<RecordGroup> = Vec::new();
-        for (col, r) in spec.record.iter().enumerate() {
-            let base = spec.var(*r).ty.base();
-            let k = match record.iter().position(|g| g.instance == r.instance && g.base == base) {
-                Some(k) => k,
-                None => {
-                    record.push(RecordGroup {
-                        instance: r.instance,
-                        base,
-                        vrs: Vec::new(),
-                        columns: Vec::new(),
-                        reals: Vec::new(),
-                        ints: Vec::new(),
-                    });
-                    record.len() - 1
-                }
-            };
-            let g = &mut record[k];
-            g.vrs.push(spec.var(*r).value_reference);
-            g.columns.push(col);
-            g.reals.push(0.0);
-            g.ints.push(0);
-        }
+        let record = spec
+            .record
+            .iter()
+            .map(|r| {
+                let base = spec.var(*r).ty.base();
+                (base != BaseType::String).then(|| {
+                    let k = Outputs::slot(&mut outputs[r.instance], base, spec.var(*r).value_reference);
+                    let g = outputs[r.instance].iter().position(|o| o.base == base).expect("slot made it");
+                    (r.instance, g, k)
+                })
+            })
+            .collect();
         let row = vec![f64::NAN; spec.record.len()];
         let time = spec.start;
-        Ok(System { spec, instances, inputs, record, row, time, _tmp: tmp })
+        Ok(System { spec, instances, inputs, outputs, record, stale: None, row, time, _tmp: tmp })
     }
 
     pub fn spec(&self) -> &SystemSpec {
@@ -345,6 +409,24 @@ impl System {
             inst.exit_initialization_mode()?;
         }
         self.time = start;
+        self.refresh_outputs()
+    }
+
+    /// Reads every instance's cached outputs now (the step loop does this after each doStep).
+    pub fn refresh_outputs(&mut self) -> Result<()> {
+        for i in 0..self.instances.len() {
+            self.read_outputs(i)?;
+        }
+        Ok(())
+    }
+
+    #[inline]
+    fn read_outputs(&mut self, i: usize) -> Result<()> {
+        self.stale = Some(i);
+        for o in &mut self.outputs[i] {
+            o.read(&mut self.instances[i])?;
+        }
+        self.stale = None;
         Ok(())
     }
 
@@ -353,7 +435,7 @@ impl System {
         let mut list = std::mem::take(&mut self.inputs[i]);
         let mut res = Ok(());
         for t in list.iter_mut() {
-            res = t.fetch(&mut self.instances);
+            res = t.gather(&self.outputs, &mut self.instances);
             if res.is_err() {
                 break;
             }
@@ -374,7 +456,7 @@ impl System {
                 for k in 0..self.spec.order.len() {
                     let i = self.spec.order[k];
                     self.feed(i)?;
-                    if let Some(end) = self.do_step(i, t, h)? {
+                    if let Some(end) = self.step_and_read(i, t, h)? {
                         return Ok(end);
                     }
                 }
@@ -384,7 +466,8 @@ impl System {
                 // feedthrough would otherwise see this step's inputs.
                 for i in 0..self.instances.len() {
                     let mut list = std::mem::take(&mut self.inputs[i]);
-                    let res = list.iter_mut().try_for_each(|tr| tr.fetch(&mut self.instances));
+                    let res =
+                        list.iter_mut().try_for_each(|tr| tr.gather(&self.outputs, &mut self.instances));
                     self.inputs[i] = list;
                     res?;
                 }
@@ -394,7 +477,7 @@ impl System {
                     }
                 }
                 for i in 0..self.instances.len() {
-                    if let Some(end) = self.do_step(i, t, h)? {
+                    if let Some(end) = self.step_and_read(i, t, h)? {
                         return Ok(end);
                     }
                 }
@@ -402,6 +485,20 @@ impl System {
         }
         self.time = t + h;
         Ok(SystemStep::Done)
+    }
+
+    /// doStep on instance `i`, then the read of its outputs. After a clean early end the read
+    /// may fail: the run still ends cleanly, without a last row.
+    #[inline]
+    fn step_and_read(&mut self, i: usize, t: f64, h: f64) -> Result<Option<SystemStep>> {
+        let end = self.do_step(i, t, h)?;
+        match end {
+            None => self.read_outputs(i)?,
+            Some(_) => {
+                let _ = self.read_outputs(i);
+            }
+        }
+        Ok(end)
     }
 
     #[inline]
@@ -429,30 +526,21 @@ impl System {
         }
     }
 
-    /// Reads the recorded variables (one call per instance and type) into a row.
+    /// The recorded variables as of the last step, from the outputs read after it.
     pub fn sample(&mut self) -> Result<&[f64]> {
-        for g in &mut self.record {
-            let inst = &mut self.instances[g.instance];
-            match g.base {
-                BaseType::Real => {
-                    inst.get_real(&g.vrs, &mut g.reals)?;
-                    for (k, &c) in g.columns.iter().enumerate() {
-                        self.row[c] = g.reals[k];
-                    }
-                }
-                BaseType::Integer | BaseType::Boolean => {
-                    if g.base == BaseType::Integer {
-                        inst.get_integer(&g.vrs, &mut g.ints)?;
-                    } else {
-                        inst.get_boolean(&g.vrs, &mut g.ints)?;
-                    }
-                    for (k, &c) in g.columns.iter().enumerate() {
-                        let v = g.ints[k];
-                        self.row[c] =
-                            if g.base == BaseType::Boolean { (v != 0) as i32 as f64 } else { v as f64 };
-                    }
-                }
-                BaseType::String => {}
+        if let Some(i) = self.stale {
+            return Err(Error::Usage(format!(
+                "the outputs of {} could not be read after its last step",
+                self.spec.instances[i].name
+            )));
+        }
+        for (c, at) in self.record.iter().enumerate() {
+            if let Some((i, g, k)) = *at {
+                let o = &self.outputs[i][g];
+                self.row[c] = match o.base {
+                    BaseType::Real => o.reals[k],
+                    _ => o.ints[k] as f64,
+                };
             }
         }
         Ok(&self.row)

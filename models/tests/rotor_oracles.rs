@@ -434,3 +434,32 @@ fn o7_seed_case_rolling_with_contact_damping() {
     let (ratio, _, _, _) = whirl_ratio(&mut r, &u, 1.5, 2.0, 1e-4);
     assert!(ratio > 0.0, "mu = 0: whirl stays forward ({ratio})");
 }
+
+/// A disc in straight free flight (no shaft, no unbalance) that grazes one pin 0.1 um deep:
+/// it is inside the pin's zone for ~0.2 ms of a 6 ms flight in which the error control alone
+/// lets the step grow to H_MAX (the motion is a straight line). The step bound of the
+/// event search must still see the contact: one impact, and the pin pushes the disc back.
+#[test]
+fn a_grazing_pin_contact_is_not_jumped_over() {
+    let mut p = base();
+    p.k1 = 0.0;
+    p.c1 = 0.0;
+    p.eps = 0.0;
+    p.pin.mu = 0.0;
+    p.wall.mu = 0.0;
+    p.pin_count = 1;
+    p.pin_angles[0] = 0.0;
+    let l = 1.75e-3;
+    // The tip is at R_b - L on the x axis; at y = 0 the disc overlaps it by 0.1 um.
+    let x0 = p.r_bearing - l - p.r_disc + 1e-7;
+    p.q0 = [x0, -3.7e-3, 0.0, 0.0, 1.0, 0.0];
+    let mut u = RotorInputs::default();
+    u.protrusion[0] = l;
+    let mut r = Rotor::new(p).unwrap();
+    r.advance(0.006, &u).unwrap();
+    let o = r.outputs(&u);
+    assert_eq!(o.impacts_pins, 1, "pin impacts");
+    assert_eq!(o.impacts_wall, 0, "wall impacts");
+    assert!(o.vx < -1e-4, "the pin must push the disc toward -x: vx = {}", o.vx);
+    assert!(o.pin_force_peak[0] > 0.0, "peak pin force {}", o.pin_force_peak[0]);
+}

@@ -620,7 +620,7 @@ impl Integrator {
                 ));
             }
             let remaining = t_end - *t;
-            let mut h = self.h.min(H_MAX);
+            let mut h = self.h.min(H_MAX).min(self.no_tunnel(plant, y));
             let mut to_end = false;
             if let Some((te, _)) = pending {
                 h = te - *t;
@@ -717,13 +717,43 @@ impl Integrator {
         Ok(())
     }
 
-    fn cap_after_onset(&mut self, plant: &Plant, j: usize) {
-        if self.active[j] {
-            let k = plant.stiffness(j);
-            if k > 0.0 {
-                self.h = self.h.min(0.05 * std::f64::consts::PI * (plant.mass() / k).sqrt());
+    /// A step that cannot jump over a contact. A penetration grows at most as fast as the
+    /// disc centre moves (d delta / dt = n . v_B), so a step shorter than gap / |v_B| cannot
+    /// reach a contact it does not touch: the event search then sees every onset on the dense
+    /// output instead of trusting its samples to fall inside a 55 us pin impact. Half that
+    /// (the speed changes within the step), but never below four onset caps: the search's
+    /// quarter-step samples then still land inside any impact (which lasts ~20 caps).
+    fn no_tunnel(&self, plant: &Plant, y: &Y) -> f64 {
+        let speed = y[3].hypot(y[4]);
+        if !plant.contacts || speed == 0.0 {
+            return f64::INFINITY;
+        }
+        let mut g = [0.0; NC];
+        plant.penetrations(y[0], y[1], &mut g);
+        let mut h = f64::INFINITY;
+        for j in 0..NC {
+            if !self.active[j] && g[j].is_finite() {
+                let floor = 4.0 * onset_cap(plant, j);
+                h = h.min((0.5 * (-g[j]).max(0.0) / speed).max(floor));
             }
         }
+        h
+    }
+
+    fn cap_after_onset(&mut self, plant: &Plant, j: usize) {
+        if self.active[j] {
+            self.h = self.h.min(onset_cap(plant, j));
+        }
+    }
+}
+
+/// 1/20 of the half-period pi sqrt(m/k) of contact `j` (infinite for a contact of no stiffness).
+fn onset_cap(plant: &Plant, j: usize) -> f64 {
+    let k = plant.stiffness(j);
+    if k > 0.0 {
+        0.05 * std::f64::consts::PI * (plant.mass() / k).sqrt()
+    } else {
+        f64::INFINITY
     }
 }
 
