@@ -88,6 +88,29 @@ impl SystemSpec {
     }
 }
 
+/// One fmi2Get of `vrs` into `reals` (Real) or `ints` (Integer, Boolean normalised to 0 or 1:
+/// fmi2Boolean on the way in, whatever non-zero the source returned). Strings are not read here.
+fn read_scalars(
+    inst: &mut Instance,
+    base: BaseType,
+    vrs: &[u32],
+    reals: &mut [f64],
+    ints: &mut [i32],
+) -> Result<()> {
+    match base {
+        BaseType::Real => inst.get_real(vrs, reals),
+        BaseType::Integer => inst.get_integer(vrs, ints),
+        BaseType::Boolean => {
+            inst.get_boolean(vrs, ints)?;
+            for b in ints {
+                *b = (*b != 0) as i32;
+            }
+            Ok(())
+        }
+        BaseType::String => Ok(()),
+    }
+}
+
 /// Values moved from one source instance to one destination, for one base type.
 struct Transfer {
     src: usize,
@@ -126,19 +149,11 @@ impl Transfer {
     fn fetch(&mut self, instances: &mut [Instance]) -> Result<()> {
         let src = &mut instances[self.src];
         match self.base {
-            BaseType::Real => src.get_real(&self.src_vrs, &mut self.reals),
-            BaseType::Integer => src.get_integer(&self.src_vrs, &mut self.ints),
-            BaseType::Boolean => {
-                src.get_boolean(&self.src_vrs, &mut self.ints)?;
-                for b in &mut self.ints {
-                    *b = (*b != 0) as i32;
-                }
-                Ok(())
-            }
             BaseType::String => {
                 self.strings = src.get_string(&self.src_vrs)?;
                 Ok(())
             }
+            base => read_scalars(src, base, &self.src_vrs, &mut self.reals, &mut self.ints),
         }
     }
 
@@ -173,8 +188,7 @@ struct Outputs {
     base: BaseType,
     vrs: Vec<u32>,
     reals: Vec<f64>,
-    /// Integers, and Booleans normalised to 0 or 1 (fmi2Boolean on the way in, whatever
-    /// non-zero the source returned).
+    /// Integers, and Booleans normalised to 0 or 1.
     ints: Vec<i32>,
 }
 
@@ -201,18 +215,7 @@ impl Outputs {
     }
 
     fn read(&mut self, inst: &mut Instance) -> Result<()> {
-        match self.base {
-            BaseType::Real => inst.get_real(&self.vrs, &mut self.reals),
-            BaseType::Integer => inst.get_integer(&self.vrs, &mut self.ints),
-            BaseType::Boolean => {
-                inst.get_boolean(&self.vrs, &mut self.ints)?;
-                for b in &mut self.ints {
-                    *b = (*b != 0) as i32;
-                }
-                Ok(())
-            }
-            BaseType::String => Ok(()),
-        }
+        read_scalars(inst, self.base, &self.vrs, &mut self.reals, &mut self.ints)
     }
 }
 
