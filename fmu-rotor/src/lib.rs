@@ -3,10 +3,9 @@
 
 use fmi2_export::{export_fmu, Model, ModelInfo, Variable};
 use models::geometry::min_protrusion;
+use models::pins::MAX_PINS;
 use models::rotor::{DriveMode, Rotor, RotorInputs, RotorOutputs, RotorParams, DEFAULT_MAX_STEPS};
 use serde::{Deserialize, Serialize};
-
-const MAX_PINS: usize = 8;
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct RotorFmu {
@@ -246,8 +245,7 @@ impl Model for RotorFmu {
 
     fn do_step(&mut self, time: f64, step: f64) -> Result<(), String> {
         let rotor = self.rotor.as_mut().ok_or("not initialized")?;
-        rotor.advance(time + step, &self.inputs)?;
-        self.out = rotor.outputs(&self.inputs);
+        self.out = rotor.step(time + step, &self.inputs)?;
         Ok(())
     }
 }

@@ -40,7 +40,7 @@ use crate::params::{check, positive, ParamError};
 /// Most pulse instants one [`PinBank::advance`] call processes while pins move.
 pub const MAX_PULSES_PER_STEP: i64 = 10_000_000;
 
-/// Largest number of pins.
+/// Largest number of pins, for the actuators and the rotor alike.
 pub const MAX_PINS: usize = 8;
 
 /// Tolerance, in clock periods, when a time is mapped onto a clock: a communication point that is

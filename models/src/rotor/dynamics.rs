@@ -5,12 +5,13 @@
 //! (drive torque and external load), so that E(t) + D(t) - W(t) = E(0) is checkable.
 
 use super::params::{DriveMode, RotorInputs, RotorParams};
+use crate::pins::MAX_PINS;
 use serde::{Deserialize, Serialize};
 
 /// Length of the integrated state vector.
 pub(crate) const NY: usize = 8;
 /// Number of contact switching functions: index 0 is the wall, 1 + i is pin i.
-pub(crate) const NC: usize = 9;
+pub(crate) const NC: usize = 1 + MAX_PINS;
 
 /// Contact forces at one state, from [`contact_forces`].
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -24,11 +25,30 @@ pub struct ContactSum {
     /// Wall tangential (friction) force f along t = z x n, N.
     pub wall_friction: f64,
     /// Normal force on each pin (as given by the pin's index), N.
-    pub pin_normal: [f64; 8],
+    pub pin_normal: [f64; MAX_PINS],
     /// Friction force at each pin along t = z x u, N.
-    pub pin_friction: [f64; 8],
+    pub pin_friction: [f64; MAX_PINS],
     /// Rate of dissipation in the contacts (damping + friction), W (>= 0).
     pub dissipation: f64,
+}
+
+/// Geometry of one contact at a disc centre: outward unit normal n (disc centre toward the
+/// obstacle), w with d n / d B = w (I - n n^T) (1/r for the wall, -1/d for a pin), the lever
+/// from B to the contact point, and the penetration (> 0 in contact).
+#[derive(Clone, Copy)]
+struct Contact {
+    n: [f64; 2],
+    w: f64,
+    lever: f64,
+    delta: f64,
+}
+
+/// Constants of one contact's law: stiffness, damping, friction coefficient.
+#[derive(Clone, Copy)]
+struct Law {
+    k: f64,
+    c: f64,
+    mu: f64,
 }
 
 /// Everything the right-hand side needs, precomputed from parameters and the held inputs.
@@ -52,7 +72,7 @@ pub(crate) struct Plant {
     v_reg2: f64,
     /// Active pins: (original index, tip x, tip y).
     npins: usize,
-    pins: [(usize, f64, f64); 8],
+    pins: [(usize, f64, f64); MAX_PINS],
     drive: Drive,
     load: [f64; 2],
     pub(crate) contacts: bool,
@@ -67,9 +87,9 @@ enum Drive {
 
 impl Plant {
     pub(crate) fn new(p: &RotorParams, u: &RotorInputs) -> Plant {
-        let mut pins = [(0usize, 0.0, 0.0); 8];
+        let mut pins = [(0usize, 0.0, 0.0); MAX_PINS];
         let mut npins = 0;
-        for i in 0..p.pin_count.min(8) {
+        for i in 0..p.pin_count.min(MAX_PINS) {
             // A pin at zero protrusion is flush with the wall: the wall carries the load.
             if u.protrusion[i] > 0.0 {
                 let rho = p.r_bearing - u.protrusion[i];
@@ -138,23 +158,13 @@ impl Plant {
         }
     }
 
-    /// Contact law at one contact: outward normal n (unit, disc centre toward obstacle), lever
-    /// from B to the contact point, penetration and its rate. Returns (N, f): the normal force
+    /// Contact law at one contact (penetration rate from `q`). Returns (N, f): the normal force
     /// magnitude and the tangential force along t = z x n. Adds force, moment about B and
     /// dissipation to the accumulators.
-    #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    fn law(
-        &self,
-        n: [f64; 2],
-        lever: f64,
-        delta: f64,
-        q: &[f64],
-        k: f64,
-        c: f64,
-        mu: f64,
-        acc: &mut [f64; 4],
-    ) -> (f64, f64) {
+    fn law(&self, geo: &Contact, law: &Law, q: &[f64], acc: &mut [f64; 4]) -> (f64, f64) {
+        let Contact { n, lever, delta, .. } = *geo;
+        let Law { k, c, mu } = *law;
         let (vx, vy, om) = (q[3], q[4], q[5]);
         let ddot = n[0] * vx + n[1] * vy;
         let nf = (k * delta + c * ddot).max(0.0);
@@ -169,39 +179,49 @@ impl Plant {
         (nf, f)
     }
 
-    /// Sum of all contact forces at state `q`; `detail` receives per-contact values if given.
+    /// Calls `f` for each contact to evaluate at the disc centre (x, y): those penetrating, or
+    /// with `set`, those in the set (the Jacobian's side of an onset). `f` gets the contact's
+    /// index (wall 0, pin i at 1 + i), the law's [`Contact`] geometry and its constants.
     #[inline(always)]
-    fn contacts(&self, q: &[f64], mut detail: Option<&mut ContactSum>) -> [f64; 4] {
-        let mut acc = [0.0; 4];
+    fn each_contact(&self, x: f64, y: f64, set: Option<&[bool; NC]>, mut f: impl FnMut(usize, Contact, Law)) {
         if !self.contacts {
-            return acc;
+            return;
         }
-        let (x, y) = (q[0], q[1]);
         let r2 = x * x + y * y;
-        if r2 > self.r0 * self.r0 {
+        if set.map_or(r2 > self.r0 * self.r0, |a| a[0] && r2 > 0.0) {
             let r = r2.sqrt();
             let delta = r - self.r0;
-            let n = [x / r, y / r];
-            let (nf, f) = self.law(n, self.r_d - delta, delta, q, self.kw, self.cw, self.muw, &mut acc);
-            if let Some(d) = detail.as_deref_mut() {
-                d.wall_normal = nf;
-                d.wall_friction = f;
-            }
+            let c = Contact { n: [x / r, y / r], w: 1.0 / r, lever: self.r_d - delta, delta };
+            f(0, c, Law { k: self.kw, c: self.cw, mu: self.muw });
         }
         let rd2 = self.r_d * self.r_d;
         for &(i, tx, ty) in &self.pins[..self.npins] {
             let (dx, dy) = (tx - x, ty - y);
             let d2 = dx * dx + dy * dy;
-            if d2 < rd2 {
+            if set.map_or(d2 < rd2, |a| a[1 + i] && d2 > 0.0) {
                 let d = d2.sqrt();
-                let delta = self.r_d - d;
-                let (nf, f) = self.law([dx / d, dy / d], d, delta, q, self.kp, self.cp, self.mup, &mut acc);
-                if let Some(det) = detail.as_deref_mut() {
-                    det.pin_normal[i] = nf;
-                    det.pin_friction[i] = f;
-                }
+                let c = Contact { n: [dx / d, dy / d], w: -1.0 / d, lever: d, delta: self.r_d - d };
+                f(1 + i, c, Law { k: self.kp, c: self.cp, mu: self.mup });
             }
         }
+    }
+
+    /// Sum of all contact forces at state `q`; `detail` receives per-contact values if given.
+    #[inline(always)]
+    fn contacts(&self, q: &[f64], mut detail: Option<&mut ContactSum>) -> [f64; 4] {
+        let mut acc = [0.0; 4];
+        self.each_contact(q[0], q[1], None, |j, c, law| {
+            let (nf, f) = self.law(&c, &law, q, &mut acc);
+            if let Some(d) = detail.as_deref_mut() {
+                if j == 0 {
+                    d.wall_normal = nf;
+                    d.wall_friction = f;
+                } else {
+                    d.pin_normal[j - 1] = nf;
+                    d.pin_friction[j - 1] = f;
+                }
+            }
+        });
         acc
     }
 
@@ -248,22 +268,12 @@ impl Plant {
 
     /// Jacobian-vector pieces of one contact (see [`Plant::law`]): adds the gradients (with
     /// respect to `q = (x, y, theta, vx, vy, omega)`) of Fx, Fy, the moment about B and the
-    /// dissipation rate to `dacc`. `w` is d n / d B = w (I - n n^T): 1/r for the wall, -1/d for
-    /// a pin; for both the penetration has gradient n and the lever -n in (x, y).
-    #[allow(clippy::too_many_arguments)]
+    /// dissipation rate to `dacc`. For both kinds of contact the penetration has gradient n and
+    /// the lever -n in (x, y); d n / d B = w (I - n n^T).
     #[inline(always)]
-    fn law_jac(
-        &self,
-        n: [f64; 2],
-        w: f64,
-        lever: f64,
-        delta: f64,
-        q: &[f64],
-        k: f64,
-        c: f64,
-        mu: f64,
-        dacc: &mut [[f64; 6]; 4],
-    ) {
+    fn law_jac(&self, geo: &Contact, law: &Law, q: &[f64], dacc: &mut [[f64; 6]; 4]) {
+        let Contact { n, w, lever, delta } = *geo;
+        let Law { k, c, mu } = *law;
         let (vx, vy, om) = (q[3], q[4], q[5]);
         // Gradients of n_x, n_y, delta and the lever.
         let mut dnx = [0.0; 6];
@@ -325,25 +335,7 @@ impl Plant {
         let (x, yy, th, vx, vy, om) = (y[0], y[1], y[2], y[3], y[4], y[5]);
         let con = self.contacts(y, None);
         let mut dcon = [[0.0; 6]; 4];
-        if self.contacts {
-            let r2 = x * x + yy * yy;
-            if active[0] && r2 > 0.0 {
-                let r = r2.sqrt();
-                let delta = r - self.r0;
-                let n = [x / r, yy / r];
-                self.law_jac(n, 1.0 / r, self.r_d - delta, delta, y, self.kw, self.cw, self.muw, &mut dcon);
-            }
-            for &(i, tx, ty) in &self.pins[..self.npins] {
-                let (dx, dy) = (tx - x, ty - yy);
-                let d2 = dx * dx + dy * dy;
-                if active[1 + i] && d2 > 0.0 {
-                    let d = d2.sqrt();
-                    let delta = self.r_d - d;
-                    let n = [dx / d, dy / d];
-                    self.law_jac(n, -1.0 / d, d, delta, y, self.kp, self.cp, self.mup, &mut dcon);
-                }
-            }
-        }
+        self.each_contact(x, yy, Some(active), |_, c, law| self.law_jac(&c, &law, y, &mut dcon));
         let fx = -self.k1 * x - self.c1 * vx + self.load[0] + con[0];
         let fy = -self.k1 * yy - self.c1 * vy + self.load[1] + con[1];
         let mut dfx = dcon[0];
@@ -457,14 +449,14 @@ fn full(q: &[f64; 6]) -> [f64; NY] {
 
 /// Contact forces at state `q = (x, y, theta, vx, vy, omega)` with the given pin protrusions
 /// (static evaluation of the contact routine used by the integrator; oracle O4).
-pub fn contact_forces(p: &RotorParams, q: &[f64; 6], protrusion: &[f64; 8]) -> ContactSum {
+pub fn contact_forces(p: &RotorParams, q: &[f64; 6], protrusion: &[f64; MAX_PINS]) -> ContactSum {
     let u = RotorInputs { protrusion: *protrusion, ..Default::default() };
     Plant::new(p, &u).contact_sum(&full(q))
 }
 
 /// Penetrations of the wall (index 0) and pins (1 + i; -inf for absent or retracted pins), m:
 /// the switching functions the integrator locates, positive in contact.
-pub fn penetrations(p: &RotorParams, x: f64, y: f64, protrusion: &[f64; 8]) -> [f64; 9] {
+pub fn penetrations(p: &RotorParams, x: f64, y: f64, protrusion: &[f64; MAX_PINS]) -> [f64; NC] {
     let u = RotorInputs { protrusion: *protrusion, ..Default::default() };
     let mut g = [0.0; NC];
     Plant::new(p, &u).penetrations(x, y, &mut g);
@@ -479,7 +471,7 @@ pub fn rhs(p: &RotorParams, inputs: &RotorInputs, q: &[f64; 6]) -> [f64; 6] {
 }
 
 /// E of PHYSICS 1.3 at state `q` (kinetic, shaft and contact spring energy), J.
-pub fn energy(p: &RotorParams, q: &[f64; 6], protrusion: &[f64; 8]) -> f64 {
+pub fn energy(p: &RotorParams, q: &[f64; 6], protrusion: &[f64; MAX_PINS]) -> f64 {
     let u = RotorInputs { protrusion: *protrusion, ..Default::default() };
     Plant::new(p, &u).energy(q)
 }

@@ -16,6 +16,7 @@ pub use params::{
 };
 
 use crate::params::ParamError;
+use crate::pins::MAX_PINS;
 use dynamics::{Plant, NY};
 use integrator::Integrator;
 use serde::{Deserialize, Serialize};
@@ -36,7 +37,7 @@ pub struct RotorOutputs {
     /// Wall normal force magnitude, N.
     pub wall_force: f64,
     /// Axial (normal) force on each pin, N.
-    pub pin_force: [f64; 8],
+    pub pin_force: [f64; MAX_PINS],
     /// Contact onsets with the wall so far.
     pub impacts_wall: u64,
     /// Contact onsets with any pin so far.
@@ -50,10 +51,10 @@ pub struct RotorOutputs {
     /// Drive torque acting now, N m.
     pub drive_torque: f64,
     /// Contact onsets on each pin so far.
-    pub pin_impacts: [u64; 8],
+    pub pin_impacts: [u64; MAX_PINS],
     /// Peak normal force of each pin during the last `advance` call, N (spring part K delta_max:
     /// at the deepest point of an impact the penetration rate, hence the damper force, is zero).
-    pub pin_force_peak: [f64; 8],
+    pub pin_force_peak: [f64; MAX_PINS],
     /// Peak wall normal force during the last `advance` call, N (k_w delta_max).
     pub wall_force_peak: f64,
     /// Work done by the drive and the external load so far, J (E + dissipated - work_in = E(0)).
@@ -145,6 +146,16 @@ impl Rotor {
     /// Fails (state left at the last accepted step) on invalid inputs, `t_end` before the current
     /// time, step-size underflow, NaN, or more than the internal step bound in this call.
     pub fn advance(&mut self, t_end: f64, inputs: &RotorInputs) -> Result<(), String> {
+        self.advance_with(t_end, inputs).map(|_| ())
+    }
+
+    /// [`Rotor::advance`], then [`Rotor::outputs`] at `t_end`, building the plant once.
+    pub fn step(&mut self, t_end: f64, inputs: &RotorInputs) -> Result<RotorOutputs, String> {
+        let plant = self.advance_with(t_end, inputs)?;
+        Ok(self.outputs_of(&plant))
+    }
+
+    fn advance_with(&mut self, t_end: f64, inputs: &RotorInputs) -> Result<Plant, String> {
         inputs.validate(&self.params).map_err(|e| e.to_string())?;
         if !t_end.is_finite() || t_end < self.t {
             return Err(format!("rotor: cannot advance from t = {} to t = {}", self.t, t_end));
@@ -155,16 +166,19 @@ impl Rotor {
             self.y[5] = inputs.speed_set;
             self.y[7] += plant.energy(&self.y) - e0;
         }
-        if t_end == self.t {
-            return Ok(());
+        if t_end > self.t {
+            let (rtol, atol) = (self.params.rtol, self.params.atol);
+            self.integ.advance(&plant, rtol, atol, &mut self.t, &mut self.y, t_end)?;
         }
-        let (rtol, atol) = (self.params.rtol, self.params.atol);
-        self.integ.advance(&plant, rtol, atol, &mut self.t, &mut self.y, t_end)
+        Ok(plant)
     }
 
     /// Outputs at the current state for these inputs (pin forces depend on the protrusions).
     pub fn outputs(&self, inputs: &RotorInputs) -> RotorOutputs {
-        let plant = self.plant(inputs);
+        self.outputs_of(&self.plant(inputs))
+    }
+
+    fn outputs_of(&self, plant: &Plant) -> RotorOutputs {
         let q = &self.y;
         let c = plant.contact_sum(q);
         RotorOutputs {

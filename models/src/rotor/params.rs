@@ -1,6 +1,7 @@
 //! Parameters and inputs of the rotor-bearing plant, their defaults (PHYSICS.md section 0) and validation.
 
 use crate::params::{check, non_negative, positive, within, ParamError};
+use crate::pins::MAX_PINS;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -52,7 +53,7 @@ pub struct RotorParams {
     /// `pin.count`: number of pins, 0..=8.
     pub pin_count: usize,
     /// `pin[i].angle` (i = 1..8), rad, counter-clockwise from +x. Entries beyond `pin_count` are unused.
-    pub pin_angles: [f64; 8],
+    pub pin_angles: [f64; MAX_PINS],
     /// `v_reg`: friction regularisation speed, m/s (s(v) = v / sqrt(v^2 + v_reg^2)).
     pub v_reg: f64,
     /// `drive.mode`.
@@ -131,7 +132,7 @@ impl RotorParams {
         non_negative("wall.k", self.wall.k)?;
         within("wall.zeta", self.wall.zeta, 0.0, 10.0)?;
         within("wall.mu", self.wall.mu, 0.0, 10.0)?;
-        within("pin.count", self.pin_count as f64, 0.0, 8.0)?;
+        within("pin.count", self.pin_count as f64, 0.0, MAX_PINS as f64)?;
         for (i, &a) in self.pin_angles.iter().enumerate() {
             within(format!("pin[{}].angle", i + 1), a, -2.0 * PI, 2.0 * PI)?;
         }
@@ -181,7 +182,7 @@ pub struct RotorInputs {
     pub speed_set: f64,
     /// `pin[i].protrusion`, m beyond the wall, in [0, r0]. A pin at exactly 0 is retracted into the
     /// wall and takes no load (the wall carries it).
-    pub protrusion: [f64; 8],
+    pub protrusion: [f64; MAX_PINS],
     /// `load.fx`, `load.fy`: external force on the disc at B, N.
     pub load: [f64; 2],
 }
