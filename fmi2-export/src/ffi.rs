@@ -239,7 +239,7 @@ pub unsafe fn get_string<M: Model>(
 }
 
 macro_rules! setter {
-    ($fn:ident, $cname:literal, $ty:ident, $c:ty, $conv:expr) => {
+    ($fn:ident, $cname:literal, $ty:ident, $c:ty, $write:ident, $conv:expr) => {
         pub unsafe fn $fn<M: Model>(
             c: fmi2Component,
             vr: *const fmi2ValueReference,
@@ -250,16 +250,16 @@ macro_rules! setter {
                 with::<M>(c, $cname, |i| {
                     let vrs = slice(vr, n, "vr")?;
                     let vals = slice(v, n, "value")?;
-                    i.set_scalars($cname, Type::$ty, vrs, vals, |var, m, x| var.set(m, Value::$ty($conv(x))))
+                    i.set_scalars($cname, Type::$ty, vrs, vals, |var, m, x| var.$write(m, $conv(x)))
                 })
             }
         }
     };
 }
 
-setter!(set_real, "fmi2SetReal", Real, fmi2Real, |x| x);
-setter!(set_integer, "fmi2SetInteger", Integer, fmi2Integer, |x| x);
-setter!(set_boolean, "fmi2SetBoolean", Boolean, fmi2Boolean, |x| x != 0);
+setter!(set_real, "fmi2SetReal", Real, fmi2Real, set_real_value, |x| x);
+setter!(set_integer, "fmi2SetInteger", Integer, fmi2Integer, set_integer_value, |x| x);
+setter!(set_boolean, "fmi2SetBoolean", Boolean, fmi2Boolean, set_boolean_value, |x| x != 0);
 
 pub unsafe fn set_string<M: Model>(
     c: fmi2Component,

@@ -269,6 +269,47 @@ impl<M> Variable<M> {
         }
     }
 
+    fn in_range(&self, x: f64) -> bool {
+        self.min.is_none_or(|lo| x >= lo) && self.max.is_none_or(|hi| x <= hi)
+    }
+
+    /// [`Variable::set`] of a Real, the per-step path: an accepted value goes straight to the
+    /// setter; anything else takes the general path, which names the refusal.
+    #[inline]
+    pub fn set_real_value(&self, m: &mut M, x: f64) -> Result<(), String> {
+        match &self.access {
+            Access::Real(_, Some(s)) if x.is_finite() && self.in_range(x) => {
+                s(m, x);
+                Ok(())
+            }
+            _ => self.set(m, Value::Real(x)),
+        }
+    }
+
+    /// As [`Variable::set_real_value`], for an Integer.
+    #[inline]
+    pub fn set_integer_value(&self, m: &mut M, x: i32) -> Result<(), String> {
+        match &self.access {
+            Access::Integer(_, Some(s)) if self.in_range(x as f64) => {
+                s(m, x);
+                Ok(())
+            }
+            _ => self.set(m, Value::Integer(x)),
+        }
+    }
+
+    /// As [`Variable::set_real_value`], for a Boolean.
+    #[inline]
+    pub fn set_boolean_value(&self, m: &mut M, x: bool) -> Result<(), String> {
+        match &self.access {
+            Access::Boolean(_, Some(s)) => {
+                s(m, x);
+                Ok(())
+            }
+            _ => self.set(m, Value::Boolean(x)),
+        }
+    }
+
     /// Check `value` against the declared type and range, then write it.
     pub fn set(&self, m: &mut M, value: Value) -> Result<(), String> {
         let range = || match (self.min, self.max) {
@@ -277,7 +318,7 @@ impl<M> Variable<M> {
             (None, Some(hi)) => format!("<= {hi}"),
             (None, None) => "a finite number".to_string(),
         };
-        let in_range = |x: f64| self.min.is_none_or(|lo| x >= lo) && self.max.is_none_or(|hi| x <= hi);
+        let in_range = |x: f64| self.in_range(x);
         let refuse =
             |shown: String| Err(format!("{} = {} is out of range: allowed {}", self.name, shown, range()));
         match (&self.access, value) {

@@ -474,6 +474,7 @@ impl Instance {
         self.env.records.lock().map(|r| r.iter().cloned().collect()).unwrap_or_default()
     }
 
+    #[cold]
     fn error(&self, function: &'static str, status: String) -> Error {
         let messages = self.env.records.lock().map(|mut r| r.drain(..).collect()).unwrap_or_default();
         Error::Fmu(Box::new(FmuCallError {
@@ -485,6 +486,7 @@ impl Instance {
         }))
     }
 
+    #[inline]
     fn guard(&self, function: &'static str) -> Result<()> {
         match self.health {
             Health::Ok => Ok(()),
@@ -564,6 +566,7 @@ impl Instance {
         self.check("fmi2Reset", st)
     }
 
+    #[inline]
     fn lengths(vrs: usize, values: usize) -> Result<()> {
         if vrs != values {
             return Err(Error::Usage(format!("{vrs} value references but room for {values} values")));
