@@ -47,16 +47,25 @@ unsafe fn with<M: Model>(
     let inst = unsafe { &mut *(c as *mut Instance<M>) };
     match catch_unwind(AssertUnwindSafe(|| f(inst))) {
         Ok(Ok(s)) => s,
-        Ok(Err(msg)) => {
-            inst.logger.error(&format!("{function}: {msg}"));
-            fmi2Error
-        }
+        Ok(Err(msg)) => refused(inst, function, &msg),
         Err(p) => {
             inst.core.phase = crate::Phase::Error;
-            inst.logger.error(&format!("{function}: internal error: {}", panic_text(&*p)));
-            fmi2Error
+            refused(inst, function, &format!("internal error: {}", panic_text(&*p)))
         }
     }
+}
+
+#[cold]
+#[inline(never)]
+fn refused<M: Model>(inst: &Instance<M>, function: &str, msg: &str) -> fmi2Status {
+    inst.logger.error(&format!("{function}: {msg}"));
+    fmi2Error
+}
+
+#[cold]
+#[inline(never)]
+fn null_array(what: &str, n: usize) -> String {
+    format!("{what} is NULL but {n} values were requested")
 }
 
 /// A slice from a C array, refusing NULL unless the array is empty.
@@ -65,7 +74,7 @@ unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str) -> Result<&'a [T], Str
         return Ok(&[]);
     }
     if p.is_null() {
-        return Err(format!("{what} is NULL but {n} values were requested"));
+        return Err(null_array(what, n));
     }
     // SAFETY: the caller passes an array of n elements (FMI contract), non-null checked above.
     Ok(unsafe { std::slice::from_raw_parts(p, n) })
@@ -76,7 +85,7 @@ unsafe fn slice_mut<'a, T>(p: *mut T, n: usize, what: &str) -> Result<&'a mut [T
         return Ok(&mut []);
     }
     if p.is_null() {
-        return Err(format!("{what} is NULL but {n} values were requested"));
+        return Err(null_array(what, n));
     }
     // SAFETY: as in slice.
     Ok(unsafe { std::slice::from_raw_parts_mut(p, n) })

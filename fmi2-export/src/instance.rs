@@ -104,12 +104,20 @@ impl<M: Model> Instance<M> {
         &self.vars
     }
 
+    #[inline]
     fn require(&self, function: &str, allowed: &[Phase]) -> Result<(), String> {
         if allowed.contains(&self.core.phase) {
             Ok(())
         } else {
-            Err(format!("{function} is not allowed in state {:?} (allowed in {allowed:?})", self.core.phase))
+            Err(self.not_now(function, allowed))
         }
+    }
+
+    // The refusals' texts are built out of line: the per-step calls stay small.
+    #[cold]
+    #[inline(never)]
+    fn not_now(&self, function: &str, allowed: &[Phase]) -> String {
+        format!("{function} is not allowed in state {:?} (allowed in {allowed:?})", self.core.phase)
     }
 
     pub fn set_debug_logging(&mut self, on: bool, categories: &[String]) -> Result<fmi2Status, String> {
@@ -165,11 +173,20 @@ impl<M: Model> Instance<M> {
         Ok(fmi2Status::fmi2OK)
     }
 
+    #[inline]
     fn variable(&self, vr: u32, ty: Type) -> Result<&Variable<M>, String> {
         match self.vars.get(vr as usize) {
             Some(v) if v.ty() == ty => Ok(v),
-            Some(v) => Err(format!("value reference {vr} is {} ({}), not a {ty}", v.name, v.ty())),
-            None => Err(format!("unknown {ty} value reference {vr}")),
+            _ => Err(self.bad_reference(vr, ty)),
+        }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn bad_reference(&self, vr: u32, ty: Type) -> String {
+        match self.vars.get(vr as usize) {
+            Some(v) => format!("value reference {vr} is {} ({}), not a {ty}", v.name, v.ty()),
+            None => format!("unknown {ty} value reference {vr}"),
         }
     }
 
@@ -233,16 +250,22 @@ impl<M: Model> Instance<M> {
         for &vr in vrs {
             let v = self.variable(vr, ty)?;
             if !self.may_set(v) {
-                return Err(format!(
-                    "{} ({} {}) cannot be set in state {:?}",
-                    v.name,
-                    v.variability.as_str(),
-                    v.causality.as_str(),
-                    self.core.phase
-                ));
+                return Err(self.not_settable(v));
             }
         }
         Ok(())
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn not_settable(&self, v: &Variable<M>) -> String {
+        format!(
+            "{} ({} {}) cannot be set in state {:?}",
+            v.name,
+            v.variability.as_str(),
+            v.causality.as_str(),
+            self.core.phase
+        )
     }
 
     /// `fmi2GetString` (and any type, through [`Value`]): every value reference is checked

@@ -310,7 +310,9 @@ impl<M> Variable<M> {
         }
     }
 
-    /// Check `value` against the declared type and range, then write it.
+    /// Check `value` against the declared type and range, then write it (the general path:
+    /// Strings, and every refusal of the typed ones).
+    #[cold]
     pub fn set(&self, m: &mut M, value: Value) -> Result<(), String> {
         let range = || match (self.min, self.max) {
             (Some(lo), Some(hi)) => format!("[{lo}, {hi}]"),

@@ -569,9 +569,15 @@ impl Instance {
     #[inline]
     fn lengths(vrs: usize, values: usize) -> Result<()> {
         if vrs != values {
-            return Err(Error::Usage(format!("{vrs} value references but room for {values} values")));
+            return Err(Self::length_mismatch(vrs, values));
         }
         Ok(())
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn length_mismatch(vrs: usize, values: usize) -> Error {
+        Error::Usage(format!("{vrs} value references but room for {values} values"))
     }
 
     #[inline]
