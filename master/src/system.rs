@@ -111,6 +111,14 @@ fn read_scalars(
     }
 }
 
+/// What one [`Transfer`] moved in one pass of initialization.
+#[derive(PartialEq)]
+enum Moved {
+    Bits(Vec<u64>),
+    Ints(Vec<i32>),
+    Strings(Vec<String>),
+}
+
 /// Values moved from one source instance to one destination, for one base type.
 struct Transfer {
     src: usize,
@@ -169,12 +177,13 @@ impl Transfer {
         }
     }
 
-    /// A fingerprint of the values, to see when initialization has settled.
-    fn snapshot(&self) -> Vec<u64> {
+    /// The values moved, to see when initialization has settled (Reals by their bits, so
+    /// NaN equals itself).
+    fn snapshot(&self) -> Moved {
         match self.base {
-            BaseType::Real => self.reals.iter().map(|v| v.to_bits()).collect(),
-            BaseType::Integer | BaseType::Boolean => self.ints.iter().map(|&v| v as u64).collect(),
-            BaseType::String => self.strings.iter().map(|s| s.len() as u64).collect(),
+            BaseType::Real => Moved::Bits(self.reals.iter().map(|v| v.to_bits()).collect()),
+            BaseType::Integer | BaseType::Boolean => Moved::Ints(self.ints.clone()),
+            BaseType::String => Moved::Strings(self.strings.clone()),
         }
     }
 }
@@ -384,20 +393,12 @@ impl System {
             Ok(o) => (o, 1),
             Err(_) => (self.spec.order.clone(), n + 1),
         };
-        let mut last: Vec<Vec<Vec<u64>>> = Vec::new();
+        let mut last: Vec<Vec<Moved>> = Vec::new();
         for pass in 0..passes {
             let mut now = Vec::with_capacity(n);
             for &i in &order {
-                let mut list = std::mem::take(&mut self.inputs[i]);
-                let res = (|| {
-                    for t in list.iter_mut() {
-                        t.fetch(&mut self.instances)?;
-                        t.put(&mut self.instances[i])?;
-                    }
-                    Ok::<_, Error>(())
-                })();
-                now.push(list.iter().map(Transfer::snapshot).collect::<Vec<_>>());
-                self.inputs[i] = list;
+                let res = self.feed(i, true);
+                now.push(self.inputs[i].iter().map(Transfer::snapshot).collect::<Vec<_>>());
                 res?;
             }
             if pass > 0 && now == last {
@@ -433,20 +434,20 @@ impl System {
         Ok(())
     }
 
+    /// Sets instance `i`'s inputs from their sources: read `fresh` from the sources now
+    /// (initialization mode, where values settle pass by pass), else from the outputs read
+    /// after each source's last step.
     #[inline]
-    fn feed(&mut self, i: usize) -> Result<()> {
+    fn feed(&mut self, i: usize, fresh: bool) -> Result<()> {
         let mut list = std::mem::take(&mut self.inputs[i]);
-        let mut res = Ok(());
-        for t in list.iter_mut() {
-            res = t.gather(&self.outputs, &mut self.instances);
-            if res.is_err() {
-                break;
+        let res = list.iter_mut().try_for_each(|t| {
+            if fresh {
+                t.fetch(&mut self.instances)?;
+            } else {
+                t.gather(&self.outputs, &mut self.instances)?;
             }
-            res = t.put(&mut self.instances[i]);
-            if res.is_err() {
-                break;
-            }
-        }
+            t.put(&mut self.instances[i])
+        });
         self.inputs[i] = list;
         res
     }
@@ -458,7 +459,7 @@ impl System {
             Algorithm::GaussSeidel => {
                 for k in 0..self.spec.order.len() {
                     let i = self.spec.order[k];
-                    self.feed(i)?;
+                    self.feed(i, false)?;
                     if let Some(end) = self.step_and_read(i, t, h)? {
                         return Ok(end);
                     }
