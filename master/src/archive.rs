@@ -158,8 +158,9 @@ pub fn unpack(archive: &Path, dest: &Path, limits: &Limits) -> Result<Unpacked> 
 #[derive(Debug)]
 pub struct UnpackCache {
     dir: tempfile::TempDir,
-    /// Archive path -> its inflated tree inside `dir`.
-    trees: std::sync::Mutex<std::collections::HashMap<PathBuf, PathBuf>>,
+    /// Archive path -> its inflated tree inside `dir`, and how many folders were made (the
+    /// next one's name: a failed unpack's folder is removed, its name not reused).
+    trees: std::sync::Mutex<(std::collections::HashMap<PathBuf, PathBuf>, usize)>,
 }
 
 impl UnpackCache {
@@ -174,13 +175,18 @@ impl UnpackCache {
     /// The same as [`unpack`] into `dest`, inflating `archive` only on its first use.
     pub fn unpack(&self, archive: &Path, dest: &Path, limits: &Limits) -> Result<()> {
         let tree = {
-            let mut trees = self.trees.lock().map_err(|_| Error::Usage("unpack cache poisoned".into()))?;
+            let mut guard = self.trees.lock().map_err(|_| Error::Usage("unpack cache poisoned".into()))?;
+            let (trees, made) = &mut *guard;
             match trees.get(archive) {
                 Some(t) => t.clone(),
                 None => {
-                    let t = self.dir.path().join(trees.len().to_string());
+                    let t = self.dir.path().join(made.to_string());
+                    *made += 1;
                     fs::create_dir(&t).map_err(|e| Error::io(format!("creating {}", t.display()), e))?;
-                    unpack(archive, &t, limits)?;
+                    if let Err(e) = unpack(archive, &t, limits) {
+                        let _ = fs::remove_dir_all(&t);
+                        return Err(e);
+                    }
                     trees.insert(archive.to_path_buf(), t.clone());
                     t
                 }
@@ -269,5 +275,23 @@ mod tests {
             assert_ne!(fs::metadata(&fa).unwrap().ino(), fs::metadata(&fb).unwrap().ino(), "{rel}");
         }
         assert_eq!(fs::read(b.join("binaries/linux64/m.so")).unwrap(), vec![7u8; 1000]);
+    }
+
+    /// A refused archive reports its own error and leaves nothing that blocks the next one.
+    #[test]
+    fn unpack_cache_failure_does_not_spoil_the_next_archive() {
+        let tmp = tempfile::tempdir().unwrap();
+        let (bad, good) = (tmp.path().join("bad.fmu"), tmp.path().join("good.fmu"));
+        fs::write(&bad, b"not a zip").unwrap();
+        write_zip(&good);
+        let cache = UnpackCache::new().unwrap();
+        let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+        for d in [&a, &b] {
+            fs::create_dir(d).unwrap();
+        }
+        let err = cache.unpack(&bad, &a, &Limits::default()).unwrap_err().to_string();
+        assert!(err.contains("bad.fmu") && err.contains("zip"), "{err}");
+        cache.unpack(&good, &b, &Limits::default()).unwrap();
+        assert!(b.join("modelDescription.xml").is_file());
     }
 }

@@ -620,7 +620,7 @@ impl Integrator {
                 ));
             }
             let remaining = t_end - *t;
-            let mut h = self.h.min(H_MAX).min(self.no_tunnel(plant, y));
+            let mut h = self.h.min(H_MAX).min(self.no_tunnel(plant, y, &f0));
             let mut to_end = false;
             if let Some((te, _)) = pending {
                 h = te - *t;
@@ -660,9 +660,11 @@ impl Integrator {
             if let Some((s, j)) = self.find_event(plant, &tr, h, *t, event_j) {
                 let tol_s = 1e-14 * (1.0 + t.abs()) / h;
                 if s <= 2.0 * tol_s {
-                    // The switch is at the start of the step.
+                    // The switch is at the start of the step: retry from the same state with the
+                    // new contact set, and the Jacobian of that set.
                     self.flip(j, !self.active[j]);
                     self.cap_after_onset(plant, j);
+                    jac = None;
                     continue;
                 }
                 if s < 1.0 - tol_s {
@@ -718,23 +720,33 @@ impl Integrator {
     }
 
     /// A step that cannot jump over a contact. A penetration grows at most as fast as the
-    /// disc centre moves (d delta / dt = n . v_B), so a step shorter than gap / |v_B| cannot
-    /// reach a contact it does not touch: the event search then sees every onset on the dense
-    /// output instead of trusting its samples to fall inside a 55 us pin impact. Half that
-    /// (the speed changes within the step), but never below four onset caps: the search's
-    /// quarter-step samples then still land inside any impact (which lasts ~20 caps).
-    fn no_tunnel(&self, plant: &Plant, y: &Y) -> f64 {
-        let speed = y[3].hypot(y[4]);
-        if !plant.contacts || speed == 0.0 {
+    /// disc centre moves (d delta / dt = n . v_B), so a step in which B travels less than the
+    /// smallest gap cannot reach a contact it does not touch: the event search then sees every
+    /// onset on the dense output instead of trusting its samples to fall inside a 55 us pin
+    /// impact. The step keeps B's travel |v| h + |a| h^2 / 2 (speed and acceleration at the
+    /// start) within half the gap, but is never cut below four onset caps: the search's
+    /// quarter-step samples then still land inside every impact (which lasts ~20 caps); only a
+    /// graze shorter than one cap, whose impulse is negligible, can fall between them.
+    fn no_tunnel(&self, plant: &Plant, y: &Y, f: &Y) -> f64 {
+        if !plant.contacts {
             return f64::INFINITY;
         }
+        let (v, a) = (y[3].hypot(y[4]), f[3].hypot(f[4]));
         let mut g = [0.0; NC];
         plant.penetrations(y[0], y[1], &mut g);
         let mut h = f64::INFINITY;
         for j in 0..NC {
             if !self.active[j] && g[j].is_finite() {
-                let floor = 4.0 * onset_cap(plant, j);
-                h = h.min((0.5 * (-g[j]).max(0.0) / speed).max(floor));
+                let half_gap = 0.5 * (-g[j]).max(0.0);
+                // Positive root of a h^2 / 2 + v h = half_gap (h = half_gap / v when a = 0).
+                let reach = if a > 0.0 {
+                    2.0 * half_gap / (v + (v * v + 2.0 * a * half_gap).sqrt())
+                } else if v > 0.0 {
+                    half_gap / v
+                } else {
+                    f64::INFINITY
+                };
+                h = h.min(reach.max(4.0 * onset_cap(plant, j)));
             }
         }
         h
