@@ -124,7 +124,7 @@ struct Transfer {
     src: usize,
     base: BaseType,
     src_vrs: Vec<u32>,
-    /// Where each source value sits in the source's [`Outputs`] of this type (not String).
+    /// Where each source value sits in the [`Values`] of its type (not for Strings).
     src_at: Vec<usize>,
     dst_vrs: Vec<u32>,
     reals: Vec<f64>,
@@ -133,22 +133,21 @@ struct Transfer {
 }
 
 impl Transfer {
-    /// Takes the source values from the outputs read after the source's last step (Strings,
-    /// which are not cached, are read now).
-    fn gather(&mut self, outputs: &[Vec<Outputs>], instances: &mut [Instance]) -> Result<()> {
-        let cached = |base| outputs[self.src].iter().find(|o| o.base == base);
-        match (self.base, cached(self.base)) {
-            (BaseType::Real, Some(o)) => {
+    /// Takes the source values from those read after the source's last step (Strings, which
+    /// are not kept there, are read now).
+    fn gather(&mut self, values: &Values, instances: &mut [Instance]) -> Result<()> {
+        match self.base {
+            BaseType::Real => {
                 for (v, &k) in self.reals.iter_mut().zip(&self.src_at) {
-                    *v = o.reals[k];
+                    *v = values.reals[k];
                 }
             }
-            (BaseType::Integer | BaseType::Boolean, Some(o)) => {
+            BaseType::Integer | BaseType::Boolean => {
                 for (v, &k) in self.ints.iter_mut().zip(&self.src_at) {
-                    *v = o.ints[k];
+                    *v = values.ints[k];
                 }
             }
-            _ => return self.fetch(instances),
+            BaseType::String => return self.fetch(instances),
         }
         Ok(())
     }
@@ -189,25 +188,25 @@ impl Transfer {
 }
 
 /// One instance's connected and recorded variables of one type, read with one fmi2Get call
-/// right after each of its steps (and after initialization). Connections and the recorder
-/// take their values from here, so each value is read once per step, as libcosim's slave
-/// value cache does. Equivalent to reading at use: an instance's outputs change only in its
-/// doStep or when its inputs are set, which happens just before its next doStep.
+/// right after each of its steps (and after initialization) into [`Values`]. Connections and
+/// the recorder take their values from there, so each value is read once per step, as
+/// libcosim's slave value cache does. Equivalent to reading at use: an instance's outputs
+/// change only in its doStep or when its inputs are set, which happens just before its next
+/// doStep.
 struct Outputs {
     base: BaseType,
     vrs: Vec<u32>,
-    reals: Vec<f64>,
-    /// Integers, and Booleans normalised to 0 or 1.
-    ints: Vec<i32>,
+    /// Where the group's values start in [`Values`] (`reals` or `ints`, by type).
+    start: usize,
 }
 
 impl Outputs {
-    /// Position of `vr` in the group of `base` of `list`, added if new.
+    /// Position of `vr` within the group of `base` of `list`, added if new.
     fn slot(list: &mut Vec<Outputs>, base: BaseType, vr: u32) -> usize {
         let g = match list.iter().position(|o| o.base == base) {
             Some(g) => g,
             None => {
-                list.push(Outputs { base, vrs: Vec::new(), reals: Vec::new(), ints: Vec::new() });
+                list.push(Outputs { base, vrs: Vec::new(), start: 0 });
                 list.len() - 1
             }
         };
@@ -216,16 +215,27 @@ impl Outputs {
             Some(k) => k,
             None => {
                 o.vrs.push(vr);
-                o.reals.push(f64::NAN);
-                o.ints.push(0);
                 o.vrs.len() - 1
             }
         }
     }
+}
 
-    fn read(&mut self, inst: &mut Instance) -> Result<()> {
-        read_scalars(inst, self.base, &self.vrs, &mut self.reals, &mut self.ints)
-    }
+/// Every instance's [`Outputs`], in two flat arrays: connections and recorded columns index
+/// straight into them.
+#[derive(Default)]
+struct Values {
+    reals: Vec<f64>,
+    /// Integers, and Booleans normalised to 0 or 1.
+    ints: Vec<i32>,
+}
+
+/// A recorded column: where its value is in [`Values`] (Strings are not recorded: NaN).
+#[derive(Clone, Copy)]
+enum Column {
+    Real(usize),
+    Int(usize),
+    None,
 }
 
 /// Options for instantiating and running.
@@ -254,10 +264,10 @@ pub struct System {
     instances: Vec<Instance>,
     /// Per destination instance.
     inputs: Vec<Vec<Transfer>>,
-    /// Per instance: its cached outputs, one group per type.
+    /// Per instance: its read outputs, one group per type, and their values.
     outputs: Vec<Vec<Outputs>>,
-    /// Per recorded column: (instance, group in its outputs, position); None for Strings.
-    record: Vec<Option<(usize, usize, usize)>>,
+    values: Values,
+    record: Vec<Column>,
     /// An instance whose outputs could not be read after its last step: no row until it is.
     stale: Option<usize>,
     row: Vec<f64>,
@@ -331,6 +341,7 @@ impl System {
             let t = &mut list[k];
             let vr = spec.var(c.from).value_reference;
             if c.base != BaseType::String {
+                // The position within the source's group for now; made flat below.
                 t.src_at.push(Outputs::slot(&mut outputs[c.from.instance], c.base, vr));
             }
             t.src_vrs.push(vr);
@@ -339,21 +350,51 @@ impl System {
             t.ints.push(0);
         }
 
-        let record = spec
+        let record_at: Vec<Option<(usize, BaseType, usize)>> = spec
             .record
             .iter()
             .map(|r| {
                 let base = spec.var(*r).ty.base();
                 (base != BaseType::String).then(|| {
-                    let k = Outputs::slot(&mut outputs[r.instance], base, spec.var(*r).value_reference);
-                    let g = outputs[r.instance].iter().position(|o| o.base == base).expect("slot made it");
-                    (r.instance, g, k)
+                    (
+                        r.instance,
+                        base,
+                        Outputs::slot(&mut outputs[r.instance], base, spec.var(*r).value_reference),
+                    )
                 })
+            })
+            .collect();
+        // Lay the groups out in the flat arrays, then turn positions within a group into
+        // positions in the arrays.
+        let mut values = Values::default();
+        for o in outputs.iter_mut().flatten() {
+            if o.base == BaseType::Real {
+                o.start = values.reals.len();
+                values.reals.resize(o.start + o.vrs.len(), f64::NAN);
+            } else {
+                o.start = values.ints.len();
+                values.ints.resize(o.start + o.vrs.len(), 0);
+            }
+        }
+        let start =
+            |i: usize, base: BaseType| outputs[i].iter().find(|o| o.base == base).map_or(0, |o| o.start);
+        for t in inputs.iter_mut().flatten() {
+            let s0 = start(t.src, t.base);
+            for k in &mut t.src_at {
+                *k += s0;
+            }
+        }
+        let record = record_at
+            .iter()
+            .map(|at| match *at {
+                Some((i, BaseType::Real, k)) => Column::Real(start(i, BaseType::Real) + k),
+                Some((i, base, k)) => Column::Int(start(i, base) + k),
+                None => Column::None,
             })
             .collect();
         let row = vec![f64::NAN; spec.record.len()];
         let time = spec.start;
-        Ok(System { spec, instances, inputs, outputs, record, stale: None, row, time, _tmp: tmp })
+        Ok(System { spec, instances, inputs, outputs, values, record, stale: None, row, time, _tmp: tmp })
     }
 
     pub fn spec(&self) -> &SystemSpec {
@@ -427,8 +468,13 @@ impl System {
     #[inline]
     fn read_outputs(&mut self, i: usize) -> Result<()> {
         self.stale = Some(i);
-        for o in &mut self.outputs[i] {
-            o.read(&mut self.instances[i])?;
+        for o in &self.outputs[i] {
+            let span = o.start..o.start + o.vrs.len();
+            let (reals, ints): (&mut [f64], &mut [i32]) = match o.base {
+                BaseType::Real => (&mut self.values.reals[span], &mut []),
+                _ => (&mut [], &mut self.values.ints[span]),
+            };
+            read_scalars(&mut self.instances[i], o.base, &o.vrs, reals, ints)?;
         }
         self.stale = None;
         Ok(())
@@ -444,7 +490,7 @@ impl System {
             if fresh {
                 t.fetch(&mut self.instances)?;
             } else {
-                t.gather(&self.outputs, &mut self.instances)?;
+                t.gather(&self.values, &mut self.instances)?;
             }
             t.put(&mut self.instances[i])
         });
@@ -470,8 +516,7 @@ impl System {
                 // feedthrough would otherwise see this step's inputs.
                 for i in 0..self.instances.len() {
                     let mut list = std::mem::take(&mut self.inputs[i]);
-                    let res =
-                        list.iter_mut().try_for_each(|tr| tr.gather(&self.outputs, &mut self.instances));
+                    let res = list.iter_mut().try_for_each(|tr| tr.gather(&self.values, &mut self.instances));
                     self.inputs[i] = list;
                     res?;
                 }
@@ -538,13 +583,11 @@ impl System {
                 self.spec.instances[i].name
             )));
         }
-        for (c, at) in self.record.iter().enumerate() {
-            if let Some((i, g, k)) = *at {
-                let o = &self.outputs[i][g];
-                self.row[c] = match o.base {
-                    BaseType::Real => o.reals[k],
-                    _ => o.ints[k] as f64,
-                };
+        for (x, col) in self.row.iter_mut().zip(&self.record) {
+            match *col {
+                Column::Real(k) => *x = self.values.reals[k],
+                Column::Int(k) => *x = self.values.ints[k] as f64,
+                Column::None => {}
             }
         }
         Ok(&self.row)
