@@ -46,6 +46,10 @@ pub struct ModelInfo {
 pub trait Model: Clone + Send + serde::Serialize + serde::de::DeserializeOwned + 'static {
     const INFO: ModelInfo;
 
+    /// Version of the serialized state's layout (`fmi2SerializeFMUstate`): bump it when the
+    /// model's fields change, so a blob from an older build is refused instead of misread.
+    const STATE_VERSION: u32 = 1;
+
     /// A fresh instance with every parameter at its default (`fmi2Instantiate`, `fmi2Reset`).
     fn new() -> Self;
 

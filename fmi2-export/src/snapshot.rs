@@ -1,14 +1,16 @@
 //! Serialized FMU states: a versioned, length- and checksum-checked blob.
 //!
-//! Layout: `MAGIC` (8 bytes) | format version (u32 LE) | GUID length (u32 LE) | GUID |
-//! payload length (u64 LE) | payload (postcard of [`Core`]) | FNV-1a 64 of everything before (u64 LE).
-//! The GUID ties a blob to the FMU (and interface) that wrote it.
+//! Layout: `MAGIC` (8 bytes) | format version (u32 LE) | the model's state version (u32 LE,
+//! [`Model::STATE_VERSION`]) | GUID length (u32 LE) | GUID | payload length (u64 LE) | payload
+//! (postcard of [`Core`]) | FNV-1a 64 of everything before (u64 LE).
+//! The GUID ties a blob to the FMU (and interface) that wrote it; the state version to the
+//! layout of the model's state, which can change while the interface (and so the GUID) stays.
 
 use crate::instance::Core;
 use crate::Model;
 
 pub const MAGIC: &[u8; 8] = b"FMI2RSST";
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 fn fnv1a(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3))
@@ -19,6 +21,7 @@ pub fn encode<M: Model>(core: &Core<M>, guid: &str) -> Result<Vec<u8>, String> {
     let mut out = Vec::with_capacity(payload.len() + guid.len() + 32);
     out.extend_from_slice(MAGIC);
     out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    out.extend_from_slice(&M::STATE_VERSION.to_le_bytes());
     out.extend_from_slice(&(guid.len() as u32).to_le_bytes());
     out.extend_from_slice(guid.as_bytes());
     out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
@@ -47,12 +50,20 @@ pub fn decode<M: Model>(bytes: &[u8], guid: &str) -> Result<Core<M>, String> {
     if version != FORMAT_VERSION {
         return Err(format!("serialized FMU state has format version {version}, expected {FORMAT_VERSION}"));
     }
+    let state = u32::from_le_bytes(take(&mut rest, 4, "header")?.try_into().unwrap_or_default());
     let glen = u32::from_le_bytes(take(&mut rest, 4, "header")?.try_into().unwrap_or_default()) as usize;
     let g = take(&mut rest, glen, "GUID")?;
     if g != guid.as_bytes() {
         return Err(format!(
             "serialized FMU state belongs to GUID {}, not {guid}",
             String::from_utf8_lossy(g)
+        ));
+    }
+    // Same FMU, but is it the same layout of its state?
+    if state != M::STATE_VERSION {
+        return Err(format!(
+            "serialized FMU state was written by a build of this FMU with state version {state}; this binary reads version {}",
+            M::STATE_VERSION
         ));
     }
     let plen = u64::from_le_bytes(take(&mut rest, 8, "header")?.try_into().unwrap_or_default());

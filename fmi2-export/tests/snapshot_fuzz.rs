@@ -126,7 +126,14 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 fn with_checksum(guid: &[u8], payload: &[u8]) -> Vec<u8> {
     let mut out = Vec::new();
     out.extend_from_slice(MAGIC);
+    with_state_version(Dahlquist::STATE_VERSION, guid, payload)
+}
+
+fn with_state_version(state: u32, guid: &[u8], payload: &[u8]) -> Vec<u8> {
+    let mut out = Vec::new();
+    out.extend_from_slice(MAGIC);
     out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    out.extend_from_slice(&state.to_le_bytes());
     out.extend_from_slice(&(guid.len() as u32).to_le_bytes());
     out.extend_from_slice(guid);
     out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
@@ -134,6 +141,22 @@ fn with_checksum(guid: &[u8], payload: &[u8]) -> Vec<u8> {
     let sum = fnv1a(&out);
     out.extend_from_slice(&sum.to_le_bytes());
     out
+}
+
+/// A blob from a build whose state layout differs (same GUID, other state version) is refused
+/// with both versions named, even with an intact checksum.
+#[test]
+fn another_state_version_is_refused() {
+    let blob = valid_blob();
+    // The payload sits after magic, format, state version, GUID length and GUID, and its length.
+    let g = guid();
+    let at = 8 + 4 + 4 + 4 + g.len();
+    let plen = u64::from_le_bytes(blob[at..at + 8].try_into().unwrap()) as usize;
+    let payload = &blob[at + 8..at + 8 + plen];
+    assert_eq!(with_state_version(Dahlquist::STATE_VERSION, g.as_bytes(), payload), blob);
+    let other = with_state_version(Dahlquist::STATE_VERSION + 1, g.as_bytes(), payload);
+    let Err(err) = decode(&other) else { panic!("a blob of another state version was accepted") };
+    assert!(err.contains(&format!("state version {}", Dahlquist::STATE_VERSION + 1)), "{err}");
 }
 
 fn run<S: Strategy>(name: &str, strategy: S, test: impl Fn(S::Value) -> Result<(), TestCaseError>) {
@@ -199,6 +222,7 @@ fn arbitrary_bytes_behind_a_valid_header_are_refused() {
     let mut header = Vec::new();
     header.extend_from_slice(MAGIC);
     header.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    header.extend_from_slice(&Dahlquist::STATE_VERSION.to_le_bytes());
     header.extend_from_slice(&(g.len() as u32).to_le_bytes());
     header.extend_from_slice(g.as_bytes());
     run("random tail behind a valid header", prop::collection::vec(any::<u8>(), 0..1024), |tail| {

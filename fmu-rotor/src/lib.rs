@@ -55,6 +55,8 @@ impl Model for RotorFmu {
         step_size: 1e-3,
         variable_step: true,
     };
+    // 2: the integrator's state after the RODAS5 change (no DOPRI5 stiffness counters).
+    const STATE_VERSION: u32 = 2;
 
     fn new() -> Self {
         RotorFmu {

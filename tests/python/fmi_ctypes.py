@@ -280,20 +280,22 @@ def fnv1a(data: bytes) -> int:
 
 
 def parse_blob(blob: bytes):
-    """Split a serialized state (MAGIC | version u32 | guid len u32 | guid | payload len u64 |
-    payload | FNV-1a u64) into its fields."""
+    """Split a serialized state (MAGIC | format version u32 | state version u32 | guid len u32 |
+    guid | payload len u64 | payload | FNV-1a u64) into its fields; `version` is the pair
+    (format version, the model's state version)."""
     import struct
-    magic, version, glen = blob[:8], *struct.unpack_from("<II", blob, 8)
-    guid = blob[16:16 + glen]
-    (plen,) = struct.unpack_from("<Q", blob, 16 + glen)
-    start = 24 + glen
+    magic, fmt, state, glen = blob[:8], *struct.unpack_from("<III", blob, 8)
+    guid = blob[20:20 + glen]
+    (plen,) = struct.unpack_from("<Q", blob, 20 + glen)
+    start = 28 + glen
     payload = blob[start:start + plen]
-    return magic, version, guid, payload
+    return magic, (fmt, state), guid, payload
 
 
 def build_blob(magic, version, guid: bytes, payload: bytes, plen=None) -> bytes:
-    """A blob with a correct checksum (what a hostile writer can always produce)."""
+    """A blob with a correct checksum (what a hostile writer can always produce); `version` is
+    (format version, state version) as parse_blob returns it."""
     import struct
-    body = magic + struct.pack("<II", version, len(guid)) + guid + \
+    body = magic + struct.pack("<III", version[0], version[1], len(guid)) + guid + \
         struct.pack("<Q", len(payload) if plen is None else plen) + payload
     return body + struct.pack("<Q", fnv1a(body))

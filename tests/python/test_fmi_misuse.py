@@ -649,7 +649,7 @@ def test_bit_flipped_serialized_states_are_refused(b):
     i, s, blob = valid_blob(b)
     rng = random.Random(9)
     for k in range(len(blob)):
-        for bit in (range(8) if k < 24 else [rng.randrange(8)]):
+        for bit in (range(8) if k < 28 else [rng.randrange(8)]):
             bad = bytearray(blob)
             bad[k] ^= 1 << bit
             refused_blob(i, bytes(bad))
@@ -664,13 +664,14 @@ def test_random_and_malformed_serialized_states_are_refused(b):
         refused_blob(i, bytes(rng.randrange(256) for _ in range(n)))
     # random bytes behind a valid header
     for _ in range(30):
-        refused_blob(i, blob[:24 + len(guid)] + bytes(rng.randrange(256) for _ in range(len(payload) + 8)))
+        refused_blob(i, blob[:28 + len(guid)] + bytes(rng.randrange(256) for _ in range(len(payload) + 8)))
     refused_blob(i, blob + b"\0", "trailing")
     refused_blob(i, blob + blob, "trailing")
     # well-formed, correctly checksummed, but wrong
     refused_blob(i, F.build_blob(b"FMI2RSSX", version, guid, payload), "magic")
-    refused_blob(i, F.build_blob(magic, version + 1, guid, payload), "version")
-    refused_blob(i, F.build_blob(magic, 0xFFFFFFFF, guid, payload), "version")
+    refused_blob(i, F.build_blob(magic, (version[0] + 1, version[1]), guid, payload), "version")
+    refused_blob(i, F.build_blob(magic, (0xFFFFFFFF, version[1]), guid, payload), "version")
+    refused_blob(i, F.build_blob(magic, (version[0], version[1] + 1), guid, payload), "state version")
     refused_blob(i, F.build_blob(magic, version, guid[:-1] + b"0", payload), "GUID")
     refused_blob(i, F.build_blob(magic, version, b"", payload), "GUID")
     refused_blob(i, F.build_blob(magic, version, guid, payload, plen=2**64 - 1))
@@ -680,7 +681,7 @@ def test_random_and_malformed_serialized_states_are_refused(b):
     refused_blob(i, F.build_blob(magic, version, guid, b"\xff" * len(payload)), "decode")
     # a GUID length field pointing far beyond the blob
     bad = bytearray(blob)
-    bad[12:16] = struct.pack("<I", 0xFFFFFFFF)
+    bad[16:20] = struct.pack("<I", 0xFFFFFFFF)
     refused_blob(i, bytes(bad), "truncated")
     # deserializing over an existing state with a bad blob leaves that state intact
     st, s2 = i.deserialize(blob[:-1], into=F.c_state(s.value))
