@@ -264,6 +264,9 @@ pub struct Metrics {
     pub pins_in_intervals: Vec<[f64; 2]>,
     /// Wall contact time, count (flag edges) and max radius from the first "pins in" on.
     pub wall_contact_time_after_pins_in: Option<f64>,
+    /// Wall contact time while the pins are in (inside `pins_in_intervals`): what the pins
+    /// failed to prevent, as opposed to contact after they were retracted again.
+    pub wall_contact_time_pins_in: f64,
     pub wall_contacts_after_pins_in: Option<u64>,
     pub max_radius_after_pins_in: Option<f64>,
     /// Controller alarm: first time, rising edges, total time; first resonance / position alarm.
@@ -337,6 +340,13 @@ pub fn on_intervals(t: &[f64], flag: impl Fn(usize) -> bool) -> Vec<[f64; 2]> {
 fn total(iv: &[[f64; 2]]) -> f64 {
     // fold from +0.0: an empty f64 `sum()` is -0.0, which prints as "-0.000".
     iv.iter().fold(0.0, |s, [a, b]| s + (b - a))
+}
+
+/// Time that two sets of intervals share.
+fn overlap(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
+    a.iter().fold(0.0, |s, [a0, a1]| {
+        s + b.iter().map(|[b0, b1]| (a1.min(*b1) - a0.max(*b0)).max(0.0)).sum::<f64>()
+    })
 }
 
 /// Time in the intervals from `t0` on.
@@ -588,6 +598,7 @@ impl Metrics {
             pins_retract_command_at,
             pins_retracted_at,
             pins_in_time: total(&pins_in_intervals),
+            wall_contact_time_pins_in: overlap(&contact_iv, &pins_in_intervals),
             pins_in_intervals,
             wall_contact_time_after_pins_in: wall_after.map(|w| w.0),
             wall_contacts_after_pins_in: wall_after.map(|w| w.1),
@@ -833,6 +844,8 @@ pub(crate) mod tests {
         assert_eq!(m.wall_contacts, 2);
         assert_eq!(m.wall_contacts_after_pins_in, Some(1));
         assert!((m.wall_contact_time_after_pins_in.unwrap() - 0.05).abs() < 1e-9);
+        // the contact at 5 s falls inside the pins-in interval [3.8, 6.01]
+        assert!((m.wall_contact_time_pins_in - 0.05).abs() < 1e-9, "{}", m.wall_contact_time_pins_in);
         assert!((m.max_radius_after_pins_in.unwrap() - 2e-3).abs() < 1e-15);
         assert!((m.alarm_first_at.unwrap() - 0.9).abs() < 1e-9);
         assert_eq!(m.alarm_count, Some(2));
@@ -840,6 +853,14 @@ pub(crate) mod tests {
         assert!((m.alarm_resonance_first_at.unwrap() - 0.9).abs() < 1e-9);
         assert_eq!(m.alarm_position_first_at, None);
         assert!(!m.pins_fixed);
+    }
+
+    #[test]
+    fn overlap_of_interval_sets() {
+        assert_eq!(overlap(&[[1.0, 2.0], [3.0, 4.0]], &[[1.5, 3.5]]), 1.0);
+        assert_eq!(overlap(&[[1.0, 2.0]], &[[2.0, 3.0]]), 0.0);
+        assert_eq!(overlap(&[[0.0, 10.0]], &[[1.0, 2.0], [5.0, 5.5]]), 1.5);
+        assert_eq!(overlap(&[], &[[0.0, 1.0]]), 0.0);
     }
 
     #[test]

@@ -87,6 +87,14 @@ fn metric_cells(m: &Metrics) -> Vec<(&'static str, String)> {
         ("final Ω/ω_n", opt(m.final_speed_ratio, 3)),
         ("pins in at [s]", if m.pins_fixed { "fixed".into() } else { opt(m.pins_inserted_at, 2) }),
         ("wall after pins in [s]", opt(m.wall_contact_time_after_pins_in, 3)),
+        (
+            "wall while pins in [s]",
+            if m.pins_in_intervals.is_empty() && !m.pins_fixed {
+                "–".into()
+            } else {
+                format!("{:.3}", m.wall_contact_time_pins_in)
+            },
+        ),
     ]
 }
 
@@ -98,7 +106,7 @@ const DEFINITIONS: &str = "\
 - *whirl/spin*: mean whirl rate (d/dt unwrap(atan2(y, x)) weighted by r², i.e. Σ|c_k|² ω_k / Σ|c_k|² over the orbit's circular components c_k e^{iω_k t}) over mean spin Ω, last 10 % of the run; negative = backward whirl (rolling without slip gives −R_d/r0).
 - *pin impacts*: pin contact onsets (`impacts.pins`).
 - *passage*: first time Ω > 1.5 ω_n (oracle O8); – = the rotor stayed captured below it.
-- *pins in at*: first time the pins report `inserted`; *wall after pins in*: wall contact time from then on.
+- *pins in at*: first time the pins report `inserted`; *wall after pins in*: wall contact time from then on; *wall while pins in*: the part of it while the pins report `inserted` (the rest falls after the controller retracted them).
 ";
 
 /// The page as Markdown; links are relative to `page_dir` (the folder the page is written to).
