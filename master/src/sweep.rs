@@ -10,7 +10,7 @@ use crate::error::{Error, Result};
 use crate::recorder::format_f64;
 use crate::study::{Case, Study};
 use crate::summary::Summary;
-use crate::system::{simulate, RunOptions, RunReport, RunStatus, SystemSpec};
+use crate::system::{simulate, KeptFmus, RunOptions, RunReport, RunStatus, SystemSpec};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -148,9 +148,9 @@ pub fn run_study(study: &Study, opts: &StudyOptions) -> Result<StudyOutcome> {
     } else {
         opts.run.clone()
     };
-    let run_one = |k: usize, progress: &mut dyn FnMut(f64)| -> Result<CaseResult> {
+    let run_one = |k: usize, run: &RunOptions, progress: &mut dyn FnMut(f64)| -> Result<CaseResult> {
         let (csv, json) = paths(k);
-        let report = simulate(&specs[k], &run, Some(&csv), progress)?;
+        let report = simulate(&specs[k], run, Some(&csv), progress)?;
         let summary = Summary::new(
             &study.name,
             &cases[k].name,
@@ -172,7 +172,7 @@ pub fn run_study(study: &Study, opts: &StudyOptions) -> Result<StudyOutcome> {
             bar.set((((t - spec.start) / span) * 1000.0).clamp(0.0, 1000.0) as u64);
             bar.bar.set_message(format!("{t:.4}"));
         };
-        results.push(run_one(0, &mut cb)?);
+        results.push(run_one(0, &run, &mut cb)?);
         bar.finish();
     } else {
         let bar =
@@ -184,12 +184,15 @@ pub fn run_study(study: &Study, opts: &StudyOptions) -> Result<StudyOutcome> {
         let jobs = opts.jobs.clamp(1, mine.len().max(1));
         std::thread::scope(|s| {
             for _ in 0..jobs {
-                s.spawn(|| loop {
+                // Each worker keeps the FMUs it loaded for its next case.
+                let run = RunOptions { kept: Some(Arc::new(KeptFmus::default())), ..run.clone() };
+                let (next, done, bar, slots, mine, run_one) = (&next, &done, &bar, &slots, &mine, &run_one);
+                s.spawn(move || loop {
                     let j = next.fetch_add(1, Ordering::SeqCst);
                     if j >= mine.len() {
                         break;
                     }
-                    let r = run_one(mine[j], &mut |_| bar.set(done.load(Ordering::Relaxed) as u64));
+                    let r = run_one(mine[j], &run, &mut |_| bar.set(done.load(Ordering::Relaxed) as u64));
                     let d = done.fetch_add(1, Ordering::SeqCst) + 1;
                     bar.set(d as u64);
                     if let Ok(mut sl) = slots.lock() {

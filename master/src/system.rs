@@ -245,6 +245,41 @@ pub struct RunOptions {
     pub limits: Limits,
     /// Inflate each archive once for many systems (a sweep), copying it per system.
     pub unpacked: Option<Arc<UnpackCache>>,
+    /// Keep each loaded FMU for the next system that runs on the same thread (a sweep worker's
+    /// next case) instead of loading it again.
+    pub kept: Option<Arc<KeptFmus>>,
+}
+
+/// FMUs loaded by one sweep worker and reused by its cases one after another: each case
+/// instantiates and frees its own instances in the same library, as FMI 2.0 allows unless the
+/// FMU says `canBeInstantiatedOnlyOncePerProcess` (those are loaded afresh for every case).
+/// Workers never share one: a library is only ever used by one thread at a time.
+#[derive(Debug, Default)]
+pub struct KeptFmus(std::sync::Mutex<HashMap<PathBuf, Arc<Fmu>>>);
+
+impl KeptFmus {
+    /// How many FMUs are kept.
+    pub fn len(&self) -> usize {
+        self.0.lock().map_or(0, |m| m.len())
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    fn get(&self, archive: &Path) -> Option<Arc<Fmu>> {
+        self.0.lock().ok()?.get(archive).cloned()
+    }
+
+    fn keep(&self, archive: &Path, fmu: &Arc<Fmu>) {
+        let once =
+            fmu.md.co_simulation.as_ref().is_some_and(|cs| cs.can_be_instantiated_only_once_per_process);
+        if !once {
+            if let Ok(mut m) = self.0.lock() {
+                m.insert(archive.to_path_buf(), fmu.clone());
+            }
+        }
+    }
 }
 
 /// How a step of the whole system went.
@@ -288,8 +323,12 @@ impl System {
         let mut loaded: HashMap<PathBuf, Arc<Fmu>> = HashMap::new();
         let mut instances = Vec::with_capacity(spec.instances.len());
         for (i, is) in spec.instances.iter().enumerate() {
-            let fmu = match loaded.get(&is.path) {
-                Some(f) => f.clone(),
+            let kept = opts.kept.as_ref().and_then(|k| k.get(&is.path));
+            let fmu = match loaded.get(&is.path).cloned().or(kept) {
+                Some(f) => {
+                    loaded.insert(is.path.clone(), f.clone());
+                    f
+                }
                 None => {
                     let dir = tmp.path().join(format!("{i}-{}", is.name));
                     let f = Fmu::load_into(
@@ -308,6 +347,9 @@ impl System {
                                 is.md.guid, f.md.guid
                             ),
                         });
+                    }
+                    if let Some(k) = &opts.kept {
+                        k.keep(&is.path, &f);
                     }
                     loaded.insert(is.path.clone(), f.clone());
                     f

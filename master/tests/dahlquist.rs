@@ -73,6 +73,43 @@ fn harness_on_dahlquist() {
     assert!(e.contains("cannot be set while stepping"), "{e}");
 }
 
+/// A sweep worker keeps the FMU it loaded and instantiates its next case in the same library:
+/// one kept FMU for two systems of two instances each, and every run's CSV equal to a run
+/// that loads the FMU afresh.
+#[test]
+fn a_kept_fmu_gives_the_results_of_a_fresh_load() {
+    use master::system::{simulate, KeptFmus, RunOptions};
+    use std::sync::Arc;
+    let Some(fmu) = dahlquist() else { return };
+    let d = tempfile::tempdir().unwrap();
+    let study = d.path().join("pair.toml");
+    std::fs::write(
+        &study,
+        format!(
+            "[experiment]\nstop = 1.0\nstep = 0.01\n[fmu.a]\npath = \"{0}\"\n[fmu.a.parameters]\nk = 2.0\n\
+             [fmu.b]\npath = \"{0}\"\n[connections]\n\"a.x\" = \"b.u\"\n",
+            fmu.display()
+        ),
+    )
+    .unwrap();
+    let s = master::study::Study::load(&study).unwrap();
+    let mds = s.model_descriptions().unwrap();
+    let spec = s.spec(&mds, &s.cases()[0].values).unwrap();
+    let kept = Arc::new(KeptFmus::default());
+    let reuse = RunOptions { kept: Some(kept.clone()), ..Default::default() };
+    let csv = |name: &str, opts: &RunOptions| {
+        let p = d.path().join(name);
+        let r = simulate(&spec, opts, Some(&p), &mut |_| {}).unwrap();
+        assert!(r.status.is_ok(), "{:?}", r.status);
+        std::fs::read(p).unwrap()
+    };
+    let fresh = csv("fresh.csv", &RunOptions::default());
+    assert_eq!(csv("first.csv", &reuse), fresh);
+    assert_eq!(kept.len(), 1, "one archive, kept once");
+    assert_eq!(csv("second.csv", &reuse), fresh, "the second system on the kept library");
+    assert_eq!(kept.len(), 1);
+}
+
 #[test]
 fn sweep_results_do_not_depend_on_jobs() {
     let Some(fmu) = dahlquist() else { return };
