@@ -124,8 +124,6 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 
 /// A blob with a correct checksum around any payload (what a hostile writer can produce).
 fn with_checksum(guid: &[u8], payload: &[u8]) -> Vec<u8> {
-    let mut out = Vec::new();
-    out.extend_from_slice(MAGIC);
     with_state_version(Dahlquist::STATE_VERSION, guid, payload)
 }
 

@@ -87,6 +87,9 @@ pub struct Fmu {
     /// Standard functions the binary does not export (empty for a complete FMU).
     pub missing_functions: Vec<&'static str>,
     f: Functions,
+    /// An instance of this library returned fmi2Fatal (or its instantiation failed): FMI 2.0
+    /// then holds every instance of the FMU corrupt, so no new one is made in it.
+    poisoned: std::sync::atomic::AtomicBool,
     // Field order is drop order: the library is unloaded before its folder is removed.
     _lib: Library,
     _guard: Option<Arc<TempDir>>,
@@ -208,9 +211,15 @@ impl Fmu {
             binary,
             missing_functions,
             f,
+            poisoned: Default::default(),
             _lib: lib,
             _guard: guard,
         }))
+    }
+
+    /// Whether an instance of this library failed fatally (see the field).
+    pub fn is_poisoned(&self) -> bool {
+        self.poisoned.load(std::sync::atomic::Ordering::Relaxed)
     }
 
     /// `file://` URI of the resources folder, as fmpy passes it (absolute, percent-encoded).
@@ -429,7 +438,7 @@ impl Instance {
             fmu: fmu.clone(),
         };
         if comp.is_null() {
-            inst.health = Health::Fatal;
+            inst.fatal();
             return Err(inst.error("fmi2Instantiate", "NULL (instantiation failed)".into()));
         }
         if !opts.logging_on {
@@ -475,6 +484,12 @@ impl Instance {
     }
 
     #[cold]
+    fn fatal(&mut self) {
+        self.health = Health::Fatal;
+        self.fmu.poisoned.store(true, std::sync::atomic::Ordering::Relaxed);
+    }
+
+    #[cold]
     fn error(&self, function: &'static str, status: String) -> Error {
         let messages = self.env.records.lock().map(|mut r| r.drain(..).collect()).unwrap_or_default();
         Error::Fmu(Box::new(FmuCallError {
@@ -500,7 +515,7 @@ impl Instance {
             0 | 1 => Ok(()),
             2 => Err(self.error(function, st.name())),
             4 => {
-                self.health = Health::Fatal;
+                self.fatal();
                 Err(self.error(function, st.name()))
             }
             _ => {

@@ -182,10 +182,12 @@ pub fn run_study(study: &Study, opts: &StudyOptions) -> Result<StudyOutcome> {
         let slots: Mutex<Vec<Option<Result<CaseResult>>>> =
             Mutex::new((0..mine.len()).map(|_| None).collect());
         let jobs = opts.jobs.clamp(1, mine.len().max(1));
+        let kept: Vec<Arc<KeptFmus>> =
+            (0..jobs).map(|_| KeptFmus::new().map(Arc::new)).collect::<Result<_>>()?;
         std::thread::scope(|s| {
-            for _ in 0..jobs {
+            for kept in kept {
                 // Each worker keeps the FMUs it loaded for its next case.
-                let run = RunOptions { kept: Some(Arc::new(KeptFmus::default())), ..run.clone() };
+                let run = RunOptions { kept: Some(kept), ..run.clone() };
                 let (next, done, bar, slots, mine, run_one) = (&next, &done, &bar, &slots, &mine, &run_one);
                 s.spawn(move || loop {
                     let j = next.fetch_add(1, Ordering::SeqCst);

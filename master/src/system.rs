@@ -251,33 +251,58 @@ pub struct RunOptions {
 }
 
 /// FMUs loaded by one sweep worker and reused by its cases one after another: each case
-/// instantiates and frees its own instances in the same library, as FMI 2.0 allows unless the
-/// FMU says `canBeInstantiatedOnlyOncePerProcess` (those are loaded afresh for every case).
-/// Workers never share one: a library is only ever used by one thread at a time.
-#[derive(Debug, Default)]
-pub struct KeptFmus(std::sync::Mutex<HashMap<PathBuf, Arc<Fmu>>>);
+/// instantiates and frees its own instances in the same library, as FMI 2.0 allows. Not kept:
+/// an FMU that says `canBeInstantiatedOnlyOncePerProcess` (loaded afresh for every instance),
+/// and one whose instance failed fatally (FMI 2.0 holds all its instances corrupt). Workers
+/// never share one, so a library is only ever used by one thread at a time; the kept FMUs
+/// live in the worker's own folder, not in a case's.
+#[derive(Debug)]
+pub struct KeptFmus {
+    dir: Arc<TempDir>,
+    /// Archive -> its loaded FMU, and how many folders were made in `dir`.
+    map: std::sync::Mutex<(HashMap<PathBuf, Arc<Fmu>>, usize)>,
+}
 
 impl KeptFmus {
+    pub fn new() -> Result<KeptFmus> {
+        let dir = tempfile::Builder::new()
+            .prefix("cosim-kept-")
+            .tempdir()
+            .map_err(|e| Error::io("creating a temporary folder", e))?;
+        Ok(KeptFmus { dir: Arc::new(dir), map: Default::default() })
+    }
+
     /// How many FMUs are kept.
     pub fn len(&self) -> usize {
-        self.0.lock().map_or(0, |m| m.len())
+        self.map.lock().map_or(0, |m| m.0.len())
     }
 
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
 
-    fn get(&self, archive: &Path) -> Option<Arc<Fmu>> {
-        self.0.lock().ok()?.get(archive).cloned()
+    /// The kept FMU of `archive`, unless it is poisoned (then it is dropped).
+    pub fn get(&self, archive: &Path) -> Option<Arc<Fmu>> {
+        let mut m = self.map.lock().ok()?;
+        match m.0.get(archive) {
+            Some(f) if f.is_poisoned() => {
+                m.0.remove(archive);
+                None
+            }
+            other => other.cloned(),
+        }
+    }
+
+    /// A new folder to load an FMU into, and the guard that keeps it.
+    fn place(&self, name: &str) -> Result<(PathBuf, Arc<TempDir>)> {
+        let mut m = self.map.lock().map_err(|_| Error::Usage("kept FMUs poisoned".into()))?;
+        m.1 += 1;
+        Ok((self.dir.path().join(format!("{}-{name}", m.1)), self.dir.clone()))
     }
 
     fn keep(&self, archive: &Path, fmu: &Arc<Fmu>) {
-        let once =
-            fmu.md.co_simulation.as_ref().is_some_and(|cs| cs.can_be_instantiated_only_once_per_process);
-        if !once {
-            if let Ok(mut m) = self.0.lock() {
-                m.insert(archive.to_path_buf(), fmu.clone());
-            }
+        if let Ok(mut m) = self.map.lock() {
+            m.0.insert(archive.to_path_buf(), fmu.clone());
         }
     }
 }
@@ -293,13 +318,14 @@ pub enum SystemStep {
 }
 
 /// Live instances of a [`SystemSpec`], each FMU unpacked into one temporary folder per
-/// system, so that systems running side by side share no files and no loaded library.
+/// system (or kept by a sweep worker, see [`KeptFmus`]), so that systems running side by side
+/// share no files and no loaded library.
 pub struct System {
     spec: SystemSpec,
     instances: Vec<Instance>,
     /// Per destination instance.
     inputs: Vec<Vec<Transfer>>,
-    /// Per instance: its read outputs, one group per type, and their values.
+    /// Per instance: its read outputs, one group per type (values in `values`).
     outputs: Vec<Vec<Outputs>>,
     values: Values,
     record: Vec<Column>,
@@ -323,21 +349,21 @@ impl System {
         let mut loaded: HashMap<PathBuf, Arc<Fmu>> = HashMap::new();
         let mut instances = Vec::with_capacity(spec.instances.len());
         for (i, is) in spec.instances.iter().enumerate() {
-            let kept = opts.kept.as_ref().and_then(|k| k.get(&is.path));
-            let fmu = match loaded.get(&is.path).cloned().or(kept) {
-                Some(f) => {
-                    loaded.insert(is.path.clone(), f.clone());
-                    f
-                }
+            // Instances of one FMU share its library, unless the FMU may be instantiated only
+            // once per process: then each gets a copy of its own.
+            let once =
+                is.md.co_simulation.as_ref().is_some_and(|cs| cs.can_be_instantiated_only_once_per_process);
+            let kept = opts.kept.as_deref().filter(|_| !once);
+            let shared = if once { None } else { loaded.get(&is.path).cloned() };
+            let fmu = match shared.or_else(|| kept.and_then(|k| k.get(&is.path))) {
+                Some(f) => f,
                 None => {
-                    let dir = tmp.path().join(format!("{i}-{}", is.name));
-                    let f = Fmu::load_into(
-                        &is.path,
-                        &dir,
-                        Some(tmp.clone()),
-                        &opts.limits,
-                        opts.unpacked.as_deref(),
-                    )?;
+                    let (dir, guard) = match kept {
+                        Some(k) => k.place(&is.name)?,
+                        None => (tmp.path().join(format!("{i}-{}", is.name)), tmp.clone()),
+                    };
+                    let f =
+                        Fmu::load_into(&is.path, &dir, Some(guard), &opts.limits, opts.unpacked.as_deref())?;
                     if f.md.guid != is.md.guid {
                         return Err(Error::ModelDescription {
                             path: is.path.clone(),
@@ -348,13 +374,15 @@ impl System {
                             ),
                         });
                     }
-                    if let Some(k) = &opts.kept {
+                    if let Some(k) = kept {
                         k.keep(&is.path, &f);
                     }
-                    loaded.insert(is.path.clone(), f.clone());
                     f
                 }
             };
+            if !once {
+                loaded.insert(is.path.clone(), fmu.clone());
+            }
             instances.push(Instance::new(&fmu, &is.name, InstanceOptions { logging_on: opts.logging_on })?);
         }
 
@@ -554,8 +582,8 @@ impl System {
                 }
             }
             Algorithm::Jacobi => {
-                // Read every input's source before anything is set: outputs with direct
-                // feedthrough would otherwise see this step's inputs.
+                // Gather every input before anything is set: a String source, read live, would
+                // otherwise see this step's inputs through direct feedthrough.
                 for i in 0..self.instances.len() {
                     let mut list = std::mem::take(&mut self.inputs[i]);
                     let res = list.iter_mut().try_for_each(|tr| tr.gather(&self.values, &mut self.instances));
@@ -742,10 +770,7 @@ pub fn simulate(
             let t0 = sys.time();
             match sys.step(t_next - t0)? {
                 SystemStep::Done => {}
-                SystemStep::Terminated { instance } => {
-                    sys.time = t0;
-                    return Ok(RunStatus::Terminated { instance });
-                }
+                SystemStep::Terminated { instance } => return Ok(RunStatus::Terminated { instance }),
             }
             sys.time = t_next;
             steps = k;

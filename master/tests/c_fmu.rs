@@ -61,3 +61,36 @@ fn an_fmu_that_returns_fatal_stops_the_run_with_its_message_and_a_valid_csv() {
         assert!((r[0] - 0.1 * k as f64).abs() < 1e-12 && (r[1] - r[0]).abs() < 1e-12, "row {k}: {r:?}");
     }
 }
+
+/// After fmi2Fatal, FMI 2.0 holds every instance of the FMU corrupt: a sweep worker must not
+/// instantiate its next case in that library. The kept FMU is dropped; the next system loads
+/// a fresh copy, and a system that keeps clear of the fault completes in it.
+#[test]
+fn a_kept_fmu_is_dropped_after_fmi2fatal() {
+    use master::system::{simulate, KeptFmus, RunOptions, RunStatus};
+    use std::sync::Arc;
+    let d = tempfile::tempdir().unwrap();
+    let Some(fmu) = fatal_fmu(d.path()) else { return };
+    let spec = |fatal_at: &str| {
+        let study = d.path().join(format!("k{}.toml", fatal_at.len()));
+        std::fs::write(
+            &study,
+            format!(
+                "[experiment]\nstop = 1.0\nstep = 0.1\n[fmu.f]\npath = \"{}\"\n[fmu.f.parameters]\nfatal_at = {fatal_at}\n",
+                fmu.display()
+            ),
+        )
+        .unwrap();
+        let s = master::study::Study::load(&study).unwrap();
+        let mds = s.model_descriptions().unwrap();
+        s.spec(&mds, &s.cases()[0].values).unwrap()
+    };
+    let kept = Arc::new(KeptFmus::new().unwrap());
+    let opts = RunOptions { kept: Some(kept.clone()), ..Default::default() };
+    let r = simulate(&spec("0.55"), &opts, None, &mut |_| {}).unwrap();
+    assert!(matches!(r.status, RunStatus::Failed(_)), "{:?}", r.status);
+    assert!(kept.get(&fmu).is_none(), "the library of a fatal instance is still kept");
+    let r = simulate(&spec("1e300"), &opts, None, &mut |_| {}).unwrap();
+    assert!(r.status.is_ok(), "{:?}", r.status);
+    assert!(kept.get(&fmu).is_some_and(|f| !f.is_poisoned()), "a fresh copy is kept");
+}

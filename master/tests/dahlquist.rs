@@ -95,7 +95,7 @@ fn a_kept_fmu_gives_the_results_of_a_fresh_load() {
     let s = master::study::Study::load(&study).unwrap();
     let mds = s.model_descriptions().unwrap();
     let spec = s.spec(&mds, &s.cases()[0].values).unwrap();
-    let kept = Arc::new(KeptFmus::default());
+    let kept = Arc::new(KeptFmus::new().unwrap());
     let reuse = RunOptions { kept: Some(kept.clone()), ..Default::default() };
     let csv = |name: &str, opts: &RunOptions| {
         let p = d.path().join(name);
@@ -106,8 +106,10 @@ fn a_kept_fmu_gives_the_results_of_a_fresh_load() {
     let fresh = csv("fresh.csv", &RunOptions::default());
     assert_eq!(csv("first.csv", &reuse), fresh);
     assert_eq!(kept.len(), 1, "one archive, kept once");
+    let first = kept.get(&fmu).expect("kept");
     assert_eq!(csv("second.csv", &reuse), fresh, "the second system on the kept library");
-    assert_eq!(kept.len(), 1);
+    // A fresh load would have replaced the kept entry with another library.
+    assert!(Arc::ptr_eq(&first, &kept.get(&fmu).expect("kept")), "the second system loaded the FMU again");
 }
 
 #[test]

@@ -266,7 +266,7 @@ pub struct Metrics {
     pub wall_contact_time_after_pins_in: Option<f64>,
     /// Wall contact time while the pins are in (inside `pins_in_intervals`): what the pins
     /// failed to prevent, as opposed to contact after they were retracted again.
-    pub wall_contact_time_pins_in: f64,
+    pub wall_contact_time_pins_in: Option<f64>,
     pub wall_contacts_after_pins_in: Option<u64>,
     pub max_radius_after_pins_in: Option<f64>,
     /// Controller alarm: first time, rising edges, total time; first resonance / position alarm.
@@ -340,13 +340,6 @@ pub fn on_intervals(t: &[f64], flag: impl Fn(usize) -> bool) -> Vec<[f64; 2]> {
 fn total(iv: &[[f64; 2]]) -> f64 {
     // fold from +0.0: an empty f64 `sum()` is -0.0, which prints as "-0.000".
     iv.iter().fold(0.0, |s, [a, b]| s + (b - a))
-}
-
-/// Time that two sets of intervals share.
-fn overlap(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
-    a.iter().fold(0.0, |s, [a0, a1]| {
-        s + b.iter().map(|[b0, b1]| (a1.min(*b1) - a0.max(*b0)).max(0.0)).sum::<f64>()
-    })
 }
 
 /// Time in the intervals from `t0` on.
@@ -598,7 +591,7 @@ impl Metrics {
             pins_retract_command_at,
             pins_retracted_at,
             pins_in_time: total(&pins_in_intervals),
-            wall_contact_time_pins_in: overlap(&contact_iv, &pins_in_intervals),
+            wall_contact_time_pins_in: t_in.map(|_| total(&on_intervals(t, |k| contact[k] && inserted[k]))),
             pins_in_intervals,
             wall_contact_time_after_pins_in: wall_after.map(|w| w.0),
             wall_contacts_after_pins_in: wall_after.map(|w| w.1),
@@ -807,10 +800,18 @@ pub(crate) mod tests {
         let z = vec![0.0; t.len()];
         let imp: Vec<f64> =
             t.iter().map(|&s| [2.0, 2.5, 4.0].iter().filter(|&&h| s > h - 0.0015).count() as f64).collect();
-        // Wall contacts at 0.5 s (before insertion) and 5 s (after).
+        // Wall contacts at 0.5 s (before insertion), 5 s (pins in) and 9 s (after they are
+        // retracted at 8.8 s).
         let c: Vec<f64> = t
             .iter()
-            .map(|&s| if (0.5..0.6).contains(&s) || (5.0..5.05).contains(&s) { 1.0 } else { 0.0 })
+            .map(|&s| {
+                let on = (0.5..0.6).contains(&s) || (5.0..5.05).contains(&s) || (9.0..9.1).contains(&s);
+                if on {
+                    1.0
+                } else {
+                    0.0
+                }
+            })
             .collect();
         let x: Vec<f64> = t.iter().map(|&s| if s > 4.5 { 2e-3 } else { 1e-3 }).collect();
         let mut cols =
@@ -841,11 +842,12 @@ pub(crate) mod tests {
         assert_eq!(m.pin_impacts_per_pin, vec![0, 3, 0, 0]);
         assert_eq!(m.pin_impacts, Some(3));
         assert_eq!(m.pin_force_max[1], 1e3);
-        assert_eq!(m.wall_contacts, 2);
-        assert_eq!(m.wall_contacts_after_pins_in, Some(1));
-        assert!((m.wall_contact_time_after_pins_in.unwrap() - 0.05).abs() < 1e-9);
+        assert_eq!(m.wall_contacts, 3);
+        assert_eq!(m.wall_contacts_after_pins_in, Some(2));
+        assert!((m.wall_contact_time_after_pins_in.unwrap() - 0.15).abs() < 1e-9);
         // the contact at 5 s falls inside the pins-in interval [3.8, 6.01]
-        assert!((m.wall_contact_time_pins_in - 0.05).abs() < 1e-9, "{}", m.wall_contact_time_pins_in);
+        let w = m.wall_contact_time_pins_in.unwrap();
+        assert!((w - 0.05).abs() < 1e-9, "{w}");
         assert!((m.max_radius_after_pins_in.unwrap() - 2e-3).abs() < 1e-15);
         assert!((m.alarm_first_at.unwrap() - 0.9).abs() < 1e-9);
         assert_eq!(m.alarm_count, Some(2));
@@ -853,14 +855,6 @@ pub(crate) mod tests {
         assert!((m.alarm_resonance_first_at.unwrap() - 0.9).abs() < 1e-9);
         assert_eq!(m.alarm_position_first_at, None);
         assert!(!m.pins_fixed);
-    }
-
-    #[test]
-    fn overlap_of_interval_sets() {
-        assert_eq!(overlap(&[[1.0, 2.0], [3.0, 4.0]], &[[1.5, 3.5]]), 1.0);
-        assert_eq!(overlap(&[[1.0, 2.0]], &[[2.0, 3.0]]), 0.0);
-        assert_eq!(overlap(&[[0.0, 10.0]], &[[1.0, 2.0], [5.0, 5.5]]), 1.5);
-        assert_eq!(overlap(&[], &[[0.0, 1.0]]), 0.0);
     }
 
     #[test]

@@ -87,14 +87,7 @@ fn metric_cells(m: &Metrics) -> Vec<(&'static str, String)> {
         ("final Ω/ω_n", opt(m.final_speed_ratio, 3)),
         ("pins in at [s]", if m.pins_fixed { "fixed".into() } else { opt(m.pins_inserted_at, 2) }),
         ("wall after pins in [s]", opt(m.wall_contact_time_after_pins_in, 3)),
-        (
-            "wall while pins in [s]",
-            if m.pins_in_intervals.is_empty() && !m.pins_fixed {
-                "–".into()
-            } else {
-                format!("{:.3}", m.wall_contact_time_pins_in)
-            },
-        ),
+        ("wall while pins in [s]", opt(m.wall_contact_time_pins_in, 3)),
     ]
 }
 
