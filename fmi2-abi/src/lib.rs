@@ -11,6 +11,9 @@
 
 use std::os::raw::{c_char, c_double, c_int, c_uint, c_void};
 
+mod attributes;
+pub use attributes::{Causality, Initial, Variability};
+
 pub type fmi2Component = *mut c_void;
 pub type fmi2ComponentEnvironment = *mut c_void;
 pub type fmi2FMUstate = *mut c_void;

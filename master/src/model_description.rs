@@ -52,66 +52,7 @@ impl fmt::Display for VarType {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Causality {
-    Parameter,
-    CalculatedParameter,
-    Input,
-    Output,
-    Local,
-    Independent,
-}
-
-impl fmt::Display for Causality {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            Causality::Parameter => "parameter",
-            Causality::CalculatedParameter => "calculatedParameter",
-            Causality::Input => "input",
-            Causality::Output => "output",
-            Causality::Local => "local",
-            Causality::Independent => "independent",
-        })
-    }
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Variability {
-    Constant,
-    Fixed,
-    Tunable,
-    Discrete,
-    Continuous,
-}
-
-impl fmt::Display for Variability {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            Variability::Constant => "constant",
-            Variability::Fixed => "fixed",
-            Variability::Tunable => "tunable",
-            Variability::Discrete => "discrete",
-            Variability::Continuous => "continuous",
-        })
-    }
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Initial {
-    Exact,
-    Approx,
-    Calculated,
-}
-
-impl fmt::Display for Initial {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            Initial::Exact => "exact",
-            Initial::Approx => "approx",
-            Initial::Calculated => "calculated",
-        })
-    }
-}
+pub use fmi2_abi::{Causality, Initial, Variability};
 
 /// A value of any FMI type.
 #[derive(Debug, Clone, PartialEq)]
@@ -653,33 +594,20 @@ impl<'a> Parser<'a> {
                         }
                         "description" => description = Some(v),
                         "causality" => {
-                            causality = match v.as_str() {
-                                "parameter" => Causality::Parameter,
-                                "calculatedParameter" => Causality::CalculatedParameter,
-                                "input" => Causality::Input,
-                                "output" => Causality::Output,
-                                "local" => Causality::Local,
-                                "independent" => Causality::Independent,
-                                o => return Err(self.err(pos, format!("unknown causality `{o}`"))),
-                            }
+                            causality = Causality::parse(&v)
+                                .ok_or_else(|| self.err(pos, format!("unknown causality `{v}`")))?
                         }
                         "variability" => {
-                            variability = Some(match v.as_str() {
-                                "constant" => Variability::Constant,
-                                "fixed" => Variability::Fixed,
-                                "tunable" => Variability::Tunable,
-                                "discrete" => Variability::Discrete,
-                                "continuous" => Variability::Continuous,
-                                o => return Err(self.err(pos, format!("unknown variability `{o}`"))),
-                            })
+                            variability = Some(
+                                Variability::parse(&v)
+                                    .ok_or_else(|| self.err(pos, format!("unknown variability `{v}`")))?,
+                            )
                         }
                         "initial" => {
-                            initial = Some(match v.as_str() {
-                                "exact" => Initial::Exact,
-                                "approx" => Initial::Approx,
-                                "calculated" => Initial::Calculated,
-                                o => return Err(self.err(pos, format!("unknown initial `{o}`"))),
-                            })
+                            initial = Some(
+                                Initial::parse(&v)
+                                    .ok_or_else(|| self.err(pos, format!("unknown initial `{v}`")))?,
+                            )
                         }
                         _ => {}
                     }
