@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::run;
+use common::{run, Whirl};
 use models::rotor::*;
 use nalgebra::Complex;
 use std::f64::consts::PI;
@@ -241,22 +241,15 @@ fn o6c_restitution_with_contact_damping() {
 fn whirl_ratio(r: &mut Rotor, u: &RotorInputs, t0: f64, t1: f64, dt: f64) -> (f64, f64, f64, f64) {
     // in communication-sized calls, as a master would: one call is bounded in internal steps
     run(r, u, t0, 0.01, |_, _| {});
-    let q = r.state();
-    let (mut a_prev, th0) = (q[1].atan2(q[0]), q[2]);
-    let mut alpha = 0.0;
+    let (mut whirl, th0) = (Whirl::start(r), r.state()[2]);
     let (mut rs, mut ns, mut n) = (0.0, 0.0, 0.0);
     run(r, u, t1, dt, |r, o| {
-        let q = r.state();
-        let a = q[1].atan2(q[0]);
-        let mut d = a - a_prev;
-        d -= (d / (2.0 * PI)).round() * 2.0 * PI;
-        alpha += d;
-        a_prev = a;
+        whirl.update(r);
         rs += o.r;
         ns += o.wall_force;
         n += 1.0;
     });
-    let dth = r.state()[2] - th0;
+    let (alpha, dth) = (whirl.total, r.state()[2] - th0);
     (alpha / dth, alpha / (t1 - t0), rs / n, ns / n)
 }
 

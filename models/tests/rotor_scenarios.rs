@@ -4,7 +4,7 @@
 use models::geometry::{equal_pin_angles, free_radius_uniform, min_protrusion};
 mod common;
 
-use common::run;
+use common::{run, Whirl};
 use models::rotor::*;
 use std::f64::consts::PI;
 
@@ -50,18 +50,9 @@ fn s2_shaftless_spinning_backward_whirl() {
         let u = RotorInputs::default();
         let mut r = Rotor::new(p.clone()).unwrap();
         r.advance(2.0, &u).unwrap();
-        let th0 = r.state()[2];
-        let mut a_prev = r.state()[1].atan2(r.state()[0]);
-        let mut alpha = 0.0;
-        run(&mut r, &u, 3.0, 1e-4, |r, _| {
-            let q = r.state();
-            let a = q[1].atan2(q[0]);
-            let mut d = a - a_prev;
-            d -= (d / (2.0 * PI)).round() * 2.0 * PI;
-            alpha += d;
-            a_prev = a;
-        });
-        let ratio = alpha / (r.state()[2] - th0);
+        let (mut whirl, th0) = (Whirl::start(&r), r.state()[2]);
+        run(&mut r, &u, 3.0, 1e-4, |r, _| whirl.update(r));
+        let ratio = whirl.total / (r.state()[2] - th0);
         assert!(ratio < 0.0, "f={f} Hz: not backward ({ratio})");
         assert!(
             (ratio / (-p.r_disc / p.gap()) - 1.0).abs() < tol,
