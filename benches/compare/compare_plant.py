@@ -3,7 +3,7 @@
 Runs the run-up at 5 T_min from rest with four pins at 1.1 L_min and without pins, in
   (a) the SciPy reference (reference_plant.py: solve_ivp DOP853, segmented at contact events) and
   (b) rotor.fmu, once through fmpy.simulate_fmu and once through a bare fmpy FMU2Slave doStep loop,
-at equal tolerance (rtol 1e-8, atol 1e-11 m scaled per state as in PHYSICS.md section 3), with a
+at equal tolerance (rtol 1e-8, atol 1e-11 m scaled per state as in docs/model.md, integrator), with a
 1 ms output grid on both sides, and prints the agreement of the outcomes and the wall-time ratios,
 all measured side by side in this one run.
 

@@ -1,4 +1,4 @@
-"""Independent SciPy reference implementation of the rotor plant of PHYSICS.md section 1.
+"""Independent SciPy reference implementation of the rotor plant of docs/model.md (plant).
 
 3-DOF unbalanced Jeffcott/Laval disc with spin, state q = (x, y, theta, vx, vy, omega):
 
@@ -7,12 +7,12 @@
 * retainer wall (gap r0 = R_b - R_d) and up to 8 point-tip pins, penalty contacts
   N = max(0, k delta + c delta_dot), regularised Coulomb friction f = -mu N s(v_t),
   s(v) = v / sqrt(v^2 + v_reg^2), v_t = slip of the disc material at the contact point,
-  lever l = R_d - delta (wall) or d (pin), moments about C (PHYSICS.md 1.2-1.5).
+  lever l = R_d - delta (wall) or d (pin), moments about C (docs/model.md, plant).
 
 Integration: scipy.integrate.solve_ivp, DOP853, rtol 1e-8, atol (1e-11, 1e-11, 1e-8, 1e-10, 1e-10,
 1e-8) by default, segmented at contact events (terminal events on every penetration crossing zero;
 the integration is restarted from the located event state, so no step straddles an onset or a
-release; PHYSICS.md 2.7).
+release; docs/model.md, contact stiffness).
 
 Written plainly (scalar math, no vectorisation) for readability; it is the independent check of
 the Rust plant, not a fast simulator.
@@ -29,18 +29,18 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 # --------------------------------------------------------------------------------------------
-# Parameters (PHYSICS.md section 0 / Appendix A)
+# Parameters (docs/model.md, parameters and defaults / Appendix A)
 
 PIN_E = 200e9  # steel, Pa
 PIN_D = 0.375 * 0.0254  # pin diameter, m
 PIN_A = math.pi * PIN_D**2 / 4.0  # 7.1256e-5 m^2
-T_MIN = 6.757406e-3  # N m (PHYSICS.md 2.1)
+T_MIN = 6.757406e-3  # N m (docs/model.md, derived quantities)
 ATOL_DEFAULT = (1e-11, 1e-11, 1e-8, 1e-10, 1e-10, 1e-8)
 RTOL_DEFAULT = 1e-8
 
 
 def l_min(n_pins: int, R_b: float = 0.055, R_d: float = 0.050) -> float:
-    """Minimum protrusion of n equal pins (PHYSICS.md 1.7)."""
+    """Minimum protrusion of n equal pins (docs/model.md, pin geometry)."""
     r0 = R_b - R_d
     a = math.pi / n_pins
     return R_b - r0 * math.cos(a) - math.sqrt(R_d**2 - (r0 * math.sin(a)) ** 2)
@@ -133,7 +133,7 @@ class ReferencePlant:
         return v / math.sqrt(v * v + self.p.v_reg * self.p.v_reg)
 
     def contacts(self, q):
-        """All active contacts (wall + pins) at state q (PHYSICS.md 1.4, 1.5)."""
+        """All active contacts (wall + pins) at state q (docs/model.md, contacts)."""
         p = self.p
         x, y, th, vx, vy, om = q
         cth, sth = math.cos(th), math.sin(th)
@@ -173,7 +173,7 @@ class ReferencePlant:
 
     # ---------------------------------------------------------------- equations of motion
     def rhs(self, t, q):
-        """PHYSICS.md 1.2 'implementation form'."""
+        """docs/model.md, equations of motion."""
         self.nfev += 1
         p = self.p
         x, y, th, vx, vy, om = q
@@ -194,7 +194,7 @@ class ReferencePlant:
 
     # ---------------------------------------------------------------- invariants
     def energy(self, q):
-        """E = 1/2 m |v_C|^2 + 1/2 I om^2 + 1/2 k1 |r_B|^2 + sum 1/2 k delta^2 (PHYSICS.md 1.3)."""
+        """E = 1/2 m |v_C|^2 + 1/2 I om^2 + 1/2 k1 |r_B|^2 + sum 1/2 k delta^2 (docs/model.md, energy)."""
         p = self.p
         x, y, th, vx, vy, om = q
         vcx = vx - p.eps * om * math.sin(th)

@@ -1,4 +1,4 @@
-"""Self-checks of the SciPy reference plant against the closed-form oracles of PHYSICS.md section 3.
+"""Self-checks of the SciPy reference plant against the closed-form oracles of docs/model.md (oracles).
 
 Run: /tmp/venv/bin/python -m pytest benches/compare/test_reference_plant.py -q   (a few seconds)
 """

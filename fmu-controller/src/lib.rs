@@ -1,4 +1,4 @@
-//! The controller FMU: the variable table of DESIGN.md mapped onto
+//! The controller FMU: the variable table of docs/fmus.md mapped onto
 //! [`models::controller::Controller`]. No alarm logic here.
 
 use fmi2_export::{export_fmu, Model, ModelInfo, Variable};

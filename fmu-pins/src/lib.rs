@@ -1,4 +1,4 @@
-//! The pins FMU: the variable table of DESIGN.md mapped onto [`models::pins::PinBank`].
+//! The pins FMU: the variable table of docs/fmus.md mapped onto [`models::pins::PinBank`].
 //! No actuator logic here.
 
 use fmi2_export::{export_fmu, Model, ModelInfo, Variable};

@@ -1,4 +1,4 @@
-//! The rotor FMU: the variable table of DESIGN.md mapped onto [`models::rotor::Rotor`].
+//! The rotor FMU: the variable table of docs/fmus.md mapped onto [`models::rotor::Rotor`].
 //! No physics here: forces, integration and diagnostics all live in `models`.
 
 use fmi2_export::{export_fmu, Model, ModelInfo, Variable};
@@ -252,7 +252,7 @@ impl Model for RotorFmu {
     }
 }
 
-/// L_min for the current pin count (PHYSICS.md 1.7); fewer than 3 pins cannot protect the wall.
+/// L_min for the current pin count (docs/model.md, pin geometry); fewer than 3 pins cannot protect the wall.
 fn pin_minimum(p: &RotorParams) -> f64 {
     if p.pin_count < 3 {
         0.0

@@ -1,4 +1,4 @@
-//! The plant's right-hand side, `models::rotor::rhs` (PHYSICS.md section 1), at three states of a
+//! The plant's right-hand side, `models::rotor::rhs` (docs/model.md, plant), at three states of a
 //! run-up: free flight, wall contact, and contact with one of 4 pins at 1.1 L_min.
 //! `cargo bench -p models --bench rhs`.
 //!

@@ -1,4 +1,4 @@
-//! 20 s run-ups from rest at 5 T_min (PHYSICS.md S11 and the no-pin case of O7), advanced in
+//! 20 s run-ups from rest at 5 T_min (S11 and the no-pin case of O7, docs/model.md), advanced in
 //! 1 ms communication steps as an FMU master would. `cargo bench -p models --bench runup`.
 //! RTOL=1e-7 (env) changes the tolerance; the RHS counts are printed once per case.
 

@@ -1,4 +1,4 @@
-//! Pin geometry in the retainer bearing (PHYSICS.md 1.7): minimum protrusion and the free region.
+//! Pin geometry in the retainer bearing (docs/model.md, pin geometry): minimum protrusion and the free region.
 //!
 //! All lengths in m, angles in rad. Pins are points at angle `a_i` and radius `R_b - L_i`
 //! (the tip radius). These are the rigid-contact formulas; the plant's own gap functions

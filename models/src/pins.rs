@@ -1,4 +1,4 @@
-//! Stepper-driven lead-screw pins (PHYSICS.md 2.3): up to 8 independent pins, driven open loop.
+//! Stepper-driven lead-screw pins (docs/model.md, pin actuators): up to 8 independent pins, driven open loop.
 //!
 //! # Model
 //!

@@ -1,4 +1,4 @@
-//! The alarm state machine of PHYSICS.md 2.4 (issue 5): speed through a resonance, radius through
+//! The alarm state machine of docs/model.md, controller (issue 5): speed through a resonance, radius through
 //! 0.9 r₀, "already in: no action", retract at standstill, the AfterHold policy and length mode.
 
 use std::f64::consts::TAU;

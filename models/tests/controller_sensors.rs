@@ -1,4 +1,4 @@
-//! Signal conditioning of `models::controller` (issue 5, PHYSICS.md 2.5): Hall-pulse speed
+//! Signal conditioning of `models::controller` (issue 5, docs/model.md, sensors): Hall-pulse speed
 //! quantisation and edge timing, zero speed, the probe model, seeded noise.
 
 use std::f64::consts::TAU;
@@ -86,7 +86,7 @@ fn edge_timing_removes_the_quantisation() {
 
 #[test]
 fn quantisation_at_48_hz_and_with_four_magnets() {
-    // 48 Hz: 2.08 samples per revolution -> 2 or 3 samples -> 50 or 33.3 Hz (PHYSICS.md 2.5).
+    // 48 Hz: 2.08 samples per revolution -> 2 or 3 samples -> 50 or 33.3 Hz (docs/model.md, sensors).
     let r = readings(&run(&mut ctl(ControllerParams::default()), 0.01, 5.0, spin(48.0)));
     assert!(r.iter().all(|&f| (f - 50.0).abs() < 1e-9 || (f - 100.0 / 3.0).abs() < 1e-9), "{r:?}");
     assert!(r.iter().any(|&f| f > 40.0) && r.iter().any(|&f| f < 40.0));

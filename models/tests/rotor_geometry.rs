@@ -1,4 +1,4 @@
-//! PHYSICS.md 1.7 table, oracle O4 (static contact forces) and O5 (free region vs the model's gap functions).
+//! The pin-geometry table of docs/model.md, oracle O4 (static contact forces) and O5 (free region vs the model's gap functions).
 
 use models::geometry::{equal_pin_angles, free_radius_uniform, min_protrusion, tip_radius};
 use models::rotor::{contact_forces, penetrations, RotorParams};

@@ -1,5 +1,5 @@
-//! Oracles O1-O3, O6-O9 of PHYSICS.md section 3, on runs of the model. Expected values are closed
-//! forms or the numbers printed in PHYSICS.md; tolerances are the oracles' own.
+//! Oracles O1-O3, O6-O9 of docs/model.md (oracles), on runs of the model. Expected values are closed
+//! forms or the reference numbers listed in docs/model.md; tolerances are the oracles' own.
 
 mod common;
 
@@ -15,7 +15,7 @@ fn base() -> RotorParams {
 }
 
 /// Closed-form response from rest of the damped Jeffcott rotor at constant spin eta*omega, theta(0) = 0
-/// (eq. 24 with A, B of PHYSICS 1.8): z(t) = A e^{l1 t} + B e^{l2 t} + r_eps e^{i Omega t}.
+/// (eq. 24 with A, B of docs/model.md, departures): z(t) = A e^{l1 t} + B e^{l2 t} + r_eps e^{i Omega t}.
 struct Transient {
     a: C,
     b: C,
@@ -256,7 +256,7 @@ fn whirl_ratio(r: &mut Rotor, u: &RotorInputs, t0: f64, t1: f64, dt: f64) -> (f6
 /// O7/S8 seed case q0 = (0, 0.9 r0, 0, -0.1, 0, 2 pi 3.2). With the undamped contact the disc
 /// chatters along the wall, so the time-mean whirl/spin depends on the bounce amplitude: -10.54
 /// at eps = 1 mm, here and in the independent SciPy plant (benches/compare/whirl, 4 digits).
-/// PHYSICS.md's -10.07 is what both plants give with eps = 0, asserted here; at eps = 1 mm the
+/// The reference -10.07 (docs/model.md, O7) is what both plants give with eps = 0, asserted here; at eps = 1 mm the
 /// time mean is the rolling ratio scaled by (r0 / mean r)^2 (phi' ~ 1/r^2 on the chords between
 /// impacts), a 1 % check of the chattering explanation.
 #[test]

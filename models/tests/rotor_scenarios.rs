@@ -1,4 +1,4 @@
-//! Scenario assertions S1-S11 (PHYSICS.md 4.1), further exact checks (b), (c), convergence under
+//! Scenario assertions S1-S11 (docs/model.md, scenarios), further exact checks (b), (c), convergence under
 //! halved rtol, snapshots, energy balance and parameter validation.
 
 use models::geometry::{equal_pin_angles, free_radius_uniform, min_protrusion};

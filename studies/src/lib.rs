@@ -6,7 +6,7 @@
 //! * [`report`]: a Markdown page gathering a study's runs.
 //! * [`runner`]: run a study file through the master and analyse every case.
 //!
-//! Column names follow DESIGN.md (`rotor.x`, `pins.pin[1].protrusion`, ...); the instance
+//! Column names follow docs/fmus.md (`rotor.x`, `pins.pin[1].protrusion`, ...); the instance
 //! names are set in [`metrics::Layout`], the geometry in [`metrics::Setup`].
 
 pub mod metrics;

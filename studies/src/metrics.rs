@@ -11,7 +11,7 @@ use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{PI, TAU};
 
-/// Instance names of the recorded FMUs; column names are `<instance>.<variable>` as in DESIGN.md.
+/// Instance names of the recorded FMUs; column names are `<instance>.<variable>` as in docs/fmus.md.
 /// A column that is absent from the table makes the metrics that need it `None`/empty.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -76,7 +76,7 @@ impl Default for Setup {
 }
 
 impl Setup {
-    /// The seed's Appendix A system (PHYSICS.md 0), i.e. the rotor's defaults: R_d = 50 mm,
+    /// The seed's Appendix A system (docs/model.md, parameters and defaults), i.e. the rotor's defaults: R_d = 50 mm,
     /// R_b = 55 mm, 4 pins at 1.1 L_min, ω_n = √(k₁/m).
     pub fn appendix_a() -> Setup {
         let p = models::rotor::RotorParams::default();
@@ -92,7 +92,7 @@ impl Setup {
         }
     }
 
-    /// The rig-like system of PHYSICS.md 4.2: R_b = 52.75 mm, ω_n = 2π·23 rad/s, 4 pins at 1.1 L_min.
+    /// The rig-like system of docs/model.md (rig-like parameters): R_b = 52.75 mm, ω_n = 2π·23 rad/s, 4 pins at 1.1 L_min.
     pub fn rig() -> Setup {
         let (rd, rb) = (0.050, 0.05275);
         Setup {

@@ -3,7 +3,7 @@
 //!
 //! * [`orbit`]: the disc centre path inside the bearing, in centre coordinates: the wall-contact
 //!   circle r0 = R_b - R_d, each pin as a radial bar from r0 inward by its protrusion, and the
-//!   free-region boundary r_free(φ) (PHYSICS.md 1.7), equal axis scales.
+//!   free-region boundary r_free(φ) (docs/model.md, pin geometry), equal axis scales.
 //! * [`radius`]: r(t) with r0 and the free-region bounds toward a pin and between pins.
 //! * [`speed`]: Ω/ω_n over time (Hz on the right axis) with the resonance bands shaded, the
 //!   passage threshold, and the periods with the pins in.

@@ -1,5 +1,5 @@
-"""rotor.fmu under fmpy: oracles O1, O2, O3 and O5 of PHYSICS.md section 3 (issue 3),
-with expected values from closed forms or from PHYSICS.md, never from an earlier run."""
+"""rotor.fmu under fmpy: oracles O1, O2, O3 and O5 of docs/model.md, oracles (issue 3),
+with expected values from closed forms or from docs/model.md, never from an earlier run."""
 import math
 import shutil
 
@@ -58,7 +58,7 @@ def test_o1_steady_unbalance_orbit(eta):
 
 
 def free_radius_formula(phi, rd, rb, n, length):
-    """PHYSICS.md 1.7, written out here independently of the project's Rust."""
+    """docs/model.md, pin geometry, written out here independently of the project's Rust."""
     r0, rho = rb - rd, rb - length
     best = r0
     for i in range(n):
@@ -107,7 +107,7 @@ def test_o5_free_region_boundary_through_the_fmu():
                     else:
                         lo = mid
                 assert lo == pytest.approx(free_radius_formula(phi, RD, 0.055, 4, length), abs=1e-12)
-                assert lo == pytest.approx(value, abs=5e-9)  # PHYSICS.md's table, 5 decimals in mm
+                assert lo == pytest.approx(value, abs=5e-9)  # docs/model.md's pin-geometry table, 5 decimals in mm
     finally:
         s.freeInstance()
         shutil.rmtree(unzipdir, ignore_errors=True)

@@ -1,4 +1,4 @@
-//! The seed's experiments E1-E3 (PHYSICS.md 4.2) on the rig-like parameters their study files
+//! The seed's experiments E1-E3 (docs/model.md, rig-like parameters) on the rig-like parameters their study files
 //! document, through the master and the three packed FMUs.
 
 use std::f64::consts::TAU;
@@ -7,7 +7,7 @@ use studies::table::Table;
 use system_tests::col;
 
 const R0_RIG: f64 = 2.75e-3;
-/// Minimum protrusion of 4 equal pins on the rig (PHYSICS.md 1.7 table).
+/// Minimum protrusion of 4 equal pins on the rig (docs/model.md, pin geometry).
 const L_MIN_RIG_4: f64 = 0.84328e-3;
 const F_RES: f64 = 23.0;
 
@@ -73,7 +73,7 @@ fn e3_after_a_bump_at_50_hz_the_wall_is_touched_only_until_the_pins_are_in() {
     // The bouncing disc back-drives the pins (impacts of ~10 kN against a 1500 N holding
     // force), and the bouncing is chaotic: how many steps each pin loses differs between
     // tolerances. What holds in every run: after the pins are in, the wall is reached only
-    // where a pin has been pushed back below L_min (PHYSICS.md 1.7, plus 10 um for the pin's
+    // where a pin has been pushed back below L_min (docs/model.md, pin geometry, plus 10 um for the pin's
     // own compliance), and only in rare samples.
     let time = t.time();
     let wall = col(&t, "rotor.wall.contact");

@@ -1,4 +1,4 @@
-//! The seed's simulations S1-S11 (PHYSICS.md 4.1), each run from its study file in `studies/`
+//! The seed's simulations S1-S11 (docs/model.md, scenarios), each run from its study file in `studies/`
 //! through the master and the packed `rotor.fmu`, each asserting the scenario's assertion.
 //! Needs `cargo xtask pack` first (scripts/test.sh does it).
 
@@ -33,7 +33,7 @@ fn s1_shaftless_disc_hits_and_conserves_without_friction() {
     assert!(last(friction, "rotor.impacts.wall") >= 2.0, "a series of hits");
     let (_, ideal) = &runs[1];
     assert!(last(ideal, "rotor.impacts.wall") >= 2.0);
-    // O6: mu = 0, no damping: E and L_O constant (tolerances of PHYSICS.md section 3)
+    // O6: mu = 0, no damping: E and L_O constant (tolerances of docs/model.md, oracles)
     let e = col(ideal, "rotor.energy");
     let l = col(ideal, "rotor.angular_momentum");
     let drift = |v: &[f64]| v.iter().map(|x| (x / v[0] - 1.0).abs()).fold(0.0, f64::max);
@@ -156,6 +156,6 @@ fn s11_pins_with_five_times_minimum_torque_stay_inside_the_free_region() {
     let (_, t) = &run("s11-pins-five-times-minimum-torque.toml")[0];
     let m = metrics(t, true);
     assert_eq!(m.wall_contacts, 0);
-    // r_free(45 deg) at 1.1 L_min, PHYSICS.md 1.7
+    // r_free(45 deg) at 1.1 L_min, docs/model.md, pin geometry
     assert!(m.max_radius < 4.75849e-3, "max r = {}", m.max_radius);
 }

@@ -1,4 +1,4 @@
-//! The alarm state machine of PHYSICS.md 2.4, its retract policies, and the length-control law.
+//! The alarm state machine of docs/model.md (controller), its retract policies, and the length-control law.
 
 use serde::{Deserialize, Serialize};
 use std::f64::consts::TAU;
@@ -85,7 +85,7 @@ pub struct Flags {
     pub standstill: bool,
 }
 
-/// Evaluate the alarm conditions of PHYSICS.md 2.4 for a speed and radius estimate.
+/// Evaluate the alarm conditions of docs/model.md (controller) for a speed and radius estimate.
 pub fn flags(p: &ControllerParams, omega_est: f64, r_est: f64) -> Flags {
     let f = omega_est / TAU;
     let listed = p.f_res.iter().filter(|&&fk| fk > 0.0);

@@ -1,4 +1,4 @@
-//! The alarm controller and its signal conditioning (PHYSICS.md 2.4, 2.5).
+//! The alarm controller and its signal conditioning (docs/model.md, controller and sensors).
 //!
 //! # Timing
 //!
@@ -21,7 +21,7 @@
 //!   `speed_noise` per reading; see [`sensors::HallSpeed`] for zero speed.
 //! * Noise comes from one [`SplitMix64`] seeded with `seed`: the same seed gives the same run.
 //!
-//! # Decisions (PHYSICS.md 2.4), at each sample
+//! # Decisions (docs/model.md, controller), at each sample
 //!
 //! `alarm.resonance` = the averaged speed within `±band` of a listed `f_res[k]`;
 //! `alarm.position` = `r_est >= pos_ratio · gap`; `alarm` = either.
@@ -124,7 +124,7 @@ impl Default for ControllerParams {
             length_ref: 2.5e-3,
             kp: 1.0,
             ki: 1.0,
-            // 1.1 L_min for 4 pins, Appendix A (PHYSICS.md 1.7).
+            // 1.1 L_min for 4 pins, Appendix A (docs/model.md, pin geometry).
             length_max: 1.74859e-3,
         }
     }

@@ -1,4 +1,4 @@
-//! Sensors of the controller (PHYSICS.md 2.5): seeded noise, the inductive-probe set, and the
+//! Sensors of the controller (docs/model.md, sensors): seeded noise, the inductive-probe set, and the
 //! Hall-pulse speed estimator.
 
 use std::collections::VecDeque;
@@ -47,7 +47,7 @@ impl SplitMix64 {
     }
 }
 
-/// Inductive-probe set (PHYSICS.md 2.5, seed eqs. 99–101): two probes per axis, on opposite sides.
+/// Inductive-probe set (docs/model.md, sensors; seed eqs. 99–101): two probes per axis, on opposite sides.
 ///
 /// Along x the probe on the +x side reads the distance `mount + r₀ − (x − offset)` and the one
 /// on −x reads `mount + r₀ + (x − offset)` (`mount` = distance at the nearest disc position,
@@ -110,7 +110,7 @@ impl ProbeParams {
 /// How a speed reading is made from the Hall pulses.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum SpeedEstimator {
-    /// The rig: count samples between pulse edges, `Ω = 2π Δe / (n_mag · n · Ts)` (PHYSICS.md 1.8,
+    /// The rig: count samples between pulse edges, `Ω = 2π Δe / (n_mag · n · Ts)` (docs/model.md, departures:
     /// eq. 102 corrected); quantised (20 or 25 Hz at 23 Hz, Ts = 10 ms, one magnet).
     #[default]
     SampleCount,

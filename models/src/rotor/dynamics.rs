@@ -1,4 +1,4 @@
-//! Equations of motion (PHYSICS.md 1.2-1.5): shaft, damper, drive, wall and pin contacts.
+//! Equations of motion (docs/model.md, plant): shaft, damper, drive, wall and pin contacts.
 //!
 //! The integrated state is `y = [x, y, theta, vx, vy, omega, D, W]`: the six mechanical states
 //! plus two quadratures, D = work dissipated (damper, contact damping, friction) and W = work put in
@@ -174,7 +174,7 @@ impl Plant {
         acc[0] += -nf * n[0] - f * n[1];
         acc[1] += -nf * n[1] + f * n[0];
         acc[2] += lever * f;
-        // Power balance of PHYSICS 1.3: -(k delta - N) delta_dot - f v_t.
+        // Power balance (docs/model.md, energy): -(k delta - N) delta_dot - f v_t.
         acc[3] += -(k * delta - nf) * ddot - f * vt;
         (nf, f)
     }
@@ -415,7 +415,7 @@ impl Plant {
         self.torque(q[5], tau)
     }
 
-    /// E of PHYSICS 1.3: kinetic + shaft + contact spring energy.
+    /// E (docs/model.md, energy): kinetic + shaft + contact spring energy.
     pub(crate) fn energy(&self, q: &[f64]) -> f64 {
         let (s, c) = q[2].sin_cos();
         let vcx = q[3] - self.eps * q[5] * s;
@@ -470,7 +470,7 @@ pub fn rhs(p: &RotorParams, inputs: &RotorInputs, q: &[f64; 6]) -> [f64; 6] {
     [dy[0], dy[1], dy[2], dy[3], dy[4], dy[5]]
 }
 
-/// E of PHYSICS 1.3 at state `q` (kinetic, shaft and contact spring energy), J.
+/// E (docs/model.md, energy) at state `q` (kinetic, shaft and contact spring energy), J.
 pub fn energy(p: &RotorParams, q: &[f64; 6], protrusion: &[f64; MAX_PINS]) -> f64 {
     let u = RotorInputs { protrusion: *protrusion, ..Default::default() };
     Plant::new(p, &u).energy(q)

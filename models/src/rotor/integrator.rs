@@ -16,7 +16,7 @@
 //! * Free flight: DOPRI5 with FSAL, PI step control (beta 0.04) and its 4th-order dense output
 //!   (Hairer-Norsett-Wanner, "Solving ODEs I", II.5 and the dopri5 code).
 //! * Contact: regularised friction with a slip below v_reg is stiff, with an eigenvalue
-//!   ~ mu N / (m_eff v_reg) ~ 4e6 1/s in rolling (PHYSICS.md 2.7). Every contact onset hands the
+//!   ~ mu N / (m_eff v_reg) ~ 4e6 1/s in rolling (docs/model.md, contact stiffness). Every contact onset hands the
 //!   step to RODAS5 (Di Marzo's coefficients, Hairer-Wanner "Solving ODEs II"; 8 stages, order
 //!   5(4), L-stable, stiffly accurate), with the analytic Jacobian of `Plant::jacobian` (checked
 //!   against central differences in a unit test) taken on the located contact set, and a cubic
@@ -34,7 +34,7 @@
 //!   0.05 pi sqrt(m/k) (1/20 of a contact half-period) to avoid a run of rejections.
 //! * Tolerances: error norm RMS(err_i / (atol_i + rtol max(|y0_i|, |y1_i|))) over all eight states,
 //!   atol_i = atol * (1, 1, 1e3, 10, 10, 1e3, 1e3, 1e3) for (x, y [m], theta [rad], vx, vy [m/s],
-//!   omega [rad/s], D, W [J]) -- the reference implementation's ratios (PHYSICS.md section 3) for
+//!   omega [rad/s], D, W [J]) -- the reference implementation's ratios (docs/model.md, oracles) for
 //!   the mechanical states. D is controlled too: in rolling it follows the stiff creep slip, and
 //!   without control the energy balance drifts by ~1e-4 of the input work.
 //! * Bounds: steps are at most [`H_MAX`]; an `advance` call takes at most `max_steps` steps
@@ -937,7 +937,7 @@ mod tests {
         let mut dpin = base.clone();
         dpin.pin.zeta = 0.02;
         cases.push(("pin damped", dpin, pins, pin));
-        let rc = 4.7595e-3; // r_free at 45 degrees is 4.75849 mm (PHYSICS.md 1.7)
+        let rc = 4.7595e-3; // r_free at 45 degrees is 4.75849 mm (docs/model.md, pin geometry)
         let corner = [rc * (PI / 4.0).cos(), rc * (PI / 4.0).sin(), 5.0, 0.02, 0.01, -12.0, 0.0, 0.0];
         cases.push(("two pins", base.clone(), pins, corner));
         for (name, p, u, y) in cases {

@@ -1,5 +1,5 @@
 //! The rotor-bearing plant: a Jeffcott/Laval disc with unbalance and a spin degree of freedom in a
-//! retainer bearing with up to 8 radial pins (PHYSICS.md section 1), and its integrator.
+//! retainer bearing with up to 8 radial pins (docs/model.md, plant), and its integrator.
 //!
 //! [`Rotor`] holds the whole state (mechanical state, dissipated/input work, integrator state,
 //! contact set, counters), so `Clone` and serde give an exact FMU snapshot: a restored copy advanced
@@ -42,7 +42,7 @@ pub struct RotorOutputs {
     pub impacts_wall: u64,
     /// Contact onsets with any pin so far.
     pub impacts_pins: u64,
-    /// E of PHYSICS 1.3 (kinetic + shaft + contact spring), J.
+    /// E of docs/model.md, energy (kinetic + shaft + contact spring), J.
     pub energy: f64,
     /// Work dissipated by the damper, contact damping and friction so far, J.
     pub dissipated: f64,

@@ -1,4 +1,4 @@
-//! Parameters and inputs of the rotor-bearing plant, their defaults (PHYSICS.md section 0) and validation.
+//! Parameters and inputs of the rotor-bearing plant, their defaults (docs/model.md, parameters and defaults) and validation.
 
 use crate::params::{check, non_negative, positive, within, ParamError};
 use crate::pins::MAX_PINS;
@@ -76,17 +76,17 @@ pub const PIN_E: f64 = 200e9;
 pub const PIN_DIAMETER: f64 = 0.375 * 0.0254;
 
 /// Default pin stiffness K_p = E A / L with the elastic length equal to the Appendix-A insertion
-/// 1.1 L_min (PHYSICS.md 2.7: 8.1501e9 N/m).
+/// 1.1 L_min (docs/model.md, contact stiffness: 8.1501e9 N/m).
 pub fn default_pin_stiffness() -> f64 {
     let a = PI * PIN_DIAMETER * PIN_DIAMETER / 4.0;
     PIN_E * a / (1.1 * crate::geometry::min_protrusion(0.05, 0.055, 4))
 }
 
 impl Default for RotorParams {
-    /// Appendix A of the seed (PHYSICS.md section 0).
+    /// Appendix A of the seed (docs/model.md, parameters and defaults).
     ///
     /// Numerics: rtol = 1e-8 and atol = 1e-11 m are the reference implementation's values
-    /// (PHYSICS.md section 3); the convergence tests show the oracles hold from rtol 1e-7 down.
+    /// (docs/model.md, oracles); the convergence tests show the oracles hold from rtol 1e-7 down.
     /// Speed mode: gain 0.05 N m s/rad (spin time constant I/gain = 62 ms), limit 0.05 N m (7.4 T_min).
     fn default() -> Self {
         let m = 2.46;
@@ -166,7 +166,7 @@ impl RotorParams {
     }
 
     /// Markert's minimum run-up torque T_min = 1.3 (eps/R_g)^(4/3) I omega^2 with R_g = sqrt(I/m)
-    /// (PHYSICS.md 2.1; 6.757406e-3 N m for Appendix A).
+    /// (docs/model.md, derived quantities; 6.757406e-3 N m for Appendix A).
     pub fn t_min(&self) -> f64 {
         let kappa = self.m * self.eps * self.eps / self.inertia;
         1.3 * kappa.powf(2.0 / 3.0) * self.inertia * self.omega_n().powi(2)

@@ -31,7 +31,7 @@ struct Cli {
     /// TOML file with [setup], [layout], [options] (see studies::metrics).
     #[arg(long, global = true)]
     config: Option<PathBuf>,
-    /// Use the rig-like geometry (PHYSICS.md 4.2) instead of Appendix A.
+    /// Use the rig-like geometry (docs/model.md, rig-like parameters) instead of Appendix A.
     #[arg(long, global = true)]
     rig: bool,
     /// The run has no pins.
