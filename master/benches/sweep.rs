@@ -18,7 +18,7 @@ fn bench(c: &mut Criterion) {
         return;
     }
     let study = Study::load(&root.join("benches/sweep64.toml")).expect("benches/sweep64.toml");
-    assert_eq!(study.cases().len(), 64);
+    assert_eq!(study.case_count(), 64);
     let out = tempfile::tempdir().unwrap();
     let mut g = c.benchmark_group("sweep64_rotor_2s");
     g.sample_size(10).warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(6));

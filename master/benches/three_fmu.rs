@@ -69,7 +69,7 @@ fn spec() -> Option<SystemSpec> {
         }
     };
     let mds = study.model_descriptions().unwrap();
-    let case = study.cases().into_iter().next().expect("a case");
+    let case = study.case(0);
     Some(study.spec(&mds, &case.values).unwrap())
 }
 

@@ -4,9 +4,12 @@
 //! their `modelDescription.xml` ([`model_description`]), loads their binaries ([`instance`]),
 //! builds a coupled system from a TOML study file ([`study`], [`system`]), steps it with
 //! Gauss-Seidel or Jacobi, records CSV ([`recorder`]) and a JSON summary ([`summary`]), runs
-//! sweeps in parallel ([`sweep`]) and unit-tests one FMU alone ([`harness`]).
+//! sweeps and ensembles in parallel ([`cases`], [`sampling`], [`sweep`]) with their statistics
+//! and sensitivity indices ([`statistics`], [`sensitivity`]), and unit-tests one FMU alone
+//! ([`harness`]).
 
 pub mod archive;
+pub mod cases;
 pub mod crash;
 pub mod error;
 pub mod instance;
@@ -15,6 +18,9 @@ pub mod model_description;
 pub use error::{Error, Result};
 pub mod harness;
 pub mod recorder;
+pub mod sampling;
+pub mod sensitivity;
+pub mod statistics;
 pub mod study;
 pub mod summary;
 pub mod sweep;

@@ -1,6 +1,7 @@
 //! `cosim`: the co-simulation master's command line.
 
 use clap::{Parser, Subcommand};
+use master::archive::Limits;
 use master::error::Error;
 use master::instance::{Fmu, Instance, InstanceOptions, StepOutcome};
 use master::model_description::{Causality, ModelDescription};
@@ -8,7 +9,7 @@ use master::study::Study;
 use master::sweep::{run_study, Shard, StudyOptions};
 use master::system::{RunOptions, RunStatus};
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 const EXIT_CODES: &str = "Exit codes:
@@ -111,6 +112,10 @@ fn fail(e: &Error) -> u8 {
 }
 
 fn run(study: PathBuf, jobs: usize, shard: Option<Shard>, out: Option<PathBuf>, fmu_logging: bool) -> u8 {
+    if let Some(problem) = unreadable_study(&study) {
+        eprintln!("error: {problem}");
+        return 2;
+    }
     let study = match Study::load(&study) {
         Ok(s) => s,
         Err(e) => return fail(&e),
@@ -121,33 +126,47 @@ fn run(study: PathBuf, jobs: usize, shard: Option<Shard>, out: Option<PathBuf>, 
         out,
         run: RunOptions { logging_on: fmu_logging, ..RunOptions::default() },
         progress: std::io::stderr().is_terminal(),
+        observer: None,
     };
     let outcome = match run_study(&study, &opts) {
         Ok(o) => o,
         Err(e) => return fail(&e),
     };
+    // A long sweep prints its failures and a count, not a line per case.
+    let many = outcome.cases.len() > 20;
     for c in &outcome.cases {
         let r = &c.report;
+        if many && r.status.is_ok() {
+            continue;
+        }
         let what = match &r.status {
             RunStatus::Completed => "completed".to_string(),
             RunStatus::Terminated { instance } => format!("ended early by `{instance}` (fmi2Terminated)"),
             RunStatus::Failed(_) => "FAILED".to_string(),
         };
         println!(
-            "{}{}: {what} at t = {} after {} steps in {:.3} s -> {}",
+            "{}{}: {what} at t = {} after {} steps in {:.3} s{}",
             if study.sweep.is_some() { format!("case {} ", c.index) } else { String::new() },
-            c.name,
+            c.name(),
             r.end_time,
             r.steps,
             r.wall_time.as_secs_f64(),
-            c.csv.display()
+            c.csv.as_ref().map_or(String::new(), |p| format!(" -> {}", p.display()))
         );
         if let RunStatus::Failed(e) = &r.status {
             eprintln!("error: {e}");
         }
     }
+    if many {
+        println!("{} cases run, {} failed", outcome.cases.len(), outcome.failed());
+    }
     if let Some(t) = &outcome.table {
         println!("sweep table: {}", t.display());
+    }
+    for (what, p) in [("statistics", &outcome.statistics), ("sensitivity", &outcome.sensitivity)] {
+        if let Some(p) = p {
+            println!("{what}: {}", p.display());
+        }
     }
     if outcome.failed() > 0 {
         eprintln!("{} of {} runs failed", outcome.failed(), outcome.cases.len());
@@ -157,7 +176,35 @@ fn run(study: PathBuf, jobs: usize, shard: Option<Shard>, out: Option<PathBuf>, 
     }
 }
 
+/// Why `path` cannot be a study file, when it cannot: a missing or unreadable input, or one that
+/// is not text, is bad input (exit 2), not an I/O error writing results (exit 4). An FMU given
+/// to `run` by mistake gets a pointer to the commands that take one.
+fn unreadable_study(path: &Path) -> Option<String> {
+    let shown = path.display();
+    let bytes = match std::fs::read(path) {
+        Ok(b) => b,
+        Err(e) => return Some(format!("{shown}: cannot read the study file: {e}")),
+    };
+    if bytes.starts_with(b"PK\x03\x04") || bytes.starts_with(b"PK\x05\x06") {
+        return Some(format!(
+            "{shown}: not a TOML study file but a zip archive (an FMU?): `cosim info {shown}` or `cosim check {shown}` look at an FMU, `cosim run` takes a study file"
+        ));
+    }
+    std::str::from_utf8(&bytes).err().map(|e| {
+        format!("{shown}: not a TOML study file: not UTF-8 text (byte {} is invalid)", e.valid_up_to() + 1)
+    })
+}
+
+/// `cosim info x.fmu | head` closes the pipe early: end quietly as other command-line tools
+/// do, rather than panic in `println!`. Only for the commands that just print (`info`,
+/// `check`); a run must keep going and flush its results.
+fn quiet_on_closed_stdout() {
+    // SAFETY: restores the default disposition of one signal; no handler is involved.
+    unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
+}
+
 fn check(path: PathBuf) -> u8 {
+    quiet_on_closed_stdout();
     let mut problems = 0;
     let say = |ok: bool, what: &str| println!("[{}] {what}", if ok { " ok " } else { "FAIL" });
     match master::archive::entry_names(&path) {
@@ -247,12 +294,19 @@ fn check(path: PathBuf) -> u8 {
 }
 
 fn info(path: PathBuf) -> u8 {
-    let fmu = match Fmu::load(&path) {
-        Ok(f) => f,
-        Err(e) => return fail(&e),
-    };
-    print_info(&fmu.md);
-    0
+    quiet_on_closed_stdout();
+    // Only the XML is needed: it is read from the archive without unpacking anything (an
+    // archive that inflates to gigabytes costs nothing here) and no binary is loaded (a
+    // library's constructors run on load, and `info` must be safe on an untrusted FMU).
+    let md = master::archive::read_model_description(&path, &Limits::default())
+        .and_then(|xml| ModelDescription::parse(&xml, &path));
+    match md {
+        Ok(md) => {
+            print_info(&md);
+            0
+        }
+        Err(e) => fail(&e),
+    }
 }
 
 fn print_info(md: &ModelDescription) {
@@ -264,6 +318,9 @@ fn print_info(md: &ModelDescription) {
     }
     if let Some(d) = &md.description {
         println!("about:      {d}");
+    }
+    if md.co_simulation.is_none() {
+        println!("co-simulation: none (no <CoSimulation> element: cosim cannot run this FMU)");
     }
     if let Some(cs) = &md.co_simulation {
         println!("co-simulation: modelIdentifier {}", cs.model_identifier);

@@ -5,6 +5,8 @@
 //! the closest existing name. Unknown keys are errors (a typo must not be silently ignored).
 
 use crate::archive::{self, Limits};
+pub use crate::cases::Case;
+use crate::cases::{RawSweep, Sweep};
 use crate::error::{suggest, Error, Result};
 use crate::model_description::{Causality, ModelDescription, ScalarVariable, Value, VarType};
 use crate::system::{Algorithm, ConnectionSpec, InstanceSpec, SystemSpec, VarRef};
@@ -15,6 +17,12 @@ use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use toml::Spanned;
+
+/// The most communication steps one run may take (about 3 hours at 10 us per step).
+pub const MAX_STEPS: u64 = 1_000_000_000;
+
+/// A step must span at least this many units in the last place of the run's times.
+const STEP_RESOLUTION: f64 = 1e6;
 
 /// A name or value with its position in the study file.
 #[derive(Debug, Clone, PartialEq)]
@@ -66,13 +74,6 @@ pub struct Record {
     pub every: u64,
 }
 
-/// One case of a sweep: a name and the values it sets on top of the base study.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Case {
-    pub name: String,
-    pub values: Vec<Assignment>,
-}
-
 #[derive(Debug, Clone, PartialEq)]
 pub struct Study {
     pub file: PathBuf,
@@ -86,7 +87,9 @@ pub struct Study {
     /// current folder.
     pub output_dir: PathBuf,
     /// `None` for a single run.
-    pub sweep: Option<Vec<Case>>,
+    pub sweep: Option<Sweep>,
+    /// `[output] trajectories`: whether a sweep writes each case's CSV and JSON (default true).
+    pub keep_trajectories: bool,
 }
 
 // ---- raw serde shapes -------------------------------------------------------------------
@@ -137,24 +140,8 @@ struct RawRecord {
 #[serde(deny_unknown_fields)]
 struct RawOutput {
     dir: Option<String>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawSweep {
-    mode: Option<Spanned<String>>,
-    #[serde(default)]
-    values: BTreeMap<Spanned<String>, Spanned<Vec<Spanned<toml::Value>>>>,
-    #[serde(default)]
-    case: Vec<Spanned<RawCase>>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawCase {
-    name: Option<String>,
-    #[serde(default)]
-    values: BTreeMap<Spanned<String>, Spanned<toml::Value>>,
+    /// `false`: a sweep writes no per-case CSV and JSON, only its tables (ensembles).
+    trajectories: Option<bool>,
 }
 
 /// `[connections]` as a table (`"a.y" = "b.u"` or `"a.y" = ["b.u", "c.u"]`) or as a list of
@@ -341,6 +328,33 @@ impl Study {
                 None,
             ));
         }
+        // Communication points are start + k step: the step must be resolved at the run's
+        // largest time (else points collide or the step taken differs from the one asked),
+        // and the count must stay below a bound that an overflow or a typo cannot pass.
+        let t_max = start.abs().max(stop.abs());
+        let ulp = f64::from_bits(t_max.to_bits() + 1) - t_max;
+        if step < ulp * STEP_RESOLUTION {
+            return Err(ferr(
+                lines.at(ex.step.span().start),
+                format!(
+                    "experiment.step ({step}) is below the time resolution at t = {t_max} (a step there \
+                     is represented to {ulp:e} s): use a step of at least {:e}",
+                    ulp * STEP_RESOLUTION
+                ),
+                None,
+            ));
+        }
+        let count = ((stop - start) / step).ceil();
+        if count > MAX_STEPS as f64 {
+            return Err(ferr(
+                lines.at(ex.step.span().start),
+                format!(
+                    "experiment.step ({step}) makes {count:e} communication steps from {start} to {stop}, \
+                     more than {MAX_STEPS:e}"
+                ),
+                None,
+            ));
+        }
         let tolerance = match &ex.tolerance {
             Some(t) if !(t.get_ref().is_finite() && *t.get_ref() > 0.0) => {
                 return Err(ferr(
@@ -380,12 +394,21 @@ impl Study {
         let mut fmus = Vec::new();
         for (k, v) in raw.fmu {
             let name = lines.locate(k.span(), k.into_inner());
-            if name.value.is_empty() || name.value.contains('.') {
+            // ASCII identifiers only: a `.` would split `instance.variable`, a newline would
+            // break the CSV header, and Unicode spellings that normalise alike (NFC, NFD) would
+            // give two columns that look the same.
+            let ok = name.value.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+                && name.value.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+            if !ok {
                 return Err(Error::file(
                     file,
                     name.line,
                     name.column,
-                    format!("instance name `{}` must be non-empty and contain no `.`", name.value),
+                    format!(
+                        "instance name `{}` must be an ASCII identifier (letters, digits, `_`, `-`; \
+                         starting with a letter or `_`)",
+                        name.value.escape_debug()
+                    ),
                     None,
                 ));
             }
@@ -461,6 +484,7 @@ impl Study {
 
         let name =
             file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "study".into());
+        let keep_trajectories = raw.output.as_ref().and_then(|o| o.trajectories).unwrap_or(true);
         let output_dir = match raw.output.and_then(|o| o.dir) {
             Some(d) => base.join(d),
             None => PathBuf::from("results").join(&name),
@@ -468,10 +492,20 @@ impl Study {
 
         let sweep = match raw.sweep {
             None => None,
-            Some(s) => Some(parse_sweep(s, file, &lines)?),
+            Some(s) => Some(Sweep::parse(s, file, &lines)?),
         };
 
-        Ok(Study { file: file.to_path_buf(), name, experiment, fmus, connections, record, output_dir, sweep })
+        Ok(Study {
+            file: file.to_path_buf(),
+            name,
+            experiment,
+            fmus,
+            connections,
+            record,
+            output_dir,
+            sweep,
+            keep_trajectories,
+        })
     }
 
     /// Reads every FMU's model description straight from its archive.
@@ -516,154 +550,51 @@ impl Study {
         Checker { study: self, mds }.spec(overrides)
     }
 
-    /// The cases to run: the sweep's, or one case `base` without overrides.
-    pub fn cases(&self) -> Vec<Case> {
+    /// How many cases [`Study::case`] has: the sweep's, or 1.
+    pub fn case_count(&self) -> usize {
+        self.sweep.as_ref().map_or(1, Sweep::len)
+    }
+
+    /// Case `k`: the sweep's (built from its index), or `base` without overrides.
+    pub fn case(&self, k: usize) -> Case {
         match &self.sweep {
-            Some(c) => c.clone(),
-            None => vec![Case { name: "base".into(), values: Vec::new() }],
+            Some(s) => s.case(k),
+            None => Case { name: "base".into(), values: Vec::new() },
         }
+    }
+
+    /// Checks every name and listed value a sweep sets, once, and one full case, so that a
+    /// bad sweep fails before any case runs (not in case 900, nor never for a sweep too big
+    /// to run). Binds `perturb` variables to their base values.
+    pub fn check_sweep(&mut self, mds: &HashMap<String, Arc<ModelDescription>>) -> Result<()> {
+        let Some(sweep) = &self.sweep else { return Ok(()) };
+        let checker = Checker { study: self, mds };
+        for a in sweep.fixed_assignments() {
+            let r = checker.resolve(&a.name)?;
+            checker.assignment(&a, r)?;
+        }
+        for v in sweep.random() {
+            checker.resolve(&v.name)?;
+        }
+        let bases: HashMap<String, f64> = sweep
+            .random()
+            .iter()
+            .filter_map(|v| {
+                let r = checker.resolve(&v.name).ok()?;
+                Some((v.name.value.clone(), checker.base_value(r)?))
+            })
+            .collect();
+        let file = self.file.clone();
+        if let Some(s) = self.sweep.as_mut() {
+            s.bind_bases(|n| bases.get(n).copied(), &file)?;
+        }
+        self.spec(mds, &self.case(0).values).map(|_| ())
     }
 }
 
 fn sorted(mut v: Vec<Assignment>) -> Vec<Assignment> {
     v.sort_by_key(|a| (a.name.line, a.name.column));
     v
-}
-
-fn parse_sweep(s: RawSweep, file: &Path, lines: &Lines) -> Result<Vec<Case>> {
-    let mode = s.mode.as_ref().map(|m| m.get_ref().as_str()).unwrap_or(if s.case.is_empty() {
-        "product"
-    } else {
-        "cases"
-    });
-    // Without a `mode` key, errors point at the first value or case.
-    let anchor = s
-        .mode
-        .as_ref()
-        .map(|m| m.span().start)
-        .or_else(|| s.values.keys().next().map(|k| k.span().start))
-        .or_else(|| s.case.first().map(|c| c.span().start))
-        .unwrap_or(0);
-    let (mline, mcol) = lines.at(anchor);
-    match mode {
-        "product" => {
-            if !s.case.is_empty() {
-                return Err(Error::file(
-                    file,
-                    mline,
-                    mcol,
-                    "sweep.mode = \"product\" takes [sweep.values], not [[sweep.case]]",
-                    None,
-                ));
-            }
-            let mut axes: Vec<(Located<String>, Vec<Located<toml::Value>>)> = Vec::new();
-            for (k, v) in s.values {
-                let name = lines.locate(k.span(), k.into_inner());
-                let vspan = v.span();
-                let vals: Vec<Located<toml::Value>> = v
-                    .into_inner()
-                    .into_iter()
-                    .map(|x| {
-                        let sp = x.span();
-                        lines.locate(sp, x.into_inner())
-                    })
-                    .collect();
-                if vals.is_empty() {
-                    let (l, c) = lines.at(vspan.start);
-                    return Err(Error::file(
-                        file,
-                        l,
-                        c,
-                        format!("sweep value list for `{}` is empty", name.value),
-                        None,
-                    ));
-                }
-                axes.push((name, vals));
-            }
-            if axes.is_empty() {
-                return Err(Error::file(file, mline, mcol, "the sweep has no [sweep.values]", None));
-            }
-            axes.sort_by_key(|(n, _)| (n.line, n.column));
-            // Cartesian product, the last axis varying fastest.
-            let total: usize = axes.iter().map(|(_, v)| v.len()).product();
-            if total > 1_000_000 {
-                return Err(Error::file(
-                    file,
-                    mline,
-                    mcol,
-                    format!("the sweep has {total} cases, more than 1000000"),
-                    None,
-                ));
-            }
-            let mut cases = Vec::with_capacity(total);
-            for mut idx in 0..total {
-                let mut picks = vec![0usize; axes.len()];
-                for (a, (_, vals)) in axes.iter().enumerate().rev() {
-                    picks[a] = idx % vals.len();
-                    idx /= vals.len();
-                }
-                let values: Vec<Assignment> = axes
-                    .iter()
-                    .zip(&picks)
-                    .map(|((n, vals), &p)| Assignment { name: n.clone(), value: vals[p].clone() })
-                    .collect();
-                let name = values
-                    .iter()
-                    .map(|a| format!("{}={}", a.name.value, a.value.value))
-                    .collect::<Vec<_>>()
-                    .join(",");
-                cases.push(Case { name, values });
-            }
-            Ok(cases)
-        }
-        "cases" => {
-            if !s.values.is_empty() {
-                return Err(Error::file(
-                    file,
-                    mline,
-                    mcol,
-                    "sweep.mode = \"cases\" takes [[sweep.case]], not [sweep.values]",
-                    None,
-                ));
-            }
-            if s.case.is_empty() {
-                return Err(Error::file(file, mline, mcol, "the sweep has no [[sweep.case]]", None));
-            }
-            let mut names = HashMap::new();
-            let mut cases = Vec::new();
-            for (i, c) in s.case.into_iter().enumerate() {
-                let (l, col) = lines.at(c.span().start);
-                let c = c.into_inner();
-                let name = c.name.unwrap_or_else(|| format!("case-{}", i + 1));
-                if let Some(prev) = names.insert(name.clone(), l) {
-                    return Err(Error::file(
-                        file,
-                        l,
-                        col,
-                        format!("case name `{name}` is used twice (first on line {prev})"),
-                        None,
-                    ));
-                }
-                let values = c
-                    .values
-                    .into_iter()
-                    .map(|(k, v)| Assignment {
-                        name: lines.locate(k.span(), k.into_inner()),
-                        value: lines.locate(v.span(), v.into_inner()),
-                    })
-                    .collect();
-                cases.push(Case { name, values: sorted(values) });
-            }
-            Ok(cases)
-        }
-        other => Err(Error::file(
-            file,
-            mline,
-            mcol,
-            format!("unknown sweep.mode `{other}`: use \"product\" or \"cases\""),
-            suggest(other, ["product", "cases"]),
-        )),
-    }
 }
 
 // ---- checking against the FMUs ----------------------------------------------------------
@@ -727,6 +658,13 @@ impl Checker<'_> {
         self.var_in(name, i, var)
     }
 
+    /// The variable standing for `r`'s alias set (FMI 2.0: names sharing a value reference
+    /// are one value, so "fed once" holds per set).
+    fn alias_base(&self, r: VarRef) -> VarRef {
+        let md = &self.mds[&self.study.fmus[r.instance].name.value];
+        VarRef { variable: md.alias_base(r.variable), ..r }
+    }
+
     fn var_in(&self, name: &Located<String>, i: usize, var: &str) -> Result<VarRef> {
         let inst = &self.study.fmus[i].name.value;
         let md = &self.mds[inst];
@@ -736,6 +674,16 @@ impl Checker<'_> {
                 let hint = suggest(var, md.names()).map(|h| h.replacen('`', &format!("`{inst}."), 1));
                 Err(self.err(name, format!("FMU instance `{inst}` has no variable `{var}`"), hint))
             }
+        }
+    }
+
+    /// A variable's numeric value in the study: its parameter there, else its start value.
+    fn base_value(&self, r: VarRef) -> Option<f64> {
+        let f = &self.study.fmus[r.instance];
+        let var = self.var(r);
+        match f.parameters.iter().find(|a| a.name.value == var.name) {
+            Some(a) => a.value.value.as_float().or_else(|| a.value.value.as_integer().map(|i| i as f64)),
+            None => var.start.as_ref()?.as_f64(),
         }
     }
 
@@ -842,11 +790,19 @@ impl Checker<'_> {
                 log::warn!("{w}");
                 warnings.push(w);
             }
-            if let Some(prev) = fed.insert(to, c) {
+            if let Some(prev) = fed.insert(self.alias_base(to), c) {
+                let alias = if prev.to.value != c.to.value {
+                    format!(
+                        " (`{}` is an alias of `{}`: the same value reference)",
+                        c.to.value, prev.to.value
+                    )
+                } else {
+                    String::new()
+                };
                 return Err(self.err(
                     &c.to,
                     format!(
-                        "input `{}` is fed twice: by `{}` (line {}) and by `{}`",
+                        "input `{}` is fed twice: by `{}` (line {}) and by `{}`{alias}",
                         c.to.value, prev.from.value, prev.from.line, c.from.value
                     ),
                     None,
@@ -996,7 +952,7 @@ impl Checker<'_> {
         r: VarRef,
         name: &Located<String>,
     ) -> Result<()> {
-        if let Some(c) = fed.get(&r) {
+        if let Some(c) = fed.get(&self.alias_base(r)) {
             return Err(self.err(
                 name,
                 format!(

@@ -725,6 +725,25 @@ pub fn simulate(
     csv: Option<&Path>,
     progress: &mut dyn FnMut(f64),
 ) -> Result<RunReport> {
+    simulate_observed(spec, opts, csv, progress, None)
+}
+
+/// Sees every communication point of a run, whatever `record.every` decimates in the CSV:
+/// post-processors compute their metrics from it in memory, at the full rate.
+pub trait RowObserver {
+    /// The recorded columns, before the first row.
+    fn columns(&mut self, columns: &[String]);
+    fn row(&mut self, time: f64, values: &[f64]);
+}
+
+/// [`simulate`], with every communication point also passed to `observer`.
+pub fn simulate_observed(
+    spec: &SystemSpec,
+    opts: &RunOptions,
+    csv: Option<&Path>,
+    progress: &mut dyn FnMut(f64),
+    mut observer: Option<&mut dyn RowObserver>,
+) -> Result<RunReport> {
     let wall = Instant::now();
     let mut sys = match System::new(spec.clone(), opts) {
         Ok(s) => s,
@@ -742,6 +761,9 @@ pub fn simulate(
         Err(e) => return Err(e),
     };
     let columns = sys.record_columns();
+    if let Some(o) = observer.as_mut() {
+        o.columns(&columns);
+    }
     let mut rec = match csv {
         Some(p) => Some(Recorder::create(p, &columns)?),
         None => None,
@@ -756,6 +778,9 @@ pub fn simulate(
     let mut run = |sys: &mut System, rec: &mut Option<Recorder>| -> Result<RunStatus> {
         sys.initialize()?;
         let row = sys.sample()?;
+        if let Some(o) = observer.as_mut() {
+            o.row(spec.start, row);
+        }
         if let Some(r) = rec.as_mut() {
             r.row(spec.start, row)?;
         }
@@ -774,6 +799,10 @@ pub fn simulate(
             }
             sys.time = t_next;
             steps = k;
+            if let Some(o) = observer.as_mut() {
+                let row = sys.sample()?;
+                o.row(t_next, row);
+            }
             if k % every == 0 || k == total {
                 let t = sys.time();
                 let row = sys.sample()?;

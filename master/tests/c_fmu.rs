@@ -83,7 +83,7 @@ fn a_kept_fmu_is_dropped_after_fmi2fatal() {
         .unwrap();
         let s = master::study::Study::load(&study).unwrap();
         let mds = s.model_descriptions().unwrap();
-        s.spec(&mds, &s.cases()[0].values).unwrap()
+        s.spec(&mds, &s.case(0).values).unwrap()
     };
     let kept = Arc::new(KeptFmus::new().unwrap());
     let opts = RunOptions { kept: Some(kept.clone()), ..Default::default() };

@@ -94,7 +94,7 @@ fn a_kept_fmu_gives_the_results_of_a_fresh_load() {
     .unwrap();
     let s = master::study::Study::load(&study).unwrap();
     let mds = s.model_descriptions().unwrap();
-    let spec = s.spec(&mds, &s.cases()[0].values).unwrap();
+    let spec = s.spec(&mds, &s.case(0).values).unwrap();
     let kept = Arc::new(KeptFmus::new().unwrap());
     let reuse = RunOptions { kept: Some(kept.clone()), ..Default::default() };
     let csv = |name: &str, opts: &RunOptions| {

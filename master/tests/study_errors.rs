@@ -50,10 +50,11 @@ impl Fixture {
 }
 
 fn check(p: &Path) -> master::Result<()> {
-    let s = Study::load(p)?;
+    let mut s = Study::load(p)?;
     let mds = s.model_descriptions()?;
-    for c in s.cases() {
-        s.spec(&mds, &c.values)?;
+    s.check_sweep(&mds)?;
+    for k in 0..s.case_count() {
+        s.spec(&mds, &s.case(k).values)?;
     }
     Ok(())
 }
@@ -239,7 +240,7 @@ fn product_sweep_enumerates_in_order() {
     let f = Fixture::new();
     let p = f.study(&format!("{HEAD}[sweep.values]\n\"a.k\" = [1.0, 2.0, 3.0]\n\"a.count\" = [1, 2]\n"));
     let s = Study::load(&p).unwrap();
-    let cases = s.cases();
+    let cases: Vec<_> = (0..s.case_count()).map(|k| s.case(k)).collect();
     assert_eq!(cases.len(), 6);
     assert_eq!(cases[0].name, "a.k=1.0,a.count=1");
     assert_eq!(cases[1].name, "a.k=1.0,a.count=2");

@@ -5,10 +5,14 @@
 //! * [`plots`]: orbit, radius, speed and sweep plots as SVG.
 //! * [`report`]: a Markdown page gathering a study's runs.
 //! * [`runner`]: run a study file through the master and analyse every case.
+//! * [`ensemble`], [`ensemble_report`]: metrics of random ensembles computed as each case runs,
+//!   and the report of their probabilities, distributions and sensitivity indices.
 //!
 //! Column names follow docs/fmus.md (`rotor.x`, `pins.pin[1].protrusion`, ...); the instance
 //! names are set in [`metrics::Layout`], the geometry in [`metrics::Setup`].
 
+pub mod ensemble;
+pub mod ensemble_report;
 pub mod metrics;
 pub mod plots;
 pub mod report;

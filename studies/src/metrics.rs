@@ -242,6 +242,8 @@ pub struct Metrics {
     pub pin_impacts_per_pin: Vec<u64>,
     /// Per pin: largest recorded normal force, N.
     pub pin_force_max: Vec<f64>,
+    /// Steps the actuators lost to overload, all pins (last value of `pin[i].lost_steps`).
+    pub lost_steps: Option<u64>,
     /// Pins are fixed inputs (no protrusion or `inserted` column): in for the whole run.
     pub pins_fixed: bool,
     /// Insertion target used for `pins_full_at`, m.
@@ -480,6 +482,10 @@ impl Metrics {
         let forces: Vec<&[f64]> = (1..=np).filter_map(|i| table.column(&layout.pin_force(i))).collect();
         let pin_impacts_per_pin: Vec<u64> =
             forces.iter().map(|f| on_intervals(t, |k| f[k] > 0.0).len() as u64).collect();
+        let lost: Vec<f64> = (1..=setup.pin_count())
+            .filter_map(|i| table.column(&layout.pins(&format!("pin[{i}].lost_steps")))?.last().copied())
+            .collect();
+        let lost_steps = (!lost.is_empty()).then(|| lost.iter().map(|v| v.max(0.0) as u64).sum());
         let pin_force_max: Vec<f64> = forces
             .iter()
             .map(|f| f.iter().filter(|v| v.is_finite()).fold(0.0, |a: f64, &b| a.max(b)))
@@ -582,6 +588,7 @@ impl Metrics {
             pin_impacts,
             pin_impacts_per_pin,
             pin_force_max,
+            lost_steps,
             pins_fixed,
             pins_target,
             pins_command_at,

@@ -12,6 +12,7 @@
 //! metric = "wall_contact_time"   # a field of Metrics
 //! ```
 
+use crate::ensemble::MetricsObserver;
 use crate::metrics::{Layout, Metrics, Options, Setup};
 use crate::plots::{self, Figure, SweepLabels};
 use crate::report::{self, RunEntry, StudyReport};
@@ -148,18 +149,34 @@ pub struct Outcome {
 }
 
 /// Run `study_file` with the master, then write per-case metrics and plots and `report.md`.
-/// `png` also converts each plot to PNG (needs `rsvg-convert`).
+/// `png` also converts each plot to PNG (needs `rsvg-convert`). An ensemble (a random sweep)
+/// gets its metrics computed in memory as each case runs, and a report of their statistics.
 pub fn run(study_file: &Path, opts: &StudyOptions, png: bool) -> Result<Outcome> {
     let me = |e: master::Error| Error::Invalid(e.to_string());
     let study = Study::load(study_file).map_err(me)?;
     let analysis = Analysis::of_file(study_file)?;
-    let outcome = run_study(&study, opts).map_err(me)?;
     let mds = study.model_descriptions().map_err(me)?;
-    let cases = study.cases();
+    let is_ensemble = study.sweep.as_ref().is_some_and(|s| s.design().is_some());
+    let mut opts = opts.clone();
+    if is_ensemble {
+        // The geometry of every case comes from its values; a study that lacks one fails here.
+        setup_for(&study, &mds, &study.case(0), &analysis.layout)?;
+        let (st, md, an) = (Arc::new(study.clone()), Arc::new(mds.clone()), analysis.clone());
+        opts.observer =
+            Some(Arc::new(move |_k: usize, case: &Case| -> Box<dyn master::sweep::CaseObserver> {
+                let setup = setup_for(&st, &md, case, &an.layout).unwrap_or_else(|_| Setup::appendix_a());
+                Box::new(MetricsObserver::new(an.layout.clone(), setup, an.options.clone()))
+            }));
+    }
+    let outcome = run_study(&study, &opts).map_err(me)?;
+    if is_ensemble {
+        let page = crate::ensemble_report::write(&outcome, &analysis, study_file, png)?;
+        return Ok(Outcome { report: page, failed: outcome.failed(), runs: Vec::new() });
+    }
     let plots_dir = outcome.out_dir.join("plots");
     let mut runs = Vec::new();
     for c in &outcome.cases {
-        let case = &cases[c.index];
+        let case = &c.case;
         if c.report.rows < 2 {
             // Nothing to analyse: say why the case stopped instead of "too few rows".
             let why = match &c.report.status {
@@ -168,25 +185,29 @@ pub fn run(study_file: &Path, opts: &StudyOptions, png: bool) -> Result<Outcome>
             };
             return Err(Error::Invalid(format!(
                 "case `{}` stopped at t = {}: {why}",
-                c.name, c.report.end_time
+                c.name(),
+                c.report.end_time
             )));
         }
+        let csv = c.csv.as_ref().ok_or_else(|| {
+            Error::Invalid(format!("case `{}` kept no trajectory ([output] trajectories = false)", c.name()))
+        })?;
         let setup = setup_for(&study, &mds, case, &analysis.layout)?;
-        let table = Table::from_path(&c.csv)?;
+        let table = Table::from_path(csv)?;
         let metrics = Metrics::compute(&table, &analysis.layout, &setup, &analysis.options)?;
         // The name titles the plots and prefixes their files, which all cases share one folder for.
         let name =
-            if study.sweep.is_some() { format!("{}-{}", study.name, c.name) } else { study.name.clone() };
+            if study.sweep.is_some() { format!("{}-{}", study.name, c.name()) } else { study.name.clone() };
         let figures =
             plots::run_plots(&table, &analysis.layout, &setup, &metrics, &sanitize(&name), &plots_dir)?;
-        let metrics_path = c.csv.with_extension("metrics.json");
+        let metrics_path = csv.with_extension("metrics.json");
         let json = serde_json::to_string_pretty(&metrics).map_err(|e| Error::Invalid(e.to_string()))?;
         std::fs::write(&metrics_path, json)
             .map_err(crate::io_err(format!("writing {}", metrics_path.display())))?;
         let case_values: BTreeMap<String, String> =
             case.values.iter().map(|a| (a.name.value.clone(), a.value.value.to_string())).collect();
         runs.push(RunEntry {
-            name: c.name.clone(),
+            name: c.name().to_string(),
             case_values,
             status: Some(c.report.status.label().to_string()),
             metrics,
@@ -222,6 +243,6 @@ pub fn run(study_file: &Path, opts: &StudyOptions, png: bool) -> Result<Outcome>
     Ok(Outcome { report: page, failed: outcome.failed(), runs: rep.runs })
 }
 
-fn sanitize(s: &str) -> String {
+pub(crate) fn sanitize(s: &str) -> String {
     s.chars().map(|c| if c.is_ascii_alphanumeric() || c == '.' || c == '-' { c } else { '_' }).collect()
 }

@@ -25,7 +25,12 @@ pub fn run_study_file(file: &str) -> Vec<(String, Table)> {
     outcome
         .cases
         .iter()
-        .map(|c| (c.name.clone(), Table::from_path(&c.csv).expect("the case's CSV")))
+        .map(|c| {
+            (
+                c.name().to_string(),
+                Table::from_path(c.csv.as_ref().expect("a trajectory")).expect("the case's CSV"),
+            )
+        })
         .collect()
 }
 

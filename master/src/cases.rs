@@ -1,0 +1,439 @@
+//! The cases of a sweep, built lazily from their index: a grid (`[sweep.values]`, the product
+//! of the listed values), explicit cases (`[[sweep.case]]`), or random ensembles
+//! (`mode = "monte-carlo" | "latin-hypercube" | "sobol"`, `[sweep.random]`), optionally at every
+//! grid point. Nothing is built per case up front, so a million-case sweep costs no memory
+//! until a case runs, and case k is the same on every shard and every machine.
+//!
+//! Case k of a random sweep is run `k % R` of the design at grid point `k / R` (R runs per grid
+//! point). Every grid point uses the same random draws (common random numbers), so a difference
+//! between two grid points is not blurred by different samples.
+
+use crate::error::{suggest, Error, Result};
+use crate::sampling::{Design, Distribution, Draw, Sampler, SOBOL_MAX_SAMPLES};
+use crate::study::{Assignment, Lines, Located};
+use serde::Deserialize;
+use std::collections::{BTreeMap, HashMap};
+use std::path::Path;
+use toml::Spanned;
+
+/// The most cases one sweep may have (any mode).
+pub const MAX_CASES: usize = 1_000_000;
+
+/// One case of a sweep: a name and the values it sets on top of the base study.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Case {
+    pub name: String,
+    pub values: Vec<Assignment>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawSweep {
+    mode: Option<Spanned<String>>,
+    samples: Option<Spanned<i64>>,
+    seed: Option<Spanned<i64>>,
+    #[serde(default)]
+    values: BTreeMap<Spanned<String>, Spanned<Vec<Spanned<toml::Value>>>>,
+    #[serde(default)]
+    random: BTreeMap<Spanned<String>, Spanned<toml::Value>>,
+    #[serde(default)]
+    case: Vec<Spanned<RawCase>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawCase {
+    name: Option<String>,
+    #[serde(default)]
+    values: BTreeMap<Spanned<String>, Spanned<toml::Value>>,
+}
+
+/// A random variable of an ensemble.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RandomVar {
+    pub name: Located<String>,
+    pub dist: Distribution,
+    /// The value a `perturb` is added to (see [`Sweep::bind_bases`]).
+    pub base: Option<f64>,
+}
+
+#[derive(Debug, Clone)]
+enum Kind {
+    /// The grid alone.
+    Product,
+    Cases(Vec<Case>),
+    Random {
+        sampler: Sampler,
+        vars: Vec<RandomVar>,
+    },
+}
+
+/// The cases of a study's `[sweep]`.
+#[derive(Debug, Clone)]
+pub struct Sweep {
+    /// Grid axes in file order; the last varies fastest.
+    grid: Vec<(Located<String>, Vec<Located<toml::Value>>)>,
+    kind: Kind,
+    seed: u64,
+    len: usize,
+    /// Where `[sweep]` starts, for messages about the sweep as a whole.
+    pub loc: Located<()>,
+}
+
+impl PartialEq for Sweep {
+    fn eq(&self, other: &Sweep) -> bool {
+        self.len == other.len && (0..self.len.min(64)).all(|k| self.case(k) == other.case(k))
+    }
+}
+
+impl Sweep {
+    pub(crate) fn parse(s: RawSweep, file: &Path, lines: &Lines) -> Result<Sweep> {
+        let mode_name = s
+            .mode
+            .as_ref()
+            .map(|m| m.get_ref().clone())
+            .unwrap_or_else(|| if s.case.is_empty() { "product" } else { "cases" }.to_string());
+        // Without a `mode` key, errors point at the first value or case.
+        let anchor = s
+            .mode
+            .as_ref()
+            .map(|m| m.span().start)
+            .or_else(|| s.values.keys().next().map(|k| k.span().start))
+            .or_else(|| s.random.keys().next().map(|k| k.span().start))
+            .or_else(|| s.case.first().map(|c| c.span().start))
+            .unwrap_or(0);
+        let loc = lines.locate(anchor..anchor, ());
+        let err = |at: &Located<()>, msg: String| Error::file(file, at.line, at.column, msg, None);
+        let design = match mode_name.as_str() {
+            "product" | "cases" => None,
+            "monte-carlo" => Some(Design::MonteCarlo),
+            "latin-hypercube" => Some(Design::LatinHypercube),
+            "sobol" => Some(Design::Sobol),
+            other => {
+                const MODES: [&str; 5] = ["product", "cases", "monte-carlo", "latin-hypercube", "sobol"];
+                return Err(Error::file(
+                    file,
+                    loc.line,
+                    loc.column,
+                    format!("unknown sweep.mode `{other}`: use one of {}", MODES.join(", ")),
+                    suggest(other, MODES),
+                ));
+            }
+        };
+        if design.is_none() {
+            for (key, v) in [
+                ("samples", s.samples.as_ref().map(|x| x.span())),
+                ("seed", s.seed.as_ref().map(|x| x.span())),
+            ] {
+                if let Some(sp) = v {
+                    return Err(err(
+                        &lines.locate(sp, ()),
+                        format!("sweep.{key} is for the random modes (monte-carlo, latin-hypercube, sobol), not `{mode_name}`"),
+                    ));
+                }
+            }
+            if let Some(k) = s.random.keys().next() {
+                return Err(err(
+                    &lines.locate(k.span(), ()),
+                    format!("[sweep.random] needs a random sweep.mode (monte-carlo, latin-hypercube, sobol), not `{mode_name}`"),
+                ));
+            }
+        }
+        if mode_name == "cases" && !s.values.is_empty() {
+            return Err(err(&loc, "sweep.mode = \"cases\" takes [[sweep.case]], not [sweep.values]".into()));
+        }
+        if mode_name != "cases" && !s.case.is_empty() {
+            return Err(err(&loc, format!("sweep.mode = \"{mode_name}\" takes no [[sweep.case]]")));
+        }
+
+        let mut grid = Vec::new();
+        for (k, v) in s.values {
+            let name = lines.locate(k.span(), k.into_inner());
+            let vspan = v.span();
+            let vals: Vec<Located<toml::Value>> =
+                v.into_inner().into_iter().map(|x| lines.locate(x.span(), x.into_inner())).collect();
+            if vals.is_empty() {
+                return Err(err(
+                    &lines.locate(vspan, ()),
+                    format!("sweep value list for `{}` is empty", name.value),
+                ));
+            }
+            grid.push((name, vals));
+        }
+        grid.sort_by_key(|(n, _)| (n.line, n.column));
+        let grid_size = grid
+            .iter()
+            .try_fold(1usize, |acc, (_, v)| acc.checked_mul(v.len()).filter(|n| *n <= MAX_CASES))
+            .ok_or_else(|| {
+                let exact: f64 = grid.iter().map(|(_, v)| v.len() as f64).product();
+                err(&loc, format!("the sweep's grid has {exact:e} cases, more than {MAX_CASES}"))
+            })?;
+
+        let seed = match &s.seed {
+            None => 0,
+            Some(x) if *x.get_ref() >= 0 => *x.get_ref() as u64,
+            Some(x) => {
+                return Err(err(
+                    &lines.locate(x.span(), ()),
+                    "sweep.seed must be a non-negative integer".into(),
+                ))
+            }
+        };
+        let (kind, per_point) = match (mode_name.as_str(), design) {
+            ("cases", _) => {
+                if s.case.is_empty() {
+                    return Err(err(&loc, "the sweep has no [[sweep.case]]".into()));
+                }
+                if s.case.len() > MAX_CASES {
+                    return Err(err(
+                        &loc,
+                        format!("the sweep has {} cases, more than {MAX_CASES}", s.case.len()),
+                    ));
+                }
+                let mut names = HashMap::new();
+                let mut cases = Vec::with_capacity(s.case.len());
+                for (i, c) in s.case.into_iter().enumerate() {
+                    let at = lines.locate(c.span(), ());
+                    let c = c.into_inner();
+                    let name = c.name.unwrap_or_else(|| format!("case-{}", i + 1));
+                    if let Some(prev) = names.insert(name.clone(), at.line) {
+                        return Err(err(
+                            &at,
+                            format!("case name `{name}` is used twice (first on line {prev})"),
+                        ));
+                    }
+                    let mut values: Vec<Assignment> = c
+                        .values
+                        .into_iter()
+                        .map(|(k, v)| Assignment {
+                            name: lines.locate(k.span(), k.into_inner()),
+                            value: lines.locate(v.span(), v.into_inner()),
+                        })
+                        .collect();
+                    values.sort_by_key(|a| (a.name.line, a.name.column));
+                    cases.push(Case { name, values });
+                }
+                (Kind::Cases(cases), 1)
+            }
+            (_, None) => {
+                if grid.is_empty() {
+                    return Err(err(&loc, "the sweep has no [sweep.values]".into()));
+                }
+                (Kind::Product, 1)
+            }
+            (_, Some(design)) => {
+                let mut vars = Vec::new();
+                for (k, v) in s.random {
+                    let name = lines.locate(k.span(), k.into_inner());
+                    let at = lines.locate(v.span(), ());
+                    let dist = Distribution::from_toml(v.get_ref())
+                        .map_err(|m| err(&at, format!("sweep.random `{}`: {m}", name.value)))?;
+                    if let Some((g, _)) = grid.iter().find(|(g, _)| g.value == name.value) {
+                        return Err(err(
+                            &at,
+                            format!("`{}` is both on the grid (line {}) and random", name.value, g.line),
+                        ));
+                    }
+                    vars.push(RandomVar { name, dist, base: None });
+                }
+                vars.sort_by_key(|v| (v.name.line, v.name.column));
+                if vars.is_empty() {
+                    return Err(err(
+                        &loc,
+                        format!("sweep.mode = \"{mode_name}\" needs a [sweep.random] table"),
+                    ));
+                }
+                let samples = match &s.samples {
+                    Some(n) if *n.get_ref() >= 1 => *n.get_ref() as usize,
+                    Some(n) => {
+                        return Err(err(
+                            &lines.locate(n.span(), ()),
+                            "sweep.samples must be at least 1".into(),
+                        ))
+                    }
+                    None => {
+                        return Err(err(
+                            &loc,
+                            format!("sweep.mode = \"{mode_name}\" needs sweep.samples = N"),
+                        ))
+                    }
+                };
+                if design == Design::Sobol && !(2..=SOBOL_MAX_SAMPLES).contains(&samples) {
+                    return Err(err(
+                        &loc,
+                        format!("a Sobol' design takes 2 to {SOBOL_MAX_SAMPLES} samples, not {samples}"),
+                    ));
+                }
+                let per = samples
+                    .checked_mul(design.runs_per_sample(vars.len()))
+                    .filter(|n| *n <= MAX_CASES)
+                    .ok_or_else(|| {
+                        err(&loc, format!("{samples} samples make more than {MAX_CASES} cases"))
+                    })?;
+                (Kind::Random { sampler: Sampler::new(design, samples, vars.len(), seed), vars }, per)
+            }
+        };
+        let len = grid_size.checked_mul(per_point).filter(|n| *n <= MAX_CASES).ok_or_else(|| {
+            err(
+                &loc,
+                format!("{grid_size} grid points x {per_point} runs each is more than {MAX_CASES} cases"),
+            )
+        })?;
+        Ok(Sweep { grid, kind, seed, len, loc })
+    }
+
+    /// Number of cases.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// The random design, if this is an ensemble.
+    pub fn design(&self) -> Option<Design> {
+        match &self.kind {
+            Kind::Random { sampler, .. } => Some(sampler.design()),
+            _ => None,
+        }
+    }
+
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// The random variables (ensembles), in file order.
+    pub fn random(&self) -> &[RandomVar] {
+        match &self.kind {
+            Kind::Random { vars, .. } => vars,
+            _ => &[],
+        }
+    }
+
+    /// Runs per grid point (1 without a random design).
+    pub fn runs_per_point(&self) -> usize {
+        match &self.kind {
+            Kind::Random { sampler, .. } => sampler.runs(),
+            _ => 1,
+        }
+    }
+
+    /// The names of the grid's variables (the statistics' grouping columns), in file order.
+    /// Explicit cases and pure grids have none: every case is its own point.
+    pub fn grid_columns(&self) -> Vec<String> {
+        match self.kind {
+            Kind::Random { .. } => self.grid.iter().map(|(n, _)| n.value.clone()).collect(),
+            _ => Vec::new(),
+        }
+    }
+
+    /// The grid point of case `k` and its values as written in the study.
+    pub fn grid_point(&self, k: usize) -> (usize, Vec<String>) {
+        let point = k / self.runs_per_point();
+        let picks = self.picks(point);
+        (point, self.grid.iter().zip(picks).map(|((_, vals), p)| vals[p].value.to_string()).collect())
+    }
+
+    /// Every variable a case may set, in the order of `sweep.csv`'s value columns.
+    pub fn value_columns(&self) -> Vec<String> {
+        let mut cols: Vec<String> = self.grid.iter().map(|(n, _)| n.value.clone()).collect();
+        match &self.kind {
+            Kind::Cases(cases) => {
+                let mut seen: std::collections::HashSet<&str> = std::collections::HashSet::new();
+                for a in cases.iter().flat_map(|c| &c.values) {
+                    if seen.insert(&a.name.value) {
+                        cols.push(a.name.value.clone());
+                    }
+                }
+            }
+            Kind::Random { vars, .. } => cols.extend(vars.iter().map(|v| v.name.value.clone())),
+            Kind::Product => {}
+        }
+        cols
+    }
+
+    /// Every distinct (name, value) a case can set, except the random draws: checked once
+    /// against the FMUs before any case runs.
+    pub fn fixed_assignments(&self) -> Vec<Assignment> {
+        let mut out: Vec<Assignment> = self
+            .grid
+            .iter()
+            .flat_map(|(n, vals)| vals.iter().map(|v| Assignment { name: n.clone(), value: v.clone() }))
+            .collect();
+        if let Kind::Cases(cases) = &self.kind {
+            out.extend(cases.iter().flat_map(|c| c.values.iter().cloned()));
+        }
+        out
+    }
+
+    /// Sets the base values that `perturb` variables are drawn around; `base` gives a
+    /// variable's value in the study (its parameter, else the FMU's start value).
+    pub fn bind_bases(&mut self, base: impl Fn(&str) -> Option<f64>, file: &Path) -> Result<()> {
+        if let Kind::Random { vars, .. } = &mut self.kind {
+            for v in vars.iter_mut().filter(|v| matches!(v.dist, Distribution::Perturb { .. })) {
+                v.base = Some(base(&v.name.value).ok_or_else(|| {
+                    Error::file(
+                        file,
+                        v.name.line,
+                        v.name.column,
+                        format!(
+                            "`{}` has no numeric value to perturb (no parameter and no start value)",
+                            v.name.value
+                        ),
+                        None,
+                    )
+                })?);
+            }
+        }
+        Ok(())
+    }
+
+    fn picks(&self, point: usize) -> Vec<usize> {
+        let mut idx = point;
+        let mut picks = vec![0usize; self.grid.len()];
+        for (a, (_, vals)) in self.grid.iter().enumerate().rev() {
+            picks[a] = idx % vals.len();
+            idx /= vals.len();
+        }
+        picks
+    }
+
+    /// Case `k` (0 <= k < len()).
+    pub fn case(&self, k: usize) -> Case {
+        assert!(k < self.len, "case {k} of {}", self.len);
+        let (point, run) = (k / self.runs_per_point(), k % self.runs_per_point());
+        let mut values: Vec<Assignment> = self
+            .grid
+            .iter()
+            .zip(self.picks(point))
+            .map(|((n, vals), p)| Assignment { name: n.clone(), value: vals[p].clone() })
+            .collect();
+        let grid_name = values
+            .iter()
+            .map(|a| format!("{}={}", a.name.value, a.value.value))
+            .collect::<Vec<_>>()
+            .join(",");
+        match &self.kind {
+            Kind::Product => Case { name: grid_name, values },
+            Kind::Cases(cases) => cases[k].clone(),
+            Kind::Random { sampler, vars } => {
+                for (v, u) in vars.iter().zip(sampler.point(run)) {
+                    let value = match v.dist.quantile(u) {
+                        Draw::Number(x) => toml::Value::Float(x),
+                        Draw::Value(x) => x,
+                        Draw::Offset(d) => toml::Value::Float(v.base.unwrap_or(0.0) + d),
+                    };
+                    let at = Located { value, line: v.name.line, column: v.name.column };
+                    values.push(Assignment { name: v.name.clone(), value: at });
+                }
+                let name = if grid_name.is_empty() {
+                    format!("sample={run}")
+                } else {
+                    format!("{grid_name},sample={run}")
+                };
+                Case { name, values }
+            }
+        }
+    }
+}

@@ -1,0 +1,89 @@
+//! Ensembles of rotor runs: each case's metrics computed in memory as it runs (at every
+//! communication point, whatever the CSV's decimation), handed to the master as the case's
+//! outcomes, so that `sweep.csv` and `statistics.csv` carry them beside the final values.
+
+use crate::metrics::{Layout, Metrics, Options, Setup};
+use crate::table::Table;
+use master::statistics::Outcome;
+use master::sweep::CaseObserver;
+use master::system::{RowObserver, RunReport};
+
+/// The outcome names of an ensemble, in the order `sweep.csv` lists them. Events (`Event`)
+/// become probabilities in `statistics.csv`, numbers their distribution.
+pub fn outcomes(m: &Metrics) -> Vec<(String, Outcome)> {
+    let mut out = Vec::new();
+    let mut event = |name: &str, b: bool| out.push((format!("metric:{name}"), Outcome::Event(b)));
+    event("passed_resonance", m.passed_resonance);
+    event("wall_contact", m.wall_contacts > 0);
+    if let Some(t) = m.wall_contact_time_after_pins_in {
+        event("wall_contact_after_pins_in", t > 0.0);
+    }
+    if let Some(t) = m.wall_contact_time_pins_in {
+        event("wall_contact_while_pins_in", t > 0.0);
+    }
+    event("full_rub", m.full_rub);
+    if let Some(b) = m.backward_whirl {
+        event("backward_whirl", b);
+    }
+    let mut value = |name: &str, v: Option<f64>| {
+        if let Some(v) = v {
+            out.push((format!("metric:{name}"), Outcome::Value(v)));
+        }
+    };
+    value("wall_contact_time", Some(m.wall_contact_time));
+    value("wall_contact_time_after_pins_in", m.wall_contact_time_after_pins_in);
+    value("wall_contact_time_while_pins_in", m.wall_contact_time_pins_in);
+    value("max_radius_ratio", Some(m.max_radius_ratio));
+    value("pin_impacts", m.pin_impacts.map(|n| n as f64));
+    value("pin_force_max", m.pin_force_max.iter().copied().reduce(f64::max));
+    value("lost_steps", m.lost_steps.map(|n| n as f64));
+    value("pins_inserted_at", m.pins_inserted_at);
+    value("final_speed_ratio", m.final_speed_ratio);
+    out
+}
+
+/// Keeps a case's rows in memory (one case per worker at a time, so memory does not grow
+/// with the ensemble) and computes its metrics when it ends.
+pub struct MetricsObserver {
+    pub layout: Layout,
+    pub setup: Setup,
+    pub options: Options,
+    names: Vec<String>,
+    cols: Vec<Vec<f64>>,
+}
+
+impl MetricsObserver {
+    pub fn new(layout: Layout, setup: Setup, options: Options) -> MetricsObserver {
+        MetricsObserver { layout, setup, options, names: Vec::new(), cols: Vec::new() }
+    }
+}
+
+impl RowObserver for MetricsObserver {
+    fn columns(&mut self, columns: &[String]) {
+        self.names = std::iter::once("time".to_string()).chain(columns.iter().cloned()).collect();
+        self.cols = vec![Vec::new(); self.names.len()];
+    }
+
+    fn row(&mut self, time: f64, values: &[f64]) {
+        self.cols[0].push(time);
+        for (c, v) in self.cols[1..].iter_mut().zip(values) {
+            c.push(*v);
+        }
+    }
+}
+
+impl CaseObserver for MetricsObserver {
+    fn finish(self: Box<Self>, report: &RunReport) -> Vec<(String, Outcome)> {
+        if !report.status.is_ok() {
+            return Vec::new();
+        }
+        let me = *self;
+        let metrics = Table::from_columns(me.names, me.cols)
+            .and_then(|t| Metrics::compute(&t, &me.layout, &me.setup, &me.options));
+        match metrics {
+            Ok(m) => outcomes(&m),
+            // A case too short to measure has no metrics; its final values still count.
+            Err(_) => Vec::new(),
+        }
+    }
+}
