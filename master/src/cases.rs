@@ -62,9 +62,11 @@ enum Kind {
     /// The grid alone.
     Product,
     Cases(Vec<Case>),
+    /// `points`: explicit grid points (`[[sweep.case]]`), else the grid of `[sweep.values]`.
     Random {
         sampler: Sampler,
         vars: Vec<RandomVar>,
+        points: Vec<Case>,
     },
 }
 
@@ -142,8 +144,17 @@ impl Sweep {
         if mode_name == "cases" && !s.values.is_empty() {
             return Err(err(&loc, "sweep.mode = \"cases\" takes [[sweep.case]], not [sweep.values]".into()));
         }
-        if mode_name != "cases" && !s.case.is_empty() {
-            return Err(err(&loc, format!("sweep.mode = \"{mode_name}\" takes no [[sweep.case]]")));
+        if mode_name == "product" && !s.case.is_empty() {
+            return Err(err(
+                &loc,
+                "sweep.mode = \"product\" takes [sweep.values], not [[sweep.case]]".into(),
+            ));
+        }
+        if design.is_some() && !s.case.is_empty() && !s.values.is_empty() {
+            return Err(err(
+                &loc,
+                "an ensemble's grid points are either [sweep.values] or [[sweep.case]], not both".into(),
+            ));
         }
 
         let mut grid = Vec::new();
@@ -180,41 +191,7 @@ impl Sweep {
             }
         };
         let (kind, per_point) = match (mode_name.as_str(), design) {
-            ("cases", _) => {
-                if s.case.is_empty() {
-                    return Err(err(&loc, "the sweep has no [[sweep.case]]".into()));
-                }
-                if s.case.len() > MAX_CASES {
-                    return Err(err(
-                        &loc,
-                        format!("the sweep has {} cases, more than {MAX_CASES}", s.case.len()),
-                    ));
-                }
-                let mut names = HashMap::new();
-                let mut cases = Vec::with_capacity(s.case.len());
-                for (i, c) in s.case.into_iter().enumerate() {
-                    let at = lines.locate(c.span(), ());
-                    let c = c.into_inner();
-                    let name = c.name.unwrap_or_else(|| format!("case-{}", i + 1));
-                    if let Some(prev) = names.insert(name.clone(), at.line) {
-                        return Err(err(
-                            &at,
-                            format!("case name `{name}` is used twice (first on line {prev})"),
-                        ));
-                    }
-                    let mut values: Vec<Assignment> = c
-                        .values
-                        .into_iter()
-                        .map(|(k, v)| Assignment {
-                            name: lines.locate(k.span(), k.into_inner()),
-                            value: lines.locate(v.span(), v.into_inner()),
-                        })
-                        .collect();
-                    values.sort_by_key(|a| (a.name.line, a.name.column));
-                    cases.push(Case { name, values });
-                }
-                (Kind::Cases(cases), 1)
-            }
+            ("cases", _) => (Kind::Cases(parse_cases(s.case, file, lines, &loc)?), 1),
             (_, None) => {
                 if grid.is_empty() {
                     return Err(err(&loc, "the sweep has no [sweep.values]".into()));
@@ -270,8 +247,17 @@ impl Sweep {
                     .ok_or_else(|| {
                         err(&loc, format!("{samples} samples make more than {MAX_CASES} cases"))
                     })?;
-                (Kind::Random { sampler: Sampler::new(design, samples, vars.len(), seed), vars }, per)
+                {
+                    let points =
+                        if s.case.is_empty() { Vec::new() } else { parse_cases(s.case, file, lines, &loc)? };
+                    let sampler = Sampler::new(design, samples, vars.len(), seed);
+                    (Kind::Random { sampler, vars, points }, per)
+                }
             }
+        };
+        let grid_size = match &kind {
+            Kind::Random { points, .. } if !points.is_empty() => points.len(),
+            _ => grid_size,
         };
         let len = grid_size.checked_mul(per_point).filter(|n| *n <= MAX_CASES).ok_or_else(|| {
             err(
@@ -322,7 +308,8 @@ impl Sweep {
     /// The names of the grid's variables (the statistics' grouping columns), in file order.
     /// Explicit cases and pure grids have none: every case is its own point.
     pub fn grid_columns(&self) -> Vec<String> {
-        match self.kind {
+        match &self.kind {
+            Kind::Random { points, .. } if !points.is_empty() => vec!["point".into()],
             Kind::Random { .. } => self.grid.iter().map(|(n, _)| n.value.clone()).collect(),
             _ => Vec::new(),
         }
@@ -331,6 +318,11 @@ impl Sweep {
     /// The grid point of case `k` and its values as written in the study.
     pub fn grid_point(&self, k: usize) -> (usize, Vec<String>) {
         let point = k / self.runs_per_point();
+        if let Kind::Random { points, .. } = &self.kind {
+            if !points.is_empty() {
+                return (point, vec![points[point].name.clone()]);
+            }
+        }
         let picks = self.picks(point);
         (point, self.grid.iter().zip(picks).map(|((_, vals), p)| vals[p].value.to_string()).collect())
     }
@@ -338,17 +330,18 @@ impl Sweep {
     /// Every variable a case may set, in the order of `sweep.csv`'s value columns.
     pub fn value_columns(&self) -> Vec<String> {
         let mut cols: Vec<String> = self.grid.iter().map(|(n, _)| n.value.clone()).collect();
-        match &self.kind {
-            Kind::Cases(cases) => {
-                let mut seen: std::collections::HashSet<&str> = std::collections::HashSet::new();
-                for a in cases.iter().flat_map(|c| &c.values) {
-                    if seen.insert(&a.name.value) {
-                        cols.push(a.name.value.clone());
-                    }
-                }
+        let explicit = match &self.kind {
+            Kind::Cases(cases) | Kind::Random { points: cases, .. } => &cases[..],
+            Kind::Product => &[],
+        };
+        let mut seen: std::collections::HashSet<&str> = std::collections::HashSet::new();
+        for a in explicit.iter().flat_map(|c| &c.values) {
+            if seen.insert(&a.name.value) {
+                cols.push(a.name.value.clone());
             }
-            Kind::Random { vars, .. } => cols.extend(vars.iter().map(|v| v.name.value.clone())),
-            Kind::Product => {}
+        }
+        if let Kind::Random { vars, .. } = &self.kind {
+            cols.extend(vars.iter().map(|v| v.name.value.clone()));
         }
         cols
     }
@@ -361,7 +354,7 @@ impl Sweep {
             .iter()
             .flat_map(|(n, vals)| vals.iter().map(|v| Assignment { name: n.clone(), value: v.clone() }))
             .collect();
-        if let Kind::Cases(cases) = &self.kind {
+        if let Kind::Cases(cases) | Kind::Random { points: cases, .. } = &self.kind {
             out.extend(cases.iter().flat_map(|c| c.values.iter().cloned()));
         }
         out
@@ -409,15 +402,21 @@ impl Sweep {
             .zip(self.picks(point))
             .map(|((n, vals), p)| Assignment { name: n.clone(), value: vals[p].clone() })
             .collect();
-        let grid_name = values
+        let mut grid_name = values
             .iter()
             .map(|a| format!("{}={}", a.name.value, a.value.value))
             .collect::<Vec<_>>()
             .join(",");
+        if let Kind::Random { points, .. } = &self.kind {
+            if let Some(p) = points.get(point) {
+                values = p.values.clone();
+                grid_name = p.name.clone();
+            }
+        }
         match &self.kind {
             Kind::Product => Case { name: grid_name, values },
             Kind::Cases(cases) => cases[k].clone(),
-            Kind::Random { sampler, vars } => {
+            Kind::Random { sampler, vars, .. } => {
                 for (v, u) in vars.iter().zip(sampler.point(run)) {
                     let value = match v.dist.quantile(u) {
                         Draw::Number(x) => toml::Value::Float(x),
@@ -436,4 +435,41 @@ impl Sweep {
             }
         }
     }
+}
+
+/// `[[sweep.case]]` tables: named cases (the sweep's cases, or an ensemble's grid points).
+fn parse_cases(
+    raw: Vec<Spanned<RawCase>>,
+    file: &Path,
+    lines: &Lines,
+    loc: &Located<()>,
+) -> Result<Vec<Case>> {
+    let err = |at: &Located<()>, msg: String| Error::file(file, at.line, at.column, msg, None);
+    if raw.is_empty() {
+        return Err(err(loc, "the sweep has no [[sweep.case]]".into()));
+    }
+    if raw.len() > MAX_CASES {
+        return Err(err(loc, format!("the sweep has {} cases, more than {MAX_CASES}", raw.len())));
+    }
+    let mut names = HashMap::new();
+    let mut cases = Vec::with_capacity(raw.len());
+    for (i, c) in raw.into_iter().enumerate() {
+        let at = lines.locate(c.span(), ());
+        let c = c.into_inner();
+        let name = c.name.unwrap_or_else(|| format!("case-{}", i + 1));
+        if let Some(prev) = names.insert(name.clone(), at.line) {
+            return Err(err(&at, format!("case name `{name}` is used twice (first on line {prev})")));
+        }
+        let mut values: Vec<Assignment> = c
+            .values
+            .into_iter()
+            .map(|(k, v)| Assignment {
+                name: lines.locate(k.span(), k.into_inner()),
+                value: lines.locate(v.span(), v.into_inner()),
+            })
+            .collect();
+        values.sort_by_key(|a| (a.name.line, a.name.column));
+        cases.push(Case { name, values });
+    }
+    Ok(cases)
 }

@@ -1,0 +1,224 @@
+//! Sweeps and runs at their limits: counts that would overflow, steps below the time
+//! resolution, a million-case sweep sharded to a few cases, absurd --jobs, names that would
+//! break the CSV, and the ensembles' own study-file errors. Runs that could hang or abort are
+//! child processes of the `cosim` binary.
+
+mod common;
+
+use master::error::Error;
+use master::study::Study;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const VARS: &str = r#"
+<ScalarVariable name="k" valueReference="0" causality="parameter" variability="fixed"><Real start="1"/></ScalarVariable>
+<ScalarVariable name="count" valueReference="1" causality="parameter" variability="fixed"><Integer start="1"/></ScalarVariable>
+<ScalarVariable name="y" valueReference="2" causality="output"><Real/></ScalarVariable>
+"#;
+
+fn fake(dir: &Path) -> PathBuf {
+    common::fake_fmu(dir, "m", VARS)
+}
+
+fn dahlquist() -> Option<PathBuf> {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/fmu/dahlquist.fmu");
+    if p.is_file() {
+        Some(p)
+    } else {
+        common::skip(&format!("{} not found (run `cargo xtask pack`)", p.display()));
+        None
+    }
+}
+
+/// Loads and checks a study of `body` (after an [experiment] and instance `a` of `fmu`).
+fn check(dir: &Path, fmu: &Path, experiment: &str, body: &str) -> master::Result<Study> {
+    let p = dir.join("s.toml");
+    std::fs::write(&p, format!("[experiment]\n{experiment}\n[fmu.a]\npath = \"{}\"\n{body}", fmu.display()))
+        .unwrap();
+    let mut s = Study::load(&p)?;
+    let mds = s.model_descriptions()?;
+    s.check_sweep(&mds)?;
+    Ok(s)
+}
+
+fn message(r: master::Result<Study>) -> String {
+    match r {
+        Err(Error::File(f)) => f.to_string(),
+        Err(e) => panic!("expected a located error, got {e}"),
+        Ok(_) => panic!("expected an error"),
+    }
+}
+
+#[test]
+fn a_sweep_whose_count_overflows_is_refused_not_run_as_zero_cases() {
+    let d = tempfile::tempdir().unwrap();
+    let fmu = fake(d.path());
+    // 16 instances x 16 values = 2^64 cases, which wraps to 0 in a usize product.
+    let mut body = String::new();
+    for i in 0..16 {
+        body.push_str(&format!("[fmu.i{i}]\npath = \"{}\"\n", fmu.display()));
+    }
+    body.push_str("[sweep.values]\n");
+    let vals: Vec<String> = (0..16).map(|v| format!("{v}.0")).collect();
+    for i in 0..16 {
+        body.push_str(&format!("\"i{i}.k\" = [{}]\n", vals.join(", ")));
+    }
+    let m = message(check(d.path(), &fmu, "stop = 1.0\nstep = 0.1", &body));
+    assert!(m.contains("more than 1000000"), "{m}");
+}
+
+#[test]
+fn a_bad_name_in_a_million_case_sweep_fails_at_once() {
+    let d = tempfile::tempdir().unwrap();
+    let fmu = fake(d.path());
+    let vals: Vec<String> = (0..1000).map(|v| format!("{v}.0")).collect();
+    let body = format!("[sweep.values]\n\"a.k\" = [{0}]\n\"a.kk\" = [{0}]\n", vals.join(", "));
+    let t = std::time::Instant::now();
+    let m = message(check(d.path(), &fmu, "stop = 1.0\nstep = 0.1", &body));
+    assert!(m.contains("no variable `kk`"), "{m}");
+    assert!(t.elapsed().as_secs_f64() < 5.0, "checking took {:?}", t.elapsed());
+    // A bad value deep in a list fails the same way.
+    let body = "[sweep.values]\n\"a.count\" = [1, 2, 3, 4.5]\n";
+    let m = message(check(d.path(), &fmu, "stop = 1.0\nstep = 0.1", body));
+    assert!(m.contains("4.5") && m.contains("Integer"), "{m}");
+}
+
+#[test]
+fn steps_below_the_time_resolution_or_too_many_are_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let fmu = fake(d.path());
+    for (exp, want) in [
+        ("stop = 1.0\nstep = 5e-324", "below the time resolution"),
+        ("stop = 1.0\nstep = 1e-300", "below the time resolution"),
+        ("start = 1e16\nstop = 2e16\nstep = 1.0", "below the time resolution"),
+        ("stop = 1e5\nstep = 5e-5", "more than 1e9"),
+    ] {
+        let m = message(check(d.path(), &fmu, exp, ""));
+        assert!(m.contains(want), "{exp}: {m}");
+        assert!(m.contains("s.toml:"), "{m}");
+    }
+    // A fine step on a short run is fine.
+    check(d.path(), &fmu, "stop = 1e-3\nstep = 1e-9", "").unwrap();
+}
+
+#[test]
+fn instance_names_that_would_break_the_csv_or_look_alike_are_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let fmu = fake(d.path());
+    for name in ["\"a\\nb\"", "\"caf\u{e9}\"", "\"cafe\u{301}\"", "\"1a\"", "\"a b\""] {
+        let p = d.path().join("n.toml");
+        std::fs::write(
+            &p,
+            format!("[experiment]\nstop = 1.0\nstep = 0.1\n[fmu.{name}]\npath = \"{}\"\n", fmu.display()),
+        )
+        .unwrap();
+        let m = match Study::load(&p) {
+            Err(Error::File(f)) => f.to_string(),
+            other => panic!("{name}: expected a located error, got {other:?}"),
+        };
+        assert!(m.contains("ASCII identifier"), "{name}: {m}");
+    }
+}
+
+#[test]
+fn ensemble_study_errors_name_the_line() {
+    let d = tempfile::tempdir().unwrap();
+    let fmu = fake(d.path());
+    let ex = "stop = 1.0\nstep = 0.1";
+    for (body, want) in [
+        ("[sweep]\nmode = \"monte-carlo\"\n[sweep.random]\n\"a.k\" = { uniform = [0, 1] }\n", "needs sweep.samples"),
+        ("[sweep]\nmode = \"sobol\"\nsamples = 100000\n[sweep.random]\n\"a.k\" = { uniform = [0, 1] }\n", "2 to 65536"),
+        ("[sweep]\nmode = \"monte-carlo\"\nsamples = 4\n", "needs a [sweep.random]"),
+        ("[sweep]\nsamples = 4\n[sweep.values]\n\"a.k\" = [1.0]\n", "for the random modes"),
+        ("[sweep]\nmode = \"latin-hypercube\"\nsamples = 4\n[sweep.random]\n\"a.k\" = { normal = [0, -1] }\n", "s.toml:10:"),
+        ("[sweep]\nmode = \"monte-carlo\"\nsamples = 4\n[sweep.random]\n\"a.kk\" = { uniform = [0, 1] }\n", "no variable `kk`"),
+        ("[sweep]\nmode = \"montecarlo\"\n", "did you mean `monte-carlo`"),
+        (
+            "[sweep]\nmode = \"monte-carlo\"\nsamples = 600000\n[sweep.values]\n\"a.count\" = [1, 2]\n[sweep.random]\n\"a.k\" = { uniform = [0, 1] }\n",
+            "more than 1000000",
+        ),
+    ] {
+        let m = message(check(d.path(), &fmu, ex, body));
+        assert!(m.contains(want), "{body}\n-> {m}");
+    }
+}
+
+#[test]
+fn an_ensemble_at_explicit_points_draws_the_same_samples_at_each() {
+    let d = tempfile::tempdir().unwrap();
+    let fmu = fake(d.path());
+    let s = check(
+        d.path(),
+        &fmu,
+        "stop = 1.0\nstep = 0.1",
+        "[fmu.a.parameters]\nk = 2.0\n[sweep]\nmode = \"monte-carlo\"\nsamples = 3\nseed = 4\n\
+         [[sweep.case]]\nname = \"one\"\nvalues = { \"a.count\" = 1 }\n[[sweep.case]]\nname = \"two\"\nvalues = { \"a.count\" = 2 }\n\
+         [sweep.random]\n\"a.k\" = { perturb = 0.5 }\n",
+    )
+    .unwrap();
+    let sw = s.sweep.as_ref().unwrap();
+    assert_eq!(sw.len(), 6);
+    assert_eq!(sw.grid_columns(), vec!["point".to_string()]);
+    let k = |c: usize| {
+        s.case(c).values.iter().find(|a| a.name.value == "a.k").unwrap().value.value.as_float().unwrap()
+    };
+    for j in 0..3 {
+        assert_eq!(k(j), k(3 + j));
+        // perturb: around the study's value k = 2, within 0.5.
+        assert!((k(j) - 2.0).abs() <= 0.5);
+    }
+    assert_eq!(s.case(4).name, "two,sample=1");
+    assert_eq!(sw.grid_point(4), (1, vec!["two".to_string()]));
+}
+
+/// Peak resident memory of `cosim` run as a child, in KiB.
+fn run_measured(args: &[&str], cwd: &Path) -> (std::process::Output, i64) {
+    let out = Command::new(env!("CARGO_BIN_EXE_cosim")).args(args).current_dir(cwd).output().unwrap();
+    let mut ru: libc::rusage = unsafe { std::mem::zeroed() };
+    // SAFETY: getrusage writes into the struct we own; RUSAGE_CHILDREN covers the waited child.
+    unsafe { libc::getrusage(libc::RUSAGE_CHILDREN, &mut ru) };
+    (out, ru.ru_maxrss)
+}
+
+#[test]
+fn a_shard_of_a_million_case_sweep_builds_only_its_cases() {
+    let Some(fmu) = dahlquist() else { return };
+    let d = tempfile::tempdir().unwrap();
+    let vals: Vec<String> = (0..1000).map(|v| format!("{}.0", 1 + v)).collect();
+    std::fs::write(
+        d.path().join("big.toml"),
+        format!(
+            "[experiment]\nstop = 0.1\nstep = 0.01\n[fmu.a]\npath = \"{fmu}\"\n[output]\ndir = \"out\"\n\
+             [sweep.values]\n\"a.k\" = [{vals}]\n\"a.x0\" = [{vals}]\n",
+            fmu = fmu.display(),
+            vals = vals.join(", ")
+        ),
+    )
+    .unwrap();
+    let (out, rss_kib) = run_measured(&["run", "big.toml", "--shard", "1/100000"], d.path());
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let table = std::fs::read_to_string(d.path().join("out/sweep-shard-1-of-100000.csv")).unwrap();
+    assert_eq!(table.lines().count(), 1 + 10, "{table}");
+    // Up front, the million specs took 1.27 GB; lazily, a few MiB over the binary.
+    assert!(rss_kib < 100 * 1024, "{rss_kib} KiB resident");
+}
+
+#[test]
+fn jobs_beyond_a_few_per_cpu_are_capped_with_a_warning() {
+    let Some(fmu) = dahlquist() else { return };
+    let d = tempfile::tempdir().unwrap();
+    std::fs::write(
+        d.path().join("s.toml"),
+        format!(
+            "[experiment]\nstop = 0.1\nstep = 0.01\n[fmu.a]\npath = \"{}\"\n[output]\ndir = \"out\"\n\
+             [sweep.values]\n\"a.k\" = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 11.0, 12.0, 13.0, 14.0, 15.0, 16.0, 17.0, 18.0, 19.0, 20.0]\n",
+            fmu.display()
+        ),
+    )
+    .unwrap();
+    let (out, _) = run_measured(&["run", "s.toml", "--jobs", "20000"], d.path());
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--jobs 20000 capped at"), "{err}");
+    assert_eq!(std::fs::read_dir(d.path().join("out/cases")).unwrap().count(), 40);
+}
