@@ -133,12 +133,17 @@ impl Fmu {
             }
         }
         let md_path = dir.join("modelDescription.xml");
-        let len = std::fs::metadata(&md_path)
-            .map_err(|_| Error::Archive {
+        let meta = std::fs::metadata(&md_path).map_err(|_| Error::Archive {
+            path: archive.to_path_buf(),
+            message: "no modelDescription.xml at the root of the archive".into(),
+        })?;
+        if !meta.is_file() {
+            return Err(Error::Archive {
                 path: archive.to_path_buf(),
-                message: "no modelDescription.xml at the root of the archive".into(),
-            })?
-            .len();
+                message: "modelDescription.xml is a folder, not a file".into(),
+            });
+        }
+        let len = meta.len();
         if len > limits.max_model_description_bytes {
             return Err(Error::Archive {
                 path: archive.to_path_buf(),
@@ -148,16 +153,36 @@ impl Fmu {
                 ),
             });
         }
-        let xml = std::fs::read_to_string(&md_path)
-            .map_err(|e| Error::io(format!("reading {}", md_path.display()), e))?;
+        let xml = std::fs::read_to_string(&md_path).map_err(|e| Error::Archive {
+            path: archive.to_path_buf(),
+            message: if e.kind() == std::io::ErrorKind::InvalidData {
+                "modelDescription.xml is not UTF-8".into()
+            } else {
+                format!("cannot read modelDescription.xml: {e}")
+            },
+        })?;
         let md = ModelDescription::parse(&xml, archive)?;
         let cs = md.co_simulation.as_ref().ok_or_else(|| Error::ModelDescription {
             path: archive.to_path_buf(),
             line: None,
             message: "not a co-simulation FMU (no <CoSimulation> element)".into(),
         })?;
+        // The parser refuses an identifier that is not a plain file name; the binary must
+        // still resolve inside the unpacked folder (nothing else on this host gets loaded).
         let binary =
             dir.join("binaries").join(PLATFORM).join(format!("{}.{LIB_SUFFIX}", cs.model_identifier));
+        if let (Ok(real), Ok(root)) = (binary.canonicalize(), dir.canonicalize()) {
+            if !real.starts_with(&root) {
+                return Err(bin_err(
+                    archive,
+                    format!(
+                        "binaries/{PLATFORM}/{}.{LIB_SUFFIX} resolves to {}, outside the unpacked FMU: refused",
+                        cs.model_identifier,
+                        real.display()
+                    ),
+                ));
+            }
+        }
         if !binary.is_file() {
             let have: Vec<String> = std::fs::read_dir(dir.join("binaries"))
                 .map(|rd| {

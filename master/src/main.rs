@@ -15,7 +15,8 @@ use std::process::ExitCode;
 const EXIT_CODES: &str = "Exit codes:
   0  success (all runs completed or ended cleanly; all checks or expectations passed)
   1  a run failed: an FMU returned fmi2Error/fmi2Fatal (or failed its smoke run in `check`)
-  2  bad input: study or case file, unusable FMU (archive, XML, binary), command-line usage
+  2  bad input: a study, case or FMU file missing, unreadable or wrong (archive, XML,
+     binary), command-line usage
   3  `test`: the FMU ran but an expectation failed
   4  I/O error writing results";
 

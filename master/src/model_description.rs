@@ -3,11 +3,16 @@
 //! Structural errors (not well-formed XML, missing `guid`, a variable without a type) are
 //! errors; attributes this parser does not know (vendor extensions, or typos) are collected
 //! as warnings so that an FMU from a lenient exporter still loads.
+//!
+//! Elements are recognised by their whole path from the root, never by their parent alone: a
+//! `<ModelVariables>` inside `<VendorAnnotations>` is the vendor's business and adds nothing.
+//! Elements the schema allows once (the root, `<CoSimulation>`, `<ModelVariables>`, ...) are
+//! refused when repeated, rather than the second silently replacing the first.
 
 use crate::error::{Error, Result};
 use quick_xml::events::{BytesStart, Event};
 use quick_xml::Reader;
-use std::collections::{HashMap, HashSet};
+use std::collections::{BTreeMap, HashMap};
 use std::fmt;
 use std::path::Path;
 
@@ -178,6 +183,9 @@ pub struct ModelDescription {
     /// Unknown attributes and other tolerated oddities.
     pub warnings: Vec<String>,
     by_name: HashMap<String, usize>,
+    /// For each variable, the index of the first variable of its alias set (see
+    /// [`ModelDescription::alias_base`]).
+    alias_base: Vec<usize>,
 }
 
 impl ModelDescription {
@@ -193,6 +201,15 @@ impl ModelDescription {
         self.variables.iter().map(|v| v.name.as_str())
     }
 
+    /// The variable that stands for the alias set of variable `index` (0-based in
+    /// `variables`): the first declared variable with the same base type and value reference,
+    /// `index` itself when it has no alias. FMI 2.0 (section 2.2.7) lets variables share a value
+    /// reference, and then they are one value under several names: a rule such as "an input
+    /// is fed once" must be checked on this index, not on the name.
+    pub fn alias_base(&self, index: usize) -> usize {
+        self.alias_base.get(index).copied().unwrap_or(index)
+    }
+
     /// Parses the text of a `modelDescription.xml`; `path` is used in messages only.
     pub fn parse(xml: &str, path: &Path) -> Result<ModelDescription> {
         Parser::new(xml, path).run()
@@ -201,16 +218,23 @@ impl ModelDescription {
     /// Standard conformance problems that do not stop a load (for `cosim check`).
     pub fn lint(&self) -> Vec<String> {
         let mut out = Vec::new();
-        let mut vrs: HashSet<(BaseType, u32)> = HashSet::new();
-        for v in &self.variables {
-            if !vrs.insert((v.ty.base(), v.value_reference)) {
-                out.push(format!(
-                    "variable `{}`: value reference {} is used twice for {:?} variables",
-                    v.name,
-                    v.value_reference,
-                    v.ty.base()
-                ));
+        if let Some(cs) = &self.co_simulation {
+            let id = &cs.model_identifier;
+            let c_name = id.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+                && id.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+            if !c_name {
+                out.push(format!("modelIdentifier `{id}` is not a C identifier (FMI 2.0 asks for one)"));
             }
+        }
+        // Alias sets: variables of one base type sharing a value reference.
+        let mut sets: BTreeMap<(BaseType, u32), Vec<&ScalarVariable>> = BTreeMap::new();
+        for v in &self.variables {
+            sets.entry((v.ty.base(), v.value_reference)).or_default().push(v);
+        }
+        for ((_, vr), set) in sets.iter().filter(|(_, s)| s.len() > 1) {
+            alias_problems(*vr, set, &mut out);
+        }
+        for v in &self.variables {
             use Causality::*;
             use Variability::*;
             let ok = match (v.causality, v.variability) {
@@ -271,6 +295,85 @@ impl ModelDescription {
     }
 }
 
+/// FMI 2.0 section 2.2.7 on alias variables (the same value reference and base type): they
+/// are one value, so they must have the same type and unit, at most one of them can be set
+/// (input or parameter), at most one non-constant one may give a start value (FMI Library
+/// refuses the file otherwise), and constants are not aliased to variables (nor to constants
+/// of another value).
+fn alias_problems(vr: u32, set: &[&ScalarVariable], out: &mut Vec<String>) {
+    let list = |vs: &mut dyn Iterator<Item = &&ScalarVariable>| {
+        vs.map(|v| format!("`{}`", v.name)).collect::<Vec<_>>().join(", ")
+    };
+    let first = set[0];
+    if set.iter().any(|v| v.ty != first.ty) {
+        let types: Vec<String> = set.iter().map(|v| format!("`{}` {}", v.name, v.ty)).collect();
+        out.push(format!("aliases of value reference {vr} differ in type: {}", types.join(", ")));
+    }
+    if set.iter().any(|v| v.unit != first.unit) {
+        let units: Vec<String> = set
+            .iter()
+            .map(|v| format!("`{}` in {}", v.name, v.unit.as_deref().unwrap_or("(no unit)")))
+            .collect();
+        out.push(format!("aliases of value reference {vr} differ in unit: {}", units.join(", ")));
+    }
+    let settable = |v: &&&ScalarVariable| matches!(v.causality, Causality::Input | Causality::Parameter);
+    if set.iter().filter(settable).count() > 1 {
+        out.push(format!(
+            "{} share value reference {vr} and are all inputs or parameters: at most one variable of an alias set can be set",
+            list(&mut set.iter().filter(settable))
+        ));
+    }
+    let constant = |v: &&&ScalarVariable| v.variability == Variability::Constant;
+    let n_constant = set.iter().filter(constant).count();
+    if n_constant > 0 && n_constant < set.len() {
+        out.push(format!(
+            "value reference {vr} is shared by constants ({}) and variables that are not constant",
+            list(&mut set.iter().filter(constant))
+        ));
+    }
+    let with_start = |v: &&&ScalarVariable| v.start.is_some() && v.variability != Variability::Constant;
+    if set.iter().filter(with_start).count() > 1 {
+        out.push(format!(
+            "{} share value reference {vr} and all have a start value: at most one alias may have one",
+            list(&mut set.iter().filter(with_start))
+        ));
+    }
+    let mut starts = set.iter().filter(constant).filter_map(|v| v.start.as_ref());
+    if let Some(s0) = starts.next() {
+        if starts.any(|s| s != s0) {
+            out.push(format!("constant aliases of value reference {vr} have different start values"));
+        }
+    }
+}
+
+/// Elements the schema allows at most once, under the root or under `<ModelStructure>`.
+const UNIQUE: &[&str] = &[
+    "CoSimulation",
+    "ModelExchange",
+    "UnitDefinitions",
+    "TypeDefinitions",
+    "LogCategories",
+    "DefaultExperiment",
+    "VendorAnnotations",
+    "ModelVariables",
+    "ModelStructure",
+    "Outputs",
+    "Derivatives",
+    "InitialUnknowns",
+];
+const ROOT_CHILDREN: &[&str] = &[
+    "ModelExchange",
+    "CoSimulation",
+    "UnitDefinitions",
+    "TypeDefinitions",
+    "LogCategories",
+    "DefaultExperiment",
+    "VendorAnnotations",
+    "ModelVariables",
+    "ModelStructure",
+];
+const ROOT: &str = "fmiModelDescription";
+
 struct Parser<'a> {
     xml: &'a str,
     path: &'a Path,
@@ -282,6 +385,8 @@ struct Parser<'a> {
     var_has_type: bool,
     variability_explicit: bool,
     seen_root: bool,
+    /// Unique elements met so far ("fmiModelDescription/CoSimulation") and their lines.
+    unique_seen: HashMap<String, usize>,
 }
 
 const ROOT_ATTRS: &[&str] = &[
@@ -350,6 +455,7 @@ impl<'a> Parser<'a> {
             var_has_type: false,
             variability_explicit: false,
             seen_root: false,
+            unique_seen: HashMap::new(),
         }
     }
 
@@ -421,18 +527,19 @@ impl<'a> Parser<'a> {
             match ev {
                 Event::Start(e) => {
                     let name = String::from_utf8_lossy(e.name().as_ref()).into_owned();
-                    self.open(&name, &e, &stack, pos)?;
+                    self.open(&path_of(&stack), &name, &e, pos)?;
                     stack.push(name);
                 }
                 Event::Empty(e) => {
                     let name = String::from_utf8_lossy(e.name().as_ref()).into_owned();
-                    self.open(&name, &e, &stack, pos)?;
-                    self.close(&name, pos)?;
+                    let path = path_of(&stack);
+                    self.open(&path, &name, &e, pos)?;
+                    self.close(&path, &name, pos)?;
                 }
                 Event::End(e) => {
                     let name = String::from_utf8_lossy(e.name().as_ref()).into_owned();
                     stack.pop();
-                    self.close(&name, pos)?;
+                    self.close(&path_of(&stack), &name, pos)?;
                 }
                 Event::Eof => break,
                 _ => {}
@@ -443,6 +550,7 @@ impl<'a> Parser<'a> {
         }
         let md = &mut self.md;
         md.by_name = HashMap::with_capacity(md.variables.len());
+        let mut first_of: HashMap<(BaseType, u32), usize> = HashMap::with_capacity(md.variables.len());
         for (i, v) in md.variables.iter().enumerate() {
             if md.by_name.insert(v.name.clone(), i).is_some() {
                 return Err(Error::ModelDescription {
@@ -451,14 +559,36 @@ impl<'a> Parser<'a> {
                     message: format!("variable name `{}` is declared twice", v.name),
                 });
             }
+            md.alias_base.push(*first_of.entry((v.ty.base(), v.value_reference)).or_insert(i));
         }
         Ok(self.md)
     }
 
-    fn open(&mut self, name: &str, e: &BytesStart, stack: &[String], pos: u64) -> Result<()> {
-        let parent = stack.last().map(String::as_str);
-        match (parent, name) {
-            (None, "fmiModelDescription") => {
+    /// An element `name` opening at `path` (its ancestors from the root).
+    fn open(&mut self, path: &[&str], name: &str, e: &BytesStart, pos: u64) -> Result<()> {
+        let unique_here = matches!(path, [ROOT] | [ROOT, "ModelStructure"]) && UNIQUE.contains(&name);
+        if unique_here {
+            let key = format!("{}/{name}", path.join("/"));
+            if let Some(first) = self.unique_seen.insert(key, self.line_at(pos)) {
+                return Err(self.err(
+                    pos,
+                    format!(
+                        "a second <{name}> in <{}> (the first is on line {first}): only one is allowed",
+                        path[path.len() - 1]
+                    ),
+                ));
+            }
+        }
+        if path == [ROOT] && !ROOT_CHILDREN.contains(&name) {
+            self.md
+                .warnings
+                .push(format!("line {}: unknown element <{name}> in <{ROOT}> ignored", self.line_at(pos)));
+        }
+        match (path, name) {
+            ([], ROOT) if self.seen_root => {
+                return Err(self.err(pos, format!("a second root element <{ROOT}>: only one is allowed")))
+            }
+            ([], ROOT) => {
                 self.seen_root = true;
                 let mut guid = None;
                 let mut model_name = None;
@@ -485,12 +615,14 @@ impl<'a> Parser<'a> {
                 self.md.model_name =
                     model_name.ok_or_else(|| self.err(pos, "missing attribute `modelName`"))?;
             }
-            (None, other) => {
-                return Err(
-                    self.err(pos, format!("root element is <{other}>, expected <fmiModelDescription>"))
-                )
+            ([], other) if self.seen_root => {
+                return Err(self.err(
+                    pos,
+                    format!("a second root element <{other}> after </{ROOT}>: only one is allowed"),
+                ))
             }
-            (Some("fmiModelDescription"), "CoSimulation") => {
+            ([], other) => return Err(self.err(pos, format!("root element is <{other}>, expected <{ROOT}>"))),
+            ([ROOT], "CoSimulation") => {
                 let mut cs = CoSimulation::default();
                 for (k, v) in self.attrs(e, CS_ATTRS, pos)? {
                     match k.as_str() {
@@ -527,10 +659,22 @@ impl<'a> Parser<'a> {
                 if cs.model_identifier.is_empty() {
                     return Err(self.err(pos, "<CoSimulation> has no `modelIdentifier`"));
                 }
+                // It names the binary binaries/<platform>/<modelIdentifier>.so: anything but a
+                // plain file name could make the master load a library outside the FMU.
+                let id = &cs.model_identifier;
+                if id.contains(['/', '\\', '\0']) || id.contains("..") {
+                    return Err(self.err(
+                        pos,
+                        format!(
+                            "modelIdentifier `{}` is not a plain file name (no `/`, `\\`, `..`): it names the binary in binaries/",
+                            id.escape_debug()
+                        ),
+                    ));
+                }
                 self.md.co_simulation = Some(cs);
             }
-            (Some("fmiModelDescription"), "ModelExchange") => self.md.has_model_exchange = true,
-            (Some("fmiModelDescription"), "DefaultExperiment") => {
+            ([ROOT], "ModelExchange") => self.md.has_model_exchange = true,
+            ([ROOT], "DefaultExperiment") => {
                 let mut d = DefaultExperiment::default();
                 for (k, v) in self.attrs(e, DEFAULT_EXPERIMENT_ATTRS, pos)? {
                     let x = match k.as_str() {
@@ -544,21 +688,21 @@ impl<'a> Parser<'a> {
                 }
                 self.md.default_experiment = Some(d);
             }
-            (Some("UnitDefinitions"), "Unit") => {
+            ([ROOT, "UnitDefinitions"], "Unit") => {
                 for (k, v) in self.attrs(e, &["name"], pos)? {
                     if k == "name" {
                         self.md.unit_names.push(v);
                     }
                 }
             }
-            (Some("LogCategories"), "Category") => {
+            ([ROOT, "LogCategories"], "Category") => {
                 for (k, v) in self.attrs(e, &["name", "description"], pos)? {
                     if k == "name" {
                         self.md.log_categories.push(v);
                     }
                 }
             }
-            (Some("TypeDefinitions"), "SimpleType") => {
+            ([ROOT, "TypeDefinitions"], "SimpleType") => {
                 self.current_type = None;
                 for (k, v) in self.attrs(e, &["name", "description"], pos)? {
                     if k == "name" {
@@ -566,7 +710,7 @@ impl<'a> Parser<'a> {
                     }
                 }
             }
-            (Some("SimpleType"), "Real") => {
+            ([ROOT, "TypeDefinitions", "SimpleType"], "Real") => {
                 let tname = self.current_type.clone();
                 for (k, v) in self.attrs(e, REAL_ATTRS, pos)? {
                     if let (Some(t), "unit") = (&tname, k.as_str()) {
@@ -574,7 +718,7 @@ impl<'a> Parser<'a> {
                     }
                 }
             }
-            (Some("ModelVariables"), "ScalarVariable") => {
+            ([ROOT, "ModelVariables"], "ScalarVariable") => {
                 let mut name = None;
                 let mut vr = None;
                 let mut description = None;
@@ -631,7 +775,10 @@ impl<'a> Parser<'a> {
                 });
                 self.var_has_type = false;
             }
-            (Some("ScalarVariable"), ty @ ("Real" | "Integer" | "Boolean" | "String" | "Enumeration")) => {
+            (
+                [ROOT, "ModelVariables", "ScalarVariable"],
+                ty @ ("Real" | "Integer" | "Boolean" | "String" | "Enumeration"),
+            ) => {
                 let (vt, known) = match ty {
                     "Real" => (VarType::Real, REAL_ATTRS),
                     "Integer" => (VarType::Integer, INT_ATTRS),
@@ -643,6 +790,15 @@ impl<'a> Parser<'a> {
                 let Some(mut var) = self.current_var.take() else {
                     return Ok(());
                 };
+                if self.var_has_type {
+                    return Err(self.err(
+                        pos,
+                        format!(
+                            "variable `{}` has a second type element <{ty}>: only one is allowed",
+                            var.name
+                        ),
+                    ));
+                }
                 var.ty = vt;
                 for (k, v) in attrs {
                     match k.as_str() {
@@ -690,7 +846,7 @@ impl<'a> Parser<'a> {
                 self.var_has_type = true;
                 self.current_var = Some(var);
             }
-            (Some("Outputs"), "Unknown") => {
+            ([ROOT, "ModelStructure", "Outputs"], "Unknown") => {
                 for (k, v) in self.attrs(e, &["index", "dependencies", "dependenciesKind"], pos)? {
                     if k == "index" {
                         let i = v.trim().parse::<usize>().map_err(|_| {
@@ -705,8 +861,9 @@ impl<'a> Parser<'a> {
         Ok(())
     }
 
-    fn close(&mut self, name: &str, pos: u64) -> Result<()> {
-        if name == "ScalarVariable" {
+    /// An element `name` closing at `path` (its ancestors).
+    fn close(&mut self, path: &[&str], name: &str, pos: u64) -> Result<()> {
+        if path == [ROOT, "ModelVariables"] && name == "ScalarVariable" {
             if let Some(v) = self.current_var.take() {
                 if !self.var_has_type {
                     return Err(self.err(
@@ -716,9 +873,13 @@ impl<'a> Parser<'a> {
                 }
                 self.md.variables.push(v);
             }
-        } else if name == "SimpleType" {
+        } else if path == [ROOT, "TypeDefinitions"] && name == "SimpleType" {
             self.current_type = None;
         }
         Ok(())
     }
+}
+
+fn path_of(stack: &[String]) -> Vec<&str> {
+    stack.iter().map(String::as_str).collect()
 }
