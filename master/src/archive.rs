@@ -1,11 +1,14 @@
 //! Safe unpacking of `.fmu` archives (zip): nothing escapes the target folder.
 //!
 //! Refused: absolute paths, drive letters, backslashes, `..` components, symbolic links and
-//! other special entries, duplicate entries, more entries or more unpacked bytes than the
-//! limits allow (counted on the bytes actually inflated, so a header that lies about its size
-//! does not help a zip bomb).
+//! other special entries, duplicate entries, a path that is a file for one entry and a folder
+//! for another, entries whose data overlap (the trick of the "better zip bomb", where many
+//! entries inflate one compressed kernel), more entries or more unpacked bytes than the limits
+//! allow (counted on the bytes actually inflated, so a header that lies about its size does not
+//! help a zip bomb). Every refusal is an [`Error::Archive`] (bad input), never an I/O error.
 
 use crate::error::{Error, Result};
+use std::collections::HashMap;
 use std::fs;
 use std::io::{Read, Write};
 use std::path::{Component, Path, PathBuf};
@@ -37,7 +40,12 @@ fn archive_err(path: &Path, message: impl Into<String>) -> Error {
 }
 
 fn open(path: &Path) -> Result<zip::ZipArchive<fs::File>> {
-    let f = fs::File::open(path).map_err(|e| Error::io(format!("opening {}", path.display()), e))?;
+    // The archive is the user's input: a missing or unreadable one is bad input (exit 2), not
+    // an I/O error writing results.
+    let f = fs::File::open(path).map_err(|e| archive_err(path, format!("cannot open the FMU: {e}")))?;
+    if f.metadata().is_ok_and(|m| m.is_dir()) {
+        return Err(archive_err(path, "is a folder, not an .fmu archive"));
+    }
     zip::ZipArchive::new(f).map_err(|e| archive_err(path, format!("not a valid zip archive: {e}")))
 }
 
@@ -76,6 +84,63 @@ pub fn safe_entry_path(name: &str) -> std::result::Result<PathBuf, String> {
     Ok(out)
 }
 
+/// Refuses two entries for one path, and a path that one entry makes a file and another (or
+/// another's parent folder) a folder: unpacking them would fail half-way with an I/O error.
+fn check_layout(archive: &Path, plan: &[(PathBuf, bool)]) -> Result<()> {
+    // Path -> (is a folder, the entry that made it so).
+    let mut kinds: HashMap<&Path, (bool, &Path)> = HashMap::with_capacity(plan.len() * 2);
+    for (rel, is_dir) in plan {
+        let rel = rel.as_path();
+        let parents = rel.ancestors().skip(1).filter(|p| !p.as_os_str().is_empty());
+        for (path, dir) in std::iter::once((rel, *is_dir)).chain(parents.map(|p| (p, true))) {
+            match kinds.get(path) {
+                None => {
+                    kinds.insert(path, (dir, rel));
+                }
+                Some(&(true, _)) if dir => break, // a folder seen before: so are its parents
+                Some(&(false, _)) if !dir => {
+                    return Err(archive_err(archive, format!("duplicate entry `{}`", rel.display())))
+                }
+                Some(&(seen_dir, by)) => {
+                    let (file, folder) = if seen_dir { (rel, by) } else { (by, rel) };
+                    return Err(archive_err(
+                        archive,
+                        format!(
+                            "entry `{}` is a file, but entry `{}` needs a folder `{}` there",
+                            file.display(),
+                            folder.display(),
+                            path.display()
+                        ),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Refuses entries whose bytes in the archive overlap: a well-formed zip stores each entry's
+/// header and data once, while an overlapping-entry bomb points many entries at one compressed
+/// kernel so that a small file inflates to gigabytes (each entry alone within the limits).
+/// `spans` are (header start, data end, entry index).
+fn check_no_overlap(archive: &Path, spans: &mut [(u64, u64, usize)], plan: &[(PathBuf, bool)]) -> Result<()> {
+    spans.sort_unstable();
+    for w in spans.windows(2) {
+        let ((_, end, a), (start, _, b)) = (w[0], w[1]);
+        if start < end {
+            return Err(archive_err(
+                archive,
+                format!(
+                    "entries `{}` and `{}` overlap in the archive: refused as a possible zip bomb",
+                    plan[a].0.display(),
+                    plan[b].0.display()
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Unpacks `archive` into `dest` (which must exist and should be empty).
 pub fn unpack(archive: &Path, dest: &Path, limits: &Limits) -> Result<Unpacked> {
     let mut zip = open(archive)?;
@@ -87,6 +152,7 @@ pub fn unpack(archive: &Path, dest: &Path, limits: &Limits) -> Result<Unpacked> 
     }
     // Check every name before writing anything, so a refused archive leaves nothing behind.
     let mut plan = Vec::with_capacity(zip.len());
+    let mut spans = Vec::with_capacity(zip.len());
     for i in 0..zip.len() {
         let entry = zip.by_index_raw(i).map_err(|e| archive_err(archive, format!("entry {i}: {e}")))?;
         let name = entry.name().to_string();
@@ -103,8 +169,12 @@ pub fn unpack(archive: &Path, dest: &Path, limits: &Limits) -> Result<Unpacked> 
                 ));
             }
         }
+        let end = entry.data_start().saturating_add(entry.compressed_size());
+        spans.push((entry.header_start(), end, i));
         plan.push((rel, entry.is_dir()));
     }
+    check_layout(archive, &plan)?;
+    check_no_overlap(archive, &mut spans, &plan)?;
     let mut total = 0u64;
     let mut files = 0usize;
     let mut buf = vec![0u8; 64 * 1024];

@@ -534,8 +534,9 @@ fn signal_from(v: &toml::Value) -> std::result::Result<Signal, String> {
 
 /// Runs every case of a case file on `fmu` (one fresh instance per case).
 pub fn run_cases(fmu_path: &Path, cases_file: &Path) -> Result<Vec<CaseReport>> {
+    // The case file is input: unreadable is bad input (exit 2), not an I/O error on results.
     let text = std::fs::read_to_string(cases_file)
-        .map_err(|e| Error::io(format!("reading {}", cases_file.display()), e))?;
+        .map_err(|e| Error::file(cases_file, 0, 0, format!("cannot read the case file: {e}"), None))?;
     let lines = Lines::new(&text);
     let raw: RawCases = toml::from_str(&text).map_err(|e| toml_error(cases_file, &lines, &e))?;
     if raw.case.is_empty() {
