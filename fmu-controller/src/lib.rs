@@ -99,7 +99,8 @@ impl Model for ControllerFmu {
             V::real("y_est", |s| s.out.y_est).output().discrete().unit("m").doc("position estimate, y"),
             V::real("target", |s| s.out.target).output().discrete().unit("m").doc("length control: target protrusion for the pins"),
             V::boolean("standstill", |s| s.out.standstill).output().doc("speed estimate below omega_min"),
-            V::integer("edges", |s| s.out.edges as i32).output().doc("Hall edges seen since the start"),
+            // Saturated as the rotor's counters are: `as i32` would wrap a long count negative.
+            V::integer("edges", |s| s.out.edges.clamp(0, i64::from(i32::MAX)) as i32).output().doc("Hall edges seen since the start"),
         ]);
         v
     }

@@ -911,3 +911,31 @@ def test_instances_stepped_concurrently_on_two_threads(b):
     assert results == refs
     for i in insts:
         i.free()
+
+
+# -------------------------------------------------------------------------------------------------
+# counters (issue 19, item 9)
+
+I32_MAX = 2**31 - 1
+
+
+@pytest.mark.parametrize("angle", [1e12, 1e300])
+def test_controller_edge_count_saturates_on_wild_angles(angle):
+    """A shaft angle alternating between +angle and -angle crosses more Hall edges than an
+    fmi2Integer holds: `edges` must climb to 2147483647 and stay there (the rotor's counters
+    saturate the same way), never wrap (it read -1883435901 for +-1e12)."""
+    b = binary_for("controller")
+    theta = b.by_name["theta"].valueReference
+    edges = b.by_name["edges"].valueReference
+    i = b.instance("wild-angles").step_complete()
+    seen = []
+    for k in range(12):
+        assert i.set("Real", [theta], [angle if k % 2 == 0 else -angle]) == OK, i.log
+        assert i.do_step(0.01) == OK, i.log
+        st, (n,) = i.get("Integer", [edges])
+        assert st == OK, i.log
+        seen.append(n)
+    assert all(0 <= n <= I32_MAX for n in seen), seen
+    assert seen == sorted(seen), f"the count went down: {seen}"
+    assert seen[-1] == I32_MAX, seen
+    i.free()

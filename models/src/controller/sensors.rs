@@ -190,10 +190,13 @@ impl HallSpeed {
     /// Process sample `k` at time `t` with shaft angle `theta`.
     pub fn sample(&mut self, c: &HallConfig, k: i64, t: f64, theta: f64, rng: &mut SplitMix64) {
         let m = f64::from(c.magnets);
+        // Saturating throughout: a huge or wild angle (1e300, or +-1e12 alternating) must give a
+        // count that stops at the maximum, never one that wraps round to a negative or small one.
         let e = (theta * m / TAU).floor() as i64;
         if let Some((t0, th0, e0)) = self.prev {
             if e != e0 {
-                self.edges += (e - e0).abs();
+                let crossed = e.abs_diff(e0);
+                self.edges = self.edges.saturating_add(i64::try_from(crossed).unwrap_or(i64::MAX));
                 // Angle of the boundary crossed last: e (upward) or e0 (downward).
                 let edge_angle = TAU * e.max(e0) as f64 / m;
                 let frac = ((edge_angle - th0) / (theta - th0)).clamp(0.0, 1.0);
@@ -204,7 +207,7 @@ impl HallSpeed {
                         SpeedEstimator::EdgeTiming => t_cross - t_last,
                     };
                     if dt > 0.0 {
-                        let mut w = TAU * (e - e0).unsigned_abs() as f64 / (m * dt);
+                        let mut w = TAU * crossed as f64 / (m * dt);
                         if c.speed_noise > 0.0 {
                             w = (w * (1.0 + c.speed_noise * rng.normal())).max(0.0);
                         }
@@ -244,5 +247,36 @@ impl HallSpeed {
     /// The newest single reading, rad/s (0 before the first and after a zero-speed reset).
     pub fn last_reading(&self) -> f64 {
         self.last_reading
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Issue 19: the edge count saturates. Angles of +-1e300 cross more edges than an i64
+    /// holds; the old `e - e0` wrapped to a count of 1 per sample (or panicked with overflow
+    /// checks on). Now the count sits at i64::MAX and stays there.
+    #[test]
+    fn edge_count_saturates_on_wild_angles() {
+        let cfg = HallConfig {
+            magnets: 4,
+            ts: 0.01,
+            avg_len: 3,
+            omega_min: 1.0,
+            estimator: SpeedEstimator::EdgeTiming,
+            speed_noise: 0.0,
+        };
+        let mut rng = SplitMix64::new(1);
+        let mut h = HallSpeed::new(cfg.avg_len);
+        let mut last = 0;
+        for k in 0..6 {
+            let theta = if k % 2 == 0 { 1e300 } else { -1e300 };
+            h.sample(&cfg, k, k as f64 * cfg.ts, theta, &mut rng);
+            assert!(h.edges() >= last, "the count went down at sample {k}: {} < {last}", h.edges());
+            last = h.edges();
+            assert!(h.estimate().is_finite() && h.estimate() >= 0.0, "{}", h.estimate());
+        }
+        assert_eq!(h.edges(), i64::MAX);
     }
 }
