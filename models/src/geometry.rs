@@ -11,6 +11,22 @@ pub fn gap(r_disc: f64, r_bearing: f64) -> f64 {
     r_bearing - r_disc
 }
 
+/// Rounding allowance on a length compared with the gap, in units of the largest length the
+/// comparison involves ([`within_gap`]).
+pub const GAP_ULPS: f64 = 16.0;
+
+/// Whether `length <= gap` up to rounding: `length <= gap + GAP_ULPS * EPSILON * scale`, where
+/// `scale` is the largest length the two numbers were computed from (R_b for the rotor's
+/// r0 = R_b - R_d; the gap itself where it is given as a number).
+///
+/// Why: the gap and a pin's full stroke reach the same length by different roundings. With
+/// R_b = 0.055 and R_d = 0.05, r0 = 0.0049999999999999975, while 800 steps of 6.25 um give
+/// 0.005000000000000001; R_b - R_d alone carries up to 1 ulp of R_b (8 ulps of r0). A
+/// length within 16 ulps of R_b (2e-16 m here) of the gap is the gap: the rotor clamps it to r0.
+pub fn within_gap(length: f64, gap: f64, scale: f64) -> bool {
+    length <= gap + GAP_ULPS * f64::EPSILON * scale.abs().max(gap.abs())
+}
+
 /// Tip radius rho = R_b - L of a pin protruding L beyond the wall.
 pub fn tip_radius(r_bearing: f64, protrusion: f64) -> f64 {
     r_bearing - protrusion
@@ -76,5 +92,19 @@ mod tests {
         let a = equal_pin_angles(4);
         // At L_min the 45 deg corner reaches the wall exactly.
         assert!((free_radius_uniform(PI / 4.0, 0.05, 0.055, &a, l) - 0.005).abs() < 1e-15);
+    }
+
+    /// Issue 19: the pins' full stroke (800 steps of lead 1.25 mm x 1.8 deg / 2 pi) is the
+    /// rotor's r0 = R_b - R_d up to rounding, in whichever order the roundings fall; a length
+    /// 1e-15 m above r0 is not.
+    #[test]
+    fn full_stroke_is_within_the_gap() {
+        let r0 = gap(0.05, 0.055);
+        let step = 1.25e-3 * 1.8_f64.to_radians() / (2.0 * PI);
+        let stroke = 800.0 * step;
+        assert!(stroke > r0, "the case of issue 19: {stroke} > {r0}");
+        assert!(within_gap(stroke, r0, 0.055));
+        assert!(within_gap(r0, stroke, stroke));
+        assert!(!within_gap(r0 + 1e-15, r0, 0.055));
     }
 }

@@ -4,7 +4,8 @@
 //! plus two quadratures, D = work dissipated (damper, contact damping, friction) and W = work put in
 //! (drive torque and external load), so that E(t) + D(t) - W(t) = E(0) is checkable.
 
-use super::params::{DriveMode, RotorInputs, RotorParams};
+use super::params::{ContactLaw, DriveMode, RotorInputs, RotorParams};
+use super::restitution::{restitution_alpha, V_IN_MIN};
 use crate::pins::MAX_PINS;
 use serde::{Deserialize, Serialize};
 
@@ -43,12 +44,25 @@ struct Contact {
     delta: f64,
 }
 
-/// Constants of one contact's law: stiffness, damping, friction coefficient.
+/// Constants of one contact's law: stiffness, damping (linear law), friction coefficient, and
+/// for the restitution law the exponent and D = alpha / v_in.
 #[derive(Clone, Copy)]
 struct Law {
     k: f64,
     c: f64,
     mu: f64,
+    n: f64,
+    d: f64,
+}
+
+/// x^n, exact for the default n = 1.
+#[inline(always)]
+fn pow_n(x: f64, n: f64) -> f64 {
+    if n == 1.0 {
+        x
+    } else {
+        x.powf(n)
+    }
 }
 
 /// Everything the right-hand side needs, precomputed from parameters and the held inputs.
@@ -69,6 +83,15 @@ pub(crate) struct Plant {
     kp: f64,
     cp: f64,
     mup: f64,
+    law: ContactLaw,
+    /// Restitution law: exponents of the wall and the pins, and alpha(e) of each.
+    nw: f64,
+    np: f64,
+    alpha: [f64; 2],
+    /// Restitution law: D = alpha / v_in of each contact (wall 0, pin i at 1 + i), s/m.
+    damp: [f64; NC],
+    /// Onset step caps 0.05 pi sqrt(m/k) of the wall and the pins (exponent 1).
+    cap: [f64; 2],
     v_reg2: f64,
     /// Active pins: (original index, tip x, tip y).
     npins: usize,
@@ -92,7 +115,8 @@ impl Plant {
         for i in 0..p.pin_count.min(MAX_PINS) {
             // A pin at zero protrusion is flush with the wall: the wall carries the load.
             if u.protrusion[i] > 0.0 {
-                let rho = p.r_bearing - u.protrusion[i];
+                // A protrusion that is r0 up to rounding (geometry::within_gap) is r0.
+                let rho = p.r_bearing - u.protrusion[i].min(p.gap());
                 let (s, c) = p.pin_angles[i].sin_cos();
                 pins[npins] = (i, rho * c, rho * s);
                 npins += 1;
@@ -121,6 +145,21 @@ impl Plant {
             kp: p.pin.k,
             cp: 2.0 * p.pin.zeta * (p.pin.k * p.m).sqrt(),
             mup: p.pin.mu,
+            law: p.contact_law,
+            nw: p.wall.n,
+            np: p.pin.n,
+            alpha: match p.contact_law {
+                ContactLaw::Linear => [0.0; 2],
+                ContactLaw::Restitution => [restitution_alpha(p.wall.e), restitution_alpha(p.pin.e)],
+            },
+            damp: [0.0; NC],
+            cap: [p.wall.k, p.pin.k].map(|k| {
+                if k > 0.0 {
+                    0.05 * std::f64::consts::PI * (p.m / k).sqrt()
+                } else {
+                    f64::INFINITY
+                }
+            }),
             v_reg2: p.v_reg * p.v_reg,
             npins,
             pins,
@@ -130,17 +169,82 @@ impl Plant {
         }
     }
 
-    /// Contact stiffness of switching function `j` (for the step-size hint at onset).
-    pub(crate) fn stiffness(&self, j: usize) -> f64 {
+    /// Law constants of contact `j` (wall 0, pin i at 1 + i).
+    #[inline(always)]
+    fn law_of(&self, j: usize) -> Law {
         if j == 0 {
-            self.kw
+            Law { k: self.kw, c: self.cw, mu: self.muw, n: self.nw, d: self.damp[0] }
         } else {
-            self.kp
+            Law { k: self.kp, c: self.cp, mu: self.mup, n: self.np, d: self.damp[j] }
         }
     }
 
-    pub(crate) fn mass(&self) -> f64 {
-        self.m
+    pub(crate) fn restitution(&self) -> bool {
+        self.law == ContactLaw::Restitution
+    }
+
+    /// Restitution law: contact `j` began with penetration rate `v_in` (floored at
+    /// [`V_IN_MIN`]), which sets its damping D = alpha / v_in until the next onset.
+    pub(crate) fn set_onset_speed(&mut self, j: usize, v_in: f64) {
+        if self.law == ContactLaw::Restitution {
+            self.damp[j] = self.alpha[(j > 0) as usize] / v_in.max(V_IN_MIN);
+        }
+    }
+
+    /// 1/20 of the duration scale of an impact on contact `j` at approach speed `v`: the
+    /// half-period pi sqrt(m/k) of the linear law (any v; infinite without stiffness); for
+    /// delta^n, pi delta*/v with delta* = ((n + 1) m v^2 / (2 K))^(1/(n + 1)) the undamped
+    /// impact's depth, which is the same pi sqrt(m/K) at n = 1.
+    #[inline]
+    pub(crate) fn onset_cap(&self, j: usize, v: f64) -> f64 {
+        let kind = (j > 0) as usize;
+        if self.law == ContactLaw::Linear || self.law_of(j).n == 1.0 {
+            self.cap[kind]
+        } else {
+            self.power_law_cap(j, v)
+        }
+    }
+
+    // Out of line: kept off the per-step path of the linear law (an inlined powf gets hoisted).
+    #[inline(never)]
+    fn power_law_cap(&self, j: usize, v: f64) -> f64 {
+        let Law { k, n, .. } = self.law_of(j);
+        if k <= 0.0 {
+            return f64::INFINITY;
+        }
+        let v = v.max(V_IN_MIN);
+        let depth = ((n + 1.0) * self.m * v * v / (2.0 * k)).powf(1.0 / (n + 1.0));
+        0.05 * std::f64::consts::PI * depth / v
+    }
+
+    /// (Elastic force, normal force N >= 0) of a law at penetration `delta` and rate `ddot`.
+    #[inline(always)]
+    fn normal(&self, law: &Law, delta: f64, ddot: f64) -> (f64, f64) {
+        match self.law {
+            ContactLaw::Linear => {
+                let fe = law.k * delta;
+                (fe, (fe + law.c * ddot).max(0.0))
+            }
+            ContactLaw::Restitution => {
+                let fe = law.k * pow_n(delta.max(0.0), law.n);
+                (fe, (fe * (1.0 + law.d * ddot)).max(0.0))
+            }
+        }
+    }
+
+    /// Elastic force of contact `j` at penetration `delta` > 0 (k delta, or K delta^n), N.
+    pub(crate) fn spring_force(&self, j: usize, delta: f64) -> f64 {
+        let law = self.law_of(j);
+        self.normal(&law, delta, 0.0).0
+    }
+
+    /// Elastic energy of contact `j` at penetration `delta` > 0, J.
+    fn spring_energy(&self, j: usize, delta: f64) -> f64 {
+        let Law { k, n, .. } = self.law_of(j);
+        match self.law {
+            ContactLaw::Linear => 0.5 * k * delta * delta,
+            ContactLaw::Restitution => k * pow_n(delta, n + 1.0) / (n + 1.0),
+        }
     }
 
     /// Penetrations (> 0 in contact) of the wall (index 0) and the pins (1 + original index);
@@ -164,18 +268,18 @@ impl Plant {
     #[inline(always)]
     fn law(&self, geo: &Contact, law: &Law, q: &[f64], acc: &mut [f64; 4]) -> (f64, f64) {
         let Contact { n, lever, delta, .. } = *geo;
-        let Law { k, c, mu } = *law;
+        let mu = law.mu;
         let (vx, vy, om) = (q[3], q[4], q[5]);
         let ddot = n[0] * vx + n[1] * vy;
-        let nf = (k * delta + c * ddot).max(0.0);
+        let (fe, nf) = self.normal(law, delta, ddot);
         // t = z x n = (-n_y, n_x); slip of the disc material at the contact point.
         let vt = -n[1] * vx + n[0] * vy + om * lever;
         let f = -mu * nf * vt / (vt * vt + self.v_reg2).sqrt();
         acc[0] += -nf * n[0] - f * n[1];
         acc[1] += -nf * n[1] + f * n[0];
         acc[2] += lever * f;
-        // Power balance (docs/model.md, energy): -(k delta - N) delta_dot - f v_t.
-        acc[3] += -(k * delta - nf) * ddot - f * vt;
+        // Power balance (docs/model.md, energy): -(k delta - N) delta_dot - f v_t (k delta^n for law 1).
+        acc[3] += -(fe - nf) * ddot - f * vt;
         (nf, f)
     }
 
@@ -189,21 +293,86 @@ impl Plant {
         }
         let r2 = x * x + y * y;
         if set.map_or(r2 > self.r0 * self.r0, |a| a[0] && r2 > 0.0) {
-            let r = r2.sqrt();
-            let delta = r - self.r0;
-            let c = Contact { n: [x / r, y / r], w: 1.0 / r, lever: self.r_d - delta, delta };
-            f(0, c, Law { k: self.kw, c: self.cw, mu: self.muw });
+            f(0, self.wall_contact(x, y, r2), self.law_of(0));
         }
         let rd2 = self.r_d * self.r_d;
         for &(i, tx, ty) in &self.pins[..self.npins] {
             let (dx, dy) = (tx - x, ty - y);
             let d2 = dx * dx + dy * dy;
             if set.map_or(d2 < rd2, |a| a[1 + i] && d2 > 0.0) {
-                let d = d2.sqrt();
-                let c = Contact { n: [dx / d, dy / d], w: -1.0 / d, lever: d, delta: self.r_d - d };
-                f(1 + i, c, Law { k: self.kp, c: self.cp, mu: self.mup });
+                f(1 + i, self.pin_contact(dx, dy, d2), self.law_of(1 + i));
             }
         }
+    }
+
+    #[inline(always)]
+    fn wall_contact(&self, x: f64, y: f64, r2: f64) -> Contact {
+        let r = r2.sqrt();
+        let delta = r - self.r0;
+        Contact { n: [x / r, y / r], w: 1.0 / r, lever: self.r_d - delta, delta }
+    }
+
+    /// Pin contact from the vector (dx, dy) from the disc centre to the tip, d2 = its length^2.
+    #[inline(always)]
+    fn pin_contact(&self, dx: f64, dy: f64, d2: f64) -> Contact {
+        let d = d2.sqrt();
+        Contact { n: [dx / d, dy / d], w: -1.0 / d, lever: d, delta: self.r_d - d }
+    }
+
+    /// Geometry of contact `j` at the disc centre (x, y), touching or not (None for an absent or
+    /// retracted pin, or a degenerate direction).
+    fn contact_at(&self, j: usize, x: f64, y: f64) -> Option<Contact> {
+        if j == 0 {
+            let r2 = x * x + y * y;
+            (r2 > 0.0).then(|| self.wall_contact(x, y, r2))
+        } else {
+            let &(_, tx, ty) = self.pins[..self.npins].iter().find(|p| p.0 + 1 == j)?;
+            let (dx, dy) = (tx - x, ty - y);
+            let d2 = dx * dx + dy * dy;
+            (d2 > 0.0).then(|| self.pin_contact(dx, dy, d2))
+        }
+    }
+
+    /// Penetration rate n . v_B of contact `j` at state `q` (its approach speed at an onset), m/s.
+    pub(crate) fn penetration_rate(&self, j: usize, q: &[f64]) -> f64 {
+        self.penetration_and_rate(j, q).1
+    }
+
+    /// Penetration of contact `j` at state `q` (m, negative when apart) and its rate (m/s).
+    pub(crate) fn penetration_and_rate(&self, j: usize, q: &[f64]) -> (f64, f64) {
+        self.contact_at(j, q[0], q[1])
+            .map_or((f64::NEG_INFINITY, 0.0), |c| (c.delta, c.n[0] * q[3] + c.n[1] * q[4]))
+    }
+
+    /// Force exponent of contact `j` (restitution law).
+    pub(crate) fn exponent(&self, j: usize) -> f64 {
+        self.law_of(j).n
+    }
+
+    /// Normal force of contact `j` at state `q` (0 when it does not penetrate), N, the same law
+    /// the right-hand side evaluates, and its rate of change given dq/dt = `dq`, N/s.
+    pub(crate) fn normal_force_and_rate(&self, j: usize, q: &[f64], dq: &[f64]) -> (f64, f64) {
+        let c = match self.contact_at(j, q[0], q[1]) {
+            Some(c) if self.contacts && c.delta > 0.0 => c,
+            _ => return (0.0, 0.0),
+        };
+        let law = self.law_of(j);
+        let (v, a) = ([q[3], q[4]], [dq[3], dq[4]]);
+        let ddot = c.n[0] * v[0] + c.n[1] * v[1];
+        let (fe, nf) = self.normal(&law, c.delta, ddot);
+        if nf <= 0.0 {
+            return (0.0, 0.0);
+        }
+        // delta'' = n . a + (d n / dt) . v, d n / dt = w (I - n n^T) v.
+        let ddot2 = c.n[0] * a[0] + c.n[1] * a[1] + c.w * (v[0] * v[0] + v[1] * v[1] - ddot * ddot);
+        let rate = match self.law {
+            ContactLaw::Linear => law.k * ddot + law.c * ddot2,
+            ContactLaw::Restitution => {
+                let ke = if law.n == 1.0 { law.k } else { law.k * law.n * c.delta.powf(law.n - 1.0) };
+                ke * ddot * (1.0 + law.d * ddot) + fe * law.d * ddot2
+            }
+        };
+        (nf, rate)
     }
 
     /// Sum of all contact forces at state `q`; `detail` receives per-contact values if given.
@@ -273,7 +442,7 @@ impl Plant {
     #[inline(always)]
     fn law_jac(&self, geo: &Contact, law: &Law, q: &[f64], dacc: &mut [[f64; 6]; 4]) {
         let Contact { n, w, lever, delta } = *geo;
-        let Law { k, c, mu } = *law;
+        let mu = law.mu;
         let (vx, vy, om) = (q[3], q[4], q[5]);
         // Gradients of n_x, n_y, delta and the lever.
         let mut dnx = [0.0; 6];
@@ -286,7 +455,21 @@ impl Plant {
         ddel[0] = n[0];
         ddel[1] = n[1];
         let ddot = n[0] * vx + n[1] * vy;
-        let nraw = k * delta + c * ddot;
+        // Elastic force fe and its slope ke; raw normal force nraw = fe + c ddot (linear) or
+        // fe (1 + D ddot) (restitution), with d nraw = a d delta + b d ddot.
+        let (fe, ke, nraw, a, b) = match self.law {
+            ContactLaw::Linear => {
+                let fe = law.k * delta;
+                (fe, law.k, fe + law.c * ddot, law.k, law.c)
+            }
+            ContactLaw::Restitution => {
+                let dp = delta.max(0.0);
+                let fe = law.k * pow_n(dp, law.n);
+                let ke = if law.n == 1.0 { law.k } else { law.k * law.n * dp.powf(law.n - 1.0) };
+                let g = 1.0 + law.d * ddot;
+                (fe, ke, fe * g, ke * g, fe * law.d)
+            }
+        };
         let nf = nraw.max(0.0);
         let vt = -n[1] * vx + n[0] * vy + om * lever;
         let root2 = vt * vt + self.v_reg2;
@@ -313,13 +496,13 @@ impl Plant {
         let loaded = nraw > 0.0 || delta <= 0.0;
         for i in 0..6 {
             if loaded {
-                dnf[i] = k * ddel[i] + c * dd[i];
+                dnf[i] = a * ddel[i] + b * dd[i];
             }
             df[i] = -mu * (dnf[i] * sg + nf * dsg * dvt[i]);
             dacc[0][i] += -dnf[i] * n[0] - nf * dnx[i] - df[i] * n[1] - f * dny[i];
             dacc[1][i] += -dnf[i] * n[1] - nf * dny[i] + df[i] * n[0] + f * dnx[i];
             dacc[2][i] += -ddel[i] * f + lever * df[i];
-            dacc[3][i] += -(k * ddel[i] - dnf[i]) * ddot - (k * delta - nf) * dd[i] - df[i] * vt - f * dvt[i];
+            dacc[3][i] += -(ke * ddel[i] - dnf[i]) * ddot - (fe - nf) * dd[i] - df[i] * vt - f * dvt[i];
         }
     }
 
@@ -427,7 +610,7 @@ impl Plant {
         self.penetrations(q[0], q[1], &mut g);
         for (j, &d) in g.iter().enumerate() {
             if d > 0.0 {
-                e += 0.5 * self.stiffness(j) * d * d;
+                e += self.spring_energy(j, d);
             }
         }
         e
@@ -448,7 +631,8 @@ fn full(q: &[f64; 6]) -> [f64; NY] {
 }
 
 /// Contact forces at state `q = (x, y, theta, vx, vy, omega)` with the given pin protrusions
-/// (static evaluation of the contact routine used by the integrator; oracle O4).
+/// (static evaluation of the contact routine used by the integrator; oracle O4). With the
+/// restitution law no onset is known here, so its damping D is 0.
 pub fn contact_forces(p: &RotorParams, q: &[f64; 6], protrusion: &[f64; MAX_PINS]) -> ContactSum {
     let u = RotorInputs { protrusion: *protrusion, ..Default::default() };
     Plant::new(p, &u).contact_sum(&full(q))

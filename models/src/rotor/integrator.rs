@@ -111,6 +111,18 @@ pub(crate) struct Integrator {
     /// the dense-output points the event search uses), m: the peak load of an impact shorter
     /// than a communication step, which the state at the communication point misses.
     pub peak: [f64; NC],
+    /// Penetration rate of each contact at its last located onset, m/s (the restitution law's
+    /// v_in).
+    pub onset_speed: [f64; NC],
+    /// Time spent in each contact since the start: the sum of its located onset-to-release
+    /// intervals, s.
+    pub contact_time: [f64; NC],
+    /// Largest normal force of each contact since the start, N (see [`Integrator::accumulate`]).
+    pub force_max: [f64; NC],
+    /// Largest radius |r_B| since the start, m.
+    pub r_max: f64,
+    /// Time of the first wall onset, s (-1 before it).
+    pub first_wall: f64,
     pub stats: SolverStats,
     pub max_steps: u64,
 }
@@ -131,6 +143,11 @@ impl Default for Integrator {
             impacts_pins: 0,
             impacts: [0; NC],
             peak: [0.0; NC],
+            onset_speed: [0.0; NC],
+            contact_time: [0.0; NC],
+            force_max: [0.0; NC],
+            r_max: 0.0,
+            first_wall: -1.0,
             stats: SolverStats::default(),
             max_steps: DEFAULT_MAX_STEPS,
         }
@@ -506,26 +523,61 @@ impl Integrator {
     }
 
     /// Bring the contact set in line with the state (inputs such as pin protrusion may have changed).
-    pub(crate) fn sync_contacts(&mut self, plant: &Plant, y: &Y) {
+    pub(crate) fn sync_contacts(&mut self, plant: &mut Plant, t: f64, y: &Y) {
         let mut g = [0.0; NC];
         plant.penetrations(y[0], y[1], &mut g);
         for j in 0..NC {
             let now = g[j] > 0.0;
             if now != self.active[j] {
-                self.flip(j, now);
+                self.flip(plant, j, now, t, y);
             }
         }
     }
 
-    fn flip(&mut self, j: usize, on: bool) {
+    /// Contact `j` begins (`on`) or ends at time `t`, state `y`.
+    fn flip(&mut self, plant: &mut Plant, j: usize, on: bool, t: f64, y: &Y) {
         self.active[j] = on;
         self.stats.events += 1;
         if on {
             self.impacts[j] += 1;
             if j == 0 {
                 self.impacts_wall += 1;
+                if self.first_wall < 0.0 {
+                    self.first_wall = t;
+                }
             } else {
                 self.impacts_pins += 1;
+            }
+            self.onset_speed[j] = plant.penetration_rate(j, y);
+            plant.set_onset_speed(j, self.onset_speed[j]);
+        }
+    }
+
+    /// Running accounts over one accepted step from `y0` (derivative `f0`), dt long, with the
+    /// contact set `self.active` throughout (steps end at every located onset and release).
+    /// Contact times add dt. The maxima of r and of each active contact's normal force are those
+    /// of the step's dense output, not only of its ends ([`step_max`]), so they do not depend on
+    /// where communication points cut the steps.
+    fn accumulate(&mut self, plant: &Plant, y0: &Y, f0: &Y, tr: &Trial, dt: f64) {
+        let (y1, f1) = (&tr.y1, &tr.f1);
+        let at = |s: f64| -> Y {
+            // x, y, vx, vy are all the radius and the normal forces need.
+            std::array::from_fn(|i| if matches!(i, 0 | 1 | 3 | 4) { tr.dense.eval(s, i) } else { 0.0 })
+        };
+        // r^2 and its rate 2 B . v: no square root on the per-step path.
+        let r2 = |q: &Y| (q[0] * q[0] + q[1] * q[1], 2.0 * (q[0] * q[3] + q[1] * q[4]));
+        let dense_r2 = |s: f64| {
+            let (x, y) = (tr.dense.eval(s, 0), tr.dense.eval(s, 1));
+            x * x + y * y
+        };
+        self.r_max = step_max(self.r_max * self.r_max, dt, r2(y0), r2(y1), dense_r2).sqrt();
+        for j in 0..NC {
+            if self.active[j] {
+                self.contact_time[j] += dt;
+                let (n0, n1) =
+                    (plant.normal_force_and_rate(j, y0, f0), plant.normal_force_and_rate(j, y1, f1));
+                let force = |s: f64| plant.normal_force_and_rate(j, &at(s), &[0.0; NY]).0;
+                self.force_max[j] = step_max(self.force_max[j], dt, n0, n1, force);
             }
         }
     }
@@ -591,7 +643,7 @@ impl Integrator {
     /// Integrate from `*t` to exactly `t_end` with the plant's inputs held.
     pub(crate) fn advance(
         &mut self,
-        plant: &Plant,
+        plant: &mut Plant,
         rtol: f64,
         atol: f64,
         t: &mut f64,
@@ -599,7 +651,7 @@ impl Integrator {
         t_end: f64,
     ) -> Result<(), String> {
         let tol = Self::tol(rtol, atol);
-        self.sync_contacts(plant, y);
+        self.sync_contacts(plant, *t, y);
         let mut g = [0.0; NC];
         plant.penetrations(y[0], y[1], &mut g);
         self.peak = g.map(|gj| gj.max(0.0));
@@ -620,7 +672,7 @@ impl Integrator {
                 ));
             }
             let remaining = t_end - *t;
-            let mut h = self.h.min(H_MAX).min(self.no_tunnel(plant, y, &f0));
+            let mut h = self.h.min(H_MAX).min(self.no_tunnel(plant, y, &f0)).min(self.grade(plant, y, rtol));
             let mut to_end = false;
             if let Some((te, _)) = pending {
                 h = te - *t;
@@ -662,7 +714,7 @@ impl Integrator {
                 if s <= 2.0 * tol_s {
                     // The switch is at the start of the step: retry from the same state with the
                     // new contact set, and the Jacobian of that set.
-                    self.flip(j, !self.active[j]);
+                    self.flip(plant, j, !self.active[j], *t, y);
                     self.cap_after_onset(plant, j);
                     jac = None;
                     continue;
@@ -685,14 +737,20 @@ impl Integrator {
                 Method::Rosenbrock => self.ros_control(h, tr.err, true),
             };
             self.rejected_last = false;
+            let t0 = *t;
             *t = if to_end { t_end } else { *t + h };
+            self.accumulate(plant, y, &f0, &tr, *t - t0);
             *y = tr.y1;
             f0 = tr.f1;
             let h_prev = self.h;
             self.h = if to_end { h_new.max(h_prev) } else { h_new };
             for j in [event_j, end_j].into_iter().flatten() {
-                self.flip(j, !self.active[j]);
+                self.flip(plant, j, !self.active[j], *t, y);
                 self.cap_after_onset(plant, j);
+                if self.active[j] && plant.restitution() {
+                    // The onset set this contact's damping: f(y) with it, for the next step.
+                    f0 = self.f(plant, y);
+                }
             }
             match self.method {
                 // Any contact is handed to RODAS5 at once: slip below v_reg is stiff, and even an
@@ -746,7 +804,40 @@ impl Integrator {
                 } else {
                     f64::INFINITY
                 };
-                h = h.min(reach.max(4.0 * onset_cap(plant, j)));
+                h = h.min(reach.max(4.0 * plant.onset_cap(j, v)));
+            }
+        }
+        h
+    }
+
+    /// Restitution law with n != 1: the force K delta^n is not smooth where delta = 0 (at
+    /// n = 1.5 the acceleration goes as t^1.5 from an onset), and there the error estimates of
+    /// both methods miss most of the error: a step of 1/40 of an impact right after its onset lost
+    /// 1e-5 of the energy at rtol 1e-8. So the steps in such a contact are graded toward both ends:
+    /// at most c times the time from the onset or to the release, delta / |delta_dot|, with
+    /// c = 3.2 rtol^(1/6) (0.15 at rtol 1e-8; the error of the graded steps falls as ~c^6), down to
+    /// a floor of 10 rtol^(1/(n+1)) onset caps (the local error next to delta = 0 goes as
+    /// h^(n+1)). Measured on head-on elastic Hertz impacts from 0.01 to 1 m/s: energy conserved to
+    /// 0.7-3 rtol for rtol 1e-6 to 1e-11, at ~100 steps per impact (rtol 1e-8) instead of ~25.
+    #[inline]
+    fn grade(&self, plant: &Plant, y: &Y, rtol: f64) -> f64 {
+        if plant.restitution() {
+            self.grade_power_law(plant, y, rtol)
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    #[inline(never)]
+    fn grade_power_law(&self, plant: &Plant, y: &Y, rtol: f64) -> f64 {
+        let mut h = f64::INFINITY;
+        for j in 0..NC {
+            let n = plant.exponent(j);
+            if self.active[j] && n != 1.0 {
+                let c = (3.2 * rtol.powf(1.0 / 6.0)).min(1.0);
+                let floor = 10.0 * plant.onset_cap(j, self.onset_speed[j]) * rtol.powf(1.0 / (n + 1.0));
+                let (delta, rate) = plant.penetration_and_rate(j, y);
+                h = h.min((c * delta.max(0.0) / rate.abs()).max(floor));
             }
         }
         h
@@ -754,19 +845,45 @@ impl Integrator {
 
     fn cap_after_onset(&mut self, plant: &Plant, j: usize) {
         if self.active[j] {
-            self.h = self.h.min(onset_cap(plant, j));
+            self.h = self.h.min(plant.onset_cap(j, self.onset_speed[j]));
         }
     }
 }
 
-/// 1/20 of the half-period pi sqrt(m/k) of contact `j` (infinite for a contact of no stiffness).
-fn onset_cap(plant: &Plant, j: usize) -> f64 {
-    let k = plant.stiffness(j);
-    if k > 0.0 {
-        0.05 * std::f64::consts::PI * (plant.mass() / k).sqrt()
-    } else {
-        f64::INFINITY
+/// The larger of `current` and the largest value over a step of length `dt` of a quantity with
+/// (value, rate) `a` at its start and `b` at its end, and value `g(s)` on the dense output, s in
+/// [0, 1]. Unless the rate falls from positive to negative across the step, the largest value is
+/// at an end. Otherwise the peak is between: if even the Hermite cubic of the end values and
+/// rates, which overshoots them by at most 4/27 dt (|rate_a| + |rate_b|) (bounded here by 1/4),
+/// cannot reach `current`, nothing changes; else a golden-section search on the dense output
+/// finds the peak. Assumes at most one extremum per step, as for the radius (steps <= 10 ms,
+/// whirl periods ~0.45 s) and for a contact force (steps in contact <= 1/20 of an impact).
+fn step_max(current: f64, dt: f64, a: (f64, f64), b: (f64, f64), g: impl Fn(f64) -> f64) -> f64 {
+    let ends = current.max(a.0).max(b.0);
+    if !(a.1 > 0.0 && b.1 < 0.0) || a.0.max(b.0) + 0.25 * dt * (a.1 - b.1) < current {
+        return ends;
     }
+    // Golden section to 1e-9 of the step: the value there is flat to ~1e-18 relative.
+    const R: f64 = 0.618_033_988_749_894_9;
+    let (mut lo, mut hi) = (0.0, 1.0);
+    let (mut c, mut d) = (hi - R * (hi - lo), lo + R * (hi - lo));
+    let (mut gc, mut gd) = (g(c), g(d));
+    while hi - lo > 1e-9 {
+        if gc >= gd {
+            hi = d;
+            d = c;
+            gd = gc;
+            c = hi - R * (hi - lo);
+            gc = g(c);
+        } else {
+            lo = c;
+            c = d;
+            gc = gd;
+            d = lo + R * (hi - lo);
+            gd = g(d);
+        }
+    }
+    ends.max(gc).max(gd)
 }
 
 #[cfg(test)]
@@ -898,7 +1015,7 @@ mod tests {
     /// corner; torque, speed and prescribed drive; with and without contact damping.
     #[test]
     fn analytic_jacobian_matches_finite_differences() {
-        use super::super::params::{DriveMode, RotorInputs, RotorParams};
+        use super::super::params::{ContactLaw, DriveMode, RotorInputs, RotorParams};
         use std::f64::consts::PI;
         const TYP: [f64; 6] = [1e-3, 1e-3, 1.0, 1e-2, 1e-2, 1.0];
         let base = RotorParams { c1: 0.3, ..Default::default() };
@@ -940,8 +1057,23 @@ mod tests {
         let rc = 4.7595e-3; // r_free at 45 degrees is 4.75849 mm (docs/model.md, pin geometry)
         let corner = [rc * (PI / 4.0).cos(), rc * (PI / 4.0).sin(), 5.0, 0.02, 0.01, -12.0, 0.0, 0.0];
         cases.push(("two pins", base.clone(), pins, corner));
+        // Restitution law: Hertz wall sliding, rolling and damped, a Hertz pin, a linear-exponent
+        // pin at low restitution (D from an onset at 0.05 m/s).
+        let mut hertz = RotorParams { contact_law: ContactLaw::Restitution, ..nopin.clone() };
+        (hertz.wall.n, hertz.wall.k, hertz.wall.e) = (1.5, 3e10, 0.5);
+        cases.push(("hertz wall slip", hertz.clone(), u, wall));
+        cases.push(("hertz wall rolling", hertz, u, roll));
+        let mut hpin = RotorParams { contact_law: ContactLaw::Restitution, ..base.clone() };
+        (hpin.pin.n, hpin.pin.k, hpin.pin.e) = (1.5, 1e10, 0.7);
+        cases.push(("hertz pin", hpin.clone(), pins, pin));
+        hpin.pin = RotorParams::default().pin;
+        hpin.pin.e = 0.3;
+        cases.push(("restitution pin", hpin, pins, pin));
         for (name, p, u, y) in cases {
-            let plant = Plant::new(&p, &u);
+            let mut plant = Plant::new(&p, &u);
+            for j in 0..NC {
+                plant.set_onset_speed(j, 0.05);
+            }
             let mut g = [0.0; NC];
             plant.penetrations(y[0], y[1], &mut g);
             let touching = g.iter().filter(|&&v| v > 0.0).count();

@@ -8,12 +8,15 @@
 mod dynamics;
 mod integrator;
 mod params;
+mod restitution;
 
 pub use dynamics::{angular_momentum, contact_forces, energy, penetrations, rhs, whirl_rate, ContactSum};
 pub use integrator::{Method, SolverStats, DEFAULT_MAX_STEPS, H_MAX};
 pub use params::{
-    default_pin_stiffness, ContactParams, DriveMode, RotorInputs, RotorParams, PIN_DIAMETER, PIN_E,
+    default_pin_stiffness, ContactLaw, ContactParams, DriveMode, RotorInputs, RotorParams, PIN_DIAMETER,
+    PIN_E,
 };
+pub use restitution::{restitution_alpha, restitution_of_alpha, V_IN_MIN};
 
 use crate::params::ParamError;
 use crate::pins::MAX_PINS;
@@ -59,6 +62,20 @@ pub struct RotorOutputs {
     pub wall_force_peak: f64,
     /// Work done by the drive and the external load so far, J (E + dissipated - work_in = E(0)).
     pub work_in: f64,
+    /// Time in wall contact since the start (sum of the located onset-to-release intervals), s.
+    pub wall_contact_time: f64,
+    /// Time in pin contact since the start, summed over the pins (two pins touched at once
+    /// count twice), s.
+    pub pin_contact_time: f64,
+    /// Largest radius |r_B| since the start, m (over the dense output, not only at
+    /// communication points).
+    pub r_max: f64,
+    /// Largest wall normal force since the start, N.
+    pub wall_force_max: f64,
+    /// Largest normal force on any pin since the start, N.
+    pub pin_force_max: f64,
+    /// Time of the first wall contact, s; -1 before it.
+    pub wall_first_contact: f64,
 }
 
 /// The plant with its integrator.
@@ -76,13 +93,22 @@ impl Rotor {
     pub fn new(params: RotorParams) -> Result<Rotor, ParamError> {
         params.validate()?;
         let q = params.q0;
-        Ok(Rotor {
-            params,
-            t: 0.0,
-            y: [q[0], q[1], q[2], q[3], q[4], q[5], 0.0, 0.0],
-            integ: Integrator::default(),
-            contacts: true,
-        })
+        let mut integ = Integrator::default();
+        integ.r_max = q[0].hypot(q[1]);
+        Ok(Rotor { params, t: 0.0, y: [q[0], q[1], q[2], q[3], q[4], q[5], 0.0, 0.0], integ, contacts: true })
+    }
+
+    /// Check a rotor that did not come from [`Rotor::new`] (a restored FMU state) with the rules
+    /// of [`Rotor::new`]: valid parameters, and a finite time and state.
+    pub fn validate(&self) -> Result<(), String> {
+        self.params.validate().map_err(|e| e.to_string())?;
+        let finite = self.t.is_finite() && self.y.iter().all(|v| v.is_finite());
+        let accounts =
+            self.integ.onset_speed.iter().chain(&self.integ.contact_time).chain(&self.integ.force_max);
+        if !finite || !accounts.chain([&self.integ.r_max, &self.integ.first_wall]).all(|v| v.is_finite()) {
+            return Err("rotor: the state holds a non-finite time, state or account".into());
+        }
+        Ok(())
     }
 
     pub fn params(&self) -> &RotorParams {
@@ -106,6 +132,7 @@ impl Rotor {
     /// Overwrite the mechanical state (e.g. to reverse velocities); work accounts are kept.
     pub fn set_state(&mut self, q: [f64; 6]) {
         self.y[..6].copy_from_slice(&q);
+        self.integ.r_max = self.integ.r_max.max(q[0].hypot(q[1]));
     }
 
     /// Work dissipated so far, J.
@@ -137,6 +164,11 @@ impl Rotor {
     fn plant(&self, inputs: &RotorInputs) -> Plant {
         let mut p = Plant::new(&self.params, inputs);
         p.contacts = self.contacts;
+        if p.restitution() {
+            for (j, &v) in self.integ.onset_speed.iter().enumerate() {
+                p.set_onset_speed(j, v);
+            }
+        }
         p
     }
 
@@ -160,7 +192,7 @@ impl Rotor {
         if !t_end.is_finite() || t_end < self.t {
             return Err(format!("rotor: cannot advance from t = {} to t = {}", self.t, t_end));
         }
-        let plant = self.plant(inputs);
+        let mut plant = self.plant(inputs);
         if self.params.drive_mode == DriveMode::Prescribed && self.y[5] != inputs.speed_set {
             let e0 = plant.energy(&self.y);
             self.y[5] = inputs.speed_set;
@@ -168,7 +200,7 @@ impl Rotor {
         }
         if t_end > self.t {
             let (rtol, atol) = (self.params.rtol, self.params.atol);
-            self.integ.advance(&plant, rtol, atol, &mut self.t, &mut self.y, t_end)?;
+            self.integ.advance(&mut plant, rtol, atol, &mut self.t, &mut self.y, t_end)?;
         }
         Ok(plant)
     }
@@ -199,9 +231,15 @@ impl Rotor {
             angular_momentum: plant.angular_momentum(q),
             drive_torque: plant.drive_torque(q, &c),
             pin_impacts: std::array::from_fn(|i| self.integ.impacts[1 + i]),
-            pin_force_peak: std::array::from_fn(|i| self.params.pin.k * self.integ.peak[1 + i]),
-            wall_force_peak: self.params.wall.k * self.integ.peak[0],
+            pin_force_peak: std::array::from_fn(|i| plant.spring_force(1 + i, self.integ.peak[1 + i])),
+            wall_force_peak: plant.spring_force(0, self.integ.peak[0]),
             work_in: q[7],
+            wall_contact_time: self.integ.contact_time[0],
+            pin_contact_time: self.integ.contact_time[1..].iter().sum(),
+            r_max: self.integ.r_max,
+            wall_force_max: self.integ.force_max[0],
+            pin_force_max: self.integ.force_max[1..].iter().fold(0.0, |a: f64, &b| a.max(b)),
+            wall_first_contact: self.integ.first_wall,
         }
     }
 

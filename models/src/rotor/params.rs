@@ -1,5 +1,6 @@
 //! Parameters and inputs of the rotor-bearing plant, their defaults (docs/model.md, parameters and defaults) and validation.
 
+use crate::geometry::within_gap;
 use crate::params::{check, non_negative, positive, within, ParamError};
 use crate::pins::MAX_PINS;
 use serde::{Deserialize, Serialize};
@@ -18,15 +19,55 @@ pub enum DriveMode {
     Prescribed,
 }
 
-/// Penalty contact: N = max(0, k delta + c delta_dot), c = 2 zeta sqrt(k m); Coulomb friction mu.
+/// Normal-force law of the wall and pin contacts (`contact.law`; see `restitution.rs`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ContactLaw {
+    /// 0: linear spring-dashpot N = max(0, k delta + c delta_dot), c = 2 zeta sqrt(k m)
+    /// (PHYSICS.md 1.4, 1.5).
+    #[default]
+    Linear,
+    /// 1: Hunt-Crossley N = max(0, k delta^n (1 + D delta_dot)) with D = alpha(e) / v_in, v_in the
+    /// penetration rate at the contact's onset: a head-on impact rebounds with restitution e
+    /// for every n, k and m. `zeta` is not used.
+    Restitution,
+}
+
+impl ContactLaw {
+    /// From the FMU's integer (0 linear, 1 restitution).
+    pub fn from_index(i: i32) -> Result<Self, ParamError> {
+        match i {
+            0 => Ok(Self::Linear),
+            1 => Ok(Self::Restitution),
+            _ => Err(ParamError {
+                name: "contact.law".into(),
+                value: i as f64,
+                allowed: "0 (linear spring-dashpot) or 1 (Hunt-Crossley with restitution)".into(),
+            }),
+        }
+    }
+
+    /// The FMU's integer value.
+    pub fn index(self) -> i32 {
+        match self {
+            Self::Linear => 0,
+            Self::Restitution => 1,
+        }
+    }
+}
+
+/// One kind of contact (wall or pins): normal law constants and Coulomb friction mu.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ContactParams {
-    /// Penalty stiffness, N/m.
+    /// Penalty stiffness: N/m for the linear law and for n = 1, N/m^n otherwise.
     pub k: f64,
-    /// Damping ratio of the contact (c = 2 zeta sqrt(k m)).
+    /// Damping ratio of the linear law (c = 2 zeta sqrt(k m)).
     pub zeta: f64,
     /// Coulomb friction coefficient.
     pub mu: f64,
+    /// Coefficient of restitution of the restitution law, (0, 1].
+    pub e: f64,
+    /// Force exponent n of the restitution law, [1, 3] (1.5: Hertz point contact).
+    pub n: f64,
 }
 
 /// Physical and numerical parameters of the plant. Field comments give the FMU variable names.
@@ -46,9 +87,11 @@ pub struct RotorParams {
     pub c1: f64,
     /// `I`: polar moment of inertia about the mass centre C, kg m^2.
     pub inertia: f64,
-    /// `wall.k`, `wall.zeta`, `wall.mu`.
+    /// `contact.law`: normal-force law of every contact.
+    pub contact_law: ContactLaw,
+    /// `wall.k`, `wall.zeta`, `wall.mu`, `wall.e`, `wall.n`.
     pub wall: ContactParams,
-    /// `pin.k`, `pin.zeta`, `pin.mu` (all pins alike).
+    /// `pin.k`, `pin.zeta`, `pin.mu`, `pin.e`, `pin.n` (all pins alike).
     pub pin: ContactParams,
     /// `pin.count`: number of pins, 0..=8.
     pub pin_count: usize,
@@ -99,8 +142,10 @@ impl Default for RotorParams {
             k1: 482.54,
             c1: 0.012,
             inertia: m * r_disc * r_disc / 2.0,
-            wall: ContactParams { k: 1e8, zeta: 0.0, mu: 0.56 },
-            pin: ContactParams { k: default_pin_stiffness(), zeta: 0.0, mu: 0.08 },
+            contact_law: ContactLaw::Linear,
+            // e = 1, n = 1: the restitution law's defaults are the linear law's (undamped).
+            wall: ContactParams { k: 1e8, zeta: 0.0, mu: 0.56, e: 1.0, n: 1.0 },
+            pin: ContactParams { k: default_pin_stiffness(), zeta: 0.0, mu: 0.08, e: 1.0, n: 1.0 },
             pin_count: 4,
             pin_angles: [0.0, PI / 2.0, PI, 1.5 * PI, 0.0, 0.0, 0.0, 0.0],
             v_reg: 1e-3,
@@ -111,6 +156,17 @@ impl Default for RotorParams {
             atol: 1e-11,
             q0: [0.0; 6],
         }
+    }
+}
+
+impl ContactParams {
+    /// Ranges of `<kind>.k`, `.zeta`, `.mu`, `.e`, `.n`.
+    fn validate(&self, kind: &str) -> Result<(), ParamError> {
+        non_negative(format_args!("{kind}.k"), self.k)?;
+        within(format_args!("{kind}.zeta"), self.zeta, 0.0, 10.0)?;
+        within(format_args!("{kind}.mu"), self.mu, 0.0, 10.0)?;
+        check(format_args!("{kind}.e"), self.e, self.e > 0.0 && self.e <= 1.0, "(0, 1]")?;
+        within(format_args!("{kind}.n"), self.n, 1.0, 3.0)
     }
 }
 
@@ -129,16 +185,12 @@ impl RotorParams {
         non_negative("k1", self.k1)?;
         non_negative("c1", self.c1)?;
         positive("I", self.inertia)?;
-        non_negative("wall.k", self.wall.k)?;
-        within("wall.zeta", self.wall.zeta, 0.0, 10.0)?;
-        within("wall.mu", self.wall.mu, 0.0, 10.0)?;
+        self.wall.validate("wall")?;
         within("pin.count", self.pin_count as f64, 0.0, MAX_PINS as f64)?;
         for (i, &a) in self.pin_angles.iter().enumerate() {
             within(format!("pin[{}].angle", i + 1), a, -2.0 * PI, 2.0 * PI)?;
         }
-        non_negative("pin.k", self.pin.k)?;
-        within("pin.zeta", self.pin.zeta, 0.0, 10.0)?;
-        within("pin.mu", self.pin.mu, 0.0, 10.0)?;
+        self.pin.validate("pin")?;
         positive("v_reg", self.v_reg)?;
         non_negative("drive.gain", self.drive_gain)?;
         non_negative("drive.torque_max", self.drive_torque_max)?;
@@ -192,16 +244,24 @@ impl RotorInputs {
     pub fn validate(&self, p: &RotorParams) -> Result<(), ParamError> {
         check("drive.torque", self.torque, true, "finite")?;
         check("drive.speed_set", self.speed_set, true, "finite")?;
-        let r0 = p.gap();
         for (i, &l) in self.protrusion.iter().enumerate() {
-            if i < p.pin_count {
-                within(format_args!("pin[{}].protrusion", i + 1), l, 0.0, r0)?;
-            } else {
-                check(format_args!("pin[{}].protrusion", i + 1), l, true, "finite")?;
-            }
+            Self::check_protrusion(p, i, l)?;
         }
         check("load.fx", self.load[0], true, "finite")?;
         check("load.fy", self.load[1], true, "finite")?;
         Ok(())
+    }
+
+    /// The rule for `pin[i+1].protrusion` (index `i` from 0): a pin in use stands out by [0, r0],
+    /// where a length that is r0 up to rounding counts as r0 ([`within_gap`]); the others need
+    /// only be finite.
+    pub fn check_protrusion(p: &RotorParams, i: usize, l: f64) -> Result<(), ParamError> {
+        let name = format_args!("pin[{}].protrusion", i + 1);
+        if i < p.pin_count {
+            let r0 = p.gap();
+            check(name, l, l >= 0.0 && within_gap(l, r0, p.r_bearing), format_args!("[0, r0 = {r0}]"))
+        } else {
+            check(name, l, true, "finite")
+        }
     }
 }

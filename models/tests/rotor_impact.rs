@@ -1,0 +1,223 @@
+//! Oracles of the restitution contact law (`contact.law = 1`, issue 14 item 2): head-on impacts
+//! of the bare disc (k1 = c1 = eps = 0, no friction, no spin) on one pin and on the wall.
+//!
+//! What is independent of the model: the restitution e each run is given; the energy E0 = m v^2/2
+//! it starts with; and, for the force, the law K delta^n (1 + D delta_dot) written out here with
+//! D = alpha / v_in and alpha solved here by bisection on phi(alpha) = phi(-e alpha),
+//! phi(u) = u - ln(1 + u) (Carvalho & Martins 2019; see models/src/rotor/restitution.rs).
+
+use models::rotor::{ContactLaw, Rotor, RotorInputs, RotorOutputs, RotorParams};
+
+const RESTITUTIONS: [f64; 6] = [0.3, 0.5, 0.7, 0.9, 0.95, 1.0];
+const SPEEDS: [f64; 5] = [0.01, 0.03, 0.1, 0.3, 1.0];
+/// Pin protrusion of the pin cases, m.
+const L: f64 = 1e-3;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Target {
+    Wall,
+    Pin,
+}
+
+/// Stiffness for exponent n: the defaults (N/m) at n = 1; at n = 1.5 Hertz-like values in
+/// N/m^1.5 (a steel ball tip of radius ~5 mm on steel: 4/3 E* sqrt(R) ~ 1e10; the wall three
+/// times that, giving the 1e8 N/m wall's 11 um penetration at 0.07 m/s).
+fn stiffness(target: Target, n: f64) -> f64 {
+    match (target, n == 1.0) {
+        (Target::Wall, true) => RotorParams::default().wall.k,
+        (Target::Pin, true) => RotorParams::default().pin.k,
+        (Target::Wall, false) => 3e10,
+        (Target::Pin, false) => 1e10,
+    }
+}
+
+/// The bare disc moving along +x at `v` toward the wall or toward one pin at angle 0, 1 ms
+/// before it touches.
+fn setup(target: Target, e: f64, n: f64, v: f64) -> (RotorParams, RotorInputs) {
+    let mut p = RotorParams {
+        k1: 0.0,
+        c1: 0.0,
+        eps: 0.0,
+        contact_law: ContactLaw::Restitution,
+        ..Default::default()
+    };
+    p.inertia = p.m * p.r_disc * p.r_disc / 2.0;
+    p.wall.mu = 0.0;
+    p.pin.mu = 0.0;
+    let mut u = RotorInputs::default();
+    let x_touch = match target {
+        Target::Wall => {
+            p.pin_count = 0;
+            p.wall.e = e;
+            p.wall.n = n;
+            p.wall.k = stiffness(target, n);
+            p.gap()
+        }
+        Target::Pin => {
+            p.pin_count = 1;
+            p.pin_angles[0] = 0.0;
+            u.protrusion[0] = L;
+            p.pin.e = e;
+            p.pin.n = n;
+            p.pin.k = stiffness(target, n);
+            p.gap() - L
+        }
+    };
+    p.q0 = [x_touch - v * 1e-3, 0.0, 0.0, v, 0.0, 0.0];
+    (p, u)
+}
+
+fn phi(u: f64) -> f64 {
+    u - u.ln_1p()
+}
+
+/// alpha with phi(alpha) = phi(-e alpha), by bisection on b = e alpha in (0, 1).
+fn alpha(e: f64) -> f64 {
+    if e == 1.0 {
+        return 0.0;
+    }
+    // g(b) = phi(b / e) - phi(-b): > 0 for small b, -> -inf as b -> 1.
+    let (mut lo, mut hi) = (0.0, 1.0);
+    for _ in 0..200 {
+        let b = 0.5 * (lo + hi);
+        if phi(b / e) - phi(-b) > 0.0 {
+            lo = b;
+        } else {
+            hi = b;
+        }
+    }
+    0.5 * (lo + hi) / e
+}
+
+/// Normal force on the obstacle from the outputs.
+fn force(target: Target, o: &RotorOutputs) -> f64 {
+    match target {
+        Target::Wall => o.wall_force,
+        Target::Pin => o.pin_force[0],
+    }
+}
+
+/// Penetration and its rate, from the state (head-on along x).
+fn penetration(target: Target, p: &RotorParams, o: &RotorOutputs) -> (f64, f64) {
+    match target {
+        Target::Wall => (o.x - p.gap(), o.vx),
+        Target::Pin => (o.x - (p.gap() - L), o.vx),
+    }
+}
+
+struct Impact {
+    /// Rebound speed / approach speed.
+    ratio: f64,
+    /// max |E + D - W - E0| / E0 over the samples.
+    balance: f64,
+    /// Smallest force sampled in contact, and the largest deviation from the law as written
+    /// here, relative to the impact's peak force.
+    min_force: f64,
+    law_error: f64,
+    impacts: u64,
+}
+
+/// Run one impact in communication steps of about 1/200 of its duration until the disc has left
+/// the obstacle and flown a while.
+fn impact(target: Target, e: f64, n: f64, v: f64) -> Impact {
+    let (p, u) = setup(target, e, n, v);
+    let k = stiffness(target, n);
+    // Undamped impact duration pi delta*/v, delta* = ((n+1) m v^2 / (2K))^(1/(n+1)).
+    let depth = ((n + 1.0) * p.m * v * v / (2.0 * k)).powf(1.0 / (n + 1.0));
+    let duration = std::f64::consts::PI * depth / v;
+    let dt = duration / 200.0;
+    let e0 = 0.5 * p.m * v * v;
+    let d = alpha(e) / v;
+    let mut r = Rotor::new(p.clone()).unwrap();
+    let (mut balance, mut min_force, mut law_error, mut peak) = (0.0f64, f64::INFINITY, 0.0f64, 0.0f64);
+    let t_end = 1e-3 + 3.0 * duration;
+    let steps = (t_end / dt).ceil() as usize;
+    let mut o = r.outputs(&u);
+    for i in 1..=steps {
+        r.advance(i as f64 * dt, &u).unwrap();
+        o = r.outputs(&u);
+        balance = balance.max((o.energy + o.dissipated - o.work_in - e0).abs() / e0);
+        let (delta, ddot) = penetration(target, &p, &o);
+        if delta > 0.0 {
+            let f = force(target, &o);
+            min_force = min_force.min(f);
+            let expected = k * delta.powf(n) * (1.0 + d * ddot);
+            law_error = law_error.max((f - expected).abs());
+            peak = peak.max(expected);
+        }
+    }
+    let (delta, _) = penetration(target, &p, &o);
+    assert!(delta < 0.0, "{target:?} e {e} n {n} v {v}: still in contact at the end");
+    let impacts = match target {
+        Target::Wall => o.impacts_wall,
+        Target::Pin => o.impacts_pins,
+    };
+    Impact { ratio: -o.vx / v, balance, min_force, law_error: law_error / peak, impacts }
+}
+
+/// The grid of issue 14: e in {0.3 .. 1}, v from 0.01 to 1 m/s, n = 1 and 1.5, pin and wall.
+/// Rebound ratio within 2 % of e (measured: far closer, see the printed table); energy balance
+/// E + D - W = E0; the force follows the law and is never tensile, i.e. the clip N >= 0 never
+/// acts in an isolated impact (1 + D delta_dot > 0 up to release: no sticking); one contact
+/// onset per impact.
+#[test]
+fn head_on_impacts_rebound_with_the_given_restitution() {
+    let mut worst_ratio: f64 = 0.0;
+    let mut worst_balance: f64 = 0.0;
+    let mut worst_law: f64 = 0.0;
+    for target in [Target::Wall, Target::Pin] {
+        for n in [1.0, 1.5] {
+            for e in RESTITUTIONS {
+                for v in SPEEDS {
+                    let m = impact(target, e, n, v);
+                    let rel = (m.ratio / e - 1.0).abs();
+                    println!(
+                        "{target:?} n {n} e {e} v {v}: ratio {:.9} (rel. error {rel:.1e}), balance {:.1e}, law {:.1e}, min N {:.3e}",
+                        m.ratio, m.balance, m.law_error, m.min_force
+                    );
+                    assert!(rel < 0.02, "{target:?} n {n} e {e} v {v}: rebound ratio {}", m.ratio);
+                    // The damping is exact, not a fit: the ratio is e to the integrator's error.
+                    assert!(rel < 1e-6, "{target:?} n {n} e {e} v {v}: rebound ratio {}", m.ratio);
+                    assert_eq!(m.impacts, 1, "{target:?} n {n} e {e} v {v}: one contact onset");
+                    assert!(m.min_force > 0.0, "{target:?} n {n} e {e} v {v}: force {}", m.min_force);
+                    assert!(m.law_error < 1e-9, "{target:?} n {n} e {e} v {v}: law error {}", m.law_error);
+                    assert!(m.balance < 1e-7, "{target:?} n {n} e {e} v {v}: energy balance {}", m.balance);
+                    worst_ratio = worst_ratio.max(rel);
+                    worst_balance = worst_balance.max(m.balance);
+                    worst_law = worst_law.max(m.law_error);
+                }
+            }
+        }
+    }
+    println!(
+        "worst: rebound ratio {worst_ratio:.2e}, energy balance {worst_balance:.2e}, law {worst_law:.2e}"
+    );
+}
+
+/// e = 1: the restitution law is a nonlinear spring; the impact conserves E (no dissipation,
+/// nothing dissipated) to the integrator's tolerance, at the default and a tight tolerance.
+#[test]
+fn elastic_restitution_conserves_energy() {
+    for target in [Target::Wall, Target::Pin] {
+        for n in [1.0, 1.5] {
+            for (rtol, bound) in [(1e-8, 1e-7), (1e-11, 1e-10)] {
+                let (mut p, u) = setup(target, 1.0, n, 0.1);
+                p.rtol = rtol;
+                p.atol = rtol * 1e-3;
+                let e0 = 0.5 * p.m * 0.01;
+                let mut r = Rotor::new(p).unwrap();
+                let mut drift: f64 = 0.0;
+                for i in 1..=400 {
+                    r.advance(i as f64 * 1e-5, &u).unwrap();
+                    let o = r.outputs(&u);
+                    drift = drift.max((o.energy / e0 - 1.0).abs());
+                    assert_eq!(o.dissipated, 0.0);
+                }
+                let o = r.outputs(&u);
+                assert!(o.impacts_wall + o.impacts_pins == 1);
+                println!("{target:?} n {n} rtol {rtol:e}: max |E/E0 - 1| = {drift:.2e}");
+                assert!(drift < bound, "{target:?} n {n} rtol {rtol:e}: |E/E0 - 1| up to {drift:e}");
+            }
+        }
+    }
+}
