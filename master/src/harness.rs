@@ -292,9 +292,16 @@ impl Harness {
             return Err(Error::Usage("call init() before step()".into()));
         }
         let t_next = self.start + (self.steps + 1) as f64 * self.step;
-        match self.inst.do_step(self.time, t_next - self.time)? {
+        let h = t_next - self.time;
+        match self.inst.do_step(self.time, h)? {
             crate::instance::StepOutcome::Done => {}
-            crate::instance::StepOutcome::Discarded { terminated: true, .. } => return Ok(false),
+            crate::instance::StepOutcome::Discarded { terminated: true, last_successful_time } => {
+                // The FMU ended at its last successful time (the step's start if it does not say).
+                if let Some(t) = last_successful_time.filter(|t| t.is_finite()) {
+                    self.time = t.clamp(self.time, t_next);
+                }
+                return Ok(false);
+            }
             crate::instance::StepOutcome::Discarded { .. } => {
                 return Err(Error::Usage(format!(
                     "`{}` discarded the step at t = {} without terminating",

@@ -883,3 +883,44 @@ impl<'a> Parser<'a> {
 fn path_of(stack: &[String]) -> Vec<&str> {
     stack.iter().map(String::as_str).collect()
 }
+
+/// A number for people: at most 12 significant digits, so that `0.8999999999999999` (a sum of
+/// steps) reads `0.9`; integers without a fraction, very large and small ones in `e` notation.
+pub fn readable(x: f64) -> String {
+    if !x.is_finite() || x == 0.0 {
+        return format!("{x}");
+    }
+    let exp = x.abs().log10().floor();
+    if !(-5.0..15.0).contains(&exp) {
+        let s = format!("{x:.11e}");
+        let (m, e) = s.split_once('e').unwrap_or((&s, "0"));
+        let m = if m.contains('.') { m.trim_end_matches('0').trim_end_matches('.') } else { m };
+        return format!("{m}e{e}");
+    }
+    let decimals = (11.0 - exp).max(0.0) as usize;
+    let s = format!("{x:.decimals$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
+}
+
+#[cfg(test)]
+mod readable_tests {
+    use super::readable;
+
+    #[test]
+    fn numbers_read_as_people_write_them() {
+        assert_eq!(readable(0.8999999999999999), "0.9");
+        assert_eq!(readable(3.0), "3");
+        assert_eq!(readable(0.001), "0.001");
+        assert_eq!(readable(1e300), "1e300");
+        assert_eq!(readable(-2.5e-9), "-2.5e-9");
+        assert_eq!(readable(0.03378703), "0.03378703");
+        assert_eq!(readable(8.1501e9), "8150100000");
+        assert_eq!(readable(1e-11), "1e-11");
+        assert_eq!(readable(f64::NAN), "NaN");
+        assert_eq!(readable(0.0), "0");
+    }
+}

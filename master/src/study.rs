@@ -8,7 +8,7 @@ use crate::archive::{self, Limits};
 pub use crate::cases::Case;
 use crate::cases::{RawSweep, Sweep};
 use crate::error::{suggest, Error, Result};
-use crate::model_description::{Causality, ModelDescription, ScalarVariable, Value, VarType};
+use crate::model_description::{readable, Causality, ModelDescription, ScalarVariable, Value, VarType};
 use crate::system::{Algorithm, ConnectionSpec, InstanceSpec, SystemSpec, VarRef};
 use serde::de::{self, Deserializer, MapAccess, SeqAccess, Visitor};
 use serde::Deserialize;
@@ -592,6 +592,15 @@ impl Study {
     }
 }
 
+/// Logs a warning once per process: a study's findings are the same for each case of a sweep.
+pub fn warn_once(message: &str) {
+    static SEEN: std::sync::Mutex<Option<std::collections::HashSet<String>>> = std::sync::Mutex::new(None);
+    let mut seen = SEEN.lock().unwrap_or_else(|e| e.into_inner());
+    if seen.get_or_insert_with(Default::default).insert(message.to_string()) {
+        log::warn!("{message}");
+    }
+}
+
 fn sorted(mut v: Vec<Assignment>) -> Vec<Assignment> {
     v.sort_by_key(|a| (a.name.line, a.name.column));
     v
@@ -787,7 +796,7 @@ impl Checker<'_> {
                     c.to.value,
                     tv.unit.as_deref().unwrap_or("(no unit)")
                 );
-                log::warn!("{w}");
+                warn_once(&w);
                 warnings.push(w);
             }
             if let Some(prev) = fed.insert(self.alias_base(to), c) {
@@ -931,7 +940,7 @@ impl Checker<'_> {
             }
         }
 
-        Ok(SystemSpec {
+        let mut spec = SystemSpec {
             instances,
             connections,
             algorithm: st.experiment.algorithm,
@@ -943,7 +952,38 @@ impl Checker<'_> {
             record,
             record_every: st.record.every,
             warnings,
-        })
+        };
+        if let Some(w) = self.fixed_step_warning(&spec) {
+            warn_once(&w);
+            spec.warnings.push(w);
+        }
+        Ok(spec)
+    }
+
+    /// An FMU that cannot take a variable communication step gets no shorter last step: when
+    /// the step does not divide the run, it ends at the last full step, with this warning.
+    fn fixed_step_warning(&self, spec: &SystemSpec) -> Option<String> {
+        let fixed = spec.fixed_step_instances();
+        if fixed.is_empty() {
+            return None;
+        }
+        let (n, _) = spec.steps();
+        let end = spec.start + n as f64 * spec.step;
+        if spec.stop - end <= 1e-9 * spec.step {
+            return None;
+        }
+        let ex = &self.study.experiment;
+        Some(format!(
+            "{}:{}: {} cannot take a variable communication step (canHandleVariableCommunicationStepSize=\"false\"): \
+             the run ends at t = {}, the last whole step of {} before stop = {}; a step that divides the \
+             interval reaches stop",
+            self.study.file.display(),
+            ex.loc.line,
+            fixed.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", "),
+            readable(end),
+            readable(spec.step),
+            readable(spec.stop)
+        ))
     }
 
     fn not_connected(

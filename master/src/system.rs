@@ -74,7 +74,8 @@ impl SystemSpec {
     }
 
     /// The communication points: `n` full steps, plus a shorter last one when the run is not
-    /// a whole number of steps.
+    /// a whole number of steps and every FMU can take a step of another size (else the run
+    /// ends at the last full step: see [`SystemSpec::fixed_step_instances`]).
     pub fn steps(&self) -> (u64, Option<f64>) {
         let span = self.stop - self.start;
         let r = span / self.step;
@@ -84,7 +85,22 @@ impl SystemSpec {
         }
         let full = r.floor();
         let rest = span - full * self.step;
+        if !self.fixed_step_instances().is_empty() {
+            return (full as u64, None);
+        }
         (full as u64, Some(rest))
+    }
+
+    /// Instances whose FMU says `canHandleVariableCommunicationStepSize="false"`: they get
+    /// the one step `step`, never a shorter last one.
+    pub fn fixed_step_instances(&self) -> Vec<&str> {
+        self.instances
+            .iter()
+            .filter(|i| {
+                i.md.co_simulation.as_ref().is_some_and(|cs| !cs.can_handle_variable_communication_step_size)
+            })
+            .map(|i| i.name.as_str())
+            .collect()
     }
 }
 
@@ -311,9 +327,11 @@ impl KeptFmus {
 #[derive(Debug, Clone, PartialEq)]
 pub enum SystemStep {
     Done,
-    /// An instance returned fmi2Discard and reports fmi2Terminated: a clean early end.
+    /// An instance returned fmi2Discard and reports fmi2Terminated: a clean early end, at
+    /// `time`, its fmi2LastSuccessfulTime (the step's start when it does not report one).
     Terminated {
         instance: String,
+        time: f64,
     },
 }
 
@@ -606,16 +624,18 @@ impl System {
         Ok(SystemStep::Done)
     }
 
-    /// doStep on instance `i`, then the read of its outputs. After a clean early end the read
-    /// may fail: the run still ends cleanly, without a last row.
+    /// doStep on instance `i`, then the read of its outputs. After a clean early end the
+    /// outputs are read only if the FMU got past the step's start (they are then its values at
+    /// its last successful time); the read may fail: the run still ends cleanly.
     #[inline]
     fn step_and_read(&mut self, i: usize, t: f64, h: f64) -> Result<Option<SystemStep>> {
         let end = self.do_step(i, t, h)?;
-        match end {
+        match &end {
             None => self.read_outputs(i)?,
-            Some(_) => {
+            Some(SystemStep::Terminated { time, .. }) if *time > t => {
                 let _ = self.read_outputs(i);
             }
+            Some(_) => {}
         }
         Ok(end)
     }
@@ -625,8 +645,10 @@ impl System {
         let inst = &mut self.instances[i];
         match inst.do_step(t, h)? {
             StepOutcome::Done => Ok(None),
-            StepOutcome::Discarded { terminated: true, .. } => {
-                Ok(Some(SystemStep::Terminated { instance: inst.name().to_string() }))
+            StepOutcome::Discarded { terminated: true, last_successful_time } => {
+                // Within the step (an FMU may report nonsense); the start when it is unknown.
+                let time = last_successful_time.filter(|x| x.is_finite()).map_or(t, |x| x.clamp(t, t + h));
+                Ok(Some(SystemStep::Terminated { instance: inst.name().to_string(), time }))
             }
             StepOutcome::Discarded { terminated: false, last_successful_time } => {
                 Err(Error::Fmu(Box::new(crate::error::FmuCallError {
@@ -772,7 +794,7 @@ pub fn simulate_observed(
     let (n_full, last_partial) = spec.steps();
     let last_partial = last_partial.is_some();
     let mut steps = 0u64;
-    let mut last_row_step = None;
+    let mut last_row_time = spec.start;
     let mut have_row = false;
 
     let mut run = |sys: &mut System, rec: &mut Option<Recorder>| -> Result<RunStatus> {
@@ -785,7 +807,6 @@ pub fn simulate_observed(
             r.row(spec.start, row)?;
         }
         have_row = true;
-        last_row_step = Some(0);
         let total = n_full + last_partial as u64;
         for k in 1..=total {
             // Communication points are start + k step, not a running sum, so they do not
@@ -795,7 +816,14 @@ pub fn simulate_observed(
             let t0 = sys.time();
             match sys.step(t_next - t0)? {
                 SystemStep::Done => {}
-                SystemStep::Terminated { instance } => return Ok(RunStatus::Terminated { instance }),
+                SystemStep::Terminated { instance, time } => {
+                    // The run ends at the FMU's last successful time (as fmpy ends it).
+                    if time > t0 {
+                        sys.time = time;
+                        steps = k;
+                    }
+                    return Ok(RunStatus::Terminated { instance });
+                }
             }
             sys.time = t_next;
             steps = k;
@@ -809,7 +837,7 @@ pub fn simulate_observed(
                 if let Some(r) = rec.as_mut() {
                     r.row(t, row)?;
                 }
-                last_row_step = Some(k);
+                last_row_time = t;
             }
             if k & 1023 == 0 {
                 progress(sys.time());
@@ -823,10 +851,14 @@ pub fn simulate_observed(
         Err(e @ Error::Fmu(_)) => RunStatus::Failed(e),
         Err(e) => return Err(e),
     };
-    // A clean early end records the state it ended in, if that row is not written yet.
-    if matches!(status, RunStatus::Terminated { .. }) && last_row_step != Some(steps) {
+    // A clean early end records the state it ended in, at the time it ended, if that row is
+    // not written yet.
+    if matches!(status, RunStatus::Terminated { .. }) && sys.time() != last_row_time {
         let t = sys.time();
         if let Ok(row) = sys.sample() {
+            if let Some(o) = observer.as_mut() {
+                o.row(t, row);
+            }
             if let Some(r) = rec.as_mut() {
                 r.row(t, row)?;
             }

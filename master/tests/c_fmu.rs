@@ -21,17 +21,196 @@ const XML: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
 
 /// Compile tests/fmus/fatal.c into a `.fmu`, or `None` when gcc is absent.
 fn fatal_fmu(dir: &Path) -> Option<PathBuf> {
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fmus/fatal.c");
-    let so = dir.join("fatal.so");
+    c_fmu(dir, "fatal", XML)
+}
+
+/// Compile tests/fmus/`name`.c into `dir/name.fmu` with the model description `xml` (its
+/// modelIdentifier must be `name`), or `None` when gcc is absent.
+fn c_fmu(dir: &Path, name: &str, xml: &str) -> Option<PathBuf> {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("tests/fmus/{name}.c"));
+    let so = dir.join(format!("{name}.so"));
     let ok = Command::new("gcc").args(["-shared", "-fPIC", "-O1", "-o"]).arg(&so).arg(&src).status();
     if !ok.is_ok_and(|s| s.success()) {
         common::skip(&format!("gcc could not build {}", src.display()));
         return None;
     }
-    let fmu = dir.join("fatal.fmu");
+    let fmu = dir.join(format!("{name}.fmu"));
     let bin = std::fs::read(&so).unwrap();
-    common::zip_with(&fmu, &[("modelDescription.xml", XML.as_bytes()), ("binaries/linux64/fatal.so", &bin)]);
+    let entry = format!("binaries/linux64/{name}.so");
+    common::zip_with(&fmu, &[("modelDescription.xml", xml.as_bytes()), (&entry, &bin)]);
     Some(fmu)
+}
+
+/// tests/fmus/ends_early.c: ends with fmi2Discard + fmi2Terminated at `end_at`.
+const ENDS_EARLY_XML: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="ends_early" guid="{ends-early-c-fmu}" variableNamingConvention="structured">
+  <CoSimulation modelIdentifier="ends_early" canHandleVariableCommunicationStepSize="true"/>
+  <DefaultExperiment startTime="0" stopTime="1" stepSize="0.1"/>
+  <ModelVariables>
+    <ScalarVariable name="t" valueReference="0" causality="output" variability="continuous" initial="calculated"><Real/></ScalarVariable>
+    <ScalarVariable name="end_at" valueReference="1" causality="parameter" variability="fixed" initial="exact"><Real start="1e300"/></ScalarVariable>
+    <ScalarVariable name="steps" valueReference="0" causality="output" variability="discrete" initial="calculated"><Integer/></ScalarVariable>
+    <ScalarVariable name="phase" valueReference="0" causality="output" variability="discrete" initial="calculated"><String/></ScalarVariable>
+  </ModelVariables>
+  <ModelStructure><Outputs><Unknown index="1"/><Unknown index="3"/><Unknown index="4"/></Outputs></ModelStructure>
+</fmiModelDescription>
+"#;
+
+/// tests/fmus/fixed_step.c: refuses a step other than its first.
+const FIXED_STEP_XML: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="fixed_step" guid="{fixed-step-c-fmu}" variableNamingConvention="structured">
+  <CoSimulation modelIdentifier="fixed_step" canHandleVariableCommunicationStepSize="false"/>
+  <LogCategories><Category name="logStatusError"/></LogCategories>
+  <ModelVariables>
+    <ScalarVariable name="t" valueReference="0" causality="output" variability="continuous" initial="calculated"><Real/></ScalarVariable>
+    <ScalarVariable name="u" valueReference="1" causality="input" variability="continuous"><Real start="0"/></ScalarVariable>
+    <ScalarVariable name="y" valueReference="2" causality="output" variability="continuous" initial="calculated"><Real/></ScalarVariable>
+  </ModelVariables>
+  <ModelStructure><Outputs><Unknown index="1"/><Unknown index="3"/></Outputs></ModelStructure>
+</fmiModelDescription>
+"#;
+
+/// Runs `cosim run` on a study of one instance `f` of `fmu` with the `[experiment]` and
+/// extra TOML given; returns (exit code, stderr, the CSV's rows as text fields).
+fn run_one(dir: &Path, fmu: &Path, experiment: &str, extra: &str) -> (Option<i32>, String, Vec<Vec<String>>) {
+    let study = dir.join("s.toml");
+    std::fs::write(
+        &study,
+        format!(
+            "[experiment]\n{experiment}\n[fmu.f]\npath = \"{}\"\n{extra}\n[output]\ndir = \"out\"\n",
+            fmu.display()
+        ),
+    )
+    .unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_cosim")).arg("run").arg(&study).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    let rows = match std::fs::read(dir.join("out/results.csv")) {
+        Ok(bytes) => csv::ReaderBuilder::new()
+            .has_headers(true)
+            .from_reader(&bytes[..])
+            .records()
+            .map(|r| r.unwrap().iter().map(str::to_string).collect())
+            .collect(),
+        Err(_) => Vec::new(),
+    };
+    (out.status.code(), stderr, rows)
+}
+
+fn num(s: &str) -> f64 {
+    s.parse().unwrap_or_else(|_| panic!("not a number: {s}"))
+}
+
+fn summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("out/summary.json")).unwrap()).unwrap()
+}
+
+/// Stair's case: the FMU ends between two communication points. The run ends at its
+/// fmi2LastSuccessfulTime (0.55), the last row is labelled with it and holds the values the FMU
+/// reached there (as fmpy records them), and the summary says terminated at 0.55.
+#[test]
+fn an_fmu_that_terminates_between_points_ends_the_run_at_its_last_successful_time() {
+    let d = tempfile::tempdir().unwrap();
+    let Some(fmu) = c_fmu(d.path(), "ends_early", ENDS_EARLY_XML) else { return };
+    let (code, stderr, rows) = run_one(
+        d.path(),
+        &fmu,
+        "stop = 1.0\nstep = 0.1",
+        "[fmu.f.parameters]\nend_at = 0.55\n[record]\nvariables = [\"f.t\", \"f.steps\"]",
+    );
+    assert_eq!(code, Some(0), "{stderr}");
+    assert_eq!(rows.len(), 7, "t = 0 .. 0.5 and 0.55: {rows:?}");
+    let last = rows.last().unwrap();
+    assert_eq!((num(&last[0]), num(&last[1]), num(&last[2])), (0.55, 0.55, 6.0), "{rows:?}");
+    for r in &rows {
+        assert!((num(&r[0]) - num(&r[1])).abs() < 1e-12, "a row labelled with another time: {r:?}");
+    }
+    let s = summary(d.path());
+    assert_eq!(s["status"], "terminated");
+    assert_eq!(s["terminated_by"], "f");
+    assert_eq!(s["end_time"], 0.55);
+    assert_eq!(s["steps"], 6);
+}
+
+/// Stair as fmpy runs it: the last step reaches its point in full and the FMU says terminated
+/// there; the run ends at that point (not one step before), with one row for it.
+#[test]
+fn an_fmu_that_terminates_on_a_point_ends_the_run_there() {
+    let d = tempfile::tempdir().unwrap();
+    let Some(fmu) = c_fmu(d.path(), "ends_early", ENDS_EARLY_XML) else { return };
+    let (code, stderr, rows) = run_one(
+        d.path(),
+        &fmu,
+        "stop = 1.0\nstep = 0.1",
+        "[fmu.f.parameters]\nend_at = 0.6\n[record]\nvariables = [\"f.t\"]",
+    );
+    assert_eq!(code, Some(0), "{stderr}");
+    let times: Vec<f64> = rows.iter().map(|r| num(&r[0])).collect();
+    assert_eq!(times.len(), 7, "{times:?}");
+    assert!((times[6] - 0.6).abs() < 1e-15 && (num(&rows[6][1]) - 0.6).abs() < 1e-15, "{rows:?}");
+    assert_eq!(summary(d.path())["steps"], 6);
+}
+
+/// With decimation, the last row is still written at the time the FMU reached, with its
+/// values there: no value of t = 0.55 labelled with an earlier point.
+#[test]
+fn a_decimated_run_that_ends_early_labels_its_last_row_with_the_end_time() {
+    let d = tempfile::tempdir().unwrap();
+    let Some(fmu) = c_fmu(d.path(), "ends_early", ENDS_EARLY_XML) else { return };
+    let (code, stderr, rows) = run_one(
+        d.path(),
+        &fmu,
+        "stop = 1.0\nstep = 0.1",
+        "[fmu.f.parameters]\nend_at = 0.55\n[record]\nvariables = [\"f.t\"]\nevery = 3",
+    );
+    assert_eq!(code, Some(0), "{stderr}");
+    let got: Vec<(f64, f64)> = rows.iter().map(|r| (num(&r[0]), num(&r[1]))).collect();
+    assert_eq!(got.len(), 3, "{got:?}");
+    assert_eq!(got[0], (0.0, 0.0));
+    assert!((got[1].0 - 0.3).abs() < 1e-12 && (got[1].1 - got[1].0).abs() < 1e-12, "{got:?}");
+    assert_eq!(got[2], (0.55, 0.55));
+}
+
+/// The harness (`cosim test`) ends a case at the FMU's last successful time too.
+#[test]
+fn the_harness_ends_at_the_last_successful_time() {
+    let d = tempfile::tempdir().unwrap();
+    let Some(fmu) = c_fmu(d.path(), "ends_early", ENDS_EARLY_XML) else { return };
+    let mut h = master::harness::Harness::new(&fmu).unwrap();
+    h.set("end_at", 0.55).unwrap();
+    h.init(0.0, 0.1).unwrap();
+    assert!(!h.run_until(1.0).unwrap(), "the FMU ended the run");
+    assert_eq!(h.time(), 0.55);
+    assert_eq!(h.real("t").unwrap(), 0.55);
+}
+
+/// canHandleVariableCommunicationStepSize="false": a step that does not divide the run gives
+/// no shorter last step (which this FMU refuses with fmi2Error); the run ends at the last
+/// whole step, 0.9, with a warning that names the instance and the end time.
+#[test]
+fn a_fixed_step_fmu_gets_no_shorter_last_step() {
+    let d = tempfile::tempdir().unwrap();
+    let Some(fmu) = c_fmu(d.path(), "fixed_step", FIXED_STEP_XML) else { return };
+    let (code, stderr, rows) = run_one(d.path(), &fmu, "stop = 1.0\nstep = 0.3", "");
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(
+        stderr.contains("`f` cannot take a variable communication step")
+            && stderr.contains("canHandleVariableCommunicationStepSize")
+            && stderr.contains("ends at t = 0.9"),
+        "{stderr}"
+    );
+    assert_eq!(stderr.matches("cannot take a variable").count(), 1, "warned once: {stderr}");
+    let last = rows.last().unwrap();
+    assert!((num(&last[0]) - 0.9).abs() < 1e-12, "{rows:?}");
+    assert_eq!(rows.len(), 4, "{rows:?}");
+    let s = summary(d.path());
+    assert_eq!(s["status"], "completed");
+    assert!(s["warnings"].as_array().unwrap().iter().any(|w| w.as_str().unwrap().contains("t = 0.9")), "{s}");
+    // A step that divides the run reaches stop, without a warning; the FMU sees one step size.
+    let d = tempfile::tempdir().unwrap();
+    let (code, stderr, rows) = run_one(d.path(), &fmu, "stop = 1.0\nstep = 0.1", "");
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(!stderr.contains("variable communication step"), "{stderr}");
+    assert!((num(&rows.last().unwrap()[0]) - 1.0).abs() < 1e-12, "{rows:?}");
 }
 
 #[test]
