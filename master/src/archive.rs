@@ -235,10 +235,7 @@ pub struct UnpackCache {
 
 impl UnpackCache {
     pub fn new() -> Result<UnpackCache> {
-        let dir = tempfile::Builder::new()
-            .prefix("cosim-cache-")
-            .tempdir()
-            .map_err(|e| Error::io("creating a temporary folder", e))?;
+        let dir = crate::output::scratch_dir("cache")?;
         Ok(UnpackCache { dir, trees: Default::default() })
     }
 

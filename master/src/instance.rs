@@ -108,10 +108,7 @@ fn bin_err(path: &Path, message: impl Into<String>) -> Error {
 impl Fmu {
     /// Unpacks `archive` into a fresh temporary folder and loads it.
     pub fn load(archive: &Path) -> Result<Arc<Fmu>> {
-        let tmp = tempfile::Builder::new()
-            .prefix("cosim-")
-            .tempdir()
-            .map_err(|e| Error::io("creating a temporary folder", e))?;
+        let tmp = crate::output::scratch_dir("fmu")?;
         let dir = tmp.path().to_path_buf();
         Fmu::load_into(archive, &dir, Some(Arc::new(tmp)), &Limits::default(), None)
     }

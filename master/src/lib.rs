@@ -13,7 +13,10 @@ pub mod cases;
 pub mod crash;
 pub mod error;
 pub mod instance;
+pub mod isolate;
+pub mod merge;
 pub mod model_description;
+pub mod output;
 
 pub use error::{Error, Result};
 pub mod harness;
@@ -24,4 +27,5 @@ pub mod statistics;
 pub mod study;
 pub mod summary;
 pub mod sweep;
+pub mod sweep_table;
 pub mod system;

@@ -11,6 +11,8 @@ use master::system::{RunOptions, RunStatus};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
 const EXIT_CODES: &str = "Exit codes:
   0  success (all runs completed or ended cleanly; all checks or expectations passed)
@@ -41,15 +43,43 @@ enum Command {
         /// Cases run in parallel (sweeps).
         #[arg(long, short, default_value_t = 1)]
         jobs: usize,
-        /// Run only shard I of N of the sweep's cases (case k when k mod N = I-1).
+        /// Run only shard I of N of the sweep's cases (case k when k mod N = I-1); `auto`
+        /// takes I and N from a Slurm job array or a Kubernetes Indexed Job.
         #[arg(long)]
-        shard: Option<Shard>,
+        shard: Option<String>,
+        /// The number of shards, with `--shard auto` under Kubernetes (or to override Slurm's).
+        #[arg(long)]
+        shards: Option<usize>,
         /// Output folder (overrides the study's [output] dir).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Empty an output folder that holds another study's results, instead of refusing it.
+        #[arg(long)]
+        force: bool,
+        /// Keep the cases already final in the output folder's table and run the rest.
+        #[arg(long)]
+        resume: bool,
+        /// Run each case in a child process, so that a crashing FMU fails only its case.
+        #[arg(long)]
+        isolate: bool,
         /// Turn on the FMUs' own debug logging (loggingOn = true).
         #[arg(long)]
         fmu_logging: bool,
+    },
+    /// Join the shards of a sweep (sweep-shard-I-of-N.csv in one or more folders) into the
+    /// study's sweep.csv, statistics.csv and sensitivity.csv, in the first folder.
+    Merge {
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+    },
+    /// One case of a study, for `run --isolate` (prints the case's table row).
+    #[command(hide = true)]
+    RunCase {
+        study: PathBuf,
+        #[arg(long)]
+        index: usize,
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Check an FMU: archive, modelDescription.xml, binary, and a short smoke run.
     Check { fmu: PathBuf },
@@ -99,7 +129,33 @@ fn main() -> ExitCode {
         log::set_max_level(level);
     }
     let code = match cli.command {
-        Command::Run { study, jobs, shard, out, fmu_logging } => run(study, jobs, shard, out, fmu_logging),
+        Command::Run { study, jobs, shard, shards, out, force, resume, isolate, fmu_logging } => {
+            let shard = match shard.as_deref().map(|s| match s {
+                "auto" => Shard::auto(|k| std::env::var(k).ok(), shards),
+                s => s.parse::<Shard>(),
+            }) {
+                None => None,
+                Some(Ok(s)) => Some(s),
+                Some(Err(e)) => {
+                    eprintln!("error: --shard: {e}");
+                    return ExitCode::from(2);
+                }
+            };
+            let run_opts = RunFlags { jobs, shard, out, force, resume, isolate, fmu_logging };
+            run(study, run_opts)
+        }
+        Command::Merge { dirs } => merge(dirs),
+        Command::RunCase { study, index, out } => {
+            let cancel = Arc::new(AtomicBool::new(false));
+            for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+                let _ = signal_hook::flag::register(sig, cancel.clone());
+            }
+            let run = RunOptions { cancel: Some(cancel), ..RunOptions::default() };
+            match master::isolate::child_main(&study, index, &out, run) {
+                Ok(()) => 0,
+                Err(e) => fail(&e),
+            }
+        }
         Command::Check { fmu } => check(fmu),
         Command::Info { fmu } => info(fmu),
         Command::Test { fmu, cases } => test(fmu, cases),
@@ -112,7 +168,17 @@ fn fail(e: &Error) -> u8 {
     e.exit_code() as u8
 }
 
-fn run(study: PathBuf, jobs: usize, shard: Option<Shard>, out: Option<PathBuf>, fmu_logging: bool) -> u8 {
+struct RunFlags {
+    jobs: usize,
+    shard: Option<Shard>,
+    out: Option<PathBuf>,
+    force: bool,
+    resume: bool,
+    isolate: bool,
+    fmu_logging: bool,
+}
+
+fn run(study: PathBuf, f: RunFlags) -> u8 {
     if let Some(problem) = unreadable_study(&study) {
         eprintln!("error: {problem}");
         return 2;
@@ -121,13 +187,32 @@ fn run(study: PathBuf, jobs: usize, shard: Option<Shard>, out: Option<PathBuf>, 
         Ok(s) => s,
         Err(e) => return fail(&e),
     };
+    // SIGINT and SIGTERM stop the cases at their next step (a second one kills at once).
+    let (int, term) = (Arc::new(AtomicBool::new(false)), Arc::new(AtomicBool::new(false)));
+    let cancel = Arc::new(AtomicBool::new(false));
+    for (sig, flag, code) in
+        [(signal_hook::consts::SIGINT, &int, 130), (signal_hook::consts::SIGTERM, &term, 143)]
+    {
+        // Registered before the flag, so only a signal after the first one shuts down.
+        let _ = signal_hook::flag::register_conditional_shutdown(sig, code, cancel.clone());
+        let _ = signal_hook::flag::register(sig, flag.clone());
+        let _ = signal_hook::flag::register(sig, cancel.clone());
+    }
+    let isolate = match f.isolate.then(std::env::current_exe) {
+        None => None,
+        Some(Ok(exe)) => Some(exe),
+        Some(Err(e)) => return fail(&Error::io("finding the cosim binary for --isolate", e)),
+    };
     let opts = StudyOptions {
-        jobs: jobs.max(1),
-        shard,
-        out,
-        run: RunOptions { logging_on: fmu_logging, ..RunOptions::default() },
+        jobs: f.jobs.max(1),
+        shard: f.shard,
+        out: f.out,
+        run: RunOptions { logging_on: f.fmu_logging, cancel: Some(cancel), ..RunOptions::default() },
         progress: std::io::stderr().is_terminal(),
         observer: None,
+        force: f.force,
+        resume: f.resume,
+        isolate,
     };
     let outcome = match run_study(&study, &opts) {
         Ok(o) => o,
@@ -144,6 +229,8 @@ fn run(study: PathBuf, jobs: usize, shard: Option<Shard>, out: Option<PathBuf>, 
             RunStatus::Completed => "completed".to_string(),
             RunStatus::Terminated { instance } => format!("ended early by `{instance}` (fmi2Terminated)"),
             RunStatus::Failed(_) => "FAILED".to_string(),
+            RunStatus::Interrupted => "interrupted".to_string(),
+            s @ RunStatus::Crashed { .. } => format!("CRASHED ({})", s.crash_text().unwrap_or_default()),
         };
         println!(
             "{}{}: {what} at t = {} after {} steps in {:.3} s{}",
@@ -169,11 +256,47 @@ fn run(study: PathBuf, jobs: usize, shard: Option<Shard>, out: Option<PathBuf>, 
             println!("{what}: {}", p.display());
         }
     }
+    if outcome.resumed > 0 {
+        println!("{} cases kept from the earlier run (--resume)", outcome.resumed);
+    }
+    let signal = if term.load(Ordering::Relaxed) {
+        Some(("SIGTERM", 143))
+    } else if int.load(Ordering::Relaxed) {
+        Some(("SIGINT", 130))
+    } else {
+        None
+    };
+    if let Some((name, code)) = signal {
+        eprintln!(
+            "interrupted by {name}: {} cases finished, {} left `interrupted` in {}; run again with --resume to finish",
+            outcome.cases.iter().filter(|c| c.report.status.is_final()).count(),
+            outcome.interrupted,
+            outcome.out_dir.display()
+        );
+        return code;
+    }
     if outcome.failed() > 0 {
         eprintln!("{} of {} runs failed", outcome.failed(), outcome.cases.len());
         1
     } else {
         0
+    }
+}
+
+fn merge(dirs: Vec<PathBuf>) -> u8 {
+    match master::merge::merge(&dirs) {
+        Ok(m) => {
+            println!("{} cases merged: {}", m.cases, m.table.display());
+            for p in [&m.statistics, &m.sensitivity].into_iter().flatten() {
+                println!("{}", p.display());
+            }
+            if !m.failed.is_empty() {
+                let shown: Vec<String> = m.failed.iter().take(20).map(|k| k.to_string()).collect();
+                eprintln!("warning: {} cases failed or crashed: {}", m.failed.len(), shown.join(", "));
+            }
+            0
+        }
+        Err(e) => fail(&e),
     }
 }
 

@@ -8,7 +8,7 @@
 
 use crate::error::{Error, Result};
 use std::fs::File;
-use std::io::Write;
+use std::io::{Seek, Write};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -16,9 +16,23 @@ const FLUSH_BYTES: usize = 64 * 1024;
 const FLUSH_INTERVAL: Duration = Duration::from_millis(200);
 
 /// Collects csv's output in memory; `flush` (called only at row ends) writes it to the file.
-struct RowSink {
+/// A failed write (a full disk) is cut back to the last whole row, so that the file never
+/// ends in a cut number that would read as a wrong value.
+pub(crate) struct RowSink {
     file: File,
     pending: Vec<u8>,
+    /// Bytes on disk, all of them whole rows.
+    written: u64,
+}
+
+impl RowSink {
+    pub(crate) fn new(file: File) -> RowSink {
+        RowSink { file, pending: Vec::with_capacity(FLUSH_BYTES * 2), written: 0 }
+    }
+
+    pub(crate) fn sync(&self) -> std::io::Result<()> {
+        self.file.sync_data()
+    }
 }
 
 impl Write for RowSink {
@@ -28,7 +42,13 @@ impl Write for RowSink {
     }
 
     fn flush(&mut self) -> std::io::Result<()> {
-        self.file.write_all(&self.pending)?;
+        if let Err(e) = self.file.write_all(&self.pending) {
+            self.pending.clear();
+            let _ = self.file.set_len(self.written);
+            let _ = self.file.seek(std::io::SeekFrom::Start(self.written));
+            return Err(e);
+        }
+        self.written += self.pending.len() as u64;
         self.pending.clear();
         Ok(())
     }
@@ -55,9 +75,7 @@ impl Recorder {
         let file = File::create(path).map_err(|e| Error::io(format!("creating {}", path.display()), e))?;
         let mut r = Recorder {
             path: path.to_path_buf(),
-            csv: csv::WriterBuilder::new()
-                .has_headers(false)
-                .from_writer(RowSink { file, pending: Vec::with_capacity(FLUSH_BYTES * 2) }),
+            csv: csv::WriterBuilder::new().has_headers(false).from_writer(RowSink::new(file)),
             last_flush: Instant::now(),
             rows: 0,
             columns: columns.len(),
@@ -112,11 +130,7 @@ impl Recorder {
     /// Flushes and syncs the file.
     pub fn finish(mut self) -> Result<u64> {
         self.flush()?;
-        self.csv
-            .get_ref()
-            .file
-            .sync_data()
-            .map_err(|e| Error::io(format!("syncing {}", self.path.display()), e))?;
+        self.csv.get_ref().sync().map_err(|e| Error::io(format!("syncing {}", self.path.display()), e))?;
         Ok(self.rows)
     }
 }

@@ -90,6 +90,8 @@ pub struct Study {
     pub sweep: Option<Sweep>,
     /// `[output] trajectories`: whether a sweep writes each case's CSV and JSON (default true).
     pub keep_trajectories: bool,
+    /// The file's text: hashed into the output folder's manifest and copied beside the results.
+    pub text: String,
 }
 
 // ---- raw serde shapes -------------------------------------------------------------------
@@ -505,6 +507,7 @@ impl Study {
             output_dir,
             sweep,
             keep_trajectories,
+            text: text.to_string(),
         })
     }
 
@@ -592,6 +595,52 @@ impl Study {
     }
 }
 
+/// `name = start` pairs as text, consecutive indices with one start value folded:
+/// `pin[5].force`..`pin[8].force` at 0 become `pin[5..8].force = 0`.
+fn fold_indices(vars: &[(String, String)]) -> Vec<String> {
+    // (prefix, first index, last index, suffix, start)
+    let mut runs: Vec<(String, u64, u64, String, String)> = Vec::new();
+    let mut out: Vec<Option<usize>> = Vec::new();
+    let mut plain = Vec::new();
+    for (name, start) in vars {
+        let split = name.find('[').and_then(|a| {
+            let b = a + name[a..].find(']')?;
+            let k: u64 = name[a + 1..b].parse().ok()?;
+            Some((name[..a].to_string(), k, name[b + 1..].to_string()))
+        });
+        match split {
+            Some((pre, k, suf)) => {
+                if let Some(r) =
+                    runs.iter_mut().find(|r| r.0 == pre && r.3 == suf && r.4 == *start && r.2 + 1 == k)
+                {
+                    r.2 = k;
+                } else {
+                    runs.push((pre, k, k, suf, start.clone()));
+                    out.push(Some(runs.len() - 1));
+                }
+            }
+            None => {
+                plain.push(format!("{name} = {start}"));
+                out.push(None);
+            }
+        }
+    }
+    let mut plain = plain.into_iter();
+    out.into_iter()
+        .filter_map(|o| match o {
+            Some(r) => {
+                let (pre, a, b, suf, start) = &runs[r];
+                Some(if a == b {
+                    format!("{pre}[{a}]{suf} = {start}")
+                } else {
+                    format!("{pre}[{a}..{b}]{suf} = {start}")
+                })
+            }
+            None => plain.next(),
+        })
+        .collect()
+}
+
 /// Logs a warning once per process: a study's findings are the same for each case of a sweep.
 pub fn warn_once(message: &str) {
     static SEEN: std::sync::Mutex<Option<std::collections::HashSet<String>>> = std::sync::Mutex::new(None);
@@ -664,7 +713,7 @@ impl Checker<'_> {
             return Err(self.err(name, format!("`{}` must be `instance.variable`", name.value), None));
         };
         let i = self.instance_index(name, inst)?;
-        self.var_in(name, i, var)
+        self.var_in(name, i, var, true)
     }
 
     /// The variable standing for `r`'s alias set (FMI 2.0: names sharing a value reference
@@ -674,13 +723,29 @@ impl Checker<'_> {
         VarRef { variable: md.alias_base(r.variable), ..r }
     }
 
-    fn var_in(&self, name: &Located<String>, i: usize, var: &str) -> Result<VarRef> {
+    /// Variable `var` of instance `i`; `qualified`: the name was written `instance.variable`
+    /// (the hint is then qualified too), else inside the instance's own table.
+    fn var_in(&self, name: &Located<String>, i: usize, var: &str, qualified: bool) -> Result<VarRef> {
         let inst = &self.study.fmus[i].name.value;
         let md = &self.mds[inst];
         match md.variables.iter().position(|v| v.name == var) {
             Some(v) => Ok(VarRef { instance: i, variable: v }),
             None => {
-                let hint = suggest(var, md.names()).map(|h| h.replacen('`', &format!("`{inst}."), 1));
+                // `rotor.drive.torque` inside [fmu.rotor.parameters]: the prefix is the problem.
+                if let Some(bare) = var.strip_prefix(&format!("{inst}.")).filter(|b| md.variable(b).is_some())
+                {
+                    return Err(self.err(
+                        name,
+                        format!(
+                            "FMU instance `{inst}` has no variable `{var}`: inside [fmu.{inst}.parameters] \
+                             variables are named without the instance"
+                        ),
+                        Some(format!("write `\"{bare}\"`")),
+                    ));
+                }
+                let hint = suggest(var, md.names());
+                let hint =
+                    if qualified { hint.map(|h| h.replacen('`', &format!("`{inst}."), 1)) } else { hint };
                 Err(self.err(name, format!("FMU instance `{inst}` has no variable `{var}`"), hint))
             }
         }
@@ -834,7 +899,7 @@ impl Checker<'_> {
         };
         for (i, f) in st.fmus.iter().enumerate() {
             for a in &f.parameters {
-                let r = self.var_in(&a.name, i, &a.name.value)?;
+                let r = self.var_in(&a.name, i, &a.name.value, false)?;
                 self.not_connected(&fed, r, &a.name)?;
                 let v = self.assignment(a, r)?;
                 apply(r, v, &mut instances);
@@ -845,6 +910,10 @@ impl Checker<'_> {
             self.not_connected(&fed, r, &a.name)?;
             let v = self.assignment(a, r)?;
             apply(r, v, &mut instances);
+        }
+        if let Some(w) = self.idle_inputs(&fed, &instances) {
+            warn_once(&w);
+            warnings.push(w);
         }
 
         // Stepping order.
@@ -958,6 +1027,51 @@ impl Checker<'_> {
             spec.warnings.push(w);
         }
         Ok(spec)
+    }
+
+    /// The inputs that no connection feeds and the study gives no value: they keep their start
+    /// value for the whole run. One line, by instance, index runs folded (`pin[5..8].force`).
+    fn idle_inputs(&self, fed: &HashMap<VarRef, &Connection>, instances: &[InstanceSpec]) -> Option<String> {
+        let mut parts = Vec::new();
+        let mut total = 0;
+        for (i, is) in instances.iter().enumerate() {
+            let set: std::collections::HashSet<usize> =
+                is.parameters.iter().map(|(v, _)| is.md.alias_base(*v)).collect();
+            let idle: Vec<(String, String)> = is
+                .md
+                .variables
+                .iter()
+                .enumerate()
+                .filter(|(v, var)| {
+                    var.causality == Causality::Input
+                        && is.md.alias_base(*v) == *v
+                        && !set.contains(v)
+                        && !fed.contains_key(&VarRef { instance: i, variable: *v })
+                })
+                .map(|(_, var)| {
+                    let start = match &var.start {
+                        Some(Value::Real(x)) => readable(*x),
+                        Some(v) => v.to_string(),
+                        None => "no start".into(),
+                    };
+                    (var.name.clone(), start)
+                })
+                .collect();
+            if idle.is_empty() {
+                continue;
+            }
+            total += idle.len();
+            parts.push(format!("{}: {}", is.name, fold_indices(&idle).join(", ")));
+        }
+        (total > 0).then(|| {
+            format!(
+                "{}: {total} input{} neither connected nor given a value keep{} their start value: {}",
+                self.study.file.display(),
+                if total == 1 { "" } else { "s" },
+                if total == 1 { "s" } else { "" },
+                parts.join("; ")
+            )
+        })
     }
 
     /// An FMU that cannot take a variable communication step gets no shorter last step: when

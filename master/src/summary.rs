@@ -53,7 +53,8 @@ impl Summary {
         let (error, terminated_by) = match &report.status {
             RunStatus::Failed(e) => (Some(e.to_string()), None),
             RunStatus::Terminated { instance } => (None, Some(instance.clone())),
-            RunStatus::Completed => (None, None),
+            s @ RunStatus::Crashed { .. } => (s.crash_text(), None),
+            RunStatus::Completed | RunStatus::Interrupted => (None, None),
         };
         let wall = report.wall_time.as_secs_f64();
         Summary {

@@ -1,23 +1,25 @@
 //! Running a study: one run, or every case of a sweep, in parallel (`--jobs`), one set of FMU
-//! instances per case, optionally only one shard of the cases (`--shard I/N`).
+//! instances per case, optionally only one shard of the cases (`--shard I/N` or `auto`).
 //!
 //! Each case's numbers depend only on the case: instances are never shared between cases and
-//! the sweep table is written in case order after all cases ran, so the results are the same
-//! whatever `--jobs` is.
+//! the sweep table is written in case order, so the results are the same whatever `--jobs`,
+//! `--shard`, `--resume` or `--isolate` is. The output folder is guarded ([`crate::output`]):
+//! locked while a master writes it, refused if it holds another study's results, and every
+//! file in it is whole or absent. SIGINT and SIGTERM ([`RunOptions::cancel`]) stop the cases
+//! at their next step; the finished ones keep their rows, the others are marked `interrupted`
+//! for `--resume` to run.
 
 use crate::archive::UnpackCache;
-use crate::cases::Sweep;
 use crate::error::{Error, Result};
 use crate::model_description::VarType;
-use crate::recorder::format_f64;
-use crate::sampling::Design;
-use crate::sensitivity;
-use crate::statistics::{Ensemble, Outcome};
+use crate::output::{self, part_path, publish, write_atomic, Manifest, OutputDir};
+use crate::statistics::Outcome;
 use crate::study::{Case, Study};
 use crate::summary::Summary;
-use crate::system::{simulate_observed, KeptFmus, RowObserver, RunOptions, RunReport, RunStatus};
+use crate::sweep_table::{self, Aggregates, Header, TableWriter};
+use crate::system::{simulate_observed, KeptFmus, RowObserver, RunOptions, RunReport, RunStatus, SystemSpec};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
@@ -33,7 +35,8 @@ pub struct Shard {
 impl std::str::FromStr for Shard {
     type Err = String;
     fn from_str(s: &str) -> std::result::Result<Shard, String> {
-        let (a, b) = s.split_once('/').ok_or_else(|| format!("shard `{s}` must be I/N, e.g. 2/8"))?;
+        let (a, b) =
+            s.split_once('/').ok_or_else(|| format!("shard `{s}` must be I/N, e.g. 2/8, or auto"))?;
         let index: usize = a.trim().parse().map_err(|_| format!("shard `{s}`: `{a}` is not a number"))?;
         let count: usize = b.trim().parse().map_err(|_| format!("shard `{s}`: `{b}` is not a number"))?;
         if count == 0 || index == 0 || index > count {
@@ -43,17 +46,68 @@ impl std::str::FromStr for Shard {
     }
 }
 
-/// Makes the observer of case `k` (see [`RowObserver`]): a post-processor's hook into every
-/// case of a sweep. It may return derived outcomes from [`CaseObserver::finish`], which the
-/// sweep table and the statistics carry beside the final values.
-pub type ObserverFactory = dyn Fn(usize, &Case) -> Box<dyn CaseObserver> + Send + Sync;
+impl Shard {
+    /// `--shard auto`: the shard of this task of a Slurm job array (SLURM_ARRAY_TASK_ID,
+    /// SLURM_ARRAY_TASK_MIN, SLURM_ARRAY_TASK_COUNT, and SLURM_ARRAY_TASK_STEP when the array
+    /// steps), else of a Kubernetes Indexed Job (JOB_COMPLETION_INDEX, 0-based) with `shards`.
+    pub fn auto(
+        env: impl Fn(&str) -> Option<String>,
+        shards: Option<usize>,
+    ) -> std::result::Result<Shard, String> {
+        let num = |k: &str| -> std::result::Result<Option<usize>, String> {
+            env(k).map(|v| v.trim().parse().map_err(|_| format!("{k} = `{v}` is not a number"))).transpose()
+        };
+        if let Some(id) = num("SLURM_ARRAY_TASK_ID")? {
+            let min = num("SLURM_ARRAY_TASK_MIN")?
+                .ok_or("SLURM_ARRAY_TASK_ID is set but SLURM_ARRAY_TASK_MIN is not")?;
+            let count = match shards {
+                Some(n) => n,
+                None => num("SLURM_ARRAY_TASK_COUNT")?
+                    .ok_or("SLURM_ARRAY_TASK_COUNT is not set: give --shards N")?,
+            };
+            let step = num("SLURM_ARRAY_TASK_STEP")?.unwrap_or(1).max(1);
+            if id < min || (id - min) % step != 0 {
+                return Err(format!("SLURM_ARRAY_TASK_ID {id} is not in the array {min}..:{step}"));
+            }
+            let index = (id - min) / step + 1;
+            return Shard::try_new(index, count).map_err(|e| format!("from Slurm's variables: {e}"));
+        }
+        if let Some(i) = num("JOB_COMPLETION_INDEX")? {
+            let count =
+                shards.ok_or("JOB_COMPLETION_INDEX is set: give the job's completions as --shards N")?;
+            return Shard::try_new(i + 1, count).map_err(|e| format!("from JOB_COMPLETION_INDEX: {e}"));
+        }
+        Err("--shard auto needs a Slurm job array (SLURM_ARRAY_TASK_ID) or a Kubernetes Indexed Job \
+             (JOB_COMPLETION_INDEX with --shards N); neither is set"
+            .into())
+    }
+
+    fn try_new(index: usize, count: usize) -> std::result::Result<Shard, String> {
+        if count == 0 || index == 0 || index > count {
+            return Err(format!("shard {index} of {count}: need 1 <= I <= N"));
+        }
+        Ok(Shard { index, count })
+    }
+
+    fn suffix(self) -> String {
+        format!("-shard-{}-of-{}", self.index, self.count)
+    }
+}
+
+/// A post-processor's hook into every case of a sweep: it names its outcomes up front (the
+/// columns of `sweep.csv` must not depend on which case finishes first) and makes each case's
+/// observer.
+pub trait Observers: Send + Sync {
+    fn outcome_names(&self) -> Vec<String>;
+    fn observer(&self, index: usize, case: &Case) -> Box<dyn CaseObserver>;
+}
 
 /// A [`RowObserver`] for one case that ends with named outcomes (metrics) of the case.
 pub trait CaseObserver: RowObserver + Send {
     fn finish(self: Box<Self>, report: &RunReport) -> Vec<(String, Outcome)>;
 }
 
-#[derive(Clone)]
+#[derive(Clone, Default)]
 pub struct StudyOptions {
     pub jobs: usize,
     pub shard: Option<Shard>,
@@ -62,7 +116,14 @@ pub struct StudyOptions {
     pub run: RunOptions,
     /// Show a progress bar on stderr (when it is a terminal) for runs longer than ~1 s.
     pub progress: bool,
-    pub observer: Option<Arc<ObserverFactory>>,
+    pub observer: Option<Arc<dyn Observers>>,
+    /// Empty an output folder that holds another study's results instead of refusing it.
+    pub force: bool,
+    /// Keep the cases whose rows in the folder's table are final; run the others.
+    pub resume: bool,
+    /// Run each case in a child process of this `cosim` binary, so that a crash fails only
+    /// that case.
+    pub isolate: Option<PathBuf>,
 }
 
 impl std::fmt::Debug for StudyOptions {
@@ -71,22 +132,11 @@ impl std::fmt::Debug for StudyOptions {
             .field("jobs", &self.jobs)
             .field("shard", &self.shard)
             .field("out", &self.out)
-            .field("progress", &self.progress)
+            .field("force", &self.force)
+            .field("resume", &self.resume)
+            .field("isolate", &self.isolate)
             .field("observer", &self.observer.is_some())
             .finish()
-    }
-}
-
-impl Default for StudyOptions {
-    fn default() -> Self {
-        StudyOptions {
-            jobs: 1,
-            shard: None,
-            out: None,
-            run: RunOptions::default(),
-            progress: false,
-            observer: None,
-        }
     }
 }
 
@@ -99,7 +149,7 @@ pub struct CaseResult {
     pub csv: Option<PathBuf>,
     pub summary: Option<PathBuf>,
     pub report: RunReport,
-    /// What the observer derived from the case.
+    /// The final values and what the observer derived from the case.
     pub outcomes: Vec<(String, Outcome)>,
 }
 
@@ -114,19 +164,27 @@ pub struct StudyOutcome {
     pub out_dir: PathBuf,
     /// The study as run (with its sweep's `perturb` values bound).
     pub study: Study,
-    /// This shard's cases, in case order.
+    /// The cases run now, in case order (not those kept by `--resume`, nor interrupted ones
+    /// that never started).
     pub cases: Vec<CaseResult>,
+    /// Cases whose earlier results `--resume` kept.
+    pub resumed: usize,
+    /// Cases of this shard left `interrupted` (started or not).
+    pub interrupted: usize,
     /// The one-row-per-case table (sweeps only).
     pub table: Option<PathBuf>,
-    /// `statistics.csv` (sweeps only).
+    /// `statistics.csv` (ensembles).
     pub statistics: Option<PathBuf>,
-    /// `sensitivity.csv` (Sobol' designs only).
+    /// `sensitivity.csv` (Sobol' designs, unsharded).
     pub sensitivity: Option<PathBuf>,
 }
 
 impl StudyOutcome {
     pub fn failed(&self) -> usize {
-        self.cases.iter().filter(|c| !c.report.status.is_ok()).count()
+        self.cases
+            .iter()
+            .filter(|c| matches!(c.report.status, RunStatus::Failed(_) | RunStatus::Crashed { .. }))
+            .count()
     }
 }
 
@@ -173,10 +231,50 @@ fn case_values(case: &Case) -> Vec<(String, String)> {
 /// Workers beyond this multiple of the CPUs only add threads and open files.
 const JOBS_PER_CPU: usize = 4;
 
+/// The study-level `summary.json` of a sweep: `running` while it runs, then how it ended.
+fn write_sweep_summary(
+    dir: &Path,
+    shard: Option<Shard>,
+    study: &Study,
+    status: &str,
+    counts: &[(&str, usize)],
+) -> Result<()> {
+    let mut m = serde_json::Map::new();
+    m.insert("study".into(), study.name.clone().into());
+    m.insert("status".into(), status.into());
+    for (k, v) in counts {
+        m.insert((*k).into(), (*v).into());
+    }
+    let text = serde_json::to_string_pretty(&m).expect("a map serialises") + "\n";
+    // Shards sharing a folder each keep their own.
+    write_atomic(
+        &dir.join(format!("summary{}.json", shard.map_or(String::new(), Shard::suffix))),
+        text.as_bytes(),
+    )
+}
+
+/// The table of this shard's cases: `sweep.csv`, or `sweep-shard-I-of-N.csv`.
+pub fn table_path(dir: &Path, shard: Option<Shard>) -> PathBuf {
+    dir.join(format!("sweep{}.csv", shard.map_or(String::new(), Shard::suffix)))
+}
+
+/// The columns of the sweep table: the swept values, the recorded variables' final values and
+/// the observer's outcomes.
+fn header(study: &Study, spec0: &SystemSpec, opts: &StudyOptions) -> Header {
+    let values = study.sweep.as_ref().map(|s| s.value_columns()).unwrap_or_default();
+    let mut outcomes: Vec<String> =
+        spec0.record.iter().map(|r| format!("final:{}", spec0.full_name(*r))).collect();
+    if let Some(o) = &opts.observer {
+        outcomes.extend(o.outcome_names());
+    }
+    Header { values, outcomes }
+}
+
 /// Checks the study once, then runs this shard's cases (each built from its index when a
 /// worker takes it) and writes their files, the sweep table and, for ensembles, the
 /// statistics and Sobol' indices.
 pub fn run_study(study: &Study, opts: &StudyOptions) -> Result<StudyOutcome> {
+    output::sweep_stale_scratch();
     let mds = study.model_descriptions()?;
     let mut study = study.clone();
     // Every swept name and value is checked before anything runs: a bad value in case 900
@@ -184,13 +282,20 @@ pub fn run_study(study: &Study, opts: &StudyOptions) -> Result<StudyOutcome> {
     study.check_sweep(&mds)?;
     let study = study;
     let n_cases = study.case_count();
-    let out_dir = opts.out.clone().unwrap_or_else(|| study.output_dir.clone());
-    std::fs::create_dir_all(&out_dir).map_err(|e| Error::io(format!("creating {}", out_dir.display()), e))?;
+    let spec0 = study.spec(&mds, &study.case(0).values)?;
+    let out_path = opts.out.clone().unwrap_or_else(|| study.output_dir.clone());
+    let fmus: Vec<(String, PathBuf)> =
+        study.fmus.iter().map(|f| (f.name.value.clone(), f.path.clone())).collect();
+    let manifest = Manifest::new(&study.name, &study.file, &study.text, &fmus, n_cases)?;
+    let out = OutputDir::open(&out_path, &manifest, &study.text, opts.force)?;
+    let out_dir = out.path.clone();
     let is_sweep = study.sweep.is_some();
     let keep = study.keep_trajectories || !is_sweep;
-    // This shard's cases: k = I-1, I-1+N, ... (never listed, so a shard of a huge sweep is cheap).
+    // This shard's cases: k = I-1, I-1+N, ... (never listed, so a shard of a huge sweep is
+    // cheap). A single run is shard 1's: the other shards of a cluster job have nothing to do.
     let (first, stride) = opts.shard.map_or((0, 1), |s| (s.index - 1, s.count));
-    let mine = n_cases.saturating_sub(first).div_ceil(stride);
+    let mine =
+        if is_sweep { n_cases.saturating_sub(first).div_ceil(stride) } else { usize::from(first == 0) };
     let case_of = |j: usize| first + j * stride;
     if is_sweep && keep {
         std::fs::create_dir_all(out_dir.join("cases"))
@@ -206,311 +311,270 @@ pub fn run_study(study: &Study, opts: &StudyOptions) -> Result<StudyOutcome> {
             Some((out_dir.join("results.csv"), out_dir.join("summary.json")))
         }
     };
+    let header = header(&study, &spec0, opts);
+    let table_file = table_path(&out_dir, opts.shard);
+
+    // --resume: the final rows of the table already there, by case index.
+    let mut kept_rows: HashMap<usize, Vec<String>> = HashMap::new();
+    if opts.resume && is_sweep {
+        if let Some((h, rows)) = sweep_table::read_table(&table_file)? {
+            if h != header.row() {
+                return Err(Error::Usage(format!(
+                    "cannot resume from {}: its columns are not this study's",
+                    table_file.display()
+                )));
+            }
+            for row in rows {
+                let Ok(k) = row[0].parse::<usize>() else { continue };
+                let files_ok = paths(k).is_none_or(|(c, j)| c.exists() && j.exists());
+                if sweep_table::is_final(&row[2]) && files_ok {
+                    kept_rows.insert(k, row);
+                }
+            }
+        }
+    }
+    let resumed = kept_rows.len();
+    if is_sweep {
+        write_sweep_summary(
+            &out_dir,
+            opts.shard,
+            &study,
+            "running",
+            &[("cases", mine), ("resumed", resumed)],
+        )?;
+    } else if let Some((_, json)) = paths(0) {
+        let text = format!(
+            "{{\n  \"study\": {:?},\n  \"case\": \"base\",\n  \"status\": \"running\"\n}}\n",
+            study.name
+        );
+        write_atomic(&json, text.as_bytes())?;
+    }
 
     // Each case gets its own copy of the FMUs, inflated once for the whole sweep.
-    let run = if is_sweep && opts.run.unpacked.is_none() {
+    let run = if is_sweep && opts.run.unpacked.is_none() && opts.isolate.is_none() {
         RunOptions { unpacked: Some(Arc::new(UnpackCache::new()?)), ..opts.run.clone() }
     } else {
         opts.run.clone()
     };
+    let cancelled = || opts.run.cancel.as_ref().is_some_and(|c| c.load(Ordering::Relaxed));
     let run_one = |k: usize, run: &RunOptions, progress: &mut dyn FnMut(f64)| -> Result<CaseResult> {
         let case = study.case(k);
-        let spec = study.spec(&mds, &case.values)?;
-        let files = paths(k);
-        let mut observer = opts.observer.as_ref().map(|f| f(k, &case));
-        let report = simulate_observed(
-            &spec,
-            run,
-            files.as_ref().map(|f| f.0.as_path()),
-            progress,
-            observer.as_mut().map(|o| o.as_mut() as &mut dyn RowObserver),
-        )?;
-        if let Some((csv, json)) = &files {
-            Summary::new(&study.name, &case.name, &case_values(&case), &spec, &report, Some(csv))
-                .write(json)?;
+        match &opts.isolate {
+            Some(exe) => crate::isolate::run_in_child(exe, &study, k, case, &out_dir, paths(k), &header, run),
+            None => run_case(&study, &mds, k, case, paths(k), opts, run, progress),
         }
-        let mut outcomes: Vec<(String, Outcome)> = spec
-            .record
-            .iter()
-            .zip(&report.final_values)
-            .filter(|_| report.status.is_ok())
-            .map(|(r, (name, v))| {
-                let o = if spec.var(*r).ty == VarType::Boolean {
-                    Outcome::Event(*v != 0.0)
-                } else {
-                    Outcome::Value(*v)
-                };
-                (format!("final:{name}"), o)
-            })
-            .collect();
-        if let Some(o) = observer {
-            outcomes.extend(o.finish(&report));
-        }
-        let (csv, summary) = files.map_or((None, None), |(c, j)| (Some(c), Some(j)));
-        Ok(CaseResult { index: k, case, csv, summary, report, outcomes })
     };
 
-    let mut collector = Collector::new(&study, &out_dir, opts.shard)?;
+    let mut table = if is_sweep { Some(TableWriter::create(&table_file, &header.row())?) } else { None };
+    let mut aggregates =
+        study.sweep.as_ref().map(|s| Aggregates::new(s, header.clone(), opts.shard.is_none()));
     let mut results: Vec<CaseResult> = Vec::with_capacity(mine.min(1 << 16));
+    let mut interrupted = 0usize;
     if !is_sweep {
-        let spec = study.spec(&mds, &[])?;
-        let span = spec.stop - spec.start;
-        let bar = LazyBar::new(1000, opts.progress, "{elapsed_precise} [{bar:40}] {percent}% t = {msg}");
-        let mut cb = |t: f64| {
-            bar.set((((t - spec.start) / span) * 1000.0).clamp(0.0, 1000.0) as u64);
-            bar.bar.set_message(format!("{t:.4}"));
-        };
-        results.push(run_one(0, &run, &mut cb)?);
-        bar.finish();
+        if mine == 1 {
+            let spec = &spec0;
+            let span = spec.stop - spec.start;
+            let bar = LazyBar::new(1000, opts.progress, "{elapsed_precise} [{bar:40}] {percent}% t = {msg}");
+            let mut cb = |t: f64| {
+                bar.set((((t - spec.start) / span) * 1000.0).clamp(0.0, 1000.0) as u64);
+                bar.bar.set_message(format!("{t:.4}"));
+            };
+            let r = run_one(0, &run, &mut cb)?;
+            if matches!(r.report.status, RunStatus::Interrupted) {
+                interrupted += 1;
+            }
+            results.push(r);
+            bar.finish();
+        }
     } else {
+        let todo: Vec<usize> = (0..mine).filter(|j| !kept_rows.contains_key(&case_of(*j))).collect();
         let bar = LazyBar::new(
-            mine as u64,
+            todo.len() as u64,
             opts.progress,
             "{elapsed_precise} [{bar:40}] {pos}/{len} cases ({per_sec}, ETA {eta})",
         );
         let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let jobs = opts.jobs.clamp(1, mine.max(1)).min(JOBS_PER_CPU * cpus);
+        let jobs = opts.jobs.clamp(1, todo.len().max(1)).min(JOBS_PER_CPU * cpus);
         if jobs < opts.jobs && opts.jobs > JOBS_PER_CPU * cpus {
             log::warn!("--jobs {} capped at {jobs} ({JOBS_PER_CPU} per CPU, {cpus} CPUs)", opts.jobs);
         }
         let next = AtomicUsize::new(0);
         let done = AtomicUsize::new(0);
-        let kept: Vec<Arc<KeptFmus>> =
-            (0..jobs).map(|_| KeptFmus::new().map(Arc::new)).collect::<Result<_>>()?;
+        let kept: Vec<Arc<KeptFmus>> = if opts.isolate.is_some() {
+            Vec::new()
+        } else {
+            (0..jobs).map(|_| KeptFmus::new().map(Arc::new)).collect::<Result<_>>()?
+        };
         let (tx, rx) = std::sync::mpsc::channel::<(usize, Result<CaseResult>)>();
         let mut first_error = None;
+        let mut emit = |j: usize, row: Vec<String>| -> Result<()> {
+            if let Some(a) = aggregates.as_mut() {
+                a.add(case_of(j), &row);
+            }
+            if row[2] == "interrupted" {
+                interrupted += 1;
+            }
+            match table.as_mut() {
+                Some(t) => t.row(&row),
+                None => Ok(()),
+            }
+        };
         std::thread::scope(|s| {
-            for kept in kept {
+            for w in 0..jobs {
                 // Each worker keeps the FMUs it loaded for its next case.
-                let run = RunOptions { kept: Some(kept), ..run.clone() };
-                let (next, done, bar, run_one, tx) = (&next, &done, &bar, &run_one, tx.clone());
+                let run = RunOptions { kept: kept.get(w).cloned(), ..run.clone() };
+                let (next, done, bar, run_one, tx, todo) = (&next, &done, &bar, &run_one, tx.clone(), &todo);
                 s.spawn(move || loop {
-                    let j = next.fetch_add(1, Ordering::SeqCst);
-                    if j >= mine {
+                    let t = next.fetch_add(1, Ordering::SeqCst);
+                    if t >= todo.len() || cancelled() {
                         break;
                     }
+                    let j = todo[t];
                     let r = run_one(case_of(j), &run, &mut |_| bar.set(done.load(Ordering::Relaxed) as u64));
                     bar.set(done.fetch_add(1, Ordering::SeqCst) as u64 + 1);
                     let stop = r.is_err();
                     if tx.send((j, r)).is_err() || stop {
                         // A case that could not start (not an FMU failure) stops the sweep.
-                        next.store(mine, Ordering::SeqCst);
+                        next.store(todo.len(), Ordering::SeqCst);
                         break;
                     }
                 });
             }
             drop(tx);
             // Results arrive in any order; the table is written in case order as it fills.
-            let mut waiting: BTreeMap<usize, CaseResult> = BTreeMap::new();
+            let mut waiting: BTreeMap<usize, Vec<String>> = BTreeMap::new();
             let mut want = 0usize;
+            type Rows = BTreeMap<usize, Vec<String>>;
+            let flush = |kept: &mut HashMap<usize, Vec<String>>,
+                         waiting: &mut Rows,
+                         want: &mut usize,
+                         first_error: &mut Option<Error>,
+                         emit: &mut dyn FnMut(usize, Vec<String>) -> Result<()>| {
+                while *want < mine {
+                    let row = match kept.remove(&case_of(*want)) {
+                        Some(r) => r,
+                        None => match waiting.remove(want) {
+                            Some(r) => r,
+                            None => break,
+                        },
+                    };
+                    if first_error.is_none() {
+                        if let Err(e) = emit(*want, row) {
+                            *first_error = Some(e);
+                        }
+                    }
+                    *want += 1;
+                }
+            };
+            flush(&mut kept_rows, &mut waiting, &mut want, &mut first_error, &mut emit);
             for (j, r) in rx {
                 match r {
                     Ok(c) => {
-                        waiting.insert(j, c);
+                        waiting.insert(j, header.format(c.index, &c.case, &c.report, &c.outcomes));
+                        results.push(c);
                     }
                     Err(e) => {
                         first_error.get_or_insert(e);
                     }
                 }
-                while let Some(c) = waiting.remove(&want) {
-                    if first_error.is_none() {
-                        if let Err(e) = collector.add(&c) {
-                            first_error = Some(e);
-                        }
-                    }
-                    results.push(c);
-                    want += 1;
+                flush(&mut kept_rows, &mut waiting, &mut want, &mut first_error, &mut emit);
+            }
+            // Cases that never started (an interruption) are marked for --resume.
+            for j in want..mine {
+                if !kept_rows.contains_key(&case_of(j)) && !waiting.contains_key(&j) {
+                    waiting.insert(j, header.interrupted(case_of(j), &study.case(case_of(j))));
                 }
             }
+            flush(&mut kept_rows, &mut waiting, &mut want, &mut first_error, &mut emit);
         });
         bar.finish();
+        results.sort_by_key(|c| c.index);
         if let Some(e) = first_error {
+            write_sweep_summary(&out_dir, opts.shard, &study, "failed", &[("cases", mine)])?;
             return Err(e);
         }
     }
-    let (table, statistics, sensitivity) = collector.finish()?;
-    Ok(StudyOutcome { out_dir, study, cases: results, table, statistics, sensitivity })
-}
-
-/// One grid point's outputs of a Sobol' design, each with its value per run (NaN: no value).
-type Outputs = BTreeMap<String, Vec<f64>>;
-
-/// Gathers the sweep's results in case order: the rows of `sweep.csv` (written as they come),
-/// the ensemble's statistics and the Sobol' design's outputs.
-struct Collector {
-    table: Option<(PathBuf, Option<csv::Writer<std::fs::File>>)>,
-    value_columns: Vec<String>,
-    outcome_columns: Vec<String>,
-    sweep: Option<Sweep>,
-    ensemble: Option<(Ensemble, PathBuf)>,
-    /// Sobol' designs: per grid point and output, the value of every run in run order.
-    sobol: Option<(Vec<Outputs>, PathBuf)>,
-    buf: ryu::Buffer,
-}
-
-impl Collector {
-    fn new(study: &Study, out_dir: &Path, shard: Option<Shard>) -> Result<Collector> {
-        let suffix = shard.map_or(String::new(), |s| format!("-shard-{}-of-{}", s.index, s.count));
-        let sweep = study.sweep.clone();
-        let ensemble = sweep
-            .as_ref()
-            .filter(|s| s.design().is_some())
-            .map(|s| (Ensemble::new(s.grid_columns()), out_dir.join(format!("statistics{suffix}.csv"))));
-        // Indices need every run of a grid point: a shard alone cannot give them.
-        let sobol = sweep
-            .as_ref()
-            .filter(|s| s.design() == Some(Design::Sobol) && shard.is_none())
-            .map(|_| (Vec::new(), out_dir.join("sensitivity.csv")));
-        Ok(Collector {
-            table: sweep.as_ref().map(|_| (out_dir.join(format!("sweep{suffix}.csv")), None)),
-            value_columns: sweep.as_ref().map(Sweep::value_columns).unwrap_or_default(),
-            outcome_columns: Vec::new(),
-            sweep,
-            ensemble,
-            sobol,
-            buf: ryu::Buffer::new(),
-        })
-    }
-
-    fn add(&mut self, c: &CaseResult) -> Result<()> {
-        let Some(sweep) = &self.sweep else { return Ok(()) };
-        let (point, grid) = sweep.grid_point(c.index);
-        if let Some((e, _)) = self.ensemble.as_mut() {
-            for (name, o) in &c.outcomes {
-                e.add(point, &grid, name, *o);
-            }
-        }
-        if let Some((ys, _)) = self.sobol.as_mut() {
-            if ys.len() <= point {
-                ys.resize_with(point + 1, BTreeMap::new);
-            }
-            let run = c.index % sweep.runs_per_point();
-            for (name, o) in &c.outcomes {
-                let y = ys[point].entry(name.clone()).or_default();
-                y.resize(run, f64::NAN);
-                y.push(match o {
-                    Outcome::Value(v) => *v,
-                    Outcome::Event(b) => f64::from(u8::from(*b)),
-                });
-            }
-        }
-        let Some((path, writer)) = self.table.as_mut() else { return Ok(()) };
-        let io = |e: csv::Error| {
-            Error::io(format!("writing {}", path.display()), std::io::Error::other(e.to_string()))
-        };
-        if writer.is_none() {
-            // The first case's outcomes name the columns (a failed first case has none: then
-            // the final values of later cases go unreported rather than misaligned).
-            self.outcome_columns = c.outcomes.iter().map(|(n, _)| n.clone()).collect();
-            let mut w = csv::Writer::from_path(&*path).map_err(io)?;
-            let mut header =
-                vec!["case".to_string(), "name".into(), "status".into(), "end_time".into(), "steps".into()];
-            header.extend(self.value_columns.iter().cloned());
-            header.extend(self.outcome_columns.iter().cloned());
-            header.push("error".into());
-            w.write_record(&header).map_err(io)?;
-            *writer = Some(w);
-        }
-        let w = writer.as_mut().expect("created above");
-        let buf = &mut self.buf;
-        let mut row = vec![
-            c.index.to_string(),
-            c.case.name.clone(),
-            c.report.status.label().to_string(),
-            format_f64(buf, c.report.end_time).to_string(),
-            c.report.steps.to_string(),
-        ];
-        for vc in &self.value_columns {
-            row.push(
-                c.case
-                    .values
-                    .iter()
-                    .find(|a| &a.name.value == vc)
-                    .map(|a| a.value.value.to_string())
-                    .unwrap_or_default(),
-            );
-        }
-        for oc in &self.outcome_columns {
-            row.push(match c.outcomes.iter().find(|(n, _)| n == oc).map(|(_, o)| *o) {
-                Some(Outcome::Value(v)) => format_f64(buf, v).to_string(),
-                Some(Outcome::Event(b)) => u8::from(b).to_string(),
-                None => String::new(),
-            });
-        }
-        row.push(match &c.report.status {
-            RunStatus::Failed(e) => e.to_string().replace('\n', " | "),
-            _ => String::new(),
-        });
-        w.write_record(&row).map_err(io)?;
-        // Whole rows on disk as cases end: an interrupted sweep keeps its finished rows.
-        w.flush().map_err(|e| Error::io(format!("writing {}", path.display()), e))
-    }
-
-    fn finish(self) -> Result<(Option<PathBuf>, Option<PathBuf>, Option<PathBuf>)> {
-        let table = match self.table {
-            Some((path, Some(mut w))) => {
-                w.flush().map_err(|e| Error::io(format!("writing {}", path.display()), e))?;
-                Some(path)
-            }
-            Some((path, None)) => {
-                // No case ran on this shard: an empty table with its header.
-                let mut header = vec!["case", "name", "status", "end_time", "steps"]
-                    .into_iter()
-                    .map(String::from)
-                    .collect::<Vec<_>>();
-                header.extend(self.value_columns.iter().cloned());
-                header.push("error".into());
-                std::fs::write(&path, header.join(",") + "\n")
-                    .map_err(|e| Error::io(format!("writing {}", path.display()), e))?;
-                Some(path)
-            }
-            None => None,
-        };
-        let statistics = match self.ensemble {
-            Some((e, path)) => {
-                e.write_csv(&path)?;
-                Some(path)
-            }
-            None => None,
-        };
-        let sensitivity = match (self.sobol, &self.sweep) {
-            (Some((ys, path)), Some(sweep)) => {
-                write_sensitivity(&path, sweep, &ys)?;
-                Some(path)
-            }
-            _ => None,
-        };
-        Ok((table, statistics, sensitivity))
-    }
-}
-
-/// `sensitivity.csv`: grid values, output, parameter, S1, S1_conf, ST, ST_conf.
-fn write_sensitivity(path: &Path, sweep: &Sweep, ys: &[Outputs]) -> Result<()> {
-    let io = |e: csv::Error| {
-        Error::io(format!("writing {}", path.display()), std::io::Error::other(e.to_string()))
+    let table = match table {
+        Some(t) => Some(t.finish()?),
+        None => None,
     };
-    let mut w = csv::Writer::from_path(path).map_err(io)?;
-    let mut header = sweep.grid_columns();
-    header.extend(["output", "parameter", "S1", "S1_conf", "ST", "ST_conf"].map(String::from));
-    w.write_record(&header).map_err(io)?;
-    let k = sweep.random().len();
-    let runs = sweep.runs_per_point();
-    let mut buf = ryu::Buffer::new();
-    for (point, outputs) in ys.iter().enumerate() {
-        let (_, grid) = sweep.grid_point(point * runs);
-        for (name, y) in outputs {
-            let mut y = y.clone();
-            y.resize(runs, f64::NAN);
-            let Some(idx) = sensitivity::sobol_indices(&y, k, sweep.seed()) else { continue };
-            for (v, i) in sweep.random().iter().zip(idx) {
-                let mut row = grid.clone();
-                row.extend([name.clone(), v.name.value.clone()]);
-                for x in [i.s1, i.s1_conf, i.st, i.st_conf] {
-                    row.push(format_f64(&mut buf, x).to_string());
-                }
-                w.write_record(&row).map_err(io)?;
-            }
-        }
+    let suffix = opts.shard.map_or(String::new(), Shard::suffix);
+    let (statistics, sensitivity) = match aggregates {
+        Some(a) => a.write(&out_dir, &suffix)?,
+        None => (None, None),
+    };
+    let failed = results.iter().filter(|c| !c.report.status.is_ok() && c.report.status.is_final()).count();
+    if is_sweep {
+        let status = if interrupted > 0 { "interrupted" } else { "completed" };
+        write_sweep_summary(
+            &out_dir,
+            opts.shard,
+            &study,
+            status,
+            &[("cases", mine), ("resumed", resumed), ("interrupted", interrupted), ("failed", failed)],
+        )?;
     }
-    w.flush().map_err(|e| Error::io(format!("writing {}", path.display()), e))
+    drop(out);
+    Ok(StudyOutcome { out_dir, study, cases: results, resumed, interrupted, table, statistics, sensitivity })
+}
+
+/// The final values of the recorded variables as outcomes (Booleans as events).
+pub(crate) fn final_outcomes(spec: &SystemSpec, report: &RunReport) -> Vec<(String, Outcome)> {
+    if !report.status.is_ok() {
+        return Vec::new();
+    }
+    spec.record
+        .iter()
+        .zip(&report.final_values)
+        .map(|(r, (name, v))| {
+            let o = if spec.var(*r).ty == VarType::Boolean {
+                Outcome::Event(*v != 0.0)
+            } else {
+                Outcome::Value(*v)
+            };
+            (format!("final:{name}"), o)
+        })
+        .collect()
+}
+
+/// Runs case `k` in this process, its files written under `.part` names and renamed at the end.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn run_case(
+    study: &Study,
+    mds: &HashMap<String, Arc<crate::model_description::ModelDescription>>,
+    k: usize,
+    case: Case,
+    files: Option<(PathBuf, PathBuf)>,
+    opts: &StudyOptions,
+    run: &RunOptions,
+    progress: &mut dyn FnMut(f64),
+) -> Result<CaseResult> {
+    let spec = study.spec(mds, &case.values)?;
+    let mut observer = opts.observer.as_ref().map(|f| f.observer(k, &case));
+    let part = files.as_ref().map(|f| part_path(&f.0));
+    let report = simulate_observed(
+        &spec,
+        run,
+        part.as_deref(),
+        progress,
+        observer.as_mut().map(|o| o.as_mut() as &mut dyn RowObserver),
+    )?;
+    if let (Some((csv, _)), RunStatus::Interrupted) = (&files, &report.status) {
+        // Not the case's result: absent, so that --resume runs it again.
+        let _ = std::fs::remove_file(part_path(csv));
+        let (csv, summary) = (None, None);
+        return Ok(CaseResult { index: k, case, csv, summary, report, outcomes: Vec::new() });
+    }
+    if let Some((csv, json)) = &files {
+        publish(csv)?;
+        let summary = Summary::new(&study.name, &case.name, &case_values(&case), &spec, &report, Some(csv));
+        summary.write(&part_path(json))?;
+        publish(json)?;
+    }
+    let mut outcomes = final_outcomes(&spec, &report);
+    if let Some(o) = observer {
+        outcomes.extend(o.finish(&report));
+    }
+    let (csv, summary) = files.map_or((None, None), |(c, j)| (Some(c), Some(j)));
+    Ok(CaseResult { index: k, case, csv, summary, report, outcomes })
 }

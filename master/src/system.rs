@@ -264,6 +264,9 @@ pub struct RunOptions {
     /// Keep each loaded FMU for the next system that runs on the same thread (a sweep worker's
     /// next case) instead of loading it again.
     pub kept: Option<Arc<KeptFmus>>,
+    /// Checked at every communication point: when set, the run stops there as
+    /// [`RunStatus::Interrupted`] (the rows so far stay written).
+    pub cancel: Option<Arc<std::sync::atomic::AtomicBool>>,
 }
 
 /// FMUs loaded by one sweep worker and reused by its cases one after another: each case
@@ -281,10 +284,7 @@ pub struct KeptFmus {
 
 impl KeptFmus {
     pub fn new() -> Result<KeptFmus> {
-        let dir = tempfile::Builder::new()
-            .prefix("cosim-kept-")
-            .tempdir()
-            .map_err(|e| Error::io("creating a temporary folder", e))?;
+        let dir = crate::output::scratch_dir("kept")?;
         Ok(KeptFmus { dir: Arc::new(dir), map: Default::default() })
     }
 
@@ -358,12 +358,7 @@ pub struct System {
 impl System {
     /// Unpacks, loads and instantiates every FMU of `spec`.
     pub fn new(spec: SystemSpec, opts: &RunOptions) -> Result<System> {
-        let tmp = Arc::new(
-            tempfile::Builder::new()
-                .prefix("cosim-")
-                .tempdir()
-                .map_err(|e| Error::io("creating a temporary folder", e))?,
-        );
+        let tmp = Arc::new(crate::output::scratch_dir("system")?);
         let mut loaded: HashMap<PathBuf, Arc<Fmu>> = HashMap::new();
         let mut instances = Vec::with_capacity(spec.instances.len());
         for (i, is) in spec.instances.iter().enumerate() {
@@ -706,6 +701,15 @@ pub enum RunStatus {
     },
     /// An FMU call failed; results up to `end_time` are on disk.
     Failed(Error),
+    /// Stopped at a communication point by [`RunOptions::cancel`] (SIGINT, SIGTERM).
+    Interrupted,
+    /// The case's process died (an isolated case, `--isolate`): by `signal`, or with `code`.
+    Crashed {
+        signal: Option<i32>,
+        code: Option<i32>,
+        /// The last line the process wrote on stderr (the crash handler names the FMU call).
+        said: String,
+    },
 }
 
 impl RunStatus {
@@ -714,11 +718,30 @@ impl RunStatus {
             RunStatus::Completed => "completed",
             RunStatus::Terminated { .. } => "terminated",
             RunStatus::Failed(_) => "failed",
+            RunStatus::Interrupted => "interrupted",
+            RunStatus::Crashed { .. } => "crashed",
         }
     }
 
+    /// The run ended as the FMUs meant it to: its results are the case's results.
     pub fn is_ok(&self) -> bool {
-        !matches!(self, RunStatus::Failed(_))
+        matches!(self, RunStatus::Completed | RunStatus::Terminated { .. })
+    }
+
+    /// What killed a crashed case's process.
+    pub fn crash_text(&self) -> Option<String> {
+        let RunStatus::Crashed { signal, code, said } = self else { return None };
+        let how = match (signal, code) {
+            (Some(s), _) => format!("its process was killed by signal {s}"),
+            (None, Some(c)) => format!("its process exited with code {c} before reporting"),
+            (None, None) => "its process ended without a result".to_string(),
+        };
+        Some(if said.is_empty() { how } else { format!("{how}: {said}") })
+    }
+
+    /// The run's results will not change if it is run again (everything but an interruption).
+    pub fn is_final(&self) -> bool {
+        !matches!(self, RunStatus::Interrupted)
     }
 }
 
@@ -813,6 +836,9 @@ pub fn simulate_observed(
             // drift; the step is the difference of two points, so an FMU that computes t + h
             // lands on the point exactly (as fmpy does it).
             let t_next = if k <= n_full { spec.start + k as f64 * spec.step } else { spec.stop };
+            if opts.cancel.as_ref().is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed)) {
+                return Ok(RunStatus::Interrupted);
+            }
             let t0 = sys.time();
             match sys.step(t_next - t0)? {
                 SystemStep::Done => {}

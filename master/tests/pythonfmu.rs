@@ -160,7 +160,10 @@ fn an_fmu_that_aborts_the_process_leaves_only_whole_rows() {
         stderr.contains("during fmi2DoStep of instance `f` at t = 19.999000"),
         "names the call: {stderr}"
     );
-    let text = std::fs::read_to_string(d.path().join("a/results.csv")).unwrap_or_default();
+    // A run that dies leaves its CSV under the `.part` name (never as a final results.csv).
+    assert!(!d.path().join("a/results.csv").exists());
+    let text = std::fs::read_to_string(d.path().join("a/.results.csv.part")).unwrap();
+    assert!(text.lines().count() > 100, "rows were flushed before the abort");
     let mut last = -1.0;
     for (i, line) in text.lines().enumerate() {
         let fields: Vec<&str> = line.split(',').collect();

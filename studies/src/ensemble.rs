@@ -5,11 +5,35 @@
 use crate::metrics::{Layout, Metrics, Options, Setup};
 use crate::table::Table;
 use master::statistics::Outcome;
-use master::sweep::CaseObserver;
+use master::study::{Case, Study};
+use master::sweep::{CaseObserver, Observers};
 use master::system::{RowObserver, RunReport};
+use std::collections::HashMap;
+use std::sync::Arc;
 
-/// The outcome names of an ensemble, in the order `sweep.csv` lists them. Events (`Event`)
-/// become probabilities in `statistics.csv`, numbers their distribution.
+/// The outcomes of an ensemble's cases, in the order `sweep.csv` lists them (an outcome a case
+/// cannot measure, such as whirl at standstill, is left empty). Events become probabilities
+/// in `statistics.csv`, numbers their distribution.
+pub const OUTCOMES: [&str; 16] = [
+    "metric:passed_resonance",
+    "metric:wall_contact",
+    "metric:wall_contact_after_pins_in",
+    "metric:wall_contact_while_pins_in",
+    "metric:full_rub",
+    "metric:backward_whirl",
+    "metric:wall_contact_time",
+    "metric:wall_contact_time_after_pins_in",
+    "metric:wall_contact_time_while_pins_in",
+    "metric:max_radius_ratio",
+    "metric:pin_impacts",
+    "metric:pin_force_max",
+    "metric:lost_steps",
+    "metric:pins_inserted_at",
+    "metric:final_speed_ratio",
+    "metric:final_speed",
+];
+
+/// A case's metrics as named outcomes (a subset of [`OUTCOMES`]).
 pub fn outcomes(m: &Metrics) -> Vec<(String, Outcome)> {
     let mut out = Vec::new();
     let mut event = |name: &str, b: bool| out.push((format!("metric:{name}"), Outcome::Event(b)));
@@ -39,6 +63,8 @@ pub fn outcomes(m: &Metrics) -> Vec<(String, Outcome)> {
     value("lost_steps", m.lost_steps.map(|n| n as f64));
     value("pins_inserted_at", m.pins_inserted_at);
     value("final_speed_ratio", m.final_speed_ratio);
+    value("final_speed", m.final_speed);
+    debug_assert!(out.iter().all(|(n, _)| OUTCOMES.contains(&n.as_str())));
     out
 }
 
@@ -85,5 +111,26 @@ impl CaseObserver for MetricsObserver {
             // A case too short to measure has no metrics; its final values still count.
             Err(_) => Vec::new(),
         }
+    }
+}
+
+/// The observers of an ensemble's cases: each case's geometry from its own values.
+pub struct EnsembleMetrics {
+    pub study: Study,
+    pub mds: HashMap<String, Arc<master::model_description::ModelDescription>>,
+    pub layout: Layout,
+    pub options: Options,
+}
+
+impl Observers for EnsembleMetrics {
+    fn outcome_names(&self) -> Vec<String> {
+        OUTCOMES.iter().map(|s| s.to_string()).collect()
+    }
+
+    fn observer(&self, _index: usize, case: &Case) -> Box<dyn CaseObserver> {
+        // Checked on case 0 before the run; a case whose values break it gets the defaults.
+        let setup = crate::runner::setup_for(&self.study, &self.mds, case, &self.layout)
+            .unwrap_or_else(|_| Setup::appendix_a());
+        Box::new(MetricsObserver::new(self.layout.clone(), setup, self.options.clone()))
     }
 }

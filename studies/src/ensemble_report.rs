@@ -3,7 +3,10 @@
 //! `statistics.csv` (and `sensitivity.csv` for Sobol' designs), so that `pinstudy report` on a
 //! folder gives the same page as the run that wrote it.
 
-use crate::runner::{description_of, Analysis};
+use crate::ensemble_plots::{self as ep, DivergenceCurve};
+use crate::plots::Figure;
+use crate::report::relative_link;
+use crate::runner::{description_of, setup_for, Analysis};
 use crate::{io_err, Error, Result};
 use master::sweep::StudyOutcome;
 use std::fmt::Write as _;
@@ -48,7 +51,7 @@ fn num(s: &str) -> String {
 }
 
 /// Writes `report.md` for an ensemble that ran into `outcome.out_dir`; returns its path.
-pub fn write(outcome: &StudyOutcome, analysis: &Analysis, study_file: &Path, _png: bool) -> Result<PathBuf> {
+pub fn write(outcome: &StudyOutcome, analysis: &Analysis, study_file: &Path, png: bool) -> Result<PathBuf> {
     let dir = &outcome.out_dir;
     let title = analysis.title.clone().unwrap_or_else(|| outcome.study.name.clone());
     let mut md = format!("# {title}\n\n{}\n\n", description_of(study_file));
@@ -85,6 +88,7 @@ pub fn write(outcome: &StudyOutcome, analysis: &Analysis, study_file: &Path, _pn
         }
         md.push('\n');
     }
+    md.push_str(&plots_section(outcome, analysis, png)?);
     let page = dir.join("report.md");
     std::fs::write(&page, md).map_err(io_err(format!("writing {}", page.display())))?;
     Ok(page)
@@ -139,4 +143,112 @@ fn statistics_tables(st: &Csv, grid: &[String]) -> String {
         md.push('\n');
     }
     md
+}
+
+/// What each kind of plot shows, under its heading.
+const HOW_PROBABILITY: &str = "How to read: each line is an event's estimated probability at the grid points, the \
+shaded band its 95 % Wilson interval; where the bands of two points do not overlap, the difference is more than \
+sampling noise.";
+const HOW_FOREST: &str =
+    "How to read: each dot is an event's estimated probability over all cases, the bar its 95 % \
+Wilson interval (the numbers on the right: estimate [interval], cases).";
+const HOW_ECDF: &str =
+    "How to read: a curve at x is the fraction of a grid point's cases whose value is at most x; \
+the median is where it crosses 0.5, a vertical step is a value many cases share, and a curve to the right of \
+another has larger values throughout.";
+const HOW_CONVERGENCE: &str = "How to read: the estimate p(n) from the first n cases in case order, with its 95 % \
+Wilson band; the ensemble is large enough when the curve has settled and the band (which narrows like 1/sqrt(n)) \
+is as narrow as the question needs.";
+const HOW_SOBOL: &str = "How to read: S1 is the share of the output's variance that a parameter causes alone, ST \
+the share it takes part in, interactions included; ST well above S1 means interactions, ST near 0 a parameter \
+that does not matter. Error bars: the 95 % bootstrap interval (±conf); with few samples they are wide and an index \
+can fall outside [0, 1].";
+const HOW_DIVERGENCE: &str = "How to read: the distance between the disc centres of two runs that differ only in the \
+initial value shown, on a log scale: a straight rise is exponential growth of the difference (chaos), its slope \
+the growth rate; the curve levels off at the size of the orbit, where the two runs are no longer related.";
+
+/// The `## Plots` section: every plot of the ensemble, each kind under its heading with a line
+/// on how to read it. The plots go to `DIR/plots/`.
+fn plots_section(outcome: &StudyOutcome, analysis: &Analysis, png: bool) -> Result<String> {
+    let dir = &outcome.out_dir;
+    let plots = dir.join("plots");
+    let grid = outcome.study.sweep.as_ref().map(|s| s.grid_columns()).unwrap_or_default();
+    let mut kinds: Vec<(String, &str, Vec<Figure>)> = Vec::new();
+    let (events, values) = match &outcome.statistics {
+        Some(p) => ep::outputs_of(&Csv::read(p)?),
+        None => (Vec::new(), Vec::new()),
+    };
+    if let Some(p) = &outcome.statistics {
+        let figs = ep::probability_vs(p, &plots)?;
+        let pure = figs.len() == 1 && figs[0].path.ends_with("probabilities.svg");
+        let heading =
+            if pure { "Probabilities".to_string() } else { "Probability against a parameter".to_string() };
+        kinds.push((heading, if pure { HOW_FOREST } else { HOW_PROBABILITY }, figs));
+    }
+    if let Some(t) = &outcome.table {
+        let metrics: Vec<String> = values.iter().filter(|v| v.starts_with("metric:")).cloned().collect();
+        kinds.push(("Distributions".into(), HOW_ECDF, ep::ecdf(t, &grid, &metrics, &plots)?));
+        let key = ep::key_events(&events);
+        kinds.push(("Convergence".into(), HOW_CONVERGENCE, ep::convergence(t, &grid, &key, &plots)?));
+    }
+    if let Some(p) = &outcome.sensitivity {
+        let wanted = ep::sobol_outputs(&events, &values);
+        kinds.push(("Sobol' indices".into(), HOW_SOBOL, ep::sobol_bars(p, &wanted, &plots)?));
+    }
+    let mut notes = String::new();
+    if let Some(d) = &analysis.divergence {
+        let (a, b) = ep::divergence_files(dir);
+        if a.exists() && b.exists() {
+            let path = plots.join("divergence.svg");
+            let limit = outcome.study.model_descriptions().ok().and_then(|mds| {
+                let base = master::study::Case { name: "base".into(), values: Vec::new() };
+                setup_for(&outcome.study, &mds, &base, &analysis.layout).ok().map(|s| 2.0 * s.gap())
+            });
+            let curve = ep::divergence(&a, &b, &analysis.layout, d, limit, &path)?;
+            notes = divergence_note(&curve, d.delta, limit);
+            let caption = format!("distance between two runs whose {} differs by {:e}", d.variable, d.delta);
+            kinds.push((
+                "Sensitivity to the initial state".into(),
+                HOW_DIVERGENCE,
+                vec![Figure { caption, path }],
+            ));
+        }
+    }
+    let mut md = String::new();
+    if kinds.iter().all(|(_, _, f)| f.is_empty()) {
+        return Ok(md);
+    }
+    md.push_str("## Plots\n\n");
+    for (heading, how, figs) in kinds.iter().filter(|(_, _, f)| !f.is_empty()) {
+        if png {
+            ep::to_png(figs)?;
+        }
+        let _ = writeln!(md, "### {heading}\n\n{how}\n");
+        for f in figs {
+            let _ = writeln!(md, "![{}]({})\n", f.caption, relative_link(&f.path, dir));
+        }
+        if heading.starts_with("Sensitivity") && !notes.is_empty() {
+            let _ = writeln!(md, "{notes}\n");
+        }
+    }
+    Ok(md)
+}
+
+/// The numbers under the divergence plot: when the distance passes a few levels.
+fn divergence_note(c: &DivergenceCurve, delta: f64, limit: Option<f64>) -> String {
+    let mut parts =
+        vec![format!("initial distance {:.3e} m", c.distance.first().copied().unwrap_or(f64::NAN))];
+    let mut levels =
+        vec![(1e3 * delta.abs(), format!("{:.0e} m", 1e3 * delta.abs())), (1e-6, "1 µm".to_string())];
+    if let Some(l) = limit {
+        levels.push((0.1 * l, format!("0.1 · 2 r0 = {:.3} mm", 0.1 * l * 1e3)));
+    }
+    for (level, name) in levels {
+        match c.first_above(level) {
+            Some(t) => parts.push(format!("above {name} from t = {t:.3} s")),
+            None => parts.push(format!("never above {name}")),
+        }
+    }
+    parts.push(format!("largest {:.3} mm", c.max() * 1e3));
+    format!("Distance: {}.", parts.join("; "))
 }

@@ -7,11 +7,14 @@
 //! * [`runner`]: run a study file through the master and analyse every case.
 //! * [`ensemble`], [`ensemble_report`]: metrics of random ensembles computed as each case runs,
 //!   and the report of their probabilities, distributions and sensitivity indices.
+//! * [`ensemble_plots`]: the ensemble's plots (probability against a parameter, ECDFs,
+//!   convergence, Sobol' bars, divergence of two nearby runs).
 //!
 //! Column names follow docs/fmus.md (`rotor.x`, `pins.pin[1].protrusion`, ...); the instance
 //! names are set in [`metrics::Layout`], the geometry in [`metrics::Setup`].
 
 pub mod ensemble;
+pub mod ensemble_plots;
 pub mod ensemble_report;
 pub mod metrics;
 pub mod plots;

@@ -18,17 +18,17 @@ use plotters::series::DashedLineSeries;
 use std::f64::consts::TAU;
 use std::path::{Path, PathBuf};
 
-type Res<T> = std::result::Result<T, Box<dyn std::error::Error>>;
+pub(crate) type Res<T> = std::result::Result<T, Box<dyn std::error::Error>>;
 
-const FONT: &str = "sans-serif";
-const ORBIT: RGBColor = RGBColor(31, 90, 180);
-const WALL: RGBColor = BLACK;
-const PIN: RGBColor = RGBColor(200, 30, 30);
+pub(crate) const FONT: &str = "sans-serif";
+pub(crate) const ORBIT: RGBColor = RGBColor(31, 90, 180);
+pub(crate) const WALL: RGBColor = BLACK;
+pub(crate) const PIN: RGBColor = RGBColor(200, 30, 30);
 const FREE: RGBColor = RGBColor(20, 140, 60);
 const CORNER: RGBColor = RGBColor(230, 130, 0);
 const BAND: RGBColor = RGBColor(255, 165, 0);
 const PINS_IN: RGBColor = RGBColor(70, 130, 230);
-const PALETTE: [RGBColor; 8] = [
+pub(crate) const PALETTE: [RGBColor; 8] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
@@ -39,11 +39,11 @@ const PALETTE: [RGBColor; 8] = [
     RGBColor(127, 127, 127),
 ];
 
-fn wrap(path: &Path, r: Res<()>) -> Result<()> {
+pub(crate) fn wrap(path: &Path, r: Res<()>) -> Result<()> {
     r.map_err(|e| Error::Plot { path: path.display().to_string(), message: e.to_string() })
 }
 
-fn root(path: &Path, size: (u32, u32)) -> Res<DrawingArea<SVGBackend<'_>, Shift>> {
+pub(crate) fn root(path: &Path, size: (u32, u32)) -> Res<DrawingArea<SVGBackend<'_>, Shift>> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)?;
     }
@@ -54,7 +54,7 @@ fn root(path: &Path, size: (u32, u32)) -> Res<DrawingArea<SVGBackend<'_>, Shift>
 
 /// Keeps the min and max of each of `buckets` equal time slices, in time order, so a long run
 /// draws the same envelope with a few thousand points.
-fn decimate(t: &[f64], y: &[f64], buckets: usize) -> Vec<(f64, f64)> {
+pub(crate) fn decimate(t: &[f64], y: &[f64], buckets: usize) -> Vec<(f64, f64)> {
     let n = t.len().min(y.len());
     if n <= 4 * buckets || n < 2 {
         return (0..n).filter(|&k| y[k].is_finite()).map(|k| (t[k], y[k])).collect();
@@ -255,7 +255,7 @@ where
 }
 
 /// A legend key: a short line drawn in `style`.
-fn line_key(style: ShapeStyle) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
+pub(crate) fn line_key(style: ShapeStyle) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
     move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style)
 }
 

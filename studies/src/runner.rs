@@ -10,16 +10,19 @@
 //! x = "pins.pulse_rate"          # a swept value
 //! group = "rotor.pin.count"      # optional: one line per value
 //! metric = "wall_contact_time"   # a field of Metrics
+//! [analysis.divergence]          # ensembles: after the cases, run the base case twice, the
+//! variable = "rotor.x0"          # second with this value increased by delta, and plot the
+//! delta = 1e-12                  # distance between the two disc centres against time
 //! ```
 
-use crate::ensemble::MetricsObserver;
+use crate::ensemble::EnsembleMetrics;
 use crate::metrics::{Layout, Metrics, Options, Setup};
 use crate::plots::{self, Figure, SweepLabels};
 use crate::report::{self, RunEntry, StudyReport};
 use crate::table::Table;
 use crate::{Error, Result};
 use master::model_description::ModelDescription;
-use master::study::{Case, Study};
+use master::study::{Assignment, Case, Located, Study};
 use master::sweep::{run_study, StudyOptions};
 use serde::Deserialize;
 use std::collections::{BTreeMap, HashMap};
@@ -35,6 +38,16 @@ pub struct SweepPlot {
     pub metric: String,
 }
 
+/// `[analysis.divergence]`: two runs of an ensemble's base case whose `variable` differs by
+/// `delta`, written to `DIR/divergence/{base,perturbed}.csv` and plotted by
+/// [`crate::ensemble_plots::divergence`].
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Divergence {
+    pub variable: String,
+    pub delta: f64,
+}
+
 /// The study's `[analysis]` table; every key is optional.
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -43,6 +56,7 @@ pub struct Analysis {
     pub layout: Layout,
     pub options: Options,
     pub sweep_plot: Vec<SweepPlot>,
+    pub divergence: Option<Divergence>,
 }
 
 impl Analysis {
@@ -158,17 +172,25 @@ pub fn run(study_file: &Path, opts: &StudyOptions, png: bool) -> Result<Outcome>
     let mds = study.model_descriptions().map_err(me)?;
     let is_ensemble = study.sweep.as_ref().is_some_and(|s| s.design().is_some());
     let mut opts = opts.clone();
+    // Checked before the ensemble runs: a misspelt variable fails now, not after the cases.
+    let divergence = match (&analysis.divergence, is_ensemble) {
+        (Some(d), true) => Some(divergence_cases(&study, &mds, d)?),
+        _ => None,
+    };
     if is_ensemble {
         // The geometry of every case comes from its values; a study that lacks one fails here.
         setup_for(&study, &mds, &study.case(0), &analysis.layout)?;
-        let (st, md, an) = (Arc::new(study.clone()), Arc::new(mds.clone()), analysis.clone());
-        opts.observer =
-            Some(Arc::new(move |_k: usize, case: &Case| -> Box<dyn master::sweep::CaseObserver> {
-                let setup = setup_for(&st, &md, case, &an.layout).unwrap_or_else(|_| Setup::appendix_a());
-                Box::new(MetricsObserver::new(an.layout.clone(), setup, an.options.clone()))
-            }));
+        opts.observer = Some(Arc::new(EnsembleMetrics {
+            study: study.clone(),
+            mds: mds.clone(),
+            layout: analysis.layout.clone(),
+            options: analysis.options.clone(),
+        }));
     }
     let outcome = run_study(&study, &opts).map_err(me)?;
+    if let Some(cases) = &divergence {
+        run_divergence(&study, &mds, cases, &opts.run, &outcome.out_dir)?;
+    }
     if is_ensemble {
         let page = crate::ensemble_report::write(&outcome, &analysis, study_file, png)?;
         return Ok(Outcome { report: page, failed: outcome.failed(), runs: Vec::new() });
@@ -241,6 +263,58 @@ pub fn run(study_file: &Path, opts: &StudyOptions, png: bool) -> Result<Outcome>
     let page = outcome.out_dir.join("report.md");
     report::write(&rep, &page)?;
     Ok(Outcome { report: page, failed: outcome.failed(), runs: rep.runs })
+}
+
+/// The overrides of the two divergence runs: none, and `variable` = its base value + `delta`.
+fn divergence_cases(
+    study: &Study,
+    mds: &HashMap<String, Arc<ModelDescription>>,
+    d: &Divergence,
+) -> Result<[Vec<Assignment>; 2]> {
+    let base = Case { name: "base".into(), values: Vec::new() };
+    let v = Values { study, mds, case: &base };
+    let bad = |why: &str| Error::Invalid(format!("[analysis.divergence] variable `{}`: {why}", d.variable));
+    let (instance, var) = d.variable.split_once('.').ok_or_else(|| bad("not instance.variable"))?;
+    let x = v.get(instance, var).ok_or_else(|| bad("no numeric value in the study or the FMU"))?;
+    if !d.delta.is_finite() || d.delta == 0.0 {
+        return Err(bad("delta must be a finite non-zero number"));
+    }
+    let perturbed = vec![Assignment {
+        name: Located { value: d.variable.clone(), line: 0, column: 0 },
+        value: Located { value: toml::Value::Float(x + d.delta), line: 0, column: 0 },
+    }];
+    // Resolving the spec checks the name and the value against the FMU.
+    study.spec(mds, &perturbed).map_err(|e| bad(&e.to_string()))?;
+    Ok([Vec::new(), perturbed])
+}
+
+/// Runs the two divergence cases into [`crate::ensemble_plots::divergence_files`]; a run that
+/// fails keeps what it recorded (the plot shows it), with a warning.
+fn run_divergence(
+    study: &Study,
+    mds: &HashMap<String, Arc<ModelDescription>>,
+    cases: &[Vec<Assignment>; 2],
+    run: &master::system::RunOptions,
+    out_dir: &Path,
+) -> Result<()> {
+    let me = |e: master::Error| Error::Invalid(e.to_string());
+    let (a, b) = crate::ensemble_plots::divergence_files(out_dir);
+    if let Some(d) = a.parent() {
+        std::fs::create_dir_all(d).map_err(crate::io_err(format!("creating {}", d.display())))?;
+    }
+    for (values, csv) in cases.iter().zip([a, b]) {
+        let spec = study.spec(mds, values).map_err(me)?;
+        let report = master::system::simulate(&spec, run, Some(&csv), &mut |_| {}).map_err(me)?;
+        if !report.status.is_ok() {
+            eprintln!(
+                "warning: divergence run {}: {} at t = {}",
+                csv.display(),
+                report.status.label(),
+                report.end_time
+            );
+        }
+    }
+    Ok(())
 }
 
 pub(crate) fn sanitize(s: &str) -> String {

@@ -38,7 +38,9 @@ def study(tmp_path, body, fmu="dahlquist", name="ens"):
 
 
 def floats(rows, col):
-    return np.array([float(r[col]) for r in rows])
+    # Events are written true/false, numbers in their shortest round-trip form.
+    conv = {"true": 1.0, "false": 0.0}
+    return np.array([conv[r[col]] if r[col] in conv else float(r[col]) for r in rows])
 
 
 @pytest.mark.parametrize("mode", ["monte-carlo", "latin-hypercube"])

@@ -65,6 +65,9 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
 }
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean np) {
     if (t + h >= C->fatal_at - 1e-12) {
+#ifdef ABORTS
+        abort(); /* built with -DABORTS: the process dies inside fmi2DoStep */
+#endif
         if (C->cb.logger) C->cb.logger(C->cb.componentEnvironment, C->name, fmi2Fatal, "logStatusFatal",
                                        "unrecoverable fault at t = %g", t + h);
         return fmi2Fatal;

@@ -1,0 +1,149 @@
+//! `--isolate`: each case of a sweep in a child process of the same `cosim` binary
+//! (`cosim run-case`), so that an FMU that aborts or segfaults fails only its case (status
+//! `crashed`, with the signal, the last time the child reported and what it said on stderr).
+//!
+//! The child builds case k from the same study file (the cases are a pure function of the
+//! file and the index), writes the case's files as an in-process run would, and prints its
+//! progress (`progress T`) and at the end its table row (`row [..]`, JSON) on stdout.
+
+use crate::error::{Error, Result};
+use crate::study::{Case, Study};
+use crate::sweep::{run_case, CaseResult, StudyOptions};
+use crate::sweep_table::{parse_outcome, Header, FIXED};
+use crate::system::{RunOptions, RunReport, RunStatus};
+use std::io::{BufRead, BufReader, Read};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::atomic::Ordering;
+use std::time::{Duration, Instant};
+
+/// The parent's side: runs case `k` in a child and reads back its result.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn run_in_child(
+    exe: &Path,
+    study: &Study,
+    k: usize,
+    case: Case,
+    out_dir: &Path,
+    files: Option<(PathBuf, PathBuf)>,
+    header: &Header,
+    run: &RunOptions,
+) -> Result<CaseResult> {
+    let wall = Instant::now();
+    let mut child = Command::new(exe)
+        .arg("run-case")
+        .arg(&study.file)
+        .args(["--index", &k.to_string()])
+        .arg("--out")
+        .arg(out_dir)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .map_err(|e| Error::io(format!("starting {} run-case", exe.display()), e))?;
+    let (stdout, mut stderr) = (child.stdout.take().expect("piped"), child.stderr.take().expect("piped"));
+    let reader = std::thread::spawn(move || {
+        let (mut last_t, mut row) = (None, None);
+        for line in BufReader::new(stdout).lines().map_while(std::result::Result::ok) {
+            if let Some(t) = line.strip_prefix("progress ") {
+                last_t = t.trim().parse::<f64>().ok();
+            } else if let Some(r) = line.strip_prefix("row ") {
+                row = serde_json::from_str::<Vec<String>>(r).ok();
+            }
+        }
+        (last_t, row)
+    });
+    let err_reader = std::thread::spawn(move || {
+        let mut s = String::new();
+        let _ = stderr.read_to_string(&mut s);
+        s
+    });
+    let mut signalled = false;
+    let status = loop {
+        match child.try_wait() {
+            Ok(Some(s)) => break s,
+            Ok(None) => {}
+            Err(e) => return Err(Error::io("waiting for a case's process", e)),
+        }
+        // The parent was asked to stop: so is the child (it stops at its next step).
+        if !signalled && run.cancel.as_ref().is_some_and(|c| c.load(Ordering::Relaxed)) {
+            // SAFETY: a signal to our own child, whose pid we hold until it is reaped.
+            unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+            signalled = true;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    let (last_t, row) = reader.join().unwrap_or((None, None));
+    let stderr = err_reader.join().unwrap_or_default();
+    let mut report = RunReport {
+        status: RunStatus::Completed,
+        end_time: last_t.unwrap_or(study.experiment.start),
+        steps: 0,
+        rows: 0,
+        wall_time: wall.elapsed(),
+        final_values: Vec::new(),
+        columns: Vec::new(),
+    };
+    let mut outcomes = Vec::new();
+    match row {
+        Some(row) if row.len() == header.row().len() => {
+            let first = FIXED.len() + header.values.len();
+            report.status = match row[2].as_str() {
+                "completed" => RunStatus::Completed,
+                "terminated" => RunStatus::Terminated { instance: String::new() },
+                "interrupted" => RunStatus::Interrupted,
+                _ => RunStatus::Failed(Error::Usage(row[row.len() - 1].clone())),
+            };
+            report.end_time = row[3].parse().unwrap_or(report.end_time);
+            report.steps = row[4].parse().unwrap_or(0);
+            for (name, cell) in header.outcomes.iter().zip(&row[first..]) {
+                if let Some(o) = parse_outcome(cell) {
+                    outcomes.push((name.clone(), o));
+                }
+            }
+        }
+        _ => {
+            use std::os::unix::process::ExitStatusExt;
+            let said = stderr.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("").trim().to_string();
+            report.status = RunStatus::Crashed { signal: status.signal(), code: status.code(), said };
+            log::warn!(
+                "case {k} ({}) near t = {}: {}",
+                case.name,
+                report.end_time,
+                report.status.crash_text().unwrap_or_default()
+            );
+        }
+    }
+    let (csv, summary) = match files {
+        Some((c, j)) if c.exists() => (Some(c), Some(j)),
+        _ => (None, None),
+    };
+    Ok(CaseResult { index: k, case, csv, summary, report, outcomes })
+}
+
+/// The child's side (`cosim run-case STUDY --index K --out DIR`): runs case `k` into `out_dir`
+/// and prints its row.
+pub fn child_main(study_file: &Path, k: usize, out_dir: &Path, run: RunOptions) -> Result<()> {
+    let mut study = Study::load(study_file)?;
+    let mds = study.model_descriptions()?;
+    study.check_sweep(&mds)?;
+    if k >= study.case_count() {
+        return Err(Error::Usage(format!("case {k} of a study with {} cases", study.case_count())));
+    }
+    let keep = study.keep_trajectories || study.sweep.is_none();
+    let files = keep.then(|| {
+        let d = out_dir.join("cases");
+        (d.join(format!("{k:04}.csv")), d.join(format!("{k:04}.json")))
+    });
+    let spec0 = study.spec(&mds, &study.case(0).values)?;
+    let header = Header {
+        values: study.sweep.as_ref().map(|s| s.value_columns()).unwrap_or_default(),
+        outcomes: spec0.record.iter().map(|r| format!("final:{}", spec0.full_name(*r))).collect(),
+    };
+    let opts = StudyOptions::default();
+    let case = study.case(k);
+    let r = run_case(&study, &mds, k, case, files, &opts, &run, &mut |t| println!("progress {t}"))?;
+    let row = header.format(k, &r.case, &r.report, &r.outcomes);
+    println!("row {}", serde_json::to_string(&row).expect("strings serialise"));
+    Ok(())
+}

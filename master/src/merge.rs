@@ -1,0 +1,160 @@
+//! `cosim merge DIR [DIR...]`: the shards of one sweep (`sweep-shard-I-of-N.csv`, in one shared
+//! folder or in several) joined into the study's `sweep.csv`, `statistics.csv` and
+//! `sensitivity.csv`, byte for byte what one unsharded run writes. Every folder must hold the
+//! same manifest (study and FMUs), every case must be present exactly once; the missing ones
+//! are listed, to be run again with `cosim run --shard I/N --resume`.
+
+use crate::error::{Error, Result};
+use crate::output::{Manifest, OutputDir, STUDY_COPY};
+use crate::study::Study;
+use crate::sweep_table::{is_final, read_table, Aggregates, Header, TableWriter, FIXED};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug)]
+pub struct Merged {
+    pub table: PathBuf,
+    pub statistics: Option<PathBuf>,
+    pub sensitivity: Option<PathBuf>,
+    pub cases: usize,
+    /// Cases whose row says `failed` or `crashed` (final, but not results).
+    pub failed: Vec<usize>,
+}
+
+/// The shard tables in `dir`: (I, N, path).
+fn shard_tables(dir: &Path) -> Result<Vec<(usize, usize, PathBuf)>> {
+    let rd = std::fs::read_dir(dir).map_err(|e| Error::io(format!("reading {}", dir.display()), e))?;
+    let mut out = Vec::new();
+    for e in rd.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        // The final name, or the .part a killed shard left (its rows are whole).
+        let plain = name.strip_prefix('.').and_then(|n| n.strip_suffix(".part")).unwrap_or(&name);
+        let Some(rest) = plain.strip_prefix("sweep-shard-").and_then(|r| r.strip_suffix(".csv")) else {
+            continue;
+        };
+        let Some((i, n)) = rest.split_once("-of-") else { continue };
+        if let (Ok(i), Ok(n)) = (i.parse(), n.parse()) {
+            if plain == name || !dir.join(plain).exists() {
+                out.push((i, n, dir.join(plain)));
+            }
+        }
+    }
+    out.sort();
+    out.dedup();
+    Ok(out)
+}
+
+/// Merges the shards found in `dirs` into `dirs[0]`.
+pub fn merge(dirs: &[PathBuf]) -> Result<Merged> {
+    let first = dirs.first().ok_or_else(|| Error::Usage("cosim merge needs a folder".into()))?;
+    let manifest = Manifest::read(first)?.ok_or_else(|| {
+        Error::Usage(format!("{} has no manifest.json: not the output of `cosim run`", first.display()))
+    })?;
+    for d in &dirs[1..] {
+        let m = Manifest::read(d)?
+            .ok_or_else(|| Error::Usage(format!("{} has no manifest.json", d.display())))?;
+        if let Some(why) = manifest.difference(&m) {
+            return Err(Error::Usage(format!(
+                "{} and {} hold different runs: {why}",
+                first.display(),
+                d.display()
+            )));
+        }
+    }
+    let copy = first.join(STUDY_COPY);
+    let text =
+        std::fs::read_to_string(&copy).map_err(|e| Error::io(format!("reading {}", copy.display()), e))?;
+    let study = Study::parse(&text, &manifest.study_file)?;
+    let sweep = study
+        .sweep
+        .as_ref()
+        .ok_or_else(|| Error::Usage(format!("{}: the study has no sweep", copy.display())))?;
+    if sweep.len() != manifest.cases {
+        return Err(Error::Usage(format!(
+            "{}: {} cases, the manifest says {}",
+            copy.display(),
+            sweep.len(),
+            manifest.cases
+        )));
+    }
+    let out = OutputDir::open(first, &manifest, &text, false)?;
+
+    let mut header: Option<Vec<String>> = None;
+    let mut count = None;
+    let mut rows: BTreeMap<usize, (Vec<String>, PathBuf)> = BTreeMap::new();
+    for d in dirs {
+        for (_, n, path) in shard_tables(d)? {
+            if *count.get_or_insert(n) != n {
+                return Err(Error::Usage(format!(
+                    "{}: a shard of {n}, the others are of {}",
+                    path.display(),
+                    count.unwrap_or(0)
+                )));
+            }
+            let Some((h, table)) = read_table(&path)? else { continue };
+            if *header.get_or_insert_with(|| h.clone()) != h {
+                return Err(Error::Usage(format!(
+                    "{}: its columns differ from the other shards'",
+                    path.display()
+                )));
+            }
+            for row in table {
+                let k: usize = row[0].parse().map_err(|_| {
+                    Error::Usage(format!("{}: case `{}` is not an index", path.display(), row[0]))
+                })?;
+                if !is_final(&row[2]) {
+                    continue;
+                }
+                if let Some((_, other)) = rows.get(&k) {
+                    return Err(Error::Usage(format!(
+                        "case {k} is in {} and in {}: shards of one sweep must not overlap",
+                        other.display(),
+                        path.display()
+                    )));
+                }
+                rows.insert(k, (row, path.clone()));
+            }
+        }
+    }
+    let header =
+        header.ok_or_else(|| Error::Usage(format!("no sweep-shard-I-of-N.csv in {}", dirs_list(dirs))))?;
+    let missing: Vec<usize> = (0..sweep.len()).filter(|k| !rows.contains_key(k)).collect();
+    if !missing.is_empty() {
+        let n = count.unwrap_or(1);
+        let shards: std::collections::BTreeSet<usize> = missing.iter().map(|k| k % n + 1).collect();
+        let shown: Vec<String> = missing.iter().take(20).map(|k| k.to_string()).collect();
+        return Err(Error::Usage(format!(
+            "{} of {} cases have no final result ({}{}): run shards {} again with --resume",
+            missing.len(),
+            sweep.len(),
+            shown.join(", "),
+            if missing.len() > 20 { ", ..." } else { "" },
+            shards.iter().map(|s| format!("{s}/{n}")).collect::<Vec<_>>().join(", ")
+        )));
+    }
+    let n_values = sweep.value_columns().len();
+    let fixed = FIXED.len();
+    let h = Header {
+        values: header[fixed..fixed + n_values].to_vec(),
+        outcomes: header[fixed + n_values..header.len() - 1].to_vec(),
+    };
+    let table_path = first.join("sweep.csv");
+    let mut table = TableWriter::create(&table_path, &header)?;
+    let mut agg = Aggregates::new(sweep, h, true);
+    let mut failed = Vec::new();
+    for (k, (row, _)) in &rows {
+        if matches!(row[2].as_str(), "failed" | "crashed") {
+            failed.push(*k);
+        }
+        agg.add(*k, row);
+        table.row(row)?;
+    }
+    let table = table.finish()?;
+    let (statistics, sensitivity) = agg.write(first, "")?;
+    drop(out);
+    Ok(Merged { table, statistics, sensitivity, cases: rows.len(), failed })
+}
+
+fn dirs_list(dirs: &[PathBuf]) -> String {
+    dirs.iter().map(|d| d.display().to_string()).collect::<Vec<_>>().join(", ")
+}

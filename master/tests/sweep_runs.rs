@@ -1,0 +1,355 @@
+//! Sweeps that are stopped, killed, resumed, sharded and merged, or crash in a case: every run
+//! here is a child `cosim` process, as a user or a batch scheduler runs it.
+
+mod common;
+
+use std::os::unix::process::ExitStatusExt;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::time::Duration;
+
+fn dahlquist() -> Option<PathBuf> {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/fmu/dahlquist.fmu");
+    if p.is_file() {
+        Some(p)
+    } else {
+        common::skip(&format!("{} not found (run `cargo xtask pack`)", p.display()));
+        None
+    }
+}
+
+fn cosim(dir: &Path) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_cosim"));
+    c.current_dir(dir);
+    c
+}
+
+fn run(dir: &Path, args: &[&str]) -> Output {
+    cosim(dir).args(args).output().unwrap()
+}
+
+fn text(o: &Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+/// A sweep of `n` dahlquist cases with `steps` communication steps each, into `out`.
+fn sweep(dir: &Path, fmu: &Path, name: &str, n: usize, steps: usize, extra: &str) -> PathBuf {
+    let ks: Vec<String> = (0..n).map(|i| format!("{}.0", i + 1)).collect();
+    let p = dir.join(format!("{name}.toml"));
+    std::fs::write(
+        &p,
+        format!(
+            "[experiment]\nstop = 1.0\nstep = {}\n[fmu.a]\npath = \"{}\"\n[record]\nvariables = [\"a.x\"]\nevery = 1000\n\
+             {extra}\n[sweep.values]\n\"a.k\" = [{}]\n",
+            1.0 / steps as f64,
+            fmu.display(),
+            ks.join(", ")
+        ),
+    )
+    .unwrap();
+    p
+}
+
+fn read(p: impl AsRef<Path>) -> String {
+    std::fs::read_to_string(p.as_ref()).unwrap_or_else(|e| panic!("{}: {e}", p.as_ref().display()))
+}
+
+fn statuses(table: &str) -> Vec<String> {
+    table.lines().skip(1).map(|l| l.split(',').nth(2).unwrap().to_string()).collect()
+}
+
+#[test]
+fn a_folder_of_another_study_is_refused_and_force_empties_it() {
+    let Some(fmu) = dahlquist() else { return };
+    let d = tempfile::tempdir().unwrap();
+    sweep(d.path(), &fmu, "a", 3, 10, "");
+    sweep(d.path(), &fmu, "b", 4, 10, "");
+    assert!(run(d.path(), &["run", "a.toml", "--out", "out"]).status.success());
+    // The same study again is fine (a rerun); another one is not.
+    assert!(run(d.path(), &["run", "a.toml", "--out", "out"]).status.success());
+    let o = run(d.path(), &["run", "b.toml", "--out", "out"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("refusing to write into out: the study differs"), "{}", text(&o));
+    assert_eq!(statuses(&read(d.path().join("out/sweep.csv"))).len(), 3, "the old results are intact");
+    let o = run(d.path(), &["run", "b.toml", "--out", "out", "--force"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(statuses(&read(d.path().join("out/sweep.csv"))).len(), 4);
+    assert!(
+        !d.path().join("out/cases/0003.csv").exists()
+            || read(d.path().join("out/manifest.json")).contains("\"cases\": 4")
+    );
+    // A single run into a shard other than 1 runs nothing: the base case runs once.
+    let single = d.path().join("one.toml");
+    std::fs::write(
+        &single,
+        format!("[experiment]\nstop = 1.0\nstep = 0.1\n[fmu.a]\npath = \"{}\"\n", fmu.display()),
+    )
+    .unwrap();
+    assert!(run(d.path(), &["run", "one.toml", "--out", "one", "--shard", "2/2"]).status.success());
+    assert!(!d.path().join("one/results.csv").exists());
+    assert!(run(d.path(), &["run", "one.toml", "--out", "one", "--shard", "1/2"]).status.success());
+    assert!(d.path().join("one/results.csv").exists());
+}
+
+/// Starts a sweep, waits until `done` of its cases are in the table, then sends `signal`.
+fn interrupt(dir: &Path, args: &[&str], table: &Path, done: usize, signal: i32) -> Output {
+    let child = cosim(dir)
+        .args(args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let part = table.with_file_name(format!(".{}.part", table.file_name().unwrap().to_string_lossy()));
+    let t0 = std::time::Instant::now();
+    while t0.elapsed() < Duration::from_secs(60) {
+        if std::fs::read_to_string(&part).is_ok_and(|t| t.lines().count() > done) {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    // SAFETY: a signal to our own child.
+    unsafe { libc::kill(child.id() as i32, signal) };
+    child.wait_with_output().unwrap()
+}
+
+#[test]
+fn sigint_and_sigterm_keep_the_finished_cases_and_resume_gives_the_uninterrupted_result() {
+    let Some(fmu) = dahlquist() else { return };
+    let d = tempfile::tempdir().unwrap();
+    sweep(d.path(), &fmu, "long", 6, 400_000, "");
+    let whole = run(d.path(), &["run", "long.toml", "--out", "whole"]);
+    assert!(whole.status.success(), "{}", text(&whole));
+    for (signal, code, name) in [(libc::SIGINT, 130, "SIGINT"), (libc::SIGTERM, 143, "SIGTERM")] {
+        let out = format!("int-{code}");
+        let o = interrupt(
+            d.path(),
+            &["run", "long.toml", "--out", &out],
+            &d.path().join(&out).join("sweep.csv"),
+            2,
+            signal,
+        );
+        assert_eq!(o.status.code(), Some(code), "{name}: {}", text(&o));
+        assert!(
+            text(&o).contains(&format!("interrupted by {name}")) && text(&o).contains("--resume"),
+            "{}",
+            text(&o)
+        );
+        let table = read(d.path().join(&out).join("sweep.csv"));
+        let st = statuses(&table);
+        assert_eq!(st.len(), 6, "a row for every case: {table}");
+        let finished = st.iter().take_while(|s| *s == "completed").count();
+        assert!(finished >= 2 && finished < 6, "{st:?}");
+        assert!(st[finished..].iter().all(|s| s == "interrupted"), "{st:?}");
+        // Finished cases have their files; interrupted ones have none, not even cut ones.
+        for k in 0..6 {
+            let csv = d.path().join(&out).join(format!("cases/{k:04}.csv"));
+            assert_eq!(csv.exists(), k < finished, "case {k}");
+        }
+        assert!(read(d.path().join(&out).join("summary.json")).contains("\"status\": \"interrupted\""));
+        let o = run(d.path(), &["run", "long.toml", "--out", &out, "--resume"]);
+        assert!(o.status.success(), "{}", text(&o));
+        assert!(text(&o).contains(&format!("{finished} cases kept")), "{}", text(&o));
+        assert_eq!(read(d.path().join(&out).join("sweep.csv")), read(d.path().join("whole/sweep.csv")));
+        for k in 0..6 {
+            let p = format!("cases/{k:04}.csv");
+            assert_eq!(read(d.path().join(&out).join(&p)), read(d.path().join("whole").join(&p)), "{p}");
+        }
+    }
+    // No temporary folder of a finished cosim is left behind.
+    let mine: Vec<_> = std::fs::read_dir(std::env::temp_dir())
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| {
+            n.starts_with("cosim-")
+                && n.split('-').nth(1).and_then(|p| p.parse::<i32>().ok()).is_some_and(dead)
+        })
+        .collect();
+    assert!(mine.is_empty(), "left behind: {mine:?}");
+}
+
+fn dead(pid: i32) -> bool {
+    // SAFETY: signal 0 only checks that the process exists.
+    unsafe { libc::kill(pid, 0) != 0 }
+}
+
+#[test]
+fn a_killed_sweep_leaves_only_whole_files_and_resumes() {
+    let Some(fmu) = dahlquist() else { return };
+    let d = tempfile::tempdir().unwrap();
+    sweep(d.path(), &fmu, "long", 5, 400_000, "");
+    assert!(run(d.path(), &["run", "long.toml", "--out", "whole"]).status.success());
+    let o = interrupt(
+        d.path(),
+        &["run", "long.toml", "--out", "k"],
+        &d.path().join("k/sweep.csv"),
+        2,
+        libc::SIGKILL,
+    );
+    assert_eq!(o.status.signal(), Some(libc::SIGKILL));
+    let k = d.path().join("k");
+    // No final table, no cut case file: the table's rows so far are in its .part.
+    assert!(!k.join("sweep.csv").exists());
+    let part = read(k.join(".sweep.csv.part"));
+    assert!(part.ends_with('\n') && statuses(&part).iter().all(|s| s == "completed"), "{part}");
+    for e in std::fs::read_dir(k.join("cases")).unwrap().flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if !name.starts_with('.') {
+            let n: usize = name[..4].parse().unwrap();
+            assert!(n < statuses(&part).len(), "{name} is final but its row is not");
+        }
+    }
+    // The lock died with the process: a resume can take the folder.
+    let o = run(d.path(), &["run", "long.toml", "--out", "k", "--resume"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(read(k.join("sweep.csv")), read(d.path().join("whole/sweep.csv")));
+}
+
+#[test]
+fn two_masters_cannot_write_one_folder() {
+    let Some(fmu) = dahlquist() else { return };
+    let d = tempfile::tempdir().unwrap();
+    sweep(d.path(), &fmu, "long", 4, 400_000, "");
+    let first = cosim(d.path())
+        .args(["run", "long.toml", "--out", "o"])
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    while !d.path().join("o/manifest.json").exists() && t0.elapsed() < Duration::from_secs(30) {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let o = run(d.path(), &["run", "long.toml", "--out", "o"]);
+    let mut first = first;
+    assert!(first.wait().unwrap().success());
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("being written by another cosim"), "{}", text(&o));
+}
+
+#[test]
+fn shards_merge_to_the_unsharded_result_and_mixed_or_missing_shards_are_refused() {
+    let Some(fmu) = dahlquist() else { return };
+    let d = tempfile::tempdir().unwrap();
+    let body = "[sweep]\nmode = \"latin-hypercube\"\nsamples = 5\nseed = 3\n[sweep.random]\n\"a.x0\" = { uniform = [0.5, 1.5] }\n";
+    let p = d.path().join("e.toml");
+    std::fs::write(
+        &p,
+        format!(
+            "[experiment]\nstop = 1.0\nstep = 0.01\n[fmu.a]\npath = \"{}\"\n[record]\nvariables = [\"a.x\"]\n\
+             [sweep.values]\n\"a.k\" = [1.0, 2.0]\n{body}",
+            fmu.display()
+        ),
+    )
+    .unwrap();
+    assert!(run(d.path(), &["run", "e.toml", "--out", "whole"]).status.success());
+    // Three shards in one folder, and four in four folders (a cluster without shared disk).
+    for i in 1..=3 {
+        assert!(run(d.path(), &["run", "e.toml", "--out", "sh", "--shard", &format!("{i}/3")])
+            .status
+            .success());
+    }
+    let o = run(d.path(), &["merge", "sh"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let dirs: Vec<String> = (1..=4).map(|i| format!("f{i}")).collect();
+    for (i, dir) in dirs.iter().enumerate() {
+        let s = format!("{}/4", i + 1);
+        assert!(run(d.path(), &["run", "e.toml", "--out", dir, "--shard", &s]).status.success());
+    }
+    let mut args = vec!["merge"];
+    args.extend(dirs.iter().map(String::as_str));
+    assert!(run(d.path(), &args).status.success());
+    for f in ["sweep.csv", "statistics.csv"] {
+        assert_eq!(read(d.path().join("sh").join(f)), read(d.path().join("whole").join(f)), "{f}");
+        assert_eq!(read(d.path().join("f1").join(f)), read(d.path().join("whole").join(f)), "{f}");
+    }
+    // A shard of another study (changed seed) is refused.
+    std::fs::write(&p, read(&p).replace("seed = 3", "seed = 4")).unwrap();
+    assert!(run(d.path(), &["run", "e.toml", "--out", "other", "--shard", "2/4"]).status.success());
+    let o = run(d.path(), &["merge", "f1", "other"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("hold different runs: the study differs"), "{}", text(&o));
+    // A missing shard is reported with its cases and what to run.
+    std::fs::remove_file(d.path().join("sh/sweep-shard-2-of-3.csv")).unwrap();
+    let o = run(d.path(), &["merge", "sh"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        text(&o).contains("3 of 10 cases have no final result (1, 4, 7)") && text(&o).contains("2/3"),
+        "{}",
+        text(&o)
+    );
+}
+
+#[test]
+fn shard_auto_reads_slurm_and_kubernetes() {
+    let Some(fmu) = dahlquist() else { return };
+    let d = tempfile::tempdir().unwrap();
+    sweep(d.path(), &fmu, "s", 8, 10, "");
+    let o = cosim(d.path())
+        .args(["run", "s.toml", "--out", "o", "--shard", "auto"])
+        .env("SLURM_ARRAY_TASK_ID", "7")
+        .env("SLURM_ARRAY_TASK_MIN", "5")
+        .env("SLURM_ARRAY_TASK_COUNT", "4")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let t = read(d.path().join("o/sweep-shard-3-of-4.csv"));
+    assert_eq!(
+        t.lines().skip(1).map(|l| l.split(',').next().unwrap().to_string()).collect::<Vec<_>>(),
+        ["2", "6"]
+    );
+    let o = cosim(d.path())
+        .args(["run", "s.toml", "--out", "o", "--shard", "auto", "--shards", "4"])
+        .env("JOB_COMPLETION_INDEX", "0")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(d.path().join("o/sweep-shard-1-of-4.csv").exists());
+    let o = cosim(d.path())
+        .args(["run", "s.toml", "--shard", "auto"])
+        .env_remove("SLURM_ARRAY_TASK_ID")
+        .env_remove("JOB_COMPLETION_INDEX")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("neither is set"), "{}", text(&o));
+}
+
+#[test]
+fn an_isolated_case_that_aborts_fails_alone() {
+    let d = tempfile::tempdir().unwrap();
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fmus/fatal.c");
+    let so = d.path().join("fatal.so");
+    let ok =
+        Command::new("gcc").args(["-shared", "-fPIC", "-O1", "-DABORTS", "-o"]).arg(&so).arg(&src).status();
+    if !ok.is_ok_and(|s| s.success()) {
+        common::skip("gcc could not build tests/fmus/fatal.c");
+        return;
+    }
+    let xml = include_str!("fmus/fatal.xml");
+    let fmu = d.path().join("fatal.fmu");
+    common::zip_with(
+        &fmu,
+        &[
+            ("modelDescription.xml", xml.as_bytes()),
+            ("binaries/linux64/fatal.so", &std::fs::read(&so).unwrap()),
+        ],
+    );
+    std::fs::write(
+        d.path().join("s.toml"),
+        format!(
+            "[experiment]\nstop = 1.0\nstep = 0.01\n[fmu.f]\npath = \"{}\"\n[sweep.values]\n\"f.fatal_at\" = [1e300, 0.5, 1e300]\n",
+            fmu.display()
+        ),
+    )
+    .unwrap();
+    let o = run(d.path(), &["run", "s.toml", "--out", "iso", "--isolate", "--jobs", "2"]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let table = read(d.path().join("iso/sweep.csv"));
+    assert_eq!(statuses(&table), ["completed", "crashed", "completed"], "{table}");
+    let crashed = table.lines().nth(2).unwrap();
+    assert!(crashed.contains("killed by signal 6"), "{crashed}");
+    assert!(text(&o).contains("during fmi2DoStep of instance `f`"), "the child's last words: {}", text(&o));
+    // Without isolation the abort takes the whole sweep down.
+    let o = run(d.path(), &["run", "s.toml", "--out", "plain"]);
+    assert_eq!(o.status.signal(), Some(libc::SIGABRT));
+}
