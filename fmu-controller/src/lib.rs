@@ -33,6 +33,8 @@ impl Model for ControllerFmu {
         step_size: 1e-3,
         variable_step: true,
     };
+    // 2: the wrapped-angle resolver, the tracking filter and the PID state (issue 17).
+    const STATE_VERSION: u32 = 2;
 
     fn new() -> Self {
         ControllerFmu {
@@ -73,6 +75,7 @@ impl Model for ControllerFmu {
             V::integer("mode", |s| s.params.mode.index() as i32).parameter().range(0.0, 1.0).set_integer(|s, x| s.params.mode = ControlMode::from_index(x as i64).unwrap_or_default()).doc("0 alarm orders (the seed), 1 length control: PI law on the pins' target from r_est"),
             V::integer("estimator", |s| s.params.estimator.index() as i32).parameter().range(0.0, 1.0).set_integer(|s, x| s.params.estimator = SpeedEstimator::from_index(x as i64).unwrap_or_default()).doc("0 samples counted between pulses (the rig, quantised), 1 edge timing"),
             V::boolean("extrapolate", |s| s.params.extrapolate).parameter().set_boolean(|s, x| s.params.extrapolate = x).doc("extrapolate the shaft angle with omega inside a communication step"),
+            V::boolean("unwrap_theta", |s| s.params.unwrap_theta).parameter().set_boolean(|s, x| s.params.unwrap_theta = x).doc("theta may wrap (to [0, 2 pi), (-pi, pi] or any 2 pi range): resolve the whole turns of each step with omega (exact while theta advances less than pi per step beyond omega * step)"),
             V::boolean("probe.enabled", |s| s.params.probe.enabled).parameter().set_boolean(|s, x| s.params.probe.enabled = x).doc("read x, y through the inductive-probe model"),
             V::real("probe.lin_min", |s| s.params.probe.lin_min).parameter().unit("m").set_real(|s, x| s.params.probe.lin_min = x).doc("lower end of the probes' linear range"),
             V::real("probe.lin_max", |s| s.params.probe.lin_max).parameter().unit("m").set_real(|s, x| s.params.probe.lin_max = x).doc("upper end of the probes' linear range"),
@@ -85,8 +88,8 @@ impl Model for ControllerFmu {
             V::real("length_max", |s| s.params.length_max).parameter().unit("m").set_real(|s, x| s.params.length_max = x).doc("length control: largest target"),
             V::real("x", |s| s.inputs.x).input().unit("m").set_real(|s, x| s.inputs.x = x).doc("disc centre, x"),
             V::real("y", |s| s.inputs.y).input().unit("m").set_real(|s, x| s.inputs.y = x).doc("disc centre, y"),
-            V::real("theta", |s| s.inputs.theta).input().unit("rad").set_real(|s, x| s.inputs.theta = x).doc("shaft angle (the Hall pulses are derived from it)"),
-            V::real("omega", |s| s.inputs.omega).input().unit("rad/s").set_real(|s, x| s.inputs.omega = x).doc("shaft speed, used only to extrapolate the angle inside a step"),
+            V::real("theta", |s| s.inputs.theta).input().unit("rad").set_real(|s, x| s.inputs.theta = x).doc("shaft angle (the Hall pulses are derived from it): unwrapped, or wrapped with unwrap_theta = true"),
+            V::real("omega", |s| s.inputs.omega).input().unit("rad/s").set_real(|s, x| s.inputs.omega = x).doc("shaft speed, used only to extrapolate the angle inside a step and to resolve a wrapped angle"),
             V::boolean("inserted", |s| s.inputs.inserted).input().set_boolean(|s, x| s.inputs.inserted = x).doc("the pins report 'in'"),
             V::integer("command", |s| s.out.command).output().doc("1 insert order stands, -1 retract order stands, 0 no order yet"),
             V::boolean("alarm", |s| s.out.alarm).output().doc("resonance or position alarm"),

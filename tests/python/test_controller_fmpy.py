@@ -77,3 +77,58 @@ def test_same_seed_same_noise_other_seed_other_noise():
     assert np.array_equal(a, b)
     assert not np.array_equal(a, c)
     assert np.std(a[a > 0]) > 1e-5
+
+
+# -------------------------------------------------------------------------------------------------
+# issue 17, item 1: a wrapped angle (unwrap_theta)
+
+def _revs(t):
+    """5 -> 35 Hz in 3 s (through the +-20 % band of 23 Hz), back to 5 Hz at 6 s."""
+    return np.where(t < 3.0, 5.0 * t + 5.0 * t * t, 60.0 + 35.0 * (t - 3.0) - 5.0 * (t - 3.0) ** 2)
+
+
+def _freq(t):
+    return np.where(t < 3.0, 5.0 + 10.0 * t, 35.0 - 10.0 * (t - 3.0))
+
+
+def _wrap(theta, convention):
+    if convention == "unwrapped":
+        return theta
+    w = np.mod(theta, TAU)  # [0, 2 pi)
+    return w if convention == "0..2pi" else np.where(w > math.pi, w - TAU, w)  # (-pi, pi]
+
+
+def _run_wrapped(convention, estimator, unwrap, magnets=1, stop=6.0):
+    t = np.arange(0.0, stop + 5e-4, 1e-3)
+    theta = TAU * _revs(t) + 0.3
+    table = np.zeros(len(t), dtype=[("time", float), ("theta", float), ("omega", float)])
+    table["time"], table["theta"], table["omega"] = t, _wrap(theta, convention), TAU * _freq(t)
+    return simulate_fmu(fmu_path("controller"), output_interval=1e-3, stop_time=stop, input=table,
+                        start_values={"f_res[1]": 23.0, "estimator": estimator, "magnets": magnets,
+                                      "unwrap_theta": unwrap},
+                        output=["edges", "omega_est", "omega_reading", "alarm", "alarm.resonance",
+                                "command"])
+
+
+@pytest.mark.parametrize("estimator", [0, 1])
+def test_wrapped_angles_give_the_same_pulses_alarms_and_estimates(estimator):
+    today = _run_wrapped("unwrapped", estimator, False)
+    assert today["alarm.resonance"].any() and today["edges"][-1] > 100
+    for convention in ["unwrapped", "0..2pi", "-pi..pi"]:
+        r = _run_wrapped(convention, estimator, True)
+        for name in ["edges", "alarm", "alarm.resonance", "command"]:
+            assert np.array_equal(r[name], today[name]), (convention, name)
+        if estimator == 0 or convention == "unwrapped":
+            # the sample-count reading uses only the samples the edges fall on: identical
+            assert np.array_equal(r["omega_est"], today["omega_est"]), convention
+        else:
+            # edge timing interpolates the crossing from the resolved angle: equal to rounding
+            assert np.allclose(r["omega_est"], today["omega_est"], rtol=1e-9, atol=1e-9), convention
+            assert np.allclose(r["omega_reading"], today["omega_reading"], rtol=1e-9, atol=1e-9)
+
+
+def test_a_wrapped_angle_read_as_it_is_never_raises_the_alarm():
+    # the issue's symptom: one magnet, [0, 2 pi): floor(theta / 2 pi) is always 0
+    r = _run_wrapped("0..2pi", 0, False, stop=3.0)
+    assert r["edges"][-1] == 0 and not r["alarm.resonance"].any()
+    assert _run_wrapped("0..2pi", 0, True, stop=3.0)["alarm.resonance"].any()

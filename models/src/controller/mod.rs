@@ -39,6 +39,7 @@ pub mod alarm;
 pub mod sensors;
 
 use serde::{Deserialize, Serialize};
+use std::f64::consts::TAU;
 
 use crate::params::{check, non_negative, positive, within, ParamError};
 pub use alarm::{ControlMode, RetractPolicy};
@@ -87,6 +88,9 @@ pub struct ControllerParams {
     pub speed_noise: f64,
     /// Extrapolate the angle inside a communication step (see the module documentation).
     pub extrapolate: bool,
+    /// The `theta` input may wrap (to [0, 2π), (−π, π] or any 2π-periodic range): resolve each
+    /// step's whole turns with `omega` ([`Unwrap`]). Off: `theta` must be unwrapped (the seed).
+    pub unwrap_theta: bool,
     /// Inductive-probe model.
     pub probe: ProbeParams,
     /// Length mode: radius set point, m.
@@ -120,6 +124,7 @@ impl Default for ControllerParams {
             estimator: SpeedEstimator::SampleCount,
             speed_noise: 0.0,
             extrapolate: true,
+            unwrap_theta: false,
             probe: ProbeParams::default(),
             length_ref: 2.5e-3,
             kp: 1.0,
@@ -203,6 +208,7 @@ pub struct Controller {
     /// Index of the next sample to process.
     next_k: i64,
     rng: SplitMix64,
+    unwrap: Unwrap,
     hall: sensors::HallSpeed,
     logic: alarm::Logic,
     out: ControllerOutputs,
@@ -214,6 +220,7 @@ impl Controller {
         p.validate()?;
         Ok(Self {
             rng: SplitMix64::new(p.seed),
+            unwrap: Unwrap::default(),
             hall: sensors::HallSpeed::new(p.avg_len),
             logic: alarm::Logic::new(),
             out: ControllerOutputs::default(),
@@ -257,16 +264,22 @@ impl Controller {
             samples <= MAX_SAMPLES_PER_STEP,
             format_args!("at most {MAX_SAMPLES_PER_STEP} samples of Ts = {} s per step", self.p.ts),
         )?;
+        let theta = if self.p.unwrap_theta {
+            self.unwrap.resolve(self.t, inputs.theta, inputs.omega)
+        } else {
+            inputs.theta
+        };
         while self.next_k < k_end {
             let k = self.next_k;
-            self.sample(k, inputs);
+            self.sample(k, inputs, theta);
             self.next_k += 1;
         }
         self.t = t_end;
         Ok(())
     }
 
-    fn sample(&mut self, k: i64, u: &ControllerInputs) {
+    /// One sample at instant `k`, with the step's inputs and its (resolved) angle `theta0`.
+    fn sample(&mut self, k: i64, u: &ControllerInputs, theta0: f64) {
         let p = &self.p;
         let t_k = k as f64 * p.ts;
         let (mut x, mut y) = if p.probe.enabled {
@@ -280,7 +293,7 @@ impl Controller {
         }
         let r_est = x.hypot(y);
 
-        let theta = if p.extrapolate { u.theta + u.omega * (t_k - self.t) } else { u.theta };
+        let theta = if p.extrapolate { theta0 + u.omega * (t_k - self.t) } else { theta0 };
         let cfg = sensors::HallConfig {
             magnets: p.magnets,
             ts: p.ts,
@@ -314,5 +327,43 @@ impl Controller {
     /// Outputs at the current time (those of the last sample processed).
     pub fn outputs(&self) -> ControllerOutputs {
         self.out.clone()
+    }
+}
+
+/// Resolves the whole turns of a wrapped angle input (docs/model.md, sensors: wrapped angles).
+///
+/// A plant or an encoder may report the angle modulo 2π (to [0, 2π), to (−π, π], or any other
+/// 2π-periodic range). At each communication point the angle is predicted from the previous
+/// resolved one with the mean of the two `omega` inputs, θ_pred = θ_prev + ½(ω_prev + ω) Δt,
+/// and the raw input is moved by the whole turns that bring it nearest to the prediction:
+/// θ = θ_raw + 2π round((θ_pred − θ_raw)/2π). This is exact as long as the angle advances by
+/// less than π per communication step beyond what `omega` predicts; an unwrapped input then
+/// comes out unchanged, bit for bit (the correction is 0 turns). The first input is taken as it
+/// is (the count of edges only looks at changes, so the offset of a convention does not matter).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Unwrap {
+    /// Previous communication point: (time, resolved angle, omega).
+    prev: Option<(f64, f64, f64)>,
+}
+
+impl Unwrap {
+    /// The resolved angle for the raw input `theta` and speed `omega` at time `t`.
+    pub fn resolve(&mut self, t: f64, theta: f64, omega: f64) -> f64 {
+        let out = match self.prev {
+            None => theta,
+            Some((t0, th0, w0)) => {
+                let pred = th0 + 0.5 * (w0 + omega) * (t - t0);
+                let turns = ((pred - theta) / TAU).round();
+                let th = theta + TAU * turns;
+                // A wild input (1e300 after 1e-300) cannot be resolved: take it as it is.
+                if turns == 0.0 || !th.is_finite() {
+                    theta
+                } else {
+                    th
+                }
+            }
+        };
+        self.prev = Some((t, out, omega));
+        out
     }
 }
