@@ -400,44 +400,103 @@ struct RawExpect {
     time: f64,
     /// Check at every communication point in `[time, until]`.
     until: Option<f64>,
-    value: f64,
+    /// A number, or a boolean (true = 1) for a Boolean output.
+    value: Option<Spanned<toml::Value>>,
+    /// `>=` and `<=` bounds (instead of, or besides, `value`).
+    min: Option<Spanned<toml::Value>>,
+    max: Option<Spanned<toml::Value>>,
     tolerance: Option<f64>,
     rtol: Option<f64>,
 }
 
-/// One expectation that did not hold.
+/// What an expectation asks of a value.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Expected {
+    /// Equal to within `tolerance` (absolute, relative parts added).
+    Value { value: f64, tolerance: f64 },
+    /// `min <= x <= max` (a missing bound is infinite).
+    Range { min: f64, max: f64 },
+}
+
+impl Expected {
+    /// How far `got` is outside what is expected (0 when it holds; infinite for NaN).
+    pub fn violation(&self, got: f64) -> f64 {
+        if got.is_nan() {
+            return f64::INFINITY;
+        }
+        match *self {
+            Expected::Value { value, tolerance } => ((got - value).abs() - tolerance).max(0.0),
+            Expected::Range { min, max } => (min - got).max(got - max).max(0.0),
+        }
+    }
+
+    /// The distance that [`Failure`] reports: from the value, or from the bound crossed.
+    fn off_by(&self, got: f64) -> f64 {
+        match *self {
+            Expected::Value { value, .. } => (got - value).abs(),
+            Expected::Range { .. } => self.violation(got),
+        }
+    }
+}
+
+impl std::fmt::Display for Expected {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            Expected::Value { value, tolerance } => write!(f, "{value} ± {tolerance}"),
+            Expected::Range { min, max } if max == f64::INFINITY => write!(f, ">= {min}"),
+            Expected::Range { min, max } if min == f64::NEG_INFINITY => write!(f, "<= {max}"),
+            Expected::Range { min, max } => write!(f, "in [{min}, {max}]"),
+        }
+    }
+}
+
+/// One expectation that did not hold: at its worst point, with how many of its points failed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Failure {
     pub variable: String,
+    /// The worst point (or, when `not_reached`, where the run ended).
     pub time: f64,
     pub got: f64,
-    pub expected: f64,
-    pub tolerance: f64,
+    pub expected: Expected,
     pub line: usize,
-    /// The run ended before the expectation's time.
+    /// The points of `[from, until]` that failed, and those checked.
+    pub failed_points: usize,
+    pub points: usize,
+    pub from: f64,
+    pub until: f64,
+    /// The run ended before the expectation's last time.
     pub not_reached: bool,
 }
 
 impl std::fmt::Display for Failure {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        if self.not_reached {
+        if self.not_reached && self.failed_points == 0 {
             return write!(
                 f,
                 "line {}: `{}` at t = {}: not reached (the run ended at t = {})",
-                self.line, self.variable, self.expected, self.time
+                self.line, self.variable, self.until, self.time
             );
+        }
+        write!(f, "line {}: `{}` ", self.line, self.variable)?;
+        if self.points > 1 {
+            write!(
+                f,
+                "failed at {} of {} points in [{}, {}], worst ",
+                self.failed_points, self.points, self.from, self.until
+            )?;
         }
         write!(
             f,
-            "line {}: `{}` at t = {}: got {}, expected {} ± {} (off by {:.3e})",
-            self.line,
-            self.variable,
+            "at t = {}: got {}, expected {} (off by {:.3e})",
             self.time,
             self.got,
             self.expected,
-            self.tolerance,
-            (self.got - self.expected).abs()
-        )
+            self.expected.off_by(self.got)
+        )?;
+        if self.not_reached {
+            write!(f, "; not reached after t = {}", self.time)?;
+        }
+        Ok(())
     }
 }
 
@@ -445,7 +504,10 @@ impl std::fmt::Display for Failure {
 #[derive(Debug)]
 pub struct CaseReport {
     pub name: String,
+    /// Points checked, all expectations together, and how many of them failed.
     pub checked: usize,
+    pub failed: usize,
+    /// One per expectation that did not hold.
     pub failures: Vec<Failure>,
     /// The FMU failed (the case could not finish).
     pub error: Option<Error>,
@@ -461,10 +523,16 @@ struct Expect {
     var: String,
     from: f64,
     until: f64,
-    value: f64,
-    abs: f64,
-    rtol: f64,
+    expected: Expected,
     line: usize,
+}
+
+/// The worst point so far of one expectation.
+#[derive(Default)]
+struct Tally {
+    points: usize,
+    failed: usize,
+    worst: Option<(f64, f64, f64)>,
 }
 
 fn signal_from(v: &toml::Value) -> std::result::Result<Signal, String> {
@@ -647,6 +715,13 @@ pub fn run_cases(fmu_path: &Path, cases_file: &Path) -> Result<Vec<CaseReport>> 
                     None,
                 ));
             }
+            if let Some(s) = c.stop.filter(|s| until > *s + step * 1e-6) {
+                return Err(ferr(
+                    e.variable.span(),
+                    format!("expectation for `{}`: t = {until} is after the case's stop = {s}", var.name),
+                    Some("check it by t = stop, or move stop".into()),
+                ));
+            }
             let k = (e.time - start) / step;
             if (k - k.round()).abs() > 1e-6 {
                 return Err(ferr(
@@ -658,24 +733,65 @@ pub fn run_cases(fmu_path: &Path, cases_file: &Path) -> Result<Vec<CaseReport>> 
                     None,
                 ));
             }
+            let number = |v: &Spanned<toml::Value>, what: &str| -> Result<f64> {
+                match v.get_ref() {
+                    toml::Value::Float(x) => Ok(*x),
+                    toml::Value::Integer(x) => Ok(*x as f64),
+                    toml::Value::Boolean(b) => Ok(*b as i32 as f64),
+                    other => Err(ferr(
+                        v.span(),
+                        format!(
+                            "expectation for `{}`: `{what}` must be a number or a boolean, not {other}",
+                            var.name
+                        ),
+                        None,
+                    )),
+                }
+            };
+            let expected = match (&e.value, &e.min, &e.max) {
+                (Some(v), None, None) => {
+                    let value = number(v, "value")?;
+                    let abs = e.tolerance.unwrap_or(if e.rtol.is_some() { 0.0 } else { 1e-9 });
+                    Expected::Value { value, tolerance: abs + e.rtol.unwrap_or(0.0) * value.abs() }
+                }
+                (None, lo, hi) if lo.is_some() || hi.is_some() => {
+                    if e.tolerance.is_some() || e.rtol.is_some() {
+                        return Err(ferr(
+                            e.variable.span(),
+                            format!(
+                                "expectation for `{}`: `min`/`max` are bounds and take no tolerance",
+                                var.name
+                            ),
+                            None,
+                        ));
+                    }
+                    Expected::Range {
+                        min: lo.as_ref().map(|v| number(v, "min")).transpose()?.unwrap_or(f64::NEG_INFINITY),
+                        max: hi.as_ref().map(|v| number(v, "max")).transpose()?.unwrap_or(f64::INFINITY),
+                    }
+                }
+                _ => return Err(ferr(
+                    e.variable.span(),
+                    format!(
+                        "expectation for `{}`: give `value` (with `tolerance`/`rtol`), or `min` and/or `max`",
+                        var.name
+                    ),
+                    None,
+                )),
+            };
             last = last.max(until);
-            expects.push(Expect {
-                var: var.name.clone(),
-                from: e.time,
-                until,
-                value: e.value,
-                abs: e.tolerance.unwrap_or(if e.rtol.is_some() { 0.0 } else { 1e-9 }),
-                rtol: e.rtol.unwrap_or(0.0),
-                line: l,
-            });
+            expects.push(Expect { var: var.name.clone(), from: e.time, until, expected, line: l });
         }
-        let stop = c.stop.unwrap_or(last).max(last);
+        let stop = c.stop.unwrap_or(last);
         planned.push(Planned { name, start, step, stop, params, inputs, expects });
     }
 
     let mut reports = Vec::new();
     for (ci, p) in planned.into_iter().enumerate() {
-        let mut report = CaseReport { name: p.name.clone(), checked: 0, failures: Vec::new(), error: None };
+        let mut report =
+            CaseReport { name: p.name.clone(), checked: 0, failed: 0, failures: Vec::new(), error: None };
+        let mut tallies: Vec<Tally> = p.expects.iter().map(|_| Tally::default()).collect();
+        let mut end = p.start;
         let res = (|| -> Result<()> {
             let mut h = Harness::from_fmu(&fmu, &format!("case{}", ci + 1))?;
             for (var, val) in &p.params {
@@ -684,47 +800,62 @@ pub fn run_cases(fmu_path: &Path, cases_file: &Path) -> Result<Vec<CaseReport>> 
             h.inputs = p.inputs;
             h.init(p.start, p.step)?;
             let tol = p.step * 1e-6;
-            let check = |h: &mut Harness, report: &mut CaseReport| -> Result<()> {
+            let check = |h: &mut Harness, tallies: &mut [Tally]| -> Result<()> {
                 let t = h.time();
-                for e in p.expects.iter().filter(|e| t >= e.from - tol && t <= e.until + tol) {
+                for (e, tally) in p.expects.iter().zip(tallies.iter_mut()) {
+                    if t < e.from - tol || t > e.until + tol {
+                        continue;
+                    }
                     let got = h.real(&e.var)?;
-                    let allowed = e.abs + e.rtol * e.value.abs();
-                    report.checked += 1;
-                    if (got - e.value).abs() > allowed || got.is_nan() {
-                        report.failures.push(Failure {
-                            variable: e.var.clone(),
-                            time: if e.until == e.from { e.from } else { t },
-                            got,
-                            expected: e.value,
-                            tolerance: allowed,
-                            line: e.line,
-                            not_reached: false,
-                        });
+                    tally.points += 1;
+                    let bad = e.expected.violation(got);
+                    if bad > 0.0 {
+                        tally.failed += 1;
+                        if tally.worst.is_none_or(|w| bad > w.2) {
+                            tally.worst = Some((t, got, bad));
+                        }
                     }
                 }
                 Ok(())
             };
-            check(&mut h, &mut report)?;
+            check(&mut h, &mut tallies)?;
             while h.time() < p.stop - tol {
-                if !h.step()? {
+                let before = h.time();
+                let more = h.step()?;
+                // A clean early end is checked where it ended (if the FMU got anywhere).
+                if more || h.time() > before {
+                    check(&mut h, &mut tallies)?;
+                }
+                if !more {
                     break;
                 }
-                check(&mut h, &mut report)?;
             }
-            for e in p.expects.iter().filter(|e| e.until > h.time() + tol) {
-                report.failures.push(Failure {
-                    variable: e.var.clone(),
-                    time: h.time(),
-                    got: f64::NAN,
-                    expected: e.until,
-                    tolerance: 0.0,
-                    line: e.line,
-                    not_reached: true,
-                });
-            }
+            end = h.time();
             let _ = h.terminate();
             Ok(())
         })();
+        let tol = p.step * 1e-6;
+        for (e, t) in p.expects.iter().zip(&tallies) {
+            report.checked += t.points;
+            report.failed += t.failed;
+            let not_reached = e.until > end + tol;
+            if t.failed == 0 && !not_reached {
+                continue;
+            }
+            let (time, got) = t.worst.map_or((end, f64::NAN), |w| (w.0, w.1));
+            report.failures.push(Failure {
+                variable: e.var.clone(),
+                time: if e.until == e.from && t.failed > 0 { e.from } else { time },
+                got,
+                expected: e.expected,
+                line: e.line,
+                failed_points: t.failed,
+                points: t.points,
+                from: e.from,
+                until: e.until,
+                not_reached,
+            });
+        }
         if let Err(e) = res {
             report.error = Some(e);
         }

@@ -4,7 +4,7 @@ use clap::{Parser, Subcommand};
 use master::archive::Limits;
 use master::error::Error;
 use master::instance::{Fmu, Instance, InstanceOptions, StepOutcome};
-use master::model_description::{Causality, ModelDescription};
+use master::model_description::{readable, Causality, ModelDescription, Value};
 use master::study::Study;
 use master::sweep::{run_study, Shard, StudyOptions};
 use master::system::{RunOptions, RunStatus};
@@ -14,13 +14,16 @@ use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
-const EXIT_CODES: &str = "Exit codes:
-  0  success (all runs completed or ended cleanly; all checks or expectations passed)
-  1  a run failed: an FMU returned fmi2Error/fmi2Fatal (or failed its smoke run in `check`)
-  2  bad input: a study, case or FMU file missing, unreadable or wrong (archive, XML,
-     binary), command-line usage
-  3  `test`: the FMU ran but an expectation failed
-  4  I/O error writing results";
+const EXIT_CODES: &str = "Exit codes (every command):
+  0    success: every run completed or ended cleanly (fmi2Terminated); every check or
+       expectation passed
+  1    a run failed: an FMU returned fmi2Error/fmi2Fatal or could not be instantiated (`check`:
+       the smoke run failed; `test`: a case could not finish)
+  2    bad input: a study, case, SSP or FMU file missing, unreadable or wrong (archive, XML,
+       binary, names, values), or the command line
+  3    `test`: the FMU ran but an expectation failed
+  4    I/O error writing results
+  130  interrupted by SIGINT, 143 by SIGTERM (the rows so far are written)";
 
 #[derive(Parser)]
 #[command(name = "cosim", version, about = "FMI 2.0 co-simulation master", after_help = EXIT_CODES)]
@@ -83,8 +86,44 @@ enum Command {
     },
     /// Check an FMU: archive, modelDescription.xml, binary, and a short smoke run.
     Check { fmu: PathBuf },
-    /// Show an FMU's variables, defaults and capabilities.
-    Info { fmu: PathBuf },
+    /// Show an FMU's variables, defaults, ranges and capabilities.
+    Info {
+        fmu: PathBuf,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Run one FMU alone, without a study file, into the CSV and summary a study writes.
+    RunSingle {
+        fmu: PathBuf,
+        /// Default: the FMU's DefaultExperiment (else 0).
+        #[arg(long)]
+        start: Option<f64>,
+        /// Default: the FMU's DefaultExperiment (else start + 1).
+        #[arg(long)]
+        stop: Option<f64>,
+        /// Communication step. Default: the FMU's DefaultExperiment, else (stop - start) / 500.
+        #[arg(long)]
+        step: Option<f64>,
+        /// Passed to fmi2SetupExperiment.
+        #[arg(long)]
+        tolerance: Option<f64>,
+        /// Set a parameter or input before initialization: NAME=VALUE (repeatable).
+        #[arg(long = "set", value_name = "NAME=VALUE")]
+        set: Vec<String>,
+        /// Record these variables (repeatable; default: every output).
+        #[arg(long, value_name = "NAME")]
+        record: Vec<String>,
+        /// Record every Nth communication point (and the last).
+        #[arg(long)]
+        every: Option<u64>,
+        /// Output folder (default: results/<FMU file stem>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Turn on the FMU's own debug logging (loggingOn = true).
+        #[arg(long)]
+        fmu_logging: bool,
+    },
     /// Unit-test an FMU with a case file (input signals, expected outputs).
     Test { fmu: PathBuf, cases: PathBuf },
 }
@@ -157,7 +196,22 @@ fn main() -> ExitCode {
             }
         }
         Command::Check { fmu } => check(fmu),
-        Command::Info { fmu } => info(fmu),
+        Command::Info { fmu, json } => info(fmu, json),
+        Command::RunSingle { fmu, start, stop, step, tolerance, set, record, every, out, fmu_logging } => {
+            let single = master::study::Single {
+                fmu,
+                start,
+                stop,
+                step,
+                tolerance,
+                set,
+                record,
+                every,
+                out,
+                ..Default::default()
+            };
+            run_single(&single, fmu_logging)
+        }
         Command::Test { fmu, cases } => test(fmu, cases),
     };
     ExitCode::from(code)
@@ -417,7 +471,7 @@ fn check(path: PathBuf) -> u8 {
     }
 }
 
-fn info(path: PathBuf) -> u8 {
+fn info(path: PathBuf, json: bool) -> u8 {
     quiet_on_closed_stdout();
     // Only the XML is needed: it is read from the archive without unpacking anything (an
     // archive that inflates to gigabytes costs nothing here) and no binary is loaded (a
@@ -425,6 +479,10 @@ fn info(path: PathBuf) -> u8 {
     let md = master::archive::read_model_description(&path, &Limits::default())
         .and_then(|xml| ModelDescription::parse(&xml, &path));
     match md {
+        Ok(md) if json => {
+            println!("{}", serde_json::to_string_pretty(&info_json(&md)).unwrap_or_default());
+            0
+        }
         Ok(md) => {
             print_info(&md);
             0
@@ -432,6 +490,27 @@ fn info(path: PathBuf) -> u8 {
         Err(e) => fail(&e),
     }
 }
+
+/// A value as a person reads it: numbers through [`readable`], strings quoted.
+fn shown(v: &Value) -> String {
+    match v {
+        Value::Real(x) => readable(*x),
+        other => other.to_string(),
+    }
+}
+
+fn opt_num(x: Option<f64>) -> String {
+    x.map(readable).unwrap_or_else(|| "-".into())
+}
+
+const CATEGORIES: [Causality; 6] = [
+    Causality::Parameter,
+    Causality::CalculatedParameter,
+    Causality::Input,
+    Causality::Output,
+    Causality::Local,
+    Causality::Independent,
+];
 
 fn print_info(md: &ModelDescription) {
     println!("model:      {}", md.model_name);
@@ -448,47 +527,35 @@ fn print_info(md: &ModelDescription) {
     }
     if let Some(cs) = &md.co_simulation {
         println!("co-simulation: modelIdentifier {}", cs.model_identifier);
-        let caps = [
-            ("canHandleVariableCommunicationStepSize", cs.can_handle_variable_communication_step_size),
-            ("canGetAndSetFMUstate", cs.can_get_and_set_fmu_state),
-            ("canSerializeFMUstate", cs.can_serialize_fmu_state),
-            ("canBeInstantiatedOnlyOncePerProcess", cs.can_be_instantiated_only_once_per_process),
-            ("canInterpolateInputs", cs.can_interpolate_inputs),
-            ("needsExecutionTool", cs.needs_execution_tool),
-            ("providesDirectionalDerivative", cs.provides_directional_derivative),
-        ];
-        for (n, v) in caps {
+        for (n, v) in capabilities(cs) {
             println!("  {n} = {v}");
         }
     }
     if let Some(d) = &md.default_experiment {
         println!(
-            "default experiment: start {:?} stop {:?} step {:?} tolerance {:?}",
-            d.start_time, d.stop_time, d.step_size, d.tolerance
+            "default experiment: start {} stop {} step {} tolerance {}",
+            opt_num(d.start_time),
+            opt_num(d.stop_time),
+            opt_num(d.step_size),
+            opt_num(d.tolerance)
         );
     }
     println!();
     println!(
-        "{:<32} {:<20} {:<11} {:<10} {:>14} {:<8} description",
-        "name", "causality", "variability", "type", "start", "unit"
+        "{:<32} {:<20} {:<11} {:<10} {:>14} {:>12} {:>12} {:<8} description",
+        "name", "causality", "variability", "type", "start", "min", "max", "unit"
     );
-    let order = [
-        Causality::Parameter,
-        Causality::CalculatedParameter,
-        Causality::Input,
-        Causality::Output,
-        Causality::Local,
-        Causality::Independent,
-    ];
-    for c in order {
+    for c in CATEGORIES {
         for v in md.variables.iter().filter(|v| v.causality == c) {
             println!(
-                "{:<32} {:<20} {:<11} {:<10} {:>14} {:<8} {}",
+                "{:<32} {:<20} {:<11} {:<10} {:>14} {:>12} {:>12} {:<8} {}",
                 v.name,
                 v.causality.to_string(),
                 v.variability.to_string(),
                 v.ty.to_string(),
-                v.start.as_ref().map(|s| s.to_string()).unwrap_or_default(),
+                v.start.as_ref().map(shown).unwrap_or_default(),
+                v.min.map(readable).unwrap_or_default(),
+                v.max.map(readable).unwrap_or_default(),
                 v.unit.clone().unwrap_or_default(),
                 v.description.clone().unwrap_or_default()
             );
@@ -496,6 +563,122 @@ fn print_info(md: &ModelDescription) {
     }
     for w in &md.warnings {
         println!("warning: {w}");
+    }
+}
+
+fn capabilities(cs: &master::model_description::CoSimulation) -> [(&'static str, bool); 7] {
+    [
+        ("canHandleVariableCommunicationStepSize", cs.can_handle_variable_communication_step_size),
+        ("canGetAndSetFMUstate", cs.can_get_and_set_fmu_state),
+        ("canSerializeFMUstate", cs.can_serialize_fmu_state),
+        ("canBeInstantiatedOnlyOncePerProcess", cs.can_be_instantiated_only_once_per_process),
+        ("canInterpolateInputs", cs.can_interpolate_inputs),
+        ("needsExecutionTool", cs.needs_execution_tool),
+        ("providesDirectionalDerivative", cs.provides_directional_derivative),
+    ]
+}
+
+/// `cosim info --json`: the same facts as the table, numbers as JSON numbers (null when absent
+/// or not finite), start values in their own type.
+fn info_json(md: &ModelDescription) -> serde_json::Value {
+    use serde_json::json;
+    let num = |x: Option<f64>| x.filter(|x| x.is_finite()).map_or(serde_json::Value::Null, |x| json!(x));
+    let start = |v: &Option<Value>| match v {
+        None => serde_json::Value::Null,
+        Some(Value::Real(x)) => num(Some(*x)),
+        Some(Value::Integer(i)) => json!(i),
+        Some(Value::Boolean(b)) => json!(b),
+        Some(Value::String(s)) => json!(s),
+    };
+    let variables: Vec<serde_json::Value> = CATEGORIES
+        .iter()
+        .flat_map(|c| md.variables.iter().filter(move |v| v.causality == *c))
+        .map(|v| {
+            json!({
+                "name": v.name,
+                "valueReference": v.value_reference,
+                "causality": v.causality.to_string(),
+                "variability": v.variability.to_string(),
+                "initial": v.initial().map(|i| i.to_string()),
+                "type": v.ty.to_string(),
+                "start": start(&v.start),
+                "min": num(v.min),
+                "max": num(v.max),
+                "unit": v.unit,
+                "description": v.description,
+            })
+        })
+        .collect();
+    let de = md.default_experiment.as_ref();
+    json!({
+        "model": md.model_name,
+        "fmiVersion": md.fmi_version,
+        "guid": md.guid,
+        "generationTool": md.generation_tool,
+        "description": md.description,
+        "coSimulation": md.co_simulation.as_ref().map(|cs| {
+            let mut m = serde_json::Map::new();
+            m.insert("modelIdentifier".into(), json!(cs.model_identifier));
+            for (n, v) in capabilities(cs) {
+                m.insert(n.into(), json!(v));
+            }
+            serde_json::Value::Object(m)
+        }),
+        "defaultExperiment": de.map(|d| json!({
+            "startTime": num(d.start_time),
+            "stopTime": num(d.stop_time),
+            "stepSize": num(d.step_size),
+            "tolerance": num(d.tolerance),
+        })),
+        "variables": variables,
+        "warnings": md.warnings,
+    })
+}
+
+/// `cosim run-single`: one FMU, no study file; the CSV and summary.json of a study's run.
+fn run_single(single: &master::study::Single, fmu_logging: bool) -> u8 {
+    if let Err(e) = std::fs::File::open(&single.fmu) {
+        eprintln!("error: {}: cannot read the FMU: {e}", single.fmu.display());
+        return 2;
+    }
+    let study = match Study::single(single) {
+        Ok(s) => s,
+        Err(e) => return fail(&e),
+    };
+    let spec = match study.model_descriptions().and_then(|mds| study.spec(&mds, &[])) {
+        Ok(s) => s,
+        Err(e) => return fail(&e),
+    };
+    let csv = study.output_dir.join("results.csv");
+    let opts = RunOptions { logging_on: fmu_logging, ..RunOptions::default() };
+    let report = match master::system::simulate(&spec, &opts, Some(&csv), &mut |_| {}) {
+        Ok(r) => r,
+        Err(e) => return fail(&e),
+    };
+    let summary = master::summary::Summary::new(&study.name, "base", &[], &spec, &report, Some(&csv));
+    if let Err(e) = summary.write(&study.output_dir.join("summary.json")) {
+        return fail(&e);
+    }
+    let what = match &report.status {
+        RunStatus::Completed => "completed".to_string(),
+        RunStatus::Terminated { instance } => format!("ended early by `{instance}` (fmi2Terminated)"),
+        other => other.label().to_uppercase(),
+    };
+    println!(
+        "{}: {what} at t = {} after {} steps in {:.3} s -> {}",
+        study.name,
+        readable(report.end_time),
+        report.steps,
+        report.wall_time.as_secs_f64(),
+        csv.display()
+    );
+    match &report.status {
+        RunStatus::Failed(e) => {
+            eprintln!("error: {e}");
+            1
+        }
+        s if s.is_ok() => 0,
+        _ => 1,
     }
 }
 
@@ -514,13 +697,11 @@ fn test(fmu: PathBuf, cases: PathBuf) -> u8 {
             println!("ok    {} ({} checks)", r.name, r.checked);
         } else {
             failed += 1;
-            println!("FAIL  {} ({} of {} checks failed)", r.name, r.failures.len(), r.checked);
+            println!("FAIL  {} ({} of {} checks failed)", r.name, r.failed.max(r.failures.len()), r.checked);
         }
-        for f in r.failures.iter().take(20) {
+        // One line per expectation that failed, at its worst point.
+        for f in &r.failures {
             println!("      {f}");
-        }
-        if r.failures.len() > 20 {
-            println!("      ... and {} more", r.failures.len() - 20);
         }
     }
     println!("{passed} passed, {} failed", failed + errors);

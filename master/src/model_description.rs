@@ -105,6 +105,9 @@ pub struct ScalarVariable {
     /// The unit, from the variable or its declared type.
     pub unit: Option<String>,
     pub declared_type: Option<String>,
+    /// `min` and `max` of a Real, Integer or Enumeration, from the variable or its declared type.
+    pub min: Option<f64>,
+    pub max: Option<f64>,
     /// 1-based position in ModelVariables (what ModelStructure refers to).
     pub index: usize,
 }
@@ -380,6 +383,8 @@ struct Parser<'a> {
     md: ModelDescription,
     /// Units of SimpleTypes by name, to resolve `declaredType`.
     type_units: HashMap<String, String>,
+    /// `min` and `max` of SimpleTypes by name.
+    type_ranges: HashMap<String, (Option<f64>, Option<f64>)>,
     current_type: Option<String>,
     current_var: Option<ScalarVariable>,
     var_has_type: bool,
@@ -450,6 +455,7 @@ impl<'a> Parser<'a> {
             path,
             md: ModelDescription::default(),
             type_units: HashMap::new(),
+            type_ranges: HashMap::new(),
             current_type: None,
             current_var: None,
             var_has_type: false,
@@ -710,12 +716,24 @@ impl<'a> Parser<'a> {
                     }
                 }
             }
-            ([ROOT, "TypeDefinitions", "SimpleType"], "Real") => {
+            ([ROOT, "TypeDefinitions", "SimpleType"], ty @ ("Real" | "Integer" | "Enumeration")) => {
                 let tname = self.current_type.clone();
-                for (k, v) in self.attrs(e, REAL_ATTRS, pos)? {
-                    if let (Some(t), "unit") = (&tname, k.as_str()) {
-                        self.type_units.insert(t.clone(), v);
+                let known = if ty == "Real" { REAL_ATTRS } else { INT_ATTRS };
+                let mut range = (None, None);
+                for (k, v) in self.attrs(e, known, pos)? {
+                    match k.as_str() {
+                        "unit" => {
+                            if let Some(t) = &tname {
+                                self.type_units.insert(t.clone(), v);
+                            }
+                        }
+                        "min" => range.0 = Some(self.f64_attr("min", &v, pos)?),
+                        "max" => range.1 = Some(self.f64_attr("max", &v, pos)?),
+                        _ => {}
                     }
+                }
+                if let Some(t) = tname {
+                    self.type_ranges.insert(t, range);
                 }
             }
             ([ROOT, "ModelVariables"], "ScalarVariable") => {
@@ -771,6 +789,8 @@ impl<'a> Parser<'a> {
                     start: None,
                     unit: None,
                     declared_type: None,
+                    min: None,
+                    max: None,
                     index: self.md.variables.len() + 1,
                 });
                 self.var_has_type = false;
@@ -822,12 +842,22 @@ impl<'a> Parser<'a> {
                         }
                         "unit" => var.unit = Some(v),
                         "declaredType" => var.declared_type = Some(v),
+                        "min" if vt != VarType::Boolean && vt != VarType::String => {
+                            var.min = Some(self.f64_attr("min", &v, pos)?)
+                        }
+                        "max" if vt != VarType::Boolean && vt != VarType::String => {
+                            var.max = Some(self.f64_attr("max", &v, pos)?)
+                        }
                         _ => {}
                     }
                 }
-                if var.unit.is_none() {
-                    if let Some(t) = &var.declared_type {
+                if let Some(t) = &var.declared_type {
+                    if var.unit.is_none() {
                         var.unit = self.type_units.get(t).cloned();
+                    }
+                    if let Some(&(lo, hi)) = self.type_ranges.get(t) {
+                        var.min = var.min.or(lo);
+                        var.max = var.max.or(hi);
                     }
                 }
                 // Variability defaults to continuous, which only Real may be; an exporter that

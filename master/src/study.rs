@@ -283,7 +283,107 @@ pub(crate) fn toml_error(file: &Path, lines: &Lines, e: &toml::de::Error) -> Err
     Error::file(file, line, column, e.message().trim().to_string(), None)
 }
 
+/// One FMU run alone without a study file (`cosim run-single`, as fmpy's `simulate_fmu`).
+#[derive(Debug, Clone, Default)]
+pub struct Single {
+    pub fmu: PathBuf,
+    pub start: Option<f64>,
+    /// Default: the FMU's DefaultExperiment, else 1 s.
+    pub stop: Option<f64>,
+    /// Default: the FMU's DefaultExperiment stepSize, else (stop - start) / 500 (fmpy's).
+    pub step: Option<f64>,
+    pub tolerance: Option<f64>,
+    /// `name=value` (a TOML number, boolean or quoted string; any other text is a string).
+    pub set: Vec<String>,
+    /// `name=signal` (a TOML number or inline table, as in a study's [inputs]).
+    pub inputs: Vec<String>,
+    /// Variables to record (default: every output).
+    pub record: Vec<String>,
+    pub every: Option<u64>,
+    /// Default: results/<FMU file stem>.
+    pub out: Option<PathBuf>,
+}
+
+/// Where a `--set` or `--record` of `cosim run-single` came from, in messages.
+pub const SINGLE_SOURCE: &str = "cosim run-single";
+
 impl Study {
+    /// The study of one FMU run alone, as `cosim run-single` builds it: the instance is named
+    /// after the file (`rotor.fmu` -> `rotor`), so the CSV is the one a study writes.
+    pub fn single(s: &Single) -> Result<Study> {
+        let md = {
+            let xml = archive::read_model_description(&s.fmu, &Limits::default())?;
+            ModelDescription::parse(&xml, &s.fmu)?
+        };
+        let de = md.default_experiment.clone().unwrap_or_default();
+        let start = s.start.or(de.start_time).unwrap_or(0.0);
+        let stop = s.stop.or(de.stop_time).filter(|t| *t > start).unwrap_or(start + 1.0);
+        let step = s.step.or(de.step_size).unwrap_or((stop - start) / 500.0);
+        let stem = s.fmu.file_stem().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default();
+        let mut inst: String =
+            stem.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' || c == '-' { c } else { '_' }).collect();
+        if !inst.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_') {
+            inst.insert(0, '_');
+        }
+        let fmu = std::fs::canonicalize(&s.fmu).unwrap_or_else(|_| s.fmu.clone());
+        let usage = |m: String| Error::Usage(format!("{SINGLE_SOURCE}: {m}"));
+        let lit = |what: &str, kv: &str| -> Result<(String, String)> {
+            let (k, v) = kv.split_once('=').ok_or_else(|| usage(format!("{what} `{kv}`: write NAME=VALUE")))?;
+            let (k, v) = (k.trim(), v.trim());
+            let value = match toml::from_str::<toml::Table>(&format!("v = {v}")) {
+                Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(v.into())),
+                Err(_) if what == "--set" => toml::Value::String(v.into()),
+                Err(e) => return Err(usage(format!("{what} `{kv}`: {}", e.message().trim()))),
+            };
+            Ok((toml::Value::String(k.into()).to_string(), value.to_string()))
+        };
+        let mut text = format!("[experiment]\nstart = {start:?}\nstop = {stop:?}\nstep = {step:?}\n");
+        if let Some(t) = s.tolerance {
+            text += &format!("tolerance = {t:?}\n");
+        }
+        text += &format!("[fmu.{inst}]\npath = {}\n", toml::Value::String(fmu.display().to_string()));
+        text += &format!("[fmu.{inst}.parameters]\n");
+        for kv in &s.set {
+            let (k, v) = lit("--set", kv)?;
+            text += &format!("{k} = {v}\n");
+        }
+        if !s.inputs.is_empty() {
+            text += &format!("[fmu.{inst}.inputs]\n");
+            for kv in &s.inputs {
+                let (k, v) = lit("--input", kv)?;
+                text += &format!("{k} = {v}\n");
+            }
+        }
+        if !s.record.is_empty() || s.every.is_some() {
+            text += "[record]\n";
+            if !s.record.is_empty() {
+                let names: Vec<String> =
+                    s.record.iter().map(|r| toml::Value::String(format!("{inst}.{r}")).to_string()).collect();
+                text += &format!("variables = [{}]\n", names.join(", "));
+            }
+            if let Some(e) = s.every {
+                text += &format!("every = {e}\n");
+            }
+        }
+        let out = s.out.clone().unwrap_or_else(|| PathBuf::from("results").join(&stem));
+        let out = std::path::absolute(&out).unwrap_or(out);
+        text += &format!("[output]\ndir = {}\n", toml::Value::String(out.display().to_string()));
+        let mut study = Study::parse(&text, Path::new(SINGLE_SOURCE))?;
+        study.name = stem;
+        // Positions in the generated text mean nothing to the user: messages name the value.
+        for f in &mut study.fmus {
+            for a in &mut f.parameters {
+                (a.name.line, a.name.column, a.value.line, a.value.column) = (0, 0, 0, 0);
+            }
+        }
+        if let Some(v) = &mut study.record.variables {
+            for n in v {
+                (n.line, n.column) = (0, 0);
+            }
+        }
+        Ok(study)
+    }
+
     /// Reads and parses a study file (structure only; [`Study::spec`] checks it against FMUs).
     pub fn load(file: &Path) -> Result<Study> {
         let text = std::fs::read_to_string(file)

@@ -106,7 +106,8 @@ fn unknown_parameter_with_suggestion() {
     let f = Fixture::new();
     let e = f.error(&format!("{HEAD}[fmu.a.parameters]\ncont = 3\n"));
     assert_eq!(e.line, 9);
-    assert_eq!(e.hint.as_deref(), Some("did you mean `a.count`?"));
+    // Inside the instance's own table names are unqualified, and so is the suggestion.
+    assert_eq!(e.hint.as_deref(), Some("did you mean `count`?"));
 }
 
 #[test]
