@@ -16,6 +16,9 @@ use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 use toml::Spanned;
 
+/// The column that names the point of an ensemble at `[[sweep.case]]` points.
+pub const POINT: &str = "point";
+
 /// The most cases one sweep may have (any mode).
 pub const MAX_CASES: usize = 1_000_000;
 
@@ -309,7 +312,7 @@ impl Sweep {
     /// Explicit cases and pure grids have none: every case is its own point.
     pub fn grid_columns(&self) -> Vec<String> {
         match &self.kind {
-            Kind::Random { points, .. } if !points.is_empty() => vec!["point".into()],
+            Kind::Random { points, .. } if !points.is_empty() => vec![POINT.into()],
             Kind::Random { .. } => self.grid.iter().map(|(n, _)| n.value.clone()).collect(),
             _ => Vec::new(),
         }
@@ -324,12 +327,17 @@ impl Sweep {
             }
         }
         let picks = self.picks(point);
-        (point, self.grid.iter().zip(picks).map(|((_, vals), p)| vals[p].value.to_string()).collect())
+        (point, self.grid.iter().zip(picks).map(|((_, vals), p)| cell(&vals[p].value)).collect())
     }
 
     /// Every variable a case may set, in the order of `sweep.csv`'s value columns.
     pub fn value_columns(&self) -> Vec<String> {
         let mut cols: Vec<String> = self.grid.iter().map(|(n, _)| n.value.clone()).collect();
+        if matches!(&self.kind, Kind::Random { points, .. } if !points.is_empty()) {
+            // An ensemble at named points: the point is a column of its own (the grouping of
+            // statistics.csv), before the values the point sets.
+            cols.push(POINT.into());
+        }
         let explicit = match &self.kind {
             Kind::Cases(cases) | Kind::Random { points: cases, .. } => &cases[..],
             Kind::Product => &[],
@@ -472,4 +480,13 @@ fn parse_cases(
         cases.push(Case { name, values });
     }
     Ok(cases)
+}
+
+/// A value as `sweep.csv` and `statistics.csv` write it: floats in their shortest round-trip
+/// form, anything else as TOML spells it.
+pub fn cell(v: &toml::Value) -> String {
+    match v {
+        toml::Value::Float(x) => crate::recorder::format_f64(&mut ryu::Buffer::new(), *x).to_string(),
+        v => v.to_string(),
+    }
 }

@@ -5,7 +5,7 @@
 //! (numbers in their shortest round-trip form, events as `true`/`false`), so a run, a resumed
 //! run and a merge of shards write the same bytes.
 
-use crate::cases::Sweep;
+use crate::cases::{cell, Sweep, POINT};
 use crate::error::{Error, Result};
 use crate::output::{part_path, publish};
 use crate::recorder::{format_f64, RowSink};
@@ -54,13 +54,15 @@ impl Header {
             report.steps.to_string(),
         ];
         for vc in &self.values {
-            row.push(
+            row.push(if vc == POINT {
+                // Cases of an ensemble at named points are called `<point>,sample=<run>`.
+                case.name.split_once(",sample=").map_or(case.name.clone(), |(p, _)| p.to_string())
+            } else {
                 case.values
                     .iter()
                     .find(|a| &a.name.value == vc)
-                    .map(|a| a.value.value.to_string())
-                    .unwrap_or_default(),
-            );
+                    .map_or(String::new(), |a| cell(&a.value.value))
+            });
         }
         for oc in &self.outcomes {
             row.push(match outcomes.iter().find(|(n, _)| n == oc).map(|(_, o)| *o) {

@@ -193,11 +193,13 @@ pub struct Metrics {
     pub samples: usize,
     /// Radial clearance r0 = R_b - R_d.
     pub r0: f64,
-    /// Largest |(x, y)| of the disc centre, when it happened, and its ratio to r0.
+    /// Largest |(x, y)| of the disc centre (the plant's exact `r_max` when recorded), when the
+    /// samples saw it, and its ratio to r0.
     pub max_radius: f64,
     pub max_radius_at: f64,
     pub max_radius_ratio: f64,
-    /// Total time in wall contact (sample and hold of the contact flag).
+    /// Total time in wall contact: the plant's exact `wall.contact_time` when recorded, else
+    /// sample and hold of the contact flag.
     pub wall_contact_time: f64,
     /// Number of wall contacts: increase of `impacts.wall` if recorded, else rising edges of the flag.
     pub wall_contacts: u64,
@@ -412,21 +414,33 @@ impl Metrics {
         let r0 = setup.gap();
         let (t_start, t_end) = (t[0], t[n - 1]);
 
-        let (k_max, &max_radius) = r
+        let (k_max, &sampled_max) = r
             .iter()
             .enumerate()
             .filter(|(_, v)| v.is_finite())
             .fold((0, &0.0), |a, b| if b.1 > a.1 { b } else { a });
+        // The plant's exact accounts, where recorded: maxima over its dense output and contact
+        // times from located onsets and releases, whatever the communication step and decimation.
+        let last = |name: &str| {
+            table.column(&layout.rotor(name)).and_then(|c| c.iter().rev().find(|v| v.is_finite()).copied())
+        };
+        let max_radius = last("r_max").unwrap_or(sampled_max).max(sampled_max);
+        let contact_acc = table.column(&layout.rotor("wall.contact_time"));
 
         // Wall contact flag: the FMU's flag, else the force, else the model's own definition r > r0.
-        let (contact, source): (Vec<bool>, &str) =
-            if let Some(c) = table.column(&layout.rotor("wall.contact")) {
-                (c.iter().map(|&v| on(v)).collect(), "wall.contact")
-            } else if let Some(f) = table.column(&layout.rotor("wall.force")) {
-                (f.iter().map(|&v| v > 0.0).collect(), "wall.force")
-            } else {
-                (r.iter().map(|&v| v > r0).collect(), "radius")
-            };
+        let (contact, source): (Vec<bool>, &str) = if let Some(acc) = contact_acc {
+            // In contact over a sample step when the account grew in it (or the flag says so).
+            let flag = table.column(&layout.rotor("wall.contact"));
+            let c =
+                (0..n).map(|k| (k > 0 && acc[k] > acc[k - 1]) || flag.is_some_and(|f| on(f[k]))).collect();
+            (c, "wall.contact_time")
+        } else if let Some(c) = table.column(&layout.rotor("wall.contact")) {
+            (c.iter().map(|&v| on(v)).collect(), "wall.contact")
+        } else if let Some(f) = table.column(&layout.rotor("wall.force")) {
+            (f.iter().map(|&v| v > 0.0).collect(), "wall.force")
+        } else {
+            (r.iter().map(|&v| v > r0).collect(), "radius")
+        };
         let contact_iv = on_intervals(t, |k| contact[k]);
         let wall_impacts = table.column(&layout.rotor("impacts.wall"));
         let wall_contacts = wall_impacts.and_then(counter_increase).unwrap_or(contact_iv.len() as u64);
@@ -543,11 +557,21 @@ impl Metrics {
             _ => None,
         };
         let t_in = pins_inserted_at.or(pins_full_at).or(if pins_fixed { Some(t_start) } else { None });
+        // The account's growth over the sample steps ending at the samples where `keep` holds.
+        let accrued = |keep: &dyn Fn(usize) -> bool| {
+            contact_acc.map(|a| (1..n).filter(|&k| keep(k)).map(|k| (a[k] - a[k - 1]).max(0.0)).sum::<f64>())
+        };
         let wall_after = t_in.map(|t0| {
             let count = contact_iv.iter().filter(|[a, _]| *a >= t0).count() as u64;
             let rmax = (0..n).filter(|&k| t[k] >= t0).map(|k| r[k]).fold(0.0, f64::max);
-            (total_after(&contact_iv, t0), count, rmax)
+            let time = accrued(&|k| t[k - 1] >= t0).unwrap_or_else(|| total_after(&contact_iv, t0));
+            (time, count, rmax)
         });
+        let wall_pins_in = t_in.map(|_| {
+            accrued(&|k| inserted[k] && inserted[k - 1])
+                .unwrap_or_else(|| total(&on_intervals(t, |k| contact[k] && inserted[k])))
+        });
+        let first_contact = last("wall.first_contact").filter(|t0| *t0 >= 0.0);
 
         // Alarm.
         let alarm = table.column(&layout.controller("alarm"));
@@ -563,10 +587,10 @@ impl Metrics {
             max_radius,
             max_radius_at: t[k_max],
             max_radius_ratio: max_radius / r0,
-            wall_contact_time: total(&contact_iv),
+            wall_contact_time: last("wall.contact_time").unwrap_or_else(|| total(&contact_iv)),
             wall_contacts,
             wall_contact_source: source.to_string(),
-            first_wall_contact_at: contact_iv.first().map(|iv| iv[0]),
+            first_wall_contact_at: first_contact.or(contact_iv.first().map(|iv| iv[0])),
             last_wall_contact_at: (0..n).rev().find(|&k| contact[k]).map(|k| t[k]),
             full_rub: full_rub_onset.is_some(),
             full_rub_onset,
@@ -598,7 +622,7 @@ impl Metrics {
             pins_retract_command_at,
             pins_retracted_at,
             pins_in_time: total(&pins_in_intervals),
-            wall_contact_time_pins_in: t_in.map(|_| total(&on_intervals(t, |k| contact[k] && inserted[k]))),
+            wall_contact_time_pins_in: wall_pins_in,
             pins_in_intervals,
             wall_contact_time_after_pins_in: wall_after.map(|w| w.0),
             wall_contacts_after_pins_in: wall_after.map(|w| w.1),
@@ -664,6 +688,36 @@ pub(crate) mod tests {
             ("rotor.impacts.wall", imp),
         ]);
         (tab, t_hit)
+    }
+
+    #[test]
+    fn the_plants_exact_accounts_win_over_decimated_samples() {
+        // Sampled every 10 ms, the wall flag is never seen on: the impacts fall between samples.
+        // The plant's accounts say 31 contacts of 0.5 ms each and a peak radius above r0.
+        let setup = Setup::appendix_a().without_pins();
+        let r0 = setup.gap();
+        let t = times(101, 1e-2);
+        let n = t.len();
+        let x = vec![0.5 * r0; n];
+        let y = vec![0.0; n];
+        let acc: Vec<f64> = (0..n).map(|k| (k.min(31)) as f64 * 5e-4).collect();
+        let r_max = vec![r0 * 1.001; n];
+        let first = vec![0.0; n];
+        let flag = vec![0.0; n];
+        let tab = table(vec![
+            ("time", t),
+            ("rotor.x", x),
+            ("rotor.y", y),
+            ("rotor.wall.contact", flag),
+            ("rotor.wall.contact_time", acc),
+            ("rotor.r_max", r_max),
+            ("rotor.wall.first_contact", first),
+        ]);
+        let m = Metrics::compute(&tab, &Layout::default(), &setup, &Options::default()).unwrap();
+        assert_eq!(m.wall_contact_source, "wall.contact_time");
+        assert!((m.wall_contact_time - 31.0 * 5e-4).abs() < 1e-15, "{}", m.wall_contact_time);
+        assert_eq!(m.max_radius, r0 * 1.001);
+        assert_eq!(m.first_wall_contact_at, Some(0.0));
     }
 
     #[test]

@@ -206,4 +206,4 @@ seed = 9
     assert len(rows) == 14
     assert [r["a.k"] for r in rows[:7]] == [r["a.k"] for r in rows[7:]]
     st = read(tmp_path / "j1" / "statistics.csv")
-    assert [r["a.u"] for r in st] == ["0.0", "0.5"] and all(r["n"] == "7" for r in st)
+    assert [r["a.u"] for r in st] == ["0", "0.5"] and all(r["n"] == "7" for r in st)
