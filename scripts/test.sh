@@ -38,3 +38,5 @@ cargo test --quiet --release --workspace
 echo "== python interoperability suite"
 export FMU_DIR="$PWD/target/fmu"
 (cd tests/python && ../../.venv/bin/python -m pytest -q -p no:cacheprovider)
+echo "== Slurm job array on a one-node loopback Slurm (installs slurm-wlm and munge if missing)"
+timeout -k 20 180 bash scripts/slurm-test.sh
