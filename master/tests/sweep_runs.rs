@@ -138,7 +138,7 @@ fn sigint_and_sigterm_keep_the_finished_cases_and_resume_gives_the_uninterrupted
         let st = statuses(&table);
         assert_eq!(st.len(), 6, "a row for every case: {table}");
         let finished = st.iter().take_while(|s| *s == "completed").count();
-        assert!(finished >= 2 && finished < 6, "{st:?}");
+        assert!((2..6).contains(&finished), "{st:?}");
         assert!(st[finished..].iter().all(|s| s == "interrupted"), "{st:?}");
         // Finished cases have their files; interrupted ones have none, not even cut ones.
         for k in 0..6 {
