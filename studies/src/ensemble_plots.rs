@@ -3,7 +3,8 @@
 //! running anything:
 //!
 //! * [`probability_vs`]: each event's probability against a grid variable, one line per value of
-//!   the other grid variables, with the 95 % Wilson band (`statistics.csv`). Without a grid
+//!   the other grid variables, with the 95 % Wilson band (`statistics.csv`); against named
+//!   points (not numbers), a dot with its interval as a bar per point. Without a grid
 //!   variable to plot against, [`probability_vs`] draws every event's probability and interval
 //!   in one chart instead.
 //! * [`ecdf`]: the empirical distribution function of each numeric metric, one curve per grid
@@ -82,6 +83,25 @@ pub fn outputs_of(statistics: &Csv) -> (Vec<String>, Vec<String>) {
     (events, values)
 }
 
+/// The numeric outputs of a `statistics.csv` that take one value in every case (min = max at
+/// every grid point, the same at all), with that value: [`ecdf`] draws no curve for them.
+pub fn constant_outputs(statistics: &Csv) -> Vec<(String, String)> {
+    let (Some(o), Some(lo), Some(hi)) =
+        (statistics.col("output"), statistics.col("min"), statistics.col("max"))
+    else {
+        return Vec::new();
+    };
+    let (_, values) = outputs_of(statistics);
+    values
+        .into_iter()
+        .filter_map(|v| {
+            let rows: Vec<&Vec<String>> = statistics.rows.iter().filter(|r| r[o] == v).collect();
+            let first = rows.first()?[lo].clone();
+            rows.iter().all(|r| r[lo] == first && r[hi] == first).then_some((v, first))
+        })
+        .collect()
+}
+
 /// The grid columns of a `statistics.csv` or `sensitivity.csv`: those before `output`.
 pub fn grid_of(table: &Csv) -> Vec<String> {
     table.col("output").map(|o| table.header[..o].to_vec()).unwrap_or_default()
@@ -111,6 +131,7 @@ fn with_unit(output: &str) -> String {
         "pin_force_max" => "N",
         "lost_steps" => "steps",
         "final_speed_ratio" => "Ω/ω_n",
+        "final_speed" => "rad/s",
         _ => "",
     };
     if unit.is_empty() {
@@ -138,7 +159,7 @@ fn percent() -> String {
 /// the step.
 fn nice_ticks(lo: f64, hi: f64, target: usize) -> (Vec<f64>, f64) {
     let span = hi - lo;
-    if !(span > 0.0) || !span.is_finite() {
+    if !span.is_finite() || span <= 0.0 {
         return (vec![lo], 1.0);
     }
     let mag = 10f64.powf((span / target as f64).log10().floor());
@@ -163,7 +184,7 @@ fn tick_label(x: f64, step: f64, max_abs: f64) -> String {
     if x == 0.0 {
         return "0".into();
     }
-    if max_abs >= 1e5 || max_abs < 1e-3 {
+    if !(1e-3..1e5).contains(&max_abs) {
         let s = format!("{x:.2e}");
         let (m, e) = s.split_once('e').unwrap_or((&s, "0"));
         let m = if m.contains('.') { m.trim_end_matches('0').trim_end_matches('.') } else { m };
@@ -507,18 +528,17 @@ fn probability_inner(rows: &[&EventRow], grid: &[String], xi: usize, title: &str
         }
     }
     let numeric: Option<Vec<f64>> = xs.iter().map(|s| s.parse::<f64>().ok()).collect();
-    let (axis, pos): (Axis, Box<dyn Fn(&str) -> f64>) = match numeric {
+    let axis = match &numeric {
         Some(v) => {
             let (lo, hi) = v.iter().fold((f64::MAX, f64::MIN), |(a, b), x| (a.min(*x), b.max(*x)));
-            (Axis::numeric(lo, hi, 0.05), Box::new(|s: &str| s.parse().unwrap_or(f64::NAN)))
+            Axis::numeric(lo, hi, 0.05)
         }
-        None => {
-            let names: Vec<String> = xs.iter().map(|s| s.to_string()).collect();
-            let n2 = names.clone();
-            (
-                Axis::categorical(names),
-                Box::new(move |s: &str| n2.iter().position(|n| n == s).map_or(f64::NAN, |k| k as f64)),
-            )
+        None => Axis::categorical(xs.iter().map(|s| s.to_string()).collect()),
+    };
+    let pos = |s: &str| -> f64 {
+        match numeric {
+            Some(_) => s.parse().unwrap_or(f64::NAN),
+            None => xs.iter().position(|n| *n == s).map_or(f64::NAN, |k| k as f64),
         }
     };
     // The other grid variables group the lines.
@@ -534,14 +554,12 @@ fn probability_inner(rows: &[&EventRow], grid: &[String], xi: usize, title: &str
     let n_min = rows.iter().map(|r| r.n).min().unwrap_or(0);
     let n_max = rows.iter().map(|r| r.n).max().unwrap_or(0);
     let n_text = if n_min == n_max { format!("n = {n_min}") } else { format!("n = {n_min}..{n_max}") };
+    let glyph = if axis.names.is_some() { Glyph::ErrorBar } else { Glyph::Band };
     let keys: Vec<Key> = if others.is_empty() {
-        vec![Key { text: format!("P, {} Wilson band", percent()), color: color(0), glyph: Glyph::Band }]
+        let what = if glyph == Glyph::Band { "band" } else { "interval" };
+        vec![Key { text: format!("P, {} Wilson {what}", percent()), color: color(0), glyph }]
     } else {
-        groups
-            .iter()
-            .enumerate()
-            .map(|(k, g)| Key { text: g.clone(), color: color(k), glyph: Glyph::Band })
-            .collect()
+        groups.iter().enumerate().map(|(k, g)| Key { text: g.clone(), color: color(k), glyph }).collect()
     };
     let heading = if others.is_empty() {
         n_text.clone()
@@ -565,25 +583,36 @@ fn probability_inner(rows: &[&EventRow], grid: &[String], xi: usize, title: &str
         .y_label_formatter(&|v| y.label(*v))
         .label_style((FONT, 14))
         .draw()?;
+    // Named points (a categorical axis) are not a scale to draw lines across: a dot with its
+    // interval as a bar per point, the groups side by side.
+    let nominal = axis.names.is_some();
+    let width = if groups.len() > 1 { (0.6 / groups.len() as f64).min(0.15) } else { 0.0 };
     for (k, g) in groups.iter().enumerate() {
         let c = color(k);
+        let shift = if nominal { (k as f64 - (groups.len() - 1) as f64 / 2.0) * width } else { 0.0 };
         let mut pts: Vec<(f64, &EventRow)> =
-            rows.iter().filter(|r| key(r) == *g).map(|r| (pos(&r.grid[xi]), *r)).collect();
+            rows.iter().filter(|r| key(r) == *g).map(|r| (pos(&r.grid[xi]) + shift, *r)).collect();
         pts.retain(|(x, r)| x.is_finite() && r.p.is_finite());
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let band: Vec<(f64, f64)> =
-            pts.iter().map(|(x, r)| (*x, r.lo)).chain(pts.iter().rev().map(|(x, r)| (*x, r.hi))).collect();
-        chart.draw_series(std::iter::once(Polygon::new(band, c.mix(0.18).filled())))?;
-        // A single x value: the band is a line; show the interval as a bar.
-        if pts.len() == 1 {
-            let (x, r) = pts[0];
-            chart.draw_series(std::iter::once(PathElement::new(
-                vec![(x, r.lo), (x, r.hi)],
-                c.stroke_width(2),
-            )))?;
+        if nominal || pts.len() == 1 {
+            for (x, r) in &pts {
+                let bar = c.stroke_width(3);
+                chart.draw_series(std::iter::once(PathElement::new(vec![(*x, r.lo), (*x, r.hi)], bar)))?;
+                for e in [r.lo, r.hi] {
+                    let cap = vec![(*x - 0.04, e), (*x + 0.04, e)];
+                    chart.draw_series(std::iter::once(PathElement::new(cap, c.stroke_width(2))))?;
+                }
+            }
+        } else {
+            let band: Vec<(f64, f64)> = pts
+                .iter()
+                .map(|(x, r)| (*x, r.lo))
+                .chain(pts.iter().rev().map(|(x, r)| (*x, r.hi)))
+                .collect();
+            chart.draw_series(std::iter::once(Polygon::new(band, c.mix(0.18).filled())))?;
+            chart.draw_series(LineSeries::new(pts.iter().map(|(x, r)| (*x, r.p)), c.stroke_width(2)))?;
         }
-        chart.draw_series(LineSeries::new(pts.iter().map(|(x, r)| (*x, r.p)), c.stroke_width(2)))?;
-        chart.draw_series(pts.iter().map(|(x, r)| Circle::new((*x, r.p), 4, c.filled())))?;
+        chart.draw_series(pts.iter().map(|(x, r)| Circle::new((*x, r.p), 5, c.filled())))?;
     }
     draw_legend(&side, &heading, &keys)?;
     root.present()?;
@@ -646,7 +675,8 @@ const ECDF_POINTS: usize = 2000;
 
 /// For each output in `metrics` found in `sweep` (a `sweep.csv` whose grid columns are
 /// `grid`), the ECDF of its per-case values, one curve per grid point:
-/// `DIR/ecdf-<metric>.svg`. Outputs without a finite value are skipped.
+/// `DIR/ecdf-<metric>.svg`. Outputs without a finite value, or with one value in every case
+/// (see [`constant_outputs`]), are skipped.
 pub fn ecdf(sweep: &Path, grid: &[String], metrics: &[String], dir: &Path) -> Result<Vec<Figure>> {
     let csv = Csv::read(sweep)?;
     let rows: Vec<&Vec<String>> = csv.rows.iter().collect();
@@ -660,7 +690,9 @@ pub fn ecdf(sweep: &Path, grid: &[String], metrics: &[String], dir: &Path) -> Re
                 per[p].push(v);
             }
         }
-        if per.iter().all(Vec::is_empty) {
+        let mut all = per.iter().flatten();
+        let Some(first) = all.next().copied() else { continue };
+        if all.all(|v| *v == first) {
             continue;
         }
         for v in &mut per {

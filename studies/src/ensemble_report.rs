@@ -60,7 +60,7 @@ pub fn write(outcome: &StudyOutcome, analysis: &Analysis, study_file: &Path, png
     let _ = writeln!(
         md,
         "{} cases ({} per grid point), {} failed. Intervals are 95 %: Wilson for probabilities, Student t for means.\n",
-        outcome.cases.len(),
+        outcome.ran,
         runs,
         outcome.failed()
     );
@@ -146,9 +146,9 @@ fn statistics_tables(st: &Csv, grid: &[String]) -> String {
 }
 
 /// What each kind of plot shows, under its heading.
-const HOW_PROBABILITY: &str = "How to read: each line is an event's estimated probability at the grid points, the \
-shaded band its 95 % Wilson interval; where the bands of two points do not overlap, the difference is more than \
-sampling noise.";
+const HOW_PROBABILITY: &str = "How to read: each dot is an event's estimated probability at a grid point, the \
+shaded band (a bar, for named points) its 95 % Wilson interval; where the intervals of two points do not overlap, \
+the difference is more than sampling noise.";
 const HOW_FOREST: &str =
     "How to read: each dot is an event's estimated probability over all cases, the bar its 95 % \
 Wilson interval (the numbers on the right: estimate [interval], cases).";
@@ -174,9 +174,13 @@ fn plots_section(outcome: &StudyOutcome, analysis: &Analysis, png: bool) -> Resu
     let plots = dir.join("plots");
     let grid = outcome.study.sweep.as_ref().map(|s| s.grid_columns()).unwrap_or_default();
     let mut kinds: Vec<(String, &str, Vec<Figure>)> = Vec::new();
-    let (events, values) = match &outcome.statistics {
-        Some(p) => ep::outputs_of(&Csv::read(p)?),
-        None => (Vec::new(), Vec::new()),
+    let (events, values, constant) = match &outcome.statistics {
+        Some(p) => {
+            let st = Csv::read(p)?;
+            let (e, v) = ep::outputs_of(&st);
+            (e, v, ep::constant_outputs(&st))
+        }
+        None => (Vec::new(), Vec::new(), Vec::new()),
     };
     if let Some(p) = &outcome.statistics {
         let figs = ep::probability_vs(p, &plots)?;
@@ -187,6 +191,8 @@ fn plots_section(outcome: &StudyOutcome, analysis: &Analysis, png: bool) -> Resu
     }
     if let Some(t) = &outcome.table {
         let metrics: Vec<String> = values.iter().filter(|v| v.starts_with("metric:")).cloned().collect();
+        let metrics: Vec<String> =
+            metrics.into_iter().filter(|m| !constant.iter().any(|(c, _)| c == m)).collect();
         kinds.push(("Distributions".into(), HOW_ECDF, ep::ecdf(t, &grid, &metrics, &plots)?));
         let key = ep::key_events(&events);
         kinds.push(("Convergence".into(), HOW_CONVERGENCE, ep::convergence(t, &grid, &key, &plots)?));
@@ -195,7 +201,8 @@ fn plots_section(outcome: &StudyOutcome, analysis: &Analysis, png: bool) -> Resu
         let wanted = ep::sobol_outputs(&events, &values);
         kinds.push(("Sobol' indices".into(), HOW_SOBOL, ep::sobol_bars(p, &wanted, &plots)?));
     }
-    let mut notes = String::new();
+    // The ensemble's report stands even if the two runs cannot be compared: a note instead.
+    let mut divergence_text = None;
     if let Some(d) = &analysis.divergence {
         let (a, b) = ep::divergence_files(dir);
         if a.exists() && b.exists() {
@@ -204,22 +211,27 @@ fn plots_section(outcome: &StudyOutcome, analysis: &Analysis, png: bool) -> Resu
                 let base = master::study::Case { name: "base".into(), values: Vec::new() };
                 setup_for(&outcome.study, &mds, &base, &analysis.layout).ok().map(|s| 2.0 * s.gap())
             });
-            let curve = ep::divergence(&a, &b, &analysis.layout, d, limit, &path)?;
-            notes = divergence_note(&curve, d.delta, limit);
             let caption = format!("distance between two runs whose {} differs by {:e}", d.variable, d.delta);
-            kinds.push((
-                "Sensitivity to the initial state".into(),
-                HOW_DIVERGENCE,
-                vec![Figure { caption, path }],
-            ));
+            let figs = match ep::divergence(&a, &b, &analysis.layout, d, limit, &path) {
+                Ok(curve) => {
+                    divergence_text = Some(divergence_note(&curve, d.delta, limit));
+                    vec![Figure { caption, path }]
+                }
+                Err(e) => {
+                    divergence_text = Some(format!("The divergence plot could not be drawn: {e}."));
+                    Vec::new()
+                }
+            };
+            kinds.push(("Sensitivity to the initial state".into(), HOW_DIVERGENCE, figs));
         }
     }
+    let shown = |(h, _, f): &&(String, &str, Vec<Figure>)| !f.is_empty() || h.starts_with("Sensitivity");
     let mut md = String::new();
-    if kinds.iter().all(|(_, _, f)| f.is_empty()) {
+    if !kinds.iter().any(|k| shown(&k)) {
         return Ok(md);
     }
     md.push_str("## Plots\n\n");
-    for (heading, how, figs) in kinds.iter().filter(|(_, _, f)| !f.is_empty()) {
+    for (heading, how, figs) in kinds.iter().filter(shown) {
         if png {
             ep::to_png(figs)?;
         }
@@ -227,8 +239,16 @@ fn plots_section(outcome: &StudyOutcome, analysis: &Analysis, png: bool) -> Resu
         for f in figs {
             let _ = writeln!(md, "![{}]({})\n", f.caption, relative_link(&f.path, dir));
         }
-        if heading.starts_with("Sensitivity") && !notes.is_empty() {
-            let _ = writeln!(md, "{notes}\n");
+        let same: Vec<String> = constant
+            .iter()
+            .filter(|(c, _)| c.starts_with("metric:"))
+            .map(|(c, v)| format!("{} = {}", ep::pretty(c), num(v)))
+            .collect();
+        if heading == "Distributions" && !same.is_empty() {
+            let _ = writeln!(md, "Not drawn, the same in every case: {}.\n", same.join(", "));
+        }
+        if let Some(t) = divergence_text.as_ref().filter(|_| heading.starts_with("Sensitivity")) {
+            let _ = writeln!(md, "{t}\n");
         }
     }
     Ok(md)
