@@ -65,6 +65,14 @@ pub trait Model: Clone + Send + serde::Serialize + serde::de::DeserializeOwned +
     /// held at their current values.
     fn do_step(&mut self, time: f64, step: f64) -> Result<(), String>;
 
+    /// Check a model restored by `fmi2DeSerializeFMUstate` with the rules it was built under
+    /// (those of `exit_initialization`): a blob with a correct checksum can still carry values
+    /// the model would have refused (a negative mass), and must not run. An `Err` names the
+    /// variable and its allowed range. Default: nothing to check.
+    fn validate(&self) -> Result<(), String> {
+        Ok(())
+    }
+
     /// Bring outputs up to date after inputs or parameters changed (called lazily before a
     /// `fmi2Get*` that follows a `fmi2Set*`). Default: outputs are always current.
     fn update_outputs(&mut self) -> Result<(), String> {

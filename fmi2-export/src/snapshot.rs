@@ -77,5 +77,8 @@ pub fn decode<M: Model>(bytes: &[u8], guid: &str) -> Result<Core<M>, String> {
     if fnv1a(body).to_le_bytes() != sum {
         return Err("serialized FMU state is corrupt (checksum mismatch)".into());
     }
-    postcard::from_bytes(payload).map_err(|e| format!("serialized FMU state does not decode: {e}"))
+    let core: Core<M> =
+        postcard::from_bytes(payload).map_err(|e| format!("serialized FMU state does not decode: {e}"))?;
+    core.model.validate().map_err(|e| format!("serialized FMU state refused: {e}"))?;
+    Ok(core)
 }

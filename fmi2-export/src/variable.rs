@@ -36,6 +36,7 @@ pub use fmi2_abi::{Causality, Initial, Variability};
 
 type Getter<M, T> = Box<dyn Fn(&M) -> T + Send + Sync>;
 type Setter<M, T> = Box<dyn Fn(&mut M, T) + Send + Sync>;
+type Check<M> = Box<dyn Fn(&M, f64) -> Result<(), String> + Send + Sync>;
 
 /// How the binary reads and writes a variable. A variable without a setter is read-only.
 pub enum Access<M> {
@@ -60,6 +61,9 @@ pub struct Variable<M> {
     /// Filled in by [`assign_value_references`].
     pub value_reference: u32,
     pub access: Access<M>,
+    /// A rule for a Real beyond its declared range, which depends on the model (see
+    /// [`Variable::check_real`]).
+    pub check: Option<Check<M>>,
 }
 
 impl<M> Variable<M> {
@@ -75,6 +79,7 @@ impl<M> Variable<M> {
             max: None,
             value_reference: 0,
             access,
+            check: None,
         }
     }
 
@@ -192,6 +197,22 @@ impl<M> Variable<M> {
         self
     }
 
+    /// A rule that a Real's new value must also meet, on top of the declared range, when the
+    /// allowed range depends on the model's other values (a pin's protrusion on the gap
+    /// R_b - R_d): `check` gets the model and the value, and returns the refusal text (naming the
+    /// variable and the range) or Ok. Checked on every set.
+    pub fn check_real(
+        mut self,
+        check: impl Fn(&M, f64) -> Result<(), String> + Send + Sync + 'static,
+    ) -> Self {
+        self.check = Some(Box::new(check));
+        self
+    }
+
+    fn passes_check(&self, m: &M, x: f64) -> Result<(), String> {
+        self.check.as_ref().map_or(Ok(()), |c| c(m, x))
+    }
+
     /// Whether `fmi2Set*` may write this variable at all (in some phase).
     pub fn settable(&self) -> bool {
         match &self.access {
@@ -221,7 +242,9 @@ impl<M> Variable<M> {
     #[inline]
     pub fn set_real_value(&self, m: &mut M, x: f64) -> Result<(), String> {
         match &self.access {
-            Access::Real(_, Some(s)) if x.is_finite() && self.in_range(x) => {
+            Access::Real(_, Some(s))
+                if x.is_finite() && self.in_range(x) && self.passes_check(m, x).is_ok() =>
+            {
                 s(m, x);
                 Ok(())
             }
@@ -271,6 +294,7 @@ impl<M> Variable<M> {
                 if !x.is_finite() || !in_range(x) {
                     return refuse(x.to_string());
                 }
+                self.passes_check(m, x)?;
                 s(m, x);
             }
             (Access::Integer(_, Some(s)), Value::Integer(x)) => {

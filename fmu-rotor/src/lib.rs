@@ -4,7 +4,9 @@
 use fmi2_export::{export_fmu, Model, ModelInfo, Variable};
 use models::geometry::min_protrusion;
 use models::pins::MAX_PINS;
-use models::rotor::{DriveMode, Rotor, RotorInputs, RotorOutputs, RotorParams, DEFAULT_MAX_STEPS};
+use models::rotor::{
+    ContactLaw, DriveMode, Rotor, RotorInputs, RotorOutputs, RotorParams, DEFAULT_MAX_STEPS,
+};
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -56,7 +58,8 @@ impl Model for RotorFmu {
         variable_step: true,
     };
     // 2: the integrator's state after the RODAS5 change (no DOPRI5 stiffness counters).
-    const STATE_VERSION: u32 = 2;
+    // 3: contact law parameters, onset speeds and the running accounts (issue 14).
+    const STATE_VERSION: u32 = 3;
 
     fn new() -> Self {
         RotorFmu {
@@ -97,9 +100,16 @@ impl Model for RotorFmu {
                 "kg.m2",
                 "polar moment of inertia about the mass centre (default m R_d^2 / 2)"
             ),
-            param!("wall.k", wall.k, "N/m", "wall penalty stiffness k_w = k2 - k1"),
-            param!("wall.zeta", wall.zeta, "1", "wall contact damping ratio (c_w = 2 zeta sqrt(k_w m))"),
+            V::integer("contact.law", |s| s.params.contact_law.index())
+                .parameter()
+                .range(0.0, 1.0)
+                .set_integer(|s, x| s.params.contact_law = ContactLaw::from_index(x).unwrap_or_default())
+                .doc("normal force law of every contact: 0 linear spring-dashpot N = k delta + c delta_dot (zeta); 1 Hunt-Crossley N = K delta^n (1 + D delta_dot) with D set by the restitution e and the approach speed at onset (exact restitution for a head-on impact)"),
+            param!("wall.k", wall.k, "N/m", "wall penalty stiffness k_w = k2 - k1 (contact.law 1 with wall.n != 1: K in N/m^n)"),
+            param!("wall.zeta", wall.zeta, "1", "wall contact damping ratio (c_w = 2 zeta sqrt(k_w m)); contact.law 0 only"),
             param!("wall.mu", wall.mu, "1", "wall Coulomb friction coefficient"),
+            param!("wall.e", wall.e, "1", "wall coefficient of restitution, (0, 1] (contact.law 1; the XML minimum 1e-6 stands for > 0)").range(1e-6, 1.0),
+            param!("wall.n", wall.n, "1", "wall force exponent n of K delta^n, [1, 3]; 1.5 Hertz point contact (contact.law 1)").range(1.0, 3.0),
             V::integer("pin.count", |s| s.params.pin_count as i32)
                 .parameter()
                 .range(0.0, MAX_PINS as f64)
@@ -116,9 +126,11 @@ impl Model for RotorFmu {
             );
         }
         v.extend([
-            param!("pin.k", pin.k, "N/m", "pin axial stiffness K_p = E A / L (default: steel, 0.375 in, L = 1.1 L_min)"),
-            param!("pin.zeta", pin.zeta, "1", "pin contact damping ratio"),
+            param!("pin.k", pin.k, "N/m", "pin axial stiffness K_p = E A / L (default: steel, 0.375 in, L = 1.1 L_min; contact.law 1 with pin.n != 1: K in N/m^n)"),
+            param!("pin.zeta", pin.zeta, "1", "pin contact damping ratio; contact.law 0 only"),
             param!("pin.mu", pin.mu, "1", "pin tip Coulomb friction coefficient"),
+            param!("pin.e", pin.e, "1", "pin coefficient of restitution, (0, 1] (contact.law 1; the XML minimum 1e-6 stands for > 0)").range(1e-6, 1.0),
+            param!("pin.n", pin.n, "1", "pin force exponent n of K delta^n, [1, 3]; 1.5 Hertz point contact (contact.law 1)").range(1.0, 3.0),
             param!("v_reg", v_reg, "m/s", "friction regularisation speed: s(v) = v / sqrt(v^2 + v_reg^2)"),
             initial("x0", 0, "m", "initial x of the disc centre"),
             initial("y0", 1, "m", "initial y of the disc centre"),
@@ -154,7 +166,8 @@ impl Model for RotorFmu {
                     .unit("m")
                     .min(0.0)
                     .set_real(move |s, x| s.inputs.protrusion[i] = x)
-                    .doc("how far pin i stands out of the wall"),
+                    .check_real(move |s, x| s.check_protrusion(i, x))
+                    .doc("how far pin i stands out of the wall, [0, r0] for the pins in use (r0 up to rounding counts as r0)"),
             );
         }
         v.extend([
@@ -222,6 +235,16 @@ impl Model for RotorFmu {
                 "angular momentum about the bearing centre"
             ),
             out!("drive.torque_out", drive_torque, "N.m", "drive torque acting on the spin"),
+            out!("wall.contact_time", wall_contact_time, "s", "time in wall contact since the start: the located onset-to-release intervals, independent of the communication step"),
+            out!("pin.contact_time", pin_contact_time, "s", "time in pin contact since the start, summed over the pins (two pins at once count twice)"),
+            out!("r_max", r_max, "m", "largest radius of the disc centre since the start, over the integrator's dense output"),
+            out!("wall.force_max", wall_force_max, "N", "largest wall normal force since the start"),
+            out!("pin.force_max", pin_force_max, "N", "largest normal force on any pin since the start"),
+            V::real("wall.first_contact", |s| s.out.wall_first_contact)
+                .output()
+                .discrete()
+                .unit("s")
+                .doc("time of the first wall contact onset, -1 before it"),
         ]);
         v
     }
@@ -233,6 +256,18 @@ impl Model for RotorFmu {
         rotor.set_max_steps(self.max_steps as u64);
         self.out = rotor.outputs(&self.inputs);
         self.rotor = Some(rotor);
+        Ok(())
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        if let Some(r) = &self.rotor {
+            r.validate()?;
+            self.params.validate().map_err(|e| e.to_string())?;
+            self.inputs.validate(r.params()).map_err(|e| e.to_string())?;
+        }
+        if self.max_steps < 1 {
+            return Err(format!("max_steps = {} is out of range: allowed >= 1", self.max_steps));
+        }
         Ok(())
     }
 
@@ -249,6 +284,18 @@ impl Model for RotorFmu {
         let rotor = self.rotor.as_mut().ok_or("not initialized")?;
         self.out = rotor.step(time + step, &self.inputs)?;
         Ok(())
+    }
+}
+
+impl RotorFmu {
+    /// `pin[i+1].protrusion` in fmi2SetReal, with the rule of each step: once initialized (the
+    /// parameters fixed), at most r0 up to rounding; before, only the declared minimum 0 (the gap
+    /// may still change), and `fmi2ExitInitializationMode` applies the rule.
+    fn check_protrusion(&self, i: usize, x: f64) -> Result<(), String> {
+        match &self.rotor {
+            Some(r) => RotorInputs::check_protrusion(r.params(), i, x).map_err(|e| e.to_string()),
+            None => Ok(()),
+        }
     }
 }
 

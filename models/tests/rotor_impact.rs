@@ -221,3 +221,71 @@ fn elastic_restitution_conserves_energy() {
         }
     }
 }
+
+/// The accounts of one undamped linear impact (e = 1, n = 1), from closed forms: it lasts half a
+/// period pi sqrt(m/k), peaks at the force v sqrt(k m) and the depth v sqrt(m/k), and begins 1 ms
+/// after the start; the same whether the communication step is 1 us or 20 ms (40 impacts long).
+/// At rtol 1e-11 (the penetration is 16 um, so the default atol 1e-11 m alone allows 1e-6).
+#[test]
+fn accounts_of_an_elastic_linear_impact() {
+    for target in [Target::Wall, Target::Pin] {
+        for dt in [1e-6f64, 2e-2] {
+            let v = 0.1;
+            let (mut p, u) = setup(target, 1.0, 1.0, v);
+            (p.rtol, p.atol) = (1e-11, 1e-14);
+            let k = stiffness(target, 1.0);
+            let mut r = Rotor::new(p.clone()).unwrap();
+            let n = (2e-2 / dt).round() as usize;
+            for i in 1..=n {
+                r.advance(i as f64 * dt, &u).unwrap();
+            }
+            let o = r.outputs(&u);
+            let half = std::f64::consts::PI * (p.m / k).sqrt();
+            let (time, force, first) = match target {
+                Target::Wall => (o.wall_contact_time, o.wall_force_max, o.wall_first_contact),
+                Target::Pin => (o.pin_contact_time, o.pin_force_max, o.wall_first_contact),
+            };
+            let touch = match target {
+                Target::Wall => p.gap(),
+                Target::Pin => p.gap() - L,
+            };
+            let rel = |a: f64, b: f64| (a / b - 1.0).abs();
+            println!(
+                "{target:?} dt {dt:e}: contact {time:.12e} (pi sqrt(m/k) {half:.12e}), force max {force:.9e}, r_max {:.12e}",
+                o.r_max
+            );
+            assert!(rel(time, half) < 1e-8, "{target:?} dt {dt}: contact time {time} vs {half}");
+            assert!(rel(force, v * (k * p.m).sqrt()) < 1e-8, "{target:?} dt {dt}: force max {force}");
+            assert!(
+                rel(o.r_max, touch + v * (p.m / k).sqrt()) < 1e-10,
+                "{target:?} dt {dt}: r_max {}",
+                o.r_max
+            );
+            match target {
+                Target::Wall => assert!((first - 1e-3).abs() < 1e-12, "first wall contact at {first}"),
+                Target::Pin => assert_eq!(first, -1.0, "the pin case never touches the wall"),
+            }
+            assert_eq!(o.wall_contact_time + o.pin_contact_time, time, "{target:?}: only one kind touched");
+        }
+    }
+}
+
+/// Out-of-range restitution and exponent are refused with the variable's name and range.
+#[test]
+fn restitution_parameters_are_validated_by_name() {
+    type Set = fn(&mut RotorParams);
+    let cases: [(Set, &str, &str); 5] = [
+        (|p| p.wall.e = 0.0, "wall.e = 0", "(0, 1]"),
+        (|p| p.pin.e = 1.0 + 1e-12, "pin.e", "(0, 1]"),
+        (|p| p.wall.n = f64::NAN, "wall.n = NaN", "[1, 3]"),
+        (|p| p.pin.n = 0.99, "pin.n = 0.99", "[1, 3]"),
+        (|p| p.wall.e = -0.5, "wall.e = -0.5", "(0, 1]"),
+    ];
+    for (set, name, allowed) in cases {
+        let mut p = RotorParams { contact_law: ContactLaw::Restitution, ..Default::default() };
+        set(&mut p);
+        let msg = Rotor::new(p).unwrap_err().to_string();
+        assert!(msg.contains(name) && msg.contains(allowed), "{msg}");
+    }
+    assert_eq!(ContactLaw::from_index(2).unwrap_err().name, "contact.law");
+}

@@ -23,7 +23,7 @@ pub enum DriveMode {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum ContactLaw {
     /// 0: linear spring-dashpot N = max(0, k delta + c delta_dot), c = 2 zeta sqrt(k m)
-    /// (PHYSICS.md 1.4, 1.5).
+    /// (docs/model.md, contacts).
     #[default]
     Linear,
     /// 1: Hunt-Crossley N = max(0, k delta^n (1 + D delta_dot)) with D = alpha(e) / v_in, v_in the
