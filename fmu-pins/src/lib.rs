@@ -120,6 +120,15 @@ impl Model for PinsFmu {
         Ok(())
     }
 
+    fn validate(&self) -> Result<(), String> {
+        // A restored state: the parameters (the bank's, and the copy the variables read) must
+        // pass what `PinBank::new` checked; before initialization they may still be anything.
+        match &self.bank {
+            Some(bank) => bank.params().validate().and_then(|_| self.params.validate()).map_err(text),
+            None => Ok(()),
+        }
+    }
+
     fn update_outputs(&mut self) -> Result<(), String> {
         if self.bank.is_none() {
             // Before initialization the pins are out; only the parameters must be valid.

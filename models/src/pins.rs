@@ -146,7 +146,8 @@ impl PinParams {
         check(
             "stroke",
             self.stroke,
-            self.stroke > 0.0 && self.stroke <= self.gap,
+            // A stroke that is the gap up to rounding (a gap given as R_b - R_d) is the gap.
+            self.stroke > 0.0 && crate::geometry::within_gap(self.stroke, self.gap, self.gap),
             format!("(0, gap = {}] m", self.gap),
         )?;
         check(
