@@ -18,11 +18,16 @@ fn text(e: models::params::ParamError) -> String {
     e.to_string()
 }
 
+/// A count as an fmi2Integer, saturated (as the rotor's counters are).
+fn sat(n: i64) -> i32 {
+    n.clamp(i64::from(i32::MIN), i64::from(i32::MAX)) as i32
+}
+
 impl Model for PinsFmu {
     const INFO: ModelInfo = ModelInfo {
         identifier: "pins",
         name: "pins",
-        description: "Active pins of a retainer bearing: lead screws driven open-loop by steppers, inserted and retracted on command; overload back-drives a pin and loses steps",
+        description: "Active pins of a retainer bearing: lead screws driven by steppers, open loop or with an encoder, on a fixed pulse clock or a trapezoidal ramp, inserted and retracted on command; overload and pull-out lose steps",
         version: "0.1.0",
         author: "active-pins project",
         start_time: 0.0,
@@ -30,6 +35,8 @@ impl Model for PinsFmu {
         step_size: 1e-3,
         variable_step: true,
     };
+    // 2: the speed profile, the encoder and the re-steps (issue 17).
+    const STATE_VERSION: u32 = 2;
 
     fn new() -> Self {
         PinsFmu {
@@ -52,6 +59,10 @@ impl Model for PinsFmu {
             V::real("holding_force", |s| s.params.holding_force).parameter().unit("N").set_real(|s, x| s.params.holding_force = x).doc("axial load above which a pin is back-driven and loses steps"),
             V::real("gap", |s| s.params.gap).parameter().unit("m").set_real(|s, x| s.params.gap = x).doc("radial bearing gap r0; the stroke may not exceed it"),
             V::integer("mode", |s| s.params.mode.index() as i32).parameter().range(0.0, 1.0).set_integer(|s, x| s.params.mode = PinMode::from_index(x as i64).unwrap_or_default()).doc("0 command (insert/retract), 1 length control (pin[i].target)"),
+            V::real("start_rate", |s| s.params.start_rate).parameter().unit("Hz").range(0.0, 1e6).set_real(|s, x| s.params.start_rate = x).doc("speed profile: rate of the first pulse of a move, Hz; the ramp starts at min(start_rate, pulse_rate)"),
+            V::real("accel", |s| s.params.accel).parameter().range(0.0, 1e12).set_real(|s, x| s.params.accel = x).doc("speed profile: ramp acceleration in pulses/s2 (no unit attribute: the unit table has no 1/s2), from start_rate up to pulse_rate and back (0: no ramp, every pulse at pulse_rate)"),
+            V::real("pullout_rate", |s| s.params.pullout_rate).parameter().unit("Hz").min(0.0).set_real(|s, x| s.params.pullout_rate = x).doc("pull-out rate of the motor: a pulse issued at a higher rate is lost (1e6: no limit)"),
+            V::boolean("feedback", |s| s.params.feedback).parameter().set_boolean(|s, x| s.params.feedback = x).doc("closed loop: an encoder per pin; the drive takes the actual position as its count and steps again to the target"),
             V::integer("command", |s| s.inputs.command).input().range(-1.0, 1.0).set_integer(|s, x| s.inputs.command = x).doc("1 insert, 0 no new order, -1 retract (a level)"),
         ];
         for i in 0..MAX_PINS {
@@ -89,12 +100,31 @@ impl Model for PinsFmu {
             v.push(
                 V::integer(&format!("pin[{n}].drive_steps"), move |s| s.out.drive_steps[i] as i32)
                     .output()
-                    .doc("position the open-loop drive believes, steps"),
+                    .doc("position the drive believes (open loop: counted pulses; closed loop: corrected from the encoder), steps"),
             );
             v.push(
-                V::integer(&format!("pin[{n}].lost_steps"), move |s| s.out.lost_steps[i] as i32)
+                V::integer(&format!("pin[{n}].lost_steps"), move |s| sat(s.out.lost_steps[i]))
                     .output()
-                    .doc("steps lost to overload, cumulative"),
+                    .doc("steps lost to overload or above the pull-out rate, cumulative"),
+            );
+            v.push(
+                V::integer(&format!("pin[{n}].resteps"), move |s| sat(s.out.resteps[i]))
+                    .output()
+                    .doc("closed loop: steps found missing on the encoder and issued again, cumulative"),
+            );
+            v.push(
+                V::real(&format!("pin[{n}].reached_at"), move |s| s.out.reached_at[i])
+                    .output()
+                    .discrete()
+                    .unit("s")
+                    .doc("instant the actual position last arrived at the target (-1 while away from it)"),
+            );
+            v.push(
+                V::real(&format!("pin[{n}].rate"), move |s| s.out.rate[i])
+                    .output()
+                    .discrete()
+                    .unit("Hz")
+                    .doc("rate of the pin's next pulse (0 at rest)"),
             );
         }
         v.push(V::boolean("moving", |s| s.out.moving).output().doc("some pin has not reached its target"));
@@ -109,6 +139,13 @@ impl Model for PinsFmu {
                 .doc("every pin at zero, as the drive believes"),
         );
         v.push(V::boolean("done", |s| s.out.done).output().doc("the last pulse chain has ended"));
+        v.push(
+            V::real("reached_at", |s| s.out.all_reached_at)
+                .output()
+                .discrete()
+                .unit("s")
+                .doc("latest pin[i].reached_at: when every pin was at its target (-1 while one is away)"),
+        );
         v
     }
 

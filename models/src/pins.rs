@@ -1,4 +1,5 @@
-//! Stepper-driven lead-screw pins (docs/model.md, pin actuators): up to 8 independent pins, driven open loop.
+//! Stepper-driven lead-screw pins (docs/model.md, pin actuators): up to 8 independent pins, driven open
+//! loop (the seed) or closed loop with an encoder per pin.
 //!
 //! # Model
 //!
@@ -28,6 +29,26 @@
 //!   Zero protrusion is a hard stop: a pin there cannot be pushed further, and a retracting drive
 //!   that believes it is above zero stalls against it, which re-zeroes the pin (the rig's pins
 //!   "returned to zero on reversal").
+//! * Speed profile (issue 17; docs/model.md, pin actuators: speed profile): with `accel > 0`
+//!   and a start rate `v0 = min(start_rate, pulse_rate)` below `pulse_rate`, each pin's pulses
+//!   follow a trapezoidal ramp instead of the fixed clock. A move starts (from rest, after a
+//!   reversal, or after an encoder correction) with its first pulse `1/v0` after it is ordered;
+//!   after `n` steps in the move, with `s` steps still to go, the next pulse comes `1/v` later,
+//!   `v = clamp(min(√(v0² + 2 a n), √(v0² + 2 a (s − 1))), v0, pulse_rate)`: the rate as a
+//!   function of the distance (v² = v0² + 2 a s), mirrored for the braking, so the last step
+//!   is again at `v0`. A reversal stops the pin at its next pulse instant and restarts it the
+//!   other way at `v0`. The loads are still checked on the fixed clock `k / pulse_rate`.
+//!   Without a ramp (the default: `accel = 0`, or `v0 = pulse_rate`) every pulse is on the
+//!   fixed clock, as above.
+//! * Pull-out: a pulse issued at a rate above `pullout_rate` is lost (the motor cannot follow:
+//!   the drive counts it, the pin does not move), in both modes.
+//! * Closed loop (`feedback`): an encoder per pin. At every clock instant, and at every pulse
+//!   instant of a ramp, the drive reads the actual position; when it differs from its count
+//!   the drive takes the actual position as its count, `resteps` grows by the difference, and
+//!   (ramp) the move restarts from rest. The drive then steps again toward the target while the
+//!   order stands, and `inserted` reports the encoder's truth.
+//! * `reached_at`: the instant a pin's actual position last arrived at its target (−1 while it
+//!   is away from it); the bank's value is the latest of its pins' (−1 if one is away).
 //! * Status, as the rig's digital lines (from the drive's belief, which is all the rig knows):
 //!   `moving` = some pin's drive count differs from its target; `inserted` = every pin's drive
 //!   count is at least `insert_steps` ("pins in"); `pins_out` = every drive count is 0;
@@ -108,6 +129,15 @@ pub struct PinParams {
     /// Radial gap r₀ of the bearing, m (5 mm): the stroke may not exceed it (a pin standing out
     /// more than the gap would pinch the centred disc).
     pub gap: f64,
+    /// Rate of the first pulse of a ramped move, Hz (100); the ramp starts at
+    /// `min(start_rate, pulse_rate)`.
+    pub start_rate: f64,
+    /// Ramp acceleration, pulses/s² (0: no ramp, every pulse on the fixed clock).
+    pub accel: f64,
+    /// Pull-out rate, Hz: a pulse issued faster than this is lost (1e6: no limit).
+    pub pullout_rate: f64,
+    /// An encoder per pin: the drive corrects its count and steps again (closed loop).
+    pub feedback: bool,
 }
 
 impl Default for PinParams {
@@ -125,6 +155,10 @@ impl Default for PinParams {
             holding_force: 1500.0,
             mode: PinMode::Command,
             gap: 5e-3,
+            start_rate: 100.0,
+            accel: 0.0,
+            pullout_rate: 1e6,
+            feedback: false,
         }
     }
 }
@@ -170,7 +204,20 @@ impl PinParams {
             format!("at most stroke = {} m after rounding up to a whole step", self.stroke),
         )?;
         positive("holding_force", self.holding_force)?;
+        check("start_rate", self.start_rate, self.start_rate > 0.0 && self.start_rate <= 1e6, "(0, 1e6] Hz")?;
+        check("accel", self.accel, (0.0..=1e12).contains(&self.accel), "[0, 1e12] pulses/s2 (0: no ramp)")?;
+        positive("pullout_rate", self.pullout_rate)?;
         Ok(())
+    }
+
+    /// Rate of the first pulse of a ramped move, Hz.
+    pub fn ramp_start(&self) -> f64 {
+        self.start_rate.min(self.pulse_rate)
+    }
+
+    /// The pulses follow a ramp (else every pulse is on the fixed clock).
+    pub fn ramped(&self) -> bool {
+        self.accel > 0.0 && self.ramp_start() < self.pulse_rate
     }
 
     /// Pin travel per motor step, m (`lead * step_angle / 2π`).
@@ -210,8 +257,17 @@ pub struct PinOutputs {
     pub steps: [i64; MAX_PINS],
     /// Cumulative steps lost to overload (see the module documentation).
     pub lost_steps: [i64; MAX_PINS],
-    /// The open-loop drive's count of each pin (what the drive believes), steps.
+    /// The drive's count of each pin (what the drive believes), steps.
     pub drive_steps: [i64; MAX_PINS],
+    /// Closed loop: steps the encoder corrections added to the way to the target (issued
+    /// again), cumulative.
+    pub resteps: [i64; MAX_PINS],
+    /// Instant the pin's actual position last arrived at its target, s (−1 while away).
+    pub reached_at: [f64; MAX_PINS],
+    /// Rate of the pin's next pulse, Hz (0 at rest).
+    pub rate: [f64; MAX_PINS],
+    /// Latest `reached_at` of the pins (−1 while one is away from its target).
+    pub all_reached_at: f64,
     /// Some pin is not yet at its target (drive count).
     pub moving: bool,
     /// Every pin at or beyond the insertion length, as the drive believes ("pins in").
@@ -239,6 +295,13 @@ pub struct PinBank {
     lost: [i64; MAX_PINS],
     /// Some drive pulse was ever issued (for `done`).
     pulsed: bool,
+    resteps: [i64; MAX_PINS],
+    reached: [f64; MAX_PINS],
+    /// Ramp: the next pulse of each moving pin, (time, rate); `None` at rest.
+    next: [Option<(f64, f64)>; MAX_PINS],
+    /// Ramp: direction of the current move (0 at rest) and its steps so far.
+    dir: [i64; MAX_PINS],
+    run: [i64; MAX_PINS],
 }
 
 impl PinBank {
@@ -257,6 +320,11 @@ impl PinBank {
             target: [0; MAX_PINS],
             lost: [0; MAX_PINS],
             pulsed: false,
+            resteps: [0; MAX_PINS],
+            reached: [0.0; MAX_PINS],
+            next: [None; MAX_PINS],
+            dir: [0; MAX_PINS],
+            run: [0; MAX_PINS],
         })
     }
 
@@ -279,6 +347,7 @@ impl PinBank {
     pub fn set_time(&mut self, t: f64) {
         self.t = t;
         self.tick = clock_index(t, self.p.pulse_rate);
+        self.update_reached(t);
     }
 
     /// Advance to `t_end`, processing every pulse instant in `(t, t_end]` with `inputs` held.
@@ -314,8 +383,12 @@ impl PinBank {
         for (o, &f) in overloaded.iter_mut().zip(&inputs.force[..n]) {
             *o = f > self.p.holding_force;
         }
-        let idle = self.target[..n] == self.drive[..n] && !overloaded.iter().any(|&o| o);
+        let idle = self.target[..n] == self.drive[..n]
+            && !overloaded.iter().any(|&o| o)
+            && (!self.p.feedback || self.actual[..n] == self.drive[..n])
+            && self.next[..n].iter().all(Option::is_none);
         // Pulses are processed one by one: bound the work so a huge step fails instead of hanging.
+        // A ramp's pulses are never faster than the clock: at most one per pin per clock period.
         check(
             "step",
             t_end - self.t,
@@ -324,9 +397,15 @@ impl PinBank {
                 "at most {MAX_PULSES_PER_STEP} pulse instants per step while a pin moves or is overloaded"
             ),
         )?;
+        self.update_reached(self.t);
         if !idle {
-            for _ in self.tick..tick_end {
-                self.pulse(&overloaded[..n]);
+            if self.p.ramped() {
+                self.ramp(t_end, tick_end, &overloaded[..n]);
+            } else {
+                for k in self.tick..tick_end {
+                    self.pulse(&overloaded[..n]);
+                    self.update_reached((k + 1) as f64 / self.p.pulse_rate);
+                }
             }
         }
         self.tick = tick_end;
@@ -334,15 +413,161 @@ impl PinBank {
         Ok(())
     }
 
-    /// One pulse instant for every pin.
+    /// One instant of the fixed clock for every pin (no ramp).
     fn pulse(&mut self, overloaded: &[bool]) {
+        let slip = self.p.pulse_rate > self.p.pullout_rate;
         for (i, &over) in overloaded.iter().enumerate() {
+            if self.p.feedback {
+                self.correct(i);
+            }
             let d = (self.target[i] - self.drive[i]).signum();
             self.drive[i] += d;
             self.pulsed |= d != 0;
             let before = self.actual[i];
-            self.actual[i] = if over { (before - 1).max(0) } else { (before + d).clamp(0, self.max_steps) };
-            self.lost[i] += (d - (self.actual[i] - before)).max(0);
+            if over {
+                self.actual[i] = (before - 1).max(0);
+                self.lost[i] += (d - (self.actual[i] - before)).max(0);
+            } else {
+                let want = (before + d).clamp(0, self.max_steps);
+                // Above the pull-out rate the motor does not follow the pulse.
+                self.actual[i] = if slip { before } else { want };
+                self.lost[i] += (want - self.actual[i]).abs();
+            }
+        }
+    }
+
+    /// Closed loop: the drive reads pin `i`'s encoder and takes its position as its count.
+    /// Returns whether it differed.
+    fn correct(&mut self, i: usize) -> bool {
+        let miss = self.drive[i] - self.actual[i];
+        if miss == 0 {
+            return false;
+        }
+        // The steps the correction adds to the way to the target must be issued again.
+        let tgt = self.target[i];
+        self.resteps[i] += ((tgt - self.actual[i]).abs() - (tgt - self.drive[i]).abs()).max(0);
+        self.drive[i] = self.actual[i];
+        true
+    }
+
+    /// Ramped pulses and the load clock over `(t, t_end]`, in time order (a clock instant
+    /// before a pulse at the same time).
+    fn ramp(&mut self, t_end: f64, tick_end: i64, overloaded: &[bool]) {
+        let n = overloaded.len();
+        let v0 = self.p.ramp_start();
+        let t_now = self.t;
+        // A pin at rest with a new target starts its move now.
+        for i in 0..n {
+            if self.next[i].is_none() && self.target[i] != self.drive[i] {
+                self.start(i, t_now, v0);
+            }
+        }
+        let tol = CLOCK_TOL / self.p.pulse_rate;
+        let mut tick = self.tick;
+        loop {
+            let t_tick = (tick < tick_end).then(|| (tick + 1) as f64 / self.p.pulse_rate);
+            let pin = (0..n)
+                .filter_map(|i| self.next[i].map(|(tp, _)| (tp, i)))
+                .filter(|&(tp, _)| tp <= t_end + tol)
+                .min_by(|a, b| a.0.total_cmp(&b.0));
+            match (t_tick, pin) {
+                (Some(tk), p) if p.is_none_or(|(tp, _)| tk <= tp) => {
+                    tick += 1;
+                    for (i, &over) in overloaded.iter().enumerate() {
+                        if over {
+                            let before = self.actual[i];
+                            self.actual[i] = (before - 1).max(0);
+                            self.lost[i] += before - self.actual[i];
+                        }
+                        if self.p.feedback && self.correct(i) {
+                            if self.target[i] != self.drive[i] {
+                                self.start(i, tk, v0);
+                            } else {
+                                self.stop(i);
+                            }
+                        }
+                    }
+                    self.update_reached(tk);
+                }
+                (_, Some((tp, i))) => {
+                    self.ramp_pulse(i, tp, overloaded[i], v0);
+                    self.update_reached(tp);
+                }
+                (None, None) => break,
+                // A clock instant that does not come first is handled on the next pass.
+                (Some(_), None) => unreachable!("covered by the first arm"),
+            }
+        }
+    }
+
+    /// Pin `i` starts a move at time `t`: its first pulse comes `1/v0` later.
+    fn start(&mut self, i: usize, t: f64, v0: f64) {
+        self.next[i] = Some((t + 1.0 / v0, v0));
+        self.dir[i] = 0;
+        self.run[i] = 0;
+    }
+
+    fn stop(&mut self, i: usize) {
+        self.next[i] = None;
+        self.dir[i] = 0;
+        self.run[i] = 0;
+    }
+
+    /// The scheduled pulse of pin `i` at time `tp`.
+    fn ramp_pulse(&mut self, i: usize, tp: f64, over: bool, v0: f64) {
+        let Some((_, rate)) = self.next[i] else { return };
+        if self.p.feedback && self.correct(i) {
+            // The drive stops and starts the move again from rest.
+            if self.target[i] != self.drive[i] {
+                self.start(i, tp, v0);
+            } else {
+                self.stop(i);
+            }
+            return;
+        }
+        let to_go = self.target[i] - self.drive[i];
+        let d = to_go.signum();
+        if d == 0 {
+            self.stop(i);
+            return;
+        }
+        if self.dir[i] != 0 && d != self.dir[i] {
+            // A reversal: stop here, start the other way at the start rate.
+            self.start(i, tp, v0);
+            return;
+        }
+        self.dir[i] = d;
+        self.drive[i] += d;
+        self.pulsed = true;
+        let before = self.actual[i];
+        let want = (before + d).clamp(0, self.max_steps);
+        // An overloaded pin cannot step against the load; above the pull-out rate the motor
+        // does not follow the pulse.
+        let blocked = (over && d > 0) || rate > self.p.pullout_rate;
+        self.actual[i] = if blocked { before } else { want };
+        self.lost[i] += (want - self.actual[i]).abs();
+        self.run[i] += 1;
+        let left = (self.target[i] - self.drive[i]).abs();
+        if left == 0 {
+            self.stop(i);
+        } else {
+            let a2 = 2.0 * self.p.accel;
+            let up = (v0 * v0 + a2 * self.run[i] as f64).sqrt();
+            let down = (v0 * v0 + a2 * (left - 1) as f64).sqrt();
+            let v = up.min(down).clamp(v0, self.p.pulse_rate);
+            self.next[i] = Some((tp + 1.0 / v, v));
+        }
+    }
+
+    /// `reached_at` of every pin at time `t`: set when the actual position is at the target
+    /// and was not, cleared while it is away.
+    fn update_reached(&mut self, t: f64) {
+        for i in 0..self.p.count {
+            if self.actual[i] != self.target[i] {
+                self.reached[i] = -1.0;
+            } else if self.reached[i] < 0.0 {
+                self.reached[i] = t;
+            }
         }
     }
 
@@ -353,11 +578,29 @@ impl PinBank {
             steps: self.actual,
             lost_steps: self.lost,
             drive_steps: self.drive,
+            resteps: self.resteps,
+            reached_at: [-1.0; MAX_PINS],
             ..PinOutputs::default()
         };
+        let ramped = self.p.ramped();
         for i in 0..n {
             o.protrusion[i] = self.actual[i] as f64 * self.step_length;
+            o.reached_at[i] = self.reached[i];
+            o.rate[i] = if ramped {
+                self.next[i].map_or(0.0, |(_, v)| v)
+            } else if self.target[i] != self.drive[i] || (self.p.feedback && self.actual[i] != self.drive[i])
+            {
+                self.p.pulse_rate
+            } else {
+                0.0
+            };
         }
+        let reached = &self.reached[..n];
+        o.all_reached_at = if reached.iter().any(|&r| r < 0.0) {
+            -1.0
+        } else {
+            reached.iter().copied().fold(-1.0, f64::max)
+        };
         o.moving = self.target[..n] != self.drive[..n];
         o.inserted = self.drive[..n].iter().all(|&s| s >= self.insert_steps);
         o.pins_out = self.drive[..n].iter().all(|&s| s == 0);

@@ -82,3 +82,77 @@ def test_bad_parameters_are_refused():
     for bad in ({"pulse_rate": -1.0}, {"stroke": 6e-3}, {"insert_length": 5.5e-3, "stroke": 5e-3}):
         with pytest.raises(Exception):
             run(0.01, 0.1, start_values=bad)
+
+
+# -------------------------------------------------------------------------------------------------
+# issue 17, item 3: speed profile, pull-out, closed loop
+
+def _profile(v0, vmax, accel, n, t0=0.0):
+    """The documented pulse instants of a move of n steps from rest (docs/model.md, speed profile)."""
+    t = t0 + 1.0 / v0
+    times = [t]
+    for done in range(1, n):
+        left = n - done
+        v = min(np.sqrt(v0 * v0 + 2 * accel * done), np.sqrt(v0 * v0 + 2 * accel * (left - 1)))
+        t += 1.0 / min(max(v, v0), vmax)
+        times.append(t)
+    return np.array(times)
+
+
+RAMP = {"start_rate": 100.0, "pulse_rate": 1000.0, "accel": 1e4}
+OUT = ["pin[1].steps", "pin[1].drive_steps", "pin[1].lost_steps", "pin[1].resteps", "pin[1].reached_at",
+       "pin[1].rate", "reached_at", "inserted"]
+
+
+@pytest.mark.parametrize("step", [1e-3, 7e-3])
+def test_a_ramped_insertion_follows_the_trapezoid(step):
+    times = _profile(100.0, 1000.0, 1e4, 280)
+    r = run(step, 0.7, start_values=RAMP, inputs=command_table((0.0, 1), (0.7, 1)), outputs=OUT)
+    for t, n in zip(r["time"], r["pin[1].steps"]):
+        assert n == np.count_nonzero(times <= t + 1e-9), t
+    assert r["pin[1].rate"].max() == 1000.0
+    # the continuous trapezoid takes 0.361 s; the discrete one a little more; 2.80 s without a ramp
+    assert 0.361 < times[-1] < 0.361 * 1.04
+    assert r["reached_at"][-1] == pytest.approx(times[-1], abs=1e-12)
+    assert r["pin[1].reached_at"][-1] == r["reached_at"][-1] and r["inserted"][-1]
+
+
+def test_defaults_have_no_ramp_no_pullout_no_encoder():
+    r = run(0.01, 3.0, inputs=command_table((0.0, 1), (3.0, 1)), outputs=OUT)
+    k = int(np.argmin(np.abs(r["time"] - 2.8)))
+    assert r["pin[1].steps"][k] == 280 and r["pin[1].steps"][k - 1] == 279
+    assert r["reached_at"][-1] == pytest.approx(2.8, abs=1e-12)
+    assert np.all(r["pin[1].resteps"] == 0) and set(r["pin[1].rate"]) <= {0.0, 100.0}
+
+
+def test_above_the_pull_out_rate_the_open_loop_drive_loses_steps_and_the_closed_one_recovers():
+    start = {"start_rate": 100.0, "pulse_rate": 3000.0, "accel": 2e5, "pullout_rate": 1500.0}
+    r = run(1e-3, 3.0, start_values=start, inputs=command_table((0.0, 1), (3.0, 1)), outputs=OUT)
+    lost = r["pin[1].lost_steps"][-1]
+    assert lost > 100 and r["pin[1].steps"][-1] == 280 - lost and r["pin[1].drive_steps"][-1] == 280
+    assert r["inserted"][-1] and r["reached_at"][-1] == -1.0  # the drive believes; the pin is not in
+    r = run(1e-3, 3.0, start_values={**start, "feedback": True}, inputs=command_table((0.0, 1), (3.0, 1)),
+            outputs=OUT)
+    assert r["pin[1].steps"][-1] == 280 and r["reached_at"][-1] > 0.0
+    assert r["pin[1].resteps"][-1] == r["pin[1].lost_steps"][-1] > 0
+
+
+def test_the_encoder_restores_a_pin_pushed_back_by_overload():
+    # inserted at 2.8 s; pin 1 above its holding force over [3.0, 3.5): 50 clock instants
+    table = np.array([(0.0, 1, 0.0), (3.0, 1, 0.0), (3.0, 1, 2000.0), (3.5, 1, 2000.0), (3.5, 1, 0.0),
+                      (5.0, 1, 0.0)],
+                     dtype=[("time", np.float64), ("command", np.int32), ("pin[1].force", np.float64)])
+    open_loop = run(0.01, 5.0, inputs=table, outputs=OUT)
+    closed = run(0.01, 5.0, start_values={"feedback": True}, inputs=table, outputs=OUT)
+    assert open_loop["pin[1].steps"][-1] == 230 and open_loop["pin[1].lost_steps"][-1] == 50
+    assert open_loop["reached_at"][-1] == -1.0 and open_loop["inserted"][-1]
+    # by hand (models/tests/pins_ramp.rs): 99 lost, 99 issued again, back in at 4.00 s
+    assert closed["pin[1].steps"][-1] == 280
+    assert closed["pin[1].lost_steps"][-1] == 99 and closed["pin[1].resteps"][-1] == 99
+    assert closed["reached_at"][-1] == pytest.approx(4.0, abs=1e-9)
+
+
+def test_bad_profile_values_are_refused():
+    for bad in ({"start_rate": 0.0}, {"accel": -1.0}, {"pullout_rate": 0.0}):
+        with pytest.raises(Exception):
+            run(0.01, 0.1, start_values=bad)
