@@ -116,6 +116,15 @@ impl Model for ControllerFmu {
         Ok(())
     }
 
+    fn validate(&self) -> Result<(), String> {
+        // A restored state: the parameters (the controller's, and the copy the variables read)
+        // must pass what `Controller::new` checked; before initialization they may be anything.
+        match &self.ctl {
+            Some(ctl) => ctl.params().validate().and_then(|_| self.params.validate()).map_err(text),
+            None => Ok(()),
+        }
+    }
+
     fn update_outputs(&mut self) -> Result<(), String> {
         if self.ctl.is_none() {
             self.out = Controller::new(self.params.clone()).map_err(text)?.outputs();

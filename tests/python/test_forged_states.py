@@ -16,6 +16,7 @@ CASES = {
     "rotor-mass": ("rotor", 2.46, -1.0, ["m = -1", "> 0"]),
     "rotor-stiffness": ("rotor", 1e8, float("nan"), ["wall.k", ">= 0"]),
     "pins-lead": ("pins", 1.25e-3, -1.0, ["lead = -1", "> 0"]),
+    "controller-hold-time": ("controller", 5.0, -1.0, ["hold_time = -1", ">= 0"]),
 }
 
 
