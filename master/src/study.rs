@@ -92,6 +92,17 @@ pub struct Study {
     pub keep_trajectories: bool,
     /// The file's text: hashed into the output folder's manifest and copied beside the results.
     pub text: String,
+    /// `[parameters]`: values set once for several instances' variables, in file order.
+    pub shared: Vec<SharedParameter>,
+}
+
+/// One entry of `[parameters]`: `gap = { value = 2.75e-3, to = ["pins.gap", "controller.gap"] }`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SharedParameter {
+    pub name: Located<String>,
+    pub value: Located<toml::Value>,
+    /// `instance.variable` names, each set to `value`.
+    pub to: Vec<Located<String>>,
 }
 
 // ---- raw serde shapes -------------------------------------------------------------------
@@ -110,6 +121,15 @@ struct RawStudy {
     /// Left to post-processors (e.g. `pinstudy`): the master runs any FMU and reads none of it.
     #[serde(default, rename = "analysis")]
     _analysis: Option<toml::Value>,
+    #[serde(default)]
+    parameters: BTreeMap<Spanned<String>, Spanned<RawShared>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawShared {
+    value: Spanned<toml::Value>,
+    to: Vec<Spanned<String>>,
 }
 
 #[derive(Deserialize)]
@@ -320,15 +340,18 @@ impl Study {
         let stop = s.stop.or(de.stop_time).filter(|t| *t > start).unwrap_or(start + 1.0);
         let step = s.step.or(de.step_size).unwrap_or((stop - start) / 500.0);
         let stem = s.fmu.file_stem().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default();
-        let mut inst: String =
-            stem.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' || c == '-' { c } else { '_' }).collect();
+        let mut inst: String = stem
+            .chars()
+            .map(|c| if c.is_ascii_alphanumeric() || c == '_' || c == '-' { c } else { '_' })
+            .collect();
         if !inst.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_') {
             inst.insert(0, '_');
         }
         let fmu = std::fs::canonicalize(&s.fmu).unwrap_or_else(|_| s.fmu.clone());
         let usage = |m: String| Error::Usage(format!("{SINGLE_SOURCE}: {m}"));
         let lit = |what: &str, kv: &str| -> Result<(String, String)> {
-            let (k, v) = kv.split_once('=').ok_or_else(|| usage(format!("{what} `{kv}`: write NAME=VALUE")))?;
+            let (k, v) =
+                kv.split_once('=').ok_or_else(|| usage(format!("{what} `{kv}`: write NAME=VALUE")))?;
             let (k, v) = (k.trim(), v.trim());
             let value = match toml::from_str::<toml::Table>(&format!("v = {v}")) {
                 Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(v.into())),
@@ -597,6 +620,39 @@ impl Study {
             Some(s) => Some(Sweep::parse(s, file, &lines)?),
         };
 
+        let mut shared = Vec::new();
+        for (k, v) in raw.parameters {
+            let name = lines.locate(k.span(), k.into_inner());
+            let ok = name.value.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+                && name.value.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+            if !ok {
+                return Err(Error::file(
+                    file,
+                    name.line,
+                    name.column,
+                    format!(
+                        "[parameters] name `{}` must be an identifier (letters, digits, `_`, `-`): it is \
+                         not `instance.variable` but a name of its own, linked to variables by `to`",
+                        name.value.escape_debug()
+                    ),
+                    None,
+                ));
+            }
+            let span = v.span();
+            let v = v.into_inner();
+            if v.to.is_empty() {
+                return Err(ferr(
+                    lines.at(span.start),
+                    format!("[parameters] `{}` links to nothing: list the variables in `to`", name.value),
+                    None,
+                ));
+            }
+            let value = lines.locate(v.value.span(), v.value.into_inner());
+            let to = v.to.into_iter().map(|t| lines.locate(t.span(), t.into_inner())).collect();
+            shared.push(SharedParameter { name, value, to });
+        }
+        shared.sort_by_key(|p| (p.name.line, p.name.column));
+
         Ok(Study {
             file: file.to_path_buf(),
             name,
@@ -608,6 +664,7 @@ impl Study {
             sweep,
             keep_trajectories,
             text: text.to_string(),
+            shared,
         })
     }
 
@@ -810,7 +867,15 @@ impl Checker<'_> {
     /// Resolves `instance.variable`.
     fn resolve(&self, name: &Located<String>) -> Result<VarRef> {
         let Some((inst, var)) = name.value.split_once('.') else {
-            return Err(self.err(name, format!("`{}` must be `instance.variable`", name.value), None));
+            // A [parameters] name stands for its first variable (a sweep checks its values so).
+            if let Some(p) = self.shared(&name.value) {
+                return self.resolve(&p.to[0]);
+            }
+            return Err(self.err(
+                name,
+                format!("`{}` must be `instance.variable` (or a name in [parameters])", name.value),
+                suggest(&name.value, self.study.shared.iter().map(|p| p.name.value.as_str())),
+            ));
         };
         let i = self.instance_index(name, inst)?;
         self.var_in(name, i, var, true)
@@ -851,10 +916,20 @@ impl Checker<'_> {
         }
     }
 
-    /// A variable's numeric value in the study: its parameter there, else its start value.
+    /// The `[parameters]` entry named `name`.
+    fn shared(&self, name: &str) -> Option<&SharedParameter> {
+        self.study.shared.iter().find(|p| p.name.value == name)
+    }
+
+    /// A variable's numeric value in the study: its parameter there (or the [parameters] value
+    /// linked to it), else its start value.
     fn base_value(&self, r: VarRef) -> Option<f64> {
         let f = &self.study.fmus[r.instance];
         let var = self.var(r);
+        let linked = self.study.shared.iter().find(|p| p.to.iter().any(|t| self.resolve(t).ok() == Some(r)));
+        if let Some(p) = linked {
+            return p.value.value.as_float().or_else(|| p.value.value.as_integer().map(|i| i as f64));
+        }
         match f.parameters.iter().find(|a| a.name.value == var.name) {
             Some(a) => a.value.value.as_float().or_else(|| a.value.value.as_integer().map(|i| i as f64)),
             None => var.start.as_ref()?.as_f64(),
@@ -913,7 +988,8 @@ impl Checker<'_> {
             let from = self.resolve(&c.from)?;
             let to = self.resolve(&c.to)?;
             let (fv, tv) = (self.var(from), self.var(to));
-            if fv.causality != Causality::Output {
+            let calculated = fv.causality == Causality::CalculatedParameter;
+            if fv.causality != Causality::Output && !calculated {
                 return Err(self.err(
                     &c.from,
                     format!(
@@ -925,12 +1001,22 @@ impl Checker<'_> {
                     None,
                 ));
             }
-            if tv.causality != Causality::Input {
+            // A calculated parameter may also feed a parameter: its value is passed once, in
+            // initialization mode (as libcosim does), since a parameter is not set while stepping.
+            let into_parameter =
+                calculated && tv.causality == Causality::Parameter && tv.settable_before_init();
+            if tv.causality != Causality::Input && !into_parameter {
                 return Err(self.err(
                     &c.to,
                     format!(
-                        "`{}` is not an input (causality {}): a connection reads `\"output\" = \"input\"`",
-                        c.to.value, tv.causality
+                        "`{}` is not an input (causality {}): a connection reads `\"output\" = \"input\"`{}",
+                        c.to.value,
+                        tv.causality,
+                        if tv.causality == Causality::Parameter {
+                            " (a parameter can be fed by a calculated parameter only, at initialization)"
+                        } else {
+                            ""
+                        }
                     ),
                     None,
                 ));
@@ -985,9 +1071,12 @@ impl Checker<'_> {
             connections.push(ConnectionSpec { from, to, base: fv.ty.base() });
         }
 
-        // Parameters, then the case's overrides on top.
+        // Parameters, the [parameters] values linked to variables, then the case's overrides.
         let mut set_at: HashMap<VarRef, usize> = HashMap::new();
-        let mut apply = |r: VarRef, value: Value, instances: &mut Vec<InstanceSpec>| {
+        let apply = |set_at: &mut HashMap<VarRef, usize>,
+                     r: VarRef,
+                     value: Value,
+                     instances: &mut Vec<InstanceSpec>| {
             let params = &mut instances[r.instance].parameters;
             match set_at.get(&r) {
                 Some(&k) => params[k].1 = value,
@@ -997,19 +1086,84 @@ impl Checker<'_> {
                 }
             }
         };
+        let mut set_in: HashMap<VarRef, &Assignment> = HashMap::new();
         for (i, f) in st.fmus.iter().enumerate() {
             for a in &f.parameters {
                 let r = self.var_in(&a.name, i, &a.name.value, false)?;
                 self.not_connected(&fed, r, &a.name)?;
                 let v = self.assignment(a, r)?;
-                apply(r, v, &mut instances);
+                set_in.insert(self.alias_base(r), a);
+                apply(&mut set_at, r, v, &mut instances);
+            }
+        }
+        let mut linked: HashMap<VarRef, &SharedParameter> = HashMap::new();
+        for p in &st.shared {
+            for t in &p.to {
+                let r = self.resolve(t)?;
+                self.not_connected(&fed, r, t)?;
+                if let Some(a) = set_in.get(&self.alias_base(r)) {
+                    return Err(self.err(
+                        t,
+                        format!(
+                            "`{}` gets its value from [parameters] `{}` and also from line {}: give it once",
+                            t.value, p.name.value, a.name.line
+                        ),
+                        None,
+                    ));
+                }
+                if let Some(q) = linked.insert(self.alias_base(r), p) {
+                    return Err(self.err(
+                        t,
+                        format!(
+                            "`{}` is linked to [parameters] `{}` and `{}` (line {}): link it once",
+                            t.value, p.name.value, q.name.value, q.name.line
+                        ),
+                        None,
+                    ));
+                }
+                let v = self.assignment(&Assignment { name: t.clone(), value: p.value.clone() }, r)?;
+                apply(&mut set_at, r, v, &mut instances);
             }
         }
         for a in overrides {
+            if let Some(p) = self.shared(&a.name.value) {
+                for t in &p.to {
+                    let r = self.resolve(t)?;
+                    let v = self.assignment(&Assignment { name: t.clone(), value: a.value.clone() }, r)?;
+                    apply(&mut set_at, r, v, &mut instances);
+                }
+                continue;
+            }
             let r = self.resolve(&a.name)?;
             self.not_connected(&fed, r, &a.name)?;
             let v = self.assignment(a, r)?;
-            apply(r, v, &mut instances);
+            apply(&mut set_at, r, v, &mut instances);
+        }
+        // A case may set one variable of a linked group apart from the others: say so.
+        for p in &st.shared {
+            let values: Vec<(&str, Value)> =
+                p.to.iter()
+                    .filter_map(|t| {
+                        let r = self.resolve(t).ok()?;
+                        let v = instances[r.instance].parameters.iter().find(|(v, _)| *v == r.variable)?;
+                        Some((t.value.as_str(), v.1.clone()))
+                    })
+                    .collect();
+            let key = |v: &Value| v.as_f64().map_or_else(|| v.to_string(), |x| x.to_bits().to_string());
+            if values.windows(2).any(|w| key(&w[0].1) != key(&w[1].1)) {
+                let list: Vec<String> = values.iter().map(|(n, v)| format!("`{n}` = {v}")).collect();
+                let w = format!(
+                    "{}:{}: the variables linked by [parameters] `{}` differ in this case: {} \
+                     (set `{}` to change them together)",
+                    st.file.display(),
+                    p.name.line,
+                    p.name.value,
+                    list.join(", "),
+                    p.name.value
+                );
+                warn_once(&w);
+                warnings.push(w);
+            }
         }
         if let Some(w) = self.idle_inputs(&fed, &instances) {
             warn_once(&w);

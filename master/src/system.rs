@@ -343,6 +343,9 @@ pub struct System {
     instances: Vec<Instance>,
     /// Per destination instance.
     inputs: Vec<Vec<Transfer>>,
+    /// Per destination instance: connections into parameters (from calculated parameters),
+    /// passed during initialization only (a parameter cannot be set while stepping).
+    init_inputs: Vec<Vec<Transfer>>,
     /// Per instance: its read outputs, one group per type (values in `values`).
     outputs: Vec<Vec<Outputs>>,
     values: Values,
@@ -402,9 +405,11 @@ impl System {
         // Group connections per destination, then per (source, type), keeping file order.
         let n = spec.instances.len();
         let mut inputs: Vec<Vec<Transfer>> = (0..n).map(|_| Vec::new()).collect();
+        let mut init_inputs: Vec<Vec<Transfer>> = (0..n).map(|_| Vec::new()).collect();
         let mut outputs: Vec<Vec<Outputs>> = (0..n).map(|_| Vec::new()).collect();
         for c in &spec.connections {
-            let list = &mut inputs[c.to.instance];
+            let init_only = spec.var(c.to).causality != crate::model_description::Causality::Input;
+            let list = if init_only { &mut init_inputs[c.to.instance] } else { &mut inputs[c.to.instance] };
             let k = match list.iter().position(|t| t.src == c.from.instance && t.base == c.base) {
                 Some(k) => k,
                 None => {
@@ -423,7 +428,7 @@ impl System {
             };
             let t = &mut list[k];
             let vr = spec.var(c.from).value_reference;
-            if c.base != BaseType::String {
+            if c.base != BaseType::String && !init_only {
                 // The position within the source's group for now; made flat below.
                 t.src_at.push(Outputs::slot(&mut outputs[c.from.instance], c.base, vr));
             }
@@ -477,7 +482,19 @@ impl System {
             .collect();
         let row = vec![f64::NAN; spec.record.len()];
         let time = spec.start;
-        Ok(System { spec, instances, inputs, outputs, values, record, stale: None, row, time, _tmp: tmp })
+        Ok(System {
+            spec,
+            instances,
+            inputs,
+            init_inputs,
+            outputs,
+            values,
+            record,
+            stale: None,
+            row,
+            time,
+            _tmp: tmp,
+        })
     }
 
     pub fn spec(&self) -> &SystemSpec {
@@ -521,8 +538,9 @@ impl System {
         for pass in 0..passes {
             let mut now = Vec::with_capacity(n);
             for &i in &order {
-                let res = self.feed(i, true);
-                now.push(self.inputs[i].iter().map(Transfer::snapshot).collect::<Vec<_>>());
+                let res = self.feed(i, true).and_then(|_| self.feed_parameters(i));
+                let moved = self.inputs[i].iter().chain(&self.init_inputs[i]).map(Transfer::snapshot);
+                now.push(moved.collect::<Vec<_>>());
                 res?;
             }
             if pass > 0 && now == last {
@@ -578,6 +596,17 @@ impl System {
             t.put(&mut self.instances[i])
         });
         self.inputs[i] = list;
+        res
+    }
+
+    /// Sets instance `i`'s parameters that connections feed (initialization mode only).
+    fn feed_parameters(&mut self, i: usize) -> Result<()> {
+        let mut list = std::mem::take(&mut self.init_inputs[i]);
+        let res = list.iter_mut().try_for_each(|t| {
+            t.fetch(&mut self.instances)?;
+            t.put(&mut self.instances[i])
+        });
+        self.init_inputs[i] = list;
         res
     }
 
