@@ -260,6 +260,7 @@ impl Sweep {
         };
         let grid_size = match &kind {
             Kind::Random { points, .. } if !points.is_empty() => points.len(),
+            Kind::Cases(cases) => cases.len(),
             _ => grid_size,
         };
         let len = grid_size.checked_mul(per_point).filter(|n| *n <= MAX_CASES).ok_or_else(|| {

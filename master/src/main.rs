@@ -273,7 +273,7 @@ fn run(study: PathBuf, f: RunFlags) -> u8 {
         Err(e) => return fail(&e),
     };
     // A long sweep prints its failures and a count, not a line per case.
-    let many = outcome.cases.len() > 20;
+    let many = outcome.ran > 20;
     for c in &outcome.cases {
         let r = &c.report;
         if many && r.status.is_ok() {
@@ -300,7 +300,7 @@ fn run(study: PathBuf, f: RunFlags) -> u8 {
         }
     }
     if many {
-        println!("{} cases run, {} failed", outcome.cases.len(), outcome.failed());
+        println!("{} cases run, {} failed", outcome.ran, outcome.failed());
     }
     if let Some(t) = &outcome.table {
         println!("sweep table: {}", t.display());
@@ -323,14 +323,14 @@ fn run(study: PathBuf, f: RunFlags) -> u8 {
     if let Some((name, code)) = signal {
         eprintln!(
             "interrupted by {name}: {} cases finished, {} left `interrupted` in {}; run again with --resume to finish",
-            outcome.cases.iter().filter(|c| c.report.status.is_final()).count(),
+            outcome.finished,
             outcome.interrupted,
             outcome.out_dir.display()
         );
         return code;
     }
     if outcome.failed() > 0 {
-        eprintln!("{} of {} runs failed", outcome.failed(), outcome.cases.len());
+        eprintln!("{} of {} runs failed", outcome.failed(), outcome.ran);
         1
     } else {
         0

@@ -53,16 +53,29 @@ pub fn sobol_indices(y: &[f64], k: usize, seed: u64) -> Option<Vec<Indices>> {
         let mf = m as f64;
         // Variance (ddof 0) of the A and B outputs together, as SALib's np.var(np.r_[A, B]).
         let var = syy / (2.0 * mf) - (sy / (2.0 * mf)).powi(2);
+        // A resample (or a rare event) whose A and B outputs do not vary estimates nothing;
+        // dividing by its rounding error would give confidences of 1e16.
+        if var <= 1e-12 {
+            return (f64::NAN, f64::NAN);
+        }
         (s1 / mf / var, 0.5 * st / mf / var)
     };
     let zq = z_value();
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let draws: Vec<Vec<usize>> =
         (0..RESAMPLES).map(|_| (0..n).map(|_| rng.random_range(0..n)).collect()).collect();
+    // The spread of the resamples that estimate something (NaN when fewer than two do).
     let sd_of = |v: &[f64]| {
+        let v: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+        if v.len() < 2 {
+            return f64::NAN;
+        }
         let m = v.iter().sum::<f64>() / v.len() as f64;
         (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
     };
+    if !estimate(&mut (0..n), 0).0.is_finite() {
+        return None;
+    }
     let out = (0..k)
         .map(|i| {
             let (s1, st) = estimate(&mut (0..n), i);
@@ -113,6 +126,21 @@ mod tests {
             assert!((idx[i].st - want_st[i]).abs() < 0.02, "ST[{i}] = {} vs {}", idx[i].st, want_st[i]);
             // The confidence half-widths are small at this N and cover the error.
             assert!(idx[i].s1_conf > 0.0 && idx[i].s1_conf < 0.05 && idx[i].st_conf < 0.05);
+        }
+    }
+
+    #[test]
+    fn a_rare_event_gets_finite_confidences() {
+        // 2 hits in 80 runs: most bootstrap resamples of A and B see no hit at all.
+        let k = 2;
+        let mut y = vec![0.0; 20 * (k + 2)];
+        y[5] = 1.0;
+        y[(k + 1) + 4 * (k + 2)] = 1.0;
+        let idx = sobol_indices(&y, k, 3).unwrap();
+        for i in &idx {
+            assert!(i.s1.is_finite() && i.st.is_finite());
+            assert!(i.s1_conf.is_nan() || i.s1_conf < 10.0, "{i:?}");
+            assert!(i.st_conf.is_nan() || i.st_conf < 10.0, "{i:?}");
         }
     }
 

@@ -165,8 +165,13 @@ pub struct StudyOutcome {
     /// The study as run (with its sweep's `perturb` values bound).
     pub study: Study,
     /// The cases run now, in case order (not those kept by `--resume`, nor interrupted ones
-    /// that never started).
+    /// that never started). A sweep that keeps no trajectories keeps only its failed cases
+    /// here, so that memory does not grow with the ensemble: its rows are in the table.
     pub cases: Vec<CaseResult>,
+    /// Cases run now, and of those the ones that failed or crashed, and that finished.
+    pub ran: usize,
+    pub failed: usize,
+    pub finished: usize,
     /// Cases whose earlier results `--resume` kept.
     pub resumed: usize,
     /// Cases of this shard left `interrupted` (started or not).
@@ -181,10 +186,42 @@ pub struct StudyOutcome {
 
 impl StudyOutcome {
     pub fn failed(&self) -> usize {
-        self.cases
-            .iter()
-            .filter(|c| matches!(c.report.status, RunStatus::Failed(_) | RunStatus::Crashed { .. }))
-            .count()
+        self.failed
+    }
+
+    /// What a finished (or merged) sweep left in `dir`: its study (from the folder's copy),
+    /// its tables and the counts of its `sweep.csv`, for reports made after the run.
+    pub fn of_folder(dir: &Path) -> Result<StudyOutcome> {
+        let manifest = Manifest::read(dir)?.ok_or_else(|| {
+            Error::Usage(format!("{} has no manifest.json: not the output of `cosim run`", dir.display()))
+        })?;
+        let copy = dir.join(output::STUDY_COPY);
+        let text = std::fs::read_to_string(&copy)
+            .map_err(|e| Error::io(format!("reading {}", copy.display()), e))?;
+        let study = Study::parse(&text, &manifest.study_file)?;
+        let table = dir.join("sweep.csv");
+        let (mut ran, mut failed, mut finished, mut interrupted) = (0, 0, 0, 0);
+        let rows = sweep_table::read_table(&table)?.map(|t| t.1).unwrap_or_default();
+        for r in &rows {
+            ran += 1;
+            failed += usize::from(matches!(r[2].as_str(), "failed" | "crashed"));
+            finished += usize::from(sweep_table::is_final(&r[2]));
+            interrupted += usize::from(r[2] == "interrupted");
+        }
+        let existing = |name: &str| Some(dir.join(name)).filter(|p| p.exists());
+        Ok(StudyOutcome {
+            out_dir: dir.to_path_buf(),
+            study,
+            cases: Vec::new(),
+            ran,
+            failed,
+            finished,
+            resumed: 0,
+            interrupted,
+            table: existing("sweep.csv"),
+            statistics: existing("statistics.csv"),
+            sensitivity: existing("sensitivity.csv"),
+        })
     }
 }
 
@@ -370,6 +407,7 @@ pub fn run_study(study: &Study, opts: &StudyOptions) -> Result<StudyOutcome> {
         study.sweep.as_ref().map(|s| Aggregates::new(s, header.clone(), opts.shard.is_none()));
     let mut results: Vec<CaseResult> = Vec::with_capacity(mine.min(1 << 16));
     let mut interrupted = 0usize;
+    let mut counts = Counts::default();
     if !is_sweep {
         if mine == 1 {
             let spec = &spec0;
@@ -383,6 +421,7 @@ pub fn run_study(study: &Study, opts: &StudyOptions) -> Result<StudyOutcome> {
             if matches!(r.report.status, RunStatus::Interrupted) {
                 interrupted += 1;
             }
+            counts.add(&r.report.status);
             results.push(r);
             bar.finish();
         }
@@ -471,7 +510,10 @@ pub fn run_study(study: &Study, opts: &StudyOptions) -> Result<StudyOutcome> {
                 match r {
                     Ok(c) => {
                         waiting.insert(j, header.format(c.index, &c.case, &c.report, &c.outcomes));
-                        results.push(c);
+                        counts.add(&c.report.status);
+                        if keep || !c.report.status.is_ok() {
+                            results.push(c);
+                        }
                     }
                     Err(e) => {
                         first_error.get_or_insert(e);
@@ -503,7 +545,7 @@ pub fn run_study(study: &Study, opts: &StudyOptions) -> Result<StudyOutcome> {
         Some(a) => a.write(&out_dir, &suffix)?,
         None => (None, None),
     };
-    let failed = results.iter().filter(|c| !c.report.status.is_ok() && c.report.status.is_final()).count();
+    let failed = counts.failed;
     if is_sweep {
         let status = if interrupted > 0 { "interrupted" } else { "completed" };
         write_sweep_summary(
@@ -515,7 +557,35 @@ pub fn run_study(study: &Study, opts: &StudyOptions) -> Result<StudyOutcome> {
         )?;
     }
     drop(out);
-    Ok(StudyOutcome { out_dir, study, cases: results, resumed, interrupted, table, statistics, sensitivity })
+    Ok(StudyOutcome {
+        out_dir,
+        study,
+        cases: results,
+        ran: counts.ran,
+        failed: counts.failed,
+        finished: counts.finished,
+        resumed,
+        interrupted,
+        table,
+        statistics,
+        sensitivity,
+    })
+}
+
+/// How the cases run now ended.
+#[derive(Default)]
+struct Counts {
+    ran: usize,
+    failed: usize,
+    finished: usize,
+}
+
+impl Counts {
+    fn add(&mut self, s: &RunStatus) {
+        self.ran += 1;
+        self.failed += usize::from(matches!(s, RunStatus::Failed(_) | RunStatus::Crashed { .. }));
+        self.finished += usize::from(s.is_final());
+    }
 }
 
 /// The final values of the recorded variables as outcomes (Booleans as events).

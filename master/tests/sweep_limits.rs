@@ -158,6 +158,16 @@ fn an_ensemble_at_explicit_points_draws_the_same_samples_at_each() {
     .unwrap();
     let sw = s.sweep.as_ref().unwrap();
     assert_eq!(sw.len(), 6);
+    // Explicit cases without a random design: one case each.
+    let c = check(
+        d.path(),
+        &fmu,
+        "stop = 1.0\nstep = 0.1",
+        "[sweep]\nmode = \"cases\"\n[[sweep.case]]\nname = \"x\"\n[[sweep.case]]\nname = \"y\"\nvalues = { \"a.k\" = 3.0 }\n[[sweep.case]]\n",
+    )
+    .unwrap();
+    assert_eq!(c.case_count(), 3);
+    assert_eq!((0..3).map(|k| c.case(k).name).collect::<Vec<_>>(), ["x", "y", "case-3"]);
     assert_eq!(sw.grid_columns(), vec!["point".to_string()]);
     let k = |c: usize| {
         s.case(c).values.iter().find(|a| a.name.value == "a.k").unwrap().value.value.as_float().unwrap()

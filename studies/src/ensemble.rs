@@ -59,7 +59,7 @@ pub fn outcomes(m: &Metrics) -> Vec<(String, Outcome)> {
     value("wall_contact_time_while_pins_in", m.wall_contact_time_pins_in);
     value("max_radius_ratio", Some(m.max_radius_ratio));
     value("pin_impacts", m.pin_impacts.map(|n| n as f64));
-    value("pin_force_max", m.pin_force_max.iter().copied().reduce(f64::max));
+    value("pin_force_max", m.pin_force_peak);
     value("lost_steps", m.lost_steps.map(|n| n as f64));
     value("pins_inserted_at", m.pins_inserted_at);
     value("final_speed_ratio", m.final_speed_ratio);

@@ -66,7 +66,9 @@ pub fn write(outcome: &StudyOutcome, analysis: &Analysis, study_file: &Path, png
     );
     if let Some(p) = &outcome.statistics {
         let st = Csv::read(p)?;
-        md.push_str(&statistics_tables(&st, &sweep.map(|s| s.grid_columns()).unwrap_or_default()));
+        let grid = sweep.map(|s| s.grid_columns()).unwrap_or_default();
+        md.push_str(&summary(&st, &grid));
+        md.push_str(&statistics_tables(&st, &grid));
     }
     if let Some(p) = &outcome.sensitivity {
         let s = Csv::read(p)?;
@@ -92,6 +94,90 @@ pub fn write(outcome: &StudyOutcome, analysis: &Analysis, study_file: &Path, png
     let page = dir.join("report.md");
     std::fs::write(&page, md).map_err(io_err(format!("writing {}", page.display())))?;
     Ok(page)
+}
+
+/// The events a reader of a rotor ensemble asks about first, with how to say them.
+const KEY_EVENTS: [(&str, &str); 5] = [
+    ("metric:passed_resonance", "the rotor passes the resonance"),
+    ("metric:wall_contact_while_pins_in", "the disc touches the wall while the pins are in"),
+    ("metric:wall_contact", "the disc touches the wall at all (before the pins are in, too)"),
+    ("metric:full_rub", "the disc falls into full annular rub"),
+    ("metric:backward_whirl", "the disc ends in backward whirl"),
+];
+
+/// In words: per key event, its probability at each grid point, and which points differ by
+/// more than the sampling uncertainty (disjoint 95 % intervals) and which cannot be told apart.
+fn summary(st: &Csv, grid: &[String]) -> String {
+    let col = |n: &str| st.col(n);
+    let (Some(out), Some(p), Some(lo), Some(hi)) = (col("output"), col("p"), col("p_lo"), col("p_hi")) else {
+        return String::new();
+    };
+    let label = |r: &[String]| -> String {
+        let g: Vec<String> = grid.iter().filter_map(|c| col(c).map(|k| r[k].clone())).collect();
+        if grid.len() == 1 && grid[0] == "point" {
+            g.join(", ")
+        } else {
+            grid.iter().zip(&g).map(|(c, v)| format!("{c} = {v}")).collect::<Vec<_>>().join(", ")
+        }
+    };
+    let mut md = String::from(
+        "## Summary
+
+",
+    );
+    let mut any = false;
+    for (name, words) in KEY_EVENTS {
+        let rows: Vec<&Vec<String>> = st.rows.iter().filter(|r| r[out] == name && !r[p].is_empty()).collect();
+        if rows.is_empty() {
+            continue;
+        }
+        any = true;
+        let at: Vec<String> = rows
+            .iter()
+            .map(|r| {
+                let pct = |s: &str| s.parse::<f64>().map_or(s.to_string(), |x| format!("{:.0} %", 100.0 * x));
+                let where_ = if grid.is_empty() { String::new() } else { format!(" at {}", label(r)) };
+                format!("{}{where_} [{}, {}]", pct(&r[p]), pct(&r[lo]), pct(&r[hi]))
+            })
+            .collect();
+        let _ = write!(md, "- P({words}): {}.", at.join("; "));
+        let iv: Vec<(f64, f64)> =
+            rows.iter().map(|r| (r[lo].parse().unwrap_or(0.0), r[hi].parse().unwrap_or(1.0))).collect();
+        let mut apart = Vec::new();
+        let mut alike = Vec::new();
+        for i in 0..rows.len() {
+            for j in i + 1..rows.len() {
+                let pair = format!("{} and {}", label(rows[i]), label(rows[j]));
+                if iv[i].1 < iv[j].0 || iv[j].1 < iv[i].0 {
+                    apart.push(pair);
+                } else {
+                    alike.push(pair);
+                }
+            }
+        }
+        if rows.len() > 1 && rows.len() <= 6 {
+            if !apart.is_empty() {
+                let _ = write!(
+                    md,
+                    " Differs by more than the sampling uncertainty between {}.",
+                    apart.join("; ")
+                );
+            }
+            if !alike.is_empty() {
+                let _ = write!(md, " Not told apart by this ensemble: {}.", alike.join("; "));
+            }
+        }
+        md.push('\n');
+    }
+    if !any {
+        return String::new();
+    }
+    md.push_str(
+        "\nA probability here is over starts that differ by up to the perturbation the study draws: it says how \
+         often an outcome happens for this model and these parameters, not which outcome one real run will have. \
+         Points that differ only in a model choice (a contact law, a damping) show what the answer depends on.\n\n",
+    );
+    md
 }
 
 /// One table of events and one of numbers per grid point.

@@ -244,6 +244,9 @@ pub struct Metrics {
     pub pin_impacts_per_pin: Vec<u64>,
     /// Per pin: largest recorded normal force, N.
     pub pin_force_max: Vec<f64>,
+    /// Largest normal force on any pin over the whole run: the plant's exact `pin.force_max`
+    /// when recorded, else the largest sampled one.
+    pub pin_force_peak: Option<f64>,
     /// Steps the actuators lost to overload, all pins (last value of `pin[i].lost_steps`).
     pub lost_steps: Option<u64>,
     /// Pins are fixed inputs (no protrusion or `inserted` column): in for the whole run.
@@ -504,6 +507,7 @@ impl Metrics {
             .iter()
             .map(|f| f.iter().filter(|v| v.is_finite()).fold(0.0, |a: f64, &b| a.max(b)))
             .collect();
+        let pin_force_peak = last("pin.force_max").or_else(|| pin_force_max.iter().copied().reduce(f64::max));
         let pin_impacts = table.column(&layout.rotor("impacts.pins")).and_then(counter_increase);
 
         let prot: Vec<&[f64]> = (1..=np).filter_map(|i| table.column(&layout.pin_protrusion(i))).collect();
@@ -613,6 +617,7 @@ impl Metrics {
             pin_impacts_per_pin,
             pin_force_max,
             lost_steps,
+            pin_force_peak,
             pins_fixed,
             pins_target,
             pins_command_at,

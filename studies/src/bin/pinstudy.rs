@@ -149,6 +149,19 @@ fn run(cli: &Cli) -> Result<(), String> {
             eprintln!("metrics: {}", mpath.display());
         }
         Cmd::Report { dir, title, sweep_x, sweep_group, sweep_metric } => {
+            // An ensemble's folder (after a run or `cosim merge`): its statistics and plots,
+            // the same page the run wrote.
+            if let Some(outcome) = ensemble_folder(dir) {
+                let outcome = outcome.map_err(|x| x.to_string())?;
+                let copy = dir.join(master::output::STUDY_COPY);
+                let mut analysis = studies::runner::Analysis::of_file(&copy).map_err(e)?;
+                if title.is_some() {
+                    analysis.title = title.clone();
+                }
+                let page = studies::ensemble_report::write(&outcome, &analysis, &copy, cli.png).map_err(e)?;
+                println!("{}", page.display());
+                return Ok(());
+            }
             let plots_dir = dir.join("plots");
             let runs = report::collect_runs(dir, &cfg.layout, &cfg.setup, &cfg.options, Some(&plots_dir))
                 .map_err(e)?;
@@ -186,6 +199,19 @@ fn pngs(figs: &[Figure]) -> Result<(), String> {
         plots::svg_to_png(&f.path, &f.path.with_extension("png")).map_err(|e| e.to_string())?;
     }
     Ok(())
+}
+
+/// The folder's sweep, when it is an ensemble's (a random design).
+fn ensemble_folder(dir: &Path) -> Option<master::Result<master::sweep::StudyOutcome>> {
+    if !dir.join(master::output::MANIFEST).exists() {
+        return None;
+    }
+    let outcome = master::sweep::StudyOutcome::of_folder(dir);
+    match &outcome {
+        Ok(o) if o.study.sweep.as_ref().is_some_and(|s| s.design().is_some()) => Some(outcome),
+        Ok(_) => None,
+        Err(_) => Some(outcome),
+    }
 }
 
 fn main() -> ExitCode {
