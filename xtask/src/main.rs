@@ -49,16 +49,21 @@ fn pack() -> Result<(), String> {
     Ok(())
 }
 
-/// Pack the FMUs, run the flagship study with the master and post-process it.
+/// Pack the FMUs, then run the flagship's two single runs (trajectories and plots) and its
+/// ensemble (probabilities over 100 starts per contact model) with the master and pinstudy.
 fn flagship() -> Result<(), String> {
     pack()?;
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     run(Command::new(cargo).current_dir(root()).args(["build", "--release", "--quiet", "-p", "studies"]))?;
-    let study = root().join("studies").join("flagship.toml");
-    run(Command::new(target_dir().join("release").join("pinstudy"))
-        .current_dir(root())
-        .arg("run")
-        .arg(&study))
+    for name in ["flagship.toml", "flagship-ensemble.toml"] {
+        // --force: the flagship's folders are the command's own; a rerun after an upgrade
+        // (other FMUs) replaces them instead of stopping.
+        run(Command::new(target_dir().join("release").join("pinstudy"))
+            .current_dir(root())
+            .args(["run", "--jobs", "2", "--force"])
+            .arg(root().join("studies").join(name)))?;
+    }
+    Ok(())
 }
 
 fn main() {

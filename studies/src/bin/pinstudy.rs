@@ -59,6 +59,12 @@ enum Cmd {
         /// Output folder (default: the study's [output] dir).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Empty an output folder that holds another study's results instead of refusing it.
+        #[arg(long)]
+        force: bool,
+        /// Keep the cases already final in the output folder's table and run the rest.
+        #[arg(long)]
+        resume: bool,
     },
     /// Metrics (JSON on stdout and <out>/<name>.metrics.json) and plots of one results CSV.
     Analyze {
@@ -108,12 +114,14 @@ fn run(cli: &Cli) -> Result<(), String> {
     let cfg = load_config(cli)?;
     let e = |e: studies::Error| e.to_string();
     match &cli.cmd {
-        Cmd::Run { study, jobs, shard, out } => {
+        Cmd::Run { study, jobs, shard, out, force, resume } => {
             let opts = master::sweep::StudyOptions {
                 jobs: (*jobs).max(1),
                 shard: *shard,
                 out: out.clone(),
                 progress: true,
+                force: *force,
+                resume: *resume,
                 ..Default::default()
             };
             let outcome = studies::runner::run(study, &opts, cli.png).map_err(e)?;
