@@ -417,7 +417,21 @@ pub fn run_study(study: &Study, opts: &StudyOptions) -> Result<StudyOutcome> {
                 bar.set((((t - spec.start) / span) * 1000.0).clamp(0.0, 1000.0) as u64);
                 bar.bar.set_message(format!("{t:.4}"));
             };
-            let r = run_one(0, &run, &mut cb)?;
+            let r = match run_one(0, &run, &mut cb) {
+                Ok(r) => r,
+                Err(e) => {
+                    // The run could not go on (a write error, a full disk): its CSV ends on a
+                    // whole row, and the summary says why instead of `running`.
+                    if let Some((csv, json)) = paths(0) {
+                        let text = serde_json::json!({
+                            "study": study.name, "case": "base", "status": "failed", "error": e.to_string(),
+                            "csv": part_path(&csv).file_name().map(|n| n.to_string_lossy().into_owned()),
+                        });
+                        let _ = write_atomic(&json, format!("{text:#}\n").as_bytes());
+                    }
+                    return Err(e);
+                }
+            };
             if matches!(r.report.status, RunStatus::Interrupted) {
                 interrupted += 1;
             }

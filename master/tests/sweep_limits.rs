@@ -232,3 +232,21 @@ fn jobs_beyond_a_few_per_cpu_are_capped_with_a_warning() {
     assert!(err.contains("--jobs 20000 capped at"), "{err}");
     assert_eq!(std::fs::read_dir(d.path().join("out/cases")).unwrap().count(), 40);
 }
+
+#[test]
+fn more_explicit_cases_than_the_limit_are_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let fmu = fake(d.path());
+    let mut text = format!(
+        "[experiment]\nstop = 1.0\nstep = 0.1\n[fmu.a]\npath = \"{}\"\n[sweep]\nmode = \"cases\"\n",
+        fmu.display()
+    );
+    text.push_str(&"[[sweep.case]]\n".repeat(1_000_001));
+    std::fs::write(d.path().join("many.toml"), text).unwrap();
+    let (out, rss_kib) = run_measured(&["run", "many.toml"], d.path());
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("the sweep has 1000001 cases, more than 1000000"), "{err}");
+    // The TOML itself is parsed whole (0.3 GB here); nothing is built per case beyond it.
+    assert!(rss_kib < 700 * 1024, "{rss_kib} KiB");
+}

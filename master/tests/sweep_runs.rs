@@ -353,3 +353,33 @@ fn an_isolated_case_that_aborts_fails_alone() {
     let o = run(d.path(), &["run", "s.toml", "--out", "plain"]);
     assert_eq!(o.status.signal(), Some(libc::SIGABRT));
 }
+
+#[test]
+fn a_write_error_leaves_whole_rows_and_a_failed_summary() {
+    let Some(fmu) = dahlquist() else { return };
+    let d = tempfile::tempdir().unwrap();
+    std::fs::write(
+        d.path().join("big.toml"),
+        format!("[experiment]\nstop = 1.0\nstep = 1e-6\n[fmu.a]\npath = \"{}\"\n[record]\nvariables = [\"a.x\", \"a.k\"]\n", fmu.display()),
+    )
+    .unwrap();
+    // A file size limit of 8 MiB (SIGXFSZ ignored, so writes fail with EFBIG): a full disk
+    // for this process only, above the FMU's unpacked binary. The CSV would be about 50 MB.
+    let out = Command::new("sh")
+        .arg("-c")
+        .arg(format!("trap '' XFSZ; ulimit -f 8192; exec {} run big.toml --out o", env!("CARGO_BIN_EXE_cosim")))
+        .current_dir(d.path())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(4), "{}", text(&out));
+    assert!(text(&out).contains(".results.csv.part"), "the message names the file: {}", text(&out));
+    let part = read(d.path().join("o/.results.csv.part"));
+    assert!(part.len() <= 8 << 20 && part.len() > 1 << 20, "{} bytes", part.len());
+    assert!(part.ends_with('\n'), "the file ends on a whole row");
+    for (i, line) in part.lines().enumerate() {
+        assert_eq!(line.split(',').count(), 3, "row {i} is cut: {line:?}");
+    }
+    assert!(!d.path().join("o/results.csv").exists());
+    let summary = read(d.path().join("o/summary.json"));
+    assert!(summary.contains("\"status\": \"failed\"") && summary.contains("File too large"), "{summary}");
+}
