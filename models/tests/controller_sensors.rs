@@ -108,7 +108,12 @@ fn quantisation_at_48_hz_and_with_four_magnets() {
 
 #[test]
 fn same_results_at_common_instants_for_any_communication_step() {
-    for est in [SpeedEstimator::SampleCount, SpeedEstimator::EdgeTiming] {
+    for est in [
+        SpeedEstimator::SampleCount,
+        SpeedEstimator::EdgeTiming,
+        SpeedEstimator::TrackSampleCount,
+        SpeedEstimator::TrackEdgeTiming,
+    ] {
         let p = ControllerParams { estimator: est, ..Default::default() };
         // Steps that divide Ts, Ts itself, and longer ones (angle extrapolated, exact here).
         let recs: Vec<_> = [0.001, 0.0025, 0.005, 0.01, 0.03]
@@ -131,8 +136,10 @@ fn same_results_at_common_instants_for_any_communication_step() {
                     r.0
                 );
                 match est {
-                    SpeedEstimator::SampleCount => assert_eq!(a.omega_est, b.omega_est, "t = {t}"),
-                    SpeedEstimator::EdgeTiming => {
+                    SpeedEstimator::SampleCount | SpeedEstimator::TrackSampleCount => {
+                        assert_eq!(a.omega_est, b.omega_est, "t = {t}")
+                    }
+                    SpeedEstimator::EdgeTiming | SpeedEstimator::TrackEdgeTiming => {
                         assert!((a.omega_est - b.omega_est).abs() <= 1e-9 * a.omega_est, "t = {t}")
                     }
                 }

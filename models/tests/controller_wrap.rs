@@ -85,7 +85,12 @@ fn params(est: SpeedEstimator, magnets: u32, unwrap: bool) -> ControllerParams {
 
 #[test]
 fn three_conventions_give_the_same_pulses_estimates_and_alarms() {
-    let estimators = [SpeedEstimator::SampleCount, SpeedEstimator::EdgeTiming];
+    let estimators = [
+        SpeedEstimator::SampleCount,
+        SpeedEstimator::EdgeTiming,
+        SpeedEstimator::TrackSampleCount,
+        SpeedEstimator::TrackEdgeTiming,
+    ];
     for est in estimators {
         for magnets in [1, 4] {
             // 1 ms and Ts steps, and 20 ms: 4.4 rad per step at 35 Hz, more than π, resolved
@@ -103,7 +108,7 @@ fn three_conventions_give_the_same_pulses_estimates_and_alarms() {
                             (b.edges, b.command, b.alarm, b.alarm_resonance, b.standstill),
                             "{what}"
                         );
-                        if c == Convention::Unwrapped || est == SpeedEstimator::SampleCount {
+                        if c == Convention::Unwrapped || !est.edge_timed() {
                             // The resolved angle is the input itself (unwrapped), or the edges
                             // fall on the same samples (the sample-count estimators use only them).
                             assert_eq!(a, b, "{what}");

@@ -132,3 +132,52 @@ def test_a_wrapped_angle_read_as_it_is_never_raises_the_alarm():
     r = _run_wrapped("0..2pi", 0, False, stop=3.0)
     assert r["edges"][-1] == 0 and not r["alarm.resonance"].any()
     assert _run_wrapped("0..2pi", 0, True, stop=3.0)["alarm.resonance"].any()
+
+
+# -------------------------------------------------------------------------------------------------
+# issue 17, item 2: the tracking filter against the moving average (models/tests/controller_estimator.rs
+# measures the same over 100 seeded runs; here 20, through the FMU)
+
+@pytest.fixture(scope="module")
+def controller_dir(tmp_path_factory):
+    from fmpy import extract
+    return extract(fmu_path("controller"), unzipdir=str(tmp_path_factory.mktemp("controller")))
+
+
+def _rig_run(unzipdir, estimator, revs, freq, stop, seed=0, speed_noise=0.0, phase=0.0, **extra):
+    dt = 0.01  # = Ts: the same decisions as with 1 ms steps
+    t = np.arange(0.0, stop + dt / 2, dt)
+    table = np.zeros(len(t), dtype=[("time", float), ("theta", float), ("omega", float)])
+    table["time"], table["theta"], table["omega"] = t, TAU * revs(t) + phase, TAU * freq(t)
+    start = {"f_res[1]": 23.0, "f_res[2]": 75.0, "gap": 2.75e-3, "estimator": estimator, "seed": seed,
+             "speed_noise": speed_noise, **extra}
+    r = simulate_fmu(unzipdir, output_interval=dt, stop_time=stop, input=table, start_values=start,
+                     output=["alarm.resonance", "omega_est"])
+    return r["time"], r["alarm.resonance"]
+
+
+def test_the_tracking_filter_sees_the_band_edge_sooner_on_the_rigs_pulses(controller_dir):
+    # 15 Hz/s from 5 Hz: the true speed reaches 0.8 x 23 Hz at 0.8933 s
+    t_edge = (0.8 * 23.0 - 5.0) / 15.0
+    delay = {0: [], 2: []}
+    for seed in range(20):
+        phase = TAU * np.random.RandomState(seed).uniform()
+        for est in delay:
+            t, res = _rig_run(controller_dir, est, lambda t: 5.0 * t + 7.5 * t * t, lambda t: 5.0 + 15.0 * t,
+                              2.0, phase=phase)
+            delay[est].append(t[np.argmax(res)] - t_edge)
+    ma, kf = np.mean(delay[0]), np.mean(delay[2])
+    assert res.any() and kf < 0.8 * ma, (kf, ma)
+
+
+def test_a_quieter_tracking_filter_raises_fewer_false_alarms_near_the_band(controller_dir):
+    # constant 0.75 x 23 Hz (below the band's 18.4 Hz), 5 % noise on each reading, 10 s
+    f = 0.75 * 23.0
+    runs = {0: 0, 2: 0}
+    for seed in range(20):
+        phase = TAU * np.random.RandomState(100 + seed).uniform()
+        for est in runs:
+            t, res = _rig_run(controller_dir, est, lambda t: f * t, lambda t: f + 0 * t, 10.0, seed=seed,
+                              speed_noise=0.05, phase=phase, **{"track.q": 100.0})
+            runs[est] += bool(res[t > 0.5].any())
+    assert runs[0] >= 5 and 2 * runs[2] < runs[0], runs

@@ -86,6 +86,9 @@ pub struct ControllerParams {
     pub estimator: SpeedEstimator,
     /// Relative std dev of the Gaussian noise on each speed reading (0 = off).
     pub speed_noise: f64,
+    /// Tracking estimators: spectral density of the white speed noise of the filter's model,
+    /// rad²/s³ ([`sensors::Track`]).
+    pub track_q: f64,
     /// Extrapolate the angle inside a communication step (see the module documentation).
     pub extrapolate: bool,
     /// The `theta` input may wrap (to [0, 2π), (−π, π] or any 2π-periodic range): resolve each
@@ -123,6 +126,9 @@ impl Default for ControllerParams {
             mode: ControlMode::Alarm,
             estimator: SpeedEstimator::SampleCount,
             speed_noise: 0.0,
+            // The rig's run-up (94 rad/s², 23 Hz, 10 ms samples): the delay of the moving
+            // average with fewer false alarms (docs/model.md, sensors: tracking filter).
+            track_q: 200.0,
             extrapolate: true,
             unwrap_theta: false,
             probe: ProbeParams::default(),
@@ -152,6 +158,7 @@ impl ControllerParams {
         non_negative("hold_time", self.hold_time)?;
         within("hysteresis", self.hysteresis, 0.0, 1.0)?;
         non_negative("speed_noise", self.speed_noise)?;
+        check("track.q", self.track_q, self.track_q > 0.0 && self.track_q <= 1e12, "(0, 1e12] rad2/s3")?;
         self.probe.validate()?;
         non_negative("length_ref", self.length_ref)?;
         non_negative("kp", self.kp)?;
@@ -301,6 +308,7 @@ impl Controller {
             omega_min: p.omega_min,
             estimator: p.estimator,
             speed_noise: p.speed_noise,
+            track_q: p.track_q,
         };
         self.hall.sample(&cfg, k, t_k, theta, &mut self.rng);
         let omega_est = self.hall.estimate();

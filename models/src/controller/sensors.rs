@@ -117,18 +117,26 @@ pub enum SpeedEstimator {
     /// A counter-timed edge: the crossing instant is interpolated linearly between the two samples
     /// around it (exact at constant speed), `Ω = 2π Δe / (n_mag · Δt_edges)`.
     EdgeTiming,
+    /// The rig's sampled pulse times (as `SampleCount`) through the tracking filter [`Track`]
+    /// instead of the moving average.
+    TrackSampleCount,
+    /// The interpolated pulse times (as `EdgeTiming`) through the tracking filter [`Track`].
+    TrackEdgeTiming,
 }
 
 impl SpeedEstimator {
-    /// From the FMU's integer parameter (0 sample count, 1 edge timing).
+    /// From the FMU's integer parameter (0 sample count, 1 edge timing, 2 and 3 the same
+    /// pulse times through the tracking filter).
     pub fn from_index(i: i64) -> Result<Self, ParamError> {
         match i {
             0 => Ok(Self::SampleCount),
             1 => Ok(Self::EdgeTiming),
+            2 => Ok(Self::TrackSampleCount),
+            3 => Ok(Self::TrackEdgeTiming),
             _ => Err(ParamError {
                 name: "estimator".into(),
                 value: i as f64,
-                allowed: "0 (sample count) or 1 (edge timing)".into(),
+                allowed: "0 (sample count), 1 (edge timing), 2 (sample count, tracking filter) or 3 (edge timing, tracking filter)".into(),
             }),
         }
     }
@@ -138,7 +146,85 @@ impl SpeedEstimator {
         match self {
             Self::SampleCount => 0,
             Self::EdgeTiming => 1,
+            Self::TrackSampleCount => 2,
+            Self::TrackEdgeTiming => 3,
         }
+    }
+
+    /// The pulse times are the interpolated crossings (else the samples the edges are seen at).
+    pub fn edge_timed(self) -> bool {
+        matches!(self, Self::EdgeTiming | Self::TrackEdgeTiming)
+    }
+
+    /// The estimate comes from the tracking filter (else from the moving average).
+    pub fn tracking(self) -> bool {
+        matches!(self, Self::TrackSampleCount | Self::TrackEdgeTiming)
+    }
+}
+
+/// Tracking filter on the Hall pulse times (docs/model.md, sensors: tracking filter): a Kalman
+/// filter with state (φ, ω), the shaft angle relative to the last pulse's and the speed.
+///
+/// Noise model, per pulse interval Δ (the measured time between two pulses) with angle
+/// increment Δφ = 2π Δe / n_mag:
+/// * process: the speed is driven by white noise of spectral density `q` (rad²/s³, the
+///   continuous white-noise acceleration model): Q = q [[Δ³/3, Δ²/2], [Δ²/2, Δ]];
+/// * the relative error `speed_noise` of each measured interval (the same error that the moving
+///   average's readings get) shifts the pulse's time stamp: a random walk of the angle,
+///   variance (speed_noise · Δφ)² added to Q₀₀;
+/// * measurement: the pulse's angle is known (a magnet boundary), its time stamp is quantised to
+///   the sample it is seen at (uniform over Ts: angle error variance ω² Ts²/12) or interpolated
+///   (`EdgeTiming`: no quantisation; a floor of 1e-12 rad² keeps S > 0).
+///
+/// The first reading initialises it (ω = the reading, with the two-point covariance); every
+/// later pulse is one predict and update. The estimate is max(ω, 0).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Track {
+    /// Angle since the last pulse (rad) and speed (rad/s).
+    phi: f64,
+    omega: f64,
+    /// Covariance [[P00, P01], [P01, P11]].
+    p00: f64,
+    p01: f64,
+    p11: f64,
+}
+
+impl Track {
+    /// Measurement noise of a time stamp, rad², at speed `omega`.
+    fn r(omega: f64, quantum: f64) -> f64 {
+        (omega * omega * quantum * quantum / 12.0).max(1e-12)
+    }
+
+    /// The filter after its first reading `w` over the interval `dt` (two pulses).
+    fn start(w: f64, dt: f64, dphi: f64, quantum: f64, speed_noise: f64) -> Self {
+        let r = Self::r(w, quantum);
+        let rw = (speed_noise * dphi).powi(2);
+        Self { phi: 0.0, omega: w, p00: r, p01: r / dt, p11: (2.0 * r + rw) / (dt * dt) }
+    }
+
+    /// One pulse `dt` after the last (measured), the angle having advanced by `dphi`.
+    fn update(&mut self, dt: f64, dphi: f64, q: f64, quantum: f64, speed_noise: f64) {
+        // Predict.
+        let phi = self.phi + self.omega * dt;
+        let (d2, d3) = (dt * dt, dt * dt * dt);
+        let p00 =
+            self.p00 + 2.0 * dt * self.p01 + d2 * self.p11 + q * d3 / 3.0 + (speed_noise * dphi).powi(2);
+        let p01 = self.p01 + dt * self.p11 + q * d2 / 2.0;
+        let p11 = self.p11 + q * dt;
+        // Update with the pulse's angle.
+        let s = p00 + Self::r(self.omega, quantum);
+        let (k0, k1) = (p00 / s, p01 / s);
+        let y = dphi - phi;
+        self.phi = phi + k0 * y - dphi; // re-referenced to this pulse
+        self.omega += k1 * y;
+        self.p00 = (1.0 - k0) * p00;
+        self.p01 = (1.0 - k0) * p01;
+        self.p11 = p11 - k1 * p01;
+    }
+
+    /// The speed estimate, rad/s (>= 0: a Hall sensor does not know the sense).
+    pub fn estimate(&self) -> f64 {
+        self.omega.max(0.0)
     }
 }
 
@@ -162,6 +248,8 @@ pub struct HallSpeed {
     last_reading: f64,
     /// Hall edges seen since the start.
     edges: i64,
+    /// Tracking filter (tracking estimators), from the first reading on.
+    track: Option<Track>,
 }
 
 /// Configuration the estimator needs at each sample.
@@ -173,6 +261,8 @@ pub struct HallConfig {
     pub estimator: SpeedEstimator,
     /// Relative std dev of each reading's Gaussian noise.
     pub speed_noise: f64,
+    /// Tracking filter: spectral density of the white speed noise, rad²/s³.
+    pub track_q: f64,
 }
 
 impl HallSpeed {
@@ -184,6 +274,7 @@ impl HallSpeed {
             readings: VecDeque::with_capacity(avg_len),
             last_reading: 0.0,
             edges: 0,
+            track: None,
         }
     }
 
@@ -202,12 +293,11 @@ impl HallSpeed {
                 let frac = ((edge_angle - th0) / (theta - th0)).clamp(0.0, 1.0);
                 let t_cross = t0 + (t - t0) * frac;
                 if let Some((k_last, t_last)) = self.last_edge {
-                    let dt = match c.estimator {
-                        SpeedEstimator::SampleCount => (k - k_last) as f64 * c.ts,
-                        SpeedEstimator::EdgeTiming => t_cross - t_last,
-                    };
+                    let dt =
+                        if c.estimator.edge_timed() { t_cross - t_last } else { (k - k_last) as f64 * c.ts };
                     if dt > 0.0 {
-                        let mut w = TAU * crossed as f64 / (m * dt);
+                        let dphi = TAU * crossed as f64 / m;
+                        let mut w = dphi / dt;
                         if c.speed_noise > 0.0 {
                             w = (w * (1.0 + c.speed_noise * rng.normal())).max(0.0);
                         }
@@ -216,6 +306,9 @@ impl HallSpeed {
                         }
                         self.readings.push_back(w);
                         self.last_reading = w;
+                        if c.estimator.tracking() {
+                            self.track_reading(c, w, dphi);
+                        }
                     }
                 }
                 self.last_edge = Some((k, t_cross));
@@ -224,14 +317,35 @@ impl HallSpeed {
                     self.readings.clear();
                     self.last_edge = None;
                     self.last_reading = 0.0;
+                    self.track = None;
                 }
             }
         }
         self.prev = Some((t, theta, e));
     }
 
-    /// Moving average of the readings, rad/s (0 with none).
+    /// The tracking filter's step for a reading `w` (noise included) over an angle `dphi`: the
+    /// measured interval is dphi / w, so the filter sees what the moving average sees.
+    fn track_reading(&mut self, c: &HallConfig, w: f64, dphi: f64) {
+        if w <= 0.0 {
+            // An interval measured as infinite (huge noise): start again from the next reading.
+            self.track = None;
+            return;
+        }
+        let dt = dphi / w;
+        let quantum = if c.estimator.edge_timed() { 0.0 } else { c.ts };
+        match &mut self.track {
+            None => self.track = Some(Track::start(w, dt, dphi, quantum, c.speed_noise)),
+            Some(f) => f.update(dt, dphi, c.track_q, quantum, c.speed_noise),
+        }
+    }
+
+    /// The speed estimate, rad/s (0 with no reading): the moving average of the readings, or
+    /// the tracking filter's.
     pub fn estimate(&self) -> f64 {
+        if let Some(f) = &self.track {
+            return f.estimate();
+        }
         if self.readings.is_empty() {
             0.0
         } else {
@@ -266,6 +380,7 @@ mod tests {
             omega_min: 1.0,
             estimator: SpeedEstimator::EdgeTiming,
             speed_noise: 0.0,
+            track_q: 100.0,
         };
         let mut rng = SplitMix64::new(1);
         let mut h = HallSpeed::new(cfg.avg_len);
