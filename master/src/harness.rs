@@ -17,7 +17,7 @@
 
 use crate::error::{Error, Result};
 use crate::instance::{Fmu, Instance, InstanceOptions};
-use crate::model_description::{BaseType, ScalarVariable, Value, VarType};
+use crate::model_description::{ScalarVariable, Value, VarType};
 use crate::study::{toml_error, Lines};
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -71,92 +71,27 @@ impl Param {
     }
 }
 
-/// An input signal of time.
-pub enum Signal {
-    Constant(f64),
-    /// `before` until `time`, then `after`.
-    Step {
-        time: f64,
-        before: f64,
-        after: f64,
-    },
-    /// `offset` until `start`, then rising with `slope`, held after `stop` (if any).
-    Ramp {
-        start: f64,
-        slope: f64,
-        offset: f64,
-        stop: Option<f64>,
-    },
-    /// `(time, value)` points, sorted by time; held before the first and after the last.
-    Table {
-        points: Vec<(f64, f64)>,
-        linear: bool,
-    },
+pub use crate::signal::Signal;
+
+/// What drives an input: a signal, or a closure of time ([`Harness::input_fn`]).
+enum Drive {
+    Signal(Signal),
     Fn(Box<dyn FnMut(f64) -> f64 + Send>),
 }
 
-impl std::fmt::Debug for Signal {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+impl Drive {
+    fn at(&mut self, t: f64) -> f64 {
         match self {
-            Signal::Constant(v) => write!(f, "Constant({v})"),
-            Signal::Step { time, before, after } => write!(f, "Step({before} -> {after} at {time})"),
-            Signal::Ramp { start, slope, offset, stop } => {
-                write!(f, "Ramp(offset {offset}, slope {slope} from {start}, until {stop:?})")
-            }
-            Signal::Table { points, linear } => write!(f, "Table({} points, linear {linear})", points.len()),
-            Signal::Fn(_) => write!(f, "Fn"),
+            Drive::Signal(s) => s.at(t),
+            Drive::Fn(f) => f(t),
         }
-    }
-}
-
-impl Signal {
-    pub fn at(&mut self, t: f64) -> f64 {
-        match self {
-            Signal::Constant(v) => *v,
-            Signal::Step { time, before, after } => {
-                if t < *time {
-                    *before
-                } else {
-                    *after
-                }
-            }
-            Signal::Ramp { start, slope, offset, stop } => {
-                let tt = stop.map_or(t, |s| t.min(s));
-                if tt <= *start {
-                    *offset
-                } else {
-                    *offset + *slope * (tt - *start)
-                }
-            }
-            Signal::Table { points, linear } => table_at(points, *linear, t),
-            Signal::Fn(f) => f(t),
-        }
-    }
-}
-
-fn table_at(points: &[(f64, f64)], linear: bool, t: f64) -> f64 {
-    let Some(first) = points.first() else {
-        return 0.0;
-    };
-    if t <= first.0 {
-        return first.1;
-    }
-    let k = points.partition_point(|p| p.0 <= t);
-    if k >= points.len() {
-        return points[points.len() - 1].1;
-    }
-    let (a, b) = (points[k - 1], points[k]);
-    if !linear || b.0 == a.0 {
-        a.1
-    } else {
-        a.1 + (b.1 - a.1) * (t - a.0) / (b.0 - a.0)
     }
 }
 
 /// One FMU instance under test.
 pub struct Harness {
     inst: Instance,
-    inputs: Vec<(ScalarVariable, Signal)>,
+    inputs: Vec<(ScalarVariable, Drive)>,
     time: f64,
     step: f64,
     start: f64,
@@ -227,43 +162,36 @@ impl Harness {
     /// Drives an input (Real, Integer or Boolean) from a signal, sampled at each step start.
     pub fn input(&mut self, name: &str, signal: Signal) -> Result<&mut Self> {
         let var = self.variable(name)?;
-        if !var.settable_while_stepping() {
-            return Err(Error::Usage(format!(
-                "`{name}` is not an input or tunable parameter (causality {})",
-                var.causality
-            )));
-        }
-        if var.ty == VarType::String {
-            return Err(Error::Usage(format!("`{name}` is a String: signals are numbers")));
-        }
-        self.inputs.retain(|(v, _)| v.name != var.name);
-        self.inputs.push((var, signal));
-        Ok(self)
+        crate::signal::check_for(&var, &signal).map_err(Error::Usage)?;
+        self.drive(var, Drive::Signal(signal))
     }
 
     /// Drives an input from a closure of time.
     pub fn input_fn(&mut self, name: &str, f: impl FnMut(f64) -> f64 + Send + 'static) -> Result<&mut Self> {
-        self.input(name, Signal::Fn(Box::new(f)))
+        let var = self.variable(name)?;
+        self.drive(var, Drive::Fn(Box::new(f)))
+    }
+
+    fn drive(&mut self, var: ScalarVariable, drive: Drive) -> Result<&mut Self> {
+        if !var.settable_while_stepping() {
+            return Err(Error::Usage(format!(
+                "`{}` is not an input or tunable parameter (causality {})",
+                var.name, var.causality
+            )));
+        }
+        if var.ty == VarType::String {
+            return Err(Error::Usage(format!("`{}` is a String: signals are numbers", var.name)));
+        }
+        self.inputs.retain(|(v, _)| v.name != var.name);
+        self.inputs.push((var, drive));
+        Ok(self)
     }
 
     fn apply_inputs(&mut self) -> Result<()> {
         let t = self.time;
-        for (var, sig) in &mut self.inputs {
-            let x = sig.at(t);
-            let v = match var.ty.base() {
-                BaseType::Real => Value::Real(x),
-                BaseType::Integer => {
-                    if x.fract() != 0.0 || !x.is_finite() {
-                        return Err(Error::Usage(format!(
-                            "input `{}` is an Integer; its signal gave {x} at t = {t}",
-                            var.name
-                        )));
-                    }
-                    Value::Integer(x as i32)
-                }
-                BaseType::Boolean => Value::Boolean(x != 0.0),
-                BaseType::String => continue,
-            };
+        for (var, drive) in &mut self.inputs {
+            let v = crate::signal::value_for(var, drive.at(t))
+                .map_err(|m| Error::Usage(format!("{m} at t = {t}")))?;
             self.inst.set(var, &v)?;
         }
         Ok(())
@@ -535,78 +463,6 @@ struct Tally {
     worst: Option<(f64, f64, f64)>,
 }
 
-fn signal_from(v: &toml::Value) -> std::result::Result<Signal, String> {
-    use toml::Value as T;
-    let num = |t: &toml::Table, k: &str| -> std::result::Result<Option<f64>, String> {
-        match t.get(k) {
-            None => Ok(None),
-            Some(T::Float(x)) => Ok(Some(*x)),
-            Some(T::Integer(x)) => Ok(Some(*x as f64)),
-            Some(T::Boolean(b)) => Ok(Some(*b as i32 as f64)),
-            Some(o) => Err(format!("`{k}` must be a number, not {o}")),
-        }
-    };
-    let check_keys = |t: &toml::Table, allowed: &[&str]| -> std::result::Result<(), String> {
-        for k in t.keys() {
-            if !allowed.contains(&k.as_str()) {
-                return Err(format!("unknown key `{k}` (allowed: {})", allowed.join(", ")));
-            }
-        }
-        Ok(())
-    };
-    match v {
-        T::Float(x) => Ok(Signal::Constant(*x)),
-        T::Integer(x) => Ok(Signal::Constant(*x as f64)),
-        T::Boolean(b) => Ok(Signal::Constant(*b as i32 as f64)),
-        T::Table(t) if t.contains_key("step") => {
-            check_keys(t, &["step", "before", "after"])?;
-            Ok(Signal::Step {
-                time: num(t, "step")?.unwrap_or(0.0),
-                before: num(t, "before")?.unwrap_or(0.0),
-                after: num(t, "after")?.ok_or("a step needs `after`")?,
-            })
-        }
-        T::Table(t) if t.contains_key("ramp") => {
-            check_keys(t, &["ramp", "slope", "offset", "until"])?;
-            Ok(Signal::Ramp {
-                start: num(t, "ramp")?.unwrap_or(0.0),
-                slope: num(t, "slope")?.ok_or("a ramp needs `slope`")?,
-                offset: num(t, "offset")?.unwrap_or(0.0),
-                stop: num(t, "until")?,
-            })
-        }
-        T::Table(t) if t.contains_key("table") => {
-            check_keys(t, &["table", "interpolation"])?;
-            let linear = match t.get("interpolation").and_then(|v| v.as_str()) {
-                None | Some("linear") => true,
-                Some("hold") => false,
-                Some(o) => return Err(format!("interpolation `{o}`: use \"linear\" or \"hold\"")),
-            };
-            let rows = t["table"].as_array().ok_or("`table` must be a list of [time, value]")?;
-            let mut points = Vec::with_capacity(rows.len());
-            for r in rows {
-                let pair = r.as_array().filter(|p| p.len() == 2).ok_or("each table row is [time, value]")?;
-                let f = |x: &T| {
-                    x.as_float()
-                        .or_else(|| x.as_integer().map(|i| i as f64))
-                        .ok_or("table entries must be numbers")
-                };
-                points.push((f(&pair[0])?, f(&pair[1])?));
-            }
-            if points.is_empty() {
-                return Err("the table is empty".into());
-            }
-            if points.windows(2).any(|w| w[1].0 < w[0].0) {
-                return Err("table times must not decrease".into());
-            }
-            Ok(Signal::Table { points, linear })
-        }
-        other => {
-            Err(format!("an input signal is a number or a table with `step`, `ramp` or `table`, not {other}"))
-        }
-    }
-}
-
 /// Runs every case of a case file on `fmu` (one fresh instance per case).
 pub fn run_cases(fmu_path: &Path, cases_file: &Path) -> Result<Vec<CaseReport>> {
     // The case file is input: unreadable is bad input (exit 2), not an I/O error on results.
@@ -641,7 +497,7 @@ pub fn run_cases(fmu_path: &Path, cases_file: &Path) -> Result<Vec<CaseReport>> 
         step: f64,
         stop: f64,
         params: Vec<(ScalarVariable, Value)>,
-        inputs: Vec<(ScalarVariable, Signal)>,
+        inputs: Vec<(ScalarVariable, Drive)>,
         expects: Vec<Expect>,
     }
     let mut planned = Vec::new();
@@ -691,9 +547,11 @@ pub fn run_cases(fmu_path: &Path, cases_file: &Path) -> Result<Vec<CaseReport>> 
                     None,
                 ));
             }
-            let sig = signal_from(v.get_ref())
+            let dir = cases_file.parent().unwrap_or(Path::new("."));
+            let sig = Signal::from_toml(v.get_ref(), dir)
+                .and_then(|s| crate::signal::check_for(&var, &s).map(|_| s))
                 .map_err(|m| ferr(v.span(), format!("input `{}`: {m}", var.name), None))?;
-            inputs.push((var, sig));
+            inputs.push((var, Drive::Signal(sig)));
         }
         let mut expects = Vec::new();
         let mut last = start;
@@ -770,14 +628,16 @@ pub fn run_cases(fmu_path: &Path, cases_file: &Path) -> Result<Vec<CaseReport>> 
                         max: hi.as_ref().map(|v| number(v, "max")).transpose()?.unwrap_or(f64::INFINITY),
                     }
                 }
-                _ => return Err(ferr(
-                    e.variable.span(),
-                    format!(
+                _ => {
+                    return Err(ferr(
+                        e.variable.span(),
+                        format!(
                         "expectation for `{}`: give `value` (with `tolerance`/`rtol`), or `min` and/or `max`",
                         var.name
                     ),
-                    None,
-                )),
+                        None,
+                    ))
+                }
             };
             last = last.max(until);
             expects.push(Expect { var: var.name.clone(), from: e.time, until, expected, line: l });

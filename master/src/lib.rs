@@ -23,6 +23,7 @@ pub mod harness;
 pub mod recorder;
 pub mod sampling;
 pub mod sensitivity;
+pub mod signal;
 pub mod statistics;
 pub mod study;
 pub mod summary;

@@ -111,6 +111,10 @@ enum Command {
         /// Set a parameter or input before initialization: NAME=VALUE (repeatable).
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
+        /// Drive an input with a signal: NAME=SIGNAL, a number or a TOML inline table such as
+        /// '{ pulse = 3.0, width = 0.01, amplitude = 100 }' (repeatable).
+        #[arg(long = "input", value_name = "NAME=SIGNAL")]
+        input: Vec<String>,
         /// Record these variables (repeatable; default: every output).
         #[arg(long, value_name = "NAME")]
         record: Vec<String>,
@@ -197,7 +201,19 @@ fn main() -> ExitCode {
         }
         Command::Check { fmu } => check(fmu),
         Command::Info { fmu, json } => info(fmu, json),
-        Command::RunSingle { fmu, start, stop, step, tolerance, set, record, every, out, fmu_logging } => {
+        Command::RunSingle {
+            fmu,
+            start,
+            stop,
+            step,
+            tolerance,
+            set,
+            input,
+            record,
+            every,
+            out,
+            fmu_logging,
+        } => {
             let single = master::study::Single {
                 fmu,
                 start,
@@ -205,10 +221,10 @@ fn main() -> ExitCode {
                 step,
                 tolerance,
                 set,
+                inputs: input,
                 record,
                 every,
                 out,
-                ..Default::default()
             };
             run_single(&single, fmu_logging)
         }

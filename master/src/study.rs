@@ -9,6 +9,7 @@ pub use crate::cases::Case;
 use crate::cases::{RawSweep, Sweep};
 use crate::error::{suggest, Error, Result};
 use crate::model_description::{readable, Causality, ModelDescription, ScalarVariable, Value, VarType};
+use crate::signal::Signal;
 use crate::system::{Algorithm, ConnectionSpec, InstanceSpec, SystemSpec, VarRef};
 use serde::de::{self, Deserializer, MapAccess, SeqAccess, Visitor};
 use serde::Deserialize;
@@ -48,6 +49,8 @@ pub struct FmuEntry {
     pub path_loc: Located<String>,
     /// Variable names here are without the instance prefix.
     pub parameters: Vec<Assignment>,
+    /// `[fmu.NAME.inputs]`: inputs driven by signals of time (names without the prefix).
+    pub inputs: Vec<Assignment>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -149,6 +152,8 @@ struct RawFmu {
     path: Spanned<String>,
     #[serde(default)]
     parameters: BTreeMap<Spanned<String>, Spanned<toml::Value>>,
+    #[serde(default)]
+    inputs: BTreeMap<Spanned<String>, Spanned<toml::Value>>,
 }
 
 #[derive(Deserialize)]
@@ -547,11 +552,20 @@ impl Study {
                     value: lines.locate(pv.span(), pv.into_inner()),
                 })
                 .collect::<Vec<_>>();
+            let inputs = f
+                .inputs
+                .into_iter()
+                .map(|(pk, pv)| Assignment {
+                    name: lines.locate(pk.span(), pk.into_inner()),
+                    value: lines.locate(pv.span(), pv.into_inner()),
+                })
+                .collect::<Vec<_>>();
             fmus.push(FmuEntry {
                 path: base.join(f.path.get_ref()),
                 path_loc,
                 name,
                 parameters: sorted(parameters),
+                inputs: sorted(inputs),
             });
         }
         // Declaration order (BTreeMap sorted them by name): it is the default stepping order
@@ -1139,6 +1153,48 @@ impl Checker<'_> {
             let v = self.assignment(a, r)?;
             apply(&mut set_at, r, v, &mut instances);
         }
+        // Inputs driven by signals of time.
+        let mut signals: Vec<(VarRef, Signal)> = Vec::new();
+        let dir = st.file.parent().unwrap_or(Path::new("."));
+        for (i, f) in st.fmus.iter().enumerate() {
+            for a in &f.inputs {
+                let r = self.var_in(&a.name, i, &a.name.value, false)?;
+                let var = self.var(r);
+                if !var.settable_while_stepping() {
+                    return Err(self.err(
+                        &a.name,
+                        format!(
+                            "`{}` is not an input (causality {}, variability {}): only inputs and tunable \
+                             parameters follow a signal",
+                            self.full(r),
+                            var.causality,
+                            var.variability
+                        ),
+                        None,
+                    ));
+                }
+                self.not_connected(&fed, r, &a.name)?;
+                if set_at.contains_key(&r) {
+                    return Err(self.err(
+                        &a.name,
+                        format!(
+                            "`{}` follows a signal here and is also given a value (in parameters, \
+                             [parameters] or the case): give it one or the other",
+                            self.full(r)
+                        ),
+                        None,
+                    ));
+                }
+                if let Some((_, _)) = signals.iter().find(|(q, _)| self.alias_base(*q) == self.alias_base(r))
+                {
+                    return Err(self.err(&a.name, format!("`{}` follows two signals", self.full(r)), None));
+                }
+                let sig = Signal::from_toml(&a.value.value, dir)
+                    .and_then(|sig| crate::signal::check_for(var, &sig).map(|_| sig))
+                    .map_err(|m| self.err(&a.value, format!("input `{}`: {m}", self.full(r)), None))?;
+                signals.push((r, sig));
+            }
+        }
         // A case may set one variable of a linked group apart from the others: say so.
         for p in &st.shared {
             let values: Vec<(&str, Value)> =
@@ -1165,7 +1221,7 @@ impl Checker<'_> {
                 warnings.push(w);
             }
         }
-        if let Some(w) = self.idle_inputs(&fed, &instances) {
+        if let Some(w) = self.idle_inputs(&fed, &instances, &signals) {
             warn_once(&w);
             warnings.push(w);
         }
@@ -1274,6 +1330,7 @@ impl Checker<'_> {
             tolerance: st.experiment.tolerance,
             record,
             record_every: st.record.every,
+            signals,
             warnings,
         };
         if let Some(w) = self.fixed_step_warning(&spec) {
@@ -1285,12 +1342,22 @@ impl Checker<'_> {
 
     /// The inputs that no connection feeds and the study gives no value: they keep their start
     /// value for the whole run. One line, by instance, index runs folded (`pin[5..8].force`).
-    fn idle_inputs(&self, fed: &HashMap<VarRef, &Connection>, instances: &[InstanceSpec]) -> Option<String> {
+    fn idle_inputs(
+        &self,
+        fed: &HashMap<VarRef, &Connection>,
+        instances: &[InstanceSpec],
+        signals: &[(VarRef, Signal)],
+    ) -> Option<String> {
         let mut parts = Vec::new();
         let mut total = 0;
         for (i, is) in instances.iter().enumerate() {
-            let set: std::collections::HashSet<usize> =
-                is.parameters.iter().map(|(v, _)| is.md.alias_base(*v)).collect();
+            let set: std::collections::HashSet<usize> = is
+                .parameters
+                .iter()
+                .map(|(v, _)| *v)
+                .chain(signals.iter().filter(|(r, _)| r.instance == i).map(|(r, _)| r.variable))
+                .map(|v| is.md.alias_base(v))
+                .collect();
             let idle: Vec<(String, String)> = is
                 .md
                 .variables

@@ -59,6 +59,9 @@ pub struct SystemSpec {
     pub tolerance: Option<f64>,
     pub record: Vec<VarRef>,
     pub record_every: u64,
+    /// Inputs that follow a signal of time: set to its value at each communication point (and
+    /// at the start, before initialization), held over the step.
+    pub signals: Vec<(VarRef, crate::signal::Signal)>,
     /// Non-fatal findings (unit mismatches...).
     pub warnings: Vec<String>,
 }
@@ -524,6 +527,7 @@ impl System {
                 inst.set(&is.md.variables[*v], value)?;
             }
         }
+        self.apply_signals(start)?;
         for inst in &mut self.instances {
             inst.enter_initialization_mode()?;
         }
@@ -610,6 +614,27 @@ impl System {
         res
     }
 
+    /// Sets every input that follows a signal to its value at `t`.
+    fn apply_signals(&mut self, t: f64) -> Result<()> {
+        for i in 0..self.instances.len() {
+            self.apply_signals_of(i, t)?;
+        }
+        Ok(())
+    }
+
+    /// Sets instance `i`'s inputs that follow a signal to their value at `t`.
+    #[inline]
+    fn apply_signals_of(&mut self, i: usize, t: f64) -> Result<()> {
+        for (r, sig) in self.spec.signals.iter().filter(|(r, _)| r.instance == i) {
+            let var = &self.spec.instances[r.instance].md.variables[r.variable];
+            let value = crate::signal::value_for(var, sig.at(t)).map_err(|m| {
+                Error::Usage(format!("{}: {m} at t = {t}", self.spec.instances[r.instance].name))
+            })?;
+            self.instances[r.instance].set(var, &value)?;
+        }
+        Ok(())
+    }
+
     /// One communication step of length `h` from the current time.
     pub fn step(&mut self, h: f64) -> Result<SystemStep> {
         let t = self.time;
@@ -655,7 +680,14 @@ impl System {
     fn step_and_read(&mut self, i: usize, t: f64, h: f64) -> Result<Option<SystemStep>> {
         let end = self.do_step(i, t, h)?;
         match &end {
-            None => self.read_outputs(i)?,
+            None => {
+                // Inputs that follow a signal take their value at the new point at once (so
+                // outputs read now see them, as in `cosim test`) and hold it over the next step.
+                if !self.spec.signals.is_empty() {
+                    self.apply_signals_of(i, t + h)?;
+                }
+                self.read_outputs(i)?
+            }
             Some(SystemStep::Terminated { time, .. }) if *time > t => {
                 let _ = self.read_outputs(i);
             }
