@@ -24,6 +24,7 @@ pub mod recorder;
 pub mod sampling;
 pub mod sensitivity;
 pub mod signal;
+pub mod ssp;
 pub mod statistics;
 pub mod study;
 pub mod summary;

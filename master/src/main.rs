@@ -93,6 +93,48 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Write a study (its base values, or one case of its sweep) as an SSP 1.0 archive that
+    /// libcosim, fmpy and OMSimulator read.
+    ExportSsp {
+        study: PathBuf,
+        /// The archive to write (SYSTEM.ssp).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Export this case of the study's sweep (default: the base values).
+        #[arg(long)]
+        case: Option<String>,
+        /// Parameter values in .ssv files (resources/INSTANCE.ssv) instead of inline.
+        #[arg(long)]
+        ssv: bool,
+    },
+    /// Run an SSP (.ssp archive or .ssd file) with the step, stop or algorithm given here
+    /// (`cosim run SYSTEM.ssp` takes them from the SSP).
+    RunSsp {
+        ssp: PathBuf,
+        #[arg(long)]
+        start: Option<f64>,
+        #[arg(long)]
+        stop: Option<f64>,
+        /// Communication step (default: the SSP's annotation, cosim's or OSP's, or its
+        /// FixedStepMaster).
+        #[arg(long)]
+        step: Option<f64>,
+        /// gauss-seidel or jacobi (default: the cosim annotation's, else jacobi).
+        #[arg(long)]
+        algorithm: Option<String>,
+        /// Apply only the parameter sets of this name.
+        #[arg(long)]
+        parameter_set: Option<String>,
+        /// Output folder (default: results/<SSP file stem>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Empty an output folder that holds another study's results, instead of refusing it.
+        #[arg(long)]
+        force: bool,
+        /// Turn on the FMUs' own debug logging (loggingOn = true).
+        #[arg(long)]
+        fmu_logging: bool,
+    },
     /// Run one FMU alone, without a study file, into the CSV and summary a study writes.
     RunSingle {
         fmu: PathBuf,
@@ -201,6 +243,12 @@ fn main() -> ExitCode {
         }
         Command::Check { fmu } => check(fmu),
         Command::Info { fmu, json } => info(fmu, json),
+        Command::ExportSsp { study, output, case, ssv } => export_ssp(&study, &output, case, ssv),
+        Command::RunSsp { ssp, start, stop, step, algorithm, parameter_set, out, force, fmu_logging } => {
+            let opts =
+                master::ssp::ImportOptions { start, stop, step, algorithm, parameter_set, out: out.clone() };
+            run_ssp(&ssp, &opts, force, fmu_logging)
+        }
         Command::RunSingle {
             fmu,
             start,
@@ -379,7 +427,12 @@ fn unreadable_study(path: &Path) -> Option<String> {
         Ok(b) => b,
         Err(e) => return Some(format!("{shown}: cannot read the study file: {e}")),
     };
-    if bytes.starts_with(b"PK\x03\x04") || bytes.starts_with(b"PK\x05\x06") {
+    let zip = bytes.starts_with(b"PK\x03\x04") || bytes.starts_with(b"PK\x05\x06");
+    if master::ssp::is_ssp(path) {
+        // An SSP archive (or SSD) is read as one (Study::load).
+        return None;
+    }
+    if zip {
         return Some(format!(
             "{shown}: not a TOML study file but a zip archive (an FMU?): `cosim info {shown}` or `cosim check {shown}` look at an FMU, `cosim run` takes a study file"
         ));
@@ -649,6 +702,63 @@ fn info_json(md: &ModelDescription) -> serde_json::Value {
         "variables": variables,
         "warnings": md.warnings,
     })
+}
+
+/// `cosim export-ssp`.
+fn export_ssp(study: &Path, output: &Path, case: Option<String>, ssv: bool) -> u8 {
+    if let Some(problem) = unreadable_study(study) {
+        eprintln!("error: {problem}");
+        return 2;
+    }
+    let study = match Study::load(study) {
+        Ok(s) => s,
+        Err(e) => return fail(&e),
+    };
+    match master::ssp::export(&study, &master::ssp::ExportOptions { case, ssv }, output) {
+        Ok(x) => {
+            for w in &x.warnings {
+                log::warn!("{w}");
+            }
+            println!(
+                "{}: case {}, {} components, {} connections, {} parameter values -> {}",
+                study.name,
+                x.case,
+                x.components,
+                x.connections,
+                x.parameters,
+                x.path.display()
+            );
+            0
+        }
+        Err(e) => fail(&e),
+    }
+}
+
+/// `cosim run-ssp`: the SSP's study with the command line's experiment, run as `cosim run` runs
+/// a study file (written beside the unpacked SSP).
+fn run_ssp(ssp: &Path, opts: &master::ssp::ImportOptions, force: bool, fmu_logging: bool) -> u8 {
+    if let Err(e) = std::fs::File::open(ssp) {
+        eprintln!("error: {}: cannot read the SSP: {e}", ssp.display());
+        return 2;
+    }
+    let (text, warnings) = match master::ssp::study_text(ssp, opts) {
+        Ok(t) => t,
+        Err(e) => return fail(&e),
+    };
+    for w in &warnings {
+        log::warn!("{}: {w}", ssp.display());
+    }
+    let dir = match master::output::scratch_dir("ssp-study") {
+        Ok(d) => d,
+        Err(e) => return fail(&e),
+    };
+    let stem = ssp.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or("ssp".into());
+    let file = dir.path().join(format!("{stem}.toml"));
+    if let Err(e) = std::fs::write(&file, text) {
+        return fail(&Error::io(format!("writing {}", file.display()), e));
+    }
+    let out = Some(opts.out.clone().unwrap_or_else(|| PathBuf::from("results").join(&stem)));
+    run(file, RunFlags { jobs: 1, shard: None, out, force, resume: false, isolate: false, fmu_logging })
 }
 
 /// `cosim run-single`: one FMU, no study file; the CSV and summary.json of a study's run.

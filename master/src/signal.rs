@@ -102,6 +102,53 @@ impl Signal {
         }
     }
 
+    /// The signal as a study file writes it (what [`Signal::from_toml`] reads back).
+    pub fn to_toml(&self) -> toml::Value {
+        use toml::Value as T;
+        let table =
+            |pairs: Vec<(&str, T)>| T::Table(pairs.into_iter().map(|(k, v)| (k.to_string(), v)).collect());
+        match self {
+            Signal::Constant(v) => T::Float(*v),
+            Signal::Step { time, before, after } => table(vec![
+                ("step", T::Float(*time)),
+                ("before", T::Float(*before)),
+                ("after", T::Float(*after)),
+            ]),
+            Signal::Ramp { start, slope, offset, stop } => {
+                let mut p = vec![
+                    ("ramp", T::Float(*start)),
+                    ("slope", T::Float(*slope)),
+                    ("offset", T::Float(*offset)),
+                ];
+                if let Some(s) = stop {
+                    p.push(("until", T::Float(*s)));
+                }
+                table(p)
+            }
+            Signal::Pulse { start, width, amplitude, offset, period } => {
+                let mut p = vec![
+                    ("pulse", T::Float(*start)),
+                    ("width", T::Float(*width)),
+                    ("amplitude", T::Float(*amplitude)),
+                    ("offset", T::Float(*offset)),
+                ];
+                if let Some(x) = period {
+                    p.push(("period", T::Float(*x)));
+                }
+                table(p)
+            }
+            Signal::Table { points, linear } => table(vec![
+                (
+                    "table",
+                    T::Array(
+                        points.iter().map(|(t, v)| T::Array(vec![T::Float(*t), T::Float(*v)])).collect(),
+                    ),
+                ),
+                ("interpolation", T::String(if *linear { "linear" } else { "hold" }.into())),
+            ]),
+        }
+    }
+
     /// Parses a signal: a number or boolean (constant), or a table with `step`, `ramp`,
     /// `pulse`, `table` or `csv`; `dir` anchors a relative CSV path.
     pub fn from_toml(v: &toml::Value, dir: &Path) -> Result<Signal, String> {
@@ -352,6 +399,21 @@ mod tests {
         assert_eq!((t.at(-1.0), t.at(0.5), t.at(1.5), t.at(9.0)), (0.0, 5.0, 5.0, 0.0));
         let h = sig("{ table = [[0, 0], [1, 10], [2, 0]], interpolation = \"hold\" }").unwrap();
         assert_eq!((h.at(0.5), h.at(1.0), h.at(1.999)), (0.0, 10.0, 10.0));
+    }
+
+    #[test]
+    fn a_signal_reads_back_what_it_writes() {
+        for text in [
+            "2.5",
+            "{ step = 1.0, before = 1, after = 3 }",
+            "{ ramp = 1.0, slope = 2.0, offset = 1.0, until = 2.0 }",
+            "{ ramp = 1.0, slope = 2.0 }",
+            "{ pulse = 1.0, width = 0.5, amplitude = 2.0, offset = -1.0, period = 2.0 }",
+            "{ table = [[0, 0], [1, 10]], interpolation = \"hold\" }",
+        ] {
+            let s = sig(text).unwrap();
+            assert_eq!(Signal::from_toml(&s.to_toml(), Path::new(".")).unwrap(), s, "{text}");
+        }
     }
 
     #[test]

@@ -412,8 +412,13 @@ impl Study {
         Ok(study)
     }
 
-    /// Reads and parses a study file (structure only; [`Study::spec`] checks it against FMUs).
+    /// Reads and parses a study file (structure only; [`Study::spec`] checks it against FMUs),
+    /// or the study of an SSP ([`crate::ssp`]).
     pub fn load(file: &Path) -> Result<Study> {
+        // An SSP (`.ssp` archive or `.ssd`) is run as the study it describes.
+        if crate::ssp::is_ssp(file) {
+            return crate::ssp::load(file, &Default::default());
+        }
         let text = std::fs::read_to_string(file)
             .map_err(|e| Error::io(format!("reading study file {}", file.display()), e))?;
         Study::parse(&text, file)

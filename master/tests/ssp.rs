@@ -1,0 +1,273 @@
+//! SSP 1.0 (issue 16, item 1), on the master's side: `cosim export-ssp` writes an archive that
+//! validates against the standard's XSDs (tests/data/ssp, with xmllint when installed) and that
+//! `cosim run` runs to the same bytes as the study; `--case` and `--ssv`; an `.ssd` beside its
+//! FMUs; the features that are refused with a message. The interoperability (libcosim, fmpy,
+//! a pythonfmu FMU in another tool's conventions) is tests/python/test_ssp.py.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn packed(name: &str) -> Option<PathBuf> {
+    let p = root().join(format!("target/fmu/{name}.fmu"));
+    if p.is_file() {
+        Some(p)
+    } else {
+        common::skip(&format!("{} not found (run `cargo xtask pack`)", p.display()));
+        None
+    }
+}
+
+fn cosim(args: &[&dyn AsRef<std::ffi::OsStr>]) -> Output {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_cosim"));
+    c.arg("-q");
+    for a in args {
+        c.arg(a);
+    }
+    c.output().unwrap()
+}
+
+fn ok(o: &Output) -> String {
+    let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert!(o.status.success(), "{text}");
+    text
+}
+
+fn unzip(ssp: &Path, dir: &Path) {
+    let f = std::fs::File::open(ssp).unwrap();
+    zip::ZipArchive::new(f).unwrap().extract(dir).unwrap();
+}
+
+/// `xmllint --schema` on `file`, when xmllint is installed.
+fn validate(file: &Path, xsd: &str) {
+    let xsd = root().join("tests/data/ssp").join(xsd);
+    match Command::new("xmllint").arg("--noout").arg("--schema").arg(&xsd).arg(file).output() {
+        Ok(o) => assert!(o.status.success(), "{}: {}", file.display(), String::from_utf8_lossy(&o.stderr)),
+        Err(_) => common::skip("xmllint not installed (apt-get install libxml2-utils)"),
+    }
+}
+
+#[test]
+fn the_flagship_exports_validates_and_runs_to_the_same_bytes() {
+    if packed("rotor").is_none() {
+        return;
+    }
+    let d = tempfile::tempdir().unwrap();
+    let study = root().join("studies/flagship.toml");
+    let ssp = d.path().join("flagship.ssp");
+    let text = ok(&cosim(&[&"export-ssp", &study, &"-o", &ssp, &"--case", &"active-pins"]));
+    assert!(
+        text.contains("flagship: case active-pins, 3 components, 14 connections, 2 parameter values"),
+        "{text}"
+    );
+    let x = d.path().join("x");
+    unzip(&ssp, &x);
+    for f in ["SystemStructure.ssd", "resources/rotor.fmu", "resources/pins.fmu", "resources/controller.fmu"]
+    {
+        assert!(x.join(f).is_file(), "{f}");
+    }
+    assert_eq!(
+        std::fs::read(x.join("resources/rotor.fmu")).unwrap(),
+        std::fs::read(packed("rotor").unwrap()).unwrap()
+    );
+    validate(&x.join("SystemStructure.ssd"), "SystemStructureDescription.xsd");
+    let ssd = std::fs::read_to_string(x.join("SystemStructure.ssd")).unwrap();
+    for want in [
+        r#"<ssd:Component name="rotor" type="application/x-fmu-sharedlibrary" source="resources/rotor.fmu">"#,
+        r#"<ssd:Connector name="pin[1].force_peak" kind="output"><ssc:Real/></ssd:Connector>"#,
+        r#"<ssd:Connector name="inserted" kind="input"><ssc:Boolean/></ssd:Connector>"#,
+        r#"<ssd:Connection startElement="controller" startConnector="command" endElement="pins" endConnector="command"/>"#,
+        r#"<ssv:Parameter name="drive.torque"><ssv:Real value="0.03378703"/></ssv:Parameter>"#,
+        r#"<ssd:DefaultExperiment startTime="0.0" stopTime="20.0">"#,
+        r#"<osp:FixedStepAlgorithm baseStepSize="0.001"/>"#,
+        r#"algorithm="gauss-seidel" order="rotor controller pins""#,
+    ] {
+        assert!(ssd.contains(want), "missing {want}");
+    }
+    // cosim runs the archive as the study's case: the same CSV, byte for byte.
+    ok(&cosim(&[&"run", &ssp, &"--out", &d.path().join("ssp")]));
+    ok(&cosim(&[&"run", &study, &"--out", &d.path().join("study")]));
+    let a = std::fs::read(d.path().join("ssp/results.csv")).unwrap();
+    let b = std::fs::read(d.path().join("study/cases/0000.csv")).unwrap();
+    assert!(a == b, "the SSP's run differs from the study's");
+    // The unpacked SSD runs too, its FMUs beside it.
+    ok(&cosim(&[&"run", &x.join("SystemStructure.ssd"), &"--out", &d.path().join("ssd")]));
+    assert!(std::fs::read(d.path().join("ssd/results.csv")).unwrap() == b);
+}
+
+/// A sweep's case with .ssv files; E3 (a load pulse, the gap from a calculated parameter) runs
+/// to the same bytes from its archive.
+#[test]
+fn a_case_and_ssv_files_and_e3_round_trip() {
+    if packed("rotor").is_none() {
+        return;
+    }
+    let d = tempfile::tempdir().unwrap();
+    let ssp = d.path().join("nopins.ssp");
+    ok(&cosim(&[
+        &"export-ssp",
+        &root().join("studies/flagship.toml"),
+        &"-o",
+        &ssp,
+        &"--case",
+        &"no-pins",
+        &"--ssv",
+    ]));
+    let x = d.path().join("x");
+    unzip(&ssp, &x);
+    validate(&x.join("SystemStructure.ssd"), "SystemStructureDescription.xsd");
+    for inst in ["rotor", "controller"] {
+        validate(&x.join(format!("resources/{inst}.ssv")), "SystemStructureParameterValues.xsd");
+    }
+    let ssv = std::fs::read_to_string(x.join("resources/rotor.ssv")).unwrap();
+    assert!(
+        ssv.contains(r#"<ssv:Parameter name="pin.count"><ssv:Integer value="0"/></ssv:Parameter>"#),
+        "{ssv}"
+    );
+    ok(&cosim(&[&"run", &ssp, &"--out", &d.path().join("a")]));
+    ok(&cosim(&[&"run", &root().join("studies/flagship.toml"), &"--out", &d.path().join("b")]));
+    assert!(
+        std::fs::read(d.path().join("a/results.csv")).unwrap()
+            == std::fs::read(d.path().join("b/cases/0001.csv")).unwrap()
+    );
+
+    let e3 = root().join("studies/e3-rig-impulse-at-50hz.toml");
+    let ssp = d.path().join("e3.ssp");
+    let o = Command::new(env!("CARGO_BIN_EXE_cosim"))
+        .args(["export-ssp"])
+        .arg(&e3)
+        .arg("-o")
+        .arg(&ssp)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("1 input(s) follow a signal of time: SSP 1.0 has no element for that"), "{err}");
+    ok(&cosim(&[&"run", &ssp, &"--out", &d.path().join("e3a")]));
+    ok(&cosim(&[&"run", &e3, &"--out", &d.path().join("e3b")]));
+    assert!(
+        std::fs::read(d.path().join("e3a/results.csv")).unwrap()
+            == std::fs::read(d.path().join("e3b/results.csv")).unwrap()
+    );
+}
+
+#[test]
+fn run_ssp_takes_the_experiment_from_the_command_line() {
+    if packed("rotor").is_none() {
+        return;
+    }
+    let d = tempfile::tempdir().unwrap();
+    let ssp = d.path().join("f.ssp");
+    ok(&cosim(&[&"export-ssp", &root().join("studies/flagship.toml"), &"-o", &ssp]));
+    let text = ok(&cosim(&[
+        &"run-ssp",
+        &ssp,
+        &"--stop",
+        &"0.5",
+        &"--step",
+        &"0.002",
+        &"--algorithm",
+        &"jacobi",
+        &"--out",
+        &d.path().join("r"),
+    ]));
+    assert!(text.contains("completed at t = 0.5 after 250 steps"), "{text}");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.path().join("r/summary.json")).unwrap()).unwrap();
+    assert_eq!((s["algorithm"].as_str(), s["step"].as_f64()), (Some("jacobi"), Some(0.002)));
+    // An unknown case is named with the cases there are.
+    let o = cosim(&[&"export-ssp", &root().join("studies/flagship.toml"), &"-o", &ssp, &"--case", &"nopins"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no case `nopins` (the cases: active-pins, no-pins)"));
+}
+
+/// An SSD written by hand: what is not supported says so (exit 2); a missing step is asked for.
+#[test]
+fn unsupported_ssp_features_are_refused_with_a_reason() {
+    let Some(dq) = packed("dahlquist") else { return };
+    let d = tempfile::tempdir().unwrap();
+    std::fs::create_dir_all(d.path().join("resources")).unwrap();
+    std::fs::copy(&dq, d.path().join("resources/d.fmu")).unwrap();
+    let ssd = |system: &str, experiment: &str| {
+        format!(
+            r#"<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="t">
+  <ssd:System name="root">{system}</ssd:System>
+  {experiment}
+</ssd:SystemStructureDescription>
+"#
+        )
+    };
+    let comp = |name: &str| {
+        format!(
+            r#"<ssd:Component name="{name}" source="resources/d.fmu"><ssd:Connectors><ssd:Connector name="x" kind="output"><ssc:Real/></ssd:Connector><ssd:Connector name="u" kind="input"><ssc:Real/></ssd:Connector></ssd:Connectors></ssd:Component>"#
+        )
+    };
+    let de = r#"<ssd:DefaultExperiment startTime="0" stopTime="1"/>"#;
+    let cases = [
+        (
+            ssd(&format!("<ssd:Elements>{}<ssd:System name=\"sub\"/></ssd:Elements>", comp("a")), de),
+            "nested system `sub`: nested systems are not supported",
+        ),
+        (
+            ssd(
+                &format!(
+                    "<ssd:Elements>{}{}</ssd:Elements><ssd:Connections><ssd:Connection startElement=\"a\" startConnector=\"x\" endElement=\"b\" endConnector=\"u\"><ssc:LinearTransformation factor=\"2\"/></ssd:Connection></ssd:Connections>",
+                    comp("a"),
+                    comp("b")
+                ),
+                de,
+            ),
+            "LinearTransformation is not supported",
+        ),
+        (
+            ssd(
+                &format!(
+                    "<ssd:Elements>{}</ssd:Elements><ssd:Connections><ssd:Connection startConnector=\"in\" endElement=\"a\" endConnector=\"u\"/></ssd:Connections>",
+                    comp("a")
+                ),
+                de,
+            ),
+            "a connection to the system's own connectors: not supported",
+        ),
+        (ssd(&format!("<ssd:Elements>{}</ssd:Elements>", comp("a")), de), "states no communication step"),
+        (ssd(&format!("<ssd:Elements>{}</ssd:Elements>", comp("a")), ""), "gives no stop time"),
+    ];
+    for (k, (text, want)) in cases.iter().enumerate() {
+        let f = d.path().join(format!("t{k}.ssd"));
+        std::fs::write(&f, text).unwrap();
+        let o = cosim(&[&"run", &f, &"--out", &d.path().join(format!("o{k}"))]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{k}: {err}");
+        assert!(err.contains(want), "{k}: {err}");
+    }
+    // With the step given, the last one runs; parameters that match no variable are ignored
+    // with a warning, as SSP says.
+    let f = d.path().join("t3.ssd");
+    let text = std::fs::read_to_string(&f).unwrap().replace(
+        "<ssd:Elements>",
+        r#"<ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues><ssv:ParameterSet version="1.0" name="p"><ssv:Parameters><ssv:Parameter name="a.k"><ssv:Real value="2"/></ssv:Parameter><ssv:Parameter name="a.kk"><ssv:Real value="3"/></ssv:Parameter></ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings><ssd:Elements>"#,
+    );
+    std::fs::write(&f, text).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_cosim"))
+        .args(["run-ssp"])
+        .arg(&f)
+        .args(["--step", "0.01", "--out"])
+        .arg(d.path().join("run"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("component `a`: parameter `kk` matches no variable of the FMU: ignored"), "{err}");
+    let csv = std::fs::read_to_string(d.path().join("run/results.csv")).unwrap();
+    let last: Vec<f64> = csv.lines().last().unwrap().split(',').map(|v| v.parse().unwrap()).collect();
+    assert!(
+        (last[1] - (-2.0f64).exp()).abs() < 1e-12,
+        "a.x(1) with k = 2 from the system's binding: {last:?}"
+    );
+}
