@@ -344,6 +344,17 @@ impl Plant {
             .map_or((f64::NEG_INFINITY, 0.0), |c| (c.delta, c.n[0] * q[3] + c.n[1] * q[4]))
     }
 
+    /// Open gap of contact `j` at state `q` (m, = -penetration), its rate of closing n . v_B
+    /// (m/s) and the curvature factor w of its normal (1/r wall, -1/d pin); None for an absent
+    /// or retracted pin, a degenerate direction, or with contacts off.
+    #[inline]
+    pub(crate) fn gap_rate(&self, j: usize, q: &[f64]) -> Option<(f64, f64, f64)> {
+        if !self.contacts {
+            return None;
+        }
+        self.contact_at(j, q[0], q[1]).map(|c| (-c.delta, c.n[0] * q[3] + c.n[1] * q[4], c.w))
+    }
+
     /// Force exponent of contact `j` (restitution law).
     pub(crate) fn exponent(&self, j: usize) -> f64 {
         self.law_of(j).n
@@ -377,9 +388,9 @@ impl Plant {
 
     /// Sum of all contact forces at state `q`; `detail` receives per-contact values if given.
     #[inline(always)]
-    fn contacts(&self, q: &[f64], mut detail: Option<&mut ContactSum>) -> [f64; 4] {
+    fn contacts(&self, q: &[f64], set: Option<&[bool; NC]>, mut detail: Option<&mut ContactSum>) -> [f64; 4] {
         let mut acc = [0.0; 4];
-        self.each_contact(q[0], q[1], None, |j, c, law| {
+        self.each_contact(q[0], q[1], set, |j, c, law| {
             let (nf, f) = self.law(&c, &law, q, &mut acc);
             if let Some(d) = detail.as_deref_mut() {
                 if j == 0 {
@@ -413,11 +424,21 @@ impl Plant {
     /// Right-hand side dy/dt of the 8-state system. Allocation-free.
     #[inline]
     pub(crate) fn rhs(&self, y: &[f64; NY], dy: &mut [f64; NY]) {
-        let (x, yy, th, vx, vy, om) = (y[0], y[1], y[2], y[3], y[4], y[5]);
-        let con = self.contacts(y, None);
+        let (s, c) = y[2].sin_cos();
+        self.rhs_sc(y, s, c, None, dy);
+    }
+
+    /// [`Plant::rhs`] given (sin, cos) of theta = y[2] (the integrator rotates them from the
+    /// step's start instead of calling `sin_cos` at every stage). With `set`, the contacts are
+    /// those of the set instead of those penetrating at `y` (see [`Plant::jacobian`]): the
+    /// integrator's trial steps integrate the smooth field of the located contact set, and a step
+    /// that crosses a switch is redone to end on it, so on every accepted step the two agree.
+    #[inline]
+    pub(crate) fn rhs_sc(&self, y: &[f64; NY], s: f64, c: f64, set: Option<&[bool; NC]>, dy: &mut [f64; NY]) {
+        let (x, yy, vx, vy, om) = (y[0], y[1], y[3], y[4], y[5]);
+        let con = self.contacts(y, set, None);
         let fx = -self.k1 * x - self.c1 * vx + self.load[0] + con[0];
         let fy = -self.k1 * yy - self.c1 * vy + self.load[1] + con[1];
-        let (s, c) = th.sin_cos();
         let tau = self.lever_c(s, c, fx, fy) + con[2];
         let t_a = self.torque(om, tau);
         let thdd = match self.drive {
@@ -515,8 +536,14 @@ impl Plant {
     /// zero to rounding, and a Rosenbrock step needs the Jacobian of the side it integrates on
     /// (with the stiffness of a just-touched wall missing, its order and error estimate fail).
     pub(crate) fn jacobian(&self, y: &[f64; NY], active: &[bool; NC]) -> [[f64; 6]; NY] {
-        let (x, yy, th, vx, vy, om) = (y[0], y[1], y[2], y[3], y[4], y[5]);
-        let con = self.contacts(y, None);
+        let (s, c) = y[2].sin_cos();
+        self.jacobian_sc(y, s, c, active)
+    }
+
+    /// [`Plant::jacobian`] given (sin, cos) of theta = y[2].
+    pub(crate) fn jacobian_sc(&self, y: &[f64; NY], s: f64, c: f64, active: &[bool; NC]) -> [[f64; 6]; NY] {
+        let (x, yy, vx, vy, om) = (y[0], y[1], y[3], y[4], y[5]);
+        let con = self.contacts(y, Some(active), None);
         let mut dcon = [[0.0; 6]; 4];
         self.each_contact(x, yy, Some(active), |_, c, law| self.law_jac(&c, &law, y, &mut dcon));
         let fx = -self.k1 * x - self.c1 * vx + self.load[0] + con[0];
@@ -527,7 +554,6 @@ impl Plant {
         dfx[3] -= self.c1;
         dfy[1] -= self.k1;
         dfy[4] -= self.c1;
-        let (s, c) = th.sin_cos();
         let tau = self.lever_c(s, c, fx, fy) + con[2];
         let mut dtau = [0.0; 6];
         for i in 0..6 {
@@ -580,7 +606,7 @@ impl Plant {
     /// Contact forces with per-contact detail.
     pub(crate) fn contact_sum(&self, q: &[f64]) -> ContactSum {
         let mut d = ContactSum::default();
-        let acc = self.contacts(q, Some(&mut d));
+        let acc = self.contacts(q, None, Some(&mut d));
         let (s, c) = q[2].sin_cos();
         d.force = [acc[0], acc[1]];
         d.moment = acc[2] + self.lever_c(s, c, acc[0], acc[1]);

@@ -59,6 +59,8 @@ pub const DEFAULT_MAX_STEPS: u64 = 1_000_000;
 /// Scale of atol per mechanical state (see module docs).
 const ATOL_SCALE: [f64; NY] = [1.0, 1.0, 1e3, 10.0, 10.0, 1e3, 1e3, 1e3];
 
+const SET: bool = true;
+
 /// Which stepper is in use.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Method {
@@ -181,6 +183,8 @@ impl Dense {
 
 struct Trial {
     y1: Y,
+    /// (sin, cos) of y1's angle, exact (`sin_cos`): the next step's [`Angle`].
+    sc1: (f64, f64),
     /// f(y1): the next step's f0 (DOPRI5 FSAL; RODAS5 evaluates it once the error test passes).
     f1: Y,
     err: f64,
@@ -359,6 +363,48 @@ impl StageSolver {
     }
 }
 
+/// The angle at a step's start with its (sin, cos), computed once (`sin_cos`); a stage's
+/// (sin, cos) is rotated from it by the stage's increment of theta (a few ulp from `sin_cos` of
+/// the stage angle, without its cost: it was 45 % of a right-hand side).
+#[derive(Clone, Copy)]
+struct Angle {
+    theta: f64,
+    s: f64,
+    c: f64,
+}
+
+impl Angle {
+    #[inline]
+    fn new(theta: f64) -> Angle {
+        let (s, c) = theta.sin_cos();
+        Angle { theta, s, c }
+    }
+
+    /// (sin, cos) of `theta`: the rotation by d = theta - self.theta (exact in floating point for
+    /// nearby angles) with the Taylor series of sin d and cos d - 1 for |d| <= 1/16 (truncation
+    /// below 1e-20), else `sin_cos`.
+    #[inline(always)]
+    fn at(&self, theta: f64) -> (f64, f64) {
+        let d = theta - self.theta;
+        if d.abs() <= 0.0625 {
+            const S3: f64 = 1.0 / 6.0;
+            const S5: f64 = 1.0 / 20.0;
+            const S7: f64 = 1.0 / 42.0;
+            const S9: f64 = 1.0 / 72.0;
+            const C4: f64 = 1.0 / 12.0;
+            const C6: f64 = 1.0 / 30.0;
+            const C8: f64 = 1.0 / 56.0;
+            const C10: f64 = 1.0 / 90.0;
+            let d2 = d * d;
+            let sd = d - d * d2 * S3 * (1.0 - d2 * S5 * (1.0 - d2 * S7 * (1.0 - d2 * S9)));
+            let cm1 = -0.5 * d2 * (1.0 - d2 * C4 * (1.0 - d2 * C6 * (1.0 - d2 * C8 * (1.0 - d2 * C10))));
+            (self.s + (self.s * cm1 + self.c * sd), self.c + (self.c * cm1 - self.s * sd))
+        } else {
+            theta.sin_cos()
+        }
+    }
+}
+
 #[inline(always)]
 fn comb(y: &Y, h: f64, terms: &[(f64, &Y)]) -> Y {
     let mut o = *y;
@@ -389,15 +435,35 @@ impl Integrator {
         d
     }
 
-    fn dopri(&mut self, plant: &Plant, tol: &Tol, y0: &Y, k1: &Y, h: f64) -> Trial {
-        let k2 = self.f(plant, &comb(y0, h, &[(A21, k1)]));
-        let k3 = self.f(plant, &comb(y0, h, &[(A31, k1), (A32, &k2)]));
-        let k4 = self.f(plant, &comb(y0, h, &[(A41, k1), (A42, &k2), (A43, &k3)]));
-        let k5 = self.f(plant, &comb(y0, h, &[(A51, k1), (A52, &k2), (A53, &k3), (A54, &k4)]));
+    /// f at a stage: (sin, cos) of its angle rotated from the step's start `a0`.
+    #[inline]
+    fn fs(&mut self, plant: &Plant, a0: &Angle, y: &Y) -> Y {
+        self.stats.rhs_evals += 1;
+        let (s, c) = a0.at(y[2]);
+        let mut d = [0.0; NY];
+        plant.rhs_sc(y, s, c, SET.then_some(&self.active), &mut d);
+        d
+    }
+
+    /// f at a step's end, with the exact (sin, cos) of its angle for the next step.
+    #[inline]
+    fn f_end(&mut self, plant: &Plant, y: &Y) -> (Y, (f64, f64)) {
+        self.stats.rhs_evals += 1;
+        let sc = y[2].sin_cos();
+        let mut d = [0.0; NY];
+        plant.rhs_sc(y, sc.0, sc.1, SET.then_some(&self.active), &mut d);
+        (d, sc)
+    }
+
+    fn dopri(&mut self, plant: &Plant, tol: &Tol, a0: &Angle, y0: &Y, k1: &Y, h: f64) -> Trial {
+        let k2 = self.fs(plant, a0, &comb(y0, h, &[(A21, k1)]));
+        let k3 = self.fs(plant, a0, &comb(y0, h, &[(A31, k1), (A32, &k2)]));
+        let k4 = self.fs(plant, a0, &comb(y0, h, &[(A41, k1), (A42, &k2), (A43, &k3)]));
+        let k5 = self.fs(plant, a0, &comb(y0, h, &[(A51, k1), (A52, &k2), (A53, &k3), (A54, &k4)]));
         let y6 = comb(y0, h, &[(A61, k1), (A62, &k2), (A63, &k3), (A64, &k4), (A65, &k5)]);
-        let k6 = self.f(plant, &y6);
+        let k6 = self.fs(plant, a0, &y6);
         let y1 = comb(y0, h, &[(A71, k1), (A73, &k3), (A74, &k4), (A75, &k5), (A76, &k6)]);
-        let k7 = self.f(plant, &y1);
+        let (k7, sc1) = self.f_end(plant, &y1);
         let mut e = [0.0; NY];
         for i in 0..NY {
             e[i] = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
@@ -413,15 +479,25 @@ impl Integrator {
             r[3][i] = dy - h * k7[i] - bspl;
             r[4][i] = h * (D1 * k1[i] + D3 * k3[i] + D4 * k4[i] + D5 * k5[i] + D6 * k6[i] + D7 * k7[i]);
         }
-        Trial { y1, f1: k7, err, dense: Dense::Dp(r) }
+        Trial { y1, sc1, f1: k7, err, dense: Dense::Dp(r) }
     }
 
-    fn jacobian(&mut self, plant: &Plant, y: &Y) -> Mat {
+    fn jacobian(&mut self, plant: &Plant, a0: &Angle, y: &Y) -> Mat {
         self.stats.jacobians += 1;
-        plant.jacobian(y, &self.active)
+        plant.jacobian_sc(y, a0.s, a0.c, &self.active)
     }
 
-    fn rodas(&mut self, plant: &Plant, tol: &Tol, y0: &Y, f0: &Y, jac: &Mat, h: f64) -> Option<Trial> {
+    #[allow(clippy::too_many_arguments)]
+    fn rodas(
+        &mut self,
+        plant: &Plant,
+        tol: &Tol,
+        a0: &Angle,
+        y0: &Y,
+        f0: &Y,
+        jac: &Mat,
+        h: f64,
+    ) -> Option<Trial> {
         let st = StageSolver::new(jac, 1.0 / (RG * h))?;
         let mut k = [[0.0; NY]; RS];
         k[0] = st.solve(jac, f0);
@@ -440,7 +516,7 @@ impl Integrator {
                     yi[i] += k[s - 1][i];
                 }
             }
-            let mut b = self.f(plant, &yi);
+            let mut b = self.fs(plant, a0, &yi);
             for (jj, kk) in k.iter().enumerate().take(s) {
                 let c = RC[s - 1][jj] / h;
                 for i in 0..NY {
@@ -457,7 +533,11 @@ impl Integrator {
         let err = tol.norm(y0, &y1, &k[RS - 1]);
         // f(y1) is the next step's f0 and the Hermite dense output's end slope; only an
         // accepted step needs it.
-        let f1 = if err <= 1.0 && y1.iter().all(|v| v.is_finite()) { self.f(plant, &y1) } else { [0.0; NY] };
+        let (f1, sc1) = if err <= 1.0 && y1.iter().all(|v| v.is_finite()) {
+            self.f_end(plant, &y1)
+        } else {
+            ([0.0; NY], (0.0, 1.0))
+        };
         let mut c = [[0.0; NY]; 4];
         for i in 0..NY {
             c[0][i] = y0[i];
@@ -465,7 +545,7 @@ impl Integrator {
             c[2][i] = h * f0[i];
             c[3][i] = h * f1[i];
         }
-        Some(Trial { y1, f1, err, dense: Dense::Hermite(c) })
+        Some(Trial { y1, sc1, f1, err, dense: Dense::Hermite(c) })
     }
 
     /// Earliest contact switch within the trial step: (s in (0, 1], contact index).
@@ -656,6 +736,7 @@ impl Integrator {
         plant.penetrations(y[0], y[1], &mut g);
         self.peak = g.map(|gj| gj.max(0.0));
         let mut f0 = self.f(plant, y);
+        let mut a0 = Angle::new(y[2]);
         if self.h.is_nan() || self.h <= 0.0 {
             self.h = 1e-5;
         }
@@ -684,13 +765,13 @@ impl Integrator {
                 return Err(format!("rotor: step size underflow (h = {h:e}) at t = {}", *t));
             }
             let trial = match self.method {
-                Method::Explicit => Some(self.dopri(plant, &tol, y, &f0, h)),
+                Method::Explicit => Some(self.dopri(plant, &tol, &a0, y, &f0, h)),
                 Method::Rosenbrock => {
                     if jac.is_none() {
-                        jac = Some(self.jacobian(plant, y));
+                        jac = Some(self.jacobian(plant, &a0, y));
                     }
                     let j = jac.as_ref().expect("set above");
-                    self.rodas(plant, &tol, y, &f0, j, h)
+                    self.rodas(plant, &tol, &a0, y, &f0, j, h)
                 }
             };
             let ok = trial.as_ref().is_some_and(|tr| tr.err <= 1.0 && tr.y1.iter().all(|v| v.is_finite()));
@@ -742,6 +823,7 @@ impl Integrator {
             self.accumulate(plant, y, &f0, &tr, *t - t0);
             *y = tr.y1;
             f0 = tr.f1;
+            a0 = Angle { theta: y[2], s: tr.sc1.0, c: tr.sc1.1 };
             let h_prev = self.h;
             self.h = if to_end { h_new.max(h_prev) } else { h_new };
             for j in [event_j, end_j].into_iter().flatten() {
@@ -789,23 +871,36 @@ impl Integrator {
         if !plant.contacts {
             return f64::INFINITY;
         }
-        let (v, a) = (y[3].hypot(y[4]), f[3].hypot(f[4]));
-        let mut g = [0.0; NC];
-        plant.penetrations(y[0], y[1], &mut g);
+        let (v2, a) = (y[3] * y[3] + y[4] * y[4], f[3].hypot(f[4]));
+        let v = v2.sqrt();
         let mut h = f64::INFINITY;
         for j in 0..NC {
-            if !self.active[j] && g[j].is_finite() {
-                let half_gap = 0.5 * (-g[j]).max(0.0);
-                // Positive root of a h^2 / 2 + v h = half_gap (h = half_gap / v when a = 0).
-                let reach = if a > 0.0 {
-                    2.0 * half_gap / (v + (v * v + 2.0 * a * half_gap).sqrt())
-                } else if v > 0.0 {
-                    half_gap / v
-                } else {
-                    f64::INFINITY
-                };
-                h = h.min(reach.max(4.0 * plant.onset_cap(j, v)));
+            if self.active[j] {
+                continue;
             }
+            let Some((gap, rate, w)) = plant.gap_rate(j, y) else { continue };
+            let half_gap = 0.5 * gap.max(0.0);
+            // Positive root of a h^2 / 2 + v h = half_gap (h = half_gap / v when a = 0).
+            let travel = if a > 0.0 {
+                2.0 * half_gap / (v + (v * v + 2.0 * a * half_gap).sqrt())
+            } else if v > 0.0 {
+                half_gap / v
+            } else {
+                f64::INFINITY
+            };
+            // The penetration itself: g(t) <= g(0) + rate t + acc t^2 / 2 with its rate n . v and
+            // |g''| = |n . a + w (|v|^2 - rate^2)| <= |a| + |w| |v|^2 (d n / dt = w (I - n n^T) v),
+            // so the step keeps g below -half_gap; far sharper than the travel of B when B moves
+            // across or away from the contact (after a release).
+            let acc = a + w.abs() * v2;
+            let along = if acc > 0.0 {
+                2.0 * half_gap / (rate + (rate * rate + 2.0 * acc * half_gap).sqrt())
+            } else if rate > 0.0 {
+                half_gap / rate
+            } else {
+                f64::INFINITY
+            };
+            h = h.min(travel.max(along).max(4.0 * plant.onset_cap(j, v)));
         }
         h
     }
@@ -975,7 +1070,7 @@ mod tests {
             for _ in 0..n {
                 let f0 = it.f(&plant, &y);
                 let jac = plant.jacobian(&y, &[false; NC]);
-                y = it.rodas(&plant, &tol, &y, &f0, &jac, h).expect("regular").y1;
+                y = it.rodas(&plant, &tol, &Angle::new(y[2]), &y, &f0, &jac, h).expect("regular").y1;
             }
             y
         };
@@ -988,6 +1083,23 @@ mod tests {
         for (a, b) in [(e1, e2), (e2, e3)] {
             let order = (a / b).log2();
             assert!((4.6..5.6).contains(&order), "observed order {order} ({a:e} -> {b:e})");
+        }
+    }
+
+    /// The rotated (sin, cos) of a stage agrees with `sin_cos` to a few ulp, on both sides of the
+    /// series' range and at large angles.
+    #[test]
+    fn rotated_angle_matches_sin_cos() {
+        for theta0 in [0.0, 0.3, -2.0, 1234.5678, 2.0e4] {
+            let a = Angle::new(theta0);
+            for d in [0.0, 1e-9, -3e-5, 0.01, -0.0625, 0.0625, 0.07, -0.5] {
+                let (s, c) = a.at(theta0 + d);
+                let (se, ce) = (theta0 + d).sin_cos();
+                assert!(
+                    (s - se).abs() <= 4e-16 && (c - ce).abs() <= 4e-16,
+                    "{theta0} + {d}: {s} {c} vs {se} {ce}"
+                );
+            }
         }
     }
 
