@@ -166,16 +166,17 @@ pub unsafe fn set_debug_logging<M: Model>(
 
 pub unsafe fn setup_experiment<M: Model>(
     c: fmi2Component,
-    _tol_defined: fmi2Boolean,
-    _tol: fmi2Real,
+    tol_defined: fmi2Boolean,
+    tol: fmi2Real,
     start: fmi2Real,
     stop_defined: fmi2Boolean,
     stop: fmi2Real,
 ) -> fmi2Status {
-    // The models carry their own tolerances as parameters; the master's tolerance is advisory.
+    // The tolerance goes to the model (Model::setup_experiment), which maps it to its
+    // integrator's tolerance if it has one.
     unsafe {
         with::<M>(c, "fmi2SetupExperiment", |i| {
-            i.setup_experiment(start, (stop_defined != 0).then_some(stop))
+            i.setup_experiment(start, (stop_defined != 0).then_some(stop), (tol_defined != 0).then_some(tol))
         })
     }
 }

@@ -125,7 +125,12 @@ impl<M: Model> Instance<M> {
         Ok(fmi2Status::fmi2OK)
     }
 
-    pub fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> Result<fmi2Status, String> {
+    pub fn setup_experiment(
+        &mut self,
+        start: f64,
+        stop: Option<f64>,
+        tolerance: Option<f64>,
+    ) -> Result<fmi2Status, String> {
         self.require("fmi2SetupExperiment", &[Instantiated])?;
         if !start.is_finite() {
             return Err(format!("startTime = {start} is not finite"));
@@ -139,6 +144,9 @@ impl<M: Model> Instance<M> {
         self.core.start_time = start;
         self.core.time = start;
         self.core.stop_time = stop;
+        // The tolerance is advisory (any value is accepted); one that is not a positive number
+        // is not passed on.
+        self.core.model.setup_experiment(tolerance.filter(|t| *t > 0.0 && t.is_finite()));
         Ok(fmi2Status::fmi2OK)
     }
 

@@ -57,6 +57,14 @@ pub trait Model: Clone + Send + serde::Serialize + serde::de::DeserializeOwned +
     /// be unique per type ([`variable::assign_value_references`] numbers them by position).
     fn variables() -> Vec<Variable<Self>>;
 
+    /// `fmi2SetupExperiment`: the master's relative tolerance when it defines one
+    /// (`toleranceDefined`), for a model with an error-controlled integrator to use. Called
+    /// before the master sets parameters, so a tolerance parameter it sets afterwards takes
+    /// precedence. Default: ignored (a model without an integrator has no use for it).
+    fn setup_experiment(&mut self, tolerance: Option<f64>) {
+        let _ = tolerance;
+    }
+
     /// `fmi2ExitInitializationMode`: check the parameters as a whole and build what depends on
     /// them. An `Err` names the variable and its allowed range.
     fn exit_initialization(&mut self, start_time: f64) -> Result<(), String>;

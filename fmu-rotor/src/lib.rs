@@ -145,7 +145,7 @@ impl Model for RotorFmu {
                 .doc("0 torque input, 1 speed-controlled motor (torque = gain x speed error, clipped), 2 prescribed spin"),
             param!("drive.gain", drive_gain, "N.m.s/rad", "speed mode: torque per unit speed error"),
             param!("drive.torque_max", drive_torque_max, "N.m", "speed mode: torque limit"),
-            param!("rtol", rtol, "1", "integrator relative tolerance"),
+            param!("rtol", rtol, "1", "integrator relative tolerance (fmi2SetupExperiment's tolerance sets it when defined)"),
             param!("atol", atol, "1", "integrator absolute tolerance (SI units of each state)"),
             V::integer("max_steps", |s| s.max_steps)
                 .parameter()
@@ -247,6 +247,14 @@ impl Model for RotorFmu {
                 .doc("time of the first wall contact onset, -1 before it"),
         ]);
         v
+    }
+
+    /// The master's tolerance (toleranceDefined) is the integrator's relative tolerance `rtol`;
+    /// an `rtol` the master sets afterwards, as a parameter, takes precedence.
+    fn setup_experiment(&mut self, tolerance: Option<f64>) {
+        if let Some(t) = tolerance {
+            self.params.rtol = t;
+        }
     }
 
     fn exit_initialization(&mut self, start_time: f64) -> Result<(), String> {
