@@ -296,11 +296,10 @@ fn read_csv(path: &Path, column: Option<&str>) -> Result<Vec<(f64, f64)>, String
         .comment(Some(b'#'))
         .from_path(path)
         .map_err(|e| format!("cannot read {shown}: {e}"))?;
-    let mut rows = r.records();
     let mut points = Vec::new();
     let mut col = None;
     let mut line = 0;
-    while let Some(rec) = rows.next() {
+    for rec in r.records() {
         line += 1;
         let rec = rec.map_err(|e| format!("{shown}: {e}"))?;
         let nums: Option<Vec<f64>> = rec.iter().map(|f| f.parse::<f64>().ok()).collect();

@@ -132,7 +132,7 @@ fn a_csv_file_drives_an_input() {
     assert_eq!(got[10][1], 1.0 + 2.0 * 0.1 / 0.25, "t = 0.1");
     assert_eq!(got[50][1], 1.0, "t = 0.5, halfway from 3 to -1");
     let e = run(d.path(), "u = { csv = \"missing.csv\" }").unwrap_err();
-    assert!(e.contains("s.toml:10:5: input `d.u`: cannot read") && e.contains("missing.csv"), "{e}");
+    assert!(e.contains("s.toml:9:5: input `d.u`: cannot read") && e.contains("missing.csv"), "{e}");
 }
 
 #[test]
@@ -146,7 +146,7 @@ fn integer_and_boolean_inputs_take_levels() {
     assert_eq!(got[50][2], got[100][2]);
     assert!((got[50][2] - (-1.0f64).exp()).abs() < 1e-12);
     let e = run(d.path(), "frozen = { ramp = 0.5, slope = 1 }").unwrap_err();
-    assert!(e.contains("`d.frozen` is a Boolean input: a ramp or an interpolated table"), "{e}");
+    assert!(e.contains("input `d.frozen`: `frozen` is a Boolean input: a ramp or an interpolated table"), "{e}");
     assert!(e.contains("interpolation = \\\"hold\\\"") || e.contains("interpolation = \"hold\""), "{e}");
 }
 

@@ -20,7 +20,7 @@ fn rotor() -> Option<PathBuf> {
 fn run(dir: &Path, name: &str, tolerance: Option<f64>, rtol: Option<f64>) -> Vec<u8> {
     let fmu = rotor().unwrap();
     let file = dir.join(format!("{name}.toml"));
-    let mut text = format!("[experiment]\nstop = 0.3\nstep = 1e-3\n");
+    let mut text = "[experiment]\nstop = 0.3\nstep = 1e-3\n".to_string();
     if let Some(t) = tolerance {
         text += &format!("tolerance = {t:e}\n");
     }
