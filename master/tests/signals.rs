@@ -146,7 +146,10 @@ fn integer_and_boolean_inputs_take_levels() {
     assert_eq!(got[50][2], got[100][2]);
     assert!((got[50][2] - (-1.0f64).exp()).abs() < 1e-12);
     let e = run(d.path(), "frozen = { ramp = 0.5, slope = 1 }").unwrap_err();
-    assert!(e.contains("input `d.frozen`: `frozen` is a Boolean input: a ramp or an interpolated table"), "{e}");
+    assert!(
+        e.contains("input `d.frozen`: `frozen` is a Boolean input: a ramp or an interpolated table"),
+        "{e}"
+    );
     assert!(e.contains("interpolation = \\\"hold\\\"") || e.contains("interpolation = \"hold\""), "{e}");
 }
 
