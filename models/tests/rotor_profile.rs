@@ -135,6 +135,7 @@ fn flagship_torque(n: usize, torque: f64) -> (Rotor, [Acc; 5]) {
             .expect("valid");
     let mut pins = PinBank::new(PinParams::default()).expect("valid");
     let mut ru = RotorInputs { torque, ..Default::default() };
+    let wall_log = std::env::var_os("PROFILE_WALL").is_some();
     let mut acc = [Acc::default(); 5];
     let mut o0 = rotor.outputs(&ru);
     let mut inserted = pins.outputs().inserted;
@@ -145,7 +146,7 @@ fn flagship_torque(n: usize, torque: f64) -> (Rotor, [Acc; 5]) {
         let pin_ev = o1.impacts_pins > o0.impacts_pins || o1.pin_force_peak.iter().any(|&f| f > 0.0);
         let ph = classify(&s0, &rotor.stats(), m0, rotor.method(), o0.wall_contact, o1.wall_contact, pin_ev);
         add(&mut acc[ph], &s0, &rotor.stats());
-        if std::env::var_os("PROFILE_WALL").is_some() && o1.impacts_wall > o0.impacts_wall {
+        if wall_log && o1.impacts_wall > o0.impacts_wall {
             eprintln!(
                 "wall onset(s) in ({:.3}, {t:.3}] s: {} -> {}, r_max {:.6} mm, pins {:?} mm",
                 t - 1e-3,

@@ -266,12 +266,19 @@ impl Plant {
     /// magnitude and the tangential force along t = z x n. Adds force, moment about B and
     /// dissipation to the accumulators.
     #[inline(always)]
-    fn law(&self, geo: &Contact, law: &Law, q: &[f64], acc: &mut [f64; 4]) -> (f64, f64) {
+    fn law(&self, geo: &Contact, law: &Law, q: &[f64], ext: bool, acc: &mut [f64; 4]) -> (f64, f64) {
         let Contact { n, lever, delta, .. } = *geo;
         let mu = law.mu;
         let (vx, vy, om) = (q[3], q[4], q[5]);
         let ddot = n[0] * vx + n[1] * vy;
-        let (fe, nf) = self.normal(law, delta, ddot);
+        let (fe, mut nf) = self.normal(law, delta, ddot);
+        // A contact of the located set evaluated past its release (`ext`, only in an integrator
+        // trial that is then redone to end on the release): the undamped linear law continues
+        // as k delta, so the trial's field stays smooth and its error test does not fail on the
+        // kink of the clip. Never in an accepted step (there delta >= 0 up to the location).
+        if ext && delta < 0.0 && law.c == 0.0 && self.law == ContactLaw::Linear {
+            nf = fe;
+        }
         // t = z x n = (-n_y, n_x); slip of the disc material at the contact point.
         let vt = -n[1] * vx + n[0] * vy + om * lever;
         let f = -mu * nf * vt / (vt * vt + self.v_reg2).sqrt();
@@ -390,8 +397,9 @@ impl Plant {
     #[inline(always)]
     fn contacts(&self, q: &[f64], set: Option<&[bool; NC]>, mut detail: Option<&mut ContactSum>) -> [f64; 4] {
         let mut acc = [0.0; 4];
+        let ext = set.is_some();
         self.each_contact(q[0], q[1], set, |j, c, law| {
-            let (nf, f) = self.law(&c, &law, q, &mut acc);
+            let (nf, f) = self.law(&c, &law, q, ext, &mut acc);
             if let Some(d) = detail.as_deref_mut() {
                 if j == 0 {
                     d.wall_normal = nf;
@@ -535,6 +543,7 @@ impl Plant {
     /// geometry at `y`: a step starts exactly on an onset or a release, where the penetration is
     /// zero to rounding, and a Rosenbrock step needs the Jacobian of the side it integrates on
     /// (with the stiffness of a just-touched wall missing, its order and error estimate fail).
+    #[cfg(test)]
     pub(crate) fn jacobian(&self, y: &[f64; NY], active: &[bool; NC]) -> [[f64; 6]; NY] {
         let (s, c) = y[2].sin_cos();
         self.jacobian_sc(y, s, c, active)
@@ -605,9 +614,14 @@ impl Plant {
 
     /// Contact forces with per-contact detail.
     pub(crate) fn contact_sum(&self, q: &[f64]) -> ContactSum {
+        self.contact_sum_sc(q, q[2].sin_cos())
+    }
+
+    /// [`Plant::contact_sum`] given (sin, cos) of q[2] (the `_sc` variants let the outputs take
+    /// one `sin_cos`).
+    pub(crate) fn contact_sum_sc(&self, q: &[f64], (s, c): (f64, f64)) -> ContactSum {
         let mut d = ContactSum::default();
         let acc = self.contacts(q, None, Some(&mut d));
-        let (s, c) = q[2].sin_cos();
         d.force = [acc[0], acc[1]];
         d.moment = acc[2] + self.lever_c(s, c, acc[0], acc[1]);
         d.dissipation = acc[3];
@@ -616,17 +630,19 @@ impl Plant {
 
     /// Drive torque that acts at state `q`, given the contacts already summed there: the lever
     /// about C is linear in the force, so only the shaft, damper and load part is added.
-    pub(crate) fn drive_torque(&self, q: &[f64], contacts: &ContactSum) -> f64 {
+    pub(crate) fn drive_torque_sc(&self, q: &[f64], contacts: &ContactSum, (s, c): (f64, f64)) -> f64 {
         let fx = -self.k1 * q[0] - self.c1 * q[3] + self.load[0];
         let fy = -self.k1 * q[1] - self.c1 * q[4] + self.load[1];
-        let (s, c) = q[2].sin_cos();
         let tau = self.lever_c(s, c, fx, fy) + contacts.moment;
         self.torque(q[5], tau)
     }
 
     /// E (docs/model.md, energy): kinetic + shaft + contact spring energy.
     pub(crate) fn energy(&self, q: &[f64]) -> f64 {
-        let (s, c) = q[2].sin_cos();
+        self.energy_sc(q, q[2].sin_cos())
+    }
+
+    pub(crate) fn energy_sc(&self, q: &[f64], (s, c): (f64, f64)) -> f64 {
         let vcx = q[3] - self.eps * q[5] * s;
         let vcy = q[4] + self.eps * q[5] * c;
         let mut e = 0.5 * self.m * (vcx * vcx + vcy * vcy)
@@ -644,7 +660,10 @@ impl Plant {
 
     /// Angular momentum about the bearing centre O: m (r_C x v_C) + I omega.
     pub(crate) fn angular_momentum(&self, q: &[f64]) -> f64 {
-        let (s, c) = q[2].sin_cos();
+        self.angular_momentum_sc(q, q[2].sin_cos())
+    }
+
+    pub(crate) fn angular_momentum_sc(&self, q: &[f64], (s, c): (f64, f64)) -> f64 {
         let (rx, ry) = (q[0] + self.eps * c, q[1] + self.eps * s);
         let vcx = q[3] - self.eps * q[5] * s;
         let vcy = q[4] + self.eps * q[5] * c;

@@ -56,10 +56,12 @@ pub const FREE_HOLD: f64 = 0.02;
 /// master, which cannot cancel a synchronous `fmi2DoStep`. The 20 s run-ups need ~1e5 steps
 /// per second of rolling contact, so one call may still cover several seconds.
 pub const DEFAULT_MAX_STEPS: u64 = 1_000_000;
+
+/// Longest step, in onset caps, that may cross into a contact it approaches fast (see
+/// `Integrator::no_tunnel`).
+const SEEN_CAPS: f64 = 40.0;
 /// Scale of atol per mechanical state (see module docs).
 const ATOL_SCALE: [f64; NY] = [1.0, 1.0, 1e3, 10.0, 10.0, 1e3, 1e3, 1e3];
-
-const SET: bool = true;
 
 /// Which stepper is in use.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -441,7 +443,7 @@ impl Integrator {
         self.stats.rhs_evals += 1;
         let (s, c) = a0.at(y[2]);
         let mut d = [0.0; NY];
-        plant.rhs_sc(y, s, c, SET.then_some(&self.active), &mut d);
+        plant.rhs_sc(y, s, c, Some(&self.active), &mut d);
         d
     }
 
@@ -451,7 +453,7 @@ impl Integrator {
         self.stats.rhs_evals += 1;
         let sc = y[2].sin_cos();
         let mut d = [0.0; NY];
-        plant.rhs_sc(y, sc.0, sc.1, SET.then_some(&self.active), &mut d);
+        plant.rhs_sc(y, sc.0, sc.1, Some(&self.active), &mut d);
         (d, sc)
     }
 
@@ -567,9 +569,6 @@ impl Integrator {
             let (x, y) =
                 if s == 1.0 { (tr.y1[0], tr.y1[1]) } else { (tr.dense.eval(s, 0), tr.dense.eval(s, 1)) };
             plant.penetrations(x, y, &mut g);
-            for (p, &gj) in self.peak.iter_mut().zip(&g) {
-                *p = p.max(gj);
-            }
             let mut best: Option<(f64, usize)> = None;
             for j in 0..NC {
                 if Some(j) == exclude || !g[j].is_finite() || (g[j] > 0.0) == self.active[j] {
@@ -595,7 +594,13 @@ impl Integrator {
                 }
             }
             if best.is_some() {
+                // The step is redone to end on the switch: this sample is past it (the trial
+                // integrates the field of the current contact set, so past an onset its dense
+                // output runs into the obstacle) and must not count toward the peaks.
                 return best;
+            }
+            for (p, &gj) in self.peak.iter_mut().zip(&g) {
+                *p = p.max(gj);
             }
             prev = s;
         }
@@ -630,6 +635,10 @@ impl Integrator {
             }
             self.onset_speed[j] = plant.penetration_rate(j, y);
             plant.set_onset_speed(j, self.onset_speed[j]);
+        } else if j > 0 {
+            // A pin impact is an isolated bounce, not a chattering contact: once it is over
+            // DOPRI5 takes the free flight at once (the hold of FREE_HOLD is for the wall).
+            self.free_time = FREE_HOLD;
         }
     }
 
@@ -900,7 +909,28 @@ impl Integrator {
             } else {
                 f64::INFINITY
             };
-            h = h.min(travel.max(along).max(4.0 * plant.onset_cap(j, v)));
+            // A fast approach may cross the contact within the step: the trial integrates the
+            // field of the current contact set (the contact absent), so its dense output runs on
+            // into the obstacle, where it stays for at least 2 g_c / acc after crossing at the
+            // rate g_c >= sqrt(rate^2 - 2 acc gap); the event search's quarter-step samples see
+            // that when h / 4 is below it, and the step is redone to end on the onset. Half of
+            // that bound is taken, and at most SEEN_CAPS onset caps: the onset is located on the
+            // trial's dense output, whose error grows with the step (at 1 ms steps the located
+            // time was off by ~1e-8 s, at 40 caps it is at the step's own error). Only in DOPRI5
+            // (dense output of order 4): RODAS5's cubic Hermite located the S8 wall onsets 1e-9
+            // off at rtol 1e-11 even at 40 caps.
+            let cross = rate * rate - 4.0 * acc * half_gap;
+            let seen = if self.method == Method::Explicit && rate > 0.0 && cross > 0.0 {
+                let cap = SEEN_CAPS * plant.onset_cap(j, v);
+                if acc > 0.0 {
+                    (4.0 * cross.sqrt() / acc).min(cap)
+                } else {
+                    cap
+                }
+            } else {
+                0.0
+            };
+            h = h.min(travel.max(along).max(seen).max(4.0 * plant.onset_cap(j, v)));
         }
         h
     }

@@ -212,7 +212,8 @@ impl Rotor {
 
     fn outputs_of(&self, plant: &Plant) -> RotorOutputs {
         let q = &self.y;
-        let c = plant.contact_sum(q);
+        let sc = q[2].sin_cos();
+        let c = plant.contact_sum_sc(q, sc);
         RotorOutputs {
             x: q[0],
             y: q[1],
@@ -226,10 +227,10 @@ impl Rotor {
             pin_force: c.pin_normal,
             impacts_wall: self.integ.impacts_wall,
             impacts_pins: self.integ.impacts_pins,
-            energy: plant.energy(q),
+            energy: plant.energy_sc(q, sc),
             dissipated: q[6],
-            angular_momentum: plant.angular_momentum(q),
-            drive_torque: plant.drive_torque(q, &c),
+            angular_momentum: plant.angular_momentum_sc(q, sc),
+            drive_torque: plant.drive_torque_sc(q, &c, sc),
             pin_impacts: std::array::from_fn(|i| self.integ.impacts[1 + i]),
             pin_force_peak: std::array::from_fn(|i| plant.spring_force(1 + i, self.integ.peak[1 + i])),
             wall_force_peak: plant.spring_force(0, self.integ.peak[0]),

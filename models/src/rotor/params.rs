@@ -242,6 +242,14 @@ pub struct RotorInputs {
 impl RotorInputs {
     /// NaN and out-of-range values are refused with the variable's name.
     pub fn validate(&self, p: &RotorParams) -> Result<(), ParamError> {
+        // Fast path (every doStep): all valid. Otherwise the checks below name the culprit.
+        let finite = [self.torque, self.speed_set, self.load[0], self.load[1]].iter().all(|v| v.is_finite());
+        let (r0, n) = (p.gap(), p.pin_count.min(self.protrusion.len()));
+        let pins = self.protrusion[..n].iter().all(|&l| l >= 0.0 && l <= r0)
+            && self.protrusion[n..].iter().all(|l| l.is_finite());
+        if finite && pins {
+            return Ok(());
+        }
         check("drive.torque", self.torque, true, "finite")?;
         check("drive.speed_set", self.speed_set, true, "finite")?;
         for (i, &l) in self.protrusion.iter().enumerate() {
