@@ -233,7 +233,7 @@ fn sweep_results_do_not_depend_on_shards() {
     assert_eq!(rows, t1.lines().skip(1).map(str::to_string).collect::<Vec<_>>());
     // Case 5 is slope 3, k = -1: final gain.y = -1 * 3 * 2.
     let last = t1.lines().last().unwrap();
-    assert!(last.starts_with("5,\"ramp.slope=3.0,gain.k=-1\",completed,2,40,3.0,-1,"), "{last}");
+    assert!(last.starts_with("5,\"ramp.slope=3.0,gain.k=-1\",completed,2,40,3,-1,"), "{last}");
     assert!(last.contains(",-6,"), "{last}");
 }
 
