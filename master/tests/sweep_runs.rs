@@ -367,7 +367,10 @@ fn a_write_error_leaves_whole_rows_and_a_failed_summary() {
     // for this process only, above the FMU's unpacked binary. The CSV would be about 50 MB.
     let out = Command::new("sh")
         .arg("-c")
-        .arg(format!("trap '' XFSZ; ulimit -f 8192; exec {} run big.toml --out o", env!("CARGO_BIN_EXE_cosim")))
+        .arg(format!(
+            "trap '' XFSZ; ulimit -f 8192; exec {} run big.toml --out o",
+            env!("CARGO_BIN_EXE_cosim")
+        ))
         .current_dir(d.path())
         .output()
         .unwrap();
