@@ -3,8 +3,8 @@
 
 use fmi2_export::{export_fmu, Model, ModelInfo, Variable};
 use models::controller::{
-    ControlMode, Controller, ControllerInputs, ControllerOutputs, ControllerParams, RetractPolicy,
-    SpeedEstimator,
+    AntiWindup, ControlMode, Controller, ControllerInputs, ControllerOutputs, ControllerParams,
+    RetractPolicy, SpeedEstimator,
 };
 use serde::{Deserialize, Serialize};
 
@@ -72,7 +72,7 @@ impl Model for ControllerFmu {
             V::integer("retract_policy", |s| s.params.retract_policy.index() as i32).parameter().range(0.0, 1.0).set_integer(|s, x| s.params.retract_policy = RetractPolicy::from_index(x as i64).unwrap_or_default()).doc("0 retract at standstill (the seed), 1 retract after the alarm has been clear for hold_time"),
             V::real("hold_time", |s| s.params.hold_time).parameter().unit("s").min(0.0).set_real(|s, x| s.params.hold_time = x).doc("retract_policy 1: time the alarm must stay clear"),
             V::real("hysteresis", |s| s.params.hysteresis).parameter().range(0.0, 1.0).set_real(|s, x| s.params.hysteresis = x).doc("retract_policy 1: 'clear' means outside band + hysteresis and below pos_ratio - hysteresis"),
-            V::integer("mode", |s| s.params.mode.index() as i32).parameter().range(0.0, 1.0).set_integer(|s, x| s.params.mode = ControlMode::from_index(x as i64).unwrap_or_default()).doc("0 alarm orders (the seed), 1 length control: PI law on the pins' target from r_est"),
+            V::integer("mode", |s| s.params.mode.index() as i32).parameter().range(0.0, 1.0).set_integer(|s, x| s.params.mode = ControlMode::from_index(x as i64).unwrap_or_default()).doc("0 alarm orders (the seed), 1 length control: PID law on the pins' target from r_est"),
             V::integer("estimator", |s| s.params.estimator.index() as i32).parameter().range(0.0, 3.0).set_integer(|s, x| s.params.estimator = SpeedEstimator::from_index(x as i64).unwrap_or_default()).doc("0 samples counted between pulses (the rig, quantised), 1 edge timing, each averaged over avg_len readings; 2 and 3 the same pulse times through the tracking (Kalman) filter"),
             V::real("track.q", |s| s.params.track_q).parameter().range(0.0, 1e12).set_real(|s, x| s.params.track_q = x).doc("tracking filter (estimator 2, 3): spectral density of the white speed noise of its model, rad2/s3 (no unit attribute: the unit table has none); larger follows faster, smaller smooths more"),
             V::boolean("extrapolate", |s| s.params.extrapolate).parameter().set_boolean(|s, x| s.params.extrapolate = x).doc("extrapolate the shaft angle with omega inside a communication step"),
@@ -87,6 +87,10 @@ impl Model for ControllerFmu {
             V::real("kp", |s| s.params.kp).parameter().set_real(|s, x| s.params.kp = x).doc("length control: proportional gain, m of pin per m of radius error"),
             V::real("ki", |s| s.params.ki).parameter().unit("1/s").set_real(|s, x| s.params.ki = x).doc("length control: integral gain"),
             V::real("length_max", |s| s.params.length_max).parameter().unit("m").set_real(|s, x| s.params.length_max = x).doc("length control: largest target"),
+            V::real("kd", |s| s.params.kd).parameter().unit("s").min(0.0).set_real(|s, x| s.params.kd = x).doc("length control: derivative gain on the radius estimate, m of pin per m/s of radius (0: PI)"),
+            V::real("td_filter", |s| s.params.td_filter).parameter().unit("s").min(0.0).set_real(|s, x| s.params.td_filter = x).doc("length control: time constant of the derivative's first-order filter"),
+            V::integer("anti_windup", |s| s.params.anti_windup.index() as i32).parameter().range(0.0, 1.0).set_integer(|s, x| s.params.anti_windup = AntiWindup::from_index(x as i64).unwrap_or_default()).doc("length control: 0 the integral clamped to [0, length_max], 1 back-calculation with tracking time tt"),
+            V::real("tt", |s| s.params.tt).parameter().unit("s").min(0.0).set_real(|s, x| s.params.tt = x).doc("length control, anti_windup 1: tracking time constant of the back-calculation"),
             V::real("x", |s| s.inputs.x).input().unit("m").set_real(|s, x| s.inputs.x = x).doc("disc centre, x"),
             V::real("y", |s| s.inputs.y).input().unit("m").set_real(|s, x| s.inputs.y = x).doc("disc centre, y"),
             V::real("theta", |s| s.inputs.theta).input().unit("rad").set_real(|s, x| s.inputs.theta = x).doc("shaft angle (the Hall pulses are derived from it): unwrapped, or wrapped with unwrap_theta = true"),

@@ -117,7 +117,7 @@ impl Model for PinsFmu {
                     .output()
                     .discrete()
                     .unit("s")
-                    .doc("instant the actual position last arrived at the target (-1 while away from it)"),
+                    .doc("instant the actual position first arrived at the current target (-1 until then; a new target starts again)"),
             );
             v.push(
                 V::real(&format!("pin[{n}].rate"), move |s| s.out.rate[i])
@@ -144,7 +144,7 @@ impl Model for PinsFmu {
                 .output()
                 .discrete()
                 .unit("s")
-                .doc("latest pin[i].reached_at: when every pin was at its target (-1 while one is away)"),
+                .doc("latest pin[i].reached_at: when every pin had arrived at its current target (-1 until then)"),
         );
         v
     }

@@ -37,7 +37,8 @@
 //!   `v = clamp(min(√(v0² + 2 a n), √(v0² + 2 a (s − 1))), v0, pulse_rate)`: the rate as a
 //!   function of the distance (v² = v0² + 2 a s), mirrored for the braking, so the last step
 //!   is again at `v0`. A reversal stops the pin at its next pulse instant and restarts it the
-//!   other way at `v0`. The loads are still checked on the fixed clock `k / pulse_rate`.
+//!   other way at `v0`. The loads (and the encoders) are checked on the fixed clock
+//!   `k / v0` (the start rate: a faster top rate does not back-drive a pin faster).
 //!   Without a ramp (the default: `accel = 0`, or `v0 = pulse_rate`) every pulse is on the
 //!   fixed clock, as above.
 //! * Pull-out: a pulse issued at a rate above `pullout_rate` is lost (the motor cannot follow:
@@ -47,8 +48,9 @@
 //!   the drive takes the actual position as its count, `resteps` grows by the difference, and
 //!   (ramp) the move restarts from rest. The drive then steps again toward the target while the
 //!   order stands, and `inserted` reports the encoder's truth.
-//! * `reached_at`: the instant a pin's actual position last arrived at its target (−1 while it
-//!   is away from it); the bank's value is the latest of its pins' (−1 if one is away).
+//! * `reached_at`: the instant a pin's actual position first arrived at its current target (−1
+//!   until then; a new target starts it again at −1; a pin pushed away later keeps it); the
+//!   bank's value is the latest of its pins' (−1 while one has not arrived).
 //! * Status, as the rig's digital lines (from the drive's belief, which is all the rig knows):
 //!   `moving` = some pin's drive count differs from its target; `inserted` = every pin's drive
 //!   count is at least `insert_steps` ("pins in"); `pins_out` = every drive count is 0;
@@ -220,6 +222,17 @@ impl PinParams {
         self.accel > 0.0 && self.ramp_start() < self.pulse_rate
     }
 
+    /// Rate of the clock the loads (and, in closed loop, the encoders) are checked on, Hz: the
+    /// pulse rate without a ramp (every pulse instant), the start rate with one (so that a
+    /// faster top rate does not back-drive an overloaded pin faster).
+    pub fn clock_rate(&self) -> f64 {
+        if self.ramped() {
+            self.ramp_start()
+        } else {
+            self.pulse_rate
+        }
+    }
+
     /// Pin travel per motor step, m (`lead * step_angle / 2π`).
     pub fn step_length(&self) -> f64 {
         self.lead * self.step_angle / std::f64::consts::TAU
@@ -262,11 +275,11 @@ pub struct PinOutputs {
     /// Closed loop: steps the encoder corrections added to the way to the target (issued
     /// again), cumulative.
     pub resteps: [i64; MAX_PINS],
-    /// Instant the pin's actual position last arrived at its target, s (−1 while away).
+    /// Instant the pin's actual position first arrived at its current target, s (−1 until then).
     pub reached_at: [f64; MAX_PINS],
     /// Rate of the pin's next pulse, Hz (0 at rest).
     pub rate: [f64; MAX_PINS],
-    /// Latest `reached_at` of the pins (−1 while one is away from its target).
+    /// Latest `reached_at` of the pins (−1 while one has not arrived).
     pub all_reached_at: f64,
     /// Some pin is not yet at its target (drive count).
     pub moving: bool,
@@ -297,6 +310,8 @@ pub struct PinBank {
     pulsed: bool,
     resteps: [i64; MAX_PINS],
     reached: [f64; MAX_PINS],
+    /// The target `reached` refers to.
+    reached_for: [i64; MAX_PINS],
     /// Ramp: the next pulse of each moving pin, (time, rate); `None` at rest.
     next: [Option<(f64, f64)>; MAX_PINS],
     /// Ramp: direction of the current move (0 at rest) and its steps so far.
@@ -322,6 +337,7 @@ impl PinBank {
             pulsed: false,
             resteps: [0; MAX_PINS],
             reached: [0.0; MAX_PINS],
+            reached_for: [0; MAX_PINS],
             next: [None; MAX_PINS],
             dir: [0; MAX_PINS],
             run: [0; MAX_PINS],
@@ -346,8 +362,9 @@ impl PinBank {
     /// Set the current time (start of a simulation); pulse instants at or before `t` count as past.
     pub fn set_time(&mut self, t: f64) {
         self.t = t;
-        self.tick = clock_index(t, self.p.pulse_rate);
-        self.update_reached(t);
+        self.tick = clock_index(t, self.p.clock_rate());
+        // At rest, all pins out: at their target since the start.
+        self.reached = [t; MAX_PINS];
     }
 
     /// Advance to `t_end`, processing every pulse instant in `(t, t_end]` with `inputs` held.
@@ -378,7 +395,7 @@ impl PinBank {
             }
         }
 
-        let tick_end = clock_index(t_end, self.p.pulse_rate).max(self.tick);
+        let tick_end = clock_index(t_end, self.p.clock_rate()).max(self.tick);
         let mut overloaded = [false; MAX_PINS];
         for (o, &f) in overloaded.iter_mut().zip(&inputs.force[..n]) {
             *o = f > self.p.holding_force;
@@ -388,11 +405,16 @@ impl PinBank {
             && (!self.p.feedback || self.actual[..n] == self.drive[..n])
             && self.next[..n].iter().all(Option::is_none);
         // Pulses are processed one by one: bound the work so a huge step fails instead of hanging.
-        // A ramp's pulses are never faster than the clock: at most one per pin per clock period.
+        // A ramp's pulses are never faster than the pulse rate: at most one per pin per period.
+        let instants = if self.p.ramped() {
+            ((t_end - self.t) * self.p.pulse_rate).ceil() as i64
+        } else {
+            tick_end.saturating_sub(self.tick)
+        };
         check(
             "step",
             t_end - self.t,
-            idle || tick_end.saturating_sub(self.tick) <= MAX_PULSES_PER_STEP,
+            idle || instants <= MAX_PULSES_PER_STEP,
             format_args!(
                 "at most {MAX_PULSES_PER_STEP} pulse instants per step while a pin moves or is overloaded"
             ),
@@ -463,9 +485,10 @@ impl PinBank {
             }
         }
         let tol = CLOCK_TOL / self.p.pulse_rate;
+        let clock = self.p.clock_rate();
         let mut tick = self.tick;
         loop {
-            let t_tick = (tick < tick_end).then(|| (tick + 1) as f64 / self.p.pulse_rate);
+            let t_tick = (tick < tick_end).then(|| (tick + 1) as f64 / clock);
             let pin = (0..n)
                 .filter_map(|i| self.next[i].map(|(tp, _)| (tp, i)))
                 .filter(|&(tp, _)| tp <= t_end + tol)
@@ -559,13 +582,15 @@ impl PinBank {
         }
     }
 
-    /// `reached_at` of every pin at time `t`: set when the actual position is at the target
-    /// and was not, cleared while it is away.
+    /// `reached_at` of every pin at time `t`: a new target starts it at −1, the first instant
+    /// the actual position is at the target sets it.
     fn update_reached(&mut self, t: f64) {
         for i in 0..self.p.count {
-            if self.actual[i] != self.target[i] {
+            if self.target[i] != self.reached_for[i] {
+                self.reached_for[i] = self.target[i];
                 self.reached[i] = -1.0;
-            } else if self.reached[i] < 0.0 {
+            }
+            if self.reached[i] < 0.0 && self.actual[i] == self.target[i] {
                 self.reached[i] = t;
             }
         }

@@ -182,6 +182,8 @@ fn a_reversal_stops_and_restarts_at_the_start_rate() {
     }
     let o = &rec.last().unwrap().1;
     assert!(o.pins_out && o.reached_at[0] == *back.last().unwrap());
+    // The reversal set a new target: until the pin was out again, reached_at was −1.
+    assert!(rec.iter().filter(|(t, o)| *t > 200_000 && !o.pins_out).all(|(_, o)| o.reached_at[0] == -1.0));
 }
 
 #[test]
@@ -248,10 +250,11 @@ fn the_encoder_restores_a_pin_pushed_back_by_overload() {
     );
     assert_eq!(at(&open, 3_000_000), at(&closed, 3_000_000), "no difference before the load");
     assert_eq!(at(&closed, 2_800_000).reached_at[..4], [2.8; 4]);
-    // Open loop: 230 steps, 50 lost, the drive still believes 280 and never knows.
+    // Open loop: 230 steps, 50 lost, the drive still believes 280 and never knows. The pins
+    // did arrive at 2.80 s (`reached_at` is the first arrival).
     let o = at(&open, 5_000_000);
     assert_eq!((o.steps[0], o.drive_steps[0], o.lost_steps[0], o.resteps[0]), (230, 280, 50, 0));
-    assert!(o.inserted && o.reached_at[0] < 0.0 && o.all_reached_at < 0.0);
+    assert!(o.inserted && o.reached_at[0] == 2.8 && o.all_reached_at == 2.8);
     // Closed loop, by hand: at 3.01 s the held pin is pushed to 279 (1 lost); from 3.02 s the
     // drive reads the encoder (1, then 2 missing: re-steps), steps in and is pushed back again
     // (2 lost per instant); at 3.50 s the pin is at 230 with 1 + 2·49 = 99 lost and 1 + 2·48 = 97
@@ -261,7 +264,7 @@ fn the_encoder_restores_a_pin_pushed_back_by_overload() {
     assert!(!o.inserted, "the drive knows the pin is out");
     let o = at(&closed, 4_000_000);
     assert_eq!((o.steps[0], o.drive_steps[0], o.lost_steps[0], o.resteps[0]), (280, 280, 99, 99));
-    assert!(o.inserted && o.reached_at[0] == 4.0 && o.all_reached_at == 4.0);
+    assert!(o.inserted && o.reached_at[0] == 2.8 && o.all_reached_at == 2.8);
     assert_eq!(at(&closed, 3_990_000).steps[0], 279);
     assert_eq!(o.steps[1..4], [280; 3]);
     assert_eq!(o.resteps[1..4], [0; 3]);

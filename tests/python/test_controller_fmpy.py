@@ -181,3 +181,39 @@ def test_a_quieter_tracking_filter_raises_fewer_false_alarms_near_the_band(contr
                               speed_noise=0.05, phase=phase, **{"track.q": 100.0})
             runs[est] += bool(res[t > 0.5].any())
     assert runs[0] >= 5 and 2 * runs[2] < runs[0], runs
+
+
+# -------------------------------------------------------------------------------------------------
+# issue 17, item 4: the length law as a PID (derivative on r_est, back-calculation anti-windup)
+
+def _length_run(x_of_t, stop, **start):
+    dt = 0.01
+    t = np.arange(0.0, stop + dt / 2, dt)
+    table = np.zeros(len(t), dtype=[("time", float), ("theta", float), ("omega", float), ("x", float)])
+    table["time"], table["theta"], table["omega"], table["x"] = t, TAU * 4.0 * t + 0.3, TAU * 4.0, x_of_t(t)
+    r = simulate_fmu(fmu_path("controller"), output_interval=dt, stop_time=stop, input=table,
+                     start_values={"mode": 1, "length_ref": 2.5e-3, "length_max": 1.74859e-3, **start},
+                     output=["target", "standstill"])
+    return r["time"], r["target"], r["standstill"]
+
+
+def test_the_derivative_on_the_radius_settles_at_kd_times_its_rate():
+    # kp = ki = 0: the target is kd x dr/dt through the 50 ms filter: 0.5 s x 1 mm/s = 0.5 mm
+    t, target, still = _length_run(lambda t: 1e-3 + 1e-3 * t, 6.0, kp=0.0, ki=0.0, kd=0.5, td_filter=0.05)
+    t, target, still = t[1:], target[1:], still[1:]  # the row at t = 0 is before the first sample
+    assert np.all(target[still] == 0.0)
+    a = 0.05 / 0.06
+    k = np.arange(np.count_nonzero(~still))
+    assert np.allclose(target[~still], 0.5e-3 * (1 - a ** k), rtol=0, atol=1e-15)
+
+
+def test_back_calculation_leaves_saturation_at_once_the_clamp_does_not():
+    # r = 8 mm for 20 s (saturated), then 4.5 mm: kp = 0.5, ki = 0.2, tt = 0.5 s
+    x = lambda t: np.where(t < 20.0 - 1e-9, 8e-3, 4.5e-3)
+    t, back, _ = _length_run(x, 20.5, kp=0.5, ki=0.2, anti_windup=1, tt=0.5)
+    _, clamp, _ = _length_run(x, 20.5, kp=0.5, ki=0.2)
+    k = int(np.argmin(np.abs(t - 20.01)))  # the output after the sample at 20 s
+    i_star = 1.74859e-3 - 0.5 * 5.5e-3 + 0.2 * 5.5e-3 * 0.5  # the saturated integral's fixed point
+    assert back[k - 1] == clamp[k - 1] == 1.74859e-3
+    assert back[k] == pytest.approx(0.5 * 2e-3 + i_star, abs=1e-12)
+    assert clamp[k] == 1.74859e-3

@@ -145,11 +145,14 @@ def test_the_encoder_restores_a_pin_pushed_back_by_overload():
     open_loop = run(0.01, 5.0, inputs=table, outputs=OUT)
     closed = run(0.01, 5.0, start_values={"feedback": True}, inputs=table, outputs=OUT)
     assert open_loop["pin[1].steps"][-1] == 230 and open_loop["pin[1].lost_steps"][-1] == 50
-    assert open_loop["reached_at"][-1] == -1.0 and open_loop["inserted"][-1]
+    # reached_at is the first arrival: 2.80 s for both
+    assert open_loop["reached_at"][-1] == pytest.approx(2.8, abs=1e-12) and open_loop["inserted"][-1]
     # by hand (models/tests/pins_ramp.rs): 99 lost, 99 issued again, back in at 4.00 s
     assert closed["pin[1].steps"][-1] == 280
     assert closed["pin[1].lost_steps"][-1] == 99 and closed["pin[1].resteps"][-1] == 99
-    assert closed["reached_at"][-1] == pytest.approx(4.0, abs=1e-9)
+    k = int(np.argmin(np.abs(closed["time"] - 4.0)))
+    assert closed["pin[1].steps"][k] == 280 and closed["pin[1].steps"][k - 1] == 279
+    assert closed["reached_at"][-1] == pytest.approx(2.8, abs=1e-12)
 
 
 def test_bad_profile_values_are_refused():

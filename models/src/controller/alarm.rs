@@ -75,6 +75,40 @@ impl ControlMode {
     }
 }
 
+/// How the length law's integral is kept from winding up while the target is saturated.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum AntiWindup {
+    /// The integral itself is clamped to `[0, length_max]` (the seed's PI as it was).
+    #[default]
+    Clamp,
+    /// Back-calculation (Åström & Hägglund): the integral is driven back by
+    /// `(u − v) Ts / tt`, the saturated minus the unsaturated output, with tracking time `tt`.
+    BackCalculation,
+}
+
+impl AntiWindup {
+    /// From the FMU's integer parameter (0 clamp, 1 back-calculation).
+    pub fn from_index(i: i64) -> Result<Self, ParamError> {
+        match i {
+            0 => Ok(Self::Clamp),
+            1 => Ok(Self::BackCalculation),
+            _ => Err(ParamError {
+                name: "anti_windup".into(),
+                value: i as f64,
+                allowed: "0 (clamp the integral) or 1 (back-calculation)".into(),
+            }),
+        }
+    }
+
+    /// The FMU's integer value.
+    pub fn index(self) -> i64 {
+        match self {
+            Self::Clamp => 0,
+            Self::BackCalculation => 1,
+        }
+    }
+}
+
 /// Alarm conditions at one sample.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Flags {
@@ -103,8 +137,11 @@ pub struct Logic {
     pub command: i32,
     /// Time since when the alarm has been clear while the insert order stood (AfterHold).
     clear_since: Option<f64>,
-    /// Integral part of the length PI, m.
+    /// Integral part of the length law, m.
     integ: f64,
+    /// Filtered derivative part of the length law, m, and the previous radius estimate.
+    deriv: f64,
+    r_prev: Option<f64>,
     /// Length-mode target, m.
     pub target: f64,
 }
@@ -112,7 +149,7 @@ pub struct Logic {
 impl Logic {
     /// No order yet.
     pub fn new() -> Self {
-        Self { command: 0, clear_since: None, integ: 0.0, target: 0.0 }
+        Self { command: 0, clear_since: None, integ: 0.0, deriv: 0.0, r_prev: None, target: 0.0 }
     }
 
     /// One sample at time `t`.
@@ -140,12 +177,38 @@ impl Logic {
         if p.mode == ControlMode::Length {
             if fl.standstill {
                 self.integ = 0.0;
+                self.deriv = 0.0;
+                self.r_prev = None;
                 self.target = 0.0;
             } else {
-                // PI with the integrator clamped to the output range (anti-windup).
-                let e = r_est - p.length_ref;
+                self.length_law(p, r_est);
+            }
+        }
+    }
+
+    /// One sample of the length law (docs/model.md, controller: length control).
+    fn length_law(&mut self, p: &ControllerParams, r_est: f64) {
+        let e = r_est - p.length_ref;
+        // Derivative on the measurement (no kick when length_ref changes), through a first-order
+        // filter of time constant td_filter, backward difference:
+        // D_k = (Tf D_{k−1} + kd (r_k − r_{k−1})) / (Tf + Ts); 0 at the first sample.
+        if p.kd > 0.0 {
+            if let Some(r0) = self.r_prev {
+                self.deriv = (p.td_filter * self.deriv + p.kd * (r_est - r0)) / (p.td_filter + p.ts);
+            }
+            self.r_prev = Some(r_est);
+        }
+        match p.anti_windup {
+            AntiWindup::Clamp => {
+                // The integral clamped to the output range, used in the sample that updates it.
                 self.integ = (self.integ + p.ki * e * p.ts).clamp(0.0, p.length_max);
-                self.target = (p.kp * e + self.integ).clamp(0.0, p.length_max);
+                let v = if p.kd > 0.0 { p.kp * e + self.integ + self.deriv } else { p.kp * e + self.integ };
+                self.target = v.clamp(0.0, p.length_max);
+            }
+            AntiWindup::BackCalculation => {
+                let v = p.kp * e + self.integ + self.deriv;
+                self.target = v.clamp(0.0, p.length_max);
+                self.integ += p.ki * e * p.ts + (self.target - v) * p.ts / p.tt;
             }
         }
     }

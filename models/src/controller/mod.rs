@@ -31,9 +31,10 @@
 //! timeout) sets −1; an alarm with the pins not in (`inserted == false`) sets 1; an alarm with the
 //! pins in, or no alarm, changes nothing (the seed), except that with
 //! [`RetractPolicy::AfterHold`] a standing insert order turns to −1 once the alarm has been clear
-//! (with hysteresis) for `hold_time`. In [`ControlMode::Length`] the output `target` is a PI law on
-//! `r_est − length_ref`, clipped to `[0, length_max]`, reset to 0 at standstill; in alarm mode it
-//! stays 0.
+//! (with hysteresis) for `hold_time`. In [`ControlMode::Length`] the output `target` is a PID law on
+//! `r_est − length_ref` (the derivative on `r_est`, filtered; the integral kept from winding up
+//! by a clamp or by back-calculation, [`AntiWindup`]), clipped to `[0, length_max]`, reset to 0 at
+//! standstill; in alarm mode it stays 0.
 
 pub mod alarm;
 pub mod sensors;
@@ -42,7 +43,7 @@ use serde::{Deserialize, Serialize};
 use std::f64::consts::TAU;
 
 use crate::params::{check, non_negative, positive, within, ParamError};
-pub use alarm::{ControlMode, RetractPolicy};
+pub use alarm::{AntiWindup, ControlMode, RetractPolicy};
 pub use sensors::{ProbeParams, SpeedEstimator, SplitMix64};
 
 /// Most sample instants one [`Controller::advance`] call processes (about a second of CPU).
@@ -104,6 +105,14 @@ pub struct ControllerParams {
     pub ki: f64,
     /// Length mode: largest target, m.
     pub length_max: f64,
+    /// Length mode: derivative gain on the radius estimate, m of pin per m/s of radius (0: PI).
+    pub kd: f64,
+    /// Length mode: time constant of the derivative's first-order filter, s.
+    pub td_filter: f64,
+    /// Length mode: how the integral is kept from winding up.
+    pub anti_windup: AntiWindup,
+    /// Length mode, back-calculation: tracking time constant, s.
+    pub tt: f64,
 }
 
 impl Default for ControllerParams {
@@ -137,6 +146,10 @@ impl Default for ControllerParams {
             ki: 1.0,
             // 1.1 L_min for 4 pins, Appendix A (docs/model.md, pin geometry).
             length_max: 1.74859e-3,
+            kd: 0.0,
+            td_filter: 0.05,
+            anti_windup: AntiWindup::Clamp,
+            tt: 1.0,
         }
     }
 }
@@ -164,6 +177,9 @@ impl ControllerParams {
         non_negative("kp", self.kp)?;
         non_negative("ki", self.ki)?;
         positive("length_max", self.length_max)?;
+        non_negative("kd", self.kd)?;
+        non_negative("td_filter", self.td_filter)?;
+        positive("tt", self.tt)?;
         Ok(())
     }
 }
