@@ -53,7 +53,7 @@ impl Model for PinsFmu {
             V::integer("count", |s| s.params.count as i32).parameter().range(1.0, MAX_PINS as f64).set_integer(|s, x| s.params.count = x as usize).doc("number of pins"),
             V::real("step_angle", |s| s.params.step_angle).parameter().unit("rad").set_real(|s, x| s.params.step_angle = x).doc("motor step angle (1.8 deg)"),
             V::real("lead", |s| s.params.lead).parameter().unit("m").set_real(|s, x| s.params.lead = x).doc("lead-screw lead per turn"),
-            V::real("pulse_rate", |s| s.params.pulse_rate).parameter().unit("Hz").set_real(|s, x| s.params.pulse_rate = x).doc("drive pulses per second; steps happen at t = k / pulse_rate"),
+            V::real("pulse_rate", |s| s.params.pulse_rate).parameter().unit("Hz").set_real(|s, x| s.params.pulse_rate = x).doc("drive pulses per second: without a ramp every pulse at t = k / pulse_rate; with one (accel > 0) the top rate of the ramp"),
             V::real("stroke", |s| s.params.stroke).parameter().unit("m").set_real(|s, x| s.params.stroke = x).doc("largest protrusion"),
             V::real("insert_length", |s| s.params.insert_length).parameter().unit("m").set_real(|s, x| s.params.insert_length = x).doc("protrusion on an insert command, rounded up to a whole step (default 1.1 L_min for 4 pins)"),
             V::real("holding_force", |s| s.params.holding_force).parameter().unit("N").set_real(|s, x| s.params.holding_force = x).doc("axial load above which a pin is back-driven and loses steps"),
@@ -110,7 +110,7 @@ impl Model for PinsFmu {
             v.push(
                 V::integer(&format!("pin[{n}].resteps"), move |s| sat(s.out.resteps[i]))
                     .output()
-                    .doc("closed loop: steps found missing on the encoder and issued again, cumulative"),
+                    .doc("closed loop: steps the encoder corrections added to the way to the target (issued again), cumulative"),
             );
             v.push(
                 V::real(&format!("pin[{n}].reached_at"), move |s| s.out.reached_at[i])
@@ -139,13 +139,9 @@ impl Model for PinsFmu {
                 .doc("every pin at zero, as the drive believes"),
         );
         v.push(V::boolean("done", |s| s.out.done).output().doc("the last pulse chain has ended"));
-        v.push(
-            V::real("reached_at", |s| s.out.all_reached_at)
-                .output()
-                .discrete()
-                .unit("s")
-                .doc("latest pin[i].reached_at: when every pin had arrived at its current target (-1 until then)"),
-        );
+        v.push(V::real("reached_at", |s| s.out.all_reached_at).output().discrete().unit("s").doc(
+            "latest pin[i].reached_at: when every pin had arrived at its current target (-1 until then)",
+        ));
         v
     }
 
