@@ -14,9 +14,10 @@ use std::sync::Arc;
 /// The outcomes of an ensemble's cases, in the order `sweep.csv` lists them (an outcome a case
 /// cannot measure, such as whirl at standstill, is left empty). Events become probabilities
 /// in `statistics.csv`, numbers their distribution.
-pub const OUTCOMES: [&str; 16] = [
+pub const OUTCOMES: [&str; 17] = [
     "metric:passed_resonance",
     "metric:wall_contact",
+    "metric:wall_contact_before_pins_in",
     "metric:wall_contact_after_pins_in",
     "metric:wall_contact_while_pins_in",
     "metric:full_rub",
@@ -39,6 +40,11 @@ pub fn outcomes(m: &Metrics) -> Vec<(String, Outcome)> {
     let mut event = |name: &str, b: bool| out.push((format!("metric:{name}"), Outcome::Event(b)));
     event("passed_resonance", m.passed_resonance);
     event("wall_contact", m.wall_contacts > 0);
+    // Runs whose pins move: did the disc reach the wall before they were in (too slow)?
+    if m.pins_command_at.is_some() || m.pins_inserted_at.is_some() {
+        let before = m.first_wall_contact_at.is_some_and(|t| m.pins_inserted_at.is_none_or(|t_in| t < t_in));
+        event("wall_contact_before_pins_in", before);
+    }
     if let Some(t) = m.wall_contact_time_after_pins_in {
         event("wall_contact_after_pins_in", t > 0.0);
     }

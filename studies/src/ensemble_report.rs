@@ -97,9 +97,10 @@ pub fn write(outcome: &StudyOutcome, analysis: &Analysis, study_file: &Path, png
 }
 
 /// The events a reader of a rotor ensemble asks about first, with how to say them.
-const KEY_EVENTS: [(&str, &str); 5] = [
+const KEY_EVENTS: [(&str, &str); 6] = [
     ("metric:passed_resonance", "the rotor passes the resonance"),
     ("metric:wall_contact_while_pins_in", "the disc touches the wall while the pins are in"),
+    ("metric:wall_contact_before_pins_in", "the disc touches the wall before the pins are in"),
     ("metric:wall_contact", "the disc touches the wall at all (before the pins are in, too)"),
     ("metric:full_rub", "the disc falls into full annular rub"),
     ("metric:backward_whirl", "the disc ends in backward whirl"),
