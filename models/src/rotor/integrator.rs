@@ -501,6 +501,8 @@ impl Integrator {
         h: f64,
     ) -> Option<Trial> {
         let st = StageSolver::new(jac, 1.0 / (RG * h))?;
+        // One division per step, not one per stage coefficient.
+        let ih = 1.0 / h;
         let mut k = [[0.0; NY]; RS];
         k[0] = st.solve(jac, f0);
         let mut yi = *y0;
@@ -520,7 +522,7 @@ impl Integrator {
             }
             let mut b = self.fs(plant, a0, &yi);
             for (jj, kk) in k.iter().enumerate().take(s) {
-                let c = RC[s - 1][jj] / h;
+                let c = RC[s - 1][jj] * ih;
                 for i in 0..NY {
                     b[i] += c * kk[i];
                 }
