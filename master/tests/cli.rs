@@ -6,18 +6,10 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use common::packed;
 
-fn packed(name: &str) -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../target/fmu/{name}.fmu"));
-    if p.is_file() {
-        Some(p)
-    } else {
-        common::skip(&format!("{} not found (run `cargo xtask pack`)", p.display()));
-        None
-    }
-}
+use std::path::Path;
+use std::process::{Command, Output};
 
 fn cosim(args: &[&dyn AsRef<std::ffi::OsStr>]) -> Output {
     let mut c = Command::new(env!("CARGO_BIN_EXE_cosim"));

@@ -7,13 +7,7 @@ use master::harness::Harness;
 use std::path::PathBuf;
 
 fn dahlquist() -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/fmu/dahlquist.fmu");
-    if p.is_file() {
-        Some(p)
-    } else {
-        common::skip(&format!("{} not found (run `cargo xtask pack`)", p.display()));
-        None
-    }
+    common::packed("dahlquist")
 }
 
 #[test]

@@ -5,20 +5,12 @@
 
 mod common;
 
+use common::packed;
+
 use master::model_description::Value;
 use master::study::{Assignment, Located, Study};
 use master::system::{simulate, Algorithm, SystemSpec};
 use std::path::{Path, PathBuf};
-
-fn packed(name: &str) -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../target/fmu/{name}.fmu"));
-    if p.is_file() {
-        Some(p)
-    } else {
-        common::skip(&format!("{} not found (run `cargo xtask pack`)", p.display()));
-        None
-    }
-}
 
 fn study(dir: &Path, body: &str) -> Study {
     let fmus = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/fmu");

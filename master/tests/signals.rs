@@ -6,19 +6,11 @@
 
 mod common;
 
+use common::packed;
+
 use master::study::Study;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-
-fn packed(name: &str) -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../target/fmu/{name}.fmu"));
-    if p.is_file() {
-        Some(p)
-    } else {
-        common::skip(&format!("{} not found (run `cargo xtask pack`)", p.display()));
-        None
-    }
-}
 
 fn rows(csv: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
     let t = std::fs::read_to_string(csv).unwrap();

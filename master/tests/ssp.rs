@@ -6,21 +6,13 @@
 
 mod common;
 
+use common::packed;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
-}
-
-fn packed(name: &str) -> Option<PathBuf> {
-    let p = root().join(format!("target/fmu/{name}.fmu"));
-    if p.is_file() {
-        Some(p)
-    } else {
-        common::skip(&format!("{} not found (run `cargo xtask pack`)", p.display()));
-        None
-    }
 }
 
 fn cosim(args: &[&dyn AsRef<std::ffi::OsStr>]) -> Output {

@@ -10,6 +10,10 @@ use master::study::Study;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+fn dahlquist() -> Option<PathBuf> {
+    common::packed("dahlquist")
+}
+
 const VARS: &str = r#"
 <ScalarVariable name="k" valueReference="0" causality="parameter" variability="fixed"><Real start="1"/></ScalarVariable>
 <ScalarVariable name="count" valueReference="1" causality="parameter" variability="fixed"><Integer start="1"/></ScalarVariable>
@@ -18,16 +22,6 @@ const VARS: &str = r#"
 
 fn fake(dir: &Path) -> PathBuf {
     common::fake_fmu(dir, "m", VARS)
-}
-
-fn dahlquist() -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/fmu/dahlquist.fmu");
-    if p.is_file() {
-        Some(p)
-    } else {
-        common::skip(&format!("{} not found (run `cargo xtask pack`)", p.display()));
-        None
-    }
 }
 
 /// Loads and checks a study of `body` (after an [experiment] and instance `a` of `fmu`).

@@ -9,13 +9,7 @@ use std::process::{Command, Output};
 use std::time::Duration;
 
 fn dahlquist() -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/fmu/dahlquist.fmu");
-    if p.is_file() {
-        Some(p)
-    } else {
-        common::skip(&format!("{} not found (run `cargo xtask pack`)", p.display()));
-        None
-    }
+    common::packed("dahlquist")
 }
 
 fn cosim(dir: &Path) -> Command {

@@ -7,13 +7,7 @@ mod common;
 use std::path::{Path, PathBuf};
 
 fn rotor() -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/fmu/rotor.fmu");
-    if p.is_file() {
-        Some(p)
-    } else {
-        common::skip(&format!("{} not found (run `cargo xtask pack`)", p.display()));
-        None
-    }
+    common::packed("rotor")
 }
 
 /// A bumped disc hitting the wall, driven, for 0.3 s; the CSV's bytes.

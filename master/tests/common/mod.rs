@@ -157,3 +157,15 @@ pub fn run_python(code: &str) -> String {
     assert!(out.status.success(), "python failed: {}", String::from_utf8_lossy(&out.stderr));
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
+
+/// The project's packed FMU `target/fmu/<name>.fmu`, when `cargo xtask pack` has written it;
+/// else a skip (a failure under CI).
+pub fn packed(name: &str) -> Option<PathBuf> {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../target/fmu/{name}.fmu"));
+    if p.is_file() {
+        Some(p)
+    } else {
+        skip(&format!("{} not found (run `cargo xtask pack`)", p.display()));
+        None
+    }
+}
