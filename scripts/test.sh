@@ -35,8 +35,8 @@ echo "== cargo test"
 export COSIM_VENV="$PWD/.venv"
 # Release: the physics oracles integrate tens of simulated seconds.
 cargo test --quiet --release --workspace
+echo "== Slurm job array on a one-node loopback Slurm (installs slurm-wlm and munge if missing)"
+timeout -k 20 180 bash scripts/slurm-test.sh
 echo "== python interoperability suite"
 export FMU_DIR="$PWD/target/fmu"
 (cd tests/python && ../../.venv/bin/python -m pytest -q -p no:cacheprovider)
-echo "== Slurm job array on a one-node loopback Slurm (installs slurm-wlm and munge if missing)"
-timeout -k 20 180 bash scripts/slurm-test.sh

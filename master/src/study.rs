@@ -767,6 +767,24 @@ impl Study {
         if let Some(s) = self.sweep.as_mut() {
             s.bind_bases(|n| bases.get(n).copied(), &file)?;
         }
+        // The random draws against the FMUs' ranges: every run of the design (the draws are
+        // the same at every grid point), so an ensemble cannot stop half-way on a bad draw.
+        if let Some(sweep) = &self.sweep {
+            let checker = Checker { study: self, mds };
+            let random: Vec<&str> = sweep.random().iter().map(|v| v.name.value.as_str()).collect();
+            for k in 0..sweep.runs_per_point().min(sweep.len()) {
+                for a in sweep.case(k).values.iter().filter(|a| random.contains(&a.name.value.as_str())) {
+                    let r = checker.resolve(&a.name)?;
+                    checker.assignment(a, r).map_err(|e| match e {
+                        Error::File(mut f) => {
+                            f.message = format!("sweep.random, run {k}: {}", f.message);
+                            Error::File(f)
+                        }
+                        e => e,
+                    })?;
+                }
+            }
+        }
         self.spec(mds, &self.case(0).values).map(|_| ())
     }
 }
@@ -983,7 +1001,28 @@ impl Checker<'_> {
                 None,
             ));
         }
-        convert_value(var, &a.value.value).map_err(|m| self.err(&a.value, m, None))
+        let value = convert_value(var, &a.value.value).map_err(|m| self.err(&a.value, m, None))?;
+        // The FMU's own min/max, before anything is instantiated: a value out of range fails
+        // here with the file and line, not at fmi2ExitInitializationMode.
+        let x = match value {
+            Value::Real(x) => Some(x),
+            Value::Integer(i) => Some(f64::from(i)),
+            _ => None,
+        };
+        if let Some(x) = x {
+            if var.min.is_some_and(|lo| x < lo) || var.max.is_some_and(|hi| x > hi) {
+                let (lo, hi) = (var.min.unwrap_or(f64::NEG_INFINITY), var.max.unwrap_or(f64::INFINITY));
+                return Err(self.err(
+                    &a.value,
+                    format!(
+                        "`{}` = {x} is outside its range [{lo}, {hi}] (min and max of its model description)",
+                        self.full(r)
+                    ),
+                    None,
+                ));
+            }
+        }
+        Ok(value)
     }
 
     fn spec(&self, overrides: &[Assignment]) -> Result<SystemSpec> {

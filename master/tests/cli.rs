@@ -302,8 +302,12 @@ fn run_single_exit_codes() {
     assert_eq!(o.status.code(), Some(2), "{:?}", text(&o));
     let o = cosim(&[&"run-single", &fmu, &"--set", &"k", &"--out", &d.path().join("c")]);
     assert_eq!(o.status.code(), Some(2), "{:?}", text(&o));
-    // 1: the FMU refuses a value at initialization (k < 0).
+    // 2: a value outside the FMU's declared range (k >= 0) is refused before instantiating.
     let o = cosim(&[&"run-single", &fmu, &"--set", &"k=-1", &"--out", &d.path().join("e")]);
+    assert_eq!(o.status.code(), Some(2), "{:?}", text(&o));
+    assert!(text(&o).1.contains("`dahlquist.k` = -1 is outside its range [0, inf]"), "{:?}", text(&o));
+    // 1: the FMU refuses a value at initialization (NaN, which no range comparison catches).
+    let o = cosim(&[&"run-single", &fmu, &"--set", &"k=nan", &"--out", &d.path().join("e2")]);
     assert_eq!(o.status.code(), Some(1), "{:?}", text(&o));
     // 4: the results cannot be written.
     let o = cosim(&[&"run-single", &fmu, &"--out", &"/dev/null/x"]);

@@ -18,6 +18,7 @@ const VARS: &str = r#"
 <ScalarVariable name="k" valueReference="0" causality="parameter" variability="fixed"><Real start="1"/></ScalarVariable>
 <ScalarVariable name="count" valueReference="1" causality="parameter" variability="fixed"><Integer start="1"/></ScalarVariable>
 <ScalarVariable name="y" valueReference="2" causality="output"><Real/></ScalarVariable>
+<ScalarVariable name="e" valueReference="3" causality="parameter" variability="fixed"><Real start="0.5" min="0.000001" max="1"/></ScalarVariable>
 "#;
 
 fn fake(dir: &Path) -> PathBuf {
@@ -32,6 +33,7 @@ fn check(dir: &Path, fmu: &Path, experiment: &str, body: &str) -> master::Result
     let mut s = Study::load(&p)?;
     let mds = s.model_descriptions()?;
     s.check_sweep(&mds)?;
+    s.spec(&mds, &s.case(0).values)?;
     Ok(s)
 }
 
@@ -243,4 +245,34 @@ fn more_explicit_cases_than_the_limit_are_refused() {
     assert!(err.contains("the sweep has 1000001 cases, more than 1000000"), "{err}");
     // The TOML itself is parsed whole (0.3 GB here); nothing is built per case beyond it.
     assert!(rss_kib < 700 * 1024, "{rss_kib} KiB");
+}
+
+#[test]
+fn values_outside_the_fmus_range_are_refused_before_anything_runs() {
+    let d = tempfile::tempdir().unwrap();
+    let fmu = fake(d.path());
+    let ex = "stop = 1.0\nstep = 0.1";
+    for (body, want) in [
+        ("[fmu.a.parameters]\ne = 1.5\n", "s.toml:7:5: `a.e` = 1.5 is outside its range [0.000001, 1]"),
+        ("[sweep.values]\n\"a.e\" = [0.5, 0.0]\n", "`a.e` = 0 is outside its range"),
+        (
+            "[sweep]\nmode = \"monte-carlo\"\nsamples = 50\n[sweep.random]\n\"a.e\" = { uniform = [0.5, 1.2] }\n",
+            "sweep.random, run",
+        ),
+    ] {
+        let m = match check(d.path(), &fmu, ex, body) {
+            Err(Error::File(f)) => f.to_string(),
+            other => panic!("{body}: expected a located error, got {:?}", other.map(|_| ())),
+        };
+        assert!(m.contains(want), "{body}\n-> {m}");
+    }
+    // Inside the range, and a distribution whose support is inside it, are fine.
+    check(d.path(), &fmu, ex, "[fmu.a.parameters]\ne = 1.0\n").unwrap();
+    check(
+        d.path(),
+        &fmu,
+        ex,
+        "[sweep]\nmode = \"latin-hypercube\"\nsamples = 50\n[sweep.random]\n\"a.e\" = { uniform = [0.1, 0.9] }\n",
+    )
+    .unwrap();
 }
