@@ -529,12 +529,7 @@ impl Study {
         let mut fmus = Vec::new();
         for (k, v) in raw.fmu {
             let name = lines.locate(k.span(), k.into_inner());
-            // ASCII identifiers only: a `.` would split `instance.variable`, a newline would
-            // break the CSV header, and Unicode spellings that normalise alike (NFC, NFD) would
-            // give two columns that look the same.
-            let ok = name.value.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
-                && name.value.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
-            if !ok {
+            if !is_identifier(&name.value) {
                 return Err(Error::file(
                     file,
                     name.line,
@@ -642,9 +637,7 @@ impl Study {
         let mut shared = Vec::new();
         for (k, v) in raw.parameters {
             let name = lines.locate(k.span(), k.into_inner());
-            let ok = name.value.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
-                && name.value.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
-            if !ok {
+            if !is_identifier(&name.value) {
                 return Err(Error::file(
                     file,
                     name.line,
@@ -787,6 +780,15 @@ impl Study {
         }
         self.spec(mds, &self.case(0).values).map(|_| ())
     }
+}
+
+/// An ASCII identifier: a letter or `_`, then letters, digits, `_` or `-`. Instance and shared
+/// parameter names must be one: a `.` would split `instance.variable`, a newline would break
+/// the CSV header, and Unicode spellings that normalise alike (NFC, NFD) would give two columns
+/// that look the same.
+fn is_identifier(s: &str) -> bool {
+    s.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+        && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
 }
 
 /// `name = start` pairs as text, consecutive indices with one start value folded:
