@@ -9,7 +9,7 @@
 //! between two grid points is not blurred by different samples.
 
 use crate::error::{suggest, Error, Result};
-use crate::sampling::{Design, Distribution, Draw, Sampler, SOBOL_MAX_SAMPLES};
+use crate::sampling::{Design, Distribution, Draw, Sampler, SOBOL_MAX_SAMPLES, SOBOL_MAX_VARIABLES};
 use crate::study::{Assignment, Lines, Located};
 use serde::Deserialize;
 use std::collections::{BTreeMap, HashMap};
@@ -214,6 +214,18 @@ impl Sweep {
                             format!("`{}` is both on the grid (line {}) and random", name.value, g.line),
                         ));
                     }
+                    let set_by_point =
+                        s.case.iter().find(|c| c.get_ref().values.keys().any(|k| k.get_ref() == &name.value));
+                    if let Some(c) = set_by_point {
+                        return Err(err(
+                            &at,
+                            format!(
+                                "`{}` is random and also set by the point on line {}: give it one or the other",
+                                name.value,
+                                lines.locate(c.span(), ()).line
+                            ),
+                        ));
+                    }
                     vars.push(RandomVar { name, dist, base: None });
                 }
                 vars.sort_by_key(|v| (v.name.line, v.name.column));
@@ -238,6 +250,15 @@ impl Sweep {
                         ))
                     }
                 };
+                if design == Design::Sobol && vars.len() > SOBOL_MAX_VARIABLES {
+                    return Err(err(
+                        &loc,
+                        format!(
+                            "a Sobol' design takes at most {SOBOL_MAX_VARIABLES} random variables, not {}",
+                            vars.len()
+                        ),
+                    ));
+                }
                 if design == Design::Sobol && !(2..=SOBOL_MAX_SAMPLES).contains(&samples) {
                     return Err(err(
                         &loc,

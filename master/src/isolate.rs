@@ -7,6 +7,7 @@
 //! progress (`progress T`) and at the end its table row (`row [..]`, JSON) on stdout.
 
 use crate::error::{Error, Result};
+use crate::output::{Manifest, STUDY_COPY};
 use crate::study::{Case, Study};
 use crate::sweep::{run_case, CaseResult, StudyOptions};
 use crate::sweep_table::{parse_outcome, Header, FIXED};
@@ -124,7 +125,20 @@ pub(crate) fn run_in_child(
 /// The child's side (`cosim run-case STUDY --index K --out DIR`): runs case `k` into `out_dir`
 /// and prints its row.
 pub fn child_main(study_file: &Path, k: usize, out_dir: &Path, run: RunOptions) -> Result<()> {
-    let mut study = Study::load(study_file)?;
+    // The study the parent runs is the folder's copy (the file may have been edited since), and
+    // its FMUs must still be the ones the manifest names: else rows would mix two studies.
+    let manifest = Manifest::read(out_dir)?
+        .ok_or_else(|| Error::Usage(format!("{} has no manifest.json", out_dir.display())))?;
+    let copy = out_dir.join(STUDY_COPY);
+    let text =
+        std::fs::read_to_string(&copy).map_err(|e| Error::io(format!("reading {}", copy.display()), e))?;
+    let mut study = Study::parse(&text, study_file)?;
+    let fmus: Vec<(String, PathBuf)> =
+        study.fmus.iter().map(|f| (f.name.value.clone(), f.path.clone())).collect();
+    let now = Manifest::new(&study.name, study_file, &text, &fmus, study.case_count())?;
+    if let Some(why) = manifest.difference(&now) {
+        return Err(Error::Usage(format!("case {k}: {why} since the sweep started")));
+    }
     let mds = study.model_descriptions()?;
     study.check_sweep(&mds)?;
     if k >= study.case_count() {

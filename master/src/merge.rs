@@ -83,7 +83,7 @@ pub fn merge(dirs: &[PathBuf]) -> Result<Merged> {
     let mut count = None;
     let mut rows: BTreeMap<usize, (Vec<String>, PathBuf)> = BTreeMap::new();
     for d in dirs {
-        for (_, n, path) in shard_tables(d)? {
+        for (i, n, path) in shard_tables(d)? {
             if *count.get_or_insert(n) != n {
                 return Err(Error::Usage(format!(
                     "{}: a shard of {n}, the others are of {}",
@@ -92,6 +92,14 @@ pub fn merge(dirs: &[PathBuf]) -> Result<Merged> {
                 )));
             }
             let Some((h, table)) = read_table(&path)? else { continue };
+            // The columns a table of this sweep has: fixed ones, the values, outcomes, error.
+            let min_len = FIXED.len() + sweep.value_columns().len() + 1;
+            if h.len() < min_len
+                || h[..FIXED.len()] != FIXED
+                || h[FIXED.len()..min_len - 1] != sweep.value_columns()[..]
+            {
+                return Err(Error::Usage(format!("{}: not a sweep table of this study", path.display())));
+            }
             if *header.get_or_insert_with(|| h.clone()) != h {
                 return Err(Error::Usage(format!(
                     "{}: its columns differ from the other shards'",
@@ -102,6 +110,14 @@ pub fn merge(dirs: &[PathBuf]) -> Result<Merged> {
                 let k: usize = row[0].parse().map_err(|_| {
                     Error::Usage(format!("{}: case `{}` is not an index", path.display(), row[0]))
                 })?;
+                // A row of another shard, or beyond the sweep, is not this shard's result.
+                if k >= sweep.len() || k % n != i - 1 {
+                    return Err(Error::Usage(format!(
+                        "{}: case {k} does not belong to shard {i} of {n} of this {}-case sweep",
+                        path.display(),
+                        sweep.len()
+                    )));
+                }
                 if !is_final(&row[2]) {
                     continue;
                 }

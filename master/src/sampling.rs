@@ -15,6 +15,9 @@ use statrs::distribution::{ContinuousCDF, Normal};
 /// The largest base sample count of a Sobol' design: `sobol_burley` indexes points with 16 bits.
 pub const SOBOL_MAX_SAMPLES: usize = 1 << 16;
 
+/// The most random variables of a Sobol' design: A and B take 2 k of sobol_burley's dimensions.
+pub const SOBOL_MAX_VARIABLES: usize = sobol_burley::NUM_DIMENSIONS as usize / 2;
+
 /// The distribution of one swept variable (`[sweep.random]`).
 #[derive(Debug, Clone, PartialEq)]
 pub enum Distribution {

@@ -363,8 +363,13 @@ pub fn run_study(study: &Study, opts: &StudyOptions) -> Result<StudyOutcome> {
             }
             for row in rows {
                 let Ok(k) = row[0].parse::<usize>() else { continue };
-                let files_ok = paths(k).is_none_or(|(c, j)| c.exists() && j.exists());
-                if sweep_table::is_final(&row[2]) && files_ok {
+                // A failed or crashed case's result is its row; a finished one also needs its files.
+                let files_ok = sweep_table::counts(&row[2])
+                    .then(|| paths(k))
+                    .flatten()
+                    .is_none_or(|(c, j)| c.exists() && j.exists());
+                let mine = k < n_cases && k >= first && (k - first) % stride == 0;
+                if sweep_table::is_final(&row[2]) && files_ok && mine {
                     kept_rows.insert(k, row);
                 }
             }
@@ -516,6 +521,10 @@ pub fn run_study(study: &Study, opts: &StudyOptions) -> Result<StudyOutcome> {
                             *first_error = Some(e);
                         }
                     }
+                    if first_error.is_some() {
+                        // The table cannot take more rows: the cases not started are not run.
+                        next.store(todo.len(), Ordering::SeqCst);
+                    }
                     *want += 1;
                 }
             };
@@ -649,8 +658,12 @@ pub(crate) fn run_case(
         let (csv, summary) = (None, None);
         return Ok(CaseResult { index: k, case, csv, summary, report, outcomes: Vec::new() });
     }
+    // An FMU that failed before the recorder started (instantiation) leaves no CSV.
+    let files = files.filter(|(csv, _)| part_path(csv).exists() || csv.exists());
     if let Some((csv, json)) = &files {
-        publish(csv)?;
+        if part_path(csv).exists() {
+            publish(csv)?;
+        }
         let summary = Summary::new(&study.name, &case.name, &case_values(&case), &spec, &report, Some(csv));
         summary.write(&part_path(json))?;
         publish(json)?;

@@ -130,6 +130,10 @@ fn ensemble_study_errors_name_the_line() {
         ("[sweep]\nmode = \"monte-carlo\"\nsamples = 4\n[sweep.random]\n\"a.kk\" = { uniform = [0, 1] }\n", "no variable `kk`"),
         ("[sweep]\nmode = \"montecarlo\"\n", "did you mean `monte-carlo`"),
         (
+            "[sweep]\nmode = \"monte-carlo\"\nsamples = 3\n[[sweep.case]]\nname = \"p\"\nvalues = { \"a.k\" = 2.0 }\n[sweep.random]\n\"a.k\" = { uniform = [0, 1] }\n",
+            "is random and also set by the point on line",
+        ),
+        (
             "[sweep]\nmode = \"monte-carlo\"\nsamples = 600000\n[sweep.values]\n\"a.count\" = [1, 2]\n[sweep.random]\n\"a.k\" = { uniform = [0, 1] }\n",
             "more than 1000000",
         ),
@@ -275,4 +279,23 @@ fn values_outside_the_fmus_range_are_refused_before_anything_runs() {
         "[sweep]\nmode = \"latin-hypercube\"\nsamples = 50\n[sweep.random]\n\"a.e\" = { uniform = [0.1, 0.9] }\n",
     )
     .unwrap();
+}
+
+#[test]
+fn a_sobol_design_beyond_the_sequences_dimensions_is_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let fmu = fake(d.path());
+    // 65 instances x 2 variables = 130 > 128 (A and B need 2 k of sobol_burley's 256).
+    let mut body = String::new();
+    for i in 0..65 {
+        body.push_str(&format!("[fmu.i{i}]\npath = \"{}\"\n", fmu.display()));
+    }
+    body.push_str("[sweep]\nmode = \"sobol\"\nsamples = 2\n[sweep.random]\n");
+    for i in 0..65 {
+        body.push_str(&format!(
+            "\"i{i}.k\" = {{ uniform = [0, 1] }}\n\"i{i}.e\" = {{ uniform = [0.1, 0.9] }}\n"
+        ));
+    }
+    let m = message(check(d.path(), &fmu, "stop = 1.0\nstep = 0.1", &body));
+    assert!(m.contains("at most 128 random variables, not 130"), "{m}");
 }

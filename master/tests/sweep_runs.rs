@@ -262,6 +262,19 @@ fn shards_merge_to_the_unsharded_result_and_mixed_or_missing_shards_are_refused(
     let o = run(d.path(), &["merge", "f1", "other"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).contains("hold different runs: the study differs"), "{}", text(&o));
+    // A row that is not its shard's (or not the sweep's) is refused.
+    let f2 = d.path().join("f2/sweep-shard-2-of-4.csv");
+    let good = read(&f2);
+    let mut bad = good.clone();
+    bad.push_str(&good.lines().nth(1).unwrap().replacen("1,", "7,", 1));
+    bad.push('\n');
+    std::fs::write(&f2, bad).unwrap();
+    let mut args = vec!["merge"];
+    args.extend(dirs.iter().map(String::as_str));
+    let o = run(d.path(), &args);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("case 7 does not belong to shard 2 of 4"), "{}", text(&o));
+    std::fs::write(&f2, good).unwrap();
     // A missing shard is reported with its cases and what to run.
     std::fs::remove_file(d.path().join("sh/sweep-shard-2-of-3.csv")).unwrap();
     let o = run(d.path(), &["merge", "sh"]);
