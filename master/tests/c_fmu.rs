@@ -7,17 +7,7 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-const XML: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="fatal" guid="{fatal-c-fmu}" variableNamingConvention="structured">
-  <CoSimulation modelIdentifier="fatal" canHandleVariableCommunicationStepSize="true"/>
-  <LogCategories><Category name="logStatusFatal"/></LogCategories>
-  <ModelVariables>
-    <ScalarVariable name="t" valueReference="0" causality="output" variability="continuous" initial="calculated"><Real/></ScalarVariable>
-    <ScalarVariable name="fatal_at" valueReference="1" causality="parameter" variability="fixed" initial="exact"><Real start="1e300"/></ScalarVariable>
-  </ModelVariables>
-  <ModelStructure><Outputs><Unknown index="1"/></Outputs></ModelStructure>
-</fmiModelDescription>
-"#;
+const XML: &str = include_str!("fmus/fatal.xml");
 
 /// Compile tests/fmus/fatal.c into a `.fmu`, or `None` when gcc is absent.
 fn fatal_fmu(dir: &Path) -> Option<PathBuf> {

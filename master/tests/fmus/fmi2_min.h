@@ -1,5 +1,5 @@
 /* The FMI 2.0 C types and the functions a minimal co-simulation FMU of the master's tests does
- * not support (they return fmi2Error), shared by the C test FMUs (fatal.c predates it). */
+ * not support (they return fmi2Error), shared by the C test FMUs. */
 #ifndef FMI2_MIN_H
 #define FMI2_MIN_H
 #include <stdarg.h>
