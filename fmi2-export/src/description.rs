@@ -58,9 +58,16 @@ pub fn model_description<M: Model>() -> Result<String, String> {
     render::<M>(&guid::<M>()?)
 }
 
-/// Shortest text that parses back to the same f64 (Rust's `Display` guarantees the round trip).
+/// Shortest text that parses back to the same f64 (Rust's `Display` and `LowerExp` guarantee
+/// the round trip): positional, unless that runs past 24 characters (`f64::MIN_POSITIVE`, the
+/// lower bound that stands for `> 0`, has 310), then in exponent form.
 fn real(x: f64) -> String {
-    format!("{x}")
+    let text = format!("{x}");
+    if text.len() > 24 {
+        format!("{x:e}")
+    } else {
+        text
+    }
 }
 
 fn start_of<M>(v: &Variable<M>, default: &M) -> Option<String> {
@@ -261,7 +268,10 @@ pub fn documentation<M: Model>() -> Result<String, String> {
     ] {
         h.push_str(&format!("<h2>{title}</h2>\n<table><tr><th>name</th><th>type</th><th>unit</th><th>default</th><th>range</th><th>description</th></tr>\n"));
         for v in vars.iter().filter(|v| pick.contains(&v.causality)) {
-            let range = match (v.min, v.max) {
+            let open = v.min == Some(f64::MIN_POSITIVE);
+            let range = match (v.min.map(real), v.max.map(real)) {
+                (Some(_), Some(b)) if open => format!("(0, {b}]"),
+                (Some(_), None) if open => "&gt; 0".to_string(),
                 (Some(a), Some(b)) => format!("[{a}, {b}]"),
                 (Some(a), None) => format!("&ge; {a}"),
                 (None, Some(b)) => format!("&le; {b}"),

@@ -10,6 +10,7 @@
 //! knows nothing of the C ABI, this crate knows nothing of the model's physics.
 
 pub mod description;
+mod field;
 pub mod ffi;
 pub mod instance;
 pub mod logger;

@@ -197,6 +197,16 @@ impl<M> Variable<M> {
         self
     }
 
+    /// The unit (`""`: none) and inclusive bounds (`None`: unbounded) the model declares for
+    /// this variable ([`param!`](crate::param)). A lower bound of `f64::MIN_POSITIVE` stands for
+    /// `> 0` (the XML has no open bounds) and is named so in a refusal.
+    pub fn declared(mut self, unit: &'static str, min: Option<f64>, max: Option<f64>) -> Self {
+        self.unit = (!unit.is_empty()).then_some(unit);
+        self.min = min;
+        self.max = max;
+        self
+    }
+
     /// A rule that a Real's new value must also meet, on top of the declared range, when the
     /// allowed range depends on the model's other values (a pin's protrusion on the gap
     /// R_b - R_d): `check` gets the model and the value, and returns the refusal text (naming the
@@ -280,7 +290,10 @@ impl<M> Variable<M> {
     /// Strings, and every refusal of the typed ones).
     #[cold]
     pub fn set(&self, m: &mut M, value: Value) -> Result<(), String> {
+        let open = self.min == Some(f64::MIN_POSITIVE);
         let range = || match (self.min, self.max) {
+            (Some(_), Some(hi)) if open => format!("(0, {hi}]"),
+            (Some(_), None) if open => "> 0".to_string(),
             (Some(lo), Some(hi)) => format!("[{lo}, {hi}]"),
             (Some(lo), None) => format!(">= {lo}"),
             (None, Some(hi)) => format!("<= {hi}"),

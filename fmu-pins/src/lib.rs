@@ -1,7 +1,8 @@
 //! The pins FMU: the variable table of docs/fmus.md mapped onto [`models::pins::PinBank`].
 //! No actuator logic here.
 
-use fmi2_export::{export_fmu, Model, ModelInfo, Variable};
+use fmi2_export::{declared, export_fmu, field, param, Model, ModelInfo, Variable};
+use models::params::Choice;
 use models::pins::{PinBank, PinInputs, PinMode, PinOutputs, PinParams, MAX_PINS};
 use serde::{Deserialize, Serialize};
 
@@ -27,7 +28,9 @@ impl Model for PinsFmu {
     const INFO: ModelInfo = ModelInfo {
         identifier: "pins",
         name: "pins",
-        description: "Active pins of a retainer bearing: lead screws driven by steppers, open loop or with an encoder, on a fixed pulse clock or a trapezoidal ramp, inserted and retracted on command; overload and pull-out lose steps",
+        description: "Active pins of a retainer bearing: lead screws driven by steppers, open loop or with \
+                      an encoder, on a fixed pulse clock or a trapezoidal ramp, inserted and retracted on \
+                      command; overload and pull-out lose steps",
         version: "0.1.0",
         author: "active-pins project",
         start_time: 0.0,
@@ -49,37 +52,53 @@ impl Model for PinsFmu {
 
     fn variables() -> Vec<Variable<Self>> {
         type V = Variable<PinsFmu>;
+        type P = PinParams;
         let mut v = vec![
-            V::integer("count", |s| s.params.count as i32).parameter().range(1.0, MAX_PINS as f64).set_integer(|s, x| s.params.count = x as usize).doc("number of pins"),
-            V::real("step_angle", |s| s.params.step_angle).parameter().unit("rad").set_real(|s, x| s.params.step_angle = x).doc("motor step angle (1.8 deg)"),
-            V::real("lead", |s| s.params.lead).parameter().unit("m").set_real(|s, x| s.params.lead = x).doc("lead-screw lead per turn"),
-            V::real("pulse_rate", |s| s.params.pulse_rate).parameter().unit("Hz").set_real(|s, x| s.params.pulse_rate = x).doc("drive pulses per second: without a ramp every pulse at t = k / pulse_rate; with one (accel > 0) the top rate of the ramp"),
-            V::real("stroke", |s| s.params.stroke).parameter().unit("m").set_real(|s, x| s.params.stroke = x).doc("largest protrusion"),
-            V::real("insert_length", |s| s.params.insert_length).parameter().unit("m").set_real(|s, x| s.params.insert_length = x).doc("protrusion on an insert command, rounded up to a whole step (default 1.1 L_min for 4 pins)"),
-            V::real("holding_force", |s| s.params.holding_force).parameter().unit("N").set_real(|s, x| s.params.holding_force = x).doc("axial load above which a pin is back-driven and loses steps"),
-            V::real("gap", |s| s.params.gap).parameter().unit("m").set_real(|s, x| s.params.gap = x).doc("radial bearing gap r0; the stroke may not exceed it"),
-            V::integer("mode", |s| s.params.mode.index() as i32).parameter().range(0.0, 1.0).set_integer(|s, x| s.params.mode = PinMode::from_index(x as i64).unwrap_or_default()).doc("0 command (insert/retract), 1 length control (pin[i].target)"),
-            V::real("start_rate", |s| s.params.start_rate).parameter().unit("Hz").range(0.0, 1e6).set_real(|s, x| s.params.start_rate = x).doc("speed profile: rate of the first pulse of a move, Hz; the ramp starts at min(start_rate, pulse_rate)"),
-            V::real("accel", |s| s.params.accel).parameter().range(0.0, 1e12).set_real(|s, x| s.params.accel = x).doc("speed profile: ramp acceleration in pulses/s2 (no unit attribute: the unit table has no 1/s2), from start_rate up to pulse_rate and back (0: no ramp, every pulse at pulse_rate)"),
-            V::real("pullout_rate", |s| s.params.pullout_rate).parameter().unit("Hz").min(0.0).set_real(|s, x| s.params.pullout_rate = x).doc("pull-out rate of the motor: a pulse issued at a higher rate is lost (1e6: no limit)"),
-            V::boolean("feedback", |s| s.params.feedback).parameter().set_boolean(|s, x| s.params.feedback = x).doc("closed loop: an encoder per pin; the drive takes the actual position as its count and steps again to the target"),
-            V::integer("command", |s| s.inputs.command).input().range(-1.0, 1.0).set_integer(|s, x| s.inputs.command = x).doc("1 insert, 0 no new order, -1 retract (a level)"),
+            param!(P::COUNT, count params.count).doc("number of pins"),
+            param!(P::STEP_ANGLE, real params.step_angle).doc("motor step angle (1.8 deg)"),
+            param!(P::LEAD, real params.lead).doc("lead-screw lead per turn"),
+            param!(P::PULSE_RATE, real params.pulse_rate).doc(
+                "drive pulses per second: without a ramp every pulse at t = k / pulse_rate; with one \
+                 (accel > 0) the top rate of the ramp",
+            ),
+            param!(P::STROKE, real params.stroke).doc("largest protrusion"),
+            param!(P::INSERT_LENGTH, real params.insert_length).doc(
+                "protrusion on an insert command, rounded up to a whole step (default 1.1 L_min for 4 pins)",
+            ),
+            param!(P::HOLDING_FORCE, real params.holding_force)
+                .doc("axial load above which a pin is back-driven and loses steps"),
+            param!(P::GAP, real params.gap).doc("radial bearing gap r0; the stroke may not exceed it"),
+            param!(PinMode::PARAM, choice params.mode: PinMode)
+                .doc("0 command (insert/retract), 1 length control (pin[i].target)"),
+            param!(P::START_RATE, real params.start_rate).doc(
+                "speed profile: rate of the first pulse of a move, Hz; the ramp starts at \
+                 min(start_rate, pulse_rate)",
+            ),
+            param!(P::ACCEL, real params.accel).doc(
+                "speed profile: ramp acceleration in pulses/s2 (no unit attribute: the unit table has no \
+                 1/s2), from start_rate up to pulse_rate and back (0: no ramp, every pulse at pulse_rate)",
+            ),
+            param!(P::PULLOUT_RATE, real params.pullout_rate)
+                .doc("pull-out rate of the motor: a pulse issued at a higher rate is lost (1e6: no limit)"),
+            field!(boolean "feedback", params.feedback).parameter().doc(
+                "closed loop: an encoder per pin; the drive takes the actual position as its count and \
+                 steps again to the target",
+            ),
+            declared!(PinInputs::COMMAND, integer inputs.command)
+                .input()
+                .doc("1 insert, 0 no new order, -1 retract (a level)"),
         ];
         for i in 0..MAX_PINS {
             let n = i + 1;
             v.push(
-                V::real(&format!("pin[{n}].target"), move |s| s.inputs.target[i])
+                field!(real format!("pin[{n}].target"), inputs.target[i])
                     .input()
                     .unit("m")
-                    .set_real(move |s, x| s.inputs.target[i] = x)
                     .doc("target protrusion in length-control mode"),
             );
             v.push(
-                V::real(&format!("pin[{n}].force"), move |s| s.inputs.force[i])
+                declared!(PinInputs::FORCE.at(i), real inputs.force[i])
                     .input()
-                    .unit("N")
-                    .min(0.0)
-                    .set_real(move |s, x| s.inputs.force[i] = x)
                     .doc("axial load on the pin from the plant"),
             );
         }
@@ -100,24 +119,29 @@ impl Model for PinsFmu {
             v.push(
                 V::integer(&format!("pin[{n}].drive_steps"), move |s| s.out.drive_steps[i] as i32)
                     .output()
-                    .doc("position the drive believes (open loop: counted pulses; closed loop: corrected from the encoder), steps"),
+                    .doc(
+                    "position the drive believes (open loop: counted pulses; closed loop: corrected from \
+                         the encoder), steps",
+                ),
             );
             v.push(
                 V::integer(&format!("pin[{n}].lost_steps"), move |s| sat(s.out.lost_steps[i]))
                     .output()
                     .doc("steps lost to overload or above the pull-out rate, cumulative"),
             );
-            v.push(
-                V::integer(&format!("pin[{n}].resteps"), move |s| sat(s.out.resteps[i]))
-                    .output()
-                    .doc("closed loop: steps the encoder corrections added to the way to the target (issued again), cumulative"),
-            );
+            v.push(V::integer(&format!("pin[{n}].resteps"), move |s| sat(s.out.resteps[i])).output().doc(
+                "closed loop: steps the encoder corrections added to the way to the target (issued \
+                 again), cumulative",
+            ));
             v.push(
                 V::real(&format!("pin[{n}].reached_at"), move |s| s.out.reached_at[i])
                     .output()
                     .discrete()
                     .unit("s")
-                    .doc("instant the actual position first arrived at the current target (-1 until then; a new target starts again)"),
+                    .doc(
+                        "instant the actual position first arrived at the current target (-1 until then; a \
+                         new target starts again)",
+                    ),
             );
             v.push(
                 V::real(&format!("pin[{n}].rate"), move |s| s.out.rate[i])

@@ -58,7 +58,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::params::{check, positive, ParamError};
+use crate::params::{check, Bounds, Choice, Indexed, Param, ParamError};
 
 /// Most pulse instants one [`PinBank::advance`] call processes while pins move.
 pub const MAX_PULSES_PER_STEP: i64 = 10_000_000;
@@ -86,27 +86,10 @@ pub enum PinMode {
     Length,
 }
 
-impl PinMode {
-    /// From the FMU's integer parameter (0 command, 1 length control).
-    pub fn from_index(i: i64) -> Result<Self, ParamError> {
-        match i {
-            0 => Ok(Self::Command),
-            1 => Ok(Self::Length),
-            _ => Err(ParamError {
-                name: "mode".into(),
-                value: i as f64,
-                allowed: "0 (command) or 1 (length control)".into(),
-            }),
-        }
-    }
-
-    /// The FMU's integer value.
-    pub fn index(self) -> i64 {
-        match self {
-            Self::Command => 0,
-            Self::Length => 1,
-        }
-    }
+impl Choice for PinMode {
+    const NAME: &'static str = "mode";
+    const ALL: &'static [(Self, &'static str)] =
+        &[(Self::Command, "command"), (Self::Length, "length control")];
 }
 
 /// Parameters of the pin bank (SI units).
@@ -142,6 +125,27 @@ pub struct PinParams {
     pub feedback: bool,
 }
 
+/// The pin bank's parameters as data: FMU name, unit and static range of each. `validate`
+/// checks them; the pins FMU declares them.
+impl PinParams {
+    pub const COUNT: Param = Param::new("count", "", Bounds::closed(1.0, MAX_PINS as f64));
+    pub const STEP_ANGLE: Param =
+        Param::new("step_angle", "rad", Bounds::positive_up_to(std::f64::consts::TAU));
+    pub const LEAD: Param = Param::new("lead", "m", Bounds::POSITIVE);
+    /// The upper bound keeps one communication step's pulse loop bounded.
+    pub const PULSE_RATE: Param = Param::new("pulse_rate", "Hz", Bounds::positive_up_to(1e6));
+    /// Also at most the gap and at least one step (checked in `validate`).
+    pub const STROKE: Param = Param::new("stroke", "m", Bounds::POSITIVE);
+    /// Also at most the stroke after rounding up to a whole step (checked in `validate`).
+    pub const INSERT_LENGTH: Param = Param::new("insert_length", "m", Bounds::POSITIVE);
+    pub const HOLDING_FORCE: Param = Param::new("holding_force", "N", Bounds::POSITIVE);
+    pub const GAP: Param = Param::new("gap", "m", Bounds::POSITIVE);
+    pub const START_RATE: Param = Param::new("start_rate", "Hz", Bounds::positive_up_to(1e6));
+    /// Pulses/s2 (no unit attribute: the FMU's unit table has no 1/s2).
+    pub const ACCEL: Param = Param::new("accel", "", Bounds::closed(0.0, 1e12));
+    pub const PULLOUT_RATE: Param = Param::new("pullout_rate", "Hz", Bounds::POSITIVE);
+}
+
 impl Default for PinParams {
     fn default() -> Self {
         Self {
@@ -168,36 +172,24 @@ impl Default for PinParams {
 impl PinParams {
     /// Refuse values outside their ranges; the error names the variable and the range.
     pub fn validate(&self) -> Result<(), ParamError> {
-        check("count", self.count as f64, (1..=MAX_PINS).contains(&self.count), "integer in [1, 8]")?;
-        check(
-            "step_angle",
-            self.step_angle,
-            self.step_angle > 0.0 && self.step_angle <= std::f64::consts::TAU,
-            "(0, 2π] rad",
-        )?;
-        positive("lead", self.lead)?;
-        // The upper bound keeps one communication step's pulse loop bounded.
-        check("pulse_rate", self.pulse_rate, self.pulse_rate > 0.0 && self.pulse_rate <= 1e6, "(0, 1e6] Hz")?;
-        positive("gap", self.gap)?;
-        check(
-            "stroke",
-            self.stroke,
-            // A stroke that is the gap up to rounding (a gap given as R_b - R_d) is the gap.
-            self.stroke > 0.0 && crate::geometry::within_gap(self.stroke, self.gap, self.gap),
-            format!("(0, gap = {}] m", self.gap),
-        )?;
+        Self::COUNT.check(self.count as f64)?;
+        Self::STEP_ANGLE.check(self.step_angle)?;
+        Self::LEAD.check(self.lead)?;
+        Self::PULSE_RATE.check(self.pulse_rate)?;
+        Self::GAP.check(self.gap)?;
+        Self::STROKE.check(self.stroke)?;
+        // A stroke that is the gap up to rounding (a gap given as R_b - R_d) is the gap.
+        let fits = crate::geometry::within_gap(self.stroke, self.gap, self.gap);
+        check("stroke", self.stroke, fits, format!("(0, gap = {}] m", self.gap))?;
         check(
             "stroke",
             self.stroke,
             self.stroke >= self.step_length(),
             format!(">= one step = {} m", self.step_length()),
         )?;
-        check(
-            "insert_length",
-            self.insert_length,
-            self.insert_length > 0.0 && self.insert_length <= self.stroke,
-            format!("(0, stroke = {}] m", self.stroke),
-        )?;
+        Self::INSERT_LENGTH.check(self.insert_length)?;
+        let within = self.insert_length <= self.stroke;
+        check("insert_length", self.insert_length, within, format!("(0, stroke = {}] m", self.stroke))?;
         // The insertion, rounded up to a whole step, must still fit in the stroke.
         check(
             "insert_length",
@@ -205,10 +197,10 @@ impl PinParams {
             self.insert_steps() <= self.max_steps(),
             format!("at most stroke = {} m after rounding up to a whole step", self.stroke),
         )?;
-        positive("holding_force", self.holding_force)?;
-        check("start_rate", self.start_rate, self.start_rate > 0.0 && self.start_rate <= 1e6, "(0, 1e6] Hz")?;
-        check("accel", self.accel, (0.0..=1e12).contains(&self.accel), "[0, 1e12] pulses/s2 (0: no ramp)")?;
-        positive("pullout_rate", self.pullout_rate)?;
+        Self::HOLDING_FORCE.check(self.holding_force)?;
+        Self::START_RATE.check(self.start_rate)?;
+        Self::ACCEL.check(self.accel)?;
+        Self::PULLOUT_RATE.check(self.pullout_rate)?;
         Ok(())
     }
 
@@ -259,6 +251,13 @@ pub struct PinInputs {
     pub target: [f64; MAX_PINS],
     /// Per-pin axial load from the plant, N, >= 0.
     pub force: [f64; MAX_PINS],
+}
+
+/// The inputs' static ranges (the pins FMU declares them).
+impl PinInputs {
+    pub const COMMAND: Param = Param::new("command", "", Bounds::closed(-1.0, 1.0));
+    pub const FORCE: Indexed =
+        Indexed { stem: "pin", field: ".force", unit: "N", bounds: Bounds::NON_NEGATIVE };
 }
 
 /// Outputs at the current time.
@@ -371,10 +370,11 @@ impl PinBank {
     /// Bad inputs are refused before anything changes.
     pub fn advance(&mut self, t_end: f64, inputs: &PinInputs) -> Result<(), ParamError> {
         check("time", t_end, t_end >= self.t, format_args!(">= current time {}", self.t))?;
-        check("command", f64::from(inputs.command), (-1..=1).contains(&inputs.command), "-1, 0 or 1")?;
+        PinInputs::COMMAND.check(f64::from(inputs.command))?;
         let n = self.p.count;
         for i in 0..n {
-            check(format_args!("pin[{}].force", i + 1), inputs.force[i], inputs.force[i] >= 0.0, ">= 0 N")?;
+            let f = inputs.force[i];
+            check(format_args!("pin[{}].force", i + 1), f, PinInputs::FORCE.bounds.contains(f), ">= 0 N")?;
             if self.p.mode == PinMode::Length {
                 check(format_args!("pin[{}].target", i + 1), inputs.target[i], true, "finite")?;
             }

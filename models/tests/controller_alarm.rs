@@ -1,6 +1,7 @@
 //! The alarm state machine of docs/model.md, controller (issue 5): speed through a resonance, radius through
 //! 0.9 r₀, "already in: no action", retract at standstill, the AfterHold policy and length mode.
 
+use models::params::Choice;
 use std::f64::consts::TAU;
 
 use models::controller::{

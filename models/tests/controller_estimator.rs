@@ -12,6 +12,7 @@
 //!
 //! The numbers are printed (`--nocapture`) and quoted in docs/model.md.
 
+use models::params::Choice;
 use std::f64::consts::TAU;
 
 use models::controller::{Controller, ControllerInputs, ControllerParams, SpeedEstimator, SplitMix64};

@@ -3,6 +3,7 @@
 //! today's PI bit for bit with the defaults. Expected values are the closed forms of the
 //! recursions.
 
+use models::params::Choice;
 use std::f64::consts::TAU;
 
 use models::controller::{

@@ -1,6 +1,7 @@
 //! Acceptance tests of issue 4 on `models::pins`. Expected values come from docs/model.md (pin actuators)
 //! (6.25 µm per step, 100 pulses/s, 1.1 L_min = 1.74859 mm) and counting pulse instants by hand.
 
+use models::params::Choice;
 use models::pins::{PinBank, PinInputs, PinMode, PinOutputs, PinParams};
 
 /// 1.25 mm lead / 200 steps per turn.

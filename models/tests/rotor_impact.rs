@@ -6,6 +6,7 @@
 //! D = alpha / v_in and alpha solved here by bisection on phi(alpha) = phi(-e alpha),
 //! phi(u) = u - ln(1 + u) (Carvalho & Martins 2019; see models/src/rotor/restitution.rs).
 
+use models::params::Choice;
 use models::rotor::{ContactLaw, Rotor, RotorInputs, RotorOutputs, RotorParams};
 
 const RESTITUTIONS: [f64; 6] = [0.3, 0.5, 0.7, 0.9, 0.95, 1.0];

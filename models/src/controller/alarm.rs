@@ -4,7 +4,7 @@ use serde::{Deserialize, Serialize};
 use std::f64::consts::TAU;
 
 use super::ControllerParams;
-use crate::params::ParamError;
+use crate::params::Choice;
 
 /// When an insert order is withdrawn.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -18,27 +18,10 @@ pub enum RetractPolicy {
     AfterHold,
 }
 
-impl RetractPolicy {
-    /// From the FMU's integer parameter (0 standstill, 1 after hold).
-    pub fn from_index(i: i64) -> Result<Self, ParamError> {
-        match i {
-            0 => Ok(Self::Standstill),
-            1 => Ok(Self::AfterHold),
-            _ => Err(ParamError {
-                name: "retract_policy".into(),
-                value: i as f64,
-                allowed: "0 (at standstill) or 1 (after hold time)".into(),
-            }),
-        }
-    }
-
-    /// The FMU's integer value.
-    pub fn index(self) -> i64 {
-        match self {
-            Self::Standstill => 0,
-            Self::AfterHold => 1,
-        }
-    }
+impl Choice for RetractPolicy {
+    const NAME: &'static str = "retract_policy";
+    const ALL: &'static [(Self, &'static str)] =
+        &[(Self::Standstill, "at standstill"), (Self::AfterHold, "after hold time")];
 }
 
 /// What the controller drives.
@@ -52,27 +35,9 @@ pub enum ControlMode {
     Length,
 }
 
-impl ControlMode {
-    /// From the FMU's integer parameter (0 alarm, 1 length control).
-    pub fn from_index(i: i64) -> Result<Self, ParamError> {
-        match i {
-            0 => Ok(Self::Alarm),
-            1 => Ok(Self::Length),
-            _ => Err(ParamError {
-                name: "mode".into(),
-                value: i as f64,
-                allowed: "0 (alarm) or 1 (length control)".into(),
-            }),
-        }
-    }
-
-    /// The FMU's integer value.
-    pub fn index(self) -> i64 {
-        match self {
-            Self::Alarm => 0,
-            Self::Length => 1,
-        }
-    }
+impl Choice for ControlMode {
+    const NAME: &'static str = "mode";
+    const ALL: &'static [(Self, &'static str)] = &[(Self::Alarm, "alarm"), (Self::Length, "length control")];
 }
 
 /// How the length law's integral is kept from winding up while the target is saturated.
@@ -86,27 +51,10 @@ pub enum AntiWindup {
     BackCalculation,
 }
 
-impl AntiWindup {
-    /// From the FMU's integer parameter (0 clamp, 1 back-calculation).
-    pub fn from_index(i: i64) -> Result<Self, ParamError> {
-        match i {
-            0 => Ok(Self::Clamp),
-            1 => Ok(Self::BackCalculation),
-            _ => Err(ParamError {
-                name: "anti_windup".into(),
-                value: i as f64,
-                allowed: "0 (clamp the integral) or 1 (back-calculation)".into(),
-            }),
-        }
-    }
-
-    /// The FMU's integer value.
-    pub fn index(self) -> i64 {
-        match self {
-            Self::Clamp => 0,
-            Self::BackCalculation => 1,
-        }
-    }
+impl Choice for AntiWindup {
+    const NAME: &'static str = "anti_windup";
+    const ALL: &'static [(Self, &'static str)] =
+        &[(Self::Clamp, "clamp the integral"), (Self::BackCalculation, "back-calculation")];
 }
 
 /// Alarm conditions at one sample.

@@ -42,7 +42,7 @@ pub mod sensors;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::TAU;
 
-use crate::params::{check, non_negative, positive, within, ParamError};
+use crate::params::{check, Bounds, Indexed, Param, ParamError};
 pub use alarm::{AntiWindup, ControlMode, RetractPolicy};
 pub use sensors::{ProbeParams, SpeedEstimator, SplitMix64};
 
@@ -154,32 +154,59 @@ impl Default for ControllerParams {
     }
 }
 
+/// The controller's parameters as data: FMU name, unit and static range of each. `validate`
+/// checks them; the controller FMU declares them.
 impl ControllerParams {
+    pub const F_RES: Indexed = Indexed { stem: "f_res", field: "", unit: "Hz", bounds: Bounds::NON_NEGATIVE };
+    pub const BAND: Param = Param::new("band", "", Bounds::closed(0.0, 1.0));
+    pub const GAP: Param = Param::new("gap", "m", Bounds::POSITIVE);
+    pub const POS_RATIO: Param = Param::new("pos_ratio", "", Bounds::positive_up_to(2.0));
+    pub const OMEGA_MIN: Param = Param::new("omega_min", "rad/s", Bounds::POSITIVE);
+    pub const TS: Param = Param::new("Ts", "s", Bounds::POSITIVE);
+    pub const AVG_LEN: Param = Param::new("avg_len", "", Bounds::closed(1.0, 1000.0));
+    pub const MAGNETS: Param = Param::new("magnets", "", Bounds::closed(1.0, 360.0));
+    pub const NOISE: Param = Param::new("noise", "m", Bounds::NON_NEGATIVE);
+    pub const SPEED_NOISE: Param = Param::new("speed_noise", "", Bounds::NON_NEGATIVE);
+    /// The FMU stores the seed as an fmi2Integer.
+    pub const SEED: Param = Param::new("seed", "", Bounds::closed(0.0, i32::MAX as f64));
+    pub const HOLD_TIME: Param = Param::new("hold_time", "s", Bounds::NON_NEGATIVE);
+    pub const HYSTERESIS: Param = Param::new("hysteresis", "", Bounds::closed(0.0, 1.0));
+    /// rad2/s3 (no unit attribute: the FMU's unit table has none).
+    pub const TRACK_Q: Param = Param::new("track.q", "", Bounds::positive_up_to(1e12));
+    pub const LENGTH_REF: Param = Param::new("length_ref", "m", Bounds::NON_NEGATIVE);
+    pub const KP: Param = Param::new("kp", "", Bounds::NON_NEGATIVE);
+    pub const KI: Param = Param::new("ki", "1/s", Bounds::NON_NEGATIVE);
+    pub const LENGTH_MAX: Param = Param::new("length_max", "m", Bounds::POSITIVE);
+    pub const KD: Param = Param::new("kd", "s", Bounds::NON_NEGATIVE);
+    pub const TD_FILTER: Param = Param::new("td_filter", "s", Bounds::NON_NEGATIVE);
+    pub const TT: Param = Param::new("tt", "s", Bounds::POSITIVE);
+
     /// Refuse values outside their ranges; the error names the variable and the range.
     pub fn validate(&self) -> Result<(), ParamError> {
         for (k, &f) in self.f_res.iter().enumerate() {
-            non_negative(format!("f_res[{}]", k + 1), f)?;
+            Self::F_RES.at(k).check(f)?;
         }
-        within("band", self.band, 0.0, 1.0)?;
-        positive("gap", self.gap)?;
-        check("pos_ratio", self.pos_ratio, self.pos_ratio > 0.0 && self.pos_ratio <= 2.0, "(0, 2]")?;
-        positive("omega_min", self.omega_min)?;
-        positive("Ts", self.ts)?;
-        check("avg_len", self.avg_len as f64, (1..=1000).contains(&self.avg_len), "integer in [1, 1000]")?;
-        check("magnets", f64::from(self.magnets), (1..=360).contains(&self.magnets), "integer in [1, 360]")?;
-        non_negative("noise", self.noise)?;
-        non_negative("hold_time", self.hold_time)?;
-        within("hysteresis", self.hysteresis, 0.0, 1.0)?;
-        non_negative("speed_noise", self.speed_noise)?;
-        check("track.q", self.track_q, self.track_q > 0.0 && self.track_q <= 1e12, "(0, 1e12] rad2/s3")?;
+        Self::BAND.check(self.band)?;
+        Self::GAP.check(self.gap)?;
+        Self::POS_RATIO.check(self.pos_ratio)?;
+        Self::OMEGA_MIN.check(self.omega_min)?;
+        Self::TS.check(self.ts)?;
+        Self::AVG_LEN.check(self.avg_len as f64)?;
+        Self::MAGNETS.check(f64::from(self.magnets))?;
+        Self::NOISE.check(self.noise)?;
+        Self::SEED.check(self.seed as f64)?;
+        Self::HOLD_TIME.check(self.hold_time)?;
+        Self::HYSTERESIS.check(self.hysteresis)?;
+        Self::SPEED_NOISE.check(self.speed_noise)?;
+        Self::TRACK_Q.check(self.track_q)?;
         self.probe.validate()?;
-        non_negative("length_ref", self.length_ref)?;
-        non_negative("kp", self.kp)?;
-        non_negative("ki", self.ki)?;
-        positive("length_max", self.length_max)?;
-        non_negative("kd", self.kd)?;
-        non_negative("td_filter", self.td_filter)?;
-        positive("tt", self.tt)?;
+        Self::LENGTH_REF.check(self.length_ref)?;
+        Self::KP.check(self.kp)?;
+        Self::KI.check(self.ki)?;
+        Self::LENGTH_MAX.check(self.length_max)?;
+        Self::KD.check(self.kd)?;
+        Self::TD_FILTER.check(self.td_filter)?;
+        Self::TT.check(self.tt)?;
         Ok(())
     }
 }

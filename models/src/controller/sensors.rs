@@ -6,7 +6,7 @@ use std::f64::consts::TAU;
 
 use serde::{Deserialize, Serialize};
 
-use crate::params::{check, non_negative, ParamError};
+use crate::params::{check, Bounds, Choice, Param, ParamError};
 
 /// SplitMix64 (Steele, Lea & Flood 2014), with Box–Muller for Gaussian values.
 ///
@@ -72,6 +72,16 @@ pub struct ProbeParams {
     pub noise: f64,
 }
 
+/// The probe model's parameters as data (the controller FMU declares them).
+impl ProbeParams {
+    pub const LIN_MIN: Param = Param::new("probe.lin_min", "m", Bounds::NON_NEGATIVE);
+    /// Also > probe.lin_min (checked in `validate`).
+    pub const LIN_MAX: Param = Param::new("probe.lin_max", "m", Bounds::NON_NEGATIVE);
+    pub const MOUNT: Param = Param::new("probe.mount", "m", Bounds::NON_NEGATIVE);
+    pub const OFFSET: Param = Param::new("probe.offset", "m", Bounds::FINITE);
+    pub const NOISE: Param = Param::new("probe.noise", "m", Bounds::NON_NEGATIVE);
+}
+
 impl Default for ProbeParams {
     fn default() -> Self {
         Self { enabled: false, lin_min: 1.75e-3, lin_max: 6e-3, mount: 1.75e-3, offset: 0.0, noise: 0.0 }
@@ -81,16 +91,13 @@ impl Default for ProbeParams {
 impl ProbeParams {
     /// Refuse values outside their ranges.
     pub fn validate(&self) -> Result<(), ParamError> {
-        non_negative("probe.lin_min", self.lin_min)?;
-        check(
-            "probe.lin_max",
-            self.lin_max,
-            self.lin_max > self.lin_min,
-            format!("> probe.lin_min = {}", self.lin_min),
-        )?;
-        non_negative("probe.mount", self.mount)?;
-        check("probe.offset", self.offset, true, "finite")?;
-        non_negative("probe.noise", self.noise)?;
+        Self::LIN_MIN.check(self.lin_min)?;
+        Self::LIN_MAX.check(self.lin_max)?;
+        let above = self.lin_max > self.lin_min;
+        check("probe.lin_max", self.lin_max, above, format!("> probe.lin_min = {}", self.lin_min))?;
+        Self::MOUNT.check(self.mount)?;
+        Self::OFFSET.check(self.offset)?;
+        Self::NOISE.check(self.noise)?;
         Ok(())
     }
 
@@ -124,33 +131,17 @@ pub enum SpeedEstimator {
     TrackEdgeTiming,
 }
 
+impl Choice for SpeedEstimator {
+    const NAME: &'static str = "estimator";
+    const ALL: &'static [(Self, &'static str)] = &[
+        (Self::SampleCount, "sample count"),
+        (Self::EdgeTiming, "edge timing"),
+        (Self::TrackSampleCount, "sample count, tracking filter"),
+        (Self::TrackEdgeTiming, "edge timing, tracking filter"),
+    ];
+}
+
 impl SpeedEstimator {
-    /// From the FMU's integer parameter (0 sample count, 1 edge timing, 2 and 3 the same
-    /// pulse times through the tracking filter).
-    pub fn from_index(i: i64) -> Result<Self, ParamError> {
-        match i {
-            0 => Ok(Self::SampleCount),
-            1 => Ok(Self::EdgeTiming),
-            2 => Ok(Self::TrackSampleCount),
-            3 => Ok(Self::TrackEdgeTiming),
-            _ => Err(ParamError {
-                name: "estimator".into(),
-                value: i as f64,
-                allowed: "0 (sample count), 1 (edge timing), 2 (sample count, tracking filter) or 3 (edge timing, tracking filter)".into(),
-            }),
-        }
-    }
-
-    /// The FMU's integer value.
-    pub fn index(self) -> i64 {
-        match self {
-            Self::SampleCount => 0,
-            Self::EdgeTiming => 1,
-            Self::TrackSampleCount => 2,
-            Self::TrackEdgeTiming => 3,
-        }
-    }
-
     /// The pulse times are the interpolated crossings (else the samples the edges are seen at).
     pub fn edge_timed(self) -> bool {
         matches!(self, Self::EdgeTiming | Self::TrackEdgeTiming)

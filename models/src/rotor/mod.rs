@@ -13,8 +13,8 @@ mod restitution;
 pub use dynamics::{angular_momentum, contact_forces, energy, penetrations, rhs, whirl_rate, ContactSum};
 pub use integrator::{Method, SolverStats, DEFAULT_MAX_STEPS, H_MAX};
 pub use params::{
-    default_pin_stiffness, ContactLaw, ContactParams, DriveMode, RotorInputs, RotorParams, PIN_DIAMETER,
-    PIN_E,
+    default_pin_stiffness, ContactLaw, ContactNames, ContactParams, DriveMode, RotorInputs, RotorParams,
+    MAX_STEPS, PIN_DIAMETER, PIN_E,
 };
 pub use restitution::{restitution_alpha, restitution_of_alpha, V_IN_MIN};
 

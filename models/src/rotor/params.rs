@@ -1,13 +1,13 @@
 //! Parameters and inputs of the rotor-bearing plant, their defaults (docs/model.md, parameters and defaults) and validation.
 
 use crate::geometry::within_gap;
-use crate::params::{check, non_negative, positive, within, ParamError};
+use crate::params::{check, Bounds, Choice, Indexed, Param, ParamError};
 use crate::pins::MAX_PINS;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
 /// How the drive torque T_a is produced.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum DriveMode {
     /// T_a = input `drive.torque`.
     Torque,
@@ -32,27 +32,19 @@ pub enum ContactLaw {
     Restitution,
 }
 
-impl ContactLaw {
-    /// From the FMU's integer (0 linear, 1 restitution).
-    pub fn from_index(i: i32) -> Result<Self, ParamError> {
-        match i {
-            0 => Ok(Self::Linear),
-            1 => Ok(Self::Restitution),
-            _ => Err(ParamError {
-                name: "contact.law".into(),
-                value: i as f64,
-                allowed: "0 (linear spring-dashpot) or 1 (Hunt-Crossley with restitution)".into(),
-            }),
-        }
-    }
+impl Choice for DriveMode {
+    const NAME: &'static str = "drive.mode";
+    const ALL: &'static [(Self, &'static str)] = &[
+        (Self::Torque, "torque input"),
+        (Self::Speed, "speed-controlled motor"),
+        (Self::Prescribed, "prescribed spin"),
+    ];
+}
 
-    /// The FMU's integer value.
-    pub fn index(self) -> i32 {
-        match self {
-            Self::Linear => 0,
-            Self::Restitution => 1,
-        }
-    }
+impl Choice for ContactLaw {
+    const NAME: &'static str = "contact.law";
+    const ALL: &'static [(Self, &'static str)] =
+        &[(Self::Linear, "linear spring-dashpot"), (Self::Restitution, "Hunt-Crossley with restitution")];
 }
 
 /// One kind of contact (wall or pins): normal law constants and Coulomb friction mu.
@@ -113,6 +105,10 @@ pub struct RotorParams {
     pub q0: [f64; 6],
 }
 
+/// `max_steps`: the bound on internal integrator steps per communication step
+/// ([`super::Rotor::set_max_steps`]), an fmi2Integer parameter of the FMU.
+pub const MAX_STEPS: Param = Param::new("max_steps", "", Bounds::closed(1.0, f64::INFINITY));
+
 /// Young's modulus of the default steel pins, Pa.
 pub const PIN_E: f64 = 200e9;
 /// Diameter of the default pins (0.375 in), m.
@@ -159,52 +155,115 @@ impl Default for RotorParams {
     }
 }
 
-impl ContactParams {
-    /// Ranges of `<kind>.k`, `.zeta`, `.mu`, `.e`, `.n`.
-    fn validate(&self, kind: &str) -> Result<(), ParamError> {
-        non_negative(format_args!("{kind}.k"), self.k)?;
-        within(format_args!("{kind}.zeta"), self.zeta, 0.0, 10.0)?;
-        within(format_args!("{kind}.mu"), self.mu, 0.0, 10.0)?;
-        check(format_args!("{kind}.e"), self.e, self.e > 0.0 && self.e <= 1.0, "(0, 1]")?;
-        within(format_args!("{kind}.n"), self.n, 1.0, 3.0)
+/// The five parameters of one kind of contact, `<kind>.k`, `.zeta`, `.mu`, `.e`, `.n`.
+pub struct ContactNames {
+    pub k: Param,
+    pub zeta: Param,
+    pub mu: Param,
+    pub e: Param,
+    pub n: Param,
+}
+
+impl ContactNames {
+    const fn of(
+        k: &'static str,
+        zeta: &'static str,
+        mu: &'static str,
+        e: &'static str,
+        n: &'static str,
+    ) -> Self {
+        ContactNames {
+            k: Param::new(k, "N/m", Bounds::NON_NEGATIVE),
+            zeta: Param::new(zeta, "1", Bounds::closed(0.0, 10.0)),
+            mu: Param::new(mu, "1", Bounds::closed(0.0, 10.0)),
+            e: Param::new(e, "1", Bounds::positive_up_to(1.0)),
+            n: Param::new(n, "1", Bounds::closed(1.0, 3.0)),
+        }
     }
 }
 
+impl ContactParams {
+    fn validate(&self, names: &ContactNames) -> Result<(), ParamError> {
+        names.k.check(self.k)?;
+        names.zeta.check(self.zeta)?;
+        names.mu.check(self.mu)?;
+        names.e.check(self.e)?;
+        names.n.check(self.n)
+    }
+}
+
+/// The plant's parameters as data: FMU name, unit and static range of each (docs/model.md,
+/// parameters and defaults). `validate` checks them; the rotor FMU declares them.
 impl RotorParams {
+    pub const M: Param = Param::new("m", "kg", Bounds::POSITIVE);
+    pub const R_D: Param = Param::new("R_d", "m", Bounds::POSITIVE);
+    /// Also > R_d (checked in `validate`).
+    pub const R_B: Param = Param::new("R_b", "m", Bounds::POSITIVE);
+    /// Also < R_d (checked in `validate`).
+    pub const EPS: Param = Param::new("eps", "m", Bounds::NON_NEGATIVE);
+    pub const K1: Param = Param::new("k1", "N/m", Bounds::NON_NEGATIVE);
+    pub const C1: Param = Param::new("c1", "N.s/m", Bounds::NON_NEGATIVE);
+    pub const I: Param = Param::new("I", "kg.m2", Bounds::POSITIVE);
+    pub const WALL: ContactNames = ContactNames::of("wall.k", "wall.zeta", "wall.mu", "wall.e", "wall.n");
+    pub const PIN: ContactNames = ContactNames::of("pin.k", "pin.zeta", "pin.mu", "pin.e", "pin.n");
+    pub const PIN_COUNT: Param = Param::new("pin.count", "", Bounds::closed(0.0, MAX_PINS as f64));
+    pub const PIN_ANGLE: Indexed =
+        Indexed { stem: "pin", field: ".angle", unit: "rad", bounds: Bounds::closed(-2.0 * PI, 2.0 * PI) };
+    pub const V_REG: Param = Param::new("v_reg", "m/s", Bounds::POSITIVE);
+    pub const DRIVE_GAIN: Param = Param::new("drive.gain", "N.m.s/rad", Bounds::NON_NEGATIVE);
+    pub const DRIVE_TORQUE_MAX: Param = Param::new("drive.torque_max", "N.m", Bounds::NON_NEGATIVE);
+    pub const RTOL: Param = Param::new("rtol", "1", Bounds::closed(1e-13, 1e-2));
+    pub const ATOL: Param = Param::new("atol", "1", Bounds::closed(1e-20, 1e-3));
+    /// `x0, y0, theta0, vx0, vy0, omega0`; (x0, y0) also within R_b (checked in `validate`).
+    pub const Q0: [Param; 6] = [
+        Param::new("x0", "m", Bounds::FINITE),
+        Param::new("y0", "m", Bounds::FINITE),
+        Param::new("theta0", "rad", Bounds::FINITE),
+        Param::new("vx0", "m/s", Bounds::FINITE),
+        Param::new("vy0", "m/s", Bounds::FINITE),
+        Param::new("omega0", "rad/s", Bounds::FINITE),
+    ];
+
     /// Refuse values the model cannot run with; the error names the FMU variable and the allowed range.
     pub fn validate(&self) -> Result<(), ParamError> {
-        positive("m", self.m)?;
-        positive("R_d", self.r_disc)?;
+        Self::M.check(self.m)?;
+        Self::R_D.check(self.r_disc)?;
+        Self::R_B.check(self.r_bearing)?;
         check("R_b", self.r_bearing, self.r_bearing > self.r_disc, format!("> R_d = {}", self.r_disc))?;
-        check(
-            "eps",
-            self.eps,
-            self.eps >= 0.0 && self.eps < self.r_disc,
-            format!("[0, R_d = {})", self.r_disc),
-        )?;
-        non_negative("k1", self.k1)?;
-        non_negative("c1", self.c1)?;
-        positive("I", self.inertia)?;
-        self.wall.validate("wall")?;
-        within("pin.count", self.pin_count as f64, 0.0, MAX_PINS as f64)?;
+        Self::EPS.check(self.eps)?;
+        check("eps", self.eps, self.eps < self.r_disc, format!("[0, R_d = {})", self.r_disc))?;
+        Self::K1.check(self.k1)?;
+        Self::C1.check(self.c1)?;
+        Self::I.check(self.inertia)?;
+        self.wall.validate(&Self::WALL)?;
+        Self::PIN_COUNT.check(self.pin_count as f64)?;
         for (i, &a) in self.pin_angles.iter().enumerate() {
-            within(format!("pin[{}].angle", i + 1), a, -2.0 * PI, 2.0 * PI)?;
+            Self::PIN_ANGLE.at(i).check(a)?;
         }
-        self.pin.validate("pin")?;
-        positive("v_reg", self.v_reg)?;
-        non_negative("drive.gain", self.drive_gain)?;
-        non_negative("drive.torque_max", self.drive_torque_max)?;
-        within("rtol", self.rtol, 1e-13, 1e-2)?;
-        within("atol", self.atol, 1e-20, 1e-3)?;
-        let names = ["x0", "y0", "theta0", "vx0", "vy0", "omega0"];
-        for (n, &v) in names.iter().zip(&self.q0) {
-            check(n, v, true, "finite")?;
+        self.pin.validate(&Self::PIN)?;
+        Self::V_REG.check(self.v_reg)?;
+        Self::DRIVE_GAIN.check(self.drive_gain)?;
+        Self::DRIVE_TORQUE_MAX.check(self.drive_torque_max)?;
+        Self::RTOL.check(self.rtol)?;
+        Self::ATOL.check(self.atol)?;
+        for (p, &v) in Self::Q0.iter().zip(&self.q0) {
+            p.check(v)?;
         }
         let r = self.q0[0].hypot(self.q0[1]);
         let allowed = format!("|(x0, y0)| <= R_b = {}", self.r_bearing);
         check("x0", self.q0[0], r <= self.r_bearing, &allowed)?;
         check("y0", self.q0[1], r <= self.r_bearing, &allowed)?;
         Ok(())
+    }
+
+    /// L_min for the current pin count (docs/model.md, pin geometry); fewer than 3 pins cannot
+    /// keep the disc off the wall (0).
+    pub fn pin_minimum(&self) -> f64 {
+        if self.pin_count < 3 {
+            0.0
+        } else {
+            crate::geometry::min_protrusion(self.r_disc, self.r_bearing, self.pin_count)
+        }
     }
 
     /// Radial clearance r0 = R_b - R_d.
