@@ -719,3 +719,121 @@ pub fn whirl_rate(q: &[f64; 6]) -> f64 {
         0.0
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    type Y = [f64; NY];
+    type Mat = [[f64; 6]; NY];
+
+    /// Typical size of each mechanical state (m, rad, m/s, rad/s): difference steps and the
+    /// scale of the comparison.
+    const TYP: [f64; 6] = [1e-3, 1e-3, 1.0, 1e-2, 1e-2, 1.0];
+
+    /// Central-difference Jacobian, for checking the analytic one.
+    fn fd_jacobian(plant: &Plant, y: &Y) -> Mat {
+        let mut j: Mat = [[0.0; 6]; NY];
+        for c in 0..6 {
+            let d = 1e-7 * y[c].abs().max(TYP[c]);
+            let (mut yp, mut ym) = (*y, *y);
+            yp[c] += d;
+            ym[c] -= d;
+            let (mut fp, mut fm) = ([0.0; NY], [0.0; NY]);
+            plant.rhs(&yp, &mut fp);
+            plant.rhs(&ym, &mut fm);
+            for r in 0..NY {
+                j[r][c] = (fp[r] - fm[r]) / (yp[c] - ym[c]);
+            }
+        }
+        j
+    }
+
+    /// The analytic Jacobian (of the RODAS5 steps) against central differences: free flight, wall
+    /// contact sliding and rolling (slip of order v_reg), one pin, two pins at the 45 degree
+    /// corner; torque, speed and prescribed drive; with and without contact damping.
+    #[test]
+    fn analytic_jacobian_matches_finite_differences() {
+        use std::f64::consts::PI;
+        let base = RotorParams { c1: 0.3, ..Default::default() };
+        let r0 = base.gap();
+        let l = 1.1 * crate::geometry::min_protrusion(base.r_disc, base.r_bearing, 4);
+        let rho = base.r_bearing - l;
+        let nopin = RotorParams { pin_count: 0, ..base.clone() };
+        let mut damped = nopin.clone();
+        damped.wall.zeta = 0.05;
+        let u = RotorInputs { torque: 0.7, load: [3.0, -2.0], ..Default::default() };
+        let mut pins = u;
+        pins.protrusion[..4].fill(l);
+        let mut cases: Vec<(&str, RotorParams, RotorInputs, Y)> = Vec::new();
+        cases.push(("free", nopin.clone(), u, [1e-3, -2e-3, 0.3, 0.05, -0.02, 40.0, 0.0, 0.0]));
+        // Wall contact 20 um deep, sliding (|v_t| >> v_reg).
+        let (pen, (sa, ca)) = (20e-6, 0.7_f64.sin_cos());
+        let rw = r0 + pen;
+        let wall = [rw * ca, rw * sa, 1.1, -0.3 * sa + 0.01 * ca, 0.3 * ca + 0.01 * sa, 30.0, 0.0, 0.0];
+        cases.push(("wall slip", nopin.clone(), u, wall));
+        cases.push(("wall slip damped", damped.clone(), u, wall));
+        // Rolling: slip t.v + omega l = 4e-4 m/s, inside the regularisation.
+        let om = 60.0;
+        let vtb = -om * (base.r_disc - pen) + 4e-4;
+        let roll = [rw * ca, rw * sa, 2.0, -vtb * sa + 0.02 * ca, vtb * ca + 0.02 * sa, om, 0.0, 0.0];
+        cases.push(("rolling", nopin.clone(), u, roll));
+        cases.push(("rolling damped", damped.clone(), u, roll));
+        let speed = RotorParams { drive_mode: DriveMode::Speed, ..nopin.clone() };
+        let us = RotorInputs { speed_set: 65.0, ..u };
+        cases.push(("rolling speed drive", speed, us, roll));
+        let presc = RotorParams { drive_mode: DriveMode::Prescribed, ..nopin.clone() };
+        cases.push(("rolling prescribed", presc, us, roll));
+        // Pin 0 (angle 0), 2 um deep; then the 45 degree corner on pins 0 and 1.
+        let xp = rho - base.r_disc + 2e-6;
+        let pin = [xp, 1e-4, 0.4, 0.03, 0.2, 25.0, 0.0, 0.0];
+        cases.push(("pin", base.clone(), pins, pin));
+        let mut dpin = base.clone();
+        dpin.pin.zeta = 0.02;
+        cases.push(("pin damped", dpin, pins, pin));
+        let rc = 4.7595e-3; // r_free at 45 degrees is 4.75849 mm (docs/model.md, pin geometry)
+        let corner = [rc * (PI / 4.0).cos(), rc * (PI / 4.0).sin(), 5.0, 0.02, 0.01, -12.0, 0.0, 0.0];
+        cases.push(("two pins", base.clone(), pins, corner));
+        // Restitution law: Hertz wall sliding, rolling and damped, a Hertz pin, a linear-exponent
+        // pin at low restitution (D from an onset at 0.05 m/s).
+        let mut hertz = RotorParams { contact_law: ContactLaw::Restitution, ..nopin.clone() };
+        (hertz.wall.n, hertz.wall.k, hertz.wall.e) = (1.5, 3e10, 0.5);
+        cases.push(("hertz wall slip", hertz.clone(), u, wall));
+        cases.push(("hertz wall rolling", hertz, u, roll));
+        let mut hpin = RotorParams { contact_law: ContactLaw::Restitution, ..base.clone() };
+        (hpin.pin.n, hpin.pin.k, hpin.pin.e) = (1.5, 1e10, 0.7);
+        cases.push(("hertz pin", hpin.clone(), pins, pin));
+        hpin.pin = RotorParams::default().pin;
+        hpin.pin.e = 0.3;
+        cases.push(("restitution pin", hpin, pins, pin));
+        for (name, p, u, y) in cases {
+            let mut plant = Plant::new(&p, &u);
+            for j in 0..NC {
+                plant.set_onset_speed(j, 0.05);
+            }
+            let mut g = [0.0; NC];
+            plant.penetrations(y[0], y[1], &mut g);
+            let touching = g.iter().filter(|&&v| v > 0.0).count();
+            let expect = match name {
+                "free" => 0,
+                "two pins" => 2,
+                _ => 1,
+            };
+            assert_eq!(touching, expect, "{name}: contacts {g:?}");
+            let ja = plant.jacobian(&y, &g.map(|v| v > 0.0));
+            let jf = fd_jacobian(&plant, &y);
+            for r in 0..NY {
+                let scale = (0..6).map(|c| (ja[r][c] * TYP[c]).abs()).fold(0.0, f64::max);
+                for c in 0..6 {
+                    let d = ((ja[r][c] - jf[r][c]) * TYP[c]).abs();
+                    assert!(
+                        d <= 1e-6 * scale + 1e-12,
+                        "{name}: J[{r}][{c}] analytic {:e} vs fd {:e} (row scale {scale:e})",
+                        ja[r][c],
+                        jf[r][c]
+                    );
+                }
+            }
+        }
+    }
+}

@@ -173,7 +173,7 @@ impl Rotor {
     }
 
     /// Integrate with inputs held constant from [`Rotor::time`] to exactly `t_end`, adaptive and
-    /// error-controlled, locating contact onset and release (see `integrator.rs`). In prescribed
+    /// error-controlled, locating contact onset and release (see `integrator/`). In prescribed
     /// mode omega is first set to `speed_set` (the kinetic-energy jump is booked as input work).
     /// Fails (state left at the last accepted step) on invalid inputs, `t_end` before the current
     /// time, step-size underflow, NaN, or more than the internal step bound in this call.

@@ -1,0 +1,101 @@
+//! What the integrator reports beyond the state: the solver counters ([`SolverStats`]) and the
+//! running accounts over the accepted steps (largest radius, largest normal force and time in
+//! contact per contact), taken on the dense output so that they do not depend on where
+//! communication points cut the steps.
+
+use super::trial::Trial;
+use super::{Integrator, Plant, NC, NY, Y};
+use serde::{Deserialize, Serialize};
+
+/// Bound on the Hermite cubic's overshoot of its end values, per unit of dt (|rate_a| +
+/// |rate_b|): the exact bound is 4/27, rounded up to 1/4 (see [`step_max`]).
+const OVERSHOOT: f64 = 0.25;
+/// Golden-section search to 1e-9 of the step: the value at a smooth peak is flat there to
+/// ~1e-18 relative.
+const GOLDEN_TOL: f64 = 1e-9;
+/// Inverse golden ratio (sqrt(5) - 1) / 2.
+const R: f64 = 0.618_033_988_749_894_9;
+
+/// Cumulative solver counters.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SolverStats {
+    /// Right-hand-side evaluations (including those for Jacobians).
+    pub rhs_evals: u64,
+    /// Jacobian evaluations (Rosenbrock).
+    pub jacobians: u64,
+    /// Accepted steps.
+    pub accepted: u64,
+    /// Steps rejected by the error test.
+    pub rejected: u64,
+    /// Accepted Rosenbrock steps.
+    pub stiff_steps: u64,
+    /// Located contact events (onsets and releases).
+    pub events: u64,
+    /// Switches between the two methods.
+    pub switches: u64,
+}
+
+impl Integrator {
+    /// Running accounts over one accepted step from `y0` (derivative `f0`), dt long, with the
+    /// contact set `self.active` throughout (steps end at every located onset and release).
+    /// Contact times add dt. The maxima of r and of each active contact's normal force are those
+    /// of the step's dense output, not only of its ends ([`step_max`]), so they do not depend on
+    /// where communication points cut the steps.
+    pub(super) fn accumulate(&mut self, plant: &Plant, y0: &Y, f0: &Y, tr: &Trial, dt: f64) {
+        let (y1, f1) = (&tr.y1, &tr.f1);
+        let at = |s: f64| -> Y {
+            // x, y, vx, vy are all the radius and the normal forces need.
+            std::array::from_fn(|i| if matches!(i, 0 | 1 | 3 | 4) { tr.dense.eval(s, i) } else { 0.0 })
+        };
+        // r^2 and its rate 2 B . v: no square root on the per-step path.
+        let r2 = |q: &Y| (q[0] * q[0] + q[1] * q[1], 2.0 * (q[0] * q[3] + q[1] * q[4]));
+        let dense_r2 = |s: f64| {
+            let (x, y) = (tr.dense.eval(s, 0), tr.dense.eval(s, 1));
+            x * x + y * y
+        };
+        self.r_max = step_max(self.r_max * self.r_max, dt, r2(y0), r2(y1), dense_r2).sqrt();
+        for j in 0..NC {
+            if self.active[j] {
+                self.contact_time[j] += dt;
+                let (n0, n1) =
+                    (plant.normal_force_and_rate(j, y0, f0), plant.normal_force_and_rate(j, y1, f1));
+                let force = |s: f64| plant.normal_force_and_rate(j, &at(s), &[0.0; NY]).0;
+                self.force_max[j] = step_max(self.force_max[j], dt, n0, n1, force);
+            }
+        }
+    }
+}
+
+/// The larger of `current` and the largest value over a step of length `dt` of a quantity with
+/// (value, rate) `a` at its start and `b` at its end, and value `g(s)` on the dense output, s in
+/// [0, 1]. Unless the rate falls from positive to negative across the step, the largest value is
+/// at an end. Otherwise the peak is between: if even the Hermite cubic of the end values and
+/// rates, which overshoots them by at most 4/27 dt (|rate_a| + |rate_b|) (bounded here by 1/4),
+/// cannot reach `current`, nothing changes; else a golden-section search on the dense output
+/// finds the peak. Assumes at most one extremum per step, as for the radius (steps <= 10 ms,
+/// whirl periods ~0.45 s) and for a contact force (steps in contact <= 1/20 of an impact).
+fn step_max(current: f64, dt: f64, a: (f64, f64), b: (f64, f64), g: impl Fn(f64) -> f64) -> f64 {
+    let ends = current.max(a.0).max(b.0);
+    if !(a.1 > 0.0 && b.1 < 0.0) || a.0.max(b.0) + OVERSHOOT * dt * (a.1 - b.1) < current {
+        return ends;
+    }
+    let (mut lo, mut hi) = (0.0, 1.0);
+    let (mut c, mut d) = (hi - R * (hi - lo), lo + R * (hi - lo));
+    let (mut gc, mut gd) = (g(c), g(d));
+    while hi - lo > GOLDEN_TOL {
+        if gc >= gd {
+            hi = d;
+            d = c;
+            gd = gc;
+            c = hi - R * (hi - lo);
+            gc = g(c);
+        } else {
+            lo = c;
+            c = d;
+            gc = gd;
+            d = lo + R * (hi - lo);
+            gd = g(d);
+        }
+    }
+    ends.max(gc).max(gd)
+}

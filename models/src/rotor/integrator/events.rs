@@ -1,0 +1,108 @@
+//! Contact onset and release: the switching functions (penetrations) sampled on each trial
+//! step's dense output, the earliest sign change located by bisection, and the contact set with
+//! its onset counts kept in step with the located switches.
+
+use super::trial::Trial;
+use super::{time_res, Integrator, Plant, FREE_HOLD, NC, Y};
+
+/// Where a trial's dense output is sampled for sign changes, as fractions of the step (the end
+/// is the step's own y1). Four samples catch every impact the step caps leave long enough
+/// (see `Integrator::no_tunnel`).
+const SAMPLES: [f64; 4] = [0.25, 0.5, 0.75, 1.0];
+/// Bound on the bisection steps for one switch, a safeguard: the loop stops at the time
+/// resolution, at least 1e-12 of a step up to `H_MAX`, after ~40.
+const BISECT_MAX: usize = 80;
+
+impl Integrator {
+    /// Earliest contact switch within the trial step: (s in (0, 1], contact index).
+    pub(super) fn find_event(
+        &mut self,
+        plant: &Plant,
+        tr: &Trial,
+        h: f64,
+        t: f64,
+        exclude: Option<usize>,
+    ) -> Option<(f64, usize)> {
+        if !plant.contacts {
+            return None;
+        }
+        let mut g = [0.0; NC];
+        let mut prev = 0.0;
+        let tol = time_res(t) / h;
+        for &s in &SAMPLES {
+            let (x, y) =
+                if s == 1.0 { (tr.y1[0], tr.y1[1]) } else { (tr.dense.eval(s, 0), tr.dense.eval(s, 1)) };
+            plant.penetrations(x, y, &mut g);
+            let mut best: Option<(f64, usize)> = None;
+            for j in 0..NC {
+                if Some(j) == exclude || !g[j].is_finite() || (g[j] > 0.0) == self.active[j] {
+                    continue;
+                }
+                // Bisect on "still on the side of the current contact set".
+                let (mut lo, mut hi) = (prev, s);
+                let mut gg = [0.0; NC];
+                for _ in 0..BISECT_MAX {
+                    if hi - lo <= tol {
+                        break;
+                    }
+                    let mid = 0.5 * (lo + hi);
+                    plant.penetrations(tr.dense.eval(mid, 0), tr.dense.eval(mid, 1), &mut gg);
+                    if (gg[j] > 0.0) == self.active[j] {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                if best.is_none_or(|(b, _)| hi < b) {
+                    best = Some((hi, j));
+                }
+            }
+            if best.is_some() {
+                // The step is redone to end on the switch: this sample is past it (the trial
+                // integrates the field of the current contact set, so past an onset its dense
+                // output runs into the obstacle) and must not count toward the peaks.
+                return best;
+            }
+            for (p, &gj) in self.peak.iter_mut().zip(&g) {
+                *p = p.max(gj);
+            }
+            prev = s;
+        }
+        None
+    }
+
+    /// Bring the contact set in line with the state (inputs such as pin protrusion may have changed).
+    pub(crate) fn sync_contacts(&mut self, plant: &mut Plant, t: f64, y: &Y) {
+        let mut g = [0.0; NC];
+        plant.penetrations(y[0], y[1], &mut g);
+        for j in 0..NC {
+            let now = g[j] > 0.0;
+            if now != self.active[j] {
+                self.flip(plant, j, now, t, y);
+            }
+        }
+    }
+
+    /// Contact `j` begins (`on`) or ends at time `t`, state `y`.
+    pub(super) fn flip(&mut self, plant: &mut Plant, j: usize, on: bool, t: f64, y: &Y) {
+        self.active[j] = on;
+        self.stats.events += 1;
+        if on {
+            self.impacts[j] += 1;
+            if j == 0 {
+                self.impacts_wall += 1;
+                if self.first_wall < 0.0 {
+                    self.first_wall = t;
+                }
+            } else {
+                self.impacts_pins += 1;
+            }
+            self.onset_speed[j] = plant.penetration_rate(j, y);
+            plant.set_onset_speed(j, self.onset_speed[j]);
+        } else if j > 0 {
+            // A pin impact is an isolated bounce, not a chattering contact: once it is over
+            // DOPRI5 takes the free flight at once (the hold of FREE_HOLD is for the wall).
+            self.free_time = FREE_HOLD;
+        }
+    }
+}

@@ -1,0 +1,366 @@
+//! Adaptive integrator with contact-event location: Dormand-Prince 5(4) in free flight,
+//! Rosenbrock RODAS5 while a contact is active.
+//!
+//! Why our own: the crates looked at do not fit the plant. `ode_solvers` (Dopri5/Dop853) has no
+//! event location and no access to its step state; `differential-equations` has events (Brent on
+//! the dense output) but its solver state (step size, controller memory) is not serialisable, so
+//! an FMU snapshot could not resume bit-for-bit; `diffsol` (BDF/SDIRK, events) is a large generic
+//! stack built around its DSL and heap vectors, heavy for a 6-state system called every 1 ms of
+//! co-simulation; `russell_ode` (DoPri5/8, Radau5) pulls `russell_lab`, which links OpenBLAS/LAPACK
+//! through FFI (the crate must stay pure Rust, nalgebra + serde only). An 8-state problem is
+//! small enough that a hand-written stepper on `[f64; 8]` arrays is allocation-free and fast
+//! (the stage matrix reduces to a 3x3 block, see [`stage_solver::StageSolver`]).
+//!
+//! Method. The state is `[x, y, theta, vx, vy, omega, D, W]` (D, W are quadratures of dissipated and
+//! input work, integrated with the same stages).
+//! * Free flight: DOPRI5 with FSAL, PI step control (beta 0.04) and its 4th-order dense output
+//!   (Hairer-Norsett-Wanner, "Solving ODEs I", II.5 and the dopri5 code).
+//! * Contact: regularised friction with a slip below v_reg is stiff, with an eigenvalue
+//!   ~ mu N / (m_eff v_reg) ~ 4e6 1/s in rolling (docs/model.md, contact stiffness). Every
+//!   contact onset hands the step to RODAS5 (Di Marzo's coefficients, Hairer-Wanner "Solving
+//!   ODEs II"; 8 stages, order 5(4), L-stable, stiffly accurate), with the analytic Jacobian of
+//!   `Plant::jacobian` (checked against central differences by its unit test in dynamics.rs)
+//!   taken on the located contact set, and a cubic Hermite dense output for the event search.
+//!   It switches back to DOPRI5 after [`FREE_HOLD`] without contact (a chattering contact would
+//!   otherwise flip methods every bounce). Measured on the 20 s no-pin run-up (`cargo bench -p
+//!   models --bench runup`): the rolling phase is accuracy-bound, not stability-bound (the omega
+//!   error sets the step in 95 % of steps, following the 1 kHz radial contact oscillation), so
+//!   order 5 needs 2.6x fewer steps than RODAS4 did, and eager switching needs 4x fewer steps
+//!   than DOPRI5 at its stability limit in the chattering phase.
+//! * Contacts: the switching functions are the penetrations (wall r - r0, pin R_d - d_i). After a
+//!   step passes the error test the functions are sampled on its dense output at s = 1/4, 1/2, 3/4, 1
+//!   and compared with the current contact set; the earliest sign change is bisected on the dense
+//!   output to 1e-14 (relative) and the step is redone to end exactly there, so no step straddles a
+//!   contact onset or release. An onset counts as an impact and caps the next step at
+//!   0.05 pi sqrt(m/k) (1/20 of a contact half-period) to avoid a run of rejections.
+//! * Tolerances: error norm RMS(err_i / (atol_i + rtol max(|y0_i|, |y1_i|))) over all eight states,
+//!   atol_i = atol * (1, 1, 1e3, 10, 10, 1e3, 1e3, 1e3) for (x, y [m], theta [rad], vx, vy [m/s],
+//!   omega [rad/s], D, W [J]) -- the reference implementation's ratios (docs/model.md, oracles) for
+//!   the mechanical states. D is controlled too: in rolling it follows the stiff creep slip, and
+//!   without control the energy balance drifts by ~1e-4 of the input work.
+//! * Bounds: steps are at most [`H_MAX`]; an `advance` call takes at most `max_steps` steps
+//!   (default [`DEFAULT_MAX_STEPS`]) and fails if a step falls below [`TIME_RES`] (1 + |t|) s or a state
+//!   turns NaN, so a call always returns.
+//!
+//! Files, one concern each:
+//! * `mod.rs`: the [`Integrator`] state (part of an FMU snapshot) and [`Integrator::advance`], the
+//!   step loop that ties the rest together;
+//! * `trial.rs`: what a trial step is made of: stage evaluation with the rotated angle, stage
+//!   combination, the error norm, the result with its dense output;
+//! * `dopri5.rs`: the Dormand-Prince tableau, its trial step and PI step control;
+//! * `rodas5.rs`: the RODAS5 tableau, its trial step and predictive step control;
+//! * `stage_solver.rs`: the linear stage solve of a Rosenbrock step;
+//! * `events.rs`: contact onset and release: location on the dense output, the contact set;
+//! * `step_caps.rs`: the bounds a contact puts on the step (no tunnelling, onset cap, grading);
+//! * `diagnostics.rs`: solver counters and the running accounts (maxima, contact times).
+
+// Index loops over fixed-size state arrays read like the formulas; coefficients are as published.
+#![allow(clippy::needless_range_loop, clippy::excessive_precision)]
+
+mod diagnostics;
+mod dopri5;
+mod events;
+mod rodas5;
+mod stage_solver;
+mod step_caps;
+mod trial;
+
+pub use diagnostics::SolverStats;
+
+use super::dynamics::{Plant, NC, NY};
+use serde::{Deserialize, Serialize};
+use trial::{Angle, Tol};
+
+/// Largest step, s (keeps the contact sampling dense enough to catch grazing contacts).
+pub const H_MAX: f64 = 0.01;
+/// Contact-free time after which the Rosenbrock phase ends, s.
+pub const FREE_HOLD: f64 = 0.02;
+/// Default bound on internal steps per `advance` call: about 1-3 s of CPU, so an impossible
+/// step (a stiffness no tolerance can follow, a step of 1e300 s) fails instead of hanging the
+/// master, which cannot cancel a synchronous `fmi2DoStep`. The 20 s run-ups need ~1e5 steps
+/// per second of rolling contact, so one call may still cover several seconds.
+pub const DEFAULT_MAX_STEPS: u64 = 1_000_000;
+
+/// Scale of atol per mechanical state (see module docs).
+const ATOL_SCALE: [f64; NY] = [1.0, 1.0, 1e3, 10.0, 10.0, 1e3, 1e3, 1e3];
+/// Time resolution relative to 1 + |t|: events are located to it and no step may be shorter
+/// (at least ~45 ulp of t: a shorter step would move t by rounding noise only).
+const TIME_RES: f64 = 1e-14;
+/// First step when none is known (the first call), s: a cautious guess, short against every
+/// free-flight time scale; the controllers grow it by up to 6-10x per step, so it costs a
+/// handful of steps once.
+const H_INIT: f64 = 1e-5;
+/// A step within this fraction of the rest of the call is the rest (t_end - t rounds).
+const END_ROUND: f64 = 1e-9;
+/// A step that would leave less than this fraction of itself before t_end is stretched to
+/// t_end, instead of a sliver step after it.
+const END_STRETCH: f64 = 1e-3;
+/// Step-size safety factor of both controllers (the codes' 0.9): the new step aims at an error
+/// of 0.9^5 ~ 0.6 of the tolerance, so that most steps pass.
+const SAFETY: f64 = 0.9;
+/// Floor of the error in the controllers: keeps `powf` and the division finite on an exact step.
+const ERR_FLOOR: f64 = 1e-300;
+/// Error taken for a trial that turned non-finite: shrinks the step by the controllers' limit.
+const ERR_NON_FINITE: f64 = 1e10;
+
+/// `TIME_RES` (1 + |t|): the time resolution at t, s.
+#[inline]
+fn time_res(t: f64) -> f64 {
+    TIME_RES * (1.0 + t.abs())
+}
+
+/// Which stepper is in use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Method {
+    /// Dormand-Prince 5(4).
+    Explicit,
+    /// RODAS5 Rosenbrock (contact).
+    Rosenbrock,
+}
+
+/// The integrator's persistent state (part of an FMU snapshot).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub(crate) struct Integrator {
+    /// Next step size to try (0 = not yet chosen).
+    pub h: f64,
+    pub method: Method,
+    fac_old: f64,
+    /// Previous accepted Rosenbrock error to the power 1/5 (at least 1e-2^(1/5)).
+    err_old: f64,
+    h_old: f64,
+    first: bool,
+    rejected_last: bool,
+    /// Time since the last contact while in Rosenbrock mode (switch back after [`FREE_HOLD`]).
+    free_time: f64,
+    /// Contact set as located by the event logic (wall, pins by index).
+    pub active: [bool; NC],
+    pub impacts_wall: u64,
+    pub impacts_pins: u64,
+    /// Contact onsets per contact (wall, then the pins by index).
+    pub impacts: [u64; NC],
+    /// Largest penetration of each contact seen during the current `advance` call (sampled at
+    /// the dense-output points the event search uses), m: the peak load of an impact shorter
+    /// than a communication step, which the state at the communication point misses.
+    pub peak: [f64; NC],
+    /// Penetration rate of each contact at its last located onset, m/s (the restitution law's
+    /// v_in).
+    pub onset_speed: [f64; NC],
+    /// Time spent in each contact since the start: the sum of its located onset-to-release
+    /// intervals, s.
+    pub contact_time: [f64; NC],
+    /// Largest normal force of each contact since the start, N (see [`Integrator::accumulate`]).
+    pub force_max: [f64; NC],
+    /// Largest radius |r_B| since the start, m.
+    pub r_max: f64,
+    /// Time of the first wall onset, s (-1 before it).
+    pub first_wall: f64,
+    pub stats: SolverStats,
+    pub max_steps: u64,
+}
+
+impl Default for Integrator {
+    fn default() -> Self {
+        Integrator {
+            h: 0.0,
+            method: Method::Explicit,
+            fac_old: dopri5::FAC_OLD_MIN,
+            err_old: rodas5::ERR_OLD_MIN,
+            h_old: 0.0,
+            first: true,
+            rejected_last: false,
+            free_time: 0.0,
+            active: [false; NC],
+            impacts_wall: 0,
+            impacts_pins: 0,
+            impacts: [0; NC],
+            peak: [0.0; NC],
+            onset_speed: [0.0; NC],
+            contact_time: [0.0; NC],
+            force_max: [0.0; NC],
+            r_max: 0.0,
+            first_wall: -1.0,
+            stats: SolverStats::default(),
+            max_steps: DEFAULT_MAX_STEPS,
+        }
+    }
+}
+
+type Y = [f64; NY];
+type Mat = [[f64; 6]; NY];
+
+impl Integrator {
+    /// The error norm's tolerances: `atol` scaled per state by [`ATOL_SCALE`].
+    fn tol(rtol: f64, atol: f64) -> Tol {
+        let mut a = [0.0; NY];
+        for i in 0..NY {
+            a[i] = atol * ATOL_SCALE[i];
+        }
+        Tol { rtol, atol: a }
+    }
+
+    /// The step after an accepted one of `h`: the controller's `hn`, but no growth right after a
+    /// rejection (as in Hairer's codes).
+    #[inline]
+    fn after_accept(&self, h: f64, hn: f64) -> f64 {
+        if self.rejected_last {
+            hn.min(h)
+        } else {
+            hn
+        }
+    }
+
+    /// Any contact in the located set.
+    fn any_active(&self) -> bool {
+        self.active.iter().any(|&a| a)
+    }
+
+    /// Switch to method `m` (counted), restarting the controllers' memory of past steps.
+    fn set_method(&mut self, m: Method) {
+        if self.method != m {
+            self.method = m;
+            self.stats.switches += 1;
+            self.first = true;
+            self.fac_old = dopri5::FAC_OLD_MIN;
+            self.free_time = 0.0;
+        }
+    }
+
+    /// Integrate from `*t` to exactly `t_end` with the plant's inputs held.
+    pub(crate) fn advance(
+        &mut self,
+        plant: &mut Plant,
+        rtol: f64,
+        atol: f64,
+        t: &mut f64,
+        y: &mut Y,
+        t_end: f64,
+    ) -> Result<(), String> {
+        let tol = Self::tol(rtol, atol);
+        self.sync_contacts(plant, *t, y);
+        let mut g = [0.0; NC];
+        plant.penetrations(y[0], y[1], &mut g);
+        self.peak = g.map(|gj| gj.max(0.0));
+        let mut f0 = self.f(plant, y);
+        let mut a0 = Angle::new(y[2]);
+        if self.h.is_nan() || self.h <= 0.0 {
+            self.h = H_INIT;
+        }
+        let mut jac: Option<Mat> = None;
+        // Pending event: (end time of the redo step, contact index, step size to resume with).
+        let mut pending: Option<(f64, usize)> = None;
+        let mut steps: u64 = 0;
+        while *t < t_end {
+            steps += 1;
+            if steps > self.max_steps {
+                return Err(format!(
+                    "rotor: more than {} internal steps in one call (t = {})",
+                    self.max_steps, *t
+                ));
+            }
+            let remaining = t_end - *t;
+            let mut h = self.h.min(H_MAX).min(self.no_tunnel(plant, y, &f0)).min(self.grade(plant, y, rtol));
+            let mut to_end = false;
+            if let Some((te, _)) = pending {
+                h = te - *t;
+            } else if h >= remaining * (1.0 - END_ROUND) || remaining - h < END_STRETCH * h {
+                h = remaining;
+                to_end = true;
+            }
+            if h.is_nan() || h <= time_res(*t) {
+                return Err(format!("rotor: step size underflow (h = {h:e}) at t = {}", *t));
+            }
+            let trial = match self.method {
+                Method::Explicit => Some(self.dopri(plant, &tol, &a0, y, &f0, h)),
+                Method::Rosenbrock => {
+                    if jac.is_none() {
+                        jac = Some(self.jacobian(plant, &a0, y));
+                    }
+                    let j = jac.as_ref().expect("set above");
+                    self.rodas(plant, &tol, &a0, y, &f0, j, h)
+                }
+            };
+            let ok = trial.as_ref().is_some_and(|tr| tr.err <= 1.0 && tr.y1.iter().all(|v| v.is_finite()));
+            if !ok {
+                self.stats.rejected += 1;
+                let err = trial.map_or(f64::INFINITY, |tr| tr.err);
+                let err = if err.is_finite() { err } else { ERR_NON_FINITE };
+                self.h = match self.method {
+                    Method::Explicit => self.dp_control(h, err, false),
+                    Method::Rosenbrock => self.ros_control(h, err, false),
+                };
+                self.rejected_last = true;
+                pending = None;
+                continue;
+            }
+            let tr = trial.expect("checked");
+            let event_j = pending.take().map(|(_, j)| j);
+            let mut end_j = None;
+            if let Some((s, j)) = self.find_event(plant, &tr, h, *t, event_j) {
+                let tol_s = time_res(*t) / h;
+                if s <= 2.0 * tol_s {
+                    // The switch is at the start of the step: retry from the same state with the
+                    // new contact set, and the Jacobian of that set.
+                    self.flip(plant, j, !self.active[j], *t, y);
+                    self.cap_after_onset(plant, j);
+                    jac = None;
+                    continue;
+                }
+                if s < 1.0 - tol_s {
+                    pending = Some((*t + s * h, j));
+                    continue;
+                }
+                // At the end of the step: accept and switch there.
+                end_j = Some(j);
+            }
+            // Accept.
+            self.stats.accepted += 1;
+            if self.method == Method::Rosenbrock {
+                self.stats.stiff_steps += 1;
+                jac = None;
+            }
+            let h_new = match self.method {
+                Method::Explicit => self.dp_control(h, tr.err, true),
+                Method::Rosenbrock => self.ros_control(h, tr.err, true),
+            };
+            self.rejected_last = false;
+            let t0 = *t;
+            *t = if to_end { t_end } else { *t + h };
+            self.accumulate(plant, y, &f0, &tr, *t - t0);
+            *y = tr.y1;
+            f0 = tr.f1;
+            a0 = Angle { theta: y[2], s: tr.sc1.0, c: tr.sc1.1 };
+            let h_prev = self.h;
+            self.h = if to_end { h_new.max(h_prev) } else { h_new };
+            for j in [event_j, end_j].into_iter().flatten() {
+                self.flip(plant, j, !self.active[j], *t, y);
+                self.cap_after_onset(plant, j);
+                if self.active[j] && plant.restitution() {
+                    // The onset set this contact's damping: f(y) with it, for the next step.
+                    f0 = self.f(plant, y);
+                }
+            }
+            match self.method {
+                // Any contact is handed to RODAS5 at once: slip below v_reg is stiff, and even an
+                // elastic impact takes fewer RODAS5 than DOPRI5 steps at these tolerances.
+                Method::Explicit => {
+                    if self.any_active() {
+                        self.set_method(Method::Rosenbrock);
+                    }
+                }
+                Method::Rosenbrock => {
+                    // Chattering contact returns within milliseconds: stay implicit until the
+                    // disc has been free for a while.
+                    if self.any_active() {
+                        self.free_time = 0.0;
+                    } else {
+                        self.free_time += h;
+                        if self.free_time > FREE_HOLD {
+                            self.set_method(Method::Explicit);
+                        }
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
