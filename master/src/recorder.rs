@@ -60,6 +60,9 @@ pub struct Recorder {
     last_flush: Instant,
     rows: u64,
     columns: usize,
+    /// Positions of the String columns, ascending: their cells are text, quoted where CSV
+    /// needs it (a comma, a quote, a line break).
+    text_columns: Vec<usize>,
     field: ryu::Buffer,
 }
 
@@ -79,6 +82,7 @@ impl Recorder {
             last_flush: Instant::now(),
             rows: 0,
             columns: columns.len(),
+            text_columns: Vec::new(),
             field: ryu::Buffer::new(),
         };
         let mut header = vec!["time"];
@@ -100,16 +104,28 @@ impl Recorder {
         self.rows
     }
 
-    /// Appends one row; `values` has one entry per column.
-    pub fn row(&mut self, time: f64, values: &[f64]) -> Result<()> {
+    /// Columns (positions, ascending) that hold Strings: [`Recorder::row`] writes their text.
+    pub fn with_text_columns(mut self, columns: Vec<usize>) -> Recorder {
+        self.text_columns = columns;
+        self
+    }
+
+    /// Appends one row; `values` has one entry per column, `texts` one per text column (in
+    /// their order; the numeric value there is ignored).
+    pub fn row(&mut self, time: f64, values: &[f64], texts: &[String]) -> Result<()> {
         debug_assert_eq!(values.len(), self.columns);
-        let Recorder { csv, field, .. } = self;
+        debug_assert_eq!(texts.len(), self.text_columns.len());
+        let Recorder { csv, field, text_columns, .. } = self;
         let mut res = csv.write_field(format_f64(field, time));
-        for &v in values {
+        let mut text = text_columns.iter().zip(texts).peekable();
+        for (k, &v) in values.iter().enumerate() {
             if res.is_err() {
                 break;
             }
-            res = csv.write_field(format_f64(field, v));
+            res = match text.next_if(|(&c, _)| c == k) {
+                Some((_, s)) => csv.write_field(s),
+                None => csv.write_field(format_f64(field, v)),
+            };
         }
         let res = res.and_then(|_| csv.write_record(None::<&[u8]>));
         res.map_err(|e| self.csv_err(e))?;

@@ -1332,7 +1332,7 @@ impl Checker<'_> {
             None => {
                 for (i, f) in st.fmus.iter().enumerate() {
                     for (v, var) in self.mds[&f.name.value].variables.iter().enumerate() {
-                        if var.causality == Causality::Output && var.ty != VarType::String {
+                        if var.causality == Causality::Output {
                             push(VarRef { instance: i, variable: v }, &mut record);
                         }
                     }
@@ -1343,23 +1343,13 @@ impl Checker<'_> {
                     if let Some(inst) = name.value.strip_suffix(".*") {
                         let i = self.instance_index(name, inst)?;
                         for (v, var) in self.mds[inst].variables.iter().enumerate() {
-                            if var.causality == Causality::Output && var.ty != VarType::String {
+                            if var.causality == Causality::Output {
                                 push(VarRef { instance: i, variable: v }, &mut record);
                             }
                         }
                         continue;
                     }
                     let r = self.resolve(name)?;
-                    if self.var(r).ty == VarType::String {
-                        return Err(self.err(
-                            name,
-                            format!(
-                                "`{}` is a String variable: only numbers and booleans are recorded",
-                                name.value
-                            ),
-                            None,
-                        ));
-                    }
                     push(r, &mut record);
                 }
             }

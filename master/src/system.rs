@@ -249,12 +249,13 @@ struct Values {
     ints: Vec<i32>,
 }
 
-/// A recorded column: where its value is in [`Values`] (Strings are not recorded: NaN).
+/// A recorded column: where its value is in [`Values`], or, for a String, the instance and
+/// value reference it is read from when a row is written (NaN in the numeric row).
 #[derive(Clone, Copy)]
 enum Column {
     Real(usize),
     Int(usize),
-    None,
+    Text(usize, u32),
 }
 
 /// Options for instantiating and running.
@@ -477,10 +478,14 @@ impl System {
         }
         let record = record_at
             .iter()
-            .map(|at| match *at {
+            .zip(&spec.record)
+            .map(|(at, r)| match *at {
                 Some((i, BaseType::Real, k)) => Column::Real(start(i, BaseType::Real) + k),
                 Some((i, base, k)) => Column::Int(start(i, base) + k),
-                None => Column::None,
+                None => {
+                    let var = spec.var(*r);
+                    Column::Text(r.instance, var.value_reference)
+                }
             })
             .collect();
         let row = vec![f64::NAN; spec.record.len()];
@@ -735,10 +740,29 @@ impl System {
             match *col {
                 Column::Real(k) => *x = self.values.reals[k],
                 Column::Int(k) => *x = self.values.ints[k] as f64,
-                Column::None => {}
+                Column::Text(..) => {}
             }
         }
         Ok(&self.row)
+    }
+
+    /// Positions of the recorded String columns (NaN in [`System::sample`]'s row).
+    pub fn text_columns(&self) -> Vec<usize> {
+        (self.record.iter().enumerate())
+            .filter_map(|(k, c)| matches!(c, Column::Text(..)).then_some(k))
+            .collect()
+    }
+
+    /// The recorded String columns' values now, in [`System::text_columns`] order: read from
+    /// their instances only when a row is written, since no connection needs them per step.
+    pub fn sample_texts(&mut self) -> Result<Vec<String>> {
+        let mut texts = Vec::new();
+        for c in &self.record {
+            if let Column::Text(i, vr) = *c {
+                texts.push(self.instances[i].get_string(&[vr])?.remove(0));
+            }
+        }
+        Ok(texts)
     }
 
     /// fmi2Terminate on every instance that is still healthy; failures are only logged,
@@ -871,7 +895,7 @@ pub fn simulate_observed(
         o.columns(&columns);
     }
     let mut rec = match csv {
-        Some(p) => Some(Recorder::create(p, &columns)?),
+        Some(p) => Some(Recorder::create(p, &columns)?.with_text_columns(sys.text_columns())),
         None => None,
     };
     let every = spec.record_every.max(1);
@@ -883,12 +907,13 @@ pub fn simulate_observed(
 
     let mut run = |sys: &mut System, rec: &mut Option<Recorder>| -> Result<RunStatus> {
         sys.initialize()?;
+        let texts = if rec.is_some() { sys.sample_texts()? } else { Vec::new() };
         let row = sys.sample()?;
         if let Some(o) = observer.as_mut() {
             o.row(spec.start, row);
         }
         if let Some(r) = rec.as_mut() {
-            r.row(spec.start, row)?;
+            r.row(spec.start, row, &texts)?;
         }
         have_row = true;
         let total = n_full + last_partial as u64;
@@ -920,9 +945,9 @@ pub fn simulate_observed(
             }
             if k % every == 0 || k == total {
                 let t = sys.time();
-                let row = sys.sample()?;
                 if let Some(r) = rec.as_mut() {
-                    r.row(t, row)?;
+                    let texts = sys.sample_texts()?;
+                    r.row(t, sys.sample()?, &texts)?;
                 }
                 last_row_time = t;
             }
@@ -942,12 +967,13 @@ pub fn simulate_observed(
     // not written yet.
     if matches!(status, RunStatus::Terminated { .. }) && sys.time() != last_row_time {
         let t = sys.time();
-        if let Ok(row) = sys.sample() {
+        let texts = if rec.is_some() { sys.sample_texts().ok() } else { Some(Vec::new()) };
+        if let (Some(texts), Ok(row)) = (texts, sys.sample()) {
             if let Some(o) = observer.as_mut() {
                 o.row(t, row);
             }
             if let Some(r) = rec.as_mut() {
-                r.row(t, row)?;
+                r.row(t, row, &texts)?;
             }
         }
     }

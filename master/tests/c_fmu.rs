@@ -160,6 +160,32 @@ fn a_decimated_run_that_ends_early_labels_its_last_row_with_the_end_time() {
     assert_eq!(got[2], (0.55, 0.55));
 }
 
+/// A String output is recorded as text, quoted where CSV needs it (its value has a comma and
+/// quotes), and follows the FMU's value; a CSV reader gives the text back.
+#[test]
+fn a_string_output_is_recorded_as_quoted_text() {
+    let d = tempfile::tempdir().unwrap();
+    let Some(fmu) = c_fmu(d.path(), "ends_early", ENDS_EARLY_XML) else { return };
+    let (code, stderr, rows) = run_one(
+        d.path(),
+        &fmu,
+        "stop = 1.0\nstep = 0.1",
+        "[fmu.f.parameters]\nend_at = 0.3\n[record]\nvariables = [\"f.phase\", \"f.t\"]",
+    );
+    assert_eq!(code, Some(0), "{stderr}");
+    let phases: Vec<&str> = rows.iter().map(|r| r[1].as_str()).collect();
+    assert_eq!(phases.first(), Some(&"running, \"ok\""), "{rows:?}");
+    assert_eq!(phases.last(), Some(&"ended"), "{rows:?}");
+    assert!(rows.iter().all(|r| r.len() == 3), "{rows:?}");
+    let text = std::fs::read_to_string(d.path().join("out/results.csv")).unwrap();
+    assert!(text.contains(",\"running, \"\"ok\"\"\","), "RFC 4180 quoting: {text}");
+    // Every recorded output by default, the String one included.
+    let d2 = tempfile::tempdir().unwrap();
+    let (code, stderr, rows) = run_one(d2.path(), &fmu, "stop = 0.2\nstep = 0.1", "");
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(rows.iter().all(|r| r.iter().any(|c| c.starts_with("running"))), "{rows:?}");
+}
+
 /// The harness (`cosim test`) ends a case at the FMU's last successful time too.
 #[test]
 fn the_harness_ends_at_the_last_successful_time() {

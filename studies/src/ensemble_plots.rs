@@ -21,7 +21,7 @@
 
 use crate::ensemble_report::Csv;
 use crate::metrics::Layout;
-use crate::plots::{self, decimate, line_key, root, wrap, Figure, Res, FONT, ORBIT, PALETTE, PIN, WALL};
+use crate::plots::{decimate, line_key, root, wrap, Figure, Res, FONT, ORBIT, PALETTE, PIN, WALL};
 use crate::runner::{sanitize, Divergence};
 use crate::table::Table;
 use crate::{Error, Result};
@@ -1193,14 +1193,6 @@ fn divergence_inner(c: &DivergenceCurve, spec: &Divergence, limit: Option<f64>, 
         .label_font((FONT, 13))
         .draw()?;
     root.present()?;
-    Ok(())
-}
-
-/// Converts each figure to PNG beside its SVG.
-pub fn to_png(figures: &[Figure]) -> Result<()> {
-    for f in figures {
-        plots::svg_to_png(&f.path, &f.path.with_extension("png"))?;
-    }
     Ok(())
 }
 

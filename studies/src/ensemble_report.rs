@@ -320,7 +320,7 @@ fn plots_section(outcome: &StudyOutcome, analysis: &Analysis, png: bool) -> Resu
     md.push_str("## Plots\n\n");
     for (heading, how, figs) in kinds.iter().filter(shown) {
         if png {
-            ep::to_png(figs)?;
+            crate::plots::to_png(figs)?;
         }
         let _ = writeln!(md, "### {heading}\n\n{how}\n");
         for f in figs {

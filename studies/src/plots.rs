@@ -549,6 +549,25 @@ pub fn svg_to_png(svg: &Path, png: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Converts each figure to PNG beside its SVG ([`svg_to_png`]). On a terminal a bar shows the
+/// figures done, the rate and the time left (rsvg-convert takes ~0.1-0.5 s a figure, and a
+/// report may have hundreds); elsewhere (CI logs, pipes) nothing is drawn.
+pub fn to_png<'a>(figures: impl IntoIterator<Item = &'a Figure>) -> Result<()> {
+    let figures: Vec<&Figure> = figures.into_iter().collect();
+    let bar = indicatif::ProgressBar::new(figures.len() as u64);
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "PNG {pos}/{len} figures [{elapsed_precise}, {eta} left] {per_sec} {wide_bar}",
+    ) {
+        bar.set_style(style);
+    }
+    for f in figures {
+        svg_to_png(&f.path, &f.path.with_extension("png"))?;
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

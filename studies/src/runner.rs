@@ -256,9 +256,7 @@ pub fn run(study_file: &Path, opts: &StudyOptions, png: bool) -> Result<Outcome>
         figures,
     };
     if png {
-        for f in rep.figures.iter().chain(rep.runs.iter().flat_map(|r| r.figures.iter())) {
-            plots::svg_to_png(&f.path, &f.path.with_extension("png"))?;
-        }
+        plots::to_png(rep.figures.iter().chain(rep.runs.iter().flat_map(|r| r.figures.iter())))?;
     }
     let page = outcome.out_dir.join("report.md");
     report::write(&rep, &page)?;

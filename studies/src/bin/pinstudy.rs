@@ -152,7 +152,7 @@ fn run(cli: &Cli) -> Result<(), String> {
                 eprintln!("{}: {}", f.caption, f.path.display());
             }
             if cli.png {
-                pngs(&figs)?;
+                plots::to_png(&figs).map_err(|e| e.to_string())?;
             }
             eprintln!("metrics: {}", mpath.display());
         }
@@ -188,10 +188,8 @@ fn run(cli: &Cli) -> Result<(), String> {
             let title = title.clone().unwrap_or_else(|| format!("Study {}", dir.display()));
             let rep = StudyReport { title, description: String::new(), runs, figures };
             if cli.png {
-                pngs(&rep.figures)?;
-                for r in &rep.runs {
-                    pngs(&r.figures)?;
-                }
+                let all = rep.figures.iter().chain(rep.runs.iter().flat_map(|r| r.figures.iter()));
+                plots::to_png(all).map_err(e)?;
             }
             let page = dir.join("report.md");
             report::write(&rep, &page).map_err(e)?;
@@ -202,13 +200,6 @@ fn run(cli: &Cli) -> Result<(), String> {
 }
 
 /// PNG beside each SVG.
-fn pngs(figs: &[Figure]) -> Result<(), String> {
-    for f in figs {
-        plots::svg_to_png(&f.path, &f.path.with_extension("png")).map_err(|e| e.to_string())?;
-    }
-    Ok(())
-}
-
 /// The folder's sweep, when it is an ensemble's (a random design).
 fn ensemble_folder(dir: &Path) -> Option<master::Result<master::sweep::StudyOutcome>> {
     if !dir.join(master::output::MANIFEST).exists() {
