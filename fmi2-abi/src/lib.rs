@@ -7,12 +7,21 @@
 //! Both sides use these types: `fmi2-export` (the FMU side) and `master` (the importer side), and
 //! the export macro assigns every exported function to its `*TYPE` alias, so a signature that
 //! drifts from the standard fails to compile.
+//!
+//! Beside the ABI, the standard's rules that both sides apply ([`rules`]: legal attribute
+//! combinations, start values, set permissions and the calling sequence) and the one [`Value`]
+//! type.
 #![allow(non_camel_case_types, non_upper_case_globals, non_snake_case)]
+#![forbid(unsafe_code)]
 
 use std::os::raw::{c_char, c_double, c_int, c_uint, c_void};
 
 mod attributes;
+pub mod rules;
+mod value;
 pub use attributes::{Causality, Initial, Variability};
+pub use rules::{Function, Phase, Phases, CS_FUNCTIONS};
+pub use value::{BaseType, Value};
 
 pub type fmi2Component = *mut c_void;
 pub type fmi2ComponentEnvironment = *mut c_void;
@@ -168,44 +177,6 @@ pub type fmi2GetRealStatusTYPE = unsafe extern "C" fn(C, fmi2StatusKind, *mut fm
 pub type fmi2GetIntegerStatusTYPE = unsafe extern "C" fn(C, fmi2StatusKind, *mut fmi2Integer) -> fmi2Status;
 pub type fmi2GetBooleanStatusTYPE = unsafe extern "C" fn(C, fmi2StatusKind, *mut fmi2Boolean) -> fmi2Status;
 pub type fmi2GetStringStatusTYPE = unsafe extern "C" fn(C, fmi2StatusKind, *mut fmi2String) -> fmi2Status;
-
-/// The 34 functions a co-simulation FMU exports (25 common + 9 co-simulation), by C name.
-pub const CS_FUNCTIONS: [&str; 34] = [
-    "fmi2GetTypesPlatform",
-    "fmi2GetVersion",
-    "fmi2SetDebugLogging",
-    "fmi2Instantiate",
-    "fmi2FreeInstance",
-    "fmi2SetupExperiment",
-    "fmi2EnterInitializationMode",
-    "fmi2ExitInitializationMode",
-    "fmi2Terminate",
-    "fmi2Reset",
-    "fmi2GetReal",
-    "fmi2GetInteger",
-    "fmi2GetBoolean",
-    "fmi2GetString",
-    "fmi2SetReal",
-    "fmi2SetInteger",
-    "fmi2SetBoolean",
-    "fmi2SetString",
-    "fmi2GetFMUstate",
-    "fmi2SetFMUstate",
-    "fmi2FreeFMUstate",
-    "fmi2SerializedFMUstateSize",
-    "fmi2SerializeFMUstate",
-    "fmi2DeSerializeFMUstate",
-    "fmi2GetDirectionalDerivative",
-    "fmi2SetRealInputDerivatives",
-    "fmi2GetRealOutputDerivatives",
-    "fmi2DoStep",
-    "fmi2CancelStep",
-    "fmi2GetStatus",
-    "fmi2GetRealStatus",
-    "fmi2GetIntegerStatus",
-    "fmi2GetBooleanStatus",
-    "fmi2GetStringStatus",
-];
 
 /// `fmi2TypesPlatform` and `fmi2Version` as the standard's macros define them.
 pub const TYPES_PLATFORM: &str = "default";

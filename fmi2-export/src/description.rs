@@ -1,7 +1,7 @@
 //! `modelDescription.xml` and `documentation/index.html`, generated from the variable table.
 
 use crate::logger::CATEGORIES;
-use crate::variable::{assign_value_references, check_table, Causality, Initial, Type, Value, Variable};
+use crate::variable::{assign_value_references, check_table, rules, Causality, Type, Value, Variable};
 use crate::Model;
 use quick_xml::events::{BytesDecl, BytesEnd, BytesStart, Event};
 use quick_xml::Writer;
@@ -71,9 +71,7 @@ fn real(x: f64) -> String {
 }
 
 fn start_of<M>(v: &Variable<M>, default: &M) -> Option<String> {
-    let has_start =
-        v.causality == Causality::Input || matches!(v.initial, Some(Initial::Exact | Initial::Approx));
-    if !has_start {
+    if !rules::requires_start(v.causality, v.variability, v.initial) {
         return None;
     }
     Some(match v.get(default) {
@@ -166,7 +164,7 @@ fn render<M: Model>(guid: &str) -> Result<String, String> {
         sv.push_attribute(("variability", v.variability.as_str()));
         if let Some(i) = v.initial {
             // `initial` is forbidden on inputs and may not be spelled out where it is implied
-            // differently; the combinations of check_table are all explicit-legal.
+            // differently; the combinations rules::legal lets through are all explicit-legal.
             sv.push_attribute(("initial", i.as_str()));
         }
         w.write_event(Event::Start(sv)).map_err(err)?;
@@ -208,11 +206,7 @@ fn render<M: Model>(guid: &str) -> Result<String, String> {
     let initial_unknowns: Vec<usize> = vars
         .iter()
         .enumerate()
-        .filter(|(_, v)| {
-            (v.causality == Causality::Output
-                && matches!(v.initial, Some(Initial::Approx | Initial::Calculated)))
-                || v.causality == Causality::CalculatedParameter
-        })
+        .filter(|(_, v)| rules::initial_unknown(v.causality, v.variability, v.initial))
         .map(|(i, _)| i + 1)
         .collect();
     w.write_event(Event::Start(BytesStart::new("ModelStructure"))).map_err(err)?;

@@ -1,4 +1,4 @@
-//! The C side: argument checks and conversions, then a call into [`Instance`].
+//! The C side: argument checks and conversions, then a call into [`Instance`](crate::instance::Instance).
 //!
 //! Every function catches panics (nothing unwinds across the ABI), refuses null pointers, and
 //! turns an `Err` into `fmi2Error` with a log line that names the function.
@@ -7,7 +7,11 @@
 //!
 //! One contract for every function here, the FMI 2.0 standard's: a component is a pointer
 //! returned by `instantiate` for the same `M` and not yet freed, and each non-null array holds
-//! the number of elements the call says. NULL pointers are checked, not assumed away.
+//! the number of elements the call says. NULL pointers are checked, not assumed away. Every
+//! `unsafe` block below relies on that contract and nothing else unless its comment says so.
+//!
+//! Which function may be called in which phase is the calling-sequence table of fmi2-abi
+//! ([`Function::allowed`]), which the instance consults.
 #![allow(clippy::missing_safety_doc)]
 
 use crate::abi::*;
@@ -15,6 +19,7 @@ use crate::instance::Instance;
 use crate::snapshot;
 use crate::variable::{Access, Type, Value};
 use crate::Model;
+use fmi2_abi::Function;
 use std::ffi::CStr;
 use std::os::raw::c_char;
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -37,7 +42,7 @@ fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
 /// Run `f` on the instance behind `c`: the one place that dereferences a component pointer.
 unsafe fn with<M: Model>(
     c: fmi2Component,
-    function: &str,
+    function: Function,
     f: impl FnOnce(&mut Instance<M>) -> Result<fmi2Status, String>,
 ) -> fmi2Status {
     if c.is_null() {
@@ -57,8 +62,8 @@ unsafe fn with<M: Model>(
 
 #[cold]
 #[inline(never)]
-fn refused<M: Model>(inst: &Instance<M>, function: &str, msg: &str) -> fmi2Status {
-    inst.logger.error(&format!("{function}: {msg}"));
+fn refused<M: Model>(inst: &Instance<M>, function: Function, msg: &str) -> fmi2Status {
+    inst.logger.error(&format!("{}: {msg}", function.name()));
     fmi2Error
 }
 
@@ -114,6 +119,7 @@ pub unsafe fn instantiate<M: Model>(
         }
         // SAFETY: non-null, points to the caller's callback struct; we copy it.
         let callbacks = unsafe { *functions };
+        // SAFETY: a non-null instanceName is a C string (the contract above).
         let name = unsafe { text(name, "instanceName") }.unwrap_or_default();
         let logger = crate::logger::Logger::new(&callbacks, &name, false);
         let refuse = |msg: String| {
@@ -129,6 +135,7 @@ pub unsafe fn instantiate<M: Model>(
                 kind.0
             ));
         }
+        // SAFETY: as for instanceName.
         let guid = match unsafe { text(guid, "fmuGUID") } {
             Ok(g) => g,
             Err(e) => return refuse(e),
@@ -155,8 +162,9 @@ pub unsafe fn set_debug_logging<M: Model>(
     n: usize,
     cats: *const fmi2String,
 ) -> fmi2Status {
+    // SAFETY: the contract above (a live component of this M, arrays of the stated length).
     unsafe {
-        with::<M>(c, "fmi2SetDebugLogging", |i| {
+        with::<M>(c, Function::SetDebugLogging, |i| {
             let cats = slice(cats, n, "categories")?;
             let names = cats.iter().map(|&p| text(p, "category")).collect::<Result<Vec<_>, _>>()?;
             i.set_debug_logging(on != 0, &names)
@@ -174,42 +182,48 @@ pub unsafe fn setup_experiment<M: Model>(
 ) -> fmi2Status {
     // The tolerance goes to the model (Model::setup_experiment), which maps it to its
     // integrator's tolerance if it has one.
+    // SAFETY: the contract above (a live component of this M, arrays of the stated length).
     unsafe {
-        with::<M>(c, "fmi2SetupExperiment", |i| {
+        with::<M>(c, Function::SetupExperiment, |i| {
             i.setup_experiment(start, (stop_defined != 0).then_some(stop), (tol_defined != 0).then_some(tol))
         })
     }
 }
 
 pub unsafe fn enter_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status {
-    unsafe { with::<M>(c, "fmi2EnterInitializationMode", |i| i.enter_initialization_mode()) }
+    // SAFETY: the contract above (a live component of this M, arrays of the stated length).
+    unsafe { with::<M>(c, Function::EnterInitializationMode, |i| i.enter_initialization_mode()) }
 }
 
 pub unsafe fn exit_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status {
-    unsafe { with::<M>(c, "fmi2ExitInitializationMode", |i| i.exit_initialization_mode()) }
+    // SAFETY: the contract above (a live component of this M, arrays of the stated length).
+    unsafe { with::<M>(c, Function::ExitInitializationMode, |i| i.exit_initialization_mode()) }
 }
 
 pub unsafe fn terminate<M: Model>(c: fmi2Component) -> fmi2Status {
-    unsafe { with::<M>(c, "fmi2Terminate", |i| i.terminate()) }
+    // SAFETY: the contract above (a live component of this M, arrays of the stated length).
+    unsafe { with::<M>(c, Function::Terminate, |i| i.terminate()) }
 }
 
 pub unsafe fn reset<M: Model>(c: fmi2Component) -> fmi2Status {
-    unsafe { with::<M>(c, "fmi2Reset", |i| i.reset()) }
+    // SAFETY: the contract above (a live component of this M, arrays of the stated length).
+    unsafe { with::<M>(c, Function::Reset, |i| i.reset()) }
 }
 
 macro_rules! getter {
-    ($fn:ident, $cname:literal, $ty:ident, $c:ty, $conv:expr) => {
+    ($fn:ident, $function:ident, $ty:ident, $c:ty, $conv:expr) => {
         pub unsafe fn $fn<M: Model>(
             c: fmi2Component,
             vr: *const fmi2ValueReference,
             n: usize,
             v: *mut $c,
         ) -> fmi2Status {
+            // SAFETY: the contract above (a live component of this M, arrays of the stated length).
             unsafe {
-                with::<M>(c, $cname, |i| {
+                with::<M>(c, Function::$function, |i| {
                     let vrs = slice(vr, n, "vr")?;
                     let out = slice_mut(v, n, "value")?;
-                    i.get_scalars($cname, Type::$ty, vrs, out, |a, m| match a {
+                    i.get_scalars(Function::$function, Type::$ty, vrs, out, |a, m| match a {
                         Access::$ty(g, _) => Some($conv(g(m))),
                         _ => None,
                     })
@@ -219,9 +233,9 @@ macro_rules! getter {
     };
 }
 
-getter!(get_real, "fmi2GetReal", Real, fmi2Real, |x| x);
-getter!(get_integer, "fmi2GetInteger", Integer, fmi2Integer, |x| x);
-getter!(get_boolean, "fmi2GetBoolean", Boolean, fmi2Boolean, |x: bool| x as fmi2Boolean);
+getter!(get_real, GetReal, Real, fmi2Real, |x| x);
+getter!(get_integer, GetInteger, Integer, fmi2Integer, |x| x);
+getter!(get_boolean, GetBoolean, Boolean, fmi2Boolean, |x: bool| x as fmi2Boolean);
 
 pub unsafe fn get_string<M: Model>(
     c: fmi2Component,
@@ -229,12 +243,13 @@ pub unsafe fn get_string<M: Model>(
     n: usize,
     v: *mut fmi2String,
 ) -> fmi2Status {
+    // SAFETY: the contract above (a live component of this M, arrays of the stated length).
     unsafe {
-        with::<M>(c, "fmi2GetString", |i| {
+        with::<M>(c, Function::GetString, |i| {
             let vrs = slice(vr, n, "vr")?;
             let out = slice_mut(v, n, "value")?;
             let mut texts = vec![String::new(); n];
-            let s = i.get("fmi2GetString", Type::String, vrs, &mut |k, val| {
+            let s = i.get(Function::GetString, Type::String, vrs, &mut |k, val| {
                 if let Value::String(x) = val {
                     texts[k] = x;
                 }
@@ -249,27 +264,30 @@ pub unsafe fn get_string<M: Model>(
 }
 
 macro_rules! setter {
-    ($fn:ident, $cname:literal, $ty:ident, $c:ty, $write:ident, $conv:expr) => {
+    ($fn:ident, $function:ident, $ty:ident, $c:ty, $write:ident, $conv:expr) => {
         pub unsafe fn $fn<M: Model>(
             c: fmi2Component,
             vr: *const fmi2ValueReference,
             n: usize,
             v: *const $c,
         ) -> fmi2Status {
+            // SAFETY: the contract above (a live component of this M, arrays of the stated length).
             unsafe {
-                with::<M>(c, $cname, |i| {
+                with::<M>(c, Function::$function, |i| {
                     let vrs = slice(vr, n, "vr")?;
                     let vals = slice(v, n, "value")?;
-                    i.set_scalars($cname, Type::$ty, vrs, vals, |var, m, x| var.$write(m, $conv(x)))
+                    i.set_scalars(Function::$function, Type::$ty, vrs, vals, |var, m, x| {
+                        var.$write(m, $conv(x))
+                    })
                 })
             }
         }
     };
 }
 
-setter!(set_real, "fmi2SetReal", Real, fmi2Real, set_real_value, |x| x);
-setter!(set_integer, "fmi2SetInteger", Integer, fmi2Integer, set_integer_value, |x| x);
-setter!(set_boolean, "fmi2SetBoolean", Boolean, fmi2Boolean, set_boolean_value, |x| x != 0);
+setter!(set_real, SetReal, Real, fmi2Real, set_real_value, |x| x);
+setter!(set_integer, SetInteger, Integer, fmi2Integer, set_integer_value, |x| x);
+setter!(set_boolean, SetBoolean, Boolean, fmi2Boolean, set_boolean_value, |x| x != 0);
 
 pub unsafe fn set_string<M: Model>(
     c: fmi2Component,
@@ -277,13 +295,14 @@ pub unsafe fn set_string<M: Model>(
     n: usize,
     v: *const fmi2String,
 ) -> fmi2Status {
+    // SAFETY: the contract above (a live component of this M, arrays of the stated length).
     unsafe {
-        with::<M>(c, "fmi2SetString", |i| {
+        with::<M>(c, Function::SetString, |i| {
             let vrs = slice(vr, n, "vr")?;
             let ptrs = slice(v, n, "value")?;
             // Copy now: the caller may free its strings after the call.
             let texts = ptrs.iter().map(|&p| text(p, "value")).collect::<Result<Vec<_>, _>>()?;
-            i.set("fmi2SetString", Type::String, vrs, &|k| Value::String(texts[k].clone()))
+            i.set(Function::SetString, Type::String, vrs, &|k| Value::String(texts[k].clone()))
         })
     }
 }
@@ -294,12 +313,14 @@ pub unsafe fn do_step<M: Model>(
     h: fmi2Real,
     _no_prior: fmi2Boolean,
 ) -> fmi2Status {
-    unsafe { with::<M>(c, "fmi2DoStep", |i| i.do_step(t, h)) }
+    // SAFETY: the contract above (a live component of this M, arrays of the stated length).
+    unsafe { with::<M>(c, Function::DoStep, |i| i.do_step(t, h)) }
 }
 
 pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, s: *mut fmi2FMUstate) -> fmi2Status {
+    // SAFETY: the contract above (a live component of this M, arrays of the stated length).
     unsafe {
-        with::<M>(c, "fmi2GetFMUstate", |i| {
+        with::<M>(c, Function::GetFMUstate, |i| {
             if s.is_null() {
                 return Err("FMUstate is NULL".into());
             }
@@ -311,12 +332,14 @@ pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, s: *mut fmi2FMUstate) ->
 }
 
 pub unsafe fn set_fmu_state<M: Model>(c: fmi2Component, s: fmi2FMUstate) -> fmi2Status {
-    unsafe { with::<M>(c, "fmi2SetFMUstate", |i| i.restore_state(s as usize)) }
+    // SAFETY: the contract above (a live component of this M, arrays of the stated length).
+    unsafe { with::<M>(c, Function::SetFMUstate, |i| i.restore_state(s as usize)) }
 }
 
 pub unsafe fn free_fmu_state<M: Model>(c: fmi2Component, s: *mut fmi2FMUstate) -> fmi2Status {
+    // SAFETY: the contract above (a live component of this M, arrays of the stated length).
     unsafe {
-        with::<M>(c, "fmi2FreeFMUstate", |i| {
+        with::<M>(c, Function::FreeFMUstate, |i| {
             if s.is_null() || (*s).is_null() {
                 return Ok(fmi2OK); // freeing nothing is allowed
             }
@@ -332,8 +355,9 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(
     s: fmi2FMUstate,
     size: *mut usize,
 ) -> fmi2Status {
+    // SAFETY: the contract above (a live component of this M, arrays of the stated length).
     unsafe {
-        with::<M>(c, "fmi2SerializedFMUstateSize", |i| {
+        with::<M>(c, Function::SerializedFMUstateSize, |i| {
             if size.is_null() {
                 return Err("size is NULL".into());
             }
@@ -351,8 +375,9 @@ pub unsafe fn serialize_fmu_state<M: Model>(
     out: *mut fmi2Byte,
     size: usize,
 ) -> fmi2Status {
+    // SAFETY: the contract above (a live component of this M, arrays of the stated length).
     unsafe {
-        with::<M>(c, "fmi2SerializeFMUstate", |i| {
+        with::<M>(c, Function::SerializeFMUstate, |i| {
             let guid = i.guid().to_string();
             let bytes = snapshot::encode(i.own_state(s as usize)?, &guid)?;
             if size < bytes.len() {
@@ -371,8 +396,9 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
     size: usize,
     s: *mut fmi2FMUstate,
 ) -> fmi2Status {
+    // SAFETY: the contract above (a live component of this M, arrays of the stated length).
     unsafe {
-        with::<M>(c, "fmi2DeSerializeFMUstate", |i| {
+        with::<M>(c, Function::DeSerializeFMUstate, |i| {
             if s.is_null() {
                 return Err("FMUstate is NULL".into());
             }
@@ -381,7 +407,7 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
             if !(*s).is_null() {
                 *i.own_state(*s as usize)? = core;
             } else {
-                *s = i.adopt_state(Box::new(core)) as fmi2FMUstate;
+                *s = i.adopt_state(core) as fmi2FMUstate;
             }
             Ok(fmi2OK)
         })
@@ -389,22 +415,16 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
 }
 
 /// Functions this FMU declares it does not support (capability flags false): fmi2Error.
-pub unsafe fn unsupported<M: Model>(c: fmi2Component, function: &str) -> fmi2Status {
+pub unsafe fn unsupported<M: Model>(c: fmi2Component, function: Function) -> fmi2Status {
+    // SAFETY: the contract above (a live component of this M, arrays of the stated length).
     unsafe { with::<M>(c, function, |_| Err("not supported by this FMU (see its capability flags)".into())) }
 }
 
-fn status_phase<M: Model>(i: &Instance<M>, function: &str) -> Result<(), String> {
-    use crate::Phase::*;
-    match i.core.phase {
-        StepComplete | Terminated | Error => Ok(()),
-        p => Err(format!("{function} is not allowed in state {p:?}")),
-    }
-}
-
 pub unsafe fn get_status<M: Model>(c: fmi2Component, k: fmi2StatusKind, _v: *mut fmi2Status) -> fmi2Status {
+    // SAFETY: the contract above (a live component of this M, arrays of the stated length).
     unsafe {
-        with::<M>(c, "fmi2GetStatus", |i| {
-            status_phase(i, "fmi2GetStatus")?;
+        with::<M>(c, Function::GetStatus, |i| {
+            i.require(Function::GetStatus)?;
             Err(format!(
                 "status kind {} is only defined for asynchronous steps, which this FMU does not do",
                 k.0
@@ -414,9 +434,10 @@ pub unsafe fn get_status<M: Model>(c: fmi2Component, k: fmi2StatusKind, _v: *mut
 }
 
 pub unsafe fn get_real_status<M: Model>(c: fmi2Component, k: fmi2StatusKind, v: *mut fmi2Real) -> fmi2Status {
+    // SAFETY: the contract above (a live component of this M, arrays of the stated length).
     unsafe {
-        with::<M>(c, "fmi2GetRealStatus", |i| {
-            status_phase(i, "fmi2GetRealStatus")?;
+        with::<M>(c, Function::GetRealStatus, |i| {
+            i.require(Function::GetRealStatus)?;
             if v.is_null() {
                 return Err("value is NULL".into());
             }
@@ -434,9 +455,10 @@ pub unsafe fn get_integer_status<M: Model>(
     k: fmi2StatusKind,
     _v: *mut fmi2Integer,
 ) -> fmi2Status {
+    // SAFETY: the contract above (a live component of this M, arrays of the stated length).
     unsafe {
-        with::<M>(c, "fmi2GetIntegerStatus", |i| {
-            status_phase(i, "fmi2GetIntegerStatus")?;
+        with::<M>(c, Function::GetIntegerStatus, |i| {
+            i.require(Function::GetIntegerStatus)?;
             Err(format!("status kind {} has no Integer value", k.0))
         })
     }
@@ -447,9 +469,10 @@ pub unsafe fn get_boolean_status<M: Model>(
     k: fmi2StatusKind,
     v: *mut fmi2Boolean,
 ) -> fmi2Status {
+    // SAFETY: the contract above (a live component of this M, arrays of the stated length).
     unsafe {
-        with::<M>(c, "fmi2GetBooleanStatus", |i| {
-            status_phase(i, "fmi2GetBooleanStatus")?;
+        with::<M>(c, Function::GetBooleanStatus, |i| {
+            i.require(Function::GetBooleanStatus)?;
             if v.is_null() {
                 return Err("value is NULL".into());
             }
@@ -468,9 +491,10 @@ pub unsafe fn get_string_status<M: Model>(
     k: fmi2StatusKind,
     _v: *mut fmi2String,
 ) -> fmi2Status {
+    // SAFETY: the contract above (a live component of this M, arrays of the stated length).
     unsafe {
-        with::<M>(c, "fmi2GetStringStatus", |i| {
-            status_phase(i, "fmi2GetStringStatus")?;
+        with::<M>(c, Function::GetStringStatus, |i| {
+            i.require(Function::GetStringStatus)?;
             Err(format!(
                 "status kind {} has no String value (fmi2PendingStatus needs asynchronous steps)",
                 k.0

@@ -1,31 +1,20 @@
 //! One FMU instance: the FMI 2.0 co-simulation calling-sequence state machine over a [`Model`].
 //!
 //! Everything here is safe Rust on Rust types; [`crate::ffi`] only converts C arguments. An
-//! `Err(message)` becomes `fmi2Error` plus a log line naming the function.
+//! `Err(message)` becomes `fmi2Error` plus a log line naming the function. Which function may
+//! be called in which phase, and which variable may be set then, are fmi2-abi's
+//! [`rules`](crate::abi::rules): this state machine asks them and moves between the phases.
 
-use crate::abi::{fmi2CallbackFunctions, fmi2Status};
+use crate::abi::{fmi2CallbackFunctions, fmi2Status, rules, Function};
 use crate::description;
 use crate::logger::Logger;
-use crate::variable::{
-    assign_value_references, Access, Causality, Initial, Type, Value, Variability, Variable,
-};
+use crate::variable::{assign_value_references, Access, Type, Value, Variable};
 use crate::Model;
 use serde::{Deserialize, Serialize};
-use std::collections::HashSet;
+use std::collections::HashMap;
 use std::ffi::CString;
 
-/// The states of the FMI 2.0 co-simulation state machine that this layer distinguishes.
-/// (`stepFailed`/`stepCanceled` never occur: steps are synchronous and never return Discard.)
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Phase {
-    Instantiated,
-    InitializationMode,
-    StepComplete,
-    Terminated,
-    /// After a call returned `fmi2Error` that left the model inconsistent: only `Get*`,
-    /// `Reset`, `FreeInstance` and the state functions remain.
-    Error,
-}
+pub use crate::abi::Phase;
 
 /// What a snapshot (`fmi2GetFMUstate`) captures: the model and the whole calling-sequence state.
 #[derive(Clone, Serialize, Deserialize)]
@@ -63,8 +52,10 @@ pub struct Instance<M: Model> {
     pub core: Core<M>,
     /// Strings handed out by `fmi2GetString`, alive until the next call on this instance.
     strings: Vec<CString>,
-    /// FMU states allocated by this instance, so a stale or foreign pointer is refused.
-    states: HashSet<usize>,
+    /// FMU states made by this instance, by the address of their box: the `fmi2FMUstate`
+    /// handed out is that address, used as a key only (never dereferenced), so a stale or
+    /// foreign pointer is refused by the lookup.
+    states: HashMap<usize, Box<Core<M>>>,
 }
 
 use Phase::*;
@@ -92,7 +83,7 @@ impl<M: Model> Instance<M> {
             guid: own,
             core: Core::fresh(),
             strings: Vec::new(),
-            states: HashSet::new(),
+            states: HashMap::new(),
         })
     }
 
@@ -100,24 +91,10 @@ impl<M: Model> Instance<M> {
         &self.guid
     }
 
-    pub fn variables(&self) -> &[Variable<M>] {
-        &self.vars
-    }
-
+    /// Whether `function` may be called now (the calling-sequence table).
     #[inline]
-    fn require(&self, function: &str, allowed: &[Phase]) -> Result<(), String> {
-        if allowed.contains(&self.core.phase) {
-            Ok(())
-        } else {
-            Err(self.not_now(function, allowed))
-        }
-    }
-
-    // The refusals' texts are built out of line: the per-step calls stay small.
-    #[cold]
-    #[inline(never)]
-    fn not_now(&self, function: &str, allowed: &[Phase]) -> String {
-        format!("{function} is not allowed in state {:?} (allowed in {allowed:?})", self.core.phase)
+    pub fn require(&self, function: Function) -> Result<(), String> {
+        function.check(self.core.phase)
     }
 
     pub fn set_debug_logging(&mut self, on: bool, categories: &[String]) -> Result<fmi2Status, String> {
@@ -131,7 +108,7 @@ impl<M: Model> Instance<M> {
         stop: Option<f64>,
         tolerance: Option<f64>,
     ) -> Result<fmi2Status, String> {
-        self.require("fmi2SetupExperiment", &[Instantiated])?;
+        self.require(Function::SetupExperiment)?;
         if !start.is_finite() {
             return Err(format!("startTime = {start} is not finite"));
         }
@@ -151,7 +128,7 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn enter_initialization_mode(&mut self) -> Result<fmi2Status, String> {
-        self.require("fmi2EnterInitializationMode", &[Instantiated])?;
+        self.require(Function::EnterInitializationMode)?;
         self.core.phase = InitializationMode;
         self.core.time = self.core.start_time;
         self.core.dirty = true;
@@ -159,7 +136,7 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn exit_initialization_mode(&mut self) -> Result<fmi2Status, String> {
-        self.require("fmi2ExitInitializationMode", &[InitializationMode])?;
+        self.require(Function::ExitInitializationMode)?;
         if let Err(e) = self.core.model.exit_initialization(self.core.start_time) {
             self.core.phase = Error;
             return Err(e);
@@ -171,7 +148,7 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn terminate(&mut self) -> Result<fmi2Status, String> {
-        self.require("fmi2Terminate", &[StepComplete])?;
+        self.require(Function::Terminate)?;
         self.core.phase = Terminated;
         Ok(fmi2Status::fmi2OK)
     }
@@ -205,13 +182,13 @@ impl<M: Model> Instance<M> {
     #[inline]
     pub fn get_scalars<T>(
         &mut self,
-        function: &str,
+        function: Function,
         ty: Type,
         vrs: &[u32],
         out: &mut [T],
         read: impl Fn(&Access<M>, &M) -> Option<T>,
     ) -> Result<fmi2Status, String> {
-        self.require(function, &[InitializationMode, StepComplete, Terminated, Error])?;
+        self.require(function)?;
         for &vr in vrs {
             self.variable(vr, ty)?;
         }
@@ -239,7 +216,7 @@ impl<M: Model> Instance<M> {
     #[inline]
     pub fn set_scalars<T: Copy>(
         &mut self,
-        function: &str,
+        function: Function,
         ty: Type,
         vrs: &[u32],
         values: &[T],
@@ -253,11 +230,11 @@ impl<M: Model> Instance<M> {
         Ok(fmi2Status::fmi2OK)
     }
 
-    fn check_settable(&self, function: &str, ty: Type, vrs: &[u32]) -> Result<(), String> {
-        self.require(function, &[Instantiated, InitializationMode, StepComplete])?;
+    fn check_settable(&self, function: Function, ty: Type, vrs: &[u32]) -> Result<(), String> {
+        self.require(function)?;
         for &vr in vrs {
             let v = self.variable(vr, ty)?;
-            if !self.may_set(v) {
+            if !rules::settable_in(self.core.phase, v.causality, v.variability, v.initial) {
                 return Err(self.not_settable(v));
             }
         }
@@ -280,12 +257,12 @@ impl<M: Model> Instance<M> {
     /// before any value is written.
     pub fn get(
         &mut self,
-        function: &str,
+        function: Function,
         ty: Type,
         vrs: &[u32],
         out: &mut dyn FnMut(usize, Value),
     ) -> Result<fmi2Status, String> {
-        self.require(function, &[InitializationMode, StepComplete, Terminated, Error])?;
+        self.require(function)?;
         for &vr in vrs {
             self.variable(vr, ty)?;
         }
@@ -296,26 +273,10 @@ impl<M: Model> Instance<M> {
         Ok(fmi2Status::fmi2OK)
     }
 
-    /// Whether `v` may be set in the current phase (FMI 2.0 section 4.2.4 / checklist).
-    fn may_set(&self, v: &Variable<M>) -> bool {
-        match self.core.phase {
-            Instantiated | InitializationMode => {
-                v.causality == Causality::Input
-                    || (v.variability != Variability::Constant
-                        && matches!(v.initial, Some(Initial::Exact | Initial::Approx)))
-            }
-            StepComplete => {
-                v.causality == Causality::Input
-                    || (v.causality == Causality::Parameter && v.variability == Variability::Tunable)
-            }
-            Terminated | Error => false,
-        }
-    }
-
     /// `fmi2SetString` (and any type, through [`Value`]): as [`Instance::set_scalars`].
     pub fn set(
         &mut self,
-        function: &str,
+        function: Function,
         ty: Type,
         vrs: &[u32],
         value: &dyn Fn(usize) -> Value,
@@ -339,7 +300,7 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn do_step(&mut self, t: f64, h: f64) -> Result<fmi2Status, String> {
-        self.require("fmi2DoStep", &[StepComplete])?;
+        self.require(Function::DoStep)?;
         if !t.is_finite() || !h.is_finite() || h <= 0.0 {
             return Err(format!("currentCommunicationPoint = {t}, communicationStepSize = {h}: need finite values and a step > 0"));
         }
@@ -364,7 +325,7 @@ impl<M: Model> Instance<M> {
     /// `fmi2GetFMUstate`: a new state, or `into` overwritten (must be one of ours).
     pub fn save_state(&mut self, into: Option<usize>) -> Result<usize, String> {
         match into {
-            None => Ok(self.adopt_state(Box::new(self.core.clone()))),
+            None => Ok(self.adopt_state(self.core.clone())),
             Some(p) => {
                 let now = self.core.clone();
                 *self.own_state(p)? = now;
@@ -373,19 +334,21 @@ impl<M: Model> Instance<M> {
         }
     }
 
-    pub fn adopt_state(&mut self, state: Box<Core<M>>) -> usize {
-        let p = Box::into_raw(state) as usize;
-        self.states.insert(p);
+    /// Keep `state` and return its handle: the address of its box, which is unique among the
+    /// live states and never NULL.
+    pub fn adopt_state(&mut self, state: Core<M>) -> usize {
+        let state = Box::new(state);
+        let p = &*state as *const Core<M> as usize;
+        self.states.insert(p, state);
         p
     }
 
-    /// A state allocated by this instance and not yet freed.
+    /// A state made by this instance and not yet freed.
     pub fn own_state(&mut self, p: usize) -> Result<&mut Core<M>, String> {
-        if !self.states.contains(&p) {
-            return Err(format!("FMU state {p:#x} was not created by this instance or was already freed"));
+        match self.states.get_mut(&p) {
+            Some(state) => Ok(state),
+            None => Err(not_ours(p)),
         }
-        // SAFETY: p came from Box::into_raw in adopt_state and is still in the live set.
-        Ok(unsafe { &mut *(p as *mut Core<M>) })
     }
 
     pub fn restore_state(&mut self, p: usize) -> Result<fmi2Status, String> {
@@ -395,20 +358,14 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn free_state(&mut self, p: usize) -> Result<fmi2Status, String> {
-        if !self.states.remove(&p) {
-            return Err(format!("FMU state {p:#x} was not created by this instance or was already freed"));
+        match self.states.remove(&p) {
+            Some(_) => Ok(fmi2Status::fmi2OK),
+            None => Err(not_ours(p)),
         }
-        // SAFETY: as in own_state; removed from the set first, so it is freed once.
-        drop(unsafe { Box::from_raw(p as *mut Core<M>) });
-        Ok(fmi2Status::fmi2OK)
     }
 }
 
-impl<M: Model> Drop for Instance<M> {
-    fn drop(&mut self) {
-        for p in std::mem::take(&mut self.states) {
-            // SAFETY: every pointer in the set is a live Box<Core<M>> of this instance.
-            drop(unsafe { Box::from_raw(p as *mut Core<M>) });
-        }
-    }
+#[cold]
+fn not_ours(p: usize) -> String {
+    format!("FMU state {p:#x} was not created by this instance or was already freed")
 }

@@ -3,23 +3,28 @@
 //! A model implements [`Model`]: its variable table (one declaration per variable, with the
 //! accessors that read and write it), initialization and `do_step`. [`export_fmu!`] then emits
 //! the 34 `fmi2*` functions of a co-simulation FMU, each a thin `extern "C"` shim over the
-//! generic, safe [`Instance`] state machine. The same table generates `modelDescription.xml`
+//! generic, safe `Instance` state machine. The same table generates `modelDescription.xml`
 //! ([`description`]), so the binary and its XML cannot disagree, and [`pack`] writes the `.fmu`.
 //!
 //! The split follows the Reference FMUs (`model.c` over one shared `fmi2Functions.c`): the model
 //! knows nothing of the C ABI, this crate knows nothing of the model's physics.
 
+#![deny(clippy::undocumented_unsafe_blocks)]
+
 pub mod description;
-mod field;
+/// The C side, for [`export_fmu!`]'s expansion only: not an API.
+#[doc(hidden)]
 pub mod ffi;
-pub mod instance;
-pub mod logger;
+mod field;
+mod instance;
+mod logger;
 pub mod pack;
 pub mod snapshot;
 pub mod variable;
 
 pub use fmi2_abi as abi;
-pub use instance::{Instance, Phase};
+/// What a serialized FMU state holds ([`snapshot`]): the model and the calling-sequence state.
+pub use instance::{Core, Phase};
 pub use variable::{Causality, Initial, Type, Value, Variability, Variable};
 
 /// Static facts about a model that go into `modelDescription.xml`.
@@ -323,7 +328,7 @@ macro_rules! export_fmu {
                 _dk: *const fmi2Real,
                 _du: *mut fmi2Real,
             ) -> fmi2Status {
-                ffi::unsupported::<M>(c, "fmi2GetDirectionalDerivative")
+                ffi::unsupported::<M>(c, Function::GetDirectionalDerivative)
             }
             typed!(fmi2GetDirectionalDerivative: fmi2GetDirectionalDerivativeTYPE);
             #[no_mangle]
@@ -334,7 +339,7 @@ macro_rules! export_fmu {
                 _order: *const fmi2Integer,
                 _v: *const fmi2Real,
             ) -> fmi2Status {
-                ffi::unsupported::<M>(c, "fmi2SetRealInputDerivatives")
+                ffi::unsupported::<M>(c, Function::SetRealInputDerivatives)
             }
             typed!(fmi2SetRealInputDerivatives: fmi2SetRealInputDerivativesTYPE);
             #[no_mangle]
@@ -345,7 +350,7 @@ macro_rules! export_fmu {
                 _order: *const fmi2Integer,
                 _v: *mut fmi2Real,
             ) -> fmi2Status {
-                ffi::unsupported::<M>(c, "fmi2GetRealOutputDerivatives")
+                ffi::unsupported::<M>(c, Function::GetRealOutputDerivatives)
             }
             typed!(fmi2GetRealOutputDerivatives: fmi2GetRealOutputDerivativesTYPE);
             #[no_mangle]
@@ -360,7 +365,7 @@ macro_rules! export_fmu {
             typed!(fmi2DoStep: fmi2DoStepTYPE);
             #[no_mangle]
             pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
-                ffi::unsupported::<M>(c, "fmi2CancelStep")
+                ffi::unsupported::<M>(c, Function::CancelStep)
             }
             typed!(fmi2CancelStep: fmi2CancelStepTYPE);
             #[no_mangle]

@@ -20,8 +20,8 @@ pub struct Logger {
     enabled: [bool; CATEGORIES.len()],
 }
 
-// The environment pointer is opaque to us and only handed back to the callback; the FMI
-// standard lets an instance be called from any thread (one at a time).
+// SAFETY: the environment pointer is opaque to us and only handed back to the callback; the
+// FMI standard lets an instance be called from any thread (one at a time).
 unsafe impl Send for Logger {}
 
 impl Logger {
@@ -33,10 +33,6 @@ impl Logger {
             debug,
             enabled: [true; CATEGORIES.len()],
         }
-    }
-
-    pub fn instance_name(&self) -> &str {
-        self.instance.to_str().unwrap_or("")
     }
 
     /// `fmi2SetDebugLogging`: with no categories, all of them.
@@ -74,6 +70,9 @@ impl Logger {
         let category = to_cstring(category);
         let message = to_cstring(message);
         // Never pass our text as the format: a '%' in a message would read random varargs.
+        // SAFETY: the callback is the environment's logger (the FMI contract), called with its own
+        // environment pointer, NUL-terminated strings that live across the call, and a "%s"
+        // format that matches the one string argument.
         unsafe {
             cb(self.env, self.instance.as_ptr(), status, category.as_ptr(), c"%s".as_ptr(), message.as_ptr())
         };

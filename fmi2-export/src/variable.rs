@@ -1,38 +1,9 @@
 //! The variable table: one declaration per FMU variable, carrying both its
 //! `modelDescription.xml` attributes and the accessors the binary uses.
 
-use std::fmt;
-
-/// A value of one of the four FMI 2.0 base types.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Value {
-    Real(f64),
-    Integer(i32),
-    Boolean(bool),
-    String(String),
-}
-
-/// FMI 2.0 base type.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Type {
-    Real,
-    Integer,
-    Boolean,
-    String,
-}
-
-impl fmt::Display for Type {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            Type::Real => "Real",
-            Type::Integer => "Integer",
-            Type::Boolean => "Boolean",
-            Type::String => "String",
-        })
-    }
-}
-
-pub use fmi2_abi::{Causality, Initial, Variability};
+/// FMI 2.0 base type (one of fmi2-abi's, shared with the master).
+pub use fmi2_abi::BaseType as Type;
+pub use fmi2_abi::{rules, Causality, Initial, Value, Variability};
 
 type Getter<M, T> = Box<dyn Fn(&M) -> T + Send + Sync>;
 type Setter<M, T> = Box<dyn Fn(&mut M, T) + Send + Sync>;
@@ -357,34 +328,22 @@ pub fn assign_value_references<M>(vars: &mut [Variable<M>]) {
 }
 
 /// Check the table against the rules third-party tools enforce (FMI-CHECKLIST.md): legal
-/// causality/variability/initial combinations, unique names, setters exactly where settable.
+/// causality/variability/initial combinations ([`rules::legal`]), unique names, setters exactly
+/// where settable.
 pub fn check_table<M>(vars: &[Variable<M>]) -> Result<(), String> {
     let mut names = std::collections::HashSet::new();
     for v in vars {
         if !names.insert(v.name.as_str()) {
             return Err(format!("variable {} is declared twice", v.name));
         }
-        use Causality as C;
-        use Variability as V;
-        let legal = matches!(
-            (v.causality, v.variability, v.initial),
-            (C::Parameter, V::Fixed | V::Tunable, Some(Initial::Exact))
-                | (
-                    C::CalculatedParameter,
-                    V::Fixed | V::Tunable,
-                    Some(Initial::Calculated | Initial::Approx)
-                )
-                | (C::Input, V::Discrete | V::Continuous, None)
-                | (C::Output, V::Discrete | V::Continuous, Some(_))
-                | (C::Local, _, _)
-        );
-        if !legal {
+        if !rules::legal(v.causality, v.variability, v.initial) {
             return Err(format!("variable {}: illegal causality/variability/initial combination", v.name));
         }
-        if v.variability == V::Continuous && v.ty() != Type::Real {
+        if !rules::variability_fits(v.ty(), v.variability) {
             return Err(format!("variable {}: only Real variables can be continuous", v.name));
         }
-        let needs_setter = matches!(v.causality, C::Parameter | C::Input);
+        // The binary's own rule: what the master may set is what has a setter.
+        let needs_setter = matches!(v.causality, Causality::Parameter | Causality::Input);
         if needs_setter != v.settable() {
             return Err(format!(
                 "variable {}: a {} {} a setter",

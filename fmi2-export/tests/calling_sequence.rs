@@ -89,10 +89,11 @@ impl Fmu {
         unsafe { fmi2SetReal(self.c, &vr, 1, &v) }
     }
 
-    /// The binary's own name for a value reference, from its instance table.
+    /// The binary's own name for a value reference, from the table it numbers.
     fn name_of(&self, vr: u32) -> String {
-        let inst = unsafe { &*(self.c as *const fmi2_export::Instance<fmu_dahlquist::Dahlquist>) };
-        inst.variables()[vr as usize].name.clone()
+        let mut vars = <fmu_dahlquist::Dahlquist as fmi2_export::Model>::variables();
+        fmi2_export::variable::assign_value_references(&mut vars);
+        vars.swap_remove(vr as usize).name
     }
 }
 

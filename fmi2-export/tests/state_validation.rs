@@ -3,7 +3,7 @@
 //! with the model's message; the valid state still decodes. And `Variable::check_real`: a
 //! model-dependent rule on top of the declared range, applied on both set paths.
 
-use fmi2_export::instance::Core;
+use fmi2_export::Core;
 use fmi2_export::snapshot;
 use fmi2_export::{Model, ModelInfo, Phase, Value, Variable};
 use serde::{Deserialize, Serialize};

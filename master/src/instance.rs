@@ -222,6 +222,7 @@ impl Fmu {
                 format!("fmi2GetTypesPlatform returned {platform:?}, expected \"default\""),
             ));
         }
+        // SAFETY: as for fmi2GetTypesPlatform above.
         let version = unsafe { cstr_opt((f.get_version)()) };
         if !version.as_deref().unwrap_or("").starts_with("2.") {
             return Err(bin_err(archive, format!("fmi2GetVersion returned {version:?}, expected \"2.0\"")));
@@ -286,6 +287,7 @@ fn resolve(lib: &Library) -> std::result::Result<Functions, &'static str> {
     }
     macro_rules! opt {
         ($name:literal) => {
+            // SAFETY: as in req!: the standard's signature for this symbol.
             unsafe { lib.get(concat!($name, "\0").as_bytes()) }.ok().map(|s| *s)
         };
     }
@@ -337,8 +339,11 @@ unsafe extern "C" fn forward_log(
         // SAFETY: env is the LogEnv this module passed to fmi2Instantiate; it outlives the
         // instance. The strings come from the FMU (possibly NULL) and from logger.c.
         let env = unsafe { &*(env as *const LogEnv) };
+        // SAFETY: NULL or NUL-terminated strings from the FMU and logger.c, alive for the call.
         let category = unsafe { cstr_opt(category) }.unwrap_or_default();
+        // SAFETY: NULL or NUL-terminated strings from the FMU and logger.c, alive for the call.
         let message = unsafe { cstr_opt(message) }.unwrap_or_default();
+        // SAFETY: NULL or NUL-terminated strings from the FMU and logger.c, alive for the call.
         let claimed = unsafe { cstr_opt(instance) };
         let who = match claimed {
             Some(n) if n != env.name && !n.is_empty() => format!("{} ({n})", env.name),
@@ -388,6 +393,11 @@ enum Health {
 }
 
 /// One FMI 2.0 co-simulation instance.
+///
+/// Invariant, on which every call into the FMU relies: `comp` is a component the FMU returned
+/// and has not freed (only `Drop` frees it), each array passed holds the count passed with it
+/// (the setters and getters check that value references and values have one length), and each
+/// string passed is NUL-terminated and outlives the call.
 pub struct Instance {
     comp: abi::fmi2Component,
     health: Health,
@@ -554,6 +564,7 @@ impl Instance {
             .map(|c| CString::new(*c).map_err(|_| Error::Usage("category with NUL".into())))
             .collect::<Result<_>>()?;
         let ptrs: Vec<*const c_char> = cats.iter().map(|c| c.as_ptr()).collect();
+        // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
         let st = unsafe { (self.fmu.f.set_debug_logging)(self.comp, on as c_int, ptrs.len(), ptrs.as_ptr()) };
         self.check("fmi2SetDebugLogging", st)
     }
@@ -561,6 +572,7 @@ impl Instance {
     pub fn setup_experiment(&mut self, tolerance: Option<f64>, start: f64, stop: Option<f64>) -> Result<()> {
         self.guard("fmi2SetupExperiment")?;
         self.time = Some(start);
+        // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
         let st = unsafe {
             (self.fmu.f.setup_experiment)(
                 self.comp,
@@ -576,18 +588,21 @@ impl Instance {
 
     pub fn enter_initialization_mode(&mut self) -> Result<()> {
         self.guard("fmi2EnterInitializationMode")?;
+        // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
         let st = unsafe { (self.fmu.f.enter_initialization_mode)(self.comp) };
         self.check("fmi2EnterInitializationMode", st)
     }
 
     pub fn exit_initialization_mode(&mut self) -> Result<()> {
         self.guard("fmi2ExitInitializationMode")?;
+        // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
         let st = unsafe { (self.fmu.f.exit_initialization_mode)(self.comp) };
         self.check("fmi2ExitInitializationMode", st)
     }
 
     pub fn terminate(&mut self) -> Result<()> {
         self.guard("fmi2Terminate")?;
+        // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
         let st = unsafe { (self.fmu.f.terminate)(self.comp) };
         self.check("fmi2Terminate", st)
     }
@@ -596,6 +611,7 @@ impl Instance {
         if self.health == Health::Fatal {
             return Err(self.error("fmi2Reset", "not called after fmi2Fatal".into()));
         }
+        // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
         let st = unsafe { (self.fmu.f.reset)(self.comp) };
         if st.0 <= 1 {
             self.health = Health::Ok;
@@ -621,6 +637,7 @@ impl Instance {
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<()> {
         Self::lengths(vrs.len(), out.len())?;
         self.guard("fmi2GetReal")?;
+        // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
         let st = unsafe { (self.fmu.f.get_real)(self.comp, vrs.as_ptr(), vrs.len(), out.as_mut_ptr()) };
         self.check("fmi2GetReal", st)
     }
@@ -629,6 +646,7 @@ impl Instance {
     pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<()> {
         Self::lengths(vrs.len(), out.len())?;
         self.guard("fmi2GetInteger")?;
+        // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
         let st = unsafe { (self.fmu.f.get_integer)(self.comp, vrs.as_ptr(), vrs.len(), out.as_mut_ptr()) };
         self.check("fmi2GetInteger", st)
     }
@@ -638,6 +656,7 @@ impl Instance {
     pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<()> {
         Self::lengths(vrs.len(), out.len())?;
         self.guard("fmi2GetBoolean")?;
+        // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
         let st = unsafe { (self.fmu.f.get_boolean)(self.comp, vrs.as_ptr(), vrs.len(), out.as_mut_ptr()) };
         self.check("fmi2GetBoolean", st)
     }
@@ -645,9 +664,11 @@ impl Instance {
     pub fn get_string(&mut self, vrs: &[u32]) -> Result<Vec<String>> {
         self.guard("fmi2GetString")?;
         let mut ptrs: Vec<abi::fmi2String> = vec![std::ptr::null(); vrs.len()];
+        // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
         let st = unsafe { (self.fmu.f.get_string)(self.comp, vrs.as_ptr(), vrs.len(), ptrs.as_mut_ptr()) };
         self.check("fmi2GetString", st)?;
         // Copied at once: the FMU's strings are only valid until its next call.
+        // SAFETY: each pointer is NULL or a C string the FMU keeps until its next call.
         Ok(ptrs.into_iter().map(|p| unsafe { cstr_opt(p) }.unwrap_or_default()).collect())
     }
 
@@ -655,6 +676,7 @@ impl Instance {
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<()> {
         Self::lengths(vrs.len(), values.len())?;
         self.guard("fmi2SetReal")?;
+        // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
         let st = unsafe { (self.fmu.f.set_real)(self.comp, vrs.as_ptr(), vrs.len(), values.as_ptr()) };
         self.check("fmi2SetReal", st)
     }
@@ -663,6 +685,7 @@ impl Instance {
     pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Result<()> {
         Self::lengths(vrs.len(), values.len())?;
         self.guard("fmi2SetInteger")?;
+        // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
         let st = unsafe { (self.fmu.f.set_integer)(self.comp, vrs.as_ptr(), vrs.len(), values.as_ptr()) };
         self.check("fmi2SetInteger", st)
     }
@@ -671,6 +694,7 @@ impl Instance {
     pub fn set_boolean(&mut self, vrs: &[u32], values: &[i32]) -> Result<()> {
         Self::lengths(vrs.len(), values.len())?;
         self.guard("fmi2SetBoolean")?;
+        // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
         let st = unsafe { (self.fmu.f.set_boolean)(self.comp, vrs.as_ptr(), vrs.len(), values.as_ptr()) };
         self.check("fmi2SetBoolean", st)
     }
@@ -683,6 +707,7 @@ impl Instance {
             .map(|s| CString::new(*s).map_err(|_| Error::Usage("string value with a NUL byte".into())))
             .collect::<Result<_>>()?;
         let ptrs: Vec<abi::fmi2String> = owned.iter().map(|c| c.as_ptr()).collect();
+        // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
         let st = unsafe { (self.fmu.f.set_string)(self.comp, vrs.as_ptr(), vrs.len(), ptrs.as_ptr()) };
         self.check("fmi2SetString", st)
     }
@@ -729,6 +754,7 @@ impl Instance {
         self.time = Some(t);
         let st = {
             let _in_step = crate::crash::entering_step(&self.env.name, t);
+            // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
             unsafe { (self.fmu.f.do_step)(self.comp, t, h, abi::fmi2True) }
         };
         if st.0 == 0 || st.0 == 1 {
@@ -752,6 +778,7 @@ impl Instance {
             return Ok(None);
         };
         let mut v: c_int = 0;
+        // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
         let st = unsafe { f(self.comp, kind, &mut v) };
         Ok(if st.0 <= 1 { Some(v != 0) } else { None })
     }
@@ -760,6 +787,7 @@ impl Instance {
     pub fn real_status(&mut self, kind: abi::fmi2StatusKind) -> Option<f64> {
         let f = self.fmu.f.get_real_status?;
         let mut v = 0.0;
+        // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
         let st = unsafe { f(self.comp, kind, &mut v) };
         (st.0 <= 1).then_some(v)
     }
@@ -769,6 +797,7 @@ impl Drop for Instance {
     fn drop(&mut self) {
         // After fmi2Fatal the standard forbids every call, fmi2FreeInstance included: leak it.
         if self.health != Health::Fatal && !self.comp.is_null() {
+            // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
             unsafe { (self.fmu.f.free_instance)(self.comp) };
         }
     }

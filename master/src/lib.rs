@@ -8,6 +8,8 @@
 //! and sensitivity indices ([`statistics`], [`sensitivity`]), and unit-tests one FMU alone
 //! ([`harness`]).
 
+#![deny(clippy::undocumented_unsafe_blocks)]
+
 pub mod archive;
 pub mod cases;
 pub mod crash;

@@ -25,14 +25,9 @@ pub enum VarType {
     Enumeration,
 }
 
-/// The `fmi2Get*`/`fmi2Set*` family a type is accessed through.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum BaseType {
-    Real,
-    Integer,
-    Boolean,
-    String,
-}
+/// The `fmi2Get*`/`fmi2Set*` family a type is accessed through, and a value of one: fmi2-abi's,
+/// the types the exporter uses too.
+pub use fmi2_abi::{BaseType, Value};
 
 impl VarType {
     pub fn base(self) -> BaseType {
@@ -57,39 +52,7 @@ impl fmt::Display for VarType {
     }
 }
 
-pub use fmi2_abi::{Causality, Initial, Variability};
-
-/// A value of any FMI type.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Value {
-    Real(f64),
-    Integer(i32),
-    Boolean(bool),
-    String(String),
-}
-
-impl Value {
-    /// As a number (for CSV columns and comparisons); strings have none.
-    pub fn as_f64(&self) -> Option<f64> {
-        match self {
-            Value::Real(v) => Some(*v),
-            Value::Integer(v) => Some(*v as f64),
-            Value::Boolean(v) => Some(if *v { 1.0 } else { 0.0 }),
-            Value::String(_) => None,
-        }
-    }
-}
-
-impl fmt::Display for Value {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Value::Real(v) => write!(f, "{v}"),
-            Value::Integer(v) => write!(f, "{v}"),
-            Value::Boolean(v) => write!(f, "{v}"),
-            Value::String(v) => write!(f, "{v:?}"),
-        }
-    }
-}
+pub use fmi2_abi::{rules, Causality, Initial, Phase, Variability};
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct ScalarVariable {
@@ -115,31 +78,22 @@ pub struct ScalarVariable {
 impl ScalarVariable {
     /// The effective `initial` (FMI 2.0 section 2.2.7, the default table).
     pub fn initial(&self) -> Option<Initial> {
-        if self.initial_attr.is_some() {
-            return self.initial_attr;
-        }
-        use Causality::*;
-        use Variability::*;
-        match (self.causality, self.variability) {
-            (Parameter, _) => Some(Initial::Exact),
-            (CalculatedParameter, _) => Some(Initial::Calculated),
-            (Output | Local, Constant) => Some(Initial::Exact),
-            (Output | Local, _) => Some(Initial::Calculated),
-            (Input | Independent, _) => None,
-        }
+        rules::effective_initial(self.causality, self.variability, self.initial_attr)
+    }
+
+    /// May be set in `phase` ([`rules::settable_in`], the rule the exporter applies too).
+    pub fn settable_in(&self, phase: Phase) -> bool {
+        rules::settable_in(phase, self.causality, self.variability, self.initial_attr)
     }
 
     /// May be set between instantiation and the end of initialization.
     pub fn settable_before_init(&self) -> bool {
-        self.causality == Causality::Input
-            || (self.variability != Variability::Constant
-                && matches!(self.initial(), Some(Initial::Exact | Initial::Approx)))
+        self.settable_in(Phase::InitializationMode)
     }
 
     /// May be set while stepping (inputs and tunable parameters).
     pub fn settable_while_stepping(&self) -> bool {
-        self.causality == Causality::Input
-            || (self.causality == Causality::Parameter && self.variability == Variability::Tunable)
+        self.settable_in(Phase::StepComplete)
     }
 }
 
@@ -238,24 +192,7 @@ impl ModelDescription {
             alias_problems(*vr, set, &mut out);
         }
         for v in &self.variables {
-            use Causality::*;
-            use Variability::*;
-            let ok = match (v.causality, v.variability) {
-                (Parameter, Fixed | Tunable) => v.initial() == Some(Initial::Exact),
-                (Parameter, _) => false,
-                (CalculatedParameter, Fixed | Tunable) => {
-                    matches!(v.initial(), Some(Initial::Calculated | Initial::Approx))
-                }
-                (CalculatedParameter, _) => false,
-                (Input, Discrete | Continuous) => v.initial_attr.is_none(),
-                (Input, _) => false,
-                (Output, Constant) => v.initial() == Some(Initial::Exact),
-                (Output, Fixed | Tunable) => false,
-                (Output | Local, _) => true,
-                (Independent, Continuous) => true,
-                (Independent, _) => false,
-            };
-            if !ok {
+            if !rules::legal(v.causality, v.variability, v.initial_attr) {
                 out.push(format!(
                     "variable `{}`: causality {} with variability {} and initial {} is not allowed",
                     v.name,
@@ -264,19 +201,19 @@ impl ModelDescription {
                     v.initial().map(|i| i.to_string()).unwrap_or("(none)".into())
                 ));
             }
-            if v.variability == Continuous && v.ty != VarType::Real {
+            if !rules::variability_fits(v.ty.base(), v.variability) {
                 out.push(format!(
                     "variable `{}`: a {} variable cannot be continuous (state variability)",
                     v.name, v.ty
                 ));
             }
-            let needs_start =
-                v.causality == Input || matches!(v.initial(), Some(Initial::Exact | Initial::Approx));
-            if needs_start && v.start.is_none() {
+            if rules::requires_start(v.causality, v.variability, v.initial_attr) && v.start.is_none() {
                 out.push(format!("variable `{}`: start value required", v.name));
             }
-            if v.initial() == Some(Initial::Calculated) && v.start.is_some() {
-                out.push(format!("variable `{}`: a calculated variable must not have a start value", v.name));
+            if !rules::may_carry_start(v.causality, v.variability, v.initial_attr) && v.start.is_some() {
+                let what =
+                    if v.causality == Causality::Independent { "the independent" } else { "a calculated" };
+                out.push(format!("variable `{}`: {what} variable must not have a start value", v.name));
             }
             if let Some(u) = &v.unit {
                 if !self.unit_names.iter().any(|n| n == u) {

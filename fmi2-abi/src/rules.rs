@@ -1,0 +1,353 @@
+//! The FMI 2.0 rules both sides apply, written once: which causality/variability/initial
+//! combinations are legal and what `initial` defaults to (section 2.2.7), which variables carry a
+//! `start` value, which may be set in which phase of the co-simulation state machine
+//! (section 4.2.4), and which function may be called in which phase (the calling sequence, as
+//! the Reference FMUs' `MASK_fmi2*` bit masks).
+//!
+//! The exporter (`fmi2-export`) checks its variable table and every `fmi2Set*` with these; the
+//! master checks a `modelDescription.xml` (`cosim check`) and refuses to set a variable in a
+//! phase where the FMU would have to refuse it. The calling-sequence table lives here, not in
+//! the exporter, because its phases are the ones the set rules are stated in, and both belong to
+//! the standard rather than to one side.
+
+use crate::{Causality, Initial, Variability};
+
+use Causality as C;
+use Variability as V;
+
+/// The states of the FMI 2.0 co-simulation state machine that an instance distinguishes.
+/// `stepInProgress`, `stepFailed` and `stepCanceled` are not among them: a synchronous step that
+/// never returns `fmi2Discard` or `fmi2Pending` does not reach them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum Phase {
+    Instantiated,
+    InitializationMode,
+    StepComplete,
+    Terminated,
+    /// After a call returned `fmi2Error` that left the model inconsistent: only `Get*`,
+    /// `Reset`, `FreeInstance` and the state functions remain.
+    Error,
+}
+
+impl Phase {
+    /// Every phase, in the state machine's order.
+    pub const ALL: [Phase; 5] = [
+        Phase::Instantiated,
+        Phase::InitializationMode,
+        Phase::StepComplete,
+        Phase::Terminated,
+        Phase::Error,
+    ];
+
+    const fn bit(self) -> u8 {
+        1 << self as u8
+    }
+}
+
+/// A set of phases: the bit mask of the Reference FMUs (`MASK_fmi2SetReal` and so on).
+/// Its `Debug` is the list of phases, `[Instantiated, InitializationMode]`.
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Phases(u8);
+
+impl Phases {
+    pub const NONE: Phases = Phases(0);
+    pub const ALL: Phases = Phases::of(&Phase::ALL);
+
+    pub const fn of(phases: &[Phase]) -> Phases {
+        let mut bits = 0;
+        let mut i = 0;
+        while i < phases.len() {
+            bits |= phases[i].bit();
+            i += 1;
+        }
+        Phases(bits)
+    }
+
+    #[inline]
+    pub const fn contains(self, phase: Phase) -> bool {
+        self.0 & phase.bit() != 0
+    }
+
+    pub fn iter(self) -> impl Iterator<Item = Phase> {
+        Phase::ALL.into_iter().filter(move |&p| self.contains(p))
+    }
+}
+
+impl std::fmt::Debug for Phases {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_list().entries(self.iter()).finish()
+    }
+}
+
+use Phase::*;
+
+/// Every phase of a live instance: the common functions that need no particular state.
+const ANY: Phases = Phases::ALL;
+/// `fmi2Get*` (and the directional derivatives): once initialization has started.
+const GET: Phases = Phases::of(&[InitializationMode, StepComplete, Terminated, Error]);
+/// `fmi2Set*` (and the input derivatives): until the end of stepping; which variable in which of
+/// these phases is [`settable_in`]'s business.
+const SET: Phases = Phases::of(&[Instantiated, InitializationMode, StepComplete]);
+/// The status functions: after a step.
+const STATUS: Phases = Phases::of(&[StepComplete, Terminated, Error]);
+
+macro_rules! calling_sequence {
+    ($($function:ident => $name:literal: $phases:expr,)+) => {
+        /// A function of the FMI 2.0 co-simulation interface.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+        pub enum Function {
+            $($function),+
+        }
+
+        impl Function {
+            /// Every function, in the order of `fmi2FunctionTypes.h`.
+            pub const ALL: [Function; CS_FUNCTIONS.len()] = [$(Function::$function),+];
+
+            /// The C name, `fmi2SetReal`.
+            pub const fn name(self) -> &'static str {
+                match self {
+                    $(Function::$function => $name),+
+                }
+            }
+
+            /// The phases in which the standard lets it be called: the calling-sequence table.
+            #[inline]
+            pub const fn allowed(self) -> Phases {
+                match self {
+                    $(Function::$function => $phases),+
+                }
+            }
+        }
+
+        /// The 34 functions a co-simulation FMU exports (25 common + 9 co-simulation), by C name.
+        pub const CS_FUNCTIONS: [&str; 34] = [$($name),+];
+    };
+}
+
+// The calling sequence (FMI 2.0 section 4.2.4, the co-simulation state machine), one line per
+// function: the Reference FMUs' masks restricted to the phases above.
+calling_sequence! {
+    GetTypesPlatform => "fmi2GetTypesPlatform": ANY,
+    GetVersion => "fmi2GetVersion": ANY,
+    SetDebugLogging => "fmi2SetDebugLogging": ANY,
+    // Before any instance exists (`startAndEnd`), which is none of an instance's phases.
+    Instantiate => "fmi2Instantiate": Phases::NONE,
+    FreeInstance => "fmi2FreeInstance": ANY,
+    SetupExperiment => "fmi2SetupExperiment": Phases::of(&[Instantiated]),
+    EnterInitializationMode => "fmi2EnterInitializationMode": Phases::of(&[Instantiated]),
+    ExitInitializationMode => "fmi2ExitInitializationMode": Phases::of(&[InitializationMode]),
+    Terminate => "fmi2Terminate": Phases::of(&[StepComplete]),
+    Reset => "fmi2Reset": ANY,
+    GetReal => "fmi2GetReal": GET,
+    GetInteger => "fmi2GetInteger": GET,
+    GetBoolean => "fmi2GetBoolean": GET,
+    GetString => "fmi2GetString": GET,
+    SetReal => "fmi2SetReal": SET,
+    SetInteger => "fmi2SetInteger": SET,
+    SetBoolean => "fmi2SetBoolean": SET,
+    SetString => "fmi2SetString": SET,
+    GetFMUstate => "fmi2GetFMUstate": ANY,
+    SetFMUstate => "fmi2SetFMUstate": ANY,
+    FreeFMUstate => "fmi2FreeFMUstate": ANY,
+    SerializedFMUstateSize => "fmi2SerializedFMUstateSize": ANY,
+    SerializeFMUstate => "fmi2SerializeFMUstate": ANY,
+    DeSerializeFMUstate => "fmi2DeSerializeFMUstate": ANY,
+    GetDirectionalDerivative => "fmi2GetDirectionalDerivative": GET,
+    SetRealInputDerivatives => "fmi2SetRealInputDerivatives": SET,
+    GetRealOutputDerivatives => "fmi2GetRealOutputDerivatives": STATUS,
+    DoStep => "fmi2DoStep": Phases::of(&[StepComplete]),
+    // Only while an asynchronous step is in progress (`stepInProgress`).
+    CancelStep => "fmi2CancelStep": Phases::NONE,
+    GetStatus => "fmi2GetStatus": STATUS,
+    GetRealStatus => "fmi2GetRealStatus": STATUS,
+    GetIntegerStatus => "fmi2GetIntegerStatus": STATUS,
+    GetBooleanStatus => "fmi2GetBooleanStatus": STATUS,
+    GetStringStatus => "fmi2GetStringStatus": STATUS,
+}
+
+impl Function {
+    /// Whether the function may be called in `phase`; `Err` is the refusal's text, naming the
+    /// function, the phase and the phases it is allowed in.
+    #[inline]
+    pub fn check(self, phase: Phase) -> Result<(), String> {
+        if self.allowed().contains(phase) {
+            Ok(())
+        } else {
+            Err(self.not_allowed(phase))
+        }
+    }
+
+    // Built out of line: the per-step calls stay small.
+    #[cold]
+    #[inline(never)]
+    fn not_allowed(self, phase: Phase) -> String {
+        format!("{} is not allowed in state {phase:?} (allowed in {:?})", self.name(), self.allowed())
+    }
+}
+
+/// The `initial` a variable has when its attribute is absent (the default table of section
+/// 2.2.7); `None` where `initial` is not defined (inputs, the independent variable).
+pub fn default_initial(causality: Causality, variability: Variability) -> Option<Initial> {
+    match (causality, variability) {
+        (C::Parameter, _) => Some(Initial::Exact),
+        (C::CalculatedParameter, _) => Some(Initial::Calculated),
+        (C::Output | C::Local, V::Constant) => Some(Initial::Exact),
+        (C::Output | C::Local, _) => Some(Initial::Calculated),
+        (C::Input | C::Independent, _) => None,
+    }
+}
+
+/// The `initial` in effect: the attribute as declared (`None` when absent), else the default.
+pub fn effective_initial(
+    causality: Causality,
+    variability: Variability,
+    initial: Option<Initial>,
+) -> Option<Initial> {
+    initial.or(default_initial(causality, variability))
+}
+
+/// Whether a causality, a variability and an `initial` attribute (`None` when absent) make a
+/// legal variable (the two tables of section 2.2.7).
+pub fn legal(causality: Causality, variability: Variability, initial: Option<Initial>) -> bool {
+    use Initial::*;
+    let allowed: &[Initial] = match (causality, variability) {
+        (C::Parameter, V::Fixed | V::Tunable) => &[Exact],
+        (C::CalculatedParameter, V::Fixed | V::Tunable) => &[Calculated, Approx],
+        (C::Input, V::Discrete | V::Continuous) | (C::Independent, V::Continuous) => &[],
+        (C::Output | C::Local, V::Constant) => &[Exact],
+        (C::Local, V::Fixed | V::Tunable) => &[Calculated, Approx],
+        (C::Output | C::Local, V::Discrete | V::Continuous) => &[Calculated, Exact, Approx],
+        _ => return false,
+    };
+    initial.is_none_or(|i| allowed.contains(&i))
+}
+
+/// Whether a variable of this base type may have `variability` (only a Real is continuous).
+pub fn variability_fits(ty: crate::BaseType, variability: Variability) -> bool {
+    variability != V::Continuous || ty == crate::BaseType::Real
+}
+
+/// Whether the variable must carry a `start` value: inputs, and `initial` exact or approx.
+pub fn requires_start(causality: Causality, variability: Variability, initial: Option<Initial>) -> bool {
+    causality == C::Input
+        || matches!(
+            effective_initial(causality, variability, initial),
+            Some(Initial::Exact | Initial::Approx)
+        )
+}
+
+/// Whether the variable may carry a `start` value at all: not when `initial` is calculated, nor
+/// on the independent variable.
+pub fn may_carry_start(causality: Causality, variability: Variability, initial: Option<Initial>) -> bool {
+    causality != C::Independent
+        && effective_initial(causality, variability, initial) != Some(Initial::Calculated)
+}
+
+/// Whether `fmi2Set*` may write the variable in `phase` (section 4.2.4, the footnotes of the
+/// state machine's table): before the end of initialization an input or a non-constant variable
+/// with `initial` exact or approx (the standard narrows this to exact-or-input in
+/// `initializationMode`; like fmpy, this layer accepts the start-value overrides of approx
+/// variables there too); while stepping an input or a tunable parameter; never after that.
+pub fn settable_in(
+    phase: Phase,
+    causality: Causality,
+    variability: Variability,
+    initial: Option<Initial>,
+) -> bool {
+    match phase {
+        Instantiated | InitializationMode => {
+            causality == C::Input
+                || (variability != V::Constant
+                    && matches!(
+                        effective_initial(causality, variability, initial),
+                        Some(Initial::Exact | Initial::Approx)
+                    ))
+        }
+        StepComplete => causality == C::Input || (causality == C::Parameter && variability == V::Tunable),
+        Terminated | Error => false,
+    }
+}
+
+/// Whether the variable is an initial unknown of `<ModelStructure>` in co-simulation (section
+/// 2.2.8): outputs with `initial` approx or calculated, and calculated parameters.
+pub fn initial_unknown(causality: Causality, variability: Variability, initial: Option<Initial>) -> bool {
+    (causality == C::Output
+        && matches!(
+            effective_initial(causality, variability, initial),
+            Some(Initial::Approx | Initial::Calculated)
+        ))
+        || causality == C::CalculatedParameter
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The combinations table of section 2.2.7 with default initials: the legal ones are
+    /// numbered (1) to (15) in the standard.
+    #[test]
+    fn fifteen_combinations_are_legal() {
+        let mut n = 0;
+        for &c in Causality::ALL {
+            for &v in Variability::ALL {
+                if legal(c, v, None) {
+                    n += 1;
+                    // A default initial is always allowed explicitly too.
+                    assert!(default_initial(c, v).is_none_or(|i| legal(c, v, Some(i))), "{c} {v}");
+                }
+            }
+        }
+        assert_eq!(n, 15);
+        assert!(!legal(C::Parameter, V::Continuous, None));
+        assert!(!legal(C::Input, V::Continuous, Some(Initial::Exact)));
+        assert!(!legal(C::Parameter, V::Fixed, Some(Initial::Calculated)));
+        assert!(legal(C::CalculatedParameter, V::Tunable, Some(Initial::Approx)));
+        assert!(!legal(C::Local, V::Fixed, Some(Initial::Exact)));
+        assert!(legal(C::Output, V::Discrete, Some(Initial::Exact)));
+    }
+
+    #[test]
+    fn start_values_follow_initial() {
+        assert!(requires_start(C::Input, V::Continuous, None));
+        assert!(requires_start(C::Parameter, V::Fixed, None));
+        assert!(!requires_start(C::Output, V::Continuous, None));
+        assert!(!may_carry_start(C::Output, V::Continuous, Some(Initial::Calculated)));
+        assert!(may_carry_start(C::Output, V::Continuous, Some(Initial::Approx)));
+        assert!(!may_carry_start(C::Independent, V::Continuous, None));
+    }
+
+    #[test]
+    fn set_permissions_by_phase() {
+        let tunable = (C::Parameter, V::Tunable, None);
+        let fixed = (C::Parameter, V::Fixed, Some(Initial::Exact));
+        let input = (C::Input, V::Continuous, None);
+        let output = (C::Output, V::Continuous, Some(Initial::Calculated));
+        let can = |p, (c, v, i)| settable_in(p, c, v, i);
+        for p in [Instantiated, InitializationMode] {
+            assert!(can(p, tunable) && can(p, fixed) && can(p, input) && !can(p, output));
+        }
+        assert!(can(StepComplete, tunable) && can(StepComplete, input));
+        assert!(!can(StepComplete, fixed) && !can(StepComplete, output));
+        assert!(Phase::ALL[3..].iter().all(|&p| !can(p, input)));
+    }
+
+    #[test]
+    fn calling_sequence_table() {
+        assert_eq!(Function::ALL.len(), 34);
+        for (f, name) in Function::ALL.iter().zip(CS_FUNCTIONS) {
+            assert_eq!(f.name(), name);
+        }
+        assert_eq!(
+            format!("{:?}", Function::SetReal.allowed()),
+            "[Instantiated, InitializationMode, StepComplete]"
+        );
+        assert!(Function::DoStep.check(StepComplete).is_ok());
+        assert_eq!(
+            Function::DoStep.check(Instantiated).unwrap_err(),
+            "fmi2DoStep is not allowed in state Instantiated (allowed in [StepComplete])"
+        );
+        assert!(Phase::ALL.iter().all(|&p| Function::FreeInstance.check(p).is_ok()));
+        assert!(Phase::ALL.iter().all(|&p| !Function::CancelStep.allowed().contains(p)));
+    }
+}
