@@ -3,37 +3,14 @@
 //! instances and use from another thread.
 
 use fmi2_export::abi::*;
+use fmi2_test_logger::Log;
 use fmu_dahlquist::fmi2_functions::*;
 use std::ffi::{CStr, CString};
-use std::os::raw::{c_char, c_void};
 use std::ptr::{null, null_mut};
-use std::sync::Mutex;
-
-/// Messages the FMU logged, per instance (the environment pointer selects the log).
-struct Log(Mutex<Vec<(i32, String)>>);
-
-/// A fixed-arity stand-in for the C-variadic logger. The exporter always calls it as
-/// `logger(env, name, status, category, "%s", message)`, so on the SysV x86-64 ABI the message
-/// is the sixth integer argument, which a six-parameter function reads from the same register.
-unsafe extern "C" fn logger(
-    env: fmi2ComponentEnvironment,
-    _name: fmi2String,
-    status: fmi2Status,
-    _category: fmi2String,
-    format: fmi2String,
-    message: *const c_char,
-) {
-    let log = unsafe { &*(env as *const Log) };
-    assert_eq!(unsafe { CStr::from_ptr(format) }.to_str().unwrap(), "%s");
-    let text = unsafe { CStr::from_ptr(message) }.to_string_lossy().into_owned();
-    log.0.lock().unwrap().push((status.0, text));
-}
-
-type Variadic =
-    unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...);
 
 struct Fmu {
     c: fmi2Component,
+    /// Messages the FMU logged, per instance (the environment pointer selects the log).
     log: Box<Log>,
     _callbacks: Box<fmi2CallbackFunctions>,
 }
@@ -44,14 +21,8 @@ fn guid() -> CString {
 
 impl Fmu {
     fn new(name: &str) -> Fmu {
-        let log = Box::new(Log(Mutex::new(Vec::new())));
-        let callbacks = Box::new(fmi2CallbackFunctions {
-            logger: Some(unsafe { std::mem::transmute::<*const (), Variadic>(logger as *const ()) }),
-            allocateMemory: None,
-            freeMemory: None,
-            stepFinished: None,
-            componentEnvironment: &*log as *const Log as *mut c_void,
-        });
+        let log = Log::new();
+        let callbacks = Box::new(log.callbacks());
         let name = CString::new(name).unwrap();
         let c = unsafe {
             fmi2Instantiate(name.as_ptr(), fmi2CoSimulation, guid().as_ptr(), null(), &*callbacks, 0, 0)
@@ -61,11 +32,14 @@ impl Fmu {
     }
 
     fn last_log(&self) -> String {
-        self.log.0.lock().unwrap().last().map(|(_, m)| m.clone()).unwrap_or_default()
+        let records = self.log.records();
+        // Never the message as the format: a '%' in it would read random varargs.
+        assert!(records.iter().all(|r| r.format == "%s"), "{records:?}");
+        records.last().map(|r| r.message.clone()).unwrap_or_default()
     }
 
     fn log_count(&self) -> usize {
-        self.log.0.lock().unwrap().len()
+        self.log.records().len()
     }
 
     /// Instantiated -> StepComplete at t = 0.
