@@ -12,6 +12,7 @@
 //!
 //! Column names follow docs/fmus.md (`rotor.x`, `pins.pin[1].protrusion`, ...); the instance
 //! names are set in [`metrics::Layout`], the geometry in [`metrics::Setup`].
+#![forbid(unsafe_code)]
 
 pub mod ensemble;
 pub mod ensemble_plots;

@@ -1,5 +1,6 @@
 //! Tests across crates (tests/tests) and the interoperability suite (tests/python). The helpers
 //! here run a study file from `studies/` through the master into a temporary folder.
+#![forbid(unsafe_code)]
 
 use master::study::Study;
 use master::sweep::{run_study, StudyOptions};

@@ -1,5 +1,6 @@
 //! Project chores: `cargo xtask pack` builds the FMU cdylibs in release mode and writes
 //! `target/fmu/<name>.fmu`; `cargo xtask flagship` also runs the flagship study and its plots.
+#![forbid(unsafe_code)]
 
 use std::path::{Path, PathBuf};
 use std::process::{exit, Command};

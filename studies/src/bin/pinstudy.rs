@@ -3,6 +3,7 @@
 //! `pinstudy analyze run.csv` prints a run's metrics as JSON and writes its plots;
 //! `pinstudy report OUT_DIR` gathers a study folder (results.csv or cases/*.csv) into
 //! `OUT_DIR/report.md` with plots in `OUT_DIR/plots/`, plus a sweep plot on request.
+#![forbid(unsafe_code)]
 
 use clap::{Parser, Subcommand};
 use serde::Deserialize;
