@@ -84,8 +84,10 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
-    /// Check an FMU: archive, modelDescription.xml, binary, and a short smoke run.
-    Check { fmu: PathBuf },
+    /// Check an FMU (archive, modelDescription.xml, binary, a short smoke run), or a study file
+    /// (names, connections, every value a case can set against the FMUs' ranges; nothing is
+    /// instantiated).
+    Check { path: PathBuf },
     /// Show an FMU's variables, defaults, ranges and capabilities.
     Info {
         fmu: PathBuf,
@@ -241,7 +243,8 @@ fn main() -> ExitCode {
                 Err(e) => fail(&e),
             }
         }
-        Command::Check { fmu } => check(fmu),
+        Command::Check { path } if path.extension().is_some_and(|e| e == "toml") => check_study(path),
+        Command::Check { path } => check(path),
         Command::Info { fmu, json } => info(fmu, json),
         Command::ExportSsp { study, output, case, ssv } => export_ssp(&study, &output, case, ssv),
         Command::RunSsp { ssp, start, stop, step, algorithm, parameter_set, out, force, fmu_logging } => {
@@ -448,6 +451,37 @@ fn unreadable_study(path: &Path) -> Option<String> {
 fn quiet_on_closed_stdout() {
     // SAFETY: restores the default disposition of one signal; no handler is involved.
     unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
+}
+
+/// `cosim check STUDY.toml`: what `cosim run` checks before it instantiates anything.
+fn check_study(path: PathBuf) -> u8 {
+    quiet_on_closed_stdout();
+    if let Some(problem) = unreadable_study(&path) {
+        eprintln!("error: {problem}");
+        return 2;
+    }
+    let checked = (|| -> master::Result<(Study, master::system::SystemSpec)> {
+        let mut study = Study::load(&path)?;
+        let mds = study.model_descriptions()?;
+        study.check_sweep(&mds)?;
+        let spec = study.spec(&mds, &[])?;
+        Ok((study, spec))
+    })();
+    let (study, spec) = match checked {
+        Ok(x) => x,
+        Err(e) => return fail(&e),
+    };
+    // The spec's warnings (unconnected inputs, values that differ) went to the log already.
+    let cases = study.sweep.as_ref().map_or(1, |s| s.len());
+    println!(
+        "[ ok ] {}: {} instances, {} connections, {cases} case{}; every name, connection and value \
+         within the FMUs' declared ranges",
+        path.display(),
+        spec.instances.len(),
+        spec.connections.len(),
+        if cases == 1 { "" } else { "s" }
+    );
+    0
 }
 
 fn check(path: PathBuf) -> u8 {

@@ -1013,7 +1013,8 @@ impl Checker<'_> {
         };
         if let Some(x) = x {
             if var.min.is_some_and(|lo| x < lo) || var.max.is_some_and(|hi| x > hi) {
-                let (lo, hi) = (var.min.unwrap_or(f64::NEG_INFINITY), var.max.unwrap_or(f64::INFINITY));
+                let bound = |b: Option<f64>, none: f64| crate::model_description::readable(b.unwrap_or(none));
+                let (lo, hi) = (bound(var.min, f64::NEG_INFINITY), bound(var.max, f64::INFINITY));
                 return Err(self.err(
                     &a.value,
                     format!(

@@ -339,3 +339,42 @@ fn quiet_silences_warnings_and_verbose_keeps_them() {
     ]);
     assert!(!text(&o).1.contains("neither connected"), "{:?}", text(&o));
 }
+
+/// The project FMUs declare every parameter's static range in their XML (issue 16 item 5), so a
+/// study value outside it stops `cosim run` and `cosim check STUDY` before anything is instantiated,
+/// with the file, line and column and exit 2: an open `> 0` (m = 0), a closed end (wall.mu > 10)
+/// and a choice (drive.mode 3).
+#[test]
+fn out_of_range_parameters_of_the_project_fmus_are_refused_with_their_line() {
+    let Some(rotor) = packed("rotor") else { return };
+    for (line, name) in [
+        ("m = 0.0", "rotor.m"),
+        ("\"wall.mu\" = 10.5", "rotor.wall.mu"),
+        ("\"drive.mode\" = 3", "rotor.drive.mode"),
+    ] {
+        let d = tempfile::tempdir().unwrap();
+        let study = d.path().join("s.toml");
+        let body = format!(
+            "[experiment]\nstop = 0.01\nstep = 1e-3\n[fmu.rotor]\npath = \"{}\"\n[fmu.rotor.parameters]\n{line}\n",
+            rotor.display()
+        );
+        std::fs::write(&study, body).unwrap();
+        for args in [
+            &[&"run" as &dyn AsRef<std::ffi::OsStr>, &study, &"--out", &d.path().join("out")][..],
+            &[&"check", &study],
+        ] {
+            let o = cosim(args);
+            let cmd = args[0].as_ref().to_string_lossy();
+            let (_, err) = text(&o);
+            assert_eq!(o.status.code(), Some(2), "{cmd} {line}: {err}");
+            assert!(err.contains("s.toml:7:") && err.contains(&format!("`{name}` =")), "{cmd}: {err}");
+            assert!(err.contains("is outside its range"), "{cmd}: {err}");
+        }
+        assert!(!d.path().join("out/results.csv").exists(), "{line}: a run started");
+    }
+    // The study as shipped passes.
+    let flagship = Path::new(env!("CARGO_MANIFEST_DIR")).join("../studies/flagship.toml");
+    let o = cosim(&[&"check", &flagship]);
+    assert_eq!(o.status.code(), Some(0), "{:?}", text(&o));
+    assert!(text(&o).0.contains("[ ok ]"), "{:?}", text(&o));
+}
