@@ -6,7 +6,7 @@ Each fmi2DoStep that might not return runs in a child process (fault_runner.py) 
 a hang inside a C call cannot be interrupted from Python, not even by signal.alarm. A step must
 answer within STEP_BUDGET seconds (default 10, env FMU_STEP_BUDGET_S): a master cannot cancel a
 synchronous step, so a step that spins for minutes is a hang in practice. The rotor documents its
-bound on internal steps per fmi2DoStep in models/src/rotor/integrator.rs (DEFAULT_MAX_STEPS).
+bound on internal steps per fmi2DoStep in models/src/rotor/integrator/mod.rs (DEFAULT_MAX_STEPS).
 """
 import concurrent.futures
 import json
