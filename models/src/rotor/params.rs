@@ -99,7 +99,7 @@ pub struct RotorParams {
     pub drive_torque_max: f64,
     /// `rtol`: relative tolerance of the integrator.
     pub rtol: f64,
-    /// `atol`: absolute tolerance on x, y in m; the other states use it scaled (see integrator.rs).
+    /// `atol`: absolute tolerance on x, y in m; the other states use it scaled (see integrator/mod.rs, `ATOL_SCALE`).
     pub atol: f64,
     /// `x0, y0, theta0, vx0, vy0, omega0`: initial state.
     pub q0: [f64; 6],
