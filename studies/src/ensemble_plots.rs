@@ -21,7 +21,9 @@
 
 use crate::ensemble_report::Csv;
 use crate::metrics::Layout;
-use crate::plots::{decimate, line_key, root, wrap, Figure, Res, FONT, ORBIT, PALETTE, PIN, WALL};
+use crate::plots::{
+    captioned, decimate, finish, line_key, root, wrap, Figure, Res, FONT, ORBIT, PALETTE, PIN, WALL,
+};
 use crate::runner::{sanitize, Divergence};
 use crate::table::Table;
 use crate::{Error, Result};
@@ -380,6 +382,52 @@ fn draw_legend(area: &Area<'_>, heading: &str, keys: &[Key]) -> Res<()> {
     Ok(())
 }
 
+/// A chart on the ticked axes of [`Axis::coord`].
+type TickedChart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<Ticked, Ticked>>;
+
+/// What a 960 x 520 chart with a legend column shows around its data: the axes with their
+/// descriptions, and the legend's heading and keys.
+struct Frame<'a> {
+    x: &'a Axis,
+    x_desc: String,
+    y: &'a Axis,
+    y_desc: String,
+    heading: &'a str,
+    keys: &'a [Key],
+}
+
+impl Frame<'_> {
+    /// Writes the figure at `path`: `title` above, the chart with its mesh and axes, the data
+    /// drawn by `data`, the legend column on the right.
+    fn draw(
+        &self,
+        path: &Path,
+        title: &str,
+        data: impl FnOnce(&mut TickedChart<'_, '_>) -> Res<()>,
+    ) -> Res<()> {
+        let (x, y) = (self.x, self.y);
+        let root = root(path, (960, 520))?;
+        let (plot, side) = with_legend(&root, title, legend_width(self.heading, self.keys))?;
+        let mut chart = ChartBuilder::on(&plot)
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(60)
+            .build_cartesian_2d(x.coord(), y.coord())?;
+        chart
+            .configure_mesh()
+            .x_desc(self.x_desc.as_str())
+            .y_desc(self.y_desc.as_str())
+            .x_label_formatter(&|v| x.label(*v))
+            .y_label_formatter(&|v| y.label(*v))
+            .label_style((FONT, 14))
+            .draw()?;
+        data(&mut chart)?;
+        draw_legend(&side, self.heading, self.keys)?;
+        root.present()?;
+        Ok(())
+    }
+}
+
 fn color(k: usize) -> RGBColor {
     PALETTE[k % PALETTE.len()]
 }
@@ -418,6 +466,33 @@ impl Points {
     fn label(&self, k: usize) -> String {
         self.values[k].join(", ")
     }
+}
+
+/// The cells of each of `outputs` in the `sweep.csv` at `sweep` (grid columns `grid`) that
+/// `cell` reads, split by grid point, with the grid points; outputs not in the table are
+/// skipped.
+#[allow(clippy::type_complexity)]
+fn per_point<'o, T>(
+    sweep: &Path,
+    grid: &[String],
+    outputs: &'o [String],
+    cell: impl Fn(&str) -> Option<T>,
+) -> Result<(Points, Vec<(&'o str, Vec<Vec<T>>)>)> {
+    let csv = Csv::read(sweep)?;
+    let rows: Vec<&Vec<String>> = csv.rows.iter().collect();
+    let points = Points::of(&csv, grid, &rows)?;
+    let mut columns = Vec::new();
+    for o in outputs {
+        let Some(c) = csv.col(o) else { continue };
+        let mut per: Vec<Vec<T>> = (0..points.values.len()).map(|_| Vec::new()).collect();
+        for (r, &p) in rows.iter().zip(&points.of_row) {
+            if let Some(v) = r.get(c).and_then(|s| cell(s)) {
+                per[p].push(v);
+            }
+        }
+        columns.push((o.as_str(), per));
+    }
+    Ok((points, columns))
 }
 
 /// The legend heading of grid points: the grid's variable names.
@@ -566,57 +641,49 @@ fn probability_inner(rows: &[&EventRow], grid: &[String], xi: usize, title: &str
     } else {
         others.iter().map(|&i| grid[i].as_str()).collect::<Vec<_>>().join(", ")
     };
-
-    let root = root(path, (960, 520))?;
-    let (plot, side) = with_legend(&root, title, legend_width(&heading, &keys))?;
-    let y = Axis::unit();
-    let mut chart = ChartBuilder::on(&plot)
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(60)
-        .build_cartesian_2d(axis.coord(), y.coord())?;
-    chart
-        .configure_mesh()
-        .x_desc(grid[xi].as_str())
-        .y_desc(format!("probability ({} Wilson interval, {n_text})", percent()))
-        .x_label_formatter(&|x| axis.label(*x))
-        .y_label_formatter(&|v| y.label(*v))
-        .label_style((FONT, 14))
-        .draw()?;
+    let frame = Frame {
+        x: &axis,
+        x_desc: grid[xi].clone(),
+        y: &Axis::unit(),
+        y_desc: format!("probability ({} Wilson interval, {n_text})", percent()),
+        heading: &heading,
+        keys: &keys,
+    };
     // Named points (a categorical axis) are not a scale to draw lines across: a dot with its
     // interval as a bar per point, the groups side by side.
     let nominal = axis.names.is_some();
     let width = if groups.len() > 1 { (0.6 / groups.len() as f64).min(0.15) } else { 0.0 };
-    for (k, g) in groups.iter().enumerate() {
-        let c = color(k);
-        let shift = if nominal { (k as f64 - (groups.len() - 1) as f64 / 2.0) * width } else { 0.0 };
-        let mut pts: Vec<(f64, &EventRow)> =
-            rows.iter().filter(|r| key(r) == *g).map(|r| (pos(&r.grid[xi]) + shift, *r)).collect();
-        pts.retain(|(x, r)| x.is_finite() && r.p.is_finite());
-        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-        if nominal || pts.len() == 1 {
-            for (x, r) in &pts {
-                let bar = c.stroke_width(3);
-                chart.draw_series(std::iter::once(PathElement::new(vec![(*x, r.lo), (*x, r.hi)], bar)))?;
-                for e in [r.lo, r.hi] {
-                    let cap = vec![(*x - 0.04, e), (*x + 0.04, e)];
-                    chart.draw_series(std::iter::once(PathElement::new(cap, c.stroke_width(2))))?;
+    frame.draw(path, title, |chart| {
+        for (k, g) in groups.iter().enumerate() {
+            let c = color(k);
+            let shift = if nominal { (k as f64 - (groups.len() - 1) as f64 / 2.0) * width } else { 0.0 };
+            let mut pts: Vec<(f64, &EventRow)> =
+                rows.iter().filter(|r| key(r) == *g).map(|r| (pos(&r.grid[xi]) + shift, *r)).collect();
+            pts.retain(|(x, r)| x.is_finite() && r.p.is_finite());
+            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+            if nominal || pts.len() == 1 {
+                for (x, r) in &pts {
+                    let bar = c.stroke_width(3);
+                    chart
+                        .draw_series(std::iter::once(PathElement::new(vec![(*x, r.lo), (*x, r.hi)], bar)))?;
+                    for e in [r.lo, r.hi] {
+                        let cap = vec![(*x - 0.04, e), (*x + 0.04, e)];
+                        chart.draw_series(std::iter::once(PathElement::new(cap, c.stroke_width(2))))?;
+                    }
                 }
+            } else {
+                let band: Vec<(f64, f64)> = pts
+                    .iter()
+                    .map(|(x, r)| (*x, r.lo))
+                    .chain(pts.iter().rev().map(|(x, r)| (*x, r.hi)))
+                    .collect();
+                chart.draw_series(std::iter::once(Polygon::new(band, c.mix(0.18).filled())))?;
+                chart.draw_series(LineSeries::new(pts.iter().map(|(x, r)| (*x, r.p)), c.stroke_width(2)))?;
             }
-        } else {
-            let band: Vec<(f64, f64)> = pts
-                .iter()
-                .map(|(x, r)| (*x, r.lo))
-                .chain(pts.iter().rev().map(|(x, r)| (*x, r.hi)))
-                .collect();
-            chart.draw_series(std::iter::once(Polygon::new(band, c.mix(0.18).filled())))?;
-            chart.draw_series(LineSeries::new(pts.iter().map(|(x, r)| (*x, r.p)), c.stroke_width(2)))?;
+            chart.draw_series(pts.iter().map(|(x, r)| Circle::new((*x, r.p), 5, c.filled())))?;
         }
-        chart.draw_series(pts.iter().map(|(x, r)| Circle::new((*x, r.p), 5, c.filled())))?;
-    }
-    draw_legend(&side, &heading, &keys)?;
-    root.present()?;
-    Ok(())
+        Ok(())
+    })
 }
 
 /// Every event's probability as a dot with its interval as a bar, one row per event.
@@ -678,18 +745,10 @@ const ECDF_POINTS: usize = 2000;
 /// `DIR/ecdf-<metric>.svg`. Outputs without a finite value, or with one value in every case
 /// (see [`constant_outputs`]), are skipped.
 pub fn ecdf(sweep: &Path, grid: &[String], metrics: &[String], dir: &Path) -> Result<Vec<Figure>> {
-    let csv = Csv::read(sweep)?;
-    let rows: Vec<&Vec<String>> = csv.rows.iter().collect();
-    let points = Points::of(&csv, grid, &rows)?;
+    let number = |s: &str| s.parse::<f64>().ok().filter(|v| v.is_finite());
+    let (points, columns) = per_point(sweep, grid, metrics, number)?;
     let mut out = Vec::new();
-    for m in metrics {
-        let Some(c) = csv.col(m) else { continue };
-        let mut per: Vec<Vec<f64>> = vec![Vec::new(); points.values.len()];
-        for (r, &p) in rows.iter().zip(&points.of_row) {
-            if let Some(v) = r.get(c).and_then(|s| s.parse::<f64>().ok()).filter(|v| v.is_finite()) {
-                per[p].push(v);
-            }
-        }
+    for (m, mut per) in columns {
         let mut all = per.iter().flatten();
         let Some(first) = all.next().copied() else { continue };
         if all.all(|v| *v == first) {
@@ -751,30 +810,23 @@ fn ecdf_inner(
         })
         .collect();
     let heading = grid_heading(grid);
-    let root = root(path, (960, 520))?;
-    let (plot, side) = with_legend(&root, title, legend_width(&heading, &keys))?;
-    let mut chart = ChartBuilder::on(&plot)
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(60)
-        .build_cartesian_2d(x.coord(), y.coord())?;
-    chart
-        .configure_mesh()
-        .x_desc(with_unit(metric))
-        .y_desc("fraction of cases ≤ x")
-        .x_label_formatter(&|v| x.label(*v))
-        .y_label_formatter(&|v| y.label(*v))
-        .label_style((FONT, 14))
-        .draw()?;
-    for (k, v) in per.iter().enumerate().filter(|(_, v)| !v.is_empty()) {
-        chart.draw_series(LineSeries::new(
-            ecdf_path(v, x.range.start, x.range.end),
-            color(k).stroke_width(2),
-        ))?;
-    }
-    draw_legend(&side, &heading, &keys)?;
-    root.present()?;
-    Ok(())
+    let frame = Frame {
+        x: &x,
+        x_desc: with_unit(metric),
+        y: &y,
+        y_desc: "fraction of cases ≤ x".into(),
+        heading: &heading,
+        keys: &keys,
+    };
+    frame.draw(path, title, |chart| {
+        for (k, v) in per.iter().enumerate().filter(|(_, v)| !v.is_empty()) {
+            chart.draw_series(LineSeries::new(
+                ecdf_path(v, x.range.start, x.range.end),
+                color(k).stroke_width(2),
+            ))?;
+        }
+        Ok(())
+    })
 }
 
 // ---- (c) convergence -------------------------------------------------------------------------
@@ -809,18 +861,9 @@ pub fn running_estimate(hits: &[bool]) -> Vec<EventStats> {
 /// order, one curve per grid point (cases without the outcome, e.g. failed ones, are left
 /// out, as in `statistics.csv`): `DIR/convergence-<event>.svg`.
 pub fn convergence(sweep: &Path, grid: &[String], events: &[String], dir: &Path) -> Result<Vec<Figure>> {
-    let csv = Csv::read(sweep)?;
-    let rows: Vec<&Vec<String>> = csv.rows.iter().collect();
-    let points = Points::of(&csv, grid, &rows)?;
+    let (points, columns) = per_point(sweep, grid, events, event_cell)?;
     let mut out = Vec::new();
-    for ev in events {
-        let Some(c) = csv.col(ev) else { continue };
-        let mut per: Vec<Vec<bool>> = vec![Vec::new(); points.values.len()];
-        for (r, &p) in rows.iter().zip(&points.of_row) {
-            if let Some(b) = r.get(c).and_then(|s| event_cell(s)) {
-                per[p].push(b);
-            }
-        }
+    for (ev, per) in columns {
         if per.iter().all(Vec::is_empty) {
             continue;
         }
@@ -857,39 +900,32 @@ fn convergence_inner(
         })
         .collect();
     let heading = if grid.is_empty() { "final estimate".to_string() } else { grid_heading(grid) };
-    let root = root(path, (960, 520))?;
-    let (plot, side) = with_legend(&root, title, legend_width(&heading, &keys))?;
-    let mut chart = ChartBuilder::on(&plot)
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(60)
-        .build_cartesian_2d(x.coord(), y.coord())?;
-    chart
-        .configure_mesh()
-        .x_desc("number of cases n (in case order)")
-        .y_desc(format!("p(n) and its {} Wilson interval", percent()))
-        .x_label_formatter(&|v| x.label(*v))
-        .y_label_formatter(&|v| y.label(*v))
-        .label_style((FONT, 14))
-        .draw()?;
-    for (k, r) in runs.iter().enumerate().filter(|(_, r)| !r.is_empty()) {
-        let c = color(k);
-        let stride = r.len().div_ceil(CONVERGENCE_POINTS).max(1);
-        let idx: Vec<usize> = (0..r.len()).step_by(stride).chain([r.len() - 1]).collect();
-        let mut idx = idx;
-        idx.dedup();
-        let at = |i: usize| (i + 1) as f64;
-        let band: Vec<(f64, f64)> = idx
-            .iter()
-            .map(|&i| (at(i), r[i].p_lo))
-            .chain(idx.iter().rev().map(|&i| (at(i), r[i].p_hi)))
-            .collect();
-        chart.draw_series(std::iter::once(Polygon::new(band, c.mix(0.15).filled())))?;
-        chart.draw_series(LineSeries::new(idx.iter().map(|&i| (at(i), r[i].p)), c.stroke_width(2)))?;
-    }
-    draw_legend(&side, &heading, &keys)?;
-    root.present()?;
-    Ok(())
+    let frame = Frame {
+        x: &x,
+        x_desc: "number of cases n (in case order)".into(),
+        y: &y,
+        y_desc: format!("p(n) and its {} Wilson interval", percent()),
+        heading: &heading,
+        keys: &keys,
+    };
+    frame.draw(path, title, |chart| {
+        for (k, r) in runs.iter().enumerate().filter(|(_, r)| !r.is_empty()) {
+            let c = color(k);
+            let stride = r.len().div_ceil(CONVERGENCE_POINTS).max(1);
+            let idx: Vec<usize> = (0..r.len()).step_by(stride).chain([r.len() - 1]).collect();
+            let mut idx = idx;
+            idx.dedup();
+            let at = |i: usize| (i + 1) as f64;
+            let band: Vec<(f64, f64)> = idx
+                .iter()
+                .map(|&i| (at(i), r[i].p_lo))
+                .chain(idx.iter().rev().map(|&i| (at(i), r[i].p_hi)))
+                .collect();
+            chart.draw_series(std::iter::once(Polygon::new(band, c.mix(0.15).filled())))?;
+            chart.draw_series(LineSeries::new(idx.iter().map(|&i| (at(i), r[i].p)), c.stroke_width(2)))?;
+        }
+        Ok(())
+    })
 }
 
 // ---- (d) Sobol' indices --------------------------------------------------------------------------
@@ -1156,11 +1192,7 @@ fn divergence_inner(c: &DivergenceCurve, spec: &Divergence, limit: Option<f64>, 
         format!("Two runs whose {} differs by {:e}: distance of the disc centres", spec.variable, spec.delta);
 
     let root = root(path, (960, 520))?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, (FONT, 20))
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(70)
+    let mut chart = captioned(&root, &title, 20, 70)
         .build_cartesian_2d(x.coord(), (10f64.powi(e0)..10f64.powi(e1)).log_scale().with_key_points(ticks))?;
     chart
         .configure_mesh()
@@ -1185,15 +1217,7 @@ fn divergence_inner(c: &DivergenceCurve, spec: &Divergence, limit: Option<f64>, 
         .draw_series(LineSeries::new(decimate(&c.time, &d, 1500), ORBIT.stroke_width(1)))?
         .label(format!("distance (floored at {floor:e} m)"))
         .legend(line_key(ORBIT.stroke_width(2)));
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK.mix(0.4))
-        .label_font((FONT, 13))
-        .draw()?;
-    root.present()?;
-    Ok(())
+    finish(&mut chart, &root, SeriesLabelPosition::LowerRight)
 }
 
 /// Where the divergence runs of an ensemble in `out_dir` are written.

@@ -218,15 +218,7 @@ fn orbit_inner(table: &Table, layout: &Layout, setup: &Setup, title: &str, path:
             .label("end")
             .legend(|(x, y)| Cross::new((x + 10, y), 6, PIN.stroke_width(2)));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK.mix(0.4))
-        .label_font((FONT, 13))
-        .draw()?;
-    root.present()?;
-    Ok(())
+    finish(&mut chart, &root, SeriesLabelPosition::UpperLeft)
 }
 
 /// Shades the intervals over the full height of a time plot.
@@ -267,27 +259,57 @@ fn pins_in_label(m: &Metrics) -> &'static str {
     }
 }
 
-/// Radius of the disc centre over time (mm) with r0, the free-region bounds (pins at their largest
-/// protrusion) and the periods with the pins in.
-pub fn radius(
-    table: &Table,
-    layout: &Layout,
-    setup: &Setup,
-    metrics: &Metrics,
-    title: &str,
-    path: &Path,
-) -> Result<()> {
-    wrap(path, radius_inner(table, layout, setup, metrics, title, path))
+/// One run's table, its column layout, the setup it ran and its metrics: what the time plots
+/// read.
+#[derive(Clone, Copy)]
+pub struct RunData<'a> {
+    pub table: &'a Table,
+    pub layout: &'a Layout,
+    pub setup: &'a Setup,
+    pub metrics: &'a Metrics,
 }
 
-fn radius_inner(
-    table: &Table,
-    layout: &Layout,
-    setup: &Setup,
-    m: &Metrics,
+/// The chart builder of a one-chart figure: `title` in `font` px above, 15 px margins, 45 px
+/// under the x axis and `ylab` px left of the y axis.
+pub(crate) fn captioned<'a, 'b, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
     title: &str,
-    path: &Path,
-) -> Res<()> {
+    font: u32,
+    ylab: u32,
+) -> ChartBuilder<'a, 'b, DB> {
+    let mut b = ChartBuilder::on(area);
+    b.caption(title, (FONT, font)).margin(15).x_label_area_size(45).y_label_area_size(ylab);
+    b
+}
+
+/// Draws the legend box of `chart`'s labelled series at `pos` and writes out `root`.
+pub(crate) fn finish<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    root: &DrawingArea<DB, Shift>,
+    pos: SeriesLabelPosition,
+) -> Res<()>
+where
+    DB::ErrorType: 'static,
+{
+    chart
+        .configure_series_labels()
+        .position(pos)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK.mix(0.4))
+        .label_font((FONT, 13))
+        .draw()?;
+    root.present()?;
+    Ok(())
+}
+
+/// Radius of the disc centre over time (mm) with r0, the free-region bounds (pins at their largest
+/// protrusion) and the periods with the pins in.
+pub fn radius(run: &RunData, title: &str, path: &Path) -> Result<()> {
+    wrap(path, radius_inner(run, title, path))
+}
+
+fn radius_inner(run: &RunData, title: &str, path: &Path) -> Res<()> {
+    let RunData { table, layout, setup, metrics: m } = *run;
     let t = table.time();
     let x = table.require(&layout.rotor("x"))?;
     let y = table.require(&layout.rotor("y"))?;
@@ -298,12 +320,7 @@ fn radius_inner(
     let (t0, t1) = (m.t_start, m.t_end.max(m.t_start + 1e-9));
 
     let root = root(path, (960, 480))?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, (FONT, 22))
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(60)
-        .build_cartesian_2d(t0..t1, 0.0..top)?;
+    let mut chart = captioned(&root, title, 22, 60).build_cartesian_2d(t0..t1, 0.0..top)?;
     chart.configure_mesh().x_desc("time [s]").y_desc("radius r [mm]").label_style((FONT, 14)).draw()?;
     shade_intervals(&mut chart, &m.pins_in_intervals, (0.0, top), pins_in_label(m))?;
 
@@ -329,38 +346,17 @@ fn radius_inner(
         .draw_series(LineSeries::new(decimate(t, &r, 1500), ORBIT.stroke_width(1)))?
         .label("r(t)")
         .legend(line_key(ORBIT.stroke_width(2)));
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK.mix(0.4))
-        .label_font((FONT, 13))
-        .draw()?;
-    root.present()?;
-    Ok(())
+    finish(&mut chart, &root, SeriesLabelPosition::UpperRight)
 }
 
 /// Spin speed over time as Ω/ω_n (Hz on the right axis), with the resonance bands shaded, the
 /// passage threshold and the periods with the pins in.
-pub fn speed(
-    table: &Table,
-    layout: &Layout,
-    setup: &Setup,
-    metrics: &Metrics,
-    title: &str,
-    path: &Path,
-) -> Result<()> {
-    wrap(path, speed_inner(table, layout, setup, metrics, title, path))
+pub fn speed(run: &RunData, title: &str, path: &Path) -> Result<()> {
+    wrap(path, speed_inner(run, title, path))
 }
 
-fn speed_inner(
-    table: &Table,
-    layout: &Layout,
-    setup: &Setup,
-    m: &Metrics,
-    title: &str,
-    path: &Path,
-) -> Res<()> {
+fn speed_inner(run: &RunData, title: &str, path: &Path) -> Res<()> {
+    let RunData { table, layout, setup, metrics: m } = *run;
     let t = table.time();
     let wn = setup.omega_n;
     let om: Vec<f64> = table.require(&layout.rotor("omega"))?.iter().map(|w| w / wn).collect();
@@ -380,11 +376,7 @@ fn speed_inner(
     let (t0, t1) = (m.t_start, m.t_end.max(m.t_start + 1e-9));
 
     let root = root(path, (960, 480))?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, (FONT, 22))
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(60)
+    let mut chart = captioned(&root, title, 22, 60)
         .right_y_label_area_size(60)
         .build_cartesian_2d(t0..t1, bottom..top)?
         .set_secondary_coord(t0..t1, bottom * wn / TAU..top * wn / TAU);
@@ -411,15 +403,7 @@ fn speed_inner(
         .draw_series(LineSeries::new(decimate(t, &om, 1500), ORBIT.stroke_width(2)))?
         .label("Ω/ω_n")
         .legend(line_key(ORBIT.stroke_width(2)));
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK.mix(0.4))
-        .label_font((FONT, 13))
-        .draw()?;
-    root.present()?;
-    Ok(())
+    finish(&mut *chart, &root, SeriesLabelPosition::UpperLeft)
 }
 
 /// One case of a sweep: the swept value `x`, the value of the grouping parameter, the outcome.
@@ -464,12 +448,7 @@ fn sweep_inner(points: &[SweepPoint], labels: &SweepLabels, title: &str, path: &
     let ytop = if ymax > ymin { ymax + 0.1 * (ymax - ymin) } else { ymin + 1.0 };
 
     let root = root(path, (800, 500))?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, (FONT, 22))
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(70)
-        .build_cartesian_2d(xmin - dx..xmax + dx, ymin..ytop)?;
+    let mut chart = captioned(&root, title, 22, 70).build_cartesian_2d(xmin - dx..xmax + dx, ymin..ytop)?;
     chart
         .configure_mesh()
         .x_desc(labels.x.as_str())
@@ -486,15 +465,7 @@ fn sweep_inner(points: &[SweepPoint], labels: &SweepLabels, title: &str, path: &
             .legend(line_key(color.stroke_width(2)));
         chart.draw_series(line.iter().map(|&p| Circle::new(p, 4, color.filled())))?;
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK.mix(0.4))
-        .label_font((FONT, 13))
-        .draw()?;
-    root.present()?;
-    Ok(())
+    finish(&mut chart, &root, SeriesLabelPosition::UpperRight)
 }
 
 /// A plot written for a run: what it shows and where.
@@ -514,16 +485,17 @@ pub fn run_plots(
     name: &str,
     dir: &Path,
 ) -> Result<Vec<Figure>> {
+    let run = RunData { table, layout, setup, metrics };
     let mut out = Vec::new();
     let p = dir.join(format!("{name}-orbit.svg"));
     orbit(table, layout, setup, &format!("{name}: orbit of the disc centre"), &p)?;
     out.push(Figure { caption: "orbit of the disc centre inside the bearing".into(), path: p });
     let p = dir.join(format!("{name}-radius.svg"));
-    radius(table, layout, setup, metrics, &format!("{name}: radius over time"), &p)?;
+    radius(&run, &format!("{name}: radius over time"), &p)?;
     out.push(Figure { caption: "radius over time".into(), path: p });
     if table.column(&layout.rotor("omega")).is_some() {
         let p = dir.join(format!("{name}-speed.svg"));
-        speed(table, layout, setup, metrics, &format!("{name}: spin speed"), &p)?;
+        speed(&run, &format!("{name}: spin speed"), &p)?;
         out.push(Figure { caption: "spin speed over time".into(), path: p });
     }
     Ok(out)
