@@ -945,9 +945,11 @@ pub fn simulate_observed(
             }
             if k % every == 0 || k == total {
                 let t = sys.time();
+                // Sampled with or without a CSV: the last row is the run's final values.
+                let texts = if rec.is_some() { sys.sample_texts()? } else { Vec::new() };
+                let row = sys.sample()?;
                 if let Some(r) = rec.as_mut() {
-                    let texts = sys.sample_texts()?;
-                    r.row(t, sys.sample()?, &texts)?;
+                    r.row(t, row, &texts)?;
                 }
                 last_row_time = t;
             }

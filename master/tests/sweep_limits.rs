@@ -257,7 +257,7 @@ fn values_outside_the_fmus_range_are_refused_before_anything_runs() {
     let fmu = fake(d.path());
     let ex = "stop = 1.0\nstep = 0.1";
     for (body, want) in [
-        ("[fmu.a.parameters]\ne = 1.5\n", "s.toml:7:5: `a.e` = 1.5 is outside its range [0.000001, 1]"),
+        ("[fmu.a.parameters]\ne = 1.5\n", "s.toml:7:5: `a.e` = 1.5 is outside its range [1e-6, 1]"),
         ("[sweep.values]\n\"a.e\" = [0.5, 0.0]\n", "`a.e` = 0 is outside its range"),
         (
             "[sweep]\nmode = \"monte-carlo\"\nsamples = 50\n[sweep.random]\n\"a.e\" = { uniform = [0.5, 1.2] }\n",

@@ -393,3 +393,23 @@ fn a_write_error_leaves_whole_rows_and_a_failed_summary() {
     let summary = read(d.path().join("o/summary.json"));
     assert!(summary.contains("\"status\": \"failed\"") && summary.contains("File too large"), "{summary}");
 }
+
+/// A sweep that writes no trajectories still reports each case's final values, the state at
+/// the stop time (dahlquist: x(1) = e^-k exactly, the FMU steps with the exact exponential), not
+/// the start values.
+#[test]
+fn final_values_without_trajectories_are_those_at_the_stop_time() {
+    let Some(fmu) = dahlquist() else { return };
+    let d = tempfile::tempdir().unwrap();
+    let p = sweep(d.path(), &fmu, "f", 3, 100, "[output]\ndir = \"out\"\ntrajectories = false");
+    let o = run(d.path(), &["run", p.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let table = read(d.path().join("out/sweep.csv"));
+    let header: Vec<&str> = table.lines().next().unwrap().split(',').collect();
+    let col = header.iter().position(|h| *h == "final:a.x").expect("a final:a.x column");
+    for (i, line) in table.lines().skip(1).enumerate() {
+        let x: f64 = line.split(',').nth(col).unwrap().parse().unwrap();
+        let exact = (-((i + 1) as f64)).exp();
+        assert!((x - exact).abs() <= 1e-12 * exact, "case {i}: x(1) = {x}, e^-k = {exact}");
+    }
+}

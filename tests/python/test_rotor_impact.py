@@ -10,6 +10,7 @@ phi(u) = u - ln(1 + u) (the exact restitution of the Hunt-Crossley model, Carval
 20 ms communication steps.
 """
 import math
+import sys
 import shutil
 
 import fmpy
@@ -236,7 +237,7 @@ def test_accounts_do_not_depend_on_the_communication_step(rotor, case):
 
 
 @pytest.mark.parametrize("name, value, words", [
-    ("wall.e", 0.0, "[0.000001, 1]"), ("pin.e", 1.5, "[0.000001, 1]"), ("wall.n", 0.5, "[1, 3]"),
+    ("wall.e", 0.0, "(0, 1]"), ("pin.e", 1.5, "(0, 1]"), ("wall.n", 0.5, "[1, 3]"),
     ("pin.n", 3.5, "[1, 3]"), ("contact.law", 2, "[0, 1]")])
 def test_new_parameters_are_refused_out_of_range_by_name(name, value, words):
     b = F.Binary(fmu_path("rotor"))
@@ -253,16 +254,21 @@ def test_new_parameters_are_refused_out_of_range_by_name(name, value, words):
 
 
 def test_the_xml_minimum_of_restitution_is_accepted_and_below_it_refused():
-    """The XML minimum 1e-6 stands for e > 0: 1e-6 runs, the smallest double above 0 is refused."""
+    """e > 0 is written min = the smallest normal double (the XML has no open bounds): that value
+    and 1e-6 run, 0 and the subnormals below it are refused, naming the variable."""
     b = F.Binary(fmu_path("rotor"))
     try:
-        i = b.instance("range")
-        i.init({"contact.law": 1, "pin.e": 1e-6})
-        assert b.ExitInitializationMode(i.c) == F.OK, i.log
-        i.free()
-        i = b.instance("range")
-        st = i.set("Real", [b.by_name["wall.e"].valueReference], [np.nextafter(0.0, 1.0)])
-        assert st == F.ERROR and "wall.e" in i.last_message()
-        i.free()
+        assert float(b.by_name["wall.e"].min) == sys.float_info.min
+        assert float(b.by_name["pin.e"].min) == sys.float_info.min
+        for e in (1e-6, sys.float_info.min):
+            i = b.instance("range")
+            i.init({"contact.law": 1, "pin.e": e})
+            assert b.ExitInitializationMode(i.c) == F.OK, i.log
+            i.free()
+        for e in (0.0, np.nextafter(0.0, 1.0), np.nextafter(sys.float_info.min, 0.0)):
+            i = b.instance("range")
+            st = i.set("Real", [b.by_name["wall.e"].valueReference], [e])
+            assert st == F.ERROR and "wall.e" in i.last_message() and "(0, 1]" in i.last_message()
+            i.free()
     finally:
         b.close()
