@@ -2,6 +2,7 @@
 //!
 //! Nothing here knows about FMI: the FMU crates map their variables onto these types.
 //! Units are SI throughout (m, kg, s, rad, N).
+#![forbid(unsafe_code)]
 
 pub mod controller;
 pub mod geometry;
