@@ -181,6 +181,37 @@ fn summary(st: &Csv, grid: &[String]) -> String {
     md
 }
 
+/// A cell of a statistics table: a column as it is, a column through [`num`], or an interval
+/// `[lo, hi]` of two columns through [`num`].
+enum Cell {
+    Text(&'static str),
+    Num(&'static str),
+    Interval(&'static str, &'static str),
+}
+
+/// The tables of a grid point: whether it lists the events (rows with a `p`) or the numbers,
+/// its heading, its cells.
+const STATISTICS_TABLES: [(bool, &str, &[Cell]); 2] = [
+    (
+        true,
+        "| event | P | 95 % interval | n |\n|---|---|---|---|\n",
+        &[Cell::Text("output"), Cell::Num("p"), Cell::Interval("p_lo", "p_hi"), Cell::Text("n")],
+    ),
+    (
+        false,
+        "\n| output | mean | 95 % interval of the mean | p05 | p50 | p95 | n |\n|---|---|---|---|---|---|---|\n",
+        &[
+            Cell::Text("output"),
+            Cell::Num("mean"),
+            Cell::Interval("mean_lo", "mean_hi"),
+            Cell::Num("p05"),
+            Cell::Num("p50"),
+            Cell::Num("p95"),
+            Cell::Text("n"),
+        ],
+    ),
+];
+
 /// One table of events and one of numbers per grid point.
 fn statistics_tables(st: &Csv, grid: &[String]) -> String {
     let mut md = String::new();
@@ -200,32 +231,19 @@ fn statistics_tables(st: &Csv, grid: &[String]) -> String {
             let label: Vec<String> = grid.iter().zip(g).map(|(c, v)| format!("{c} = {v}")).collect();
             let _ = writeln!(md, "## {}\n", label.join(", "));
         }
-        md.push_str("| event | P | 95 % interval | n |\n|---|---|---|---|\n");
-        for r in rows.iter().filter(|r| !get(r, "p").is_empty()) {
-            let _ = writeln!(
-                md,
-                "| {} | {} | [{}, {}] | {} |",
-                get(r, "output"),
-                num(&get(r, "p")),
-                num(&get(r, "p_lo")),
-                num(&get(r, "p_hi")),
-                get(r, "n")
-            );
-        }
-        md.push_str("\n| output | mean | 95 % interval of the mean | p05 | p50 | p95 | n |\n|---|---|---|---|---|---|---|\n");
-        for r in rows.iter().filter(|r| get(r, "p").is_empty()) {
-            let _ = writeln!(
-                md,
-                "| {} | {} | [{}, {}] | {} | {} | {} | {} |",
-                get(r, "output"),
-                num(&get(r, "mean")),
-                num(&get(r, "mean_lo")),
-                num(&get(r, "mean_hi")),
-                num(&get(r, "p05")),
-                num(&get(r, "p50")),
-                num(&get(r, "p95")),
-                get(r, "n")
-            );
+        for (events, head, cells) in STATISTICS_TABLES {
+            md.push_str(head);
+            for r in rows.iter().filter(|r| get(r, "p").is_empty() != events) {
+                let cells: Vec<String> = cells
+                    .iter()
+                    .map(|c| match *c {
+                        Cell::Text(n) => get(r, n),
+                        Cell::Num(n) => num(&get(r, n)),
+                        Cell::Interval(lo, hi) => format!("[{}, {}]", num(&get(r, lo)), num(&get(r, hi))),
+                    })
+                    .collect();
+                let _ = writeln!(md, "| {} |", cells.join(" | "));
+            }
         }
         md.push('\n');
     }

@@ -576,6 +576,13 @@ mod tests {
         texts.iter().any(|t| t.contains(s))
     }
 
+    /// Panics unless every text of `wanted` is in `texts`, the texts of the `plot` plot.
+    fn assert_texts(texts: &[String], plot: &str, wanted: &[&str]) {
+        for s in wanted {
+            assert!(has_text(texts, s), "{plot}: no `{s}` in {texts:?}");
+        }
+    }
+
     /// A pins run like S11/E2: spiral out, pins inserted from 3 s to 12 s at 1.1 L_min, the
     /// orbit then bouncing inside the free region as a square-ish path; Ω ramps through ω_n.
     fn pins_run(setup: &Setup) -> Table {
@@ -608,59 +615,71 @@ mod tests {
         table(cols)
     }
 
+    /// The run plots of `tab` (default layout and options) named `name` in `dir`.
+    fn plots_of(tab: &Table, setup: &Setup, name: &str, dir: &Path) -> Vec<Figure> {
+        let layout = Layout::default();
+        let m = Metrics::compute(tab, &layout, setup, &Options::default()).unwrap();
+        run_plots(tab, &layout, setup, &m, name, dir).unwrap()
+    }
+
+    /// Keeps a copy of the figures to look at when asked (STUDIES_PLOT_DIR=/some/dir cargo test
+    /// -p studies).
+    fn keep<'a>(paths: impl IntoIterator<Item = &'a Path>) {
+        if let Ok(keep) = std::env::var("STUDIES_PLOT_DIR") {
+            for p in paths {
+                std::fs::copy(p, Path::new(&keep).join(p.file_name().unwrap())).unwrap();
+            }
+        }
+    }
+
     #[test]
     fn run_plots_write_well_formed_svgs_with_their_elements() {
         let dir = tempfile::tempdir().unwrap();
         let setup = Setup::appendix_a();
-        let layout = Layout::default();
-        let tab = pins_run(&setup);
-        let m = Metrics::compute(&tab, &layout, &setup, &Options::default()).unwrap();
-        let figs = run_plots(&tab, &layout, &setup, &m, "pins", dir.path()).unwrap();
+        let figs = plots_of(&pins_run(&setup), &setup, "pins", dir.path());
         assert_eq!(figs.len(), 3);
 
         let (e, txt) = svg_parts(&figs[0].path);
         assert!(e.iter().filter(|n| *n == "polyline" || *n == "path").count() >= 6, "{e:?}");
-        for s in [
-            "disc centre path",
-            "wall contact r0 = 5.000 mm",
-            "free-region boundary",
-            "pins, protrusion up to 1.749 mm",
-            "x [mm]",
-            "y [mm]",
-        ] {
-            assert!(has_text(&txt, s), "orbit: no `{s}` in {txt:?}");
-        }
+        assert_texts(
+            &txt,
+            "orbit",
+            &[
+                "disc centre path",
+                "wall contact r0 = 5.000 mm",
+                "free-region boundary",
+                "pins, protrusion up to 1.749 mm",
+                "x [mm]",
+                "y [mm]",
+            ],
+        );
         let (e, txt) = svg_parts(&figs[1].path);
         assert!(e.iter().any(|n| n == "rect"), "pins-in shading");
-        for s in [
-            "r(t)",
-            "r0 = 5.000 mm",
-            "r_free toward a pin = 3.251 mm",
-            "r_free between pins = 4.758 mm",
-            "pins in",
-        ] {
-            assert!(has_text(&txt, s), "radius: no `{s}` in {txt:?}");
-        }
+        assert_texts(
+            &txt,
+            "radius",
+            &[
+                "r(t)",
+                "r0 = 5.000 mm",
+                "r_free toward a pin = 3.251 mm",
+                "r_free between pins = 4.758 mm",
+                "pins in",
+            ],
+        );
         let (_, txt) = svg_parts(&figs[2].path);
-        for s in ["Ω/ω_n", "resonance band ±20 %", "pins in", "passage Ω = 1.50 ω_n", "Ω/2π [Hz]"] {
-            assert!(has_text(&txt, s), "speed: no `{s}` in {txt:?}");
-        }
-        // Keep a copy to look at when asked (STUDIES_PLOT_DIR=/some/dir cargo test -p studies).
-        if let Ok(keep) = std::env::var("STUDIES_PLOT_DIR") {
-            for f in &figs {
-                std::fs::copy(&f.path, Path::new(&keep).join(f.path.file_name().unwrap())).unwrap();
-            }
-        }
+        assert_texts(
+            &txt,
+            "speed",
+            &["Ω/ω_n", "resonance band ±20 %", "pins in", "passage Ω = 1.50 ω_n", "Ω/2π [Hz]"],
+        );
+        keep(figs.iter().map(|f| f.path.as_path()));
     }
 
     #[test]
     fn no_pin_run_draws_no_pins() {
         let dir = tempfile::tempdir().unwrap();
         let setup = Setup::appendix_a().without_pins();
-        let layout = Layout::default();
-        let (tab, _) = spiral_then_backward_roll(&setup);
-        let m = Metrics::compute(&tab, &layout, &setup, &Options::default()).unwrap();
-        let figs = run_plots(&tab, &layout, &setup, &m, "nopins", dir.path()).unwrap();
+        let figs = plots_of(&spiral_then_backward_roll(&setup).0, &setup, "nopins", dir.path());
         let (_, txt) = svg_parts(&figs[0].path);
         assert!(
             has_text(&txt, "disc centre path")
@@ -673,11 +692,7 @@ mod tests {
         // The thinning keeps the file small: 20 001 samples, far fewer points.
         let size = std::fs::metadata(&figs[0].path).unwrap().len();
         assert!(size < 400_000, "{size} bytes");
-        if let Ok(keep) = std::env::var("STUDIES_PLOT_DIR") {
-            for f in &figs {
-                std::fs::copy(&f.path, Path::new(&keep).join(f.path.file_name().unwrap())).unwrap();
-            }
-        }
+        keep(figs.iter().map(|f| f.path.as_path()));
     }
 
     #[test]
@@ -698,13 +713,13 @@ mod tests {
         sweep(&pts, &labels, "are the pins fast enough?", &p).unwrap();
         let (e, txt) = svg_parts(&p);
         assert!(e.iter().filter(|n| *n == "circle").count() >= 12);
-        for s in ["pins = 4", "pins = 6", "pins = 8", "pulse rate [1/s]", "wall contact time [s]"] {
-            assert!(has_text(&txt, s), "no `{s}` in {txt:?}");
-        }
+        assert_texts(
+            &txt,
+            "sweep",
+            &["pins = 4", "pins = 6", "pins = 8", "pulse rate [1/s]", "wall contact time [s]"],
+        );
         assert!(sweep(&[], &labels, "empty", &dir.path().join("e.svg")).is_err());
-        if let Ok(keep) = std::env::var("STUDIES_PLOT_DIR") {
-            std::fs::copy(&p, Path::new(&keep).join("sweep.svg")).unwrap();
-        }
+        keep([p.as_path()]);
     }
 
     #[test]

@@ -73,6 +73,13 @@ impl Svg {
     fn has(&self, s: &str) -> bool {
         self.texts.iter().any(|t| t.contains(s))
     }
+
+    /// Panics unless every text of `wanted` is in the SVG.
+    fn assert_has<'a>(&self, wanted: impl IntoIterator<Item = &'a str>) {
+        for s in wanted {
+            assert!(self.has(s), "no `{s}` in {:?}", self.texts);
+        }
+    }
 }
 
 fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
@@ -154,11 +161,20 @@ fn probability_vs_draws_one_band_and_line_per_group() {
         assert_eq!(svg.count("polygon"), 2, "{}", f.path.display());
         assert_eq!(svg.curves(), [3, 3], "{}", f.path.display());
         assert_eq!(svg.count("circle"), 6, "{}", f.path.display());
-        for s in ["rotor.drive.torque", "rotor.pin.count", "4", "8", "95 % Wilson"] {
-            assert!(svg.has(s), "no `{s}` in {:?}", svg.texts);
-        }
+        svg.assert_has(["rotor.drive.torque", "rotor.pin.count", "4", "8", "95 % Wilson"]);
     }
     keep(&figs);
+}
+
+/// Writes `csv` as `dir/statistics.csv` and plots it; asserts that it makes one chart, `name`,
+/// and returns it, read.
+fn one_probability_chart(dir: &Path, csv: &str, name: &str) -> (Vec<studies::plots::Figure>, Svg) {
+    let st = write(dir, "statistics.csv", csv);
+    let figs = ep::probability_vs(&st, dir).unwrap();
+    assert_eq!(figs.len(), 1);
+    assert!(figs[0].path.ends_with(name));
+    let svg = Svg::read(&figs[0].path);
+    (figs, svg)
 }
 
 #[test]
@@ -168,18 +184,12 @@ fn probability_at_named_points_draws_intervals_not_lines() {
     for (k, point) in ["elastic-pins", "e07-pins", "no-pins"].iter().enumerate() {
         csv += &event_row(&format!("{point},"), "metric:passed_resonance", 6 * k, 20);
     }
-    let st = write(dir.path(), "statistics.csv", &csv);
-    let figs = ep::probability_vs(&st, dir.path()).unwrap();
-    assert_eq!(figs.len(), 1);
-    assert!(figs[0].path.ends_with("probability-passed_resonance-vs-point.svg"));
-    let svg = Svg::read(&figs[0].path);
+    let (figs, svg) = one_probability_chart(dir.path(), &csv, "probability-passed_resonance-vs-point.svg");
     assert_eq!(svg.count("polygon"), 0, "no band across named points");
     assert_eq!(svg.count("circle"), 3);
     // A bar per point (3 px) and no line joining them.
     assert_eq!(svg.count_with("polyline", "stroke-width", "3"), 3);
-    for s in ["elastic-pins", "e07-pins", "no-pins", "95 % Wilson interval"] {
-        assert!(svg.has(s), "no `{s}` in {:?}", svg.texts);
-    }
+    svg.assert_has(["elastic-pins", "e07-pins", "no-pins", "95 % Wilson interval"]);
     keep(&figs);
 }
 
@@ -191,17 +201,11 @@ fn probability_without_a_grid_is_one_chart_of_every_event() {
     csv += &value_row("", "metric:final_speed_ratio");
     csv += &event_row("", "metric:wall_contact", 40, 40);
     csv += &event_row("", "metric:backward_whirl", 1, 40);
-    let st = write(dir.path(), "statistics.csv", &csv);
-    let figs = ep::probability_vs(&st, dir.path()).unwrap();
-    assert_eq!(figs.len(), 1);
-    assert!(figs[0].path.ends_with("probabilities.svg"));
-    let svg = Svg::read(&figs[0].path);
+    let (figs, svg) = one_probability_chart(dir.path(), &csv, "probabilities.svg");
     assert_eq!(svg.count("circle"), 3, "one dot per event");
     let e = event_stats(13, 40).unwrap();
     assert!(svg.has(&format!("{:.3} [{:.3}, {:.3}], n = 40", e.p, e.p_lo, e.p_hi)), "{:?}", svg.texts);
-    for s in ["passed_resonance", "wall_contact", "backward_whirl"] {
-        assert!(svg.has(s));
-    }
+    svg.assert_has(["passed_resonance", "wall_contact", "backward_whirl"]);
     assert!(!svg.has("final_speed_ratio"), "a number is not an event");
     keep(&figs);
 }
@@ -258,9 +262,7 @@ fn ecdf_has_one_curve_per_grid_point() {
         let svg = Svg::read(&f.path);
         assert_eq!(svg.curves().len(), 3, "{}: one ECDF per grid point", f.path.display());
         // The failed case is not counted.
-        for s in ["0.03 (n = 24)", "0.04 (n = 25)", "0.05 (n = 25)", "fraction of cases"] {
-            assert!(svg.has(s), "no `{s}` in {:?}", svg.texts);
-        }
+        svg.assert_has(["0.03 (n = 24)", "0.04 (n = 25)", "0.05 (n = 25)", "fraction of cases"]);
     }
     assert!(Svg::read(&figs[0].path).has("final_speed_ratio [Ω/ω_n]"));
     // Each curve is a step function: two vertices per case plus the two ends.
@@ -345,9 +347,7 @@ fn sobol_bars_draw_s1_and_st_per_parameter() {
         // The S1 and ST colours: a bar per parameter and the legend's swatch.
         assert_eq!(svg.count_with("rect", "fill", "#1F77B4"), params.len() + 1, "{}", f.path.display());
         assert_eq!(svg.count_with("rect", "fill", "#FF7F0E"), params.len() + 1, "{}", f.path.display());
-        for s in params.iter().copied().chain(["S1 (first order)", "ST (total)"]) {
-            assert!(svg.has(s), "no `{s}` in {:?}", svg.texts);
-        }
+        svg.assert_has(params.iter().copied().chain(["S1 (first order)", "ST (total)"]));
     }
     let svg = Svg::read(&figs[0].path);
     assert_eq!(svg.count("polygon"), 2, "the huge bar runs off both ends: two arrowheads");
@@ -404,9 +404,7 @@ fn divergence_plots_the_distance_on_a_log_axis() {
     let t = curve.first_above(1e-6).unwrap();
     assert!((t - want).abs() < 2e-3, "{t} vs {want}");
     let svg = Svg::read(&path);
-    for s in ["rotor.x0 differs by 1e-12", "1e-16", "1e-12", "1e-2", "2 r0 = 10.000 mm", "time [s]"] {
-        assert!(svg.has(s), "no `{s}` in {:?}", svg.texts);
-    }
+    svg.assert_has(["rotor.x0 differs by 1e-12", "1e-16", "1e-12", "1e-2", "2 r0 = 10.000 mm", "time [s]"]);
     // The distance (1 px), the initial difference and 2 r0 (dashed: many short segments).
     assert!(svg.count_with("polyline", "stroke", "#1F5AB4") >= 2);
 
