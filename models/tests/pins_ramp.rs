@@ -3,35 +3,12 @@
 //! docs/model.md (pin actuators: speed profile, closed loop), the continuous trapezoid, and
 //! counting pulse instants by hand.
 
-use models::pins::{PinBank, PinInputs, PinOutputs, PinParams};
-
-fn cmd(c: i32) -> PinInputs {
-    PinInputs { command: c, ..PinInputs::default() }
+mod common {
+    pub mod pins;
 }
 
-/// Run with communication steps given in microseconds (times accumulate as a master's do);
-/// `input(t_us)` gives the inputs of the step starting at `t_us`.
-fn run(
-    bank: &mut PinBank,
-    steps_us: impl IntoIterator<Item = u64>,
-    mut input: impl FnMut(u64) -> PinInputs,
-) -> Vec<(u64, PinOutputs)> {
-    let mut t = bank.time();
-    let mut t_us = (t * 1e6).round() as u64;
-    let mut out = Vec::new();
-    for h in steps_us {
-        let u = input(t_us);
-        t += h as f64 * 1e-6;
-        t_us += h;
-        bank.advance(t, &u).unwrap();
-        out.push((t_us, bank.outputs()));
-    }
-    out
-}
-
-fn at(rec: &[(u64, PinOutputs)], t_us: u64) -> &PinOutputs {
-    &rec.iter().find(|(t, _)| *t == t_us).unwrap_or_else(|| panic!("no point at {t_us} us")).1
-}
+use common::pins::{at, cmd, on_grids, run, Reversal};
+use models::pins::{PinBank, PinParams};
 
 /// 100 pulses/s at the start, 1000 at most, 10 000 pulses/s².
 fn ramped() -> PinParams {
@@ -92,17 +69,9 @@ fn a_ramped_insertion_follows_the_trapezoid() {
 #[test]
 fn without_a_ramp_the_bank_is_todays_bit_for_bit() {
     // Reversal, insert again, overload: the scenario of pins_stepper's grid test.
-    let input = |t_us: u64| {
-        let mut u = cmd(match t_us {
-            0..1_050_000 => 1,
-            1_050_000..2_100_000 => -1,
-            _ => 1,
-        });
-        if (2_450_000..2_800_000).contains(&t_us) {
-            u.force[1] = 3000.0;
-        }
-        u
-    };
+    let scenario =
+        Reversal { reverse: 1_050_000, again: 2_100_000, overload: 2_450_000..2_800_000, force: 3000.0 };
+    let input = |t_us: u64| scenario.input(t_us);
     let d = PinParams::default;
     let today = run(&mut PinBank::new(d()).unwrap(), std::iter::repeat_n(1000, 4200), input);
     // accel 0 (the default) whatever the start rate, and start rate = pulse rate whatever the
@@ -124,17 +93,8 @@ fn identical_outputs_whatever_the_communication_step_with_a_ramp_and_an_encoder(
     // Insert, reverse at 0.21 s (mid-move, near the top rate), insert again at 0.42 s, pin 2
     // overloaded over [0.49, 0.56) s; every change on a multiple of 70 ms, common to all grids.
     for feedback in [false, true] {
-        let input = |t_us: u64| {
-            let mut u = cmd(match t_us {
-                0..210_000 => 1,
-                210_000..420_000 => -1,
-                _ => 1,
-            });
-            if (490_000..560_000).contains(&t_us) {
-                u.force[1] = 3000.0;
-            }
-            u
-        };
+        let scenario =
+            Reversal { reverse: 210_000, again: 420_000, overload: 490_000..560_000, force: 3000.0 };
         let p = PinParams { feedback, ..ramped() };
         let varying = [3u64, 11, 1, 17, 7, 2, 13, 16].map(|ms| ms * 1000); // 70 ms
         let grids: Vec<Vec<u64>> = vec![
@@ -143,14 +103,8 @@ fn identical_outputs_whatever_the_communication_step_with_a_ramp_and_an_encoder(
             vec![70_000; 20],
             varying.iter().copied().cycle().take(20 * varying.len()).collect(),
         ];
-        let recs: Vec<_> =
-            grids.into_iter().map(|g| run(&mut PinBank::new(p.clone()).unwrap(), g, input)).collect();
-        for n in 1..=20u64 {
-            let t = n * 70_000;
-            for r in &recs[1..] {
-                assert_eq!(at(r, t), at(&recs[0], t), "feedback {feedback}, at {t} us");
-            }
-        }
+        let recs =
+            on_grids(&p, grids, |t| scenario.input(t), (70_000, 20), &format!("feedback {feedback}, "));
         let o = at(&recs[0], 1_400_000);
         assert!(o.inserted && !o.moving);
         if feedback {

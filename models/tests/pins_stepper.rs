@@ -2,39 +2,16 @@
 //! (6.25 µm per step, 100 pulses/s, 1.1 L_min = 1.74859 mm) and counting pulse instants by hand.
 
 use models::params::Choice;
-use models::pins::{PinBank, PinInputs, PinMode, PinOutputs, PinParams};
+use models::pins::{PinBank, PinInputs, PinMode, PinParams};
+
+mod common {
+    pub mod pins;
+}
+
+use common::pins::{at, cmd, on_grids, run, Reversal};
 
 /// 1.25 mm lead / 200 steps per turn.
 const STEP: f64 = 1.25e-3 / 200.0;
-
-fn cmd(c: i32) -> PinInputs {
-    PinInputs { command: c, ..PinInputs::default() }
-}
-
-/// Run with communication steps given in microseconds (times accumulate as a master's do);
-/// `input(t_us)` gives the inputs of the step starting at `t_us`. Returns (t_us, outputs) after
-/// every step.
-fn run(
-    bank: &mut PinBank,
-    steps_us: impl IntoIterator<Item = u64>,
-    mut input: impl FnMut(u64) -> PinInputs,
-) -> Vec<(u64, PinOutputs)> {
-    let mut t = bank.time();
-    let mut t_us = (t * 1e6).round() as u64;
-    let mut out = Vec::new();
-    for h in steps_us {
-        let u = input(t_us);
-        t += h as f64 * 1e-6;
-        t_us += h;
-        bank.advance(t, &u).unwrap();
-        out.push((t_us, bank.outputs()));
-    }
-    out
-}
-
-fn at(rec: &[(u64, PinOutputs)], t_us: u64) -> &PinOutputs {
-    &rec.iter().find(|(t, _)| *t == t_us).unwrap_or_else(|| panic!("no point at {t_us} us")).1
-}
 
 #[test]
 fn defaults_give_the_physics_numbers() {
@@ -80,17 +57,8 @@ fn insertion_takes_280_steps_and_2_80_s_as_a_staircase() {
 fn identical_outputs_whatever_the_communication_step() {
     // Reversal at 1.05 s, insert again at 2.1 s, pin 2 overloaded over [2.45, 2.8) s; every
     // change sits on a multiple of 350 ms, common to all grids.
-    let input = |t_us: u64| {
-        let mut u = cmd(match t_us {
-            0..1_050_000 => 1,
-            1_050_000..2_100_000 => -1,
-            _ => 1,
-        });
-        if (2_450_000..2_800_000).contains(&t_us) {
-            u.force[1] = 2.0 * PinParams::default().holding_force;
-        }
-        u
-    };
+    let force = 2.0 * PinParams::default().holding_force;
+    let scenario = Reversal { reverse: 1_050_000, again: 2_100_000, overload: 2_450_000..2_800_000, force };
     let varying = [3u64, 11, 1, 17, 7, 2, 13, 40, 60, 100, 96].map(|ms| ms * 1000); // sums to 350 ms
     assert_eq!(varying.iter().sum::<u64>(), 350_000);
     let grids: Vec<Vec<u64>> = vec![
@@ -99,15 +67,7 @@ fn identical_outputs_whatever_the_communication_step() {
         vec![50_000; 84],
         varying.iter().copied().cycle().take(12 * varying.len()).collect(),
     ];
-    let recs: Vec<_> =
-        grids.into_iter().map(|g| run(&mut PinBank::new(PinParams::default()).unwrap(), g, input)).collect();
-    for n in 1..=12u64 {
-        let t = n * 350_000;
-        let first = at(&recs[0], t);
-        for r in &recs[1..] {
-            assert_eq!(at(r, t), first, "at {t} us");
-        }
-    }
+    let recs = on_grids(&PinParams::default(), grids, |t| scenario.input(t), (350_000, 12), "");
     // Closed form, by counting 10 ms pulse instants: up 105, down 105, up 35 for everyone, then
     // pin 2 pushed back one step per instant for 35 instants (drive +1: 2 lost each), then up.
     let o = at(&recs[0], 1_050_000);
