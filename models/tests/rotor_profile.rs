@@ -9,10 +9,13 @@
 //! end, no event: the hold after a contact), "pin impact" / "wall onset" (an event on a pin / the
 //! wall in the interval), "wall rolling" (wall contact at both ends, no event).
 
-use models::controller::{Controller, ControllerInputs, ControllerParams};
-use models::geometry::min_protrusion;
-use models::pins::{PinBank, PinInputs, PinParams};
 use models::rotor::{Method, Rotor, RotorInputs, RotorParams, SolverStats};
+
+mod common {
+    pub mod flagship;
+}
+
+use common::flagship::{runup_case, Loop, TORQUE};
 
 #[derive(Default, Clone, Copy)]
 struct Acc {
@@ -95,12 +98,7 @@ fn want(case: &str) -> bool {
 }
 
 fn runup(pins: bool) {
-    let p = RotorParams { pin_count: if pins { 4 } else { 0 }, ..Default::default() };
-    let mut u = RotorInputs { torque: 5.0 * p.t_min(), ..Default::default() };
-    if pins {
-        u.protrusion[..4].fill(1.1 * min_protrusion(p.r_disc, p.r_bearing, 4));
-    }
-    let mut r = Rotor::new(p).expect("valid");
+    let (mut r, u) = runup_case(pins, RotorParams::default());
     let mut acc = [Acc::default(); 5];
     let mut o0 = r.outputs(&u);
     for k in 1..=stop() {
@@ -124,21 +122,16 @@ fn runup(pins: bool) {
 /// The flagship closed loop of studies/flagship.toml (case active-pins), Gauss-Seidel in the
 /// study's order rotor, controller, pins, in process on the models.
 fn flagship_run(n: usize) -> (Rotor, [Acc; 5]) {
-    flagship_torque(n, 0.03378703)
+    flagship_torque(n, TORQUE)
 }
 
 fn flagship_torque(n: usize, torque: f64) -> (Rotor, [Acc; 5]) {
-    let p = RotorParams::default();
-    let mut rotor = Rotor::new(p).expect("valid");
-    let mut ctl =
-        Controller::new(ControllerParams { f_res: [2.229047, 0.0, 0.0, 0.0], ..Default::default() })
-            .expect("valid");
-    let mut pins = PinBank::new(PinParams::default()).expect("valid");
+    let mut rotor = Rotor::new(RotorParams::default()).expect("valid");
+    let mut others = Loop::default();
     let mut ru = RotorInputs { torque, ..Default::default() };
     let wall_log = std::env::var_os("PROFILE_WALL").is_some();
     let mut acc = [Acc::default(); 5];
     let mut o0 = rotor.outputs(&ru);
-    let mut inserted = pins.outputs().inserted;
     for k in 1..=n {
         let t = k as f64 * 1e-3;
         let (s0, m0) = (rotor.stats(), rotor.method());
@@ -156,13 +149,7 @@ fn flagship_torque(n: usize, torque: f64) -> (Rotor, [Acc; 5]) {
                 ru.protrusion[0] * 1e3
             );
         }
-        let ci = ControllerInputs { x: o1.x, y: o1.y, theta: o1.theta, omega: o1.omega, inserted };
-        ctl.advance(t, &ci).expect("controller");
-        let pi = PinInputs { command: ctl.outputs().command, force: o1.pin_force_peak, ..Default::default() };
-        pins.advance(t, &pi).expect("pins");
-        let po = pins.outputs();
-        inserted = po.inserted;
-        ru.protrusion = po.protrusion;
+        others.step(t, &o1, &mut ru);
         o0 = o1;
     }
     (rotor, acc)
@@ -195,7 +182,7 @@ fn profile_flagship_ensemble() {
     let (mut rhs, mut imp, mut secs) = (0u64, 0u64, 0.0);
     for k in 0..n {
         let t0 = std::time::Instant::now();
-        let (r, _) = flagship_torque(stop(), 0.03378703 * (1.0 + k as f64 * 1e-9));
+        let (r, _) = flagship_torque(stop(), TORQUE * (1.0 + k as f64 * 1e-9));
         let dt = t0.elapsed().as_secs_f64();
         let o = r.outputs(&RotorInputs::default());
         let st = r.stats();
