@@ -1,8 +1,11 @@
 """Shared fixtures of the interoperability suite: the packed FMUs under target/fmu."""
+import contextlib
 import os
 import pathlib
 
 import pytest
+
+import fmi_ctypes
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 FMU_DIR = pathlib.Path(os.environ.get("FMU_DIR", ROOT / "target" / "fmu"))
@@ -15,6 +18,17 @@ def fmu_path(name: str) -> str:
     if not path.exists():
         pytest.fail(f"{path} is missing: run `cargo xtask pack` first")
     return str(path)
+
+
+@contextlib.contextmanager
+def loaded(name: str):
+    """The project FMU `name` loaded through ctypes (fmi_ctypes.Binary), closed when the block
+    ends."""
+    b = fmi_ctypes.Binary(fmu_path(name))
+    try:
+        yield b
+    finally:
+        b.close()
 
 
 def available_fmus():

@@ -30,11 +30,25 @@ def read(path):
         return list(csv.DictReader(f))
 
 
-def study(tmp_path, body, fmu="dahlquist", name="ens"):
-    text = f'[experiment]\nstop = 1.0\nstep = 0.01\n[fmu.a]\npath = "{fmu_path(fmu)}"\n{body}'
+def study(tmp_path, body, fmu="dahlquist", name="ens", stop=1.0):
+    text = f'[experiment]\nstop = {stop}\nstep = 0.01\n[fmu.a]\npath = "{fmu_path(fmu)}"\n{body}'
     p = tmp_path / f"{name}.toml"
     p.write_text(text)
     return p
+
+
+def ensemble(tmp_path, mode, samples, seed, random, record=(), parameters="", values="", out_dir="out", **kw):
+    """A study of `samples` cases drawn by `mode` from `seed`: `random` is the body of its
+    [sweep.random] table, `values` of [sweep.values] and `parameters` of [fmu.a.parameters] (each
+    left out if empty); `record` lists the recorded variables, `out_dir` the output folder (none:
+    the default), no trajectories. `kw` goes to `study`."""
+    body = f"[fmu.a.parameters]\n{parameters}" if parameters else ""
+    if record:
+        body += "[record]\nvariables = [" + ", ".join(f'"{v}"' for v in record) + "]\n"
+    body += "[output]\n" + (f'dir = "{out_dir}"\n' if out_dir else "") + "trajectories = false\n"
+    body += f'[sweep]\nmode = "{mode}"\nsamples = {samples}\nseed = {seed}\n'
+    body += f"[sweep.values]\n{values}" if values else ""
+    return study(tmp_path, body + f"[sweep.random]\n{random}", **kw)
 
 
 def floats(rows, col):
@@ -45,18 +59,10 @@ def floats(rows, col):
 
 @pytest.mark.parametrize("mode", ["monte-carlo", "latin-hypercube"])
 def test_samples_follow_their_distributions(tmp_path, mode):
-    p = study(tmp_path, f"""[output]
-dir = "out"
-trajectories = false
-[sweep]
-mode = "{mode}"
-samples = 2000
-seed = 1
-[sweep.random]
-"a.k" = {{ uniform = [1.0, 2.0] }}
-"a.x0" = {{ normal = [1.0, 0.1], min = 0.85, max = 1.3 }}
-"a.u" = {{ lognormal = [-1.0, 0.5] }}
-"a.label" = {{ choice = ["p", "q", "r", "s"] }}
+    p = ensemble(tmp_path, mode, 2000, 1, """"a.k" = { uniform = [1.0, 2.0] }
+"a.x0" = { normal = [1.0, 0.1], min = 0.85, max = 1.3 }
+"a.u" = { lognormal = [-1.0, 0.5] }
+"a.label" = { choice = ["p", "q", "r", "s"] }
 """)
     cosim("run", p, "--jobs", "2", cwd=tmp_path)
     rows = read(tmp_path / "out" / "sweep.csv")
@@ -77,22 +83,9 @@ seed = 1
 def test_statistics_agree_with_numpy_and_scipy(tmp_path):
     # The rotor alone, started at random positions near the wall: a Boolean outcome (wall
     # contact at the end) with both values, and numbers.
-    p = study(tmp_path, """[fmu.a.parameters]
-"pin.count" = 0
-[record]
-variables = ["a.r", "a.omega", "a.wall.contact"]
-[output]
-dir = "out"
-trajectories = false
-[sweep]
-mode = "monte-carlo"
-samples = 60
-seed = 3
-[sweep.random]
-"a.x0" = { uniform = [0.0, 0.006] }
+    p = ensemble(tmp_path, "monte-carlo", 60, 3, """"a.x0" = { uniform = [0.0, 0.006] }
 "a.vy0" = { normal = [0.0, 0.05] }
-""".replace("stop = 1.0", "stop = 0.02"), fmu="rotor")
-    p.write_text(p.read_text().replace("stop = 1.0", "stop = 0.02"))
+""", record=["a.r", "a.omega", "a.wall.contact"], parameters='"pin.count" = 0\n', fmu="rotor", stop=0.02)
     cosim("run", p, "--jobs", "2", cwd=tmp_path)
     rows = read(tmp_path / "out" / "sweep.csv")
     st = {r["output"]: r for r in read(tmp_path / "out" / "statistics.csv")}
@@ -120,18 +113,7 @@ seed = 3
 
 def test_the_mean_of_an_exact_ensemble_is_inside_its_interval(tmp_path):
     # x(1) = e^-k for dx/dt = -k x, x(0) = 1; over k ~ U(1, 2) its mean is e^-1 - e^-2.
-    p = study(tmp_path, """[record]
-variables = ["a.x"]
-[output]
-dir = "out"
-trajectories = false
-[sweep]
-mode = "monte-carlo"
-samples = 400
-seed = 11
-[sweep.random]
-"a.k" = { uniform = [1.0, 2.0] }
-""")
+    p = ensemble(tmp_path, "monte-carlo", 400, 11, '"a.k" = { uniform = [1.0, 2.0] }\n', record=["a.x"])
     cosim("run", p, cwd=tmp_path)
     s = {r["output"]: r for r in read(tmp_path / "out" / "statistics.csv")}["final:a.x"]
     exact = math.exp(-1) - math.exp(-2)
@@ -144,20 +126,10 @@ seed = 11
 
 def test_sobol_indices_agree_with_salib(tmp_path):
     # x(1) = x0 e^-k + u (1 - e^-k) / k: non-additive in all three inputs.
-    p = study(tmp_path, """[record]
-variables = ["a.x"]
-[output]
-dir = "out"
-trajectories = false
-[sweep]
-mode = "sobol"
-samples = 256
-seed = 2
-[sweep.random]
-"a.k" = { uniform = [0.5, 3.0] }
+    p = ensemble(tmp_path, "sobol", 256, 2, """"a.k" = { uniform = [0.5, 3.0] }
 "a.x0" = { uniform = [0.0, 2.0] }
 "a.u" = { normal = [1.0, 0.5] }
-""")
+""", record=["a.x"])
     cosim("run", p, "--jobs", "2", cwd=tmp_path)
     rows = read(tmp_path / "out" / "sweep.csv")
     assert len(rows) == 256 * 5
@@ -175,20 +147,9 @@ seed = 2
 
 
 def test_cases_are_the_same_for_any_jobs_and_shards(tmp_path):
-    p = study(tmp_path, """[record]
-variables = ["a.x"]
-[output]
-trajectories = false
-[sweep]
-mode = "latin-hypercube"
-samples = 7
-seed = 9
-[sweep.values]
-"a.u" = [0.0, 0.5]
-[sweep.random]
-"a.k" = { uniform = [1.0, 2.0] }
+    p = ensemble(tmp_path, "latin-hypercube", 7, 9, """"a.k" = { uniform = [1.0, 2.0] }
 "a.x0" = { perturb = 1e-3 }
-""")
+""", record=["a.x"], values='"a.u" = [0.0, 0.5]\n', out_dir=None)
     cosim("run", p, "--jobs", "1", "--out", "j1", cwd=tmp_path)
     cosim("run", p, "--jobs", "2", "--out", "j2", cwd=tmp_path)
     whole = (tmp_path / "j1" / "sweep.csv").read_text()

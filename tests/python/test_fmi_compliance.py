@@ -1,6 +1,7 @@
 """Every project FMU against the checks third-party tools really make (FMI-CHECKLIST.md):
 fmpy's validator, the FMI 2.0 XSD, the exported symbols, fmpy and libcosim runs, and an
 FMU-state round trip that must continue the trajectory bit for bit."""
+import contextlib
 import os
 import shutil
 import subprocess
@@ -68,17 +69,30 @@ def test_archive_layout_and_exactly_34_symbols(fmu, tmp_path):
     assert exported == CS_FUNCTIONS
 
 
+@contextlib.contextmanager
+def initializing(fmu, md, name):
+    """An fmpy instance `name` of `fmu` (model description `md`) set up at t = 0 and in
+    initialization mode; terminated and freed after the block unless it failed, the extracted
+    FMU removed in any case."""
+    unzipdir = fmpy.extract(fmu)
+    try:
+        s = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir,
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+        s.instantiate()
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        yield s
+        s.terminate()
+        s.freeInstance()
+    finally:
+        shutil.rmtree(unzipdir, ignore_errors=True)
+
+
 def test_xml_and_binary_agree(fmu):
     """Every variable of the XML is readable through its value reference with its declared type,
     and every start value equals what the binary holds after instantiation."""
     md = read_model_description(fmu)
-    unzipdir = fmpy.extract(fmu)
-    try:
-        s = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir,
-                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName="agree")
-        s.instantiate()
-        s.setupExperiment(startTime=0.0)
-        s.enterInitializationMode()
+    with initializing(fmu, md, "agree") as s:
         for v in md.modelVariables:
             get = {"Real": s.getReal, "Integer": s.getInteger, "Boolean": s.getBoolean,
                    "String": s.getString}[v.type]
@@ -88,10 +102,6 @@ def test_xml_and_binary_agree(fmu):
                             "String": lambda x: x.encode() if isinstance(value, bytes) else x}[v.type](v.start)
                 assert value == expected, f"{v.name}: binary {value!r} vs XML start {v.start!r}"
         s.exitInitializationMode()
-        s.terminate()
-        s.freeInstance()
-    finally:
-        shutil.rmtree(unzipdir, ignore_errors=True)
 
 
 def test_fmpy_simulates_with_defaults(fmu):
@@ -129,15 +139,9 @@ def test_libcosim_loads_steps_and_reads_outputs(fmu):
 def test_fmu_state_round_trip_is_bit_exact(fmu):
     """get -> serialize -> deserialize -> set continues the trajectory bit for bit."""
     md = read_model_description(fmu)
-    unzipdir = fmpy.extract(fmu)
     outputs = [v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
     step = float(md.defaultExperiment.stepSize)
-    try:
-        s = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir,
-                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName="state")
-        s.instantiate()
-        s.setupExperiment(startTime=0.0)
-        s.enterInitializationMode()
+    with initializing(fmu, md, "state") as s:
         set_start_values(s, md, LIVELY[md.coSimulation.modelIdentifier])
         s.exitInitializationMode()
         t = 0.0
@@ -164,7 +168,3 @@ def test_fmu_state_round_trip_is_bit_exact(fmu):
         second = run(t_saved)
         assert first == second  # exact equality of every float, not approx
         assert first[0] != first[-1], "the trajectory should move"
-        s.terminate()
-        s.freeInstance()
-    finally:
-        shutil.rmtree(unzipdir, ignore_errors=True)

@@ -2,8 +2,7 @@
 r0 = R_b - R_d is r0, and fmi2SetReal applies the rule of fmi2DoStep, so a master learns of a
 bad value where it sets it instead of at the next step (with the instance stuck in Error).
 The full-stroke closed loop through the master is tests/tests/full_stroke.rs."""
-import fmi_ctypes as F
-from conftest import fmu_path
+from conftest import loaded
 from fmi_ctypes import ERROR, OK
 
 R0 = 0.055 - 0.05  # 0.0049999999999999975, the rotor's r0
@@ -12,8 +11,7 @@ FULL_STROKE = 800 * (1.25e-3 * 0.031415926535897934 / 6.283185307179586)  # the 
 
 def test_the_pins_full_stroke_is_r0_to_the_rotor():
     assert FULL_STROKE > R0  # the numbers of the issue: 0.005000000000000001 > 0.0049999999999999975
-    b = F.Binary(fmu_path("rotor"))
-    try:
+    with loaded("rotor") as b:
         i = b.instance("gap")
         i.step_complete({"pin.count": 4})
         vr = [b.by_name[f"pin[{k}].protrusion"].valueReference for k in range(1, 5)]
@@ -33,14 +31,11 @@ def test_the_pins_full_stroke_is_r0_to_the_rotor():
         assert i.set("Real", [extra], [0.05]) == OK, i.log
         assert i.do_step() == OK, i.log
         i.free()
-    finally:
-        b.close()
 
 
 def test_before_initialization_the_rule_waits_for_the_parameters():
     """R_b may be set after the protrusion: the rule applies at fmi2ExitInitializationMode."""
-    b = F.Binary(fmu_path("rotor"))
-    try:
+    with loaded("rotor") as b:
         i = b.instance("gap")
         i.init({"pin[1].protrusion": 0.007, "R_b": 0.06})
         assert b.ExitInitializationMode(i.c) == OK, i.log
@@ -50,5 +45,3 @@ def test_before_initialization_the_rule_waits_for_the_parameters():
         assert b.ExitInitializationMode(i.c) == ERROR
         assert "pin[1].protrusion" in i.last_message(), i.log
         i.free()
-    finally:
-        b.close()

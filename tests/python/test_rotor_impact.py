@@ -20,7 +20,7 @@ from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 import fmi_ctypes as F
-from conftest import fmu_path
+from conftest import fmu_path, loaded
 
 M, RD, RB = 2.46, 0.050, 0.055
 R0 = RB - RD
@@ -240,8 +240,7 @@ def test_accounts_do_not_depend_on_the_communication_step(rotor, case):
     ("wall.e", 0.0, "(0, 1]"), ("pin.e", 1.5, "(0, 1]"), ("wall.n", 0.5, "[1, 3]"),
     ("pin.n", 3.5, "[1, 3]"), ("contact.law", 2, "[0, 1]")])
 def test_new_parameters_are_refused_out_of_range_by_name(name, value, words):
-    b = F.Binary(fmu_path("rotor"))
-    try:
+    with loaded("rotor") as b:
         i = b.instance("range")
         v = b.by_name[name]
         st = i.set(v.type, [v.valueReference], [value])
@@ -249,15 +248,12 @@ def test_new_parameters_are_refused_out_of_range_by_name(name, value, words):
         msg = i.last_message()
         assert name in msg and words in msg, msg
         i.free()
-    finally:
-        b.close()
 
 
 def test_the_xml_minimum_of_restitution_is_accepted_and_below_it_refused():
     """e > 0 is written min = the smallest normal double (the XML has no open bounds): that value
     and 1e-6 run, 0 and the subnormals below it are refused, naming the variable."""
-    b = F.Binary(fmu_path("rotor"))
-    try:
+    with loaded("rotor") as b:
         assert float(b.by_name["wall.e"].min) == sys.float_info.min
         assert float(b.by_name["pin.e"].min) == sys.float_info.min
         for e in (1e-6, sys.float_info.min):
@@ -270,5 +266,3 @@ def test_the_xml_minimum_of_restitution_is_accepted_and_below_it_refused():
             st = i.set("Real", [b.by_name["wall.e"].valueReference], [e])
             assert st == F.ERROR and "wall.e" in i.last_message() and "(0, 1]" in i.last_message()
             i.free()
-    finally:
-        b.close()
