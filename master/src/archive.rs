@@ -7,6 +7,7 @@
 //! allow (counted on the bytes actually inflated, so a header that lies about its size does not
 //! help a zip bomb). Every refusal is an [`Error::Archive`] (bad input), never an I/O error.
 
+pub use crate::cache::UnpackCache;
 use crate::error::{Error, Result};
 use std::collections::HashMap;
 use std::fs;
@@ -220,64 +221,6 @@ pub fn unpack(archive: &Path, dest: &Path, limits: &Limits) -> Result<Unpacked> 
         files += 1;
     }
     Ok(Unpacked { files, bytes: total })
-}
-
-/// Archives inflated once and copied for every use. A sweep gives each case its own copy of
-/// every FMU (no shared files, no shared loaded library: `dlopen` of one path twice returns
-/// the same library), and a plain file copy costs a fraction of inflating the archive again.
-#[derive(Debug)]
-pub struct UnpackCache {
-    dir: tempfile::TempDir,
-    /// Archive path -> its inflated tree inside `dir`, and how many folders were made (the
-    /// next one's name: a failed unpack's folder is removed, its name not reused).
-    trees: std::sync::Mutex<(std::collections::HashMap<PathBuf, PathBuf>, usize)>,
-}
-
-impl UnpackCache {
-    pub fn new() -> Result<UnpackCache> {
-        let dir = crate::output::scratch_dir("cache")?;
-        Ok(UnpackCache { dir, trees: Default::default() })
-    }
-
-    /// The same as [`unpack`] into `dest`, inflating `archive` only on its first use.
-    pub fn unpack(&self, archive: &Path, dest: &Path, limits: &Limits) -> Result<()> {
-        let tree = {
-            let mut guard = self.trees.lock().map_err(|_| Error::Usage("unpack cache poisoned".into()))?;
-            let (trees, made) = &mut *guard;
-            match trees.get(archive) {
-                Some(t) => t.clone(),
-                None => {
-                    let t = self.dir.path().join(made.to_string());
-                    *made += 1;
-                    fs::create_dir(&t).map_err(|e| Error::io(format!("creating {}", t.display()), e))?;
-                    if let Err(e) = unpack(archive, &t, limits) {
-                        let _ = fs::remove_dir_all(&t);
-                        return Err(e);
-                    }
-                    trees.insert(archive.to_path_buf(), t.clone());
-                    t
-                }
-            }
-        };
-        copy_tree(&tree, dest)
-    }
-}
-
-/// Copies the files and folders under `from` into `to` (which exists).
-fn copy_tree(from: &Path, to: &Path) -> Result<()> {
-    let entries = fs::read_dir(from).map_err(|e| Error::io(format!("reading {}", from.display()), e))?;
-    for entry in entries {
-        let entry = entry.map_err(|e| Error::io(format!("reading {}", from.display()), e))?;
-        let (src, dst) = (entry.path(), to.join(entry.file_name()));
-        let kind = entry.file_type().map_err(|e| Error::io(format!("reading {}", src.display()), e))?;
-        if kind.is_dir() {
-            fs::create_dir(&dst).map_err(|e| Error::io(format!("creating {}", dst.display()), e))?;
-            copy_tree(&src, &dst)?;
-        } else {
-            fs::copy(&src, &dst).map_err(|e| Error::io(format!("copying to {}", dst.display()), e))?;
-        }
-    }
-    Ok(())
 }
 
 /// Reads `modelDescription.xml` straight from the archive (no unpacking), bounded in size.

@@ -9,8 +9,9 @@
 //! between two grid points is not blurred by different samples.
 
 use crate::error::{suggest, Error, Result};
+use crate::located::{Lines, Located};
 use crate::sampling::{Design, Distribution, Draw, Sampler, SOBOL_MAX_SAMPLES, SOBOL_MAX_VARIABLES};
-use crate::study::{Assignment, Lines, Located};
+use crate::study::Assignment;
 use serde::Deserialize;
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;

@@ -91,6 +91,13 @@ pub enum Error {
     /// Misuse of the library API (e.g. an unknown variable name in the harness).
     #[error("{0}")]
     Usage(String),
+    /// An FMU broke the standard in what it returned (a value or a status that FMI 2.0 does
+    /// not allow there), as opposed to an FMU call that reported an error ([`Error::Fmu`]).
+    #[error("{0}")]
+    FmuMisbehaved(String),
+    /// A failure of `cosim` itself (a poisoned lock, a state that cannot happen): a bug.
+    #[error("internal error: {0}")]
+    Internal(String),
     #[error("{context}: {source}")]
     Io {
         context: String,
@@ -117,11 +124,13 @@ impl Error {
     }
 
     /// The process exit code documented for the CLI: 1 a run failed (an FMU error during a
-    /// simulation), 2 bad input (files, FMUs that cannot be loaded, usage), 4 I/O error.
+    /// simulation, or an FMU that broke the standard), 2 bad input (files, FMUs that cannot be
+    /// loaded, usage), 4 I/O error, 70 an internal error of `cosim` (`EX_SOFTWARE`).
     pub fn exit_code(&self) -> i32 {
         match self {
-            Error::Fmu(_) => 1,
+            Error::Fmu(_) | Error::FmuMisbehaved(_) => 1,
             Error::Io { .. } => 4,
+            Error::Internal(_) => 70,
             _ => 2,
         }
     }

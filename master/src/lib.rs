@@ -6,18 +6,24 @@
 //! Gauss-Seidel or Jacobi, records CSV ([`recorder`]) and a JSON summary ([`summary`]), runs
 //! sweeps and ensembles in parallel ([`cases`], [`sampling`], [`sweep`]) with their statistics
 //! and sensitivity indices ([`statistics`], [`sensitivity`]), and unit-tests one FMU alone
-//! ([`harness`]).
+//! ([`harness`]). Shared pieces: positions in the user's files ([`located`]), TOML values as FMI
+//! values ([`convert`]), the stepping order ([`order`]) and what a sweep keeps between its cases
+//! ([`cache`]).
 
 #![deny(clippy::undocumented_unsafe_blocks)]
 
 pub mod archive;
+pub mod cache;
 pub mod cases;
+pub mod convert;
 pub mod crash;
 pub mod error;
 pub mod instance;
 pub mod isolate;
+pub mod located;
 pub mod merge;
 pub mod model_description;
+pub mod order;
 pub mod output;
 
 pub use error::{Error, Result};

@@ -7,14 +7,17 @@
 use crate::archive::{self, Limits};
 pub use crate::cases::Case;
 use crate::cases::{RawSweep, Sweep};
+pub use crate::convert::convert_value;
 use crate::error::{suggest, Error, Result};
-use crate::model_description::{readable, Causality, ModelDescription, ScalarVariable, Value, VarType};
+pub use crate::located::Located;
+use crate::located::{toml_error, Lines};
+use crate::model_description::{readable, Causality, ModelDescription, ScalarVariable, Value};
+pub use crate::order::topological_order;
 use crate::signal::Signal;
 use crate::system::{Algorithm, ConnectionSpec, InstanceSpec, SystemSpec, VarRef};
 use serde::de::{self, Deserializer, MapAccess, SeqAccess, Visitor};
 use serde::Deserialize;
 use std::collections::{BTreeMap, HashMap};
-use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use toml::Spanned;
@@ -24,14 +27,6 @@ pub const MAX_STEPS: u64 = 1_000_000_000;
 
 /// A step must span at least this many units in the last place of the run's times.
 const STEP_RESOLUTION: f64 = 1e6;
-
-/// A name or value with its position in the study file.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Located<T> {
-    pub value: T,
-    pub line: usize,
-    pub column: usize,
-}
 
 /// One `instance.variable = value` assignment (parameters, sweep values).
 #[derive(Debug, Clone, PartialEq)]
@@ -277,36 +272,6 @@ impl<'de> Deserialize<'de> for StringOrList {
 }
 
 // ---- parsing ----------------------------------------------------------------------------
-
-/// Turns byte spans into 1-based line and column.
-pub(crate) struct Lines {
-    starts: Vec<usize>,
-}
-
-impl Lines {
-    pub(crate) fn new(text: &str) -> Self {
-        let mut starts = vec![0];
-        starts.extend(text.match_indices('\n').map(|(i, _)| i + 1));
-        Lines { starts }
-    }
-
-    pub(crate) fn at(&self, offset: usize) -> (usize, usize) {
-        let line = self.starts.partition_point(|&s| s <= offset);
-        let col = offset - self.starts[line.saturating_sub(1)] + 1;
-        (line.max(1), col)
-    }
-
-    pub(crate) fn locate<T>(&self, span: Range<usize>, value: T) -> Located<T> {
-        let (line, column) = self.at(span.start);
-        Located { value, line, column }
-    }
-}
-
-/// A toml parse error as a located file error.
-pub(crate) fn toml_error(file: &Path, lines: &Lines, e: &toml::de::Error) -> Error {
-    let (line, column) = e.span().map(|s| lines.at(s.start)).unwrap_or((0, 0));
-    Error::file(file, line, column, e.message().trim().to_string(), None)
-}
 
 /// One FMU run alone without a study file (`cosim run-single`, as fmpy's `simulate_fmu`).
 #[derive(Debug, Clone, Default)]
@@ -856,36 +821,6 @@ fn sorted(mut v: Vec<Assignment>) -> Vec<Assignment> {
 struct Checker<'a> {
     study: &'a Study,
     mds: &'a HashMap<String, Arc<ModelDescription>>,
-}
-
-/// A TOML value converted to a variable's declared type; `Err` says why not.
-pub fn convert_value(var: &ScalarVariable, v: &toml::Value) -> std::result::Result<Value, String> {
-    use toml::Value as T;
-    let kind = |v: &T| match v {
-        T::Float(_) => "a float",
-        T::Integer(_) => "an integer",
-        T::Boolean(_) => "a boolean",
-        T::String(_) => "a string",
-        T::Array(_) => "an array",
-        T::Table(_) => "a table",
-        T::Datetime(_) => "a date",
-    };
-    match (var.ty, v) {
-        (VarType::Real, T::Float(x)) => Ok(Value::Real(*x)),
-        (VarType::Real, T::Integer(x)) => Ok(Value::Real(*x as f64)),
-        (VarType::Integer | VarType::Enumeration, T::Integer(x)) => {
-            i32::try_from(*x).map(Value::Integer).map_err(|_| format!("{x} does not fit a 32-bit Integer"))
-        }
-        (VarType::Boolean, T::Boolean(b)) => Ok(Value::Boolean(*b)),
-        (VarType::String, T::String(s)) => Ok(Value::String(s.clone())),
-        (ty, other) => Err(format!(
-            "`{}` is {} {ty} variable; {} is {}",
-            var.name,
-            if matches!(ty, VarType::Integer | VarType::Enumeration) { "an" } else { "a" },
-            other,
-            kind(other)
-        )),
-    }
 }
 
 impl Checker<'_> {
@@ -1478,49 +1413,4 @@ impl Checker<'_> {
         }
         Ok(())
     }
-}
-
-/// Kahn's algorithm over instance indices, ties broken by declaration order; on a cycle,
-/// returns it as a closed path `[a, b, ..., a]`.
-pub fn topological_order(
-    n: usize,
-    connections: &[ConnectionSpec],
-) -> std::result::Result<Vec<usize>, Vec<usize>> {
-    let mut succ = vec![Vec::new(); n];
-    let mut indeg = vec![0usize; n];
-    for c in connections {
-        if c.from.instance != c.to.instance && !succ[c.from.instance].contains(&c.to.instance) {
-            succ[c.from.instance].push(c.to.instance);
-            indeg[c.to.instance] += 1;
-        }
-    }
-    let mut done = vec![false; n];
-    let mut order = Vec::with_capacity(n);
-    while order.len() < n {
-        let Some(next) = (0..n).find(|&i| !done[i] && indeg[i] == 0) else {
-            // Every node left has a predecessor left: walking backwards must repeat a node.
-            let start = (0..n).find(|&i| !done[i]).unwrap_or(0);
-            let mut path = vec![start];
-            let mut cur = start;
-            while let Some(p) = (0..n).find(|&p| !done[p] && p != cur && succ[p].contains(&cur)) {
-                if let Some(pos) = path.iter().position(|&q| q == p) {
-                    let mut cycle: Vec<usize> = path[pos..].iter().rev().copied().collect();
-                    // Start at the first declared instance, for a stable message.
-                    let m = (0..cycle.len()).min_by_key(|&i| cycle[i]).unwrap_or(0);
-                    cycle.rotate_left(m);
-                    cycle.push(cycle[0]);
-                    return Err(cycle);
-                }
-                path.push(p);
-                cur = p;
-            }
-            return Err(path);
-        };
-        done[next] = true;
-        order.push(next);
-        for &s in &succ[next] {
-            indeg[s] -= 1;
-        }
-    }
-    Ok(order)
 }
