@@ -18,6 +18,7 @@ use crate::system::{Algorithm, ConnectionSpec, InstanceSpec, SystemSpec, VarRef}
 use serde::de::{self, Deserializer, MapAccess, SeqAccess, Visitor};
 use serde::Deserialize;
 use std::collections::{BTreeMap, HashMap};
+use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use toml::Spanned;
@@ -393,243 +394,20 @@ impl Study {
     pub fn parse(text: &str, file: &Path) -> Result<Study> {
         let lines = Lines::new(text);
         let raw: RawStudy = toml::from_str(text).map_err(|e| toml_error(file, &lines, &e))?;
-        let base = file.parent().map(Path::to_path_buf).unwrap_or_default();
-        let ferr = |loc: (usize, usize), msg: String, hint: Option<String>| {
-            Error::file(file, loc.0, loc.1, msg, hint)
-        };
-
-        let ex_span = raw.experiment.span();
-        let ex = raw.experiment.into_inner();
-        let start = ex.start.as_ref().map(|s| *s.get_ref()).unwrap_or(0.0);
-        let stop = *ex.stop.get_ref();
-        let step = *ex.step.get_ref();
-        if !start.is_finite() {
-            let s = ex.start.as_ref().map(|s| s.span()).unwrap_or(ex_span.clone());
-            return Err(ferr(lines.at(s.start), "experiment.start must be a finite number".into(), None));
-        }
-        if !stop.is_finite() || stop <= start {
-            return Err(ferr(
-                lines.at(ex.stop.span().start),
-                format!("experiment.stop ({stop}) must be a finite time after experiment.start ({start})"),
-                None,
-            ));
-        }
-        if !(step.is_finite() && step > 0.0) {
-            return Err(ferr(
-                lines.at(ex.step.span().start),
-                format!("experiment.step must be a positive communication step, not {step}"),
-                None,
-            ));
-        }
-        if step > stop - start {
-            return Err(ferr(
-                lines.at(ex.step.span().start),
-                format!("experiment.step ({step}) is longer than the run ({})", stop - start),
-                None,
-            ));
-        }
-        // Communication points are start + k step: the step must be resolved at the run's
-        // largest time (else points collide or the step taken differs from the one asked),
-        // and the count must stay below a bound that an overflow or a typo cannot pass.
-        let t_max = start.abs().max(stop.abs());
-        let ulp = f64::from_bits(t_max.to_bits() + 1) - t_max;
-        if step < ulp * STEP_RESOLUTION {
-            return Err(ferr(
-                lines.at(ex.step.span().start),
-                format!(
-                    "experiment.step ({step}) is below the time resolution at t = {t_max} (a step there \
-                     is represented to {ulp:e} s): use a step of at least {:e}",
-                    ulp * STEP_RESOLUTION
-                ),
-                None,
-            ));
-        }
-        let count = ((stop - start) / step).ceil();
-        if count > MAX_STEPS as f64 {
-            return Err(ferr(
-                lines.at(ex.step.span().start),
-                format!(
-                    "experiment.step ({step}) makes {count:e} communication steps from {start} to {stop}, \
-                     more than {MAX_STEPS:e}"
-                ),
-                None,
-            ));
-        }
-        let tolerance = match &ex.tolerance {
-            Some(t) if !(t.get_ref().is_finite() && *t.get_ref() > 0.0) => {
-                return Err(ferr(
-                    lines.at(t.span().start),
-                    "experiment.tolerance must be positive".into(),
-                    None,
-                ))
-            }
-            Some(t) => Some(*t.get_ref()),
-            None => None,
-        };
-        let algorithm = match &ex.algorithm {
-            None => Algorithm::GaussSeidel,
-            Some(a) => match a.get_ref().as_str() {
-                "gauss-seidel" | "gauss_seidel" | "gaussseidel" => Algorithm::GaussSeidel,
-                "jacobi" => Algorithm::Jacobi,
-                other => {
-                    return Err(ferr(
-                        lines.at(a.span().start),
-                        format!("unknown algorithm `{other}`: use \"gauss-seidel\" or \"jacobi\""),
-                        suggest(other, ["gauss-seidel", "jacobi"]),
-                    ))
-                }
-            },
-        };
-        let order = ex.order.map(|o| {
-            o.into_iter()
-                .map(|s| {
-                    let span = s.span();
-                    lines.locate(span, s.into_inner())
-                })
-                .collect()
-        });
-        let experiment =
-            Experiment { start, stop, step, tolerance, algorithm, order, loc: lines.locate(ex_span, ()) };
-
-        let mut fmus = Vec::new();
-        for (k, v) in raw.fmu {
-            let name = lines.locate(k.span(), k.into_inner());
-            if !is_identifier(&name.value) {
-                return Err(Error::file(
-                    file,
-                    name.line,
-                    name.column,
-                    format!(
-                        "instance name `{}` must be an ASCII identifier (letters, digits, `_`, `-`; \
-                         starting with a letter or `_`)",
-                        name.value.escape_debug()
-                    ),
-                    None,
-                ));
-            }
-            let f = v.into_inner();
-            let path_loc = lines.locate(f.path.span(), f.path.get_ref().clone());
-            let parameters = f
-                .parameters
-                .into_iter()
-                .map(|(pk, pv)| Assignment {
-                    name: lines.locate(pk.span(), pk.into_inner()),
-                    value: lines.locate(pv.span(), pv.into_inner()),
-                })
-                .collect::<Vec<_>>();
-            let inputs = f
-                .inputs
-                .into_iter()
-                .map(|(pk, pv)| Assignment {
-                    name: lines.locate(pk.span(), pk.into_inner()),
-                    value: lines.locate(pv.span(), pv.into_inner()),
-                })
-                .collect::<Vec<_>>();
-            fmus.push(FmuEntry {
-                path: base.join(f.path.get_ref()),
-                path_loc,
-                name,
-                parameters: sorted(parameters),
-                inputs: sorted(inputs),
-            });
-        }
-        // Declaration order (BTreeMap sorted them by name): it is the default stepping order
-        // among independent instances, and the order of columns.
-        fmus.sort_by_key(|f| (f.name.line, f.name.column));
-        if fmus.is_empty() {
-            return Err(Error::file(
-                file,
-                0,
-                0,
-                "the study declares no FMU: add a [fmu.NAME] table with a path",
-                None,
-            ));
-        }
-
-        let connections = raw
-            .connections
-            .map(|c| {
-                c.0.into_iter()
-                    .map(|(a, b)| Connection {
-                        from: lines.locate(a.span(), a.into_inner()),
-                        to: lines.locate(b.span(), b.into_inner()),
-                    })
-                    .collect()
-            })
-            .unwrap_or_default();
-
-        let record = match raw.record {
-            None => Record { variables: None, every: 1 },
-            Some(r) => {
-                let every = match r.every {
-                    None => 1,
-                    Some(e) if *e.get_ref() >= 1 => *e.get_ref() as u64,
-                    Some(e) => {
-                        return Err(ferr(
-                            lines.at(e.span().start),
-                            format!("record.every must be at least 1, not {}", e.get_ref()),
-                            None,
-                        ))
-                    }
-                };
-                Record {
-                    variables: r.variables.map(|v| {
-                        v.into_iter()
-                            .map(|s| {
-                                let span = s.span();
-                                lines.locate(span, s.into_inner())
-                            })
-                            .collect()
-                    }),
-                    every,
-                }
-            }
-        };
-
+        let p = Parse { file, lines, base: file.parent().map(Path::to_path_buf).unwrap_or_default() };
+        let experiment = p.experiment(raw.experiment)?;
+        let fmus = p.fmus(raw.fmu)?;
+        let connections = raw.connections.map(|c| p.connections(c)).unwrap_or_default();
+        let record = p.record(raw.record)?;
         let name =
             file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "study".into());
         let keep_trajectories = raw.output.as_ref().and_then(|o| o.trajectories).unwrap_or(true);
         let output_dir = match raw.output.and_then(|o| o.dir) {
-            Some(d) => base.join(d),
+            Some(d) => p.base.join(d),
             None => PathBuf::from("results").join(&name),
         };
-
-        let sweep = match raw.sweep {
-            None => None,
-            Some(s) => Some(Sweep::parse(s, file, &lines)?),
-        };
-
-        let mut shared = Vec::new();
-        for (k, v) in raw.parameters {
-            let name = lines.locate(k.span(), k.into_inner());
-            if !is_identifier(&name.value) {
-                return Err(Error::file(
-                    file,
-                    name.line,
-                    name.column,
-                    format!(
-                        "[parameters] name `{}` must be an identifier (letters, digits, `_`, `-`): it is \
-                         not `instance.variable` but a name of its own, linked to variables by `to`",
-                        name.value.escape_debug()
-                    ),
-                    None,
-                ));
-            }
-            let span = v.span();
-            let v = v.into_inner();
-            if v.to.is_empty() {
-                return Err(ferr(
-                    lines.at(span.start),
-                    format!("[parameters] `{}` links to nothing: list the variables in `to`", name.value),
-                    None,
-                ));
-            }
-            let value = lines.locate(v.value.span(), v.value.into_inner());
-            let to = v.to.into_iter().map(|t| lines.locate(t.span(), t.into_inner())).collect();
-            shared.push(SharedParameter { name, value, to });
-        }
-        shared.sort_by_key(|p| (p.name.line, p.name.column));
-
+        let sweep = raw.sweep.map(|s| Sweep::parse(s, file, &p.lines)).transpose()?;
+        let shared = p.shared(raw.parameters)?;
         Ok(Study {
             file: file.to_path_buf(),
             name,
@@ -747,6 +525,213 @@ impl Study {
     }
 }
 
+/// The steps of [`Study::parse`]: each table of the raw study checked and located.
+struct Parse<'a> {
+    file: &'a Path,
+    lines: Lines,
+    /// The study file's folder: relative paths start there.
+    base: PathBuf,
+}
+
+impl Parse<'_> {
+    fn err(&self, span: Range<usize>, msg: String, hint: Option<String>) -> Error {
+        let (line, column) = self.lines.at(span.start);
+        Error::file(self.file, line, column, msg, hint)
+    }
+
+    fn locate<T>(&self, s: Spanned<T>) -> Located<T> {
+        let span = s.span();
+        self.lines.locate(span, s.into_inner())
+    }
+
+    /// `name` must be an [`is_identifier`]; `what` says whose name it is and why.
+    fn identifier(&self, s: Spanned<String>, what: impl Fn(&str) -> String) -> Result<Located<String>> {
+        let name = self.locate(s);
+        if !is_identifier(&name.value) {
+            let message = what(&name.value.escape_debug().to_string());
+            return Err(Error::file(self.file, name.line, name.column, message, None));
+        }
+        Ok(name)
+    }
+
+    /// `[fmu.NAME.parameters]` or `[fmu.NAME.inputs]`, in file order.
+    fn assignments(&self, table: BTreeMap<Spanned<String>, Spanned<toml::Value>>) -> Vec<Assignment> {
+        let v = table.into_iter().map(|(k, v)| Assignment { name: self.locate(k), value: self.locate(v) });
+        sorted(v.collect())
+    }
+
+    fn experiment(&self, raw: Spanned<RawExperiment>) -> Result<Experiment> {
+        let ex_span = raw.span();
+        let ex = raw.into_inner();
+        let start = ex.start.as_ref().map(|s| *s.get_ref()).unwrap_or(0.0);
+        let (stop, step) = (*ex.stop.get_ref(), *ex.step.get_ref());
+        if !start.is_finite() {
+            let s = ex.start.as_ref().map(|s| s.span()).unwrap_or(ex_span.clone());
+            return Err(self.err(s, "experiment.start must be a finite number".into(), None));
+        }
+        if !stop.is_finite() || stop <= start {
+            return Err(self.err(
+                ex.stop.span(),
+                format!("experiment.stop ({stop}) must be a finite time after experiment.start ({start})"),
+                None,
+            ));
+        }
+        self.check_step(ex.step.span(), start, stop, step)?;
+        let tolerance = match &ex.tolerance {
+            Some(t) if !(t.get_ref().is_finite() && *t.get_ref() > 0.0) => {
+                return Err(self.err(t.span(), "experiment.tolerance must be positive".into(), None))
+            }
+            Some(t) => Some(*t.get_ref()),
+            None => None,
+        };
+        let algorithm = match &ex.algorithm {
+            None => Algorithm::GaussSeidel,
+            Some(a) => match a.get_ref().as_str() {
+                "gauss-seidel" | "gauss_seidel" | "gaussseidel" => Algorithm::GaussSeidel,
+                "jacobi" => Algorithm::Jacobi,
+                other => {
+                    return Err(self.err(
+                        a.span(),
+                        format!("unknown algorithm `{other}`: use \"gauss-seidel\" or \"jacobi\""),
+                        suggest(other, ["gauss-seidel", "jacobi"]),
+                    ))
+                }
+            },
+        };
+        let order = ex.order.map(|o| o.into_iter().map(|s| self.locate(s)).collect());
+        Ok(Experiment { start, stop, step, tolerance, algorithm, order, loc: self.lines.locate(ex_span, ()) })
+    }
+
+    /// The communication step: positive, within the run, resolved at the run's largest time and
+    /// not making more than [`MAX_STEPS`] steps.
+    fn check_step(&self, at: Range<usize>, start: f64, stop: f64, step: f64) -> Result<()> {
+        if !(step.is_finite() && step > 0.0) {
+            return Err(self.err(
+                at,
+                format!("experiment.step must be a positive communication step, not {step}"),
+                None,
+            ));
+        }
+        if step > stop - start {
+            return Err(self.err(
+                at,
+                format!("experiment.step ({step}) is longer than the run ({})", stop - start),
+                None,
+            ));
+        }
+        // Communication points are start + k step: the step must be resolved at the run's
+        // largest time (else points collide or the step taken differs from the one asked),
+        // and the count must stay below a bound that an overflow or a typo cannot pass.
+        let t_max = start.abs().max(stop.abs());
+        let ulp = f64::from_bits(t_max.to_bits() + 1) - t_max;
+        if step < ulp * STEP_RESOLUTION {
+            return Err(self.err(
+                at,
+                format!(
+                    "experiment.step ({step}) is below the time resolution at t = {t_max} (a step there \
+                     is represented to {ulp:e} s): use a step of at least {:e}",
+                    ulp * STEP_RESOLUTION
+                ),
+                None,
+            ));
+        }
+        let count = ((stop - start) / step).ceil();
+        if count > MAX_STEPS as f64 {
+            return Err(self.err(
+                at,
+                format!(
+                    "experiment.step ({step}) makes {count:e} communication steps from {start} to {stop}, \
+                     more than {MAX_STEPS:e}"
+                ),
+                None,
+            ));
+        }
+        Ok(())
+    }
+
+    /// The `[fmu.NAME]` tables, in declaration order.
+    fn fmus(&self, raw: BTreeMap<Spanned<String>, Spanned<RawFmu>>) -> Result<Vec<FmuEntry>> {
+        let mut fmus = Vec::new();
+        for (k, v) in raw {
+            let name = self.identifier(k, |n| {
+                format!(
+                    "instance name `{n}` must be an ASCII identifier (letters, digits, `_`, `-`; \
+                     starting with a letter or `_`)"
+                )
+            })?;
+            let f = v.into_inner();
+            fmus.push(FmuEntry {
+                path: self.base.join(f.path.get_ref()),
+                path_loc: self.lines.locate(f.path.span(), f.path.get_ref().clone()),
+                name,
+                parameters: self.assignments(f.parameters),
+                inputs: self.assignments(f.inputs),
+            });
+        }
+        // Declaration order (BTreeMap sorted them by name): it is the default stepping order
+        // among independent instances, and the order of columns.
+        fmus.sort_by_key(|f| (f.name.line, f.name.column));
+        if fmus.is_empty() {
+            return Err(Error::file(
+                self.file,
+                0,
+                0,
+                "the study declares no FMU: add a [fmu.NAME] table with a path",
+                None,
+            ));
+        }
+        Ok(fmus)
+    }
+
+    fn connections(&self, raw: RawConnections) -> Vec<Connection> {
+        raw.0.into_iter().map(|(a, b)| Connection { from: self.locate(a), to: self.locate(b) }).collect()
+    }
+
+    fn record(&self, raw: Option<RawRecord>) -> Result<Record> {
+        let Some(r) = raw else { return Ok(Record { variables: None, every: 1 }) };
+        let every = match r.every {
+            None => 1,
+            Some(e) if *e.get_ref() >= 1 => *e.get_ref() as u64,
+            Some(e) => {
+                return Err(self.err(
+                    e.span(),
+                    format!("record.every must be at least 1, not {}", e.get_ref()),
+                    None,
+                ))
+            }
+        };
+        let variables = r.variables.map(|v| v.into_iter().map(|s| self.locate(s)).collect());
+        Ok(Record { variables, every })
+    }
+
+    /// `[parameters]`, in file order.
+    fn shared(&self, raw: BTreeMap<Spanned<String>, Spanned<RawShared>>) -> Result<Vec<SharedParameter>> {
+        let mut shared = Vec::new();
+        for (k, v) in raw {
+            let name = self.identifier(k, |n| {
+                format!(
+                    "[parameters] name `{n}` must be an identifier (letters, digits, `_`, `-`): it is \
+                     not `instance.variable` but a name of its own, linked to variables by `to`"
+                )
+            })?;
+            let span = v.span();
+            let v = v.into_inner();
+            if v.to.is_empty() {
+                return Err(self.err(
+                    span,
+                    format!("[parameters] `{}` links to nothing: list the variables in `to`", name.value),
+                    None,
+                ));
+            }
+            let value = self.locate(v.value);
+            let to = v.to.into_iter().map(|t| self.locate(t)).collect();
+            shared.push(SharedParameter { name, value, to });
+        }
+        shared.sort_by_key(|p| (p.name.line, p.name.column));
+        Ok(shared)
+    }
+}
+
 /// An ASCII identifier: a letter or `_`, then letters, digits, `_` or `-`. Instance and shared
 /// parameter names must be one: a `.` would split `instance.variable`, a newline would break
 /// the CSV header, and Unicode spellings that normalise alike (NFC, NFD) would give two columns
@@ -817,6 +802,9 @@ fn sorted(mut v: Vec<Assignment>) -> Vec<Assignment> {
 }
 
 // ---- checking against the FMUs ----------------------------------------------------------
+
+/// The inputs fed by a connection (by alias set), with the connection.
+type Fed<'a> = HashMap<VarRef, &'a Connection>;
 
 struct Checker<'a> {
     study: &'a Study,
@@ -963,6 +951,8 @@ impl Checker<'_> {
         Ok(value)
     }
 
+    /// The runnable system: connections, values, signals, stepping order and recorded variables,
+    /// each checked against the model descriptions, with `overrides` (a case) applied last.
     fn spec(&self, overrides: &[Assignment]) -> Result<SystemSpec> {
         let st = self.study;
         let mut instances: Vec<InstanceSpec> = st
@@ -976,9 +966,45 @@ impl Checker<'_> {
             })
             .collect();
         let mut warnings = Vec::new();
+        let (fed, connections) = self.connections(&mut warnings)?;
+        let set = self.values(&fed, overrides, &mut instances)?;
+        let signals = self.signals(&fed, &set)?;
+        for w in self
+            .linked_differences(&instances)
+            .into_iter()
+            .chain(self.idle_inputs(&fed, &instances, &signals))
+        {
+            warn_once(&w);
+            warnings.push(w);
+        }
+        let order = self.order(&connections)?;
+        let record = self.record()?;
+        let mut spec = SystemSpec {
+            instances,
+            connections,
+            algorithm: st.experiment.algorithm,
+            order,
+            start: st.experiment.start,
+            stop: st.experiment.stop,
+            step: st.experiment.step,
+            tolerance: st.experiment.tolerance,
+            record,
+            record_every: st.record.every,
+            signals,
+            warnings,
+        };
+        if let Some(w) = self.fixed_step_warning(&spec) {
+            warn_once(&w);
+            spec.warnings.push(w);
+        }
+        Ok(spec)
+    }
 
-        // Connections.
-        let mut fed: HashMap<VarRef, &Connection> = HashMap::new();
+    /// The connections, each from an output (or a calculated parameter) to an input of the
+    /// same base type, no input fed twice; and which input (by alias set) each one feeds.
+    fn connections(&self, warnings: &mut Vec<String>) -> Result<(Fed<'_>, Vec<ConnectionSpec>)> {
+        let st = self.study;
+        let mut fed: Fed = HashMap::new();
         let mut connections = Vec::new();
         for c in &st.connections {
             let from = self.resolve(&c.from)?;
@@ -1067,12 +1093,20 @@ impl Checker<'_> {
             connections.push(ConnectionSpec { from, to, base: fv.ty.base() });
         }
 
-        // Parameters, the [parameters] values linked to variables, then the case's overrides.
+        Ok((fed, connections))
+    }
+
+    /// Parameters, the [parameters] values linked to variables, then the case's overrides, into
+    /// `instances`; returns where each variable set is in its instance's parameters.
+    fn values(
+        &self,
+        fed: &Fed<'_>,
+        overrides: &[Assignment],
+        instances: &mut [InstanceSpec],
+    ) -> Result<HashMap<VarRef, usize>> {
+        let st = self.study;
         let mut set_at: HashMap<VarRef, usize> = HashMap::new();
-        let apply = |set_at: &mut HashMap<VarRef, usize>,
-                     r: VarRef,
-                     value: Value,
-                     instances: &mut Vec<InstanceSpec>| {
+        let mut apply = |r: VarRef, value: Value| {
             let params = &mut instances[r.instance].parameters;
             match set_at.get(&r) {
                 Some(&k) => params[k].1 = value,
@@ -1086,17 +1120,17 @@ impl Checker<'_> {
         for (i, f) in st.fmus.iter().enumerate() {
             for a in &f.parameters {
                 let r = self.var_in(&a.name, i, &a.name.value, false)?;
-                self.not_connected(&fed, r, &a.name)?;
+                self.not_connected(fed, r, &a.name)?;
                 let v = self.assignment(a, r)?;
                 set_in.insert(self.alias_base(r), a);
-                apply(&mut set_at, r, v, &mut instances);
+                apply(r, v);
             }
         }
         let mut linked: HashMap<VarRef, &SharedParameter> = HashMap::new();
         for p in &st.shared {
             for t in &p.to {
                 let r = self.resolve(t)?;
-                self.not_connected(&fed, r, t)?;
+                self.not_connected(fed, r, t)?;
                 if let Some(a) = set_in.get(&self.alias_base(r)) {
                     return Err(self.err(
                         t,
@@ -1117,25 +1151,32 @@ impl Checker<'_> {
                         None,
                     ));
                 }
-                let v = self.assignment(&Assignment { name: t.clone(), value: p.value.clone() }, r)?;
-                apply(&mut set_at, r, v, &mut instances);
+                apply(r, self.linked_value(t, &p.value, r)?);
             }
         }
         for a in overrides {
             if let Some(p) = self.shared(&a.name.value) {
                 for t in &p.to {
                     let r = self.resolve(t)?;
-                    let v = self.assignment(&Assignment { name: t.clone(), value: a.value.clone() }, r)?;
-                    apply(&mut set_at, r, v, &mut instances);
+                    apply(r, self.linked_value(t, &a.value, r)?);
                 }
                 continue;
             }
             let r = self.resolve(&a.name)?;
-            self.not_connected(&fed, r, &a.name)?;
-            let v = self.assignment(a, r)?;
-            apply(&mut set_at, r, v, &mut instances);
+            self.not_connected(fed, r, &a.name)?;
+            apply(r, self.assignment(a, r)?);
         }
-        // Inputs driven by signals of time.
+        Ok(set_at)
+    }
+
+    /// The value of `[parameters]` (or of a case's override of it) for the linked variable `t`.
+    fn linked_value(&self, t: &Located<String>, value: &Located<toml::Value>, r: VarRef) -> Result<Value> {
+        self.assignment(&Assignment { name: t.clone(), value: value.clone() }, r)
+    }
+
+    /// `[fmu.NAME.inputs]`: inputs driven by signals of time, not also connected or given a value.
+    fn signals(&self, fed: &Fed<'_>, set_at: &HashMap<VarRef, usize>) -> Result<Vec<(VarRef, Signal)>> {
+        let st = self.study;
         let mut signals: Vec<(VarRef, Signal)> = Vec::new();
         let dir = st.file.parent().unwrap_or(Path::new("."));
         for (i, f) in st.fmus.iter().enumerate() {
@@ -1155,7 +1196,7 @@ impl Checker<'_> {
                         None,
                     ));
                 }
-                self.not_connected(&fed, r, &a.name)?;
+                self.not_connected(fed, r, &a.name)?;
                 if set_at.contains_key(&r) {
                     return Err(self.err(
                         &a.name,
@@ -1177,7 +1218,13 @@ impl Checker<'_> {
                 signals.push((r, sig));
             }
         }
-        // A case may set one variable of a linked group apart from the others: say so.
+        Ok(signals)
+    }
+
+    /// A case may set one variable of a linked group apart from the others: say so.
+    fn linked_differences(&self, instances: &[InstanceSpec]) -> Vec<String> {
+        let st = self.study;
+        let mut warnings = Vec::new();
         for p in &st.shared {
             let values: Vec<(&str, Value)> =
                 p.to.iter()
@@ -1199,47 +1246,21 @@ impl Checker<'_> {
                     list.join(", "),
                     p.name.value
                 );
-                warn_once(&w);
                 warnings.push(w);
             }
         }
-        if let Some(w) = self.idle_inputs(&fed, &instances, &signals) {
-            warn_once(&w);
-            warnings.push(w);
-        }
+        warnings
+    }
 
-        // Stepping order.
+    /// The stepping order: experiment.order, else declaration order (Jacobi) or the
+    /// connections' topological order (Gauss-Seidel).
+    fn order(&self, connections: &[ConnectionSpec]) -> Result<Vec<usize>> {
+        let st = self.study;
         let n = st.fmus.len();
         let order = match (&st.experiment.order, st.experiment.algorithm) {
-            (Some(o), _) => {
-                let mut seen = vec![false; n];
-                let mut order = Vec::with_capacity(n);
-                for name in o {
-                    let i = self.instance_index(name, &name.value)?;
-                    if seen[i] {
-                        return Err(self.err(name, format!("`{}` appears twice in experiment.order", name.value), None));
-                    }
-                    seen[i] = true;
-                    order.push(i);
-                }
-                let missing: Vec<&str> = (0..n)
-                    .filter(|&i| !seen[i])
-                    .map(|i| st.fmus[i].name.value.as_str())
-                    .collect();
-                if !missing.is_empty() {
-                    let loc = o.first().map(|l| (l.line, l.column)).unwrap_or((st.experiment.loc.line, st.experiment.loc.column));
-                    return Err(Error::file(
-                        &st.file,
-                        loc.0,
-                        loc.1,
-                        format!("experiment.order leaves out {}", missing.join(", ")),
-                        None,
-                    ));
-                }
-                order
-            }
+            (Some(o), _) => self.given_order(o)?,
             (None, Algorithm::Jacobi) => (0..n).collect(),
-            (None, Algorithm::GaussSeidel) => topological_order(n, &connections).map_err(|cycle| {
+            (None, Algorithm::GaussSeidel) => topological_order(n, connections).map_err(|cycle| {
                 let names: Vec<&str> = cycle.iter().map(|&i| st.fmus[i].name.value.as_str()).collect();
                 Error::file(
                     &st.file,
@@ -1256,8 +1277,49 @@ impl Checker<'_> {
                 )
             })?,
         };
+        Ok(order)
+    }
 
-        // Recorded variables.
+    /// experiment.order: every instance once.
+    fn given_order(&self, o: &[Located<String>]) -> Result<Vec<usize>> {
+        let st = self.study;
+        let n = st.fmus.len();
+        let mut seen = vec![false; n];
+        let mut order = Vec::with_capacity(n);
+        for name in o {
+            let i = self.instance_index(name, &name.value)?;
+            if seen[i] {
+                return Err(self.err(
+                    name,
+                    format!("`{}` appears twice in experiment.order", name.value),
+                    None,
+                ));
+            }
+            seen[i] = true;
+            order.push(i);
+        }
+        let missing: Vec<&str> =
+            (0..n).filter(|&i| !seen[i]).map(|i| st.fmus[i].name.value.as_str()).collect();
+        if !missing.is_empty() {
+            let loc = o
+                .first()
+                .map(|l| (l.line, l.column))
+                .unwrap_or((st.experiment.loc.line, st.experiment.loc.column));
+            return Err(Error::file(
+                &st.file,
+                loc.0,
+                loc.1,
+                format!("experiment.order leaves out {}", missing.join(", ")),
+                None,
+            ));
+        }
+        Ok(order)
+    }
+
+    /// The recorded variables: the listed ones (`instance.*` for all its outputs), else every
+    /// output.
+    fn record(&self) -> Result<Vec<VarRef>> {
+        let st = self.study;
         let mut record = Vec::new();
         let push = |r: VarRef, record: &mut Vec<VarRef>| {
             if !record.contains(&r) {
@@ -1291,32 +1353,14 @@ impl Checker<'_> {
             }
         }
 
-        let mut spec = SystemSpec {
-            instances,
-            connections,
-            algorithm: st.experiment.algorithm,
-            order,
-            start: st.experiment.start,
-            stop: st.experiment.stop,
-            step: st.experiment.step,
-            tolerance: st.experiment.tolerance,
-            record,
-            record_every: st.record.every,
-            signals,
-            warnings,
-        };
-        if let Some(w) = self.fixed_step_warning(&spec) {
-            warn_once(&w);
-            spec.warnings.push(w);
-        }
-        Ok(spec)
+        Ok(record)
     }
 
     /// The inputs that no connection feeds and the study gives no value: they keep their start
     /// value for the whole run. One line, by instance, index runs folded (`pin[5..8].force`).
     fn idle_inputs(
         &self,
-        fed: &HashMap<VarRef, &Connection>,
+        fed: &Fed<'_>,
         instances: &[InstanceSpec],
         signals: &[(VarRef, Signal)],
     ) -> Option<String> {
@@ -1393,12 +1437,7 @@ impl Checker<'_> {
         ))
     }
 
-    fn not_connected(
-        &self,
-        fed: &HashMap<VarRef, &Connection>,
-        r: VarRef,
-        name: &Located<String>,
-    ) -> Result<()> {
+    fn not_connected(&self, fed: &Fed<'_>, r: VarRef, name: &Located<String>) -> Result<()> {
         if let Some(c) = fed.get(&self.alias_base(r)) {
             return Err(self.err(
                 name,
