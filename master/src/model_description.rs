@@ -509,55 +509,12 @@ impl<'a> Parser<'a> {
 
     /// An element `name` opening at `path` (its ancestors from the root).
     fn open(&mut self, path: &[&str], name: &str, e: &BytesStart, pos: u64) -> Result<()> {
-        let unique_here = matches!(path, [ROOT] | [ROOT, "ModelStructure"]) && UNIQUE.contains(&name);
-        if unique_here {
-            let key = format!("{}/{name}", path.join("/"));
-            if let Some(first) = self.unique_seen.insert(key, self.line_at(pos)) {
-                return Err(self.err(
-                    pos,
-                    format!(
-                        "a second <{name}> in <{}> (the first is on line {first}): only one is allowed",
-                        path[path.len() - 1]
-                    ),
-                ));
-            }
-        }
-        if path == [ROOT] && !ROOT_CHILDREN.contains(&name) {
-            self.md
-                .warnings
-                .push(format!("line {}: unknown element <{name}> in <{ROOT}> ignored", self.line_at(pos)));
-        }
+        self.check_placement(path, name, pos)?;
         match (path, name) {
             ([], ROOT) if self.seen_root => {
                 return Err(self.err(pos, format!("a second root element <{ROOT}>: only one is allowed")))
             }
-            ([], ROOT) => {
-                self.seen_root = true;
-                let mut guid = None;
-                let mut model_name = None;
-                let mut version = None;
-                for (k, v) in self.attrs(e, ROOT_ATTRS, pos)? {
-                    match k.as_str() {
-                        "fmiVersion" => version = Some(v),
-                        "modelName" => model_name = Some(v),
-                        "guid" => guid = Some(v),
-                        "description" => self.md.description = Some(v),
-                        "generationTool" => self.md.generation_tool = Some(v),
-                        "variableNamingConvention" => self.md.variable_naming_convention = Some(v),
-                        _ => {}
-                    }
-                }
-                let version = version.ok_or_else(|| self.err(pos, "missing attribute `fmiVersion`"))?;
-                if !version.starts_with("2.") {
-                    return Err(
-                        self.err(pos, format!("fmiVersion is `{version}`: only FMI 2.0 is supported"))
-                    );
-                }
-                self.md.fmi_version = version;
-                self.md.guid = guid.ok_or_else(|| self.err(pos, "missing attribute `guid`"))?;
-                self.md.model_name =
-                    model_name.ok_or_else(|| self.err(pos, "missing attribute `modelName`"))?;
-            }
+            ([], ROOT) => self.root(e, pos)?,
             ([], other) if self.seen_root => {
                 return Err(self.err(
                     pos,
@@ -565,72 +522,9 @@ impl<'a> Parser<'a> {
                 ))
             }
             ([], other) => return Err(self.err(pos, format!("root element is <{other}>, expected <{ROOT}>"))),
-            ([ROOT], "CoSimulation") => {
-                let mut cs = CoSimulation::default();
-                for (k, v) in self.attrs(e, CS_ATTRS, pos)? {
-                    match k.as_str() {
-                        "modelIdentifier" => cs.model_identifier = v,
-                        "needsExecutionTool" => cs.needs_execution_tool = self.bool_attr(&k, &v, pos)?,
-                        "canHandleVariableCommunicationStepSize" => {
-                            cs.can_handle_variable_communication_step_size = self.bool_attr(&k, &v, pos)?
-                        }
-                        "canInterpolateInputs" => cs.can_interpolate_inputs = self.bool_attr(&k, &v, pos)?,
-                        "maxOutputDerivativeOrder" => {
-                            cs.max_output_derivative_order = v.trim().parse().map_err(|_| {
-                                self.err(pos, "`maxOutputDerivativeOrder` must be an unsigned integer")
-                            })?
-                        }
-                        "canRunAsynchronuously" => {
-                            cs.can_run_asynchronuously = self.bool_attr(&k, &v, pos)?
-                        }
-                        "canBeInstantiatedOnlyOncePerProcess" => {
-                            cs.can_be_instantiated_only_once_per_process = self.bool_attr(&k, &v, pos)?
-                        }
-                        "canNotUseMemoryManagementFunctions" => {
-                            cs.can_not_use_memory_management_functions = self.bool_attr(&k, &v, pos)?
-                        }
-                        "canGetAndSetFMUstate" => {
-                            cs.can_get_and_set_fmu_state = self.bool_attr(&k, &v, pos)?
-                        }
-                        "canSerializeFMUstate" => cs.can_serialize_fmu_state = self.bool_attr(&k, &v, pos)?,
-                        "providesDirectionalDerivative" => {
-                            cs.provides_directional_derivative = self.bool_attr(&k, &v, pos)?
-                        }
-                        _ => {}
-                    }
-                }
-                if cs.model_identifier.is_empty() {
-                    return Err(self.err(pos, "<CoSimulation> has no `modelIdentifier`"));
-                }
-                // It names the binary binaries/<platform>/<modelIdentifier>.so: anything but a
-                // plain file name could make the master load a library outside the FMU.
-                let id = &cs.model_identifier;
-                if id.contains(['/', '\\', '\0']) || id.contains("..") {
-                    return Err(self.err(
-                        pos,
-                        format!(
-                            "modelIdentifier `{}` is not a plain file name (no `/`, `\\`, `..`): it names the binary in binaries/",
-                            id.escape_debug()
-                        ),
-                    ));
-                }
-                self.md.co_simulation = Some(cs);
-            }
+            ([ROOT], "CoSimulation") => self.co_simulation(e, pos)?,
             ([ROOT], "ModelExchange") => self.md.has_model_exchange = true,
-            ([ROOT], "DefaultExperiment") => {
-                let mut d = DefaultExperiment::default();
-                for (k, v) in self.attrs(e, DEFAULT_EXPERIMENT_ATTRS, pos)? {
-                    let x = match k.as_str() {
-                        "startTime" => &mut d.start_time,
-                        "stopTime" => &mut d.stop_time,
-                        "tolerance" => &mut d.tolerance,
-                        "stepSize" => &mut d.step_size,
-                        _ => continue,
-                    };
-                    *x = Some(self.f64_attr(&k, &v, pos)?);
-                }
-                self.md.default_experiment = Some(d);
-            }
+            ([ROOT], "DefaultExperiment") => self.default_experiment(e, pos)?,
             ([ROOT, "UnitDefinitions"], "Unit") => {
                 for (k, v) in self.attrs(e, &["name"], pos)? {
                     if k == "name" {
@@ -654,165 +548,13 @@ impl<'a> Parser<'a> {
                 }
             }
             ([ROOT, "TypeDefinitions", "SimpleType"], ty @ ("Real" | "Integer" | "Enumeration")) => {
-                let tname = self.current_type.clone();
-                let known = if ty == "Real" { REAL_ATTRS } else { INT_ATTRS };
-                let mut range = (None, None);
-                for (k, v) in self.attrs(e, known, pos)? {
-                    match k.as_str() {
-                        "unit" => {
-                            if let Some(t) = &tname {
-                                self.type_units.insert(t.clone(), v);
-                            }
-                        }
-                        "min" => range.0 = Some(self.f64_attr("min", &v, pos)?),
-                        "max" => range.1 = Some(self.f64_attr("max", &v, pos)?),
-                        _ => {}
-                    }
-                }
-                if let Some(t) = tname {
-                    self.type_ranges.insert(t, range);
-                }
+                self.simple_type(ty, e, pos)?
             }
-            ([ROOT, "ModelVariables"], "ScalarVariable") => {
-                let mut name = None;
-                let mut vr = None;
-                let mut description = None;
-                let mut causality = Causality::Local;
-                let mut variability = None;
-                let mut initial = None;
-                for (k, v) in self.attrs(e, SV_ATTRS, pos)? {
-                    match k.as_str() {
-                        "name" => name = Some(v),
-                        "valueReference" => {
-                            vr = Some(v.trim().parse::<u32>().map_err(|_| {
-                                self.err(
-                                    pos,
-                                    format!("valueReference `{v}` is not an unsigned 32-bit integer"),
-                                )
-                            })?)
-                        }
-                        "description" => description = Some(v),
-                        "causality" => {
-                            causality = Causality::parse(&v)
-                                .ok_or_else(|| self.err(pos, format!("unknown causality `{v}`")))?
-                        }
-                        "variability" => {
-                            variability = Some(
-                                Variability::parse(&v)
-                                    .ok_or_else(|| self.err(pos, format!("unknown variability `{v}`")))?,
-                            )
-                        }
-                        "initial" => {
-                            initial = Some(
-                                Initial::parse(&v)
-                                    .ok_or_else(|| self.err(pos, format!("unknown initial `{v}`")))?,
-                            )
-                        }
-                        _ => {}
-                    }
-                }
-                let name = name.ok_or_else(|| self.err(pos, "<ScalarVariable> without `name`"))?;
-                let vr =
-                    vr.ok_or_else(|| self.err(pos, format!("variable `{name}` has no `valueReference`")))?;
-                self.variability_explicit = variability.is_some();
-                self.current_var = Some(ScalarVariable {
-                    name,
-                    value_reference: vr,
-                    description,
-                    causality,
-                    variability: variability.unwrap_or(Variability::Continuous),
-                    initial_attr: initial,
-                    ty: VarType::Real,
-                    start: None,
-                    unit: None,
-                    declared_type: None,
-                    min: None,
-                    max: None,
-                    index: self.md.variables.len() + 1,
-                });
-                self.var_has_type = false;
-            }
+            ([ROOT, "ModelVariables"], "ScalarVariable") => self.scalar_variable(e, pos)?,
             (
                 [ROOT, "ModelVariables", "ScalarVariable"],
                 ty @ ("Real" | "Integer" | "Boolean" | "String" | "Enumeration"),
-            ) => {
-                let (vt, known) = match ty {
-                    "Real" => (VarType::Real, REAL_ATTRS),
-                    "Integer" => (VarType::Integer, INT_ATTRS),
-                    "Enumeration" => (VarType::Enumeration, INT_ATTRS),
-                    "Boolean" => (VarType::Boolean, BOOL_ATTRS),
-                    _ => (VarType::String, BOOL_ATTRS),
-                };
-                let attrs = self.attrs(e, known, pos)?;
-                let Some(mut var) = self.current_var.take() else {
-                    return Ok(());
-                };
-                if self.var_has_type {
-                    return Err(self.err(
-                        pos,
-                        format!(
-                            "variable `{}` has a second type element <{ty}>: only one is allowed",
-                            var.name
-                        ),
-                    ));
-                }
-                var.ty = vt;
-                for (k, v) in attrs {
-                    match k.as_str() {
-                        "start" => {
-                            var.start = Some(match vt {
-                                VarType::Real => Value::Real(self.f64_attr("start", &v, pos)?),
-                                VarType::Integer | VarType::Enumeration => {
-                                    Value::Integer(v.trim().parse().map_err(|_| {
-                                        self.err(
-                                            pos,
-                                            format!(
-                                                "variable `{}`: start `{v}` is not a 32-bit integer",
-                                                var.name
-                                            ),
-                                        )
-                                    })?)
-                                }
-                                VarType::Boolean => Value::Boolean(self.bool_attr("start", &v, pos)?),
-                                VarType::String => Value::String(v),
-                            })
-                        }
-                        "unit" => var.unit = Some(v),
-                        "declaredType" => var.declared_type = Some(v),
-                        "min" if vt != VarType::Boolean && vt != VarType::String => {
-                            var.min = Some(self.f64_attr("min", &v, pos)?)
-                        }
-                        "max" if vt != VarType::Boolean && vt != VarType::String => {
-                            var.max = Some(self.f64_attr("max", &v, pos)?)
-                        }
-                        _ => {}
-                    }
-                }
-                if let Some(t) = &var.declared_type {
-                    if var.unit.is_none() {
-                        var.unit = self.type_units.get(t).cloned();
-                    }
-                    if let Some(&(lo, hi)) = self.type_ranges.get(t) {
-                        var.min = var.min.or(lo);
-                        var.max = var.max.or(hi);
-                    }
-                }
-                // Variability defaults to continuous, which only Real may be; an exporter that
-                // omits it on an Integer means discrete.
-                if vt != VarType::Real
-                    && var.variability == Variability::Continuous
-                    && !self.variability_explicit
-                {
-                    var.variability = Variability::Discrete;
-                    self.md.warnings.push(format!(
-                        "line {}: {vt} variable `{}` states no variability; taken as discrete",
-                        self.line_at(pos),
-                        var.name
-                    ));
-                }
-                self.var_has_type = true;
-                self.current_var = Some(var);
-            }
+            ) => self.variable_type(ty, e, pos)?,
             ([ROOT, "ModelStructure", "Outputs"], "Unknown") => {
                 for (k, v) in self.attrs(e, &["index", "dependencies", "dependenciesKind"], pos)? {
                     if k == "index" {
@@ -825,6 +567,275 @@ impl<'a> Parser<'a> {
             }
             _ => {}
         }
+        Ok(())
+    }
+
+    /// Elements allowed once are met once; unknown children of the root are warned about.
+    fn check_placement(&mut self, path: &[&str], name: &str, pos: u64) -> Result<()> {
+        let unique_here = matches!(path, [ROOT] | [ROOT, "ModelStructure"]) && UNIQUE.contains(&name);
+        if unique_here {
+            let key = format!("{}/{name}", path.join("/"));
+            if let Some(first) = self.unique_seen.insert(key, self.line_at(pos)) {
+                return Err(self.err(
+                    pos,
+                    format!(
+                        "a second <{name}> in <{}> (the first is on line {first}): only one is allowed",
+                        path[path.len() - 1]
+                    ),
+                ));
+            }
+        }
+        if path == [ROOT] && !ROOT_CHILDREN.contains(&name) {
+            self.md
+                .warnings
+                .push(format!("line {}: unknown element <{name}> in <{ROOT}> ignored", self.line_at(pos)));
+        }
+        Ok(())
+    }
+
+    /// `<fmiModelDescription>`: FMI 2.0, its guid and model name.
+    fn root(&mut self, e: &BytesStart, pos: u64) -> Result<()> {
+        self.seen_root = true;
+        let mut guid = None;
+        let mut model_name = None;
+        let mut version = None;
+        for (k, v) in self.attrs(e, ROOT_ATTRS, pos)? {
+            match k.as_str() {
+                "fmiVersion" => version = Some(v),
+                "modelName" => model_name = Some(v),
+                "guid" => guid = Some(v),
+                "description" => self.md.description = Some(v),
+                "generationTool" => self.md.generation_tool = Some(v),
+                "variableNamingConvention" => self.md.variable_naming_convention = Some(v),
+                _ => {}
+            }
+        }
+        let version = version.ok_or_else(|| self.err(pos, "missing attribute `fmiVersion`"))?;
+        if !version.starts_with("2.") {
+            return Err(self.err(pos, format!("fmiVersion is `{version}`: only FMI 2.0 is supported")));
+        }
+        self.md.fmi_version = version;
+        self.md.guid = guid.ok_or_else(|| self.err(pos, "missing attribute `guid`"))?;
+        self.md.model_name = model_name.ok_or_else(|| self.err(pos, "missing attribute `modelName`"))?;
+        Ok(())
+    }
+
+    /// `<CoSimulation>`: its capabilities and a model identifier that is a plain file name.
+    fn co_simulation(&mut self, e: &BytesStart, pos: u64) -> Result<()> {
+        let mut cs = CoSimulation::default();
+        for (k, v) in self.attrs(e, CS_ATTRS, pos)? {
+            match k.as_str() {
+                "modelIdentifier" => cs.model_identifier = v,
+                "needsExecutionTool" => cs.needs_execution_tool = self.bool_attr(&k, &v, pos)?,
+                "canHandleVariableCommunicationStepSize" => {
+                    cs.can_handle_variable_communication_step_size = self.bool_attr(&k, &v, pos)?
+                }
+                "canInterpolateInputs" => cs.can_interpolate_inputs = self.bool_attr(&k, &v, pos)?,
+                "maxOutputDerivativeOrder" => {
+                    cs.max_output_derivative_order = v.trim().parse().map_err(|_| {
+                        self.err(pos, "`maxOutputDerivativeOrder` must be an unsigned integer")
+                    })?
+                }
+                "canRunAsynchronuously" => cs.can_run_asynchronuously = self.bool_attr(&k, &v, pos)?,
+                "canBeInstantiatedOnlyOncePerProcess" => {
+                    cs.can_be_instantiated_only_once_per_process = self.bool_attr(&k, &v, pos)?
+                }
+                "canNotUseMemoryManagementFunctions" => {
+                    cs.can_not_use_memory_management_functions = self.bool_attr(&k, &v, pos)?
+                }
+                "canGetAndSetFMUstate" => cs.can_get_and_set_fmu_state = self.bool_attr(&k, &v, pos)?,
+                "canSerializeFMUstate" => cs.can_serialize_fmu_state = self.bool_attr(&k, &v, pos)?,
+                "providesDirectionalDerivative" => {
+                    cs.provides_directional_derivative = self.bool_attr(&k, &v, pos)?
+                }
+                _ => {}
+            }
+        }
+        if cs.model_identifier.is_empty() {
+            return Err(self.err(pos, "<CoSimulation> has no `modelIdentifier`"));
+        }
+        // It names the binary binaries/<platform>/<modelIdentifier>.so: anything but a
+        // plain file name could make the master load a library outside the FMU.
+        let id = &cs.model_identifier;
+        if id.contains(['/', '\\', '\0']) || id.contains("..") {
+            return Err(self.err(
+                        pos,
+                        format!(
+                            "modelIdentifier `{}` is not a plain file name (no `/`, `\\`, `..`): it names the binary in binaries/",
+                            id.escape_debug()
+                        ),
+                    ));
+        }
+        self.md.co_simulation = Some(cs);
+        Ok(())
+    }
+
+    fn default_experiment(&mut self, e: &BytesStart, pos: u64) -> Result<()> {
+        let mut d = DefaultExperiment::default();
+        for (k, v) in self.attrs(e, DEFAULT_EXPERIMENT_ATTRS, pos)? {
+            let x = match k.as_str() {
+                "startTime" => &mut d.start_time,
+                "stopTime" => &mut d.stop_time,
+                "tolerance" => &mut d.tolerance,
+                "stepSize" => &mut d.step_size,
+                _ => continue,
+            };
+            *x = Some(self.f64_attr(&k, &v, pos)?);
+        }
+        self.md.default_experiment = Some(d);
+        Ok(())
+    }
+
+    /// The type element of a `<SimpleType>`: its unit and range, by type name.
+    fn simple_type(&mut self, ty: &str, e: &BytesStart, pos: u64) -> Result<()> {
+        let tname = self.current_type.clone();
+        let known = if ty == "Real" { REAL_ATTRS } else { INT_ATTRS };
+        let mut range = (None, None);
+        for (k, v) in self.attrs(e, known, pos)? {
+            match k.as_str() {
+                "unit" => {
+                    if let Some(t) = &tname {
+                        self.type_units.insert(t.clone(), v);
+                    }
+                }
+                "min" => range.0 = Some(self.f64_attr("min", &v, pos)?),
+                "max" => range.1 = Some(self.f64_attr("max", &v, pos)?),
+                _ => {}
+            }
+        }
+        if let Some(t) = tname {
+            self.type_ranges.insert(t, range);
+        }
+        Ok(())
+    }
+
+    /// `<ScalarVariable>`'s attributes; its type element follows ([`Parser::variable_type`]).
+    fn scalar_variable(&mut self, e: &BytesStart, pos: u64) -> Result<()> {
+        let mut name = None;
+        let mut vr = None;
+        let mut description = None;
+        let mut causality = Causality::Local;
+        let mut variability = None;
+        let mut initial = None;
+        for (k, v) in self.attrs(e, SV_ATTRS, pos)? {
+            match k.as_str() {
+                "name" => name = Some(v),
+                "valueReference" => {
+                    vr = Some(v.trim().parse::<u32>().map_err(|_| {
+                        self.err(pos, format!("valueReference `{v}` is not an unsigned 32-bit integer"))
+                    })?)
+                }
+                "description" => description = Some(v),
+                "causality" => {
+                    causality = Causality::parse(&v)
+                        .ok_or_else(|| self.err(pos, format!("unknown causality `{v}`")))?
+                }
+                "variability" => {
+                    variability = Some(
+                        Variability::parse(&v)
+                            .ok_or_else(|| self.err(pos, format!("unknown variability `{v}`")))?,
+                    )
+                }
+                "initial" => {
+                    initial = Some(
+                        Initial::parse(&v).ok_or_else(|| self.err(pos, format!("unknown initial `{v}`")))?,
+                    )
+                }
+                _ => {}
+            }
+        }
+        let name = name.ok_or_else(|| self.err(pos, "<ScalarVariable> without `name`"))?;
+        let vr = vr.ok_or_else(|| self.err(pos, format!("variable `{name}` has no `valueReference`")))?;
+        self.variability_explicit = variability.is_some();
+        self.current_var = Some(ScalarVariable {
+            name,
+            value_reference: vr,
+            description,
+            causality,
+            variability: variability.unwrap_or(Variability::Continuous),
+            initial_attr: initial,
+            ty: VarType::Real,
+            start: None,
+            unit: None,
+            declared_type: None,
+            min: None,
+            max: None,
+            index: self.md.variables.len() + 1,
+        });
+        self.var_has_type = false;
+        Ok(())
+    }
+
+    /// The type element of a `<ScalarVariable>`: its type, start, unit and range (the declared
+    /// type's where the variable gives none).
+    fn variable_type(&mut self, ty: &str, e: &BytesStart, pos: u64) -> Result<()> {
+        let (vt, known) = match ty {
+            "Real" => (VarType::Real, REAL_ATTRS),
+            "Integer" => (VarType::Integer, INT_ATTRS),
+            "Enumeration" => (VarType::Enumeration, INT_ATTRS),
+            "Boolean" => (VarType::Boolean, BOOL_ATTRS),
+            _ => (VarType::String, BOOL_ATTRS),
+        };
+        let attrs = self.attrs(e, known, pos)?;
+        let Some(mut var) = self.current_var.take() else {
+            return Ok(());
+        };
+        if self.var_has_type {
+            return Err(self.err(
+                pos,
+                format!("variable `{}` has a second type element <{ty}>: only one is allowed", var.name),
+            ));
+        }
+        var.ty = vt;
+        for (k, v) in attrs {
+            match k.as_str() {
+                "start" => {
+                    var.start = Some(match vt {
+                        VarType::Real => Value::Real(self.f64_attr("start", &v, pos)?),
+                        VarType::Integer | VarType::Enumeration => {
+                            Value::Integer(v.trim().parse().map_err(|_| {
+                                self.err(
+                                    pos,
+                                    format!("variable `{}`: start `{v}` is not a 32-bit integer", var.name),
+                                )
+                            })?)
+                        }
+                        VarType::Boolean => Value::Boolean(self.bool_attr("start", &v, pos)?),
+                        VarType::String => Value::String(v),
+                    })
+                }
+                "unit" => var.unit = Some(v),
+                "declaredType" => var.declared_type = Some(v),
+                "min" if vt != VarType::Boolean && vt != VarType::String => {
+                    var.min = Some(self.f64_attr("min", &v, pos)?)
+                }
+                "max" if vt != VarType::Boolean && vt != VarType::String => {
+                    var.max = Some(self.f64_attr("max", &v, pos)?)
+                }
+                _ => {}
+            }
+        }
+        if let Some(t) = &var.declared_type {
+            if var.unit.is_none() {
+                var.unit = self.type_units.get(t).cloned();
+            }
+            if let Some(&(lo, hi)) = self.type_ranges.get(t) {
+                var.min = var.min.or(lo);
+                var.max = var.max.or(hi);
+            }
+        }
+        // Variability defaults to continuous, which only Real may be; an exporter that
+        // omits it on an Integer means discrete.
+        if vt != VarType::Real && var.variability == Variability::Continuous && !self.variability_explicit {
+            var.variability = Variability::Discrete;
+            self.md.warnings.push(format!(
+                "line {}: {vt} variable `{}` states no variability; taken as discrete",
+                self.line_at(pos),
+                var.name
+            ));
+        }
+        self.var_has_type = true;
+        self.current_var = Some(var);
         Ok(())
     }
 

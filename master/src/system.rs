@@ -678,7 +678,7 @@ impl System {
     /// The recorded variables as of the last step, from the outputs read after it.
     pub fn sample(&mut self) -> Result<&[f64]> {
         if let Some(i) = self.stale {
-            return Err(Error::Usage(format!(
+            return Err(Error::FmuMisbehaved(format!(
                 "the outputs of {} could not be read after its last step",
                 self.spec.instances[i].name
             )));

@@ -230,7 +230,7 @@ impl Harness {
                 return Ok(false);
             }
             crate::instance::StepOutcome::Discarded { .. } => {
-                return Err(Error::Usage(format!(
+                return Err(Error::FmuMisbehaved(format!(
                     "`{}` discarded the step at t = {} without terminating",
                     self.inst.name(),
                     self.time
