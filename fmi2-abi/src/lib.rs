@@ -178,9 +178,19 @@ pub type fmi2GetIntegerStatusTYPE = unsafe extern "C" fn(C, fmi2StatusKind, *mut
 pub type fmi2GetBooleanStatusTYPE = unsafe extern "C" fn(C, fmi2StatusKind, *mut fmi2Boolean) -> fmi2Status;
 pub type fmi2GetStringStatusTYPE = unsafe extern "C" fn(C, fmi2StatusKind, *mut fmi2String) -> fmi2Status;
 
-/// `fmi2TypesPlatform` and `fmi2Version` as the standard's macros define them.
-pub const TYPES_PLATFORM: &str = "default";
-pub const VERSION: &str = "2.0";
+/// `fmi2TypesPlatform` and `fmi2Version` as the standard's macros define them, as C strings
+/// (what `fmi2GetTypesPlatform` and `fmi2GetVersion` return) and as text.
+pub const TYPES_PLATFORM_C: &std::ffi::CStr = c"default";
+pub const VERSION_C: &std::ffi::CStr = c"2.0";
+pub const TYPES_PLATFORM: &str = c_text(TYPES_PLATFORM_C);
+pub const VERSION: &str = c_text(VERSION_C);
+
+const fn c_text(s: &'static std::ffi::CStr) -> &'static str {
+    match s.to_str() {
+        Ok(t) => t,
+        Err(_) => panic!("not UTF-8"),
+    }
+}
 
 #[cfg(test)]
 mod tests {

@@ -25,11 +25,11 @@ use std::os::raw::c_char;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 pub fn types_platform() -> *const c_char {
-    c"default".as_ptr()
+    fmi2_abi::TYPES_PLATFORM_C.as_ptr()
 }
 
 pub fn version() -> *const c_char {
-    c"2.0".as_ptr()
+    fmi2_abi::VERSION_C.as_ptr()
 }
 
 fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
