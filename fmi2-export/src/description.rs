@@ -262,15 +262,7 @@ pub fn documentation<M: Model>() -> Result<String, String> {
     ] {
         h.push_str(&format!("<h2>{title}</h2>\n<table><tr><th>name</th><th>type</th><th>unit</th><th>default</th><th>range</th><th>description</th></tr>\n"));
         for v in vars.iter().filter(|v| pick.contains(&v.causality)) {
-            let open = v.min == Some(f64::MIN_POSITIVE);
-            let range = match (v.min.map(real), v.max.map(real)) {
-                (Some(_), Some(b)) if open => format!("(0, {b}]"),
-                (Some(_), None) if open => "&gt; 0".to_string(),
-                (Some(a), Some(b)) => format!("[{a}, {b}]"),
-                (Some(a), None) => format!("&ge; {a}"),
-                (None, Some(b)) => format!("&le; {b}"),
-                _ => String::new(),
-            };
+            let range = escape(&v.range_text(real).unwrap_or_default());
             h.push_str(&format!(
                 "<tr><td><code>{}</code></td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
                 escape(&v.name),

@@ -178,6 +178,20 @@ impl<M> Variable<M> {
         self
     }
 
+    /// The declared range in words, numbers written by `num`: `[lo, hi]`, `>= lo`, `<= hi`, and
+    /// `> 0` / `(0, hi]` for a lower bound of `f64::MIN_POSITIVE`; `None` when unbounded.
+    pub fn range_text(&self, num: impl Fn(f64) -> String) -> Option<String> {
+        let open = self.min == Some(f64::MIN_POSITIVE);
+        Some(match (self.min, self.max) {
+            (Some(_), Some(hi)) if open => format!("(0, {}]", num(hi)),
+            (Some(_), None) if open => "> 0".to_string(),
+            (Some(lo), Some(hi)) => format!("[{}, {}]", num(lo), num(hi)),
+            (Some(lo), None) => format!(">= {}", num(lo)),
+            (None, Some(hi)) => format!("<= {}", num(hi)),
+            (None, None) => return None,
+        })
+    }
+
     /// A rule that a Real's new value must also meet, on top of the declared range, when the
     /// allowed range depends on the model's other values (a pin's protrusion on the gap
     /// R_b - R_d): `check` gets the model and the value, and returns the refusal text (naming the
@@ -261,15 +275,7 @@ impl<M> Variable<M> {
     /// Strings, and every refusal of the typed ones).
     #[cold]
     pub fn set(&self, m: &mut M, value: Value) -> Result<(), String> {
-        let open = self.min == Some(f64::MIN_POSITIVE);
-        let range = || match (self.min, self.max) {
-            (Some(_), Some(hi)) if open => format!("(0, {hi}]"),
-            (Some(_), None) if open => "> 0".to_string(),
-            (Some(lo), Some(hi)) => format!("[{lo}, {hi}]"),
-            (Some(lo), None) => format!(">= {lo}"),
-            (None, Some(hi)) => format!("<= {hi}"),
-            (None, None) => "a finite number".to_string(),
-        };
+        let range = || self.range_text(|x| x.to_string()).unwrap_or_else(|| "a finite number".into());
         let in_range = |x: f64| self.in_range(x);
         let refuse =
             |shown: String| Err(format!("{} = {} is out of range: allowed {}", self.name, shown, range()));

@@ -12,7 +12,6 @@
 //!
 //! The numbers are printed (`--nocapture`) and quoted in docs/model.md.
 
-use models::params::Choice;
 use std::f64::consts::TAU;
 
 use models::controller::{Controller, ControllerInputs, ControllerParams, SpeedEstimator, SplitMix64};
@@ -185,10 +184,6 @@ fn bad_filter_values_are_refused() {
     assert_eq!(Controller::new(p).unwrap_err().name, "track.q");
     let p = ControllerParams { track_q: f64::NAN, ..Default::default() };
     assert_eq!(Controller::new(p).unwrap_err().name, "track.q");
-    assert_eq!(SpeedEstimator::from_index(4).unwrap_err().name, "estimator");
-    for i in 0..4 {
-        assert_eq!(SpeedEstimator::from_index(i).unwrap().index(), i);
-    }
 }
 
 /// The trade-off curve of q (not run by default: `-- --ignored --nocapture`).

@@ -1,5 +1,6 @@
 //! Every settable variable of every project FMU, through the C ABI (issue 18, item 3): a new
-//! value set is the value read back, and a value outside the declared min/max is refused. The ranges are the models' own declarations (`models::params::Param`),
+//! value set is the value read back and changes no other variable, and a value outside the
+//! declared min/max is refused. The ranges are the models' own declarations (`models::params::Param`),
 //! so this also checks that what the XML promises is what the binary enforces.
 
 use master::instance::{Fmu, Instance, InstanceOptions};
@@ -84,10 +85,22 @@ fn every_settable_variable_reads_back_and_its_range_is_enforced() {
                 inst.set(v, new)
                     .unwrap_or_else(|e| panic!("{name}.{} = {new:?} in range refused: {e}", v.name));
                 // Err: the model refuses this value with the others (read on the next one).
-                inst.get(v)
-                    .ok()
-                    .inspect(|back| assert_eq!(back, *new, "{name}.{}: set, read otherwise", v.name))
-                    .is_some()
+                let Ok(back) = inst.get(v) else { return false };
+                assert_eq!(&back, *new, "{name}.{}: set, read otherwise", v.name);
+                // The value went to this variable's own field: every other one still reads its
+                // start value (a getter and setter pointing at another field, or two variables
+                // sharing one, would show here).
+                for w in vars.iter().filter(|w| w.name != v.name) {
+                    let other = inst.get(w).unwrap();
+                    assert_eq!(
+                        Some(&other),
+                        w.start.as_ref(),
+                        "{name}: setting {} changed {}",
+                        v.name,
+                        w.name
+                    );
+                }
+                true
             });
             assert!(taken.is_some(), "{name}.{}: none of {candidates:?} could be read back", v.name);
             set += 1;

@@ -167,7 +167,8 @@ impl ControllerParams {
     pub const MAGNETS: Param = Param::new("magnets", "", Bounds::closed(1.0, 360.0));
     pub const NOISE: Param = Param::new("noise", "m", Bounds::NON_NEGATIVE);
     pub const SPEED_NOISE: Param = Param::new("speed_noise", "", Bounds::NON_NEGATIVE);
-    /// The FMU stores the seed as an fmi2Integer.
+    /// The FMU's range (it stores the seed as an fmi2Integer); the model takes any u64, so
+    /// `validate` does not check it.
     pub const SEED: Param = Param::new("seed", "", Bounds::closed(0.0, i32::MAX as f64));
     pub const HOLD_TIME: Param = Param::new("hold_time", "s", Bounds::NON_NEGATIVE);
     pub const HYSTERESIS: Param = Param::new("hysteresis", "", Bounds::closed(0.0, 1.0));
@@ -194,7 +195,6 @@ impl ControllerParams {
         Self::AVG_LEN.check(self.avg_len as f64)?;
         Self::MAGNETS.check(f64::from(self.magnets))?;
         Self::NOISE.check(self.noise)?;
-        Self::SEED.check(self.seed as f64)?;
         Self::HOLD_TIME.check(self.hold_time)?;
         Self::HYSTERESIS.check(self.hysteresis)?;
         Self::SPEED_NOISE.check(self.speed_noise)?;
