@@ -1,6 +1,7 @@
 //! The export layer through the real exported C functions of the Dahlquist test FMU:
 //! the calling-sequence state machine, argument checks, FMU states, independence of
 //! instances and use from another thread.
+#![deny(clippy::undocumented_unsafe_blocks)]
 
 use fmi2_export::abi::*;
 use fmi2_test_logger::Log;
@@ -24,6 +25,8 @@ impl Fmu {
         let log = Log::new();
         let callbacks = Box::new(log.callbacks());
         let name = CString::new(name).unwrap();
+        // SAFETY: the name and GUID are live C strings; the callbacks outlive the instance
+        // (kept in the struct).
         let c = unsafe {
             fmi2Instantiate(name.as_ptr(), fmi2CoSimulation, guid().as_ptr(), null(), &*callbacks, 0, 0)
         };
@@ -45,6 +48,7 @@ impl Fmu {
     /// Instantiated -> StepComplete at t = 0.
     fn initialized(name: &str) -> Fmu {
         let f = Fmu::new(name);
+        // SAFETY: `f.c` is a live instance of this FMU.
         unsafe {
             assert_eq!(fmi2SetupExperiment(f.c, 0, 0.0, 0.0, 0, 0.0), fmi2OK);
             assert_eq!(fmi2EnterInitializationMode(f.c), fmi2OK);
@@ -55,11 +59,13 @@ impl Fmu {
 
     fn real(&self, vr: u32) -> f64 {
         let mut v = 0.0;
+        // SAFETY: `self.c` is live; `vr` and `v` are one-value buffers for n = 1.
         assert_eq!(unsafe { fmi2GetReal(self.c, &vr, 1, &mut v) }, fmi2OK, "{}", self.last_log());
         v
     }
 
     fn set_real(&self, vr: u32, v: f64) -> fmi2Status {
+        // SAFETY: `self.c` is live; `vr` and `v` are one-value buffers for n = 1.
         unsafe { fmi2SetReal(self.c, &vr, 1, &v) }
     }
 
@@ -73,6 +79,7 @@ impl Fmu {
 
 impl Drop for Fmu {
     fn drop(&mut self) {
+        // SAFETY: freed once, here, and never used after.
         unsafe { fmi2FreeInstance(self.c) };
     }
 }
@@ -96,6 +103,7 @@ fn refused_calls(f: &Fmu) -> Vec<&'static str> {
     };
     let (mut r, mut i, mut b) = (0.0, 0, 0);
     let mut st: fmi2String = null();
+    // SAFETY: `f.c` is live and every buffer has room for the one value asked.
     unsafe {
         check("GetReal", fmi2GetReal(f.c, &X, 1, &mut r));
         check("GetInteger", fmi2GetInteger(f.c, &STEPS, 1, &mut i));
@@ -115,6 +123,7 @@ fn calls_out_of_sequence_are_refused_and_logged() {
     // Instantiated: no Get*, no DoStep, no status, no ExitInitializationMode, no Terminate.
     let f = Fmu::new("seq");
     assert_eq!(refused_calls(&f), all);
+    // SAFETY: `f.c` is live; each call is one the state machine refuses, with valid arguments.
     unsafe {
         let n = f.log_count();
         assert_eq!(fmi2ExitInitializationMode(f.c), fmi2Error);
@@ -150,6 +159,8 @@ fn calls_out_of_sequence_are_refused_and_logged() {
 fn bad_arguments_are_refused_without_crashing() {
     let f = Fmu::initialized("args");
     let mut v = 0.0;
+    // SAFETY: the NULL and bad arguments are the test: the FMU checks them before any
+    // dereference; the others are live.
     unsafe {
         assert_eq!(fmi2GetReal(null_mut(), &X, 1, &mut v), fmi2Error);
         assert_eq!(fmi2GetReal(f.c, null(), 1, &mut v), fmi2Error);
@@ -190,6 +201,7 @@ fn wrong_guid_and_wrong_type_give_null() {
         stepFinished: None,
         componentEnvironment: null_mut(),
     };
+    // SAFETY: the strings are C literals and `cb` outlives the calls.
     unsafe {
         let c =
             fmi2Instantiate(c"x".as_ptr(), fmi2CoSimulation, c"{not-the-guid}".as_ptr(), null(), &cb, 0, 0);
@@ -208,6 +220,7 @@ fn wrong_guid_and_wrong_type_give_null() {
 #[test]
 fn communication_points_tolerate_rounding_and_respect_stop_time() {
     let f = Fmu::new("time");
+    // SAFETY: `f.c` is live and the buffers match n.
     unsafe {
         assert_eq!(fmi2SetupExperiment(f.c, 0, 0.0, 0.0, 1, 0.3), fmi2OK);
         assert_eq!(fmi2EnterInitializationMode(f.c), fmi2OK);
@@ -231,12 +244,15 @@ fn two_instances_evolve_independently_also_on_another_thread() {
     let bc = b.c as usize;
     std::thread::spawn(move || {
         for k in 0..10 {
+            // SAFETY: b's instance is freed only after this thread is joined, and no call on it
+            // runs concurrently.
             assert_eq!(unsafe { fmi2DoStep(bc as fmi2Component, k as f64 * 0.1, 0.1, 0) }, fmi2OK);
         }
     })
     .join()
     .unwrap();
     for k in 0..5 {
+        // SAFETY: `a.c` is live.
         assert_eq!(unsafe { fmi2DoStep(a.c, k as f64 * 0.1, 0.1, 0) }, fmi2OK);
     }
     let exact = |t: f64, u: f64| (-t).exp() + u * (1.0 - (-t).exp());
@@ -247,6 +263,7 @@ fn two_instances_evolve_independently_also_on_another_thread() {
 #[test]
 fn parameters_in_initialization_and_strings_are_copied() {
     let f = Fmu::new("params");
+    // SAFETY: `f.c` is live and the buffers match n.
     unsafe {
         assert_eq!(fmi2EnterInitializationMode(f.c), fmi2OK);
         assert_eq!(f.set_real(X0, 2.0), fmi2OK);
@@ -266,6 +283,7 @@ fn parameters_in_initialization_and_strings_are_copied() {
 #[test]
 fn fmu_state_round_trips_and_refuses_bad_blobs() {
     let f = Fmu::initialized("state");
+    // SAFETY: `f.c` is live, the buffers match n and each state is freed once.
     unsafe {
         assert_eq!(fmi2DoStep(f.c, 0.0, 0.25, 0), fmi2OK);
         let mut s: fmi2FMUstate = null_mut();
