@@ -94,20 +94,31 @@ fn summary(dir: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("out/summary.json")).unwrap()).unwrap()
 }
 
+/// tests/fmus/ends_early.c run from 0 to 1 s in steps of 0.1, ending at `end_at`, with the
+/// `[record]` lines `record`; the run must end cleanly. `None` when gcc is absent.
+struct EndsEarly {
+    dir: tempfile::TempDir,
+    fmu: PathBuf,
+    rows: Vec<Vec<String>>,
+}
+
+fn ends_early(end_at: f64, record: &str) -> Option<EndsEarly> {
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = c_fmu(dir.path(), "ends_early", ENDS_EARLY_XML)?;
+    let extra = format!("[fmu.f.parameters]\nend_at = {end_at}\n[record]\n{record}");
+    let (code, stderr, rows) = run_one(dir.path(), &fmu, "stop = 1.0\nstep = 0.1", &extra);
+    assert_eq!(code, Some(0), "{stderr}");
+    Some(EndsEarly { dir, fmu, rows })
+}
+
 /// Stair's case: the FMU ends between two communication points. The run ends at its
 /// fmi2LastSuccessfulTime (0.55), the last row is labelled with it and holds the values the FMU
 /// reached there (as fmpy records them), and the summary says terminated at 0.55.
 #[test]
 fn an_fmu_that_terminates_between_points_ends_the_run_at_its_last_successful_time() {
-    let d = tempfile::tempdir().unwrap();
-    let Some(fmu) = c_fmu(d.path(), "ends_early", ENDS_EARLY_XML) else { return };
-    let (code, stderr, rows) = run_one(
-        d.path(),
-        &fmu,
-        "stop = 1.0\nstep = 0.1",
-        "[fmu.f.parameters]\nend_at = 0.55\n[record]\nvariables = [\"f.t\", \"f.steps\"]",
-    );
-    assert_eq!(code, Some(0), "{stderr}");
+    let Some(EndsEarly { dir: d, rows, .. }) = ends_early(0.55, "variables = [\"f.t\", \"f.steps\"]") else {
+        return;
+    };
     assert_eq!(rows.len(), 7, "t = 0 .. 0.5 and 0.55: {rows:?}");
     let last = rows.last().unwrap();
     assert_eq!((num(&last[0]), num(&last[1]), num(&last[2])), (0.55, 0.55, 6.0), "{rows:?}");
@@ -125,15 +136,7 @@ fn an_fmu_that_terminates_between_points_ends_the_run_at_its_last_successful_tim
 /// there; the run ends at that point (not one step before), with one row for it.
 #[test]
 fn an_fmu_that_terminates_on_a_point_ends_the_run_there() {
-    let d = tempfile::tempdir().unwrap();
-    let Some(fmu) = c_fmu(d.path(), "ends_early", ENDS_EARLY_XML) else { return };
-    let (code, stderr, rows) = run_one(
-        d.path(),
-        &fmu,
-        "stop = 1.0\nstep = 0.1",
-        "[fmu.f.parameters]\nend_at = 0.6\n[record]\nvariables = [\"f.t\"]",
-    );
-    assert_eq!(code, Some(0), "{stderr}");
+    let Some(EndsEarly { dir: d, rows, .. }) = ends_early(0.6, "variables = [\"f.t\"]") else { return };
     let times: Vec<f64> = rows.iter().map(|r| num(&r[0])).collect();
     assert_eq!(times.len(), 7, "{times:?}");
     assert!((times[6] - 0.6).abs() < 1e-15 && (num(&rows[6][1]) - 0.6).abs() < 1e-15, "{rows:?}");
@@ -144,15 +147,7 @@ fn an_fmu_that_terminates_on_a_point_ends_the_run_there() {
 /// values there: no value of t = 0.55 labelled with an earlier point.
 #[test]
 fn a_decimated_run_that_ends_early_labels_its_last_row_with_the_end_time() {
-    let d = tempfile::tempdir().unwrap();
-    let Some(fmu) = c_fmu(d.path(), "ends_early", ENDS_EARLY_XML) else { return };
-    let (code, stderr, rows) = run_one(
-        d.path(),
-        &fmu,
-        "stop = 1.0\nstep = 0.1",
-        "[fmu.f.parameters]\nend_at = 0.55\n[record]\nvariables = [\"f.t\"]\nevery = 3",
-    );
-    assert_eq!(code, Some(0), "{stderr}");
+    let Some(EndsEarly { rows, .. }) = ends_early(0.55, "variables = [\"f.t\"]\nevery = 3") else { return };
     let got: Vec<(f64, f64)> = rows.iter().map(|r| (num(&r[0]), num(&r[1]))).collect();
     assert_eq!(got.len(), 3, "{got:?}");
     assert_eq!(got[0], (0.0, 0.0));
@@ -164,15 +159,9 @@ fn a_decimated_run_that_ends_early_labels_its_last_row_with_the_end_time() {
 /// quotes), and follows the FMU's value; a CSV reader gives the text back.
 #[test]
 fn a_string_output_is_recorded_as_quoted_text() {
-    let d = tempfile::tempdir().unwrap();
-    let Some(fmu) = c_fmu(d.path(), "ends_early", ENDS_EARLY_XML) else { return };
-    let (code, stderr, rows) = run_one(
-        d.path(),
-        &fmu,
-        "stop = 1.0\nstep = 0.1",
-        "[fmu.f.parameters]\nend_at = 0.3\n[record]\nvariables = [\"f.phase\", \"f.t\"]",
-    );
-    assert_eq!(code, Some(0), "{stderr}");
+    let Some(EndsEarly { dir: d, fmu, rows }) = ends_early(0.3, "variables = [\"f.phase\", \"f.t\"]") else {
+        return;
+    };
     let phases: Vec<&str> = rows.iter().map(|r| r[1].as_str()).collect();
     assert_eq!(phases.first(), Some(&"running, \"ok\""), "{rows:?}");
     assert_eq!(phases.last(), Some(&"ended"), "{rows:?}");
@@ -233,27 +222,17 @@ fn a_fixed_step_fmu_gets_no_shorter_last_step() {
 fn an_fmu_that_returns_fatal_stops_the_run_with_its_message_and_a_valid_csv() {
     let d = tempfile::tempdir().unwrap();
     let Some(fmu) = fatal_fmu(d.path()) else { return };
-    let study = d.path().join("f.toml");
-    std::fs::write(
-        &study,
-        format!(
-            "[experiment]\nstop = 1.0\nstep = 0.1\n[fmu.f]\npath = \"{}\"\n[fmu.f.parameters]\nfatal_at = 0.55\n[output]\ndir = \"out\"\n",
-            fmu.display()
-        ),
-    )
-    .unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_cosim")).arg("run").arg(&study).output().unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    let (code, stderr, rows) =
+        run_one(d.path(), &fmu, "stop = 1.0\nstep = 0.1", "[fmu.f.parameters]\nfatal_at = 0.55");
+    assert_eq!(code, Some(1), "{stderr}");
     assert!(stderr.contains("instance `f` at t = 0.5"), "{stderr}");
     assert!(stderr.contains("fmi2Fatal"), "{stderr}");
     assert!(stderr.contains("unrecoverable fault at t = 0.6"), "the FMU's own message: {stderr}");
-    let csv = std::fs::read_to_string(d.path().join("out/results.csv")).unwrap();
-    let rows: Vec<Vec<f64>> =
-        csv.lines().skip(1).map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
-    assert_eq!(rows.len(), 6, "t = 0 .. 0.5: {csv}");
+    assert_eq!(rows.len(), 6, "t = 0 .. 0.5: {rows:?}");
     for (k, r) in rows.iter().enumerate() {
-        assert!((r[0] - 0.1 * k as f64).abs() < 1e-12 && (r[1] - r[0]).abs() < 1e-12, "row {k}: {r:?}");
+        assert!(r.iter().all(|c| c.parse::<f64>().is_ok()), "row {k}: {r:?}");
+        let (t, x) = (num(&r[0]), num(&r[1]));
+        assert!((t - 0.1 * k as f64).abs() < 1e-12 && (x - t).abs() < 1e-12, "row {k}: {r:?}");
     }
 }
 

@@ -214,25 +214,19 @@ fn a_qualified_name_inside_an_instance_table_gets_the_right_hint() {
 
 // ---- cosim run-single -------------------------------------------------------------------
 
+/// `cosim run-single FMU --stop 1 --step 0.01 ARGS... --out OUT`.
+fn run_single_1s(fmu: &Path, args: &[&str], out: &Path) -> Output {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_cosim"));
+    c.arg("run-single").arg(fmu).args(["--stop", "1", "--step", "0.01"]).args(args).arg("--out").arg(out);
+    c.output().unwrap()
+}
+
 #[test]
 fn run_single_writes_the_csv_a_study_writes() {
     let Some(fmu) = packed("dahlquist") else { return };
     let d = tempfile::tempdir().unwrap();
     let single = d.path().join("single");
-    let o = cosim(&[
-        &"run-single",
-        &fmu,
-        &"--stop",
-        &"1",
-        &"--step",
-        &"0.01",
-        &"--set",
-        &"k=2",
-        &"--set",
-        &"label=hello world",
-        &"--out",
-        &single,
-    ]);
+    let o = run_single_1s(&fmu, &["--set", "k=2", "--set", "label=hello world"], &single);
     let (out, err) = text(&o);
     assert_eq!(o.status.code(), Some(0), "{out}{err}");
     assert!(out.contains("dahlquist: completed at t = 1 after 100 steps"), "{out}");
@@ -263,20 +257,7 @@ fn run_single_writes_the_csv_a_study_writes() {
 
     // Recorded variables and decimation (the last point is always written).
     let dec = d.path().join("dec");
-    let o = cosim(&[
-        &"run-single",
-        &fmu,
-        &"--stop",
-        &"1",
-        &"--step",
-        &"0.01",
-        &"--record",
-        &"x",
-        &"--every",
-        &"30",
-        &"--out",
-        &dec,
-    ]);
+    let o = run_single_1s(&fmu, &["--record", "x", "--every", "30"], &dec);
     assert!(o.status.success(), "{}", text(&o).1);
     let (header, data) = rows(&dec.join("results.csv"));
     assert_eq!(header, ["time", "dahlquist.x"]);
