@@ -23,6 +23,7 @@ const EXIT_CODES: &str = "Exit codes (every command):
        binary, names, values), or the command line
   3    `test`: the FMU ran but an expectation failed
   4    I/O error writing results
+  70   internal error of cosim itself (a bug)
   130  interrupted by SIGINT, 143 by SIGTERM (the rows so far are written)";
 
 #[derive(Parser)]
