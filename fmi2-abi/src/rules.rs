@@ -244,6 +244,12 @@ pub fn may_carry_start(causality: Causality, variability: Variability, initial: 
         && effective_initial(causality, variability, initial) != Some(Initial::Calculated)
 }
 
+/// Whether the variable takes its value from outside the FMU as an input or a parameter: of an
+/// alias set (variables sharing a value reference) at most one may (section 2.2.7).
+pub fn set_from_outside(causality: Causality) -> bool {
+    matches!(causality, C::Input | C::Parameter)
+}
+
 /// Whether `fmi2Set*` may write the variable in `phase` (section 4.2.4, the footnotes of the
 /// state machine's table): before the end of initialization an input or a non-constant variable
 /// with `initial` exact or approx (the standard narrows this to exact-or-input in

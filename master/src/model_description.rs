@@ -256,7 +256,7 @@ fn alias_problems(vr: u32, set: &[&ScalarVariable], out: &mut Vec<String>) {
             .collect();
         out.push(format!("aliases of value reference {vr} differ in unit: {}", units.join(", ")));
     }
-    let settable = |v: &&&ScalarVariable| matches!(v.causality, Causality::Input | Causality::Parameter);
+    let settable = |v: &&&ScalarVariable| rules::set_from_outside(v.causality);
     if set.iter().filter(settable).count() > 1 {
         out.push(format!(
             "{} share value reference {vr} and are all inputs or parameters: at most one variable of an alias set can be set",
