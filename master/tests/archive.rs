@@ -126,16 +126,21 @@ fn not_a_zip_is_a_clear_error() {
     assert_eq!(err.exit_code(), 2);
 }
 
-#[test]
-fn missing_binary_names_what_is_there() {
+/// Loading an FMU `name` of one output whose only binary is `binary` (path, bytes) fails.
+fn load_with_binary(name: &str, binary: (&str, &[u8])) -> Error {
     let d = tempfile::tempdir().unwrap();
-    let z = d.path().join("nobin.fmu");
+    let z = d.path().join(format!("{name}.fmu"));
     let md = model_description(
-        "NoBin",
+        name,
         r#"<ScalarVariable name="y" valueReference="0" causality="output"><Real/></ScalarVariable>"#,
     );
-    zip_with(&z, &[("modelDescription.xml", md.as_bytes()), ("binaries/win64/NoBin.dll", b"MZ")]);
-    let err = Fmu::load(&z).unwrap_err();
+    zip_with(&z, &[("modelDescription.xml", md.as_bytes()), binary]);
+    Fmu::load(&z).unwrap_err()
+}
+
+#[test]
+fn missing_binary_names_what_is_there() {
+    let err = load_with_binary("NoBin", ("binaries/win64/NoBin.dll", b"MZ"));
     let msg = err.to_string();
     assert!(matches!(err, Error::Binary { .. }), "{msg}");
     assert!(msg.contains("binaries/linux64/NoBin.so") && msg.contains("win64"), "{msg}");
@@ -143,14 +148,7 @@ fn missing_binary_names_what_is_there() {
 
 #[test]
 fn a_broken_binary_is_a_clear_error() {
-    let d = tempfile::tempdir().unwrap();
-    let z = d.path().join("badbin.fmu");
-    let md = model_description(
-        "Bad",
-        r#"<ScalarVariable name="y" valueReference="0" causality="output"><Real/></ScalarVariable>"#,
-    );
-    zip_with(&z, &[("modelDescription.xml", md.as_bytes()), ("binaries/linux64/Bad.so", b"not an ELF file")]);
-    let err = Fmu::load(&z).unwrap_err();
+    let err = load_with_binary("Bad", ("binaries/linux64/Bad.so", b"not an ELF file"));
     assert!(err.to_string().contains("cannot load"), "{err}");
 }
 

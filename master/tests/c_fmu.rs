@@ -63,15 +63,7 @@ const FIXED_STEP_XML: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
 /// Runs `cosim run` on a study of one instance `f` of `fmu` with the `[experiment]` and
 /// extra TOML given; returns (exit code, stderr, the CSV's rows as text fields).
 fn run_one(dir: &Path, fmu: &Path, experiment: &str, extra: &str) -> (Option<i32>, String, Vec<Vec<String>>) {
-    let study = dir.join("s.toml");
-    std::fs::write(
-        &study,
-        format!(
-            "[experiment]\n{experiment}\n[fmu.f]\npath = \"{}\"\n{extra}\n[output]\ndir = \"out\"\n",
-            fmu.display()
-        ),
-    )
-    .unwrap();
+    let study = common::one_instance_study(dir, "out", "f", fmu, experiment, extra);
     let out = Command::new(env!("CARGO_BIN_EXE_cosim")).arg("run").arg(&study).output().unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
     let rows = match std::fs::read(dir.join("out/results.csv")) {
@@ -246,18 +238,13 @@ fn a_kept_fmu_is_dropped_after_fmi2fatal() {
     let d = tempfile::tempdir().unwrap();
     let Some(fmu) = fatal_fmu(d.path()) else { return };
     let spec = |fatal_at: &str| {
-        let study = d.path().join(format!("k{}.toml", fatal_at.len()));
-        std::fs::write(
-            &study,
-            format!(
+        common::study_spec(
+            &d.path().join(format!("k{}.toml", fatal_at.len())),
+            &format!(
                 "[experiment]\nstop = 1.0\nstep = 0.1\n[fmu.f]\npath = \"{}\"\n[fmu.f.parameters]\nfatal_at = {fatal_at}\n",
                 fmu.display()
             ),
         )
-        .unwrap();
-        let s = master::study::Study::load(&study).unwrap();
-        let mds = s.model_descriptions().unwrap();
-        s.spec(&mds, &s.case(0).values).unwrap()
     };
     let kept = Arc::new(KeptFmus::new().unwrap());
     let opts = RunOptions { kept: Some(kept.clone()), ..Default::default() };

@@ -14,19 +14,15 @@ fn dahlquist() -> Option<PathBuf> {
 fn two_chained_dahlquist_fmus_match_the_closed_form() {
     let Some(fmu) = dahlquist() else { return };
     let d = tempfile::tempdir().unwrap();
-    let study = d.path().join("chain.toml");
-    std::fs::write(
-        &study,
-        format!(
+    let spec = common::study_spec(
+        &d.path().join("chain.toml"),
+        &format!(
             "[experiment]\nstop = 2.0\nstep = 0.01\n[fmu.a]\npath = \"{0}\"\n[fmu.a.parameters]\nk = 2.0\nx0 = 1.0\n\
              [fmu.b]\npath = \"{0}\"\n[fmu.b.parameters]\nk = 1.0\nx0 = 0\n[connections]\n\"a.x\" = \"b.u\"\n\
              [record]\nvariables = [\"a.x\", \"b.x\", \"b.steps\"]\nevery = 10\n",
             fmu.display()
         ),
-    )
-    .unwrap();
-    let s = master::study::Study::load(&study).unwrap();
-    let spec = s.spec(&s.model_descriptions().unwrap(), &[]).unwrap();
+    );
     let csv = d.path().join("out.csv");
     let report = master::system::simulate(&spec, &Default::default(), Some(&csv), &mut |_| {}).unwrap();
     assert!(report.status.is_ok(), "{:?}", report.status);
@@ -76,19 +72,14 @@ fn a_kept_fmu_gives_the_results_of_a_fresh_load() {
     use std::sync::Arc;
     let Some(fmu) = dahlquist() else { return };
     let d = tempfile::tempdir().unwrap();
-    let study = d.path().join("pair.toml");
-    std::fs::write(
-        &study,
-        format!(
+    let spec = common::study_spec(
+        &d.path().join("pair.toml"),
+        &format!(
             "[experiment]\nstop = 1.0\nstep = 0.01\n[fmu.a]\npath = \"{0}\"\n[fmu.a.parameters]\nk = 2.0\n\
              [fmu.b]\npath = \"{0}\"\n[connections]\n\"a.x\" = \"b.u\"\n",
             fmu.display()
         ),
-    )
-    .unwrap();
-    let s = master::study::Study::load(&study).unwrap();
-    let mds = s.model_descriptions().unwrap();
-    let spec = s.spec(&mds, &s.case(0).values).unwrap();
+    );
     let kept = Arc::new(KeptFmus::new().unwrap());
     let reuse = RunOptions { kept: Some(kept.clone()), ..Default::default() };
     let csv = |name: &str, opts: &RunOptions| {

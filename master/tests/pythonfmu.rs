@@ -97,8 +97,14 @@ fn gauss_seidel_and_jacobi_differ_by_one_step_of_delay() {
 fn results_equal_fmpys_and_fmpy_reads_our_csv() {
     let Some(ramp) = pythonfmu("Ramp") else { return };
     let d = tempfile::tempdir().unwrap();
-    let s = d.path().join("one.toml");
-    std::fs::write(&s, format!("[experiment]\nstop = 1.0\nstep = 0.1\n[fmu.r]\npath = \"{}\"\n[fmu.r.parameters]\nslope = 0.7\n[output]\ndir = \"one\"\n", ramp.display())).unwrap();
+    let s = common::one_instance_study(
+        d.path(),
+        "one",
+        "r",
+        &ramp,
+        "stop = 1.0\nstep = 0.1",
+        "[fmu.r.parameters]\nslope = 0.7",
+    );
     let out = cosim().arg("run").arg(&s).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let csv = d.path().join("one/results.csv");
@@ -131,8 +137,14 @@ print(repr(float(c['r.y'][-1])))
 fn discard_with_terminated_ends_the_run_cleanly() {
     let Some(stopper) = pythonfmu("Stopper") else { return };
     let d = tempfile::tempdir().unwrap();
-    let s = d.path().join("stop.toml");
-    std::fs::write(&s, format!("[experiment]\nstop = 1.0\nstep = 0.1\n[fmu.s]\npath = \"{}\"\n[fmu.s.parameters]\nstop_at = 0.45\n[output]\ndir = \"stop\"\n", stopper.display())).unwrap();
+    let s = common::one_instance_study(
+        d.path(),
+        "stop",
+        "s",
+        &stopper,
+        "stop = 1.0\nstep = 0.1",
+        "[fmu.s.parameters]\nstop_at = 0.45",
+    );
     let out = cosim().arg("run").arg(&s).output().unwrap();
     assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
     let (h, rows) = read_csv(&d.path().join("stop/results.csv"));
@@ -150,9 +162,15 @@ fn an_fmu_that_aborts_the_process_leaves_only_whole_rows() {
     use std::os::unix::process::ExitStatusExt;
     let Some(faulty) = pythonfmu("Faulty") else { return };
     let d = tempfile::tempdir().unwrap();
-    let s = d.path().join("a.toml");
     // long enough (20 000 steps) for the recorder's timed flushes to have written rows
-    std::fs::write(&s, format!("[experiment]\nstop = 30.0\nstep = 0.001\n[fmu.f]\npath = \"{}\"\n[fmu.f.parameters]\nabort_at = 20.0\n[output]\ndir = \"a\"\n", faulty.display())).unwrap();
+    let s = common::one_instance_study(
+        d.path(),
+        "a",
+        "f",
+        &faulty,
+        "stop = 30.0\nstep = 0.001",
+        "[fmu.f.parameters]\nabort_at = 20.0",
+    );
     let out = cosim().arg("run").arg(&s).output().unwrap(); // a child process: the abort kills only it
     assert_eq!(out.status.signal(), Some(6), "killed by SIGABRT: {:?}", out.status);
     let stderr = String::from_utf8_lossy(&out.stderr);
@@ -181,8 +199,14 @@ fn an_fmu_that_aborts_the_process_leaves_only_whole_rows() {
 fn an_fmu_error_stops_the_run_and_keeps_a_valid_csv() {
     let Some(faulty) = pythonfmu("Faulty") else { return };
     let d = tempfile::tempdir().unwrap();
-    let s = d.path().join("f.toml");
-    std::fs::write(&s, format!("[experiment]\nstop = 1.0\nstep = 0.1\n[fmu.f]\npath = \"{}\"\n[fmu.f.parameters]\nfail_at = 0.55\ncount = 3\nflag = true\nlabel = \"x\"\n[output]\ndir = \"f\"\n", faulty.display())).unwrap();
+    let s = common::one_instance_study(
+        d.path(),
+        "f",
+        "f",
+        &faulty,
+        "stop = 1.0\nstep = 0.1",
+        "[fmu.f.parameters]\nfail_at = 0.55\ncount = 3\nflag = true\nlabel = \"x\"",
+    );
     let out = cosim().args(["run", "--fmu-logging"]).arg(&s).output().unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{stderr}");

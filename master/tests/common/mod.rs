@@ -169,3 +169,32 @@ pub fn packed(name: &str) -> Option<PathBuf> {
         None
     }
 }
+
+/// Writes the study `text` to `file` and checks it against its FMUs: the system of its first
+/// case (the base values when it has no sweep).
+pub fn study_spec(file: &Path, text: &str) -> master::system::SystemSpec {
+    std::fs::write(file, text).unwrap();
+    let s = master::study::Study::load(file).unwrap();
+    let mds = s.model_descriptions().unwrap();
+    s.spec(&mds, &s.case(0).values).unwrap()
+}
+
+/// Writes `dir/NAME.toml`, a study of one instance `inst` of `fmu` with the `[experiment]` lines
+/// `experiment` and the TOML `tables` after `[fmu.INST]` (e.g. its parameters), its results in
+/// `dir/NAME`; returns the study's path.
+pub fn one_instance_study(
+    dir: &Path,
+    name: &str,
+    inst: &str,
+    fmu: &Path,
+    experiment: &str,
+    tables: &str,
+) -> PathBuf {
+    let study = dir.join(format!("{name}.toml"));
+    let text = format!(
+        "[experiment]\n{experiment}\n[fmu.{inst}]\npath = \"{}\"\n{tables}\n[output]\ndir = \"{name}\"\n",
+        fmu.display()
+    );
+    std::fs::write(&study, text).unwrap();
+    study
+}
