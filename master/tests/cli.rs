@@ -32,6 +32,18 @@ fn rows(csv: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
 
 // ---- cosim test -------------------------------------------------------------------------
 
+/// `cosim test` on the packed dahlquist FMU with the case file `cases` (written to a temporary
+/// `cases.toml`): its output and (stdout, stderr); `None` when the FMU is not packed.
+fn test_cases(cases: &str) -> Option<(Output, (String, String))> {
+    let fmu = packed("dahlquist")?;
+    let d = tempfile::tempdir().unwrap();
+    let file = d.path().join("cases.toml");
+    std::fs::write(&file, cases).unwrap();
+    let o = cosim(&[&"test", &fmu, &file]);
+    let t = text(&o);
+    Some((o, t))
+}
+
 /// The TOML block of master/README.md's "Test case files" section.
 fn readme_cases() -> String {
     let readme = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
@@ -43,12 +55,7 @@ fn readme_cases() -> String {
 
 #[test]
 fn the_readme_test_example_passes_as_written() {
-    let Some(fmu) = packed("dahlquist") else { return };
-    let d = tempfile::tempdir().unwrap();
-    let cases = d.path().join("cases.toml");
-    std::fs::write(&cases, readme_cases()).unwrap();
-    let o = cosim(&[&"test", &fmu, &cases]);
-    let (out, err) = text(&o);
+    let Some((o, (out, err))) = test_cases(&readme_cases()) else { return };
     assert_eq!(o.status.code(), Some(0), "{out}{err}");
     assert!(
         out.contains("ok    decay (") && out.contains("ok    frozen (") && out.contains("2 passed, 0 failed"),
@@ -58,29 +65,20 @@ fn the_readme_test_example_passes_as_written() {
 
 #[test]
 fn an_expectation_after_stop_is_refused_before_running() {
-    let Some(fmu) = packed("dahlquist") else { return };
-    let d = tempfile::tempdir().unwrap();
-    let cases = d.path().join("cases.toml");
-    std::fs::write(
-        &cases,
+    let Some((o, (out, err))) = test_cases(
         "[[case]]\nstep = 0.01\nstop = 1.0\n[[case.expect]]\nvariable = \"x\"\ntime = 0.5\nuntil = 2.0\nvalue = 1.0\n",
-    )
-    .unwrap();
-    let o = cosim(&[&"test", &fmu, &cases]);
-    let (out, err) = text(&o);
+    ) else {
+        return;
+    };
     assert_eq!(o.status.code(), Some(2), "{out}{err}");
     assert!(err.contains("cases.toml:5:12") && err.contains("t = 2 is after the case's stop = 1"), "{err}");
 }
 
 #[test]
 fn booleans_bounds_and_the_worst_point_of_a_failure() {
-    let Some(fmu) = packed("dahlquist") else { return };
-    let d = tempfile::tempdir().unwrap();
-    let cases = d.path().join("cases.toml");
     // x = e^-t from 1: x >= 0.5 holds until t = ln 2 = 0.693, then fails at 31 of the 51 points
     // of [0.5, 1.0]; the worst is the last, x(1) = e^-1 = 0.368, off by 0.132.
-    std::fs::write(
-        &cases,
+    let Some((o, (out, err))) = test_cases(
         r#"[defaults]
 step = 0.01
 [[case]]
@@ -106,10 +104,9 @@ variable = "x"
 time = 1.0
 max = 0.3
 "#,
-    )
-    .unwrap();
-    let o = cosim(&[&"test", &fmu, &cases]);
-    let (out, err) = text(&o);
+    ) else {
+        return;
+    };
     assert_eq!(o.status.code(), Some(3), "{out}{err}");
     assert!(out.contains("FAIL  bounds (32 of 104 checks failed)"), "{out}");
     assert!(

@@ -68,6 +68,13 @@ path = "src.fmu"
 path = "dst.fmu"
 "#;
 
+/// `HEAD` followed by `tail` fails its check with a message that contains `wanted`.
+fn refused(tail: &str, wanted: &str) -> Box<master::error::FileError> {
+    let e = Fixture::new().error(&format!("{HEAD}{tail}"));
+    assert!(e.message.contains(wanted), "{e}");
+    e
+}
+
 #[test]
 fn a_good_study_checks() {
     let f = Fixture::new();
@@ -112,31 +119,23 @@ fn unknown_parameter_with_suggestion() {
 
 #[test]
 fn input_to_input() {
-    let f = Fixture::new();
-    let e = f.error(&format!("{HEAD}[connections]\n\"b.u\" = \"b.m\"\n"));
-    assert!(e.message.contains("`b.u` is an input"), "{e}");
+    let e = refused("[connections]\n\"b.u\" = \"b.m\"\n", "`b.u` is an input");
     assert_eq!(e.line, 9);
 }
 
 #[test]
 fn output_to_output() {
-    let f = Fixture::new();
-    let e = f.error(&format!("{HEAD}[connections]\n\"a.y\" = \"b.z\"\n"));
-    assert!(e.message.contains("`b.z` is not an input"), "{e}");
+    refused("[connections]\n\"a.y\" = \"b.z\"\n", "`b.z` is not an input");
 }
 
 #[test]
 fn type_mismatch() {
-    let f = Fixture::new();
-    let e = f.error(&format!("{HEAD}[connections]\n\"a.y\" = \"b.m\"\n"));
-    assert!(e.message.contains("type mismatch: `a.y` is Real but `b.m` is Integer"), "{e}");
+    refused("[connections]\n\"a.y\" = \"b.m\"\n", "type mismatch: `a.y` is Real but `b.m` is Integer");
 }
 
 #[test]
 fn input_fed_twice() {
-    let f = Fixture::new();
-    let e = f.error(&format!("{HEAD}[connections]\n\"a.y\" = \"b.u\"\n\"a.omega\" = \"b.u\"\n"));
-    assert!(e.message.contains("fed twice"), "{e}");
+    refused("[connections]\n\"a.y\" = \"b.u\"\n\"a.omega\" = \"b.u\"\n", "fed twice");
 }
 
 #[test]
@@ -191,24 +190,19 @@ fn float_into_integer_names_the_variable() {
     assert!(e.message.contains("`count` is an Integer variable; 2.5 is a float"), "{e}");
     // An integer into a Real is fine.
     check(&f.study(&format!("{HEAD}[fmu.a.parameters]\nk = 2\n"))).unwrap();
-    let e = f.error(&format!("{HEAD}[fmu.b.parameters]\nflag = 1\n"));
-    assert!(e.message.contains("Boolean"), "{e}");
+    refused("[fmu.b.parameters]\nflag = 1\n", "Boolean");
 }
 
 #[test]
 fn outputs_cannot_be_set_and_connected_inputs_cannot_be_set() {
-    let f = Fixture::new();
-    let e = f.error(&format!("{HEAD}[fmu.a.parameters]\ny = 2.0\n"));
-    assert!(e.message.contains("cannot be set: it is an output"), "{e}");
-    let e = f.error(&format!("{HEAD}[fmu.b.parameters]\nu = 2.0\n[connections]\n\"a.y\" = \"b.u\"\n"));
-    assert!(e.message.contains("fed by the connection"), "{e}");
+    refused("[fmu.a.parameters]\ny = 2.0\n", "cannot be set: it is an output");
+    refused("[fmu.b.parameters]\nu = 2.0\n[connections]\n\"a.y\" = \"b.u\"\n", "fed by the connection");
 }
 
 #[test]
 fn unknown_keys_and_wrong_types() {
     let f = Fixture::new();
-    let e = f.error(&format!("{HEAD}[recrod]\nvariables = []\n"));
-    assert!(e.message.contains("unknown field `recrod`"), "{e}");
+    let e = refused("[recrod]\nvariables = []\n", "unknown field `recrod`");
     assert_eq!(e.line, 8);
     let e = f.error(&HEAD.replace("step = 0.1", "step = \"fast\""));
     assert_eq!(e.line, 3);

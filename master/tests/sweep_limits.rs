@@ -37,6 +37,11 @@ fn check(dir: &Path, fmu: &Path, experiment: &str, body: &str) -> master::Result
     Ok(s)
 }
 
+/// `[fmu.i0]` .. `[fmu.i{n-1}]`, each an instance of `fmu`.
+fn instances(fmu: &Path, n: usize) -> String {
+    (0..n).map(|i| format!("[fmu.i{i}]\npath = \"{}\"\n", fmu.display())).collect()
+}
+
 fn message(r: master::Result<Study>) -> String {
     match r {
         Err(Error::File(f)) => f.to_string(),
@@ -50,10 +55,7 @@ fn a_sweep_whose_count_overflows_is_refused_not_run_as_zero_cases() {
     let d = tempfile::tempdir().unwrap();
     let fmu = fake(d.path());
     // 16 instances x 16 values = 2^64 cases, which wraps to 0 in a usize product.
-    let mut body = String::new();
-    for i in 0..16 {
-        body.push_str(&format!("[fmu.i{i}]\npath = \"{}\"\n", fmu.display()));
-    }
+    let mut body = instances(&fmu, 16);
     body.push_str("[sweep.values]\n");
     let vals: Vec<String> = (0..16).map(|v| format!("{v}.0")).collect();
     for i in 0..16 {
@@ -286,10 +288,7 @@ fn a_sobol_design_beyond_the_sequences_dimensions_is_refused() {
     let d = tempfile::tempdir().unwrap();
     let fmu = fake(d.path());
     // 65 instances x 2 variables = 130 > 128 (A and B need 2 k of sobol_burley's 256).
-    let mut body = String::new();
-    for i in 0..65 {
-        body.push_str(&format!("[fmu.i{i}]\npath = \"{}\"\n", fmu.display()));
-    }
+    let mut body = instances(&fmu, 65);
     body.push_str("[sweep]\nmode = \"sobol\"\nsamples = 2\n[sweep.random]\n");
     for i in 0..65 {
         body.push_str(&format!(
