@@ -190,7 +190,7 @@ struct Tally {
 }
 
 /// Runs every case of a case file on `fmu` (one fresh instance per case): the whole file is
-/// checked first ([`plan`]), then each case runs ([`run_case`]).
+/// checked first (`CaseFile::plan`), then each case runs (`run_case`).
 pub fn run_cases(fmu_path: &Path, cases_file: &Path) -> Result<Vec<CaseReport>> {
     let (text, raw) = read(cases_file)?;
     let fmu = Fmu::load(fmu_path)?;
