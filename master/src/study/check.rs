@@ -214,75 +214,11 @@ impl Checker<'_> {
     /// The connections, each from an output (or a calculated parameter) to an input of the
     /// same base type, no input fed twice; and which input (by alias set) each one feeds.
     fn connections(&self, warnings: &mut Vec<String>) -> Result<(Fed<'_>, Vec<ConnectionSpec>)> {
-        let st = self.study;
         let mut fed: Fed = HashMap::new();
         let mut connections = Vec::new();
-        for c in &st.connections {
-            let from = self.resolve(&c.from)?;
-            let to = self.resolve(&c.to)?;
-            let (fv, tv) = (self.var(from), self.var(to));
-            let calculated = fv.causality == Causality::CalculatedParameter;
-            if fv.causality != Causality::Output && !calculated {
-                return Err(self.err(
-                    &c.from,
-                    format!(
-                        "`{}` is {} (causality {}), not an output: a connection reads `\"output\" = \"input\"`",
-                        c.from.value,
-                        if fv.causality == Causality::Input { "an input" } else { "not an output" },
-                        fv.causality
-                    ),
-                    None,
-                ));
-            }
-            // A calculated parameter may also feed a parameter: its value is passed once, in
-            // initialization mode (as libcosim does), since a parameter is not set while stepping.
-            let into_parameter =
-                calculated && tv.causality == Causality::Parameter && tv.settable_before_init();
-            if tv.causality != Causality::Input && !into_parameter {
-                return Err(self.err(
-                    &c.to,
-                    format!(
-                        "`{}` is not an input (causality {}): a connection reads `\"output\" = \"input\"`{}",
-                        c.to.value,
-                        tv.causality,
-                        if tv.causality == Causality::Parameter {
-                            " (a parameter can be fed by a calculated parameter only, at initialization)"
-                        } else {
-                            ""
-                        }
-                    ),
-                    None,
-                ));
-            }
-            if from.instance == to.instance {
-                warnings.push(format!(
-                    "line {}: `{}` feeds an input of its own instance (applied with one step of delay)",
-                    c.from.line, c.from.value
-                ));
-            }
-            if fv.ty.base() != tv.ty.base() {
-                return Err(self.err(
-                    &c.to,
-                    format!(
-                        "type mismatch: `{}` is {} but `{}` is {}",
-                        c.from.value, fv.ty, c.to.value, tv.ty
-                    ),
-                    None,
-                ));
-            }
-            if fv.unit != tv.unit {
-                let w = format!(
-                    "{}:{}: unit mismatch: `{}` is in {} but `{}` is in {}",
-                    st.file.display(),
-                    c.to.line,
-                    c.from.value,
-                    fv.unit.as_deref().unwrap_or("(no unit)"),
-                    c.to.value,
-                    tv.unit.as_deref().unwrap_or("(no unit)")
-                );
-                warn_once(&w);
-                warnings.push(w);
-            }
+        for c in &self.study.connections {
+            let spec = self.connection(c, warnings)?;
+            let to = spec.to;
             if let Some(prev) = fed.insert(self.alias_base(to), c) {
                 let alias = if prev.to.value != c.to.value {
                     format!(
@@ -301,10 +237,77 @@ impl Checker<'_> {
                     None,
                 ));
             }
-            connections.push(ConnectionSpec { from, to, base: fv.ty.base() });
+            connections.push(spec);
         }
-
         Ok((fed, connections))
+    }
+
+    /// One connection: from an output (or a calculated parameter, into a parameter) to an input
+    /// of the same base type; a unit mismatch or a feedback into its own instance is a warning.
+    fn connection(&self, c: &Connection, warnings: &mut Vec<String>) -> Result<ConnectionSpec> {
+        let st = self.study;
+        let from = self.resolve(&c.from)?;
+        let to = self.resolve(&c.to)?;
+        let (fv, tv) = (self.var(from), self.var(to));
+        let calculated = fv.causality == Causality::CalculatedParameter;
+        if fv.causality != Causality::Output && !calculated {
+            return Err(self.err(
+                &c.from,
+                format!(
+                    "`{}` is {} (causality {}), not an output: a connection reads `\"output\" = \"input\"`",
+                    c.from.value,
+                    if fv.causality == Causality::Input { "an input" } else { "not an output" },
+                    fv.causality
+                ),
+                None,
+            ));
+        }
+        // A calculated parameter may also feed a parameter: its value is passed once, in
+        // initialization mode (as libcosim does), since a parameter is not set while stepping.
+        let into_parameter = calculated && tv.causality == Causality::Parameter && tv.settable_before_init();
+        if tv.causality != Causality::Input && !into_parameter {
+            return Err(self.err(
+                &c.to,
+                format!(
+                    "`{}` is not an input (causality {}): a connection reads `\"output\" = \"input\"`{}",
+                    c.to.value,
+                    tv.causality,
+                    if tv.causality == Causality::Parameter {
+                        " (a parameter can be fed by a calculated parameter only, at initialization)"
+                    } else {
+                        ""
+                    }
+                ),
+                None,
+            ));
+        }
+        if from.instance == to.instance {
+            warnings.push(format!(
+                "line {}: `{}` feeds an input of its own instance (applied with one step of delay)",
+                c.from.line, c.from.value
+            ));
+        }
+        if fv.ty.base() != tv.ty.base() {
+            return Err(self.err(
+                &c.to,
+                format!("type mismatch: `{}` is {} but `{}` is {}", c.from.value, fv.ty, c.to.value, tv.ty),
+                None,
+            ));
+        }
+        if fv.unit != tv.unit {
+            let w = format!(
+                "{}:{}: unit mismatch: `{}` is in {} but `{}` is in {}",
+                st.file.display(),
+                c.to.line,
+                c.from.value,
+                fv.unit.as_deref().unwrap_or("(no unit)"),
+                c.to.value,
+                tv.unit.as_deref().unwrap_or("(no unit)")
+            );
+            warn_once(&w);
+            warnings.push(w);
+        }
+        Ok(ConnectionSpec { from, to, base: fv.ty.base() })
     }
 
     /// Parameters, the [parameters] values linked to variables, then the case's overrides, into
