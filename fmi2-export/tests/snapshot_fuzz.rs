@@ -8,8 +8,8 @@
 //!     PROPTEST_CASES=100000 cargo test -p fmi2-export --test snapshot_fuzz -- --nocapture
 //! Each property prints how many cases it ran (one or more `decode` calls each).
 
-use fmi2_export::Core;
 use fmi2_export::snapshot::{self, FORMAT_VERSION, MAGIC};
+use fmi2_export::Core;
 use fmi2_export::{Model, Phase, Value};
 use fmu_dahlquist::Dahlquist;
 use proptest::prelude::*;

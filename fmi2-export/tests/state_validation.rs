@@ -3,8 +3,8 @@
 //! with the model's message; the valid state still decodes. And `Variable::check_real`: a
 //! model-dependent rule on top of the declared range, applied on both set paths.
 
-use fmi2_export::Core;
 use fmi2_export::snapshot;
+use fmi2_export::Core;
 use fmi2_export::{Model, ModelInfo, Phase, Value, Variable};
 use serde::{Deserialize, Serialize};
 
