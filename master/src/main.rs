@@ -244,7 +244,9 @@ fn main() -> ExitCode {
                 Err(e) => fail(&e),
             }
         }
-        Command::Check { path } if path.extension().is_some_and(|e| e == "toml") => check_study(path),
+        Command::Check { path } if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("toml")) => {
+            check_study(path)
+        }
         Command::Check { path } => check(path),
         Command::Info { fmu, json } => info(fmu, json),
         Command::ExportSsp { study, output, case, ssv } => export_ssp(&study, &output, case, ssv),

@@ -700,6 +700,12 @@ impl System {
             .collect()
     }
 
+    /// Writes the row at `t` to `rec`: [`System::sample`]'s numbers and the String columns' text.
+    pub fn record(&mut self, rec: &mut Recorder, t: f64) -> Result<()> {
+        let texts = self.sample_texts()?;
+        rec.row(t, self.sample()?, &texts)
+    }
+
     /// The recorded String columns' values now, in [`System::text_columns`] order: read from
     /// their instances only when a row is written, since no connection needs them per step.
     pub fn sample_texts(&mut self) -> Result<Vec<String>> {
@@ -854,13 +860,12 @@ pub fn simulate_observed(
 
     let mut run = |sys: &mut System, rec: &mut Option<Recorder>| -> Result<RunStatus> {
         sys.initialize()?;
-        let texts = if rec.is_some() { sys.sample_texts()? } else { Vec::new() };
         let row = sys.sample()?;
         if let Some(o) = observer.as_mut() {
             o.row(spec.start, row);
         }
         if let Some(r) = rec.as_mut() {
-            r.row(spec.start, row, &texts)?;
+            sys.record(r, spec.start)?;
         }
         have_row = true;
         let total = n_full + last_partial as u64;
@@ -893,10 +898,9 @@ pub fn simulate_observed(
             if k % every == 0 || k == total {
                 let t = sys.time();
                 // Sampled with or without a CSV: the last row is the run's final values.
-                let texts = if rec.is_some() { sys.sample_texts()? } else { Vec::new() };
-                let row = sys.sample()?;
-                if let Some(r) = rec.as_mut() {
-                    r.row(t, row, &texts)?;
+                match rec.as_mut() {
+                    Some(r) => sys.record(r, t)?,
+                    None => drop(sys.sample()?),
                 }
                 last_row_time = t;
             }
@@ -916,13 +920,15 @@ pub fn simulate_observed(
     // not written yet.
     if matches!(status, RunStatus::Terminated { .. }) && sys.time() != last_row_time {
         let t = sys.time();
-        let texts = if rec.is_some() { sys.sample_texts().ok() } else { Some(Vec::new()) };
-        if let (Some(texts), Ok(row)) = (texts, sys.sample()) {
+        // An FMU that cannot be read after it ended leaves the rows before (not an error).
+        if let Ok(row) = sys.sample() {
             if let Some(o) = observer.as_mut() {
                 o.row(t, row);
             }
             if let Some(r) = rec.as_mut() {
-                r.row(t, row, &texts)?;
+                if let Ok(texts) = sys.sample_texts() {
+                    r.row(t, sys.sample()?, &texts)?;
+                }
             }
         }
     }

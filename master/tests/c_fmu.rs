@@ -160,11 +160,11 @@ fn a_string_output_is_recorded_as_quoted_text() {
     assert!(rows.iter().all(|r| r.len() == 3), "{rows:?}");
     let text = std::fs::read_to_string(d.path().join("out/results.csv")).unwrap();
     assert!(text.contains(",\"running, \"\"ok\"\"\","), "RFC 4180 quoting: {text}");
-    // Every recorded output by default, the String one included.
+    // By default every output but the String one (a sweep would give it NaN final values).
     let d2 = tempfile::tempdir().unwrap();
     let (code, stderr, rows) = run_one(d2.path(), &fmu, "stop = 0.2\nstep = 0.1", "");
     assert_eq!(code, Some(0), "{stderr}");
-    assert!(rows.iter().all(|r| r.iter().any(|c| c.starts_with("running"))), "{rows:?}");
+    assert!(rows.iter().all(|r| r.len() == 3 && !r.iter().any(|c| c.starts_with("running"))), "{rows:?}");
 }
 
 /// The harness (`cosim test`) ends a case at the FMU's last successful time too.

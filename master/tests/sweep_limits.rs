@@ -186,6 +186,7 @@ fn an_ensemble_at_explicit_points_draws_the_same_samples_at_each() {
 /// Peak resident memory of `cosim` run as a child, in KiB.
 fn run_measured(args: &[&str], cwd: &Path) -> (std::process::Output, i64) {
     let out = Command::new(env!("CARGO_BIN_EXE_cosim")).args(args).current_dir(cwd).output().unwrap();
+    // SAFETY: rusage is plain integers, for which all-zero bytes are a valid value.
     let mut ru: libc::rusage = unsafe { std::mem::zeroed() };
     // SAFETY: getrusage writes into the struct we own; RUSAGE_CHILDREN covers the waited child.
     unsafe { libc::getrusage(libc::RUSAGE_CHILDREN, &mut ru) };

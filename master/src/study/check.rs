@@ -6,7 +6,7 @@
 use super::{warn_once, Assignment, Connection, Located, SharedParameter, Study};
 use crate::convert::convert_value;
 use crate::error::{suggest, Error, Result};
-use crate::model_description::{readable, Causality, ModelDescription, ScalarVariable, Value};
+use crate::model_description::{readable, Causality, ModelDescription, ScalarVariable, Value, VarType};
 use crate::order::topological_order;
 use crate::signal::Signal;
 use crate::system::{Algorithm, ConnectionSpec, InstanceSpec, SystemSpec, VarRef};
@@ -147,12 +147,18 @@ impl Checker<'_> {
         };
         if let Some(x) = x {
             if var.min.is_some_and(|lo| x < lo) || var.max.is_some_and(|hi| x > hi) {
-                let bound = |b: Option<f64>, none: f64| crate::model_description::readable(b.unwrap_or(none));
-                let (lo, hi) = (bound(var.min, f64::NEG_INFINITY), bound(var.max, f64::INFINITY));
+                let num = |b: Option<f64>, none: f64| readable(b.unwrap_or(none));
+                // A min of f64::MIN_POSITIVE is how an exporter says `> 0` (the XML has no open
+                // bounds; the project's FMUs write it so).
+                let lo = match var.min {
+                    Some(lo) if lo == f64::MIN_POSITIVE => "(0".to_string(),
+                    lo => format!("[{}", num(lo, f64::NEG_INFINITY)),
+                };
+                let hi = num(var.max, f64::INFINITY);
                 return Err(self.err(
                     &a.value,
                     format!(
-                        "`{}` = {x} is outside its range [{lo}, {hi}] (min and max of its model description)",
+                        "`{}` = {x} is outside its range {lo}, {hi}] (min and max of its model description)",
                         self.full(r)
                     ),
                     None,
@@ -544,7 +550,7 @@ impl Checker<'_> {
             None => {
                 for (i, f) in st.fmus.iter().enumerate() {
                     for (v, var) in self.mds[&f.name.value].variables.iter().enumerate() {
-                        if var.causality == Causality::Output {
+                        if var.causality == Causality::Output && var.ty != VarType::String {
                             push(VarRef { instance: i, variable: v }, &mut record);
                         }
                     }
@@ -555,7 +561,7 @@ impl Checker<'_> {
                     if let Some(inst) = name.value.strip_suffix(".*") {
                         let i = self.instance_index(name, inst)?;
                         for (v, var) in self.mds[inst].variables.iter().enumerate() {
-                            if var.causality == Causality::Output {
+                            if var.causality == Causality::Output && var.ty != VarType::String {
                                 push(VarRef { instance: i, variable: v }, &mut record);
                             }
                         }

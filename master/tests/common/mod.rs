@@ -129,6 +129,8 @@ pub fn python_in_process() -> bool {
     *DONE.get_or_init(|| {
         let Some(py) = python() else { return false };
         std::env::set_var("PYTHONPATH", &py.site_packages);
+        // SAFETY: libpython's initialisers are what a Python host runs too; the library is never
+        // unloaded (forgotten below), so no symbol outlives it.
         let lib = unsafe {
             libloading::os::unix::Library::open(
                 Some(&py.libpython),
