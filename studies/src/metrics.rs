@@ -403,6 +403,60 @@ fn whirl_between(t: &[f64], x: &[f64], y: &[f64], omega: Option<&[f64]>, i0: usi
     Whirl { rate, spin, ratio }
 }
 
+/// The wall-contact flag at each sample, and where it came from: the plant's exact account
+/// (in contact over a sample step when `wall.contact_time` grew in it, or the flag says so),
+/// else its flag, else the force, else the model's own definition r > r0.
+fn wall_contact(table: &Table, layout: &Layout, r: &[f64], r0: f64) -> (Vec<bool>, &'static str) {
+    let n = r.len();
+    let flag = table.column(&layout.rotor("wall.contact"));
+    if let Some(acc) = table.column(&layout.rotor("wall.contact_time")) {
+        let c = (0..n).map(|k| (k > 0 && acc[k] > acc[k - 1]) || flag.is_some_and(|f| on(f[k]))).collect();
+        (c, "wall.contact_time")
+    } else if let Some(c) = flag {
+        (c.iter().map(|&v| on(v)).collect(), "wall.contact")
+    } else if let Some(f) = table.column(&layout.rotor("wall.force")) {
+        (f.iter().map(|&v| v > 0.0).collect(), "wall.force")
+    } else {
+        (r.iter().map(|&v| v > r0).collect(), "radius")
+    }
+}
+
+/// Full annular rub: the first time from which the disc whirls `rub_revolutions` while `near`
+/// the wall for at least `rub_fraction` of the time, and whether the run ends so; two pointers
+/// over the travelled whirl angle (monotone).
+fn full_rub(t: &[f64], x: &[f64], y: &[f64], near: &[bool], opts: &Options) -> (Option<f64>, bool) {
+    let n = t.len();
+    let phi = unwrapped_angle(x, y);
+    let mut travelled = vec![0.0; n];
+    let mut near_time = vec![0.0; n];
+    for k in 1..n {
+        travelled[k] = travelled[k - 1] + (phi[k] - phi[k - 1]).abs();
+        near_time[k] = near_time[k - 1] + if near[k - 1] { t[k] - t[k - 1] } else { 0.0 };
+    }
+    let span = TAU * opts.rub_revolutions;
+    let rubbing = |i: usize, j: usize| {
+        let dt = t[j] - t[i];
+        dt > 0.0 && (near_time[j] - near_time[i]) >= opts.rub_fraction * dt
+    };
+    let mut onset = None;
+    let mut j = 0;
+    for i in 0..n {
+        while j < n && travelled[j] - travelled[i] < span {
+            j += 1;
+        }
+        if j == n {
+            break;
+        }
+        if rubbing(i, j) {
+            onset = Some(t[i]);
+            break;
+        }
+    }
+    let at_end =
+        (0..n).rev().find(|&i| travelled[n - 1] - travelled[i] >= span).is_some_and(|i| rubbing(i, n - 1));
+    (onset, at_end)
+}
+
 impl Metrics {
     /// Computes every metric; needs `time`, and `x`, `y` of the rotor.
     pub fn compute(table: &Table, layout: &Layout, setup: &Setup, opts: &Options) -> Result<Metrics> {
@@ -430,56 +484,13 @@ impl Metrics {
         let max_radius = last("r_max").unwrap_or(sampled_max).max(sampled_max);
         let contact_acc = table.column(&layout.rotor("wall.contact_time"));
 
-        // Wall contact flag: the FMU's flag, else the force, else the model's own definition r > r0.
-        let (contact, source): (Vec<bool>, &str) = if let Some(acc) = contact_acc {
-            // In contact over a sample step when the account grew in it (or the flag says so).
-            let flag = table.column(&layout.rotor("wall.contact"));
-            let c =
-                (0..n).map(|k| (k > 0 && acc[k] > acc[k - 1]) || flag.is_some_and(|f| on(f[k]))).collect();
-            (c, "wall.contact_time")
-        } else if let Some(c) = table.column(&layout.rotor("wall.contact")) {
-            (c.iter().map(|&v| on(v)).collect(), "wall.contact")
-        } else if let Some(f) = table.column(&layout.rotor("wall.force")) {
-            (f.iter().map(|&v| v > 0.0).collect(), "wall.force")
-        } else {
-            (r.iter().map(|&v| v > r0).collect(), "radius")
-        };
+        let (contact, source) = wall_contact(table, layout, &r, r0);
         let contact_iv = on_intervals(t, |k| contact[k]);
         let wall_impacts = table.column(&layout.rotor("impacts.wall"));
         let wall_contacts = wall_impacts.and_then(counter_increase).unwrap_or(contact_iv.len() as u64);
 
-        // Full annular rub: two pointers over the travelled whirl angle (monotone).
         let near: Vec<bool> = (0..n).map(|k| contact[k] || r[k] >= opts.rub_radius_ratio * r0).collect();
-        let phi = unwrapped_angle(x, y);
-        let mut travelled = vec![0.0; n];
-        let mut near_time = vec![0.0; n];
-        for k in 1..n {
-            travelled[k] = travelled[k - 1] + (phi[k] - phi[k - 1]).abs();
-            near_time[k] = near_time[k - 1] + if near[k - 1] { t[k] - t[k - 1] } else { 0.0 };
-        }
-        let span = TAU * opts.rub_revolutions;
-        let rubbing = |i: usize, j: usize| {
-            let dt = t[j] - t[i];
-            dt > 0.0 && (near_time[j] - near_time[i]) >= opts.rub_fraction * dt
-        };
-        let mut full_rub_onset = None;
-        let mut j = 0;
-        for i in 0..n {
-            while j < n && travelled[j] - travelled[i] < span {
-                j += 1;
-            }
-            if j == n {
-                break;
-            }
-            if rubbing(i, j) {
-                full_rub_onset = Some(t[i]);
-                break;
-            }
-        }
-        let full_rub_at_end = (0..n)
-            .rev()
-            .find(|&i| travelled[n - 1] - travelled[i] >= span)
-            .is_some_and(|i| rubbing(i, n - 1));
+        let (full_rub_onset, full_rub_at_end) = full_rub(t, x, y, &near, opts);
 
         // Whirl over the end window.
         let omega = table.column(&layout.rotor("omega"));
