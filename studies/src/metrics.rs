@@ -457,6 +457,82 @@ fn full_rub(t: &[f64], x: &[f64], y: &[f64], near: &[bool], opts: &Options) -> (
     (onset, at_end)
 }
 
+/// When the pins went in and out, from the pins' `inserted` line, else their protrusions
+/// (all at the target, within `protrusion_tol`), else the setup's fixed protrusion.
+struct Insertion {
+    /// At each sample.
+    inserted: Vec<bool>,
+    /// Pins stand at a fixed protrusion throughout (nothing recorded about them).
+    pins_fixed: bool,
+    pins_target: Option<f64>,
+    pins_inserted_at: Option<f64>,
+    pins_full_at: Option<f64>,
+    pins_command_at: Option<f64>,
+    pins_retract_command_at: Option<f64>,
+    pins_retracted_at: Option<f64>,
+}
+
+fn insertion(table: &Table, layout: &Layout, setup: &Setup, opts: &Options) -> Insertion {
+    let t = table.time();
+    let n = t.len();
+    let np = setup.pin_count();
+    let prot: Vec<&[f64]> = (1..=np).filter_map(|i| table.column(&layout.pin_protrusion(i))).collect();
+    let prot = if prot.len() == np && np > 0 { Some(prot) } else { None };
+    let inserted_col = table.column(&layout.pins("inserted"));
+    let min_prot = |k: usize| prot.as_ref().map(|p| p.iter().map(|c| c[k]).fold(f64::INFINITY, f64::min));
+    let pins_target = setup.protrusion.or_else(|| {
+        let m = (0..n).filter_map(min_prot).filter(|v| v.is_finite()).fold(0.0, f64::max);
+        (m > 0.0).then_some(m)
+    });
+    let pins_fixed = np > 0 && prot.is_none() && inserted_col.is_none();
+    let full = |k: usize| match (min_prot(k), pins_target) {
+        (Some(m), Some(tg)) => m >= tg - opts.protrusion_tol,
+        _ => false,
+    };
+    let inserted: Vec<bool> = if np == 0 {
+        vec![false; n]
+    } else if let Some(c) = inserted_col {
+        c.iter().map(|&v| on(v)).collect()
+    } else if prot.is_some() {
+        (0..n).map(full).collect()
+    } else {
+        vec![setup.protrusion.is_some_and(|l| l > 0.0); n]
+    };
+    let (pins_inserted_at, pins_full_at) = if pins_fixed {
+        (None, None)
+    } else {
+        (first_where(t, |k| inserted[k]), if prot.is_some() { first_where(t, full) } else { None })
+    };
+    let command = table.column(&layout.controller("command"));
+    let pins_command_at = command.and_then(|c| first_where(t, |k| c[k] > 0.5));
+    let pins_retract_command_at = command.and_then(|c| {
+        let from = pins_command_at?;
+        first_where(t, |k| t[k] > from && c[k] < -0.5)
+    });
+    let pins_retracted_at = pins_full_at.or(pins_inserted_at).and_then(|from| {
+        if prot.is_some() {
+            first_where(t, |k| {
+                t[k] > from && min_prot(k).is_some() && {
+                    let p = prot.as_ref().unwrap();
+                    p.iter().all(|c| c[k] <= opts.protrusion_tol)
+                }
+            })
+        } else {
+            first_where(t, |k| t[k] > from && !inserted[k])
+        }
+    });
+    Insertion {
+        inserted,
+        pins_fixed,
+        pins_target,
+        pins_inserted_at,
+        pins_full_at,
+        pins_command_at,
+        pins_retract_command_at,
+        pins_retracted_at,
+    }
+}
+
 impl Metrics {
     /// Computes every metric; needs `time`, and `x`, `y` of the rotor.
     pub fn compute(table: &Table, layout: &Layout, setup: &Setup, opts: &Options) -> Result<Metrics> {
@@ -521,52 +597,17 @@ impl Metrics {
         let pin_force_peak = last("pin.force_max").or_else(|| pin_force_max.iter().copied().reduce(f64::max));
         let pin_impacts = table.column(&layout.rotor("impacts.pins")).and_then(counter_increase);
 
-        let prot: Vec<&[f64]> = (1..=np).filter_map(|i| table.column(&layout.pin_protrusion(i))).collect();
-        let prot = if prot.len() == np && np > 0 { Some(prot) } else { None };
-        let inserted_col = table.column(&layout.pins("inserted"));
-        let min_prot = |k: usize| prot.as_ref().map(|p| p.iter().map(|c| c[k]).fold(f64::INFINITY, f64::min));
-        let pins_target = setup.protrusion.or_else(|| {
-            let m = (0..n).filter_map(min_prot).filter(|v| v.is_finite()).fold(0.0, f64::max);
-            (m > 0.0).then_some(m)
-        });
-        let pins_fixed = np > 0 && prot.is_none() && inserted_col.is_none();
-        let full = |k: usize| match (min_prot(k), pins_target) {
-            (Some(m), Some(tg)) => m >= tg - opts.protrusion_tol,
-            _ => false,
-        };
-        let inserted: Vec<bool> = if np == 0 {
-            vec![false; n]
-        } else if let Some(c) = inserted_col {
-            c.iter().map(|&v| on(v)).collect()
-        } else if prot.is_some() {
-            (0..n).map(full).collect()
-        } else {
-            vec![setup.protrusion.is_some_and(|l| l > 0.0); n]
-        };
+        let Insertion {
+            inserted,
+            pins_fixed,
+            pins_target,
+            pins_inserted_at,
+            pins_full_at,
+            pins_command_at,
+            pins_retract_command_at,
+            pins_retracted_at,
+        } = insertion(table, layout, setup, opts);
         let pins_in_intervals = on_intervals(t, |k| inserted[k]);
-        let (pins_inserted_at, pins_full_at) = if pins_fixed {
-            (None, None)
-        } else {
-            (first_where(t, |k| inserted[k]), if prot.is_some() { first_where(t, full) } else { None })
-        };
-        let command = table.column(&layout.controller("command"));
-        let pins_command_at = command.and_then(|c| first_where(t, |k| c[k] > 0.5));
-        let pins_retract_command_at = command.and_then(|c| {
-            let from = pins_command_at?;
-            first_where(t, |k| t[k] > from && c[k] < -0.5)
-        });
-        let pins_retracted_at = pins_full_at.or(pins_inserted_at).and_then(|from| {
-            if prot.is_some() {
-                first_where(t, |k| {
-                    t[k] > from && min_prot(k).is_some() && {
-                        let p = prot.as_ref().unwrap();
-                        p.iter().all(|c| c[k] <= opts.protrusion_tol)
-                    }
-                })
-            } else {
-                first_where(t, |k| t[k] > from && !inserted[k])
-            }
-        });
         let insertion_duration = match (pins_inserted_at.or(pins_full_at), pins_command_at) {
             (Some(f), Some(c)) => Some(f - c),
             _ => None,
