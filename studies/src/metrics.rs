@@ -597,22 +597,14 @@ impl Metrics {
         let pin_force_peak = last("pin.force_max").or_else(|| pin_force_max.iter().copied().reduce(f64::max));
         let pin_impacts = table.column(&layout.rotor("impacts.pins")).and_then(counter_increase);
 
-        let Insertion {
-            inserted,
-            pins_fixed,
-            pins_target,
-            pins_inserted_at,
-            pins_full_at,
-            pins_command_at,
-            pins_retract_command_at,
-            pins_retracted_at,
-        } = insertion(table, layout, setup, opts);
-        let pins_in_intervals = on_intervals(t, |k| inserted[k]);
-        let insertion_duration = match (pins_inserted_at.or(pins_full_at), pins_command_at) {
+        let ins = insertion(table, layout, setup, opts);
+        let pins_in_intervals = on_intervals(t, |k| ins.inserted[k]);
+        let insertion_duration = match (ins.pins_inserted_at.or(ins.pins_full_at), ins.pins_command_at) {
             (Some(f), Some(c)) => Some(f - c),
             _ => None,
         };
-        let t_in = pins_inserted_at.or(pins_full_at).or(if pins_fixed { Some(t_start) } else { None });
+        let t_in =
+            ins.pins_inserted_at.or(ins.pins_full_at).or(if ins.pins_fixed { Some(t_start) } else { None });
         // The account's growth over the sample steps ending at the samples where `keep` holds.
         let accrued = |keep: &dyn Fn(usize) -> bool| {
             contact_acc.map(|a| (1..n).filter(|&k| keep(k)).map(|k| (a[k] - a[k - 1]).max(0.0)).sum::<f64>())
@@ -624,8 +616,8 @@ impl Metrics {
             (time, count, rmax)
         });
         let wall_pins_in = t_in.map(|_| {
-            accrued(&|k| inserted[k] && inserted[k - 1])
-                .unwrap_or_else(|| total(&on_intervals(t, |k| contact[k] && inserted[k])))
+            accrued(&|k| ins.inserted[k] && ins.inserted[k - 1])
+                .unwrap_or_else(|| total(&on_intervals(t, |k| contact[k] && ins.inserted[k])))
         });
         let first_contact = last("wall.first_contact").filter(|t0| *t0 >= 0.0);
 
@@ -670,14 +662,14 @@ impl Metrics {
             pin_force_max,
             lost_steps,
             pin_force_peak,
-            pins_fixed,
-            pins_target,
-            pins_command_at,
-            pins_inserted_at,
-            pins_full_at,
+            pins_fixed: ins.pins_fixed,
+            pins_target: ins.pins_target,
+            pins_command_at: ins.pins_command_at,
+            pins_inserted_at: ins.pins_inserted_at,
+            pins_full_at: ins.pins_full_at,
             insertion_duration,
-            pins_retract_command_at,
-            pins_retracted_at,
+            pins_retract_command_at: ins.pins_retract_command_at,
+            pins_retracted_at: ins.pins_retracted_at,
             pins_in_time: total(&pins_in_intervals),
             wall_contact_time_pins_in: wall_pins_in,
             pins_in_intervals,
