@@ -108,16 +108,29 @@ enum Drive {
     Prescribed,
 }
 
+/// The unit vectors (cos, sin) of the pins' angles.
+pub(crate) fn pin_dirs(p: &RotorParams) -> [(f64, f64); MAX_PINS] {
+    p.pin_angles.map(|a| {
+        let (s, c) = a.sin_cos();
+        (c, s)
+    })
+}
+
 impl Plant {
     pub(crate) fn new(p: &RotorParams, u: &RotorInputs) -> Plant {
+        Plant::with_pin_dirs(p, u, &pin_dirs(p))
+    }
+
+    /// [`Plant::new`] with the pins' directions (cos, sin) of their angles given (see
+    /// [`pin_dirs`]): the rotor keeps them, so a communication step takes no `sin_cos` for them.
+    pub(crate) fn with_pin_dirs(p: &RotorParams, u: &RotorInputs, dirs: &[(f64, f64); MAX_PINS]) -> Plant {
         let mut pins = [(0usize, 0.0, 0.0); MAX_PINS];
         let mut npins = 0;
-        for i in 0..p.pin_count.min(MAX_PINS) {
+        for (i, (&(c, s), &pr)) in dirs.iter().zip(&u.protrusion).enumerate().take(p.pin_count) {
             // A pin at zero protrusion is flush with the wall: the wall carries the load.
-            if u.protrusion[i] > 0.0 {
+            if pr > 0.0 {
                 // A protrusion that is r0 up to rounding (geometry::within_gap) is r0.
-                let rho = p.r_bearing - u.protrusion[i].min(p.gap());
-                let (s, c) = p.pin_angles[i].sin_cos();
+                let rho = p.r_bearing - pr.min(p.gap());
                 pins[npins] = (i, rho * c, rho * s);
                 npins += 1;
             }
@@ -360,6 +373,20 @@ impl Plant {
             return None;
         }
         self.contact_at(j, q[0], q[1]).map(|c| (-c.delta, c.n[0] * q[3] + c.n[1] * q[4], c.w))
+    }
+
+    /// Rate of the slip's own dynamics at contact `j` and state `q`, 1/s: d(dv_t/dt)/dv_t of the
+    /// regularised friction, mu N v_reg^2 / (v_t^2 + v_reg^2)^(3/2) (1/m + lever^2 / I) (the
+    /// friction accelerates the disc along t and spins it about B). Large only for a slip near
+    /// v_reg: there an explicit step is unstable unless h is below ~3 / rate.
+    pub(crate) fn slip_rate(&self, j: usize, q: &[f64]) -> f64 {
+        let Some(c) = self.contact_at(j, q[0], q[1]) else { return 0.0 };
+        let law = self.law_of(j);
+        let ddot = c.n[0] * q[3] + c.n[1] * q[4];
+        let nf = self.normal(&law, c.delta.max(0.0), ddot).1;
+        let vt = -c.n[1] * q[3] + c.n[0] * q[4] + q[5] * c.lever;
+        let root2 = vt * vt + self.v_reg2;
+        law.mu * nf * self.v_reg2 / (root2 * root2.sqrt()) * (self.inv_m + c.lever * c.lever * self.inv_i)
     }
 
     /// Force exponent of contact `j` (restitution law).

@@ -86,6 +86,10 @@ pub struct Rotor {
     y: [f64; NY],
     integ: Integrator,
     contacts: bool,
+    /// The inputs of the last `advance` call (the integrator's FSAL across calls holds for them).
+    inputs: RotorInputs,
+    /// The pins' directions, from `params` ([`dynamics::pin_dirs`]).
+    pin_dirs: [(f64, f64); MAX_PINS],
 }
 
 impl Rotor {
@@ -95,7 +99,9 @@ impl Rotor {
         let q = params.q0;
         let mut integ = Integrator::default();
         integ.r_max = q[0].hypot(q[1]);
-        Ok(Rotor { params, t: 0.0, y: [q[0], q[1], q[2], q[3], q[4], q[5], 0.0, 0.0], integ, contacts: true })
+        let pin_dirs = dynamics::pin_dirs(&params);
+        let y = [q[0], q[1], q[2], q[3], q[4], q[5], 0.0, 0.0];
+        Ok(Rotor { params, t: 0.0, y, integ, contacts: true, inputs: RotorInputs::default(), pin_dirs })
     }
 
     /// Check a rotor that did not come from [`Rotor::new`] (a restored FMU state) with the rules
@@ -159,10 +165,11 @@ impl Rotor {
     /// the contact code leaves contact-free runs untouched).
     pub fn set_contacts_enabled(&mut self, on: bool) {
         self.contacts = on;
+        self.integ.end = None;
     }
 
     fn plant(&self, inputs: &RotorInputs) -> Plant {
-        let mut p = Plant::new(&self.params, inputs);
+        let mut p = Plant::with_pin_dirs(&self.params, inputs, &self.pin_dirs);
         p.contacts = self.contacts;
         if p.restitution() {
             for (j, &v) in self.integ.onset_speed.iter().enumerate() {
@@ -192,6 +199,10 @@ impl Rotor {
         if !t_end.is_finite() || t_end < self.t {
             return Err(format!("rotor: cannot advance from t = {} to t = {}", self.t, t_end));
         }
+        if *inputs != self.inputs {
+            self.integ.end = None;
+            self.inputs = *inputs;
+        }
         let mut plant = self.plant(inputs);
         if self.params.drive_mode == DriveMode::Prescribed && self.y[5] != inputs.speed_set {
             let e0 = plant.energy(&self.y);
@@ -212,7 +223,7 @@ impl Rotor {
 
     fn outputs_of(&self, plant: &Plant) -> RotorOutputs {
         let q = &self.y;
-        let sc = q[2].sin_cos();
+        let sc = self.integ.end_angle(q).unwrap_or_else(|| q[2].sin_cos());
         let c = plant.contact_sum_sc(q, sc);
         RotorOutputs {
             x: q[0],

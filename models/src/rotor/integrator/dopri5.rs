@@ -17,6 +17,9 @@ const FAC_MAX: f64 = 5.0;
 /// Floor (and initial value after a switch) of the PI controller's previous error (the dopri5
 /// code's facold = 1e-4): an exact step does not blow up the next one.
 pub(super) const FAC_OLD_MIN: f64 = 1e-4;
+/// Below this error an accepted step grows by the full 1 / FAC_MIN: err^0.17 / fac_old^0.04 /
+/// SAFETY < FAC_MIN holds for every fac_old >= FAC_OLD_MIN once err < 8.1e-8.
+const ERR_MAX_GROWTH: f64 = 1e-8;
 
 // Dormand-Prince 5(4) coefficients.
 const C2: f64 = 1.0 / 5.0;
@@ -90,6 +93,12 @@ impl Integrator {
 
     /// DOPRI5 PI controller: new step after a trial with error `err` (order 5, exponent 1/5).
     pub(super) fn dp_control(&mut self, h: f64, err: f64, accepted: bool) -> f64 {
+        if accepted && err < ERR_MAX_GROWTH {
+            // The clamp's result whatever fac_old is (a free-flight step held to the
+            // communication step has err ~1e-7 or less): no powf.
+            self.fac_old = err.max(FAC_OLD_MIN);
+            return self.after_accept(h, h / FAC_MIN);
+        }
         let expo = 0.2 - 0.75 * BETA;
         let fac11 = err.max(ERR_FLOOR).powf(expo);
         if accepted {
@@ -103,13 +112,13 @@ impl Integrator {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
     use crate::rotor::params::{RotorInputs, RotorParams};
 
     /// The free-flight problem of the RODAS5 order test (nonlinear through the unbalance) and
     /// its initial state.
-    fn problem() -> (Plant, Y) {
+    pub(in crate::rotor::integrator) fn problem() -> (Plant, Y) {
         let p = RotorParams { c1: 0.3, eps: 5e-3, ..Default::default() };
         let u = RotorInputs { torque: 0.7, load: [3.0, -2.0], ..Default::default() };
         let mut plant = Plant::new(&p, &u);
@@ -117,22 +126,51 @@ mod tests {
         (plant, [1e-3, -2e-3, 0.3, 0.05, -0.02, 60.0, 0.0, 0.0])
     }
 
-    /// Largest error of the six mechanical states, relative to |y| + 1e-3.
-    fn rel_err(y: &Y, exact: &Y) -> f64 {
-        (0..6).map(|i| ((y[i] - exact[i]) / (exact[i].abs() + 1e-3)).abs()).fold(0.0, f64::max)
+    /// Largest error of the six mechanical states, relative to |scale| + 1e-3.
+    pub(in crate::rotor::integrator) fn rel_err_to(y: &Y, exact: &Y, scale: &Y) -> f64 {
+        (0..6).map(|i| ((y[i] - exact[i]) / (scale[i].abs() + 1e-3)).abs()).fold(0.0, f64::max)
     }
 
-    /// `n` fixed DOPRI5 steps over [0, t_end] from `y0`, with FSAL as in `advance`.
-    fn fixed_steps(plant: &Plant, y0: &Y, t_end: f64, n: usize) -> Y {
+    /// Largest error of the six mechanical states, relative to |y| + 1e-3.
+    pub(in crate::rotor::integrator) fn rel_err(y: &Y, exact: &Y) -> f64 {
+        rel_err_to(y, exact, exact)
+    }
+
+    /// A trial step of one explicit method: (integrator, plant, tol, angle, y0, f0, h).
+    pub(in crate::rotor::integrator) type Step =
+        fn(&mut Integrator, &Plant, &Tol, &Angle, &Y, &Y, f64) -> Trial;
+
+    /// `n` fixed steps of `step` over [0, t_end] from `y0`, with FSAL as in `advance`.
+    pub(in crate::rotor::integrator) fn fixed_steps_of(
+        step: Step,
+        plant: &Plant,
+        y0: &Y,
+        t_end: f64,
+        n: usize,
+    ) -> Y {
         let mut it = Integrator::default();
         let tol = Integrator::tol(1.0, 1.0);
         let h = t_end / n as f64;
         let (mut y, mut f) = (*y0, it.f(plant, y0));
         for _ in 0..n {
-            let tr = it.dopri(plant, &tol, &Angle::new(y[2]), &y, &f, h);
+            let tr = step(&mut it, plant, &tol, &Angle::new(y[2]), &y, &f, h);
             (y, f) = (tr.y1, tr.f1);
         }
         y
+    }
+
+    /// The observed orders of `step` at fixed steps, from `n` to 2n and 2n to 4n steps over
+    /// 0.2 s, against 32n steps.
+    pub(in crate::rotor::integrator) fn observed_orders(step: Step, n: usize) -> [f64; 2] {
+        let (plant, y0) = problem();
+        let run = |k: usize| fixed_steps_of(step, &plant, &y0, 0.2, k);
+        let exact = run(32 * n);
+        let [e1, e2, e3] = [n, 2 * n, 4 * n].map(|k| rel_err(&run(k), &exact));
+        [(e1 / e2).log2(), (e2 / e3).log2()]
+    }
+
+    fn fixed_steps(plant: &Plant, y0: &Y, t_end: f64, n: usize) -> Y {
+        fixed_steps_of(Integrator::dopri, plant, y0, t_end, n)
     }
 
     /// DOPRI5 at fixed steps: halving the step divides the global error by 2^5, since the
@@ -141,14 +179,8 @@ mod tests {
     /// order is 4.3-4.6 at 3-6 ms: the tableau is tuned for a small 5th-order error constant).
     #[test]
     fn dopri5_converges_with_order_five() {
-        let (plant, y0) = problem();
-        let t_end = 0.2;
-        let exact = fixed_steps(&plant, &y0, t_end, 4096);
-        let err = |n: usize| rel_err(&fixed_steps(&plant, &y0, t_end, n), &exact);
-        let (e1, e2, e3) = (err(128), err(256), err(512));
-        for (a, b) in [(e1, e2), (e2, e3)] {
-            let order = (a / b).log2();
-            assert!((4.6..5.4).contains(&order), "observed order {order} ({a:e} -> {b:e})");
+        for order in observed_orders(Integrator::dopri, 128) {
+            assert!((4.6..5.4).contains(&order), "observed order {order}");
         }
     }
 

@@ -1,5 +1,6 @@
 //! Adaptive integrator with contact-event location: Dormand-Prince 5(4) in free flight,
-//! Rosenbrock RODAS5 while a contact is active.
+//! Dormand-Prince 8(5,3) in a sliding pin impact, Rosenbrock RODAS5 in wall contact and where
+//! a slip is near zero.
 //!
 //! Why our own: the crates looked at do not fit the plant. `ode_solvers` (Dopri5/Dop853) has no
 //! event location and no access to its step state; `differential-equations` has events (Brent on
@@ -15,9 +16,15 @@
 //! input work, integrated with the same stages).
 //! * Free flight: DOPRI5 with FSAL, PI step control (beta 0.04) and its 4th-order dense output
 //!   (Hairer-Norsett-Wanner, "Solving ODEs I", II.5 and the dopri5 code).
+//! * Sliding pin impact: DOP853 (see `dop853.rs`: ~6 steps per 55 us impact where RODAS5 took
+//!   ~24), while h times the slip's rate ([`Plant::slip_rate`]) stays within its stability
+//!   bound and no trial fails on the friction's kink ([`ERR_KINK`]); then RODAS5 takes the rest
+//!   of the impact. Measured on the 20 s run-up with four pins: 1.26x fewer instructions per
+//!   pin impact (BENCHMARKS.md section 5); in the slow phase most of an impact's work is the
+//!   slip's passage through zero, which stays RODAS5's.
 //! * Contact: regularised friction with a slip below v_reg is stiff, with an eigenvalue
 //!   ~ mu N / (m_eff v_reg) ~ 4e6 1/s in rolling (docs/model.md, contact stiffness). Every
-//!   contact onset hands the step to RODAS5 (Di Marzo's coefficients, Hairer-Wanner "Solving
+//!   wall onset hands the step to RODAS5 (Di Marzo's coefficients, Hairer-Wanner "Solving
 //!   ODEs II"; 8 stages, order 5(4), L-stable, stiffly accurate), with the analytic Jacobian of
 //!   `Plant::jacobian` (checked against central differences by its unit test in dynamics.rs)
 //!   taken on the located contact set, and a cubic Hermite dense output for the event search.
@@ -48,6 +55,7 @@
 //! * `trial.rs`: what a trial step is made of: stage evaluation with the rotated angle, stage
 //!   combination, the error norm, the result with its dense output;
 //! * `dopri5.rs`: the Dormand-Prince tableau, its trial step and PI step control;
+//! * `dop853.rs`: the Dormand-Prince 8(5,3) tableau, its trial step and step control;
 //! * `rodas5.rs`: the RODAS5 tableau, its trial step and predictive step control;
 //! * `stage_solver.rs`: the linear stage solve of a Rosenbrock step;
 //! * `events.rs`: contact onset and release: location on the dense output, the contact set;
@@ -58,6 +66,7 @@
 #![allow(clippy::needless_range_loop, clippy::excessive_precision)]
 
 mod diagnostics;
+mod dop853;
 mod dopri5;
 mod events;
 mod rodas5;
@@ -100,6 +109,10 @@ const END_STRETCH: f64 = 1e-3;
 const SAFETY: f64 = 0.9;
 /// Floor of the error in the controllers: keeps `powf` and the division finite on an exact step.
 const ERR_FLOOR: f64 = 1e-300;
+/// Error of a rejected DOP853 trial beyond which the step met the friction's kink rather than
+/// being a little too long (a step aims at 0.6, a smooth field gives at most ~3^8 / 0.6 ~ 1e4
+/// after the largest growth, but such growth follows only an accurate step).
+const ERR_KINK: f64 = 10.0;
 /// Error taken for a trial that turned non-finite: shrinks the step by the controllers' limit.
 const ERR_NON_FINITE: f64 = 1e10;
 
@@ -114,6 +127,8 @@ fn time_res(t: f64) -> f64 {
 pub enum Method {
     /// Dormand-Prince 5(4).
     Explicit,
+    /// Dormand-Prince 8(5,3) (a sliding pin impact).
+    Explicit8,
     /// RODAS5 Rosenbrock (contact).
     Rosenbrock,
 }
@@ -156,6 +171,19 @@ pub(crate) struct Integrator {
     pub first_wall: f64,
     pub stats: SolverStats,
     pub max_steps: u64,
+    /// Where the last `advance` call ended: its state, f there and (sin, cos) of its angle, the
+    /// next call's f0 if it starts there with the same plant (the owner clears it when the
+    /// inputs change).
+    pub end: Option<StepEnd>,
+}
+
+/// The end of an `advance` call (see [`Integrator::end`]).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub(crate) struct StepEnd {
+    y: Y,
+    f: Y,
+    s: f64,
+    c: f64,
 }
 
 impl Default for Integrator {
@@ -181,6 +209,7 @@ impl Default for Integrator {
             first_wall: -1.0,
             stats: SolverStats::default(),
             max_steps: DEFAULT_MAX_STEPS,
+            end: None,
         }
     }
 }
@@ -214,6 +243,12 @@ impl Integrator {
         self.active.iter().any(|&a| a)
     }
 
+    /// Whether a step of `h` of an explicit method would be unstable on the slip of a located
+    /// contact: h times the slip's rate ([`Plant::slip_rate`]) beyond DOP853's real-axis bound.
+    fn slip_stiff(&self, plant: &Plant, y: &Y, h: f64) -> bool {
+        (0..NC).any(|j| self.active[j] && h * plant.slip_rate(j, y) > dop853::STABLE_H_LAMBDA)
+    }
+
     /// Switch to method `m` (counted), restarting the controllers' memory of past steps.
     fn set_method(&mut self, m: Method) {
         if self.method != m {
@@ -236,12 +271,18 @@ impl Integrator {
         t_end: f64,
     ) -> Result<(), String> {
         let tol = Self::tol(rtol, atol);
+        let events = self.stats.events;
         self.sync_contacts(plant, *t, y);
         let mut g = [0.0; NC];
         plant.penetrations(y[0], y[1], &mut g);
         self.peak = g.map(|gj| gj.max(0.0));
-        let mut f0 = self.f(plant, y);
-        let mut a0 = Angle::new(y[2]);
+        // FSAL across calls: the last call ended where this one starts, with the same plant.
+        let (mut f0, mut a0) = match self.end.take() {
+            Some(e) if e.y == *y && self.stats.events == events => {
+                (e.f, Angle { theta: y[2], s: e.s, c: e.c })
+            }
+            _ => (self.f(plant, y), Angle::new(y[2])),
+        };
         if self.h.is_nan() || self.h <= 0.0 {
             self.h = H_INIT;
         }
@@ -269,8 +310,12 @@ impl Integrator {
             if h.is_nan() || h <= time_res(*t) {
                 return Err(format!("rotor: step size underflow (h = {h:e}) at t = {}", *t));
             }
+            if self.method == Method::Explicit8 && self.slip_stiff(plant, y, h) {
+                self.set_method(Method::Rosenbrock);
+            }
             let trial = match self.method {
                 Method::Explicit => Some(self.dopri(plant, &tol, &a0, y, &f0, h)),
+                Method::Explicit8 => Some(self.dop853(plant, &tol, &a0, y, &f0, h)),
                 Method::Rosenbrock => {
                     if jac.is_none() {
                         jac = Some(self.jacobian(plant, &a0, y));
@@ -286,8 +331,15 @@ impl Integrator {
                 let err = if err.is_finite() { err } else { ERR_NON_FINITE };
                 self.h = match self.method {
                     Method::Explicit => self.dp_control(h, err, false),
+                    Method::Explicit8 => self.dp8_control(h, err, false),
                     Method::Rosenbrock => self.ros_control(h, err, false),
                 };
+                if self.method == Method::Explicit8 && err > ERR_KINK {
+                    // Not a step a bit too long: the slip reached its kink at zero (a slow
+                    // disc), where the friction is stiff. RODAS5 takes the rest of the impact.
+                    self.set_method(Method::Rosenbrock);
+                    jac = None;
+                }
                 self.rejected_last = true;
                 pending = None;
                 continue;
@@ -320,6 +372,7 @@ impl Integrator {
             }
             let h_new = match self.method {
                 Method::Explicit => self.dp_control(h, tr.err, true),
+                Method::Explicit8 => self.dp8_control(h, tr.err, true),
                 Method::Rosenbrock => self.ros_control(h, tr.err, true),
             };
             self.rejected_last = false;
@@ -340,11 +393,16 @@ impl Integrator {
                 }
             }
             match self.method {
-                // Any contact is handed to RODAS5 at once: slip below v_reg is stiff, and even an
-                // elastic impact takes fewer RODAS5 than DOPRI5 steps at these tolerances.
-                Method::Explicit => {
-                    if self.any_active() {
+                // The wall is handed to RODAS5 at once (a slip below v_reg is stiff, and a
+                // chattering or rolling contact is RODAS5's work); a pin impact to DOP853 while
+                // the disc slides on it, to RODAS5 if its slip is near zero.
+                Method::Explicit | Method::Explicit8 => {
+                    if self.active[0] || (self.any_active() && self.slip_stiff(plant, y, self.h)) {
                         self.set_method(Method::Rosenbrock);
+                    } else if self.any_active() {
+                        self.set_method(Method::Explicit8);
+                    } else {
+                        self.set_method(Method::Explicit);
                     }
                 }
                 Method::Rosenbrock => {
@@ -361,6 +419,12 @@ impl Integrator {
                 }
             }
         }
+        self.end = Some(StepEnd { y: *y, f: f0, s: a0.s, c: a0.c });
         Ok(())
+    }
+
+    /// (sin, cos) of theta at state `y` if the last call ended there (exact, `sin_cos`'s).
+    pub(crate) fn end_angle(&self, y: &Y) -> Option<(f64, f64)> {
+        self.end.as_ref().filter(|e| e.y == *y).map(|e| (e.s, e.c))
     }
 }

@@ -16,6 +16,8 @@ pub(super) enum Dense {
     Dp([Y; 5]),
     /// Cubic Hermite on (y0, y1, h f0, h f1), for the Rosenbrock steps.
     Hermite([Y; 4]),
+    /// DOP853's continuous extension of order 7: y0, then the dop853 code's rcont1..8.
+    Dop853([Y; 8]),
 }
 
 impl Dense {
@@ -28,6 +30,11 @@ impl Dense {
             Dense::Hermite([y0, y1, hf0, hf1]) => {
                 let d = y1[i] - y0[i];
                 y0[i] + s * d + s * (s - 1.0) * ((1.0 - 2.0 * s) * d + (s - 1.0) * hf0[i] + s * hf1[i])
+            }
+            Dense::Dop853(r) => {
+                let (u, w) = (s, 1.0 - s);
+                let inner = r[5][i] + w * (r[6][i] + u * r[7][i]);
+                r[0][i] + u * (r[1][i] + w * (r[2][i] + u * (r[3][i] + w * (r[4][i] + u * inner))))
             }
         }
     }
