@@ -660,7 +660,7 @@ fn print_info(md: &ModelDescription) {
                 v.variability.to_string(),
                 v.ty.to_string(),
                 v.start.as_ref().map(shown).unwrap_or_default(),
-                v.min.map(readable).unwrap_or_default(),
+                v.min.map(shown_min).unwrap_or_default(),
                 v.max.map(readable).unwrap_or_default(),
                 v.unit.clone().unwrap_or_default(),
                 v.description.clone().unwrap_or_default()
@@ -669,6 +669,16 @@ fn print_info(md: &ModelDescription) {
     }
     for w in &md.warnings {
         println!("warning: {w}");
+    }
+}
+
+/// A lower bound for the table: `> 0` for `f64::MIN_POSITIVE`, how an exporter writes an open
+/// bound at 0 (the XML has no open bounds), instead of 2.22507385851e-308.
+fn shown_min(x: f64) -> String {
+    if x == f64::MIN_POSITIVE {
+        "> 0".into()
+    } else {
+        readable(x)
     }
 }
 

@@ -139,6 +139,9 @@ fn info_shows_ranges_and_readable_numbers_and_json() {
     let count = out.lines().find(|l| l.starts_with("count ")).unwrap();
     let cells: Vec<&str> = count.split_whitespace().collect();
     assert_eq!(&cells[..7], ["count", "parameter", "fixed", "Integer", "4", "1", "8"], "{count}");
+    // `lead` > 0: the XML's min is f64::MIN_POSITIVE, shown as the open bound it stands for.
+    let lead = out.lines().find(|l| l.starts_with("lead ")).unwrap();
+    assert!(lead.contains(" > 0 ") && !lead.contains("e-308"), "{lead}");
 
     let o = cosim(&[&"info", &"--json", &fmu]);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
