@@ -95,6 +95,8 @@ pub(crate) struct Plant {
     v_reg2: f64,
     /// Active pins: (original index, tip x, tip y).
     npins: usize,
+    /// Where pin i is in `pins` ([`NO_SLOT`]: retracted or absent).
+    slot: [usize; MAX_PINS],
     pins: [(usize, f64, f64); MAX_PINS],
     drive: Drive,
     load: [f64; 2],
@@ -107,6 +109,9 @@ enum Drive {
     Speed { set: f64, gain: f64, tmax: f64 },
     Prescribed,
 }
+
+/// [`Plant`]'s slot of a pin that is not in contact's reach (retracted or absent).
+const NO_SLOT: usize = usize::MAX;
 
 /// The unit vectors (cos, sin) of the pins' angles.
 pub(crate) fn pin_dirs(p: &RotorParams) -> [(f64, f64); MAX_PINS] {
@@ -125,6 +130,7 @@ impl Plant {
     /// [`pin_dirs`]): the rotor keeps them, so a communication step takes no `sin_cos` for them.
     pub(crate) fn with_pin_dirs(p: &RotorParams, u: &RotorInputs, dirs: &[(f64, f64); MAX_PINS]) -> Plant {
         let mut pins = [(0usize, 0.0, 0.0); MAX_PINS];
+        let mut slot = [NO_SLOT; MAX_PINS];
         let mut npins = 0;
         for (i, (&(c, s), &pr)) in dirs.iter().zip(&u.protrusion).enumerate().take(p.pin_count) {
             // A pin at zero protrusion is flush with the wall: the wall carries the load.
@@ -132,6 +138,7 @@ impl Plant {
                 // A protrusion that is r0 up to rounding (geometry::within_gap) is r0.
                 let rho = p.r_bearing - pr.min(p.gap());
                 pins[npins] = (i, rho * c, rho * s);
+                slot[i] = npins;
                 npins += 1;
             }
         }
@@ -176,6 +183,7 @@ impl Plant {
             v_reg2: p.v_reg * p.v_reg,
             npins,
             pins,
+            slot,
             drive,
             load: u.load,
             contacts: true,
@@ -346,10 +354,28 @@ impl Plant {
             let r2 = x * x + y * y;
             (r2 > 0.0).then(|| self.wall_contact(x, y, r2))
         } else {
-            let &(_, tx, ty) = self.pins[..self.npins].iter().find(|p| p.0 + 1 == j)?;
+            let &(_, tx, ty) = self.pins.get(*self.slot.get(j - 1)?)?;
             let (dx, dy) = (tx - x, ty - y);
             let d2 = dx * dx + dy * dy;
             (d2 > 0.0).then(|| self.pin_contact(dx, dy, d2))
+        }
+    }
+
+    /// Whether contact `j` is absent or its gap at the disc centre (x, y) is at least `margin`,
+    /// from squared distances (no square root: the no-tunnel bound's test for far contacts).
+    #[inline]
+    pub(crate) fn clear_by(&self, j: usize, x: f64, y: f64, margin: f64) -> bool {
+        if j == 0 {
+            let r = self.r0 - margin;
+            r > 0.0 && x * x + y * y <= r * r
+        } else {
+            match self.slot.get(j - 1).and_then(|&k| self.pins.get(k)) {
+                Some(&(_, tx, ty)) => {
+                    let (dx, dy, d) = (tx - x, ty - y, self.r_d + margin);
+                    dx * dx + dy * dy >= d * d
+                }
+                None => true,
+            }
         }
     }
 
@@ -675,13 +701,12 @@ impl Plant {
         let mut e = 0.5 * self.m * (vcx * vcx + vcy * vcy)
             + 0.5 * self.inertia * q[5] * q[5]
             + 0.5 * self.k1 * (q[0] * q[0] + q[1] * q[1]);
-        let mut g = [0.0; NC];
-        self.penetrations(q[0], q[1], &mut g);
-        for (j, &d) in g.iter().enumerate() {
-            if d > 0.0 {
-                e += self.spring_energy(j, d);
+        // The contacts the force law selects (a penetration's sqrt only for those).
+        self.each_contact(q[0], q[1], None, |j, c, _| {
+            if c.delta > 0.0 {
+                e += self.spring_energy(j, c.delta);
             }
-        }
+        });
         e
     }
 

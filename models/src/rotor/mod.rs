@@ -90,6 +90,9 @@ pub struct Rotor {
     inputs: RotorInputs,
     /// The pins' directions, from `params` ([`dynamics::pin_dirs`]).
     pin_dirs: [(f64, f64); MAX_PINS],
+    /// The plant of the last successful call, for `inputs` (derived data: not in a snapshot).
+    #[serde(skip)]
+    cache: Option<Plant>,
 }
 
 impl Rotor {
@@ -101,7 +104,16 @@ impl Rotor {
         integ.r_max = q[0].hypot(q[1]);
         let pin_dirs = dynamics::pin_dirs(&params);
         let y = [q[0], q[1], q[2], q[3], q[4], q[5], 0.0, 0.0];
-        Ok(Rotor { params, t: 0.0, y, integ, contacts: true, inputs: RotorInputs::default(), pin_dirs })
+        Ok(Rotor {
+            params,
+            t: 0.0,
+            y,
+            integ,
+            contacts: true,
+            inputs: RotorInputs::default(),
+            pin_dirs,
+            cache: None,
+        })
     }
 
     /// Check a rotor that did not come from [`Rotor::new`] (a restored FMU state) with the rules
@@ -166,6 +178,7 @@ impl Rotor {
     pub fn set_contacts_enabled(&mut self, on: bool) {
         self.contacts = on;
         self.integ.end = None;
+        self.cache = None;
     }
 
     fn plant(&self, inputs: &RotorInputs) -> Plant {
@@ -185,25 +198,35 @@ impl Rotor {
     /// Fails (state left at the last accepted step) on invalid inputs, `t_end` before the current
     /// time, step-size underflow, NaN, or more than the internal step bound in this call.
     pub fn advance(&mut self, t_end: f64, inputs: &RotorInputs) -> Result<(), String> {
-        self.advance_with(t_end, inputs).map(|_| ())
+        let plant = self.advance_with(t_end, inputs)?;
+        self.cache = Some(plant);
+        Ok(())
     }
 
     /// [`Rotor::advance`], then [`Rotor::outputs`] at `t_end`, building the plant once.
     pub fn step(&mut self, t_end: f64, inputs: &RotorInputs) -> Result<RotorOutputs, String> {
         let plant = self.advance_with(t_end, inputs)?;
-        Ok(self.outputs_of(&plant))
+        let o = self.outputs_of(&plant);
+        self.cache = Some(plant);
+        Ok(o)
     }
 
     fn advance_with(&mut self, t_end: f64, inputs: &RotorInputs) -> Result<Plant, String> {
-        inputs.validate(&self.params).map_err(|e| e.to_string())?;
         if !t_end.is_finite() || t_end < self.t {
             return Err(format!("rotor: cannot advance from t = {} to t = {}", self.t, t_end));
         }
-        if *inputs != self.inputs {
-            self.integ.end = None;
-            self.inputs = *inputs;
-        }
-        let mut plant = self.plant(inputs);
+        // The last call's plant serves while the inputs stay (the common case: a pin or the
+        // drive changes now and then, the communication steps go on every millisecond).
+        let cached = self.cache.take().filter(|_| *inputs == self.inputs);
+        let mut plant = match cached {
+            Some(p) => p,
+            None => {
+                inputs.validate(&self.params).map_err(|e| e.to_string())?;
+                self.integ.end = None;
+                self.inputs = *inputs;
+                self.plant(inputs)
+            }
+        };
         if self.params.drive_mode == DriveMode::Prescribed && self.y[5] != inputs.speed_set {
             let e0 = plant.energy(&self.y);
             self.y[5] = inputs.speed_set;
@@ -224,16 +247,18 @@ impl Rotor {
     fn outputs_of(&self, plant: &Plant) -> RotorOutputs {
         let q = &self.y;
         let sc = self.integ.end_angle(q).unwrap_or_else(|| q[2].sin_cos());
+        // sqrt, not hypot: radii of millimetres cannot overflow, and hypot is 5x the cost.
+        let r = (q[0] * q[0] + q[1] * q[1]).sqrt();
         let c = plant.contact_sum_sc(q, sc);
         RotorOutputs {
             x: q[0],
             y: q[1],
             vx: q[3],
             vy: q[4],
-            r: q[0].hypot(q[1]),
+            r,
             theta: q[2],
             omega: q[5],
-            wall_contact: self.contacts && q[0].hypot(q[1]) > self.params.gap(),
+            wall_contact: self.contacts && r > self.params.gap(),
             wall_force: c.wall_normal,
             pin_force: c.pin_normal,
             impacts_wall: self.integ.impacts_wall,

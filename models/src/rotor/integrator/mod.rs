@@ -299,7 +299,9 @@ impl Integrator {
                 ));
             }
             let remaining = t_end - *t;
-            let mut h = self.h.min(H_MAX).min(self.no_tunnel(plant, y, &f0)).min(self.grade(plant, y, rtol));
+            let h_max = self.h.min(H_MAX);
+            let (tunnel, clear) = self.no_tunnel(plant, y, &f0, h_max);
+            let mut h = h_max.min(tunnel).min(self.grade(plant, y, rtol));
             let mut to_end = false;
             if let Some((te, _)) = pending {
                 h = te - *t;
@@ -347,7 +349,9 @@ impl Integrator {
             let tr = trial.expect("checked");
             let event_j = pending.take().map(|(_, j)| j);
             let mut end_j = None;
-            if let Some((s, j)) = self.find_event(plant, &tr, h, *t, event_j) {
+            // No contact located and none within reach (see `no_tunnel`): no switch to look for.
+            let search = event_j.is_some() || h > clear || self.any_active();
+            if let Some((s, j)) = search.then(|| self.find_event(plant, &tr, h, *t, event_j)).flatten() {
                 let tol_s = time_res(*t) / h;
                 if s <= 2.0 * tol_s {
                     // The switch is at the start of the step: retry from the same state with the

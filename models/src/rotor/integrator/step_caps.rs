@@ -10,6 +10,9 @@ const SEEN_CAPS: f64 = 40.0;
 /// Shortest step the no-tunnel bound allows, in onset caps: the event search's quarter-step
 /// samples then still land inside every impact (which lasts ~20 caps).
 const TUNNEL_FLOOR_CAPS: f64 = 4.0;
+/// Fraction of a quarter gap that B may travel in a step for the contact to count as far
+/// (see `Integrator::no_tunnel`): the margin keeps the exact bounds' roundings on the far side.
+const FAR_SPARE: f64 = 0.99;
 /// c of the graded steps' c rtol^(1/6) (0.15 at rtol 1e-8), measured on head-on Hertz impacts.
 const GRADE_C: f64 = 3.2;
 /// Floor of the graded steps in onset caps, times rtol^(1/(n+1)).
@@ -24,15 +27,25 @@ impl Integrator {
     /// start) within half the gap, but is never cut below four onset caps: the search's
     /// quarter-step samples then still land inside every impact (which lasts ~20 caps); only a
     /// graze shorter than one cap, whose impulse is negligible, can fall between them.
-    pub(super) fn no_tunnel(&self, plant: &Plant, y: &Y, f: &Y) -> f64 {
+    ///
+    /// Also returns the clear horizon: how long B stays, by the same estimates, within a
+    /// quarter of every open gap (infinite with no contact). A step no longer than it, taken with
+    /// no contact located, cannot end or pass a contact with a margin of 2 over the bound, so the
+    /// event search can skip it (a free-flight step far from the wall and the pins).
+    ///
+    /// `h_max` is the step the bound may cut: a contact whose gap B cannot near within a
+    /// quarter in `h_max` (with 1 % to spare, from squared distances) bounds neither value below
+    /// `h_max` and is passed over without its square roots.
+    pub(super) fn no_tunnel(&self, plant: &Plant, y: &Y, f: &Y, h_max: f64) -> (f64, f64) {
         if !plant.contacts {
-            return f64::INFINITY;
+            return (f64::INFINITY, f64::INFINITY);
         }
-        let (v2, a) = (y[3] * y[3] + y[4] * y[4], f[3].hypot(f[4]));
+        let (v2, a) = (y[3] * y[3] + y[4] * y[4], (f[3] * f[3] + f[4] * f[4]).sqrt());
         let v = v2.sqrt();
-        let mut h = f64::INFINITY;
+        let far = (v * h_max + 0.5 * a * h_max * h_max) * (4.0 / FAR_SPARE);
+        let (mut h, mut clear) = (f64::INFINITY, f64::INFINITY);
         for j in 0..NC {
-            if self.active[j] {
+            if self.active[j] || plant.clear_by(j, y[0], y[1], far) {
                 continue;
             }
             let Some((gap, rate, w)) = plant.gap_rate(j, y) else { continue };
@@ -66,8 +79,10 @@ impl Integrator {
                 0.0
             };
             h = h.min(travel.max(along).max(seen).max(TUNNEL_FLOOR_CAPS * plant.onset_cap(j, v)));
+            let quarter = 0.5 * half_gap;
+            clear = clear.min(time_to_cover(quarter, v, a).max(time_to_cover(quarter, rate, acc)));
         }
-        h
+        (h, clear)
     }
 
     /// Restitution law with n != 1: the force K delta^n is not smooth where delta = 0 (at
