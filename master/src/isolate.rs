@@ -31,12 +31,12 @@ pub(crate) fn run_in_child(
     run: &RunOptions,
 ) -> Result<CaseResult> {
     let wall = Instant::now();
-    let mut child = Command::new(exe)
-        .arg("run-case")
-        .arg(&study.file)
-        .args(["--index", &k.to_string()])
-        .arg("--out")
-        .arg(out_dir)
+    let mut cmd = Command::new(exe);
+    cmd.arg("run-case").arg(&study.file).args(["--index", &k.to_string()]).arg("--out").arg(out_dir);
+    if run.logging_on {
+        cmd.arg("--fmu-logging");
+    }
+    let mut child = cmd
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -76,6 +76,12 @@ pub(crate) fn run_in_child(
     };
     let (last_t, row) = reader.join().unwrap_or((None, None));
     let stderr = err_reader.join().unwrap_or_default();
+    if run.logging_on {
+        // What the FMUs logged in the child, as a run in process would have shown it.
+        for line in stderr.lines() {
+            eprintln!("case {k}: {line}");
+        }
+    }
     let mut report = RunReport {
         status: RunStatus::Completed,
         end_time: last_t.unwrap_or(study.experiment.start),

@@ -84,6 +84,9 @@ enum Command {
         index: usize,
         #[arg(long)]
         out: PathBuf,
+        /// The parent's `--fmu-logging`.
+        #[arg(long)]
+        fmu_logging: bool,
     },
     /// Check an FMU (archive, modelDescription.xml, binary, a short smoke run), or a study file
     /// (names, connections, every value a case can set against the FMUs' ranges; nothing is
@@ -233,12 +236,12 @@ fn main() -> ExitCode {
             run(study, run_opts)
         }
         Command::Merge { dirs } => merge(dirs),
-        Command::RunCase { study, index, out } => {
+        Command::RunCase { study, index, out, fmu_logging } => {
             let cancel = Arc::new(AtomicBool::new(false));
             for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
                 let _ = signal_hook::flag::register(sig, cancel.clone());
             }
-            let run = RunOptions { cancel: Some(cancel), ..RunOptions::default() };
+            let run = RunOptions { logging_on: fmu_logging, cancel: Some(cancel), ..RunOptions::default() };
             match master::isolate::child_main(&study, index, &out, run) {
                 Ok(()) => 0,
                 Err(e) => fail(&e),

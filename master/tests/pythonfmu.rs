@@ -220,6 +220,16 @@ fn an_fmu_error_stops_the_run_and_keeps_a_valid_csv() {
         serde_json::from_str(&std::fs::read_to_string(d.path().join("f/summary.json")).unwrap()).unwrap();
     assert_eq!(summary["status"], "failed");
     assert!(summary["error"].as_str().unwrap().contains("instance `f`"));
+    // The same under --isolate: the flag reaches the case's process and its log comes back.
+    let out = cosim()
+        .args(["run", "--isolate", "--fmu-logging", "--out"])
+        .arg(d.path().join("iso"))
+        .arg(&s)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("case 0: ") && stderr.contains("deliberate failure at t = 0.6"), "{stderr}");
 }
 
 #[test]
