@@ -273,13 +273,19 @@ fn snapshot_clone_resumes_bitwise() {
         a.advance(k as f64 * 0.01, &u).unwrap();
     }
     let mut b = a.clone();
+    // As fmi2SerializeFMUstate stores it: the plant kept between calls is not in the bytes.
+    let mut c: Rotor = postcard::from_bytes(&postcard::to_stdvec(&a).unwrap()).unwrap();
+    c.validate().unwrap();
     for k in 301..=600 {
         a.advance(k as f64 * 0.01, &u).unwrap();
         b.advance(k as f64 * 0.01, &u).unwrap();
+        c.advance(k as f64 * 0.01, &u).unwrap();
     }
-    assert_eq!(a.state(), b.state());
-    assert_eq!(a.outputs(&u), b.outputs(&u));
-    assert_eq!(a.stats(), b.stats());
+    for r in [&b, &c] {
+        assert_eq!(a.state(), r.state());
+        assert_eq!(a.outputs(&u), r.outputs(&u));
+        assert_eq!(a.stats(), r.stats());
+    }
 }
 
 #[test]

@@ -120,6 +120,8 @@ impl Rotor {
     /// of [`Rotor::new`]: valid parameters, and a finite time and state.
     pub fn validate(&self) -> Result<(), String> {
         self.params.validate().map_err(|e| e.to_string())?;
+        // The next call trusts the inputs kept if they come again (see `advance_with`).
+        self.inputs.validate(&self.params).map_err(|e| e.to_string())?;
         let finite = self.t.is_finite() && self.y.iter().all(|v| v.is_finite());
         let accounts =
             self.integ.onset_speed.iter().chain(&self.integ.contact_time).chain(&self.integ.force_max);
@@ -215,17 +217,18 @@ impl Rotor {
         if !t_end.is_finite() || t_end < self.t {
             return Err(format!("rotor: cannot advance from t = {} to t = {}", self.t, t_end));
         }
-        // The last call's plant serves while the inputs stay (the common case: a pin or the
-        // drive changes now and then, the communication steps go on every millisecond).
-        let cached = self.cache.take().filter(|_| *inputs == self.inputs);
-        let mut plant = match cached {
+        // The last call's plant and its last f serve while the inputs stay (the common case:
+        // a pin or the drive changes now and then, the communication steps go on every
+        // millisecond). The inputs kept were validated when they came.
+        if *inputs != self.inputs {
+            inputs.validate(&self.params).map_err(|e| e.to_string())?;
+            self.integ.end = None;
+            self.inputs = *inputs;
+            self.cache = None;
+        }
+        let mut plant = match self.cache.take() {
             Some(p) => p,
-            None => {
-                inputs.validate(&self.params).map_err(|e| e.to_string())?;
-                self.integ.end = None;
-                self.inputs = *inputs;
-                self.plant(inputs)
-            }
+            None => self.plant(inputs),
         };
         if self.params.drive_mode == DriveMode::Prescribed && self.y[5] != inputs.speed_set {
             let e0 = plant.energy(&self.y);
