@@ -172,20 +172,16 @@ fn profile_phases() {
     }
 }
 
-/// The flagship's impact sequence is chaotic: a change at rounding level changes the number of
-/// impacts (and with them the work) by tens of percent. An ensemble of runs with the drive torque
-/// perturbed by k 1e-9 (relative) shows the spread; `PROFILE_N` runs (8).
-#[test]
-#[ignore]
-fn profile_flagship_ensemble() {
+/// Runs `n` variants (`PROFILE_N`, 8) of a chaotic case, `run(k)` returning the rotor at its end
+/// and the inputs to read its outputs with, and prints each variant's work and the mean.
+fn ensemble(mut run: impl FnMut(usize) -> (Rotor, RotorInputs)) {
     let n: usize = std::env::var("PROFILE_N").ok().and_then(|v| v.parse().ok()).unwrap_or(8);
     let (mut rhs, mut imp, mut secs) = (0u64, 0u64, 0.0);
     for k in 0..n {
         let t0 = std::time::Instant::now();
-        let (r, _) = flagship_torque(stop(), TORQUE * (1.0 + k as f64 * 1e-9));
+        let (r, u) = run(k);
         let dt = t0.elapsed().as_secs_f64();
-        let o = r.outputs(&RotorInputs::default());
-        let st = r.stats();
+        let (o, st) = (r.outputs(&u), r.stats());
         eprintln!(
             "variant {k}: pin impacts {:4}, wall impacts {:4}, RHS {:7}, accepted {:6}, rejected {:5}, omega {:.3}, {:.1} ms",
             o.impacts_pins, o.impacts_wall, st.rhs_evals, st.accepted, st.rejected, o.omega, dt * 1e3
@@ -200,4 +196,28 @@ fn profile_flagship_ensemble() {
         imp as f64 / n as f64,
         secs * 1e3 / n as f64
     );
+}
+
+/// The flagship's impact sequence is chaotic: a change at rounding level changes the number of
+/// impacts (and with them the work) by tens of percent. An ensemble of runs with the drive torque
+/// perturbed by k 1e-9 (relative) shows the spread.
+#[test]
+#[ignore]
+fn profile_flagship_ensemble() {
+    ensemble(|k| (flagship_torque(stop(), TORQUE * (1.0 + k as f64 * 1e-9)).0, RotorInputs::default()));
+}
+
+/// The S11 run-up is as chaotic: the same ensemble of perturbed drive torques, for the mean work
+/// per run.
+#[test]
+#[ignore]
+fn profile_runup_ensemble() {
+    ensemble(|k| {
+        let (mut r, mut u) = runup_case(true, RotorParams::default());
+        u.torque *= 1.0 + k as f64 * 1e-9;
+        for i in 1..=stop() {
+            r.advance(i as f64 * 1e-3, &u).expect("run-up");
+        }
+        (r, u)
+    });
 }

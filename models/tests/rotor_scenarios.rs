@@ -336,3 +336,36 @@ fn validation_names_variable_and_range() {
     r.set_max_steps(3);
     assert!(r.advance(10.0, &RotorInputs::default()).is_err());
 }
+
+/// Far from every contact a free-flight step runs past the communication point (integrator/
+/// ahead.rs): 1 ms communication steps take about as many integrator steps as one call over the
+/// same 1.4 s of the S11 run-up before the first impact (156 here, against ~1 400 when every
+/// step ended on a point), and hand out the same states to the tolerance.
+#[test]
+fn free_flight_steps_do_not_end_on_communication_points() {
+    let p = RotorParams::default();
+    let mut u = pins_in(&p);
+    u.torque = 5.0 * p.t_min();
+    let mut one = Rotor::new(p.clone()).unwrap();
+    one.advance(1.4, &u).unwrap();
+    let mut many = Rotor::new(p).unwrap();
+    for k in 1..=1400 {
+        many.advance(k as f64 * 1e-3, &u).unwrap();
+    }
+    let (a, b) = (one.stats(), many.stats());
+    assert_eq!(b.events, 0, "no contact in the first 1.4 s");
+    assert!(
+        b.accepted <= a.accepted + a.accepted / 5,
+        "{} steps in 1 ms calls, {} in one",
+        b.accepted,
+        a.accepted
+    );
+    let (qa, qb) = (one.state(), many.state());
+    for i in 0..6 {
+        let scale = [1e-3, 1e-3, 1.0, 1e-2, 1e-2, 1.0][i];
+        assert!((qa[i] - qb[i]).abs() <= 1e-7 * scale, "state {i}: {} vs {}", qa[i], qb[i]);
+    }
+    let (oa, ob) = (one.outputs(&u), many.outputs(&u));
+    // Two step sequences: r_max agrees to the positions' tolerance (atol + rtol r ~ 4e-11 m).
+    assert!((oa.r_max - ob.r_max).abs() <= 4e-11, "r_max {} vs {}", oa.r_max, ob.r_max);
+}

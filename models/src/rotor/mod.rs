@@ -180,6 +180,7 @@ impl Rotor {
     pub fn set_contacts_enabled(&mut self, on: bool) {
         self.contacts = on;
         self.integ.end = None;
+        self.integ.ahead = None;
         self.cache = None;
     }
 
@@ -223,6 +224,7 @@ impl Rotor {
         if *inputs != self.inputs {
             inputs.validate(&self.params).map_err(|e| e.to_string())?;
             self.integ.end = None;
+            self.integ.ahead = None;
             self.inputs = *inputs;
             self.cache = None;
         }

@@ -79,6 +79,12 @@ fn step_max(current: f64, dt: f64, a: (f64, f64), b: (f64, f64), g: impl Fn(f64)
     if !(a.1 > 0.0 && b.1 < 0.0) || a.0.max(b.0) + OVERSHOOT * dt * (a.1 - b.1) < current {
         return ends;
     }
+    ends.max(golden_max(g).1)
+}
+
+/// Golden-section search for the maximum of `g` on (0, 1), assumed unimodal: (s, g(s)) to
+/// [`GOLDEN_TOL`] in s.
+pub(super) fn golden_max(g: impl Fn(f64) -> f64) -> (f64, f64) {
     let (mut lo, mut hi) = (0.0, 1.0);
     let (mut c, mut d) = (hi - R * (hi - lo), lo + R * (hi - lo));
     let (mut gc, mut gd) = (g(c), g(d));
@@ -97,5 +103,9 @@ fn step_max(current: f64, dt: f64, a: (f64, f64), b: (f64, f64), g: impl Fn(f64)
             gd = g(d);
         }
     }
-    ends.max(gc).max(gd)
+    if gc >= gd {
+        (c, gc)
+    } else {
+        (d, gd)
+    }
 }

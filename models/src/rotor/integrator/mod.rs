@@ -52,6 +52,8 @@
 //! Files, one concern each:
 //! * `mod.rs`: the [`Integrator`] state (part of an FMU snapshot) and [`Integrator::advance`], the
 //!   step loop that ties the rest together;
+//! * `ahead.rs`: a free-flight step taken past the communication point, read on by the next
+//!   calls;
 //! * `trial.rs`: what a trial step is made of: stage evaluation with the rotated angle, stage
 //!   combination, the error norm, the result with its dense output;
 //! * `dopri5.rs`: the Dormand-Prince tableau, its trial step and PI step control;
@@ -65,6 +67,7 @@
 // Index loops over fixed-size state arrays read like the formulas; coefficients are as published.
 #![allow(clippy::needless_range_loop, clippy::excessive_precision)]
 
+mod ahead;
 mod diagnostics;
 mod dop853;
 mod dopri5;
@@ -99,6 +102,9 @@ const TIME_RES: f64 = 1e-14;
 /// free-flight time scale; the controllers grow it by up to 6-10x per step, so it costs a
 /// handful of steps once.
 const H_INIT: f64 = 1e-5;
+/// A step longer than the rest of the call by more than this fraction may go past its end
+/// (see `ahead.rs`); a shorter excess is cut to the end.
+const END_AHEAD: f64 = 0.01;
 /// A step within this fraction of the rest of the call is the rest (t_end - t rounds).
 const END_ROUND: f64 = 1e-9;
 /// A step that would leave less than this fraction of itself before t_end is stretched to
@@ -175,6 +181,9 @@ pub(crate) struct Integrator {
     /// next call's f0 if it starts there with the same plant (the owner clears it when the
     /// inputs change).
     pub end: Option<StepEnd>,
+    /// A free-flight step taken past the last communication point (see `ahead.rs`; the owner
+    /// clears it when the inputs change).
+    pub ahead: Option<ahead::Ahead>,
 }
 
 /// The end of an `advance` call (see [`Integrator::end`]).
@@ -210,6 +219,7 @@ impl Default for Integrator {
             stats: SolverStats::default(),
             max_steps: DEFAULT_MAX_STEPS,
             end: None,
+            ahead: None,
         }
     }
 }
@@ -271,14 +281,25 @@ impl Integrator {
         t_end: f64,
     ) -> Result<(), String> {
         let tol = Self::tol(rtol, atol);
+        let resumed = self.resume_ahead(t, y, t_end);
+        if let ahead::Resumed::Done = resumed {
+            // Inside a step past the last point: no contact is near (see `ahead.rs`).
+            self.peak = [0.0; NC];
+            self.end = None;
+            return Ok(());
+        }
         let events = self.stats.events;
         self.sync_contacts(plant, *t, y);
         let mut g = [0.0; NC];
         plant.penetrations(y[0], y[1], &mut g);
         self.peak = g.map(|gj| gj.max(0.0));
-        // FSAL across calls: the last call ended where this one starts, with the same plant.
-        let (mut f0, mut a0) = match self.end.take() {
-            Some(e) if e.y == *y && self.stats.events == events => {
+        // FSAL across calls: the last call ended where this one starts, with the same plant;
+        // or the step ahead ended inside this call.
+        let (mut f0, mut a0) = match (resumed, self.end.take()) {
+            (ahead::Resumed::AtEnd(f, (s, c)), _) if self.stats.events == events => {
+                (f, Angle { theta: y[2], s, c })
+            }
+            (ahead::Resumed::No, Some(e)) if e.y == *y && self.stats.events == events => {
                 (e.f, Angle { theta: y[2], s: e.s, c: e.c })
             }
             _ => (self.f(plant, y), Angle::new(y[2])),
@@ -302,9 +323,16 @@ impl Integrator {
             let h_max = self.h.min(H_MAX);
             let (tunnel, clear) = self.no_tunnel(plant, y, &f0, h_max);
             let mut h = h_max.min(tunnel).min(self.grade(plant, y, rtol));
-            let mut to_end = false;
+            let (mut to_end, mut past) = (false, false);
             if let Some((te, _)) = pending {
                 h = te - *t;
+            } else if h > remaining * (1.0 + END_AHEAD)
+                && self.method == Method::Explicit
+                && !self.any_active()
+                && h <= clear
+            {
+                // Far from every contact: the whole step, past the point (see `ahead.rs`).
+                past = true;
             } else if h >= remaining * (1.0 - END_ROUND) || remaining - h < END_STRETCH * h {
                 h = remaining;
                 to_end = true;
@@ -380,6 +408,13 @@ impl Integrator {
                 Method::Rosenbrock => self.ros_control(h, tr.err, true),
             };
             self.rejected_last = false;
+            if past {
+                self.h = h_new;
+                let t0 = *t;
+                let y0 = *y;
+                self.keep_ahead(&tr, &y0, t0, h, t, y, t_end);
+                return Ok(());
+            }
             let t0 = *t;
             *t = if to_end { t_end } else { *t + h };
             self.accumulate(plant, y, &f0, &tr, *t - t0);

@@ -1,0 +1,135 @@
+//! A free-flight step taken past the communication point.
+//!
+//! Why: in free flight the error allows DOPRI5 steps of ~9 ms, but a step that must end on every
+//! 1 ms communication point takes ~9 times as many. Far from every contact (the step within
+//! no_tunnel's clear horizon: no contact can be reached and no event can occur in it) the step is
+//! taken whole; the state at each communication point inside it is its dense output, and the
+//! next calls, with the same inputs, read on along the same step before stepping on from its end.
+//! The ODE is the one the held inputs define, so this is the solution a step ending on the point
+//! would have given, to the tolerance; inputs that change drop the step, and the integration goes
+//! on from the state at the point. The accounts need only r_max there (no contact is near): the
+//! step's largest radius is found once and counted when the point passes it.
+
+use super::diagnostics::golden_max;
+use super::trial::{Dense, Trial};
+use super::{Integrator, Y};
+use serde::{Deserialize, Serialize};
+
+/// The step, from its start `t0` over `h`, and where the last call left it.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub(crate) struct Ahead {
+    t0: f64,
+    h: f64,
+    /// DOPRI5's dense output of the step (the only method that steps ahead).
+    rcont: [Y; 5],
+    y1: Y,
+    f1: Y,
+    sc1: (f64, f64),
+    /// Largest r^2 inside the step and where (s in (0, 1)), if r^2 has a maximum inside.
+    peak: Option<(f64, f64)>,
+    /// The last call's end: its time, its fraction of the step and the state handed out there.
+    t_at: f64,
+    s_at: f64,
+    y_at: Y,
+}
+
+/// What [`Integrator::resume_ahead`] did.
+pub(super) enum Resumed {
+    /// The call ends inside the step: `t`, `y` are set, nothing else to do.
+    Done,
+    /// The step is over: `t`, `y` are at its end, with its f and (sin, cos) of theta.
+    AtEnd(Y, (f64, f64)),
+    /// No step ahead (or not one for this state): integrate as usual.
+    No,
+}
+
+fn r2(q: &Y) -> f64 {
+    q[0] * q[0] + q[1] * q[1]
+}
+
+impl Ahead {
+    fn at(&self, s: f64) -> Y {
+        let d = Dense::Dp(self.rcont);
+        std::array::from_fn(|i| d.eval(s, i))
+    }
+}
+
+impl Integrator {
+    /// Keep the accepted DOPRI5 trial `tr` of size `h` from (`t0`, `y0`) as a step ahead, and
+    /// hand out its state at `t_end` inside it in `t`, `y`.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn keep_ahead(
+        &mut self,
+        tr: &Trial,
+        y0: &Y,
+        t0: f64,
+        h: f64,
+        t: &mut f64,
+        y: &mut Y,
+        t_end: f64,
+    ) {
+        let Dense::Dp(rcont) = tr.dense else { unreachable!("only DOPRI5 steps ahead") };
+        // r^2 has an interior maximum where its rate (2 r . v) turns from rising to falling.
+        let rate = |q: &Y| q[0] * q[3] + q[1] * q[4];
+        let (v0, v1) = (rate(y0), rate(&tr.y1));
+        let mut a = Ahead {
+            t0,
+            h,
+            rcont,
+            y1: tr.y1,
+            f1: tr.f1,
+            sc1: tr.sc1,
+            peak: None,
+            t_at: t0,
+            s_at: 0.0,
+            y_at: *y0,
+        };
+        if v0 > 0.0 && v1 < 0.0 {
+            a.peak = Some(golden_max(|s| r2(&a.at(s))));
+        }
+        self.read_ahead(a, t, y, t_end);
+    }
+
+    /// Move along the step ahead `a` to `t_end` (inside it), counting r_max on the way.
+    fn read_ahead(&mut self, mut a: Ahead, t: &mut f64, y: &mut Y, t_end: f64) {
+        let s = (t_end - a.t0) / a.h;
+        let q = a.at(s);
+        let mut m = self.r_max * self.r_max;
+        m = m.max(r2(&q));
+        if let Some((sp, v)) = a.peak {
+            if sp > a.s_at && sp <= s {
+                m = m.max(v);
+            }
+        }
+        self.r_max = m.sqrt();
+        (a.t_at, a.s_at, a.y_at) = (t_end, s, q);
+        *t = t_end;
+        *y = q;
+        self.ahead = Some(a);
+    }
+
+    /// Go on along the step ahead, if the last call left one and this call starts where it ended
+    /// (the owner drops it when the inputs change).
+    pub(super) fn resume_ahead(&mut self, t: &mut f64, y: &mut Y, t_end: f64) -> Resumed {
+        let Some(a) = self.ahead.take() else { return Resumed::No };
+        if a.t_at != *t || a.y_at != *y {
+            return Resumed::No;
+        }
+        if t_end < a.t0 + a.h * (1.0 - super::END_ROUND) {
+            self.read_ahead(a, t, y, t_end);
+            return Resumed::Done;
+        }
+        // The rest of the step: its end and any maximum after the last point.
+        let mut m = (self.r_max * self.r_max).max(r2(&a.y1));
+        if let Some((sp, v)) = a.peak {
+            if sp > a.s_at {
+                m = m.max(v);
+            }
+        }
+        self.r_max = m.sqrt();
+        // A call that ends within rounding of the step's end ends there.
+        *t = (a.t0 + a.h).min(t_end);
+        *y = a.y1;
+        Resumed::AtEnd(a.f1, a.sc1)
+    }
+}
