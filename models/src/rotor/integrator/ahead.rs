@@ -54,7 +54,25 @@ impl Ahead {
     }
 }
 
+/// Largest error (in tolerances) of the last accepted DOPRI5 step for the next one to go past
+/// the point. The points inside are read from the 4th-order dense output, whose error is of the
+/// size of the step's error estimate, where a step ending on the point carries the 5th-order
+/// solution, far more accurate: so only steps well below the tolerance go past. Measured (O2's
+/// set-up at rtol 1e-10, 10 ms points; the first 1.4 s of S11 in 1 ms calls): no gate, O2's energy
+/// drift at the points 1.23e-9 (its oracle: 1e-9), S11 177 steps; 0.3: 9.1e-10, 198 steps; 0.1:
+/// 6.45e-10, 247 steps; steps ending on every point: 6.44e-10, 1 402 steps.
+const ERR_AHEAD: f64 = 0.1;
+
 impl Integrator {
+    /// Whether the next step, of `h` with the clear horizon `clear`, may go past the point: in
+    /// DOPRI5, no contact located, none within reach, and the last step far below the tolerance.
+    pub(super) fn ahead_ok(&self, clear: f64, h: f64) -> bool {
+        self.method == super::Method::Explicit
+            && !self.any_active()
+            && h <= clear
+            && self.err_last() <= ERR_AHEAD
+    }
+
     /// Keep the accepted DOPRI5 trial `tr` of size `h` from (`t0`, `y0`) as a step ahead, and
     /// hand out its state at `t_end` inside it in `t`, `y`.
     #[allow(clippy::too_many_arguments)]
@@ -127,8 +145,9 @@ impl Integrator {
             }
         }
         self.r_max = m.sqrt();
-        // A call that ends within rounding of the step's end ends there.
-        *t = (a.t0 + a.h).min(t_end);
+        // A call that ends within rounding of the step's end (on either side) ends there.
+        let t1 = a.t0 + a.h;
+        *t = if t_end - t1 <= super::END_ROUND * a.h { t_end } else { t1 };
         *y = a.y1;
         Resumed::AtEnd(a.f1, a.sc1)
     }

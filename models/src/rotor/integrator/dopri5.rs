@@ -91,6 +91,12 @@ impl Integrator {
         Trial { y1, sc1, f1: k7, err, dense: Dense::Dp(r) }
     }
 
+    /// The error of the last accepted DOPRI5 step, in tolerances (at least FAC_OLD_MIN; that after
+    /// a switch of method).
+    pub(super) fn err_last(&self) -> f64 {
+        self.fac_old
+    }
+
     /// DOPRI5 PI controller: new step after a trial with error `err` (order 5, exponent 1/5).
     pub(super) fn dp_control(&mut self, h: f64, err: f64, accepted: bool) -> f64 {
         if accepted && err < ERR_MAX_GROWTH {

@@ -326,11 +326,7 @@ impl Integrator {
             let (mut to_end, mut past) = (false, false);
             if let Some((te, _)) = pending {
                 h = te - *t;
-            } else if h > remaining * (1.0 + END_AHEAD)
-                && self.method == Method::Explicit
-                && !self.any_active()
-                && h <= clear
-            {
+            } else if h > remaining * (1.0 + END_AHEAD) && self.ahead_ok(clear, h) {
                 // Far from every contact: the whole step, past the point (see `ahead.rs`).
                 past = true;
             } else if h >= remaining * (1.0 - END_ROUND) || remaining - h < END_STRETCH * h {
