@@ -2,8 +2,8 @@
 //!
 //! Why: in free flight the error allows DOPRI5 steps of ~9 ms, but a step that must end on every
 //! 1 ms communication point takes ~9 times as many. Far from every contact (the step within
-//! no_tunnel's clear horizon: no contact can be reached and no event can occur in it) the step is
-//! taken whole; the state at each communication point inside it is its dense output, and the
+//! no_tunnel's clear horizon: no contact can be reached and no event can occur in it), with the
+//! error well within the tolerance ([`ERR_AHEAD`]), the step is taken whole; the state at each communication point inside it is its dense output, and the
 //! next calls, with the same inputs, read on along the same step before stepping on from its end.
 //! The ODE is the one the held inputs define, so this is the solution a step ending on the point
 //! would have given, to the tolerance; inputs that change drop the step, and the integration goes
