@@ -115,9 +115,9 @@ const END_STRETCH: f64 = 1e-3;
 const SAFETY: f64 = 0.9;
 /// Floor of the error in the controllers: keeps `powf` and the division finite on an exact step.
 const ERR_FLOOR: f64 = 1e-300;
-/// Error of a rejected DOP853 trial beyond which the step met the friction's kink rather than
-/// being a little too long (a step aims at 0.6, a smooth field gives at most ~3^8 / 0.6 ~ 1e4
-/// after the largest growth, but such growth follows only an accurate step).
+/// Error of a rejected DOP853 trial beyond which the step met the friction's turn near zero slip
+/// rather than being a little too long: a step aims at an error of ~0.6, and one that grew too
+/// much on a smooth field misses by a few times; at the turn the trials gave 30 to 1e5.
 const ERR_KINK: f64 = 10.0;
 /// Error taken for a trial that turned non-finite: shrinks the step by the controllers' limit.
 const ERR_NON_FINITE: f64 = 1e10;
@@ -135,7 +135,7 @@ pub enum Method {
     Explicit,
     /// Dormand-Prince 8(5,3) (a sliding pin impact).
     Explicit8,
-    /// RODAS5 Rosenbrock (contact).
+    /// RODAS5 Rosenbrock (wall contact, a slip near zero).
     Rosenbrock,
 }
 
