@@ -113,30 +113,17 @@ enum Drive {
 /// [`Plant`]'s slot of a pin that is not in contact's reach (retracted or absent).
 const NO_SLOT: usize = usize::MAX;
 
-/// The unit vectors (cos, sin) of the pins' angles.
-pub(crate) fn pin_dirs(p: &RotorParams) -> [(f64, f64); MAX_PINS] {
-    p.pin_angles.map(|a| {
-        let (s, c) = a.sin_cos();
-        (c, s)
-    })
-}
-
 impl Plant {
     pub(crate) fn new(p: &RotorParams, u: &RotorInputs) -> Plant {
-        Plant::with_pin_dirs(p, u, &pin_dirs(p))
-    }
-
-    /// [`Plant::new`] with the pins' directions (cos, sin) of their angles given (see
-    /// [`pin_dirs`]): the rotor keeps them, so a communication step takes no `sin_cos` for them.
-    pub(crate) fn with_pin_dirs(p: &RotorParams, u: &RotorInputs, dirs: &[(f64, f64); MAX_PINS]) -> Plant {
         let mut pins = [(0usize, 0.0, 0.0); MAX_PINS];
         let mut slot = [NO_SLOT; MAX_PINS];
         let mut npins = 0;
-        for (i, (&(c, s), &pr)) in dirs.iter().zip(&u.protrusion).enumerate().take(p.pin_count) {
+        for (i, (&angle, &pr)) in p.pin_angles.iter().zip(&u.protrusion).enumerate().take(p.pin_count) {
             // A pin at zero protrusion is flush with the wall: the wall carries the load.
             if pr > 0.0 {
                 // A protrusion that is r0 up to rounding (geometry::within_gap) is r0.
                 let rho = p.r_bearing - pr.min(p.gap());
+                let (s, c) = angle.sin_cos();
                 pins[npins] = (i, rho * c, rho * s);
                 slot[i] = npins;
                 npins += 1;

@@ -88,8 +88,6 @@ pub struct Rotor {
     contacts: bool,
     /// The inputs of the last `advance` call (the integrator's FSAL across calls holds for them).
     inputs: RotorInputs,
-    /// The pins' directions, from `params` ([`dynamics::pin_dirs`]).
-    pin_dirs: [(f64, f64); MAX_PINS],
     /// The plant of the last successful call, for `inputs` (derived data: not in a snapshot).
     #[serde(skip)]
     cache: Option<Plant>,
@@ -102,18 +100,8 @@ impl Rotor {
         let q = params.q0;
         let mut integ = Integrator::default();
         integ.r_max = q[0].hypot(q[1]);
-        let pin_dirs = dynamics::pin_dirs(&params);
         let y = [q[0], q[1], q[2], q[3], q[4], q[5], 0.0, 0.0];
-        Ok(Rotor {
-            params,
-            t: 0.0,
-            y,
-            integ,
-            contacts: true,
-            inputs: RotorInputs::default(),
-            pin_dirs,
-            cache: None,
-        })
+        Ok(Rotor { params, t: 0.0, y, integ, contacts: true, inputs: RotorInputs::default(), cache: None })
     }
 
     /// Check a rotor that did not come from [`Rotor::new`] (a restored FMU state) with the rules
@@ -185,7 +173,7 @@ impl Rotor {
     }
 
     fn plant(&self, inputs: &RotorInputs) -> Plant {
-        let mut p = Plant::with_pin_dirs(&self.params, inputs, &self.pin_dirs);
+        let mut p = Plant::new(&self.params, inputs);
         p.contacts = self.contacts;
         if p.restitution() {
             for (j, &v) in self.integ.onset_speed.iter().enumerate() {
