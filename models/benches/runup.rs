@@ -4,10 +4,23 @@
 //! `flagship_20s_active_pins` is the closed loop of studies/flagship.toml, case active-pins
 //! (rotor, controller, pins by Gauss-Seidel in the study's order, 20 s at 1 ms), on the models in
 //! process: what the three FMUs compute, without the FMI layer and the master.
+//!
+//! The pin cases are chaotic: any rounding change redraws the impact sequence of one run, and
+//! with it the work (tens of percent). So they are timed as the mean of an ensemble of
+//! [`ENSEMBLE`] runs with the drive torque perturbed by k 1e-9 (relative), reported per run; the
+//! single unperturbed run is kept beside it (`*_single`) for its trace.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use models::rotor::{Rotor, RotorInputs, RotorParams};
-use std::time::Duration;
+use std::time::{Duration, Instant};
+
+/// Runs per ensemble of a chaotic case.
+const ENSEMBLE: u32 = 8;
+
+/// Drive torque of ensemble member `k`.
+fn perturbed(torque: f64, k: u32) -> f64 {
+    torque * (1.0 + f64::from(k) * 1e-9)
+}
 
 #[path = "../tests/common/flagship.rs"]
 mod flagship;
@@ -24,11 +37,11 @@ fn runup(mut r: Rotor, u: &RotorInputs) -> Rotor {
     r
 }
 
-/// The flagship closed loop; returns the rotor at 20 s.
-fn flagship() -> Rotor {
+/// The flagship closed loop at drive torque `torque`; returns the rotor at 20 s.
+fn flagship(torque: f64) -> Rotor {
     let mut rotor = Rotor::new(RotorParams::default()).expect("valid");
     let mut others = flagship::Loop::default();
-    let mut ru = RotorInputs { torque: flagship::TORQUE, ..Default::default() };
+    let mut ru = RotorInputs { torque, ..Default::default() };
     for k in 1..=20_000 {
         let t = k as f64 * 1e-3;
         let o = rotor.step(t, &ru).expect("rotor");
@@ -58,19 +71,48 @@ fn time<O>(c: &mut Criterion, name: &str, mut f: impl FnMut() -> O) {
     g.finish();
 }
 
+/// Times the mean of `run(k)` over the ensemble k = 0..[`ENSEMBLE`] as rotor/`name`.
+fn time_ensemble<O>(c: &mut Criterion, name: &str, mut run: impl FnMut(u32) -> O) {
+    let mut g = c.benchmark_group("rotor");
+    g.sample_size(10);
+    g.measurement_time(Duration::from_secs(10));
+    g.bench_function(name, |b| {
+        b.iter_custom(|iters| {
+            let t0 = Instant::now();
+            for _ in 0..iters {
+                for k in 0..ENSEMBLE {
+                    std::hint::black_box(run(k));
+                }
+            }
+            t0.elapsed() / ENSEMBLE
+        })
+    });
+    g.finish();
+}
+
 fn bench(c: &mut Criterion) {
     let only = std::env::var("RUNUP_ONLY").ok();
     let run = |name: &str| only.as_deref().is_none_or(|o| name.contains(o));
     if run("flagship") {
-        summary("flagship_20s_active_pins", "", &flagship(), &RotorInputs::default());
-        time(c, "flagship_20s_active_pins", flagship);
+        summary("flagship_20s_active_pins", "", &flagship(flagship::TORQUE), &RotorInputs::default());
+        time(c, "flagship_20s_active_pins_single", || flagship(flagship::TORQUE));
+        time_ensemble(c, "flagship_20s_active_pins", |k| flagship(perturbed(flagship::TORQUE, k)));
     }
-    for pins in [true, false] {
-        let (r, u) = setup(pins);
-        let name = if pins { "runup_20s_5tmin_4pins" } else { "runup_20s_5tmin_nopins" };
-        if !run(name) {
-            continue;
-        }
+    let (r, u) = setup(true);
+    if run("runup_20s_5tmin_4pins") {
+        let name = "runup_20s_5tmin_4pins";
+        summary(name, &format!("rtol {:e}, ", r.params().rtol), &runup(r.clone(), &u), &u);
+        time(c, "runup_20s_5tmin_4pins_single", || runup(r.clone(), &u));
+        time_ensemble(c, name, |k| {
+            let mut uk = u;
+            uk.torque = perturbed(u.torque, k);
+            runup(r.clone(), &uk)
+        });
+    }
+    // Without pins the run rolls on the wall and is not chaotic: one run is the figure.
+    let (r, u) = setup(false);
+    let name = "runup_20s_5tmin_nopins";
+    if run(name) {
         summary(name, &format!("rtol {:e}, ", r.params().rtol), &runup(r.clone(), &u), &u);
         time(c, name, || runup(r.clone(), &u));
     }

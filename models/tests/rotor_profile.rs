@@ -208,12 +208,13 @@ fn profile_flagship_ensemble() {
 }
 
 /// The S11 run-up is as chaotic: the same ensemble of perturbed drive torques, for the mean work
-/// per run.
+/// per run. PROFILE_PINS=0: the run-up without pins.
 #[test]
 #[ignore]
 fn profile_runup_ensemble() {
+    let pins = std::env::var("PROFILE_PINS").map_or(true, |v| v != "0");
     ensemble(|k| {
-        let (mut r, mut u) = runup_case(true, RotorParams::default());
+        let (mut r, mut u) = runup_case(pins, RotorParams::default());
         u.torque *= 1.0 + k as f64 * 1e-9;
         for i in 1..=stop() {
             r.advance(i as f64 * 1e-3, &u).expect("run-up");

@@ -189,20 +189,17 @@ impl Rotor {
     /// Fails (state left at the last accepted step) on invalid inputs, `t_end` before the current
     /// time, step-size underflow, NaN, or more than the internal step bound in this call.
     pub fn advance(&mut self, t_end: f64, inputs: &RotorInputs) -> Result<(), String> {
-        let plant = self.advance_with(t_end, inputs)?;
-        self.cache = Some(plant);
-        Ok(())
+        self.advance_with(t_end, inputs)
     }
 
     /// [`Rotor::advance`], then [`Rotor::outputs`] at `t_end`, building the plant once.
     pub fn step(&mut self, t_end: f64, inputs: &RotorInputs) -> Result<RotorOutputs, String> {
-        let plant = self.advance_with(t_end, inputs)?;
-        let o = self.outputs_of(&plant);
-        self.cache = Some(plant);
-        Ok(o)
+        self.advance_with(t_end, inputs)?;
+        Ok(self.outputs_of(self.cache.as_ref().expect("kept by advance_with")))
     }
 
-    fn advance_with(&mut self, t_end: f64, inputs: &RotorInputs) -> Result<Plant, String> {
+    /// Advances, keeping the plant of these inputs in `cache`.
+    fn advance_with(&mut self, t_end: f64, inputs: &RotorInputs) -> Result<(), String> {
         if !t_end.is_finite() || t_end < self.t {
             return Err(format!("rotor: cannot advance from t = {} to t = {}", self.t, t_end));
         }
@@ -216,10 +213,11 @@ impl Rotor {
             self.inputs = *inputs;
             self.cache = None;
         }
-        let mut plant = match self.cache.take() {
-            Some(p) => p,
-            None => self.plant(inputs),
-        };
+        // Used in place: the plant is some 500 bytes, worth not moving twice per call.
+        if self.cache.is_none() {
+            self.cache = Some(self.plant(inputs));
+        }
+        let plant = self.cache.as_mut().expect("set above");
         if self.params.drive_mode == DriveMode::Prescribed && self.y[5] != inputs.speed_set {
             let e0 = plant.energy(&self.y);
             self.y[5] = inputs.speed_set;
@@ -227,9 +225,13 @@ impl Rotor {
         }
         if t_end > self.t {
             let (rtol, atol) = (self.params.rtol, self.params.atol);
-            self.integ.advance(&mut plant, rtol, atol, &mut self.t, &mut self.y, t_end)?;
+            if let Err(e) = self.integ.advance(plant, rtol, atol, &mut self.t, &mut self.y, t_end) {
+                // A failed call may leave the plant mid-event: rebuild it next time.
+                self.cache = None;
+                return Err(e);
+            }
         }
-        Ok(plant)
+        Ok(())
     }
 
     /// Outputs at the current state for these inputs (pin forces depend on the protrusions).

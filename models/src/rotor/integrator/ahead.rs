@@ -11,7 +11,7 @@
 //! step's largest radius is found once and counted when the point passes it.
 
 use super::diagnostics::golden_max;
-use super::trial::{Dense, Trial};
+use super::trial::{dp_eval, Dense, Trial};
 use super::{Integrator, Y};
 use serde::{Deserialize, Serialize};
 
@@ -49,8 +49,25 @@ fn r2(q: &Y) -> f64 {
 
 impl Ahead {
     fn at(&self, s: f64) -> Y {
-        let d = Dense::Dp(self.rcont);
-        std::array::from_fn(|i| d.eval(s, i))
+        std::array::from_fn(|i| dp_eval(&self.rcont, s, i))
+    }
+
+    /// Move along the step to `t_end` (inside it), raising `r_max` to the largest radius on the
+    /// way.
+    fn read(&mut self, r_max: &mut f64, t: &mut f64, y: &mut Y, t_end: f64) {
+        let s = (t_end - self.t0) / self.h;
+        let q = self.at(s);
+        let mut m = *r_max * *r_max;
+        m = m.max(r2(&q));
+        if let Some((sp, v)) = self.peak {
+            if sp > self.s_at && sp <= s {
+                m = m.max(v);
+            }
+        }
+        *r_max = m.sqrt();
+        (self.t_at, self.s_at, self.y_at) = (t_end, s, q);
+        *t = t_end;
+        *y = q;
     }
 }
 
@@ -105,36 +122,21 @@ impl Integrator {
         if v0 > 0.0 && v1 < 0.0 {
             a.peak = Some(golden_max(|s| r2(&a.at(s))));
         }
-        self.read_ahead(a, t, y, t_end);
-    }
-
-    /// Move along the step ahead `a` to `t_end` (inside it), counting r_max on the way.
-    fn read_ahead(&mut self, mut a: Ahead, t: &mut f64, y: &mut Y, t_end: f64) {
-        let s = (t_end - a.t0) / a.h;
-        let q = a.at(s);
-        let mut m = self.r_max * self.r_max;
-        m = m.max(r2(&q));
-        if let Some((sp, v)) = a.peak {
-            if sp > a.s_at && sp <= s {
-                m = m.max(v);
-            }
-        }
-        self.r_max = m.sqrt();
-        (a.t_at, a.s_at, a.y_at) = (t_end, s, q);
-        *t = t_end;
-        *y = q;
+        a.read(&mut self.r_max, t, y, t_end);
         self.ahead = Some(a);
     }
 
     /// Go on along the step ahead, if the last call left one and this call starts where it ended
-    /// (the owner drops it when the inputs change).
+    /// (the owner drops it when the inputs change). In place: the step is some 600 bytes, and
+    /// moving it in and out of its `Option` every call was a fifth of a free-flight call's work.
     pub(super) fn resume_ahead(&mut self, t: &mut f64, y: &mut Y, t_end: f64) -> Resumed {
-        let Some(a) = self.ahead.take() else { return Resumed::No };
+        let Some(a) = self.ahead.as_mut() else { return Resumed::No };
         if a.t_at != *t || a.y_at != *y {
+            self.ahead = None;
             return Resumed::No;
         }
         if t_end < a.t0 + a.h * (1.0 - super::END_ROUND) {
-            self.read_ahead(a, t, y, t_end);
+            a.read(&mut self.r_max, t, y, t_end);
             return Resumed::Done;
         }
         // The rest of the step: its end and any maximum after the last point.
@@ -149,6 +151,8 @@ impl Integrator {
         let t1 = a.t0 + a.h;
         *t = if t_end - t1 <= super::END_ROUND * a.h { t_end } else { t1 };
         *y = a.y1;
-        Resumed::AtEnd(a.f1, a.sc1)
+        let done = Resumed::AtEnd(a.f1, a.sc1);
+        self.ahead = None;
+        done
     }
 }

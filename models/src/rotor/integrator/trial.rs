@@ -24,9 +24,7 @@ impl Dense {
     #[inline]
     pub(super) fn eval(&self, s: f64, i: usize) -> f64 {
         match self {
-            Dense::Dp(r) => {
-                r[0][i] + s * (r[1][i] + (1.0 - s) * (r[2][i] + s * (r[3][i] + (1.0 - s) * r[4][i])))
-            }
+            Dense::Dp(r) => dp_eval(r, s, i),
             Dense::Hermite([y0, y1, hf0, hf1]) => {
                 let d = y1[i] - y0[i];
                 y0[i] + s * d + s * (s - 1.0) * ((1.0 - 2.0 * s) * d + (s - 1.0) * hf0[i] + s * hf1[i])
@@ -38,6 +36,12 @@ impl Dense {
             }
         }
     }
+}
+
+/// DOPRI5's continuous extension `r` at fraction `s` of the step, component `i`.
+#[inline]
+pub(super) fn dp_eval(r: &[Y; 5], s: f64, i: usize) -> f64 {
+    r[0][i] + s * (r[1][i] + (1.0 - s) * (r[2][i] + s * (r[3][i] + (1.0 - s) * r[4][i])))
 }
 
 /// A trial step from y0 over h, before the error test.
