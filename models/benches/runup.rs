@@ -7,8 +7,8 @@
 //!
 //! The pin cases are chaotic: any rounding change redraws the impact sequence of one run, and
 //! with it the work (tens of percent). So they are timed as the mean of an ensemble of
-//! [`ENSEMBLE`] runs with the drive torque perturbed by k 1e-9 (relative), reported per run; the
-//! single unperturbed run is kept beside it (`*_single`) for its trace.
+//! [`ENSEMBLE`] runs started k 3e-8 m apart (`flagship::member`), reported per run; the single
+//! unperturbed run is kept beside it (`*_single`) for its trace.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use models::rotor::{Rotor, RotorInputs, RotorParams};
@@ -17,17 +17,17 @@ use std::time::{Duration, Instant};
 /// Runs per ensemble of a chaotic case.
 const ENSEMBLE: u32 = 8;
 
-/// Drive torque of ensemble member `k`.
-fn perturbed(torque: f64, k: u32) -> f64 {
-    torque * (1.0 + f64::from(k) * 1e-9)
-}
-
 #[path = "../tests/common/flagship.rs"]
 mod flagship;
 
 fn setup(pins: bool) -> (Rotor, RotorInputs) {
+    setup_member(pins, 0)
+}
+
+/// Ensemble member `k` of the run-up (`flagship::member`).
+fn setup_member(pins: bool, k: u32) -> (Rotor, RotorInputs) {
     let rtol = std::env::var("RTOL").ok().and_then(|v| v.parse().ok()).unwrap_or(RotorParams::default().rtol);
-    flagship::runup_case(pins, RotorParams { rtol, ..Default::default() })
+    flagship::runup_case(pins, flagship::member(RotorParams { rtol, ..Default::default() }, k as usize))
 }
 
 fn runup(mut r: Rotor, u: &RotorInputs) -> Rotor {
@@ -37,11 +37,11 @@ fn runup(mut r: Rotor, u: &RotorInputs) -> Rotor {
     r
 }
 
-/// The flagship closed loop at drive torque `torque`; returns the rotor at 20 s.
-fn flagship(torque: f64) -> Rotor {
-    let mut rotor = Rotor::new(RotorParams::default()).expect("valid");
+/// The flagship closed loop from the start of `p`; returns the rotor at 20 s.
+fn flagship(p: RotorParams) -> Rotor {
+    let mut rotor = Rotor::new(p).expect("valid");
     let mut others = flagship::Loop::default();
-    let mut ru = RotorInputs { torque, ..Default::default() };
+    let mut ru = RotorInputs { torque: flagship::TORQUE, ..Default::default() };
     for k in 1..=20_000 {
         let t = k as f64 * 1e-3;
         let o = rotor.step(t, &ru).expect("rotor");
@@ -94,9 +94,11 @@ fn bench(c: &mut Criterion) {
     let only = std::env::var("RUNUP_ONLY").ok();
     let run = |name: &str| only.as_deref().is_none_or(|o| name.contains(o));
     if run("flagship") {
-        summary("flagship_20s_active_pins", "", &flagship(flagship::TORQUE), &RotorInputs::default());
-        time(c, "flagship_20s_active_pins_single", || flagship(flagship::TORQUE));
-        time_ensemble(c, "flagship_20s_active_pins", |k| flagship(perturbed(flagship::TORQUE, k)));
+        summary("flagship_20s_active_pins", "", &flagship(RotorParams::default()), &RotorInputs::default());
+        time(c, "flagship_20s_active_pins_single", || flagship(RotorParams::default()));
+        time_ensemble(c, "flagship_20s_active_pins", |k| {
+            flagship(flagship::member(RotorParams::default(), k as usize))
+        });
     }
     let (r, u) = setup(true);
     if run("runup_20s_5tmin_4pins") {
@@ -104,9 +106,8 @@ fn bench(c: &mut Criterion) {
         summary(name, &format!("rtol {:e}, ", r.params().rtol), &runup(r.clone(), &u), &u);
         time(c, "runup_20s_5tmin_4pins_single", || runup(r.clone(), &u));
         time_ensemble(c, name, |k| {
-            let mut uk = u;
-            uk.torque = perturbed(u.torque, k);
-            runup(r.clone(), &uk)
+            let (rk, uk) = setup_member(true, k);
+            runup(rk, &uk)
         });
     }
     // Without pins the run rolls on the wall and is not chaotic: one run is the figure.

@@ -15,7 +15,7 @@ mod common {
     pub mod flagship;
 }
 
-use common::flagship::{runup_case, Loop, TORQUE};
+use common::flagship::{member, runup_case, Loop, TORQUE};
 
 #[derive(Default, Clone, Copy)]
 struct Acc {
@@ -122,13 +122,13 @@ fn runup(pins: bool) {
 /// The flagship closed loop of studies/flagship.toml (case active-pins), Gauss-Seidel in the
 /// study's order rotor, controller, pins, in process on the models.
 fn flagship_run(n: usize) -> (Rotor, [Acc; 5]) {
-    flagship_torque(n, TORQUE)
+    flagship_from(n, RotorParams::default())
 }
 
-fn flagship_torque(n: usize, torque: f64) -> (Rotor, [Acc; 5]) {
-    let mut rotor = Rotor::new(RotorParams::default()).expect("valid");
+fn flagship_from(n: usize, p: RotorParams) -> (Rotor, [Acc; 5]) {
+    let mut rotor = Rotor::new(p).expect("valid");
     let mut others = Loop::default();
-    let mut ru = RotorInputs { torque, ..Default::default() };
+    let mut ru = RotorInputs { torque: TORQUE, ..Default::default() };
     let wall_log = std::env::var_os("PROFILE_WALL").is_some();
     let mut acc = [Acc::default(); 5];
     let mut o0 = rotor.outputs(&ru);
@@ -200,22 +200,21 @@ fn ensemble(mut run: impl FnMut(usize) -> (Rotor, RotorInputs)) {
 
 /// The flagship's impact sequence is chaotic: a change at rounding level changes the number of
 /// impacts (and with them the work) by tens of percent. An ensemble of runs with the drive torque
-/// perturbed by k 1e-9 (relative) shows the spread.
+/// started k 3e-8 m apart ([`member`]) shows the spread and gives the mean work.
 #[test]
 #[ignore]
 fn profile_flagship_ensemble() {
-    ensemble(|k| (flagship_torque(stop(), TORQUE * (1.0 + k as f64 * 1e-9)).0, RotorInputs::default()));
+    ensemble(|k| (flagship_from(stop(), member(RotorParams::default(), k)).0, RotorInputs::default()));
 }
 
-/// The S11 run-up is as chaotic: the same ensemble of perturbed drive torques, for the mean work
+/// The S11 run-up is as chaotic: the same ensemble of starts, for the mean work
 /// per run. PROFILE_PINS=0: the run-up without pins.
 #[test]
 #[ignore]
 fn profile_runup_ensemble() {
     let pins = std::env::var("PROFILE_PINS").map_or(true, |v| v != "0");
     ensemble(|k| {
-        let (mut r, mut u) = runup_case(pins, RotorParams::default());
-        u.torque *= 1.0 + k as f64 * 1e-9;
+        let (mut r, u) = runup_case(pins, member(RotorParams::default(), k));
         for i in 1..=stop() {
             r.advance(i as f64 * 1e-3, &u).expect("run-up");
         }

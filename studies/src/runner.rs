@@ -22,6 +22,7 @@ use crate::report::{self, RunEntry, StudyReport};
 use crate::table::Table;
 use crate::{Error, Result};
 use master::model_description::ModelDescription;
+use master::sampling::Distribution;
 use master::study::{Assignment, Case, Located, Study};
 use master::sweep::{run_study, StudyOptions};
 use serde::Deserialize;
@@ -120,6 +121,54 @@ fn number(v: &toml::Value) -> Option<f64> {
     }
 }
 
+/// Smallest `perturb` of the disc's start for an ensemble, in units of rtol x gap (the size of the
+/// integrator's local error in position). Closer starts stay within the integrator's own error
+/// until the first impacts, so every run has the same first impacts, and those are the
+/// integrator's and its tolerance's: the statistics then move with the numerics. Measured on the
+/// flagship's elastic-pins point, 3,000 to 10,000 runs at rtol 1e-8 and 1e-9 (BENCHMARKS.md 5c):
+/// 2e-4 x rtol x gap (1e-12 m) moved P(backward whirl) by 4 sigma, 20 x left one pin's lost steps
+/// 3 sigma apart, 2,000 x and 20,000 x agreed on every statistic.
+pub const PERTURB_FLOOR: f64 = 1000.0;
+
+/// Whether a perturbation `s` of the start `name` is too fine for the tolerance `rtol` and the
+/// gap: the warning to give.
+pub fn fine_perturbation(name: &str, s: f64, rtol: f64, gap: f64) -> Option<String> {
+    let floor = PERTURB_FLOOR * rtol * gap;
+    (s > 0.0 && s < floor).then(|| {
+        format!(
+            "`{name}` is perturbed by {s:e} m, below {PERTURB_FLOOR} x rtol x gap = {floor:.1e} m: the runs \
+             share the integrator's trajectory through the first impacts, and the probabilities depend \
+             on the numerics (perturb by at least {floor:.1e} m)"
+        )
+    })
+}
+
+/// [`fine_perturbation`] for each perturbed start of the disc (x0, y0) in the study's ensemble,
+/// at the base case's tolerance and gap.
+fn fine_perturbations(
+    study: &Study,
+    mds: &HashMap<String, Arc<ModelDescription>>,
+    layout: &Layout,
+) -> Vec<String> {
+    let case = study.case(0);
+    let v = Values { study, mds, case: &case };
+    let rotor = layout.rotor.as_str();
+    let (Some(rtol), Some(rb), Some(rd)) = (v.get(rotor, "rtol"), v.get(rotor, "R_b"), v.get(rotor, "R_d"))
+    else {
+        return Vec::new();
+    };
+    let Some(sweep) = &study.sweep else { return Vec::new() };
+    sweep
+        .random()
+        .iter()
+        .filter(|r| [format!("{rotor}.x0"), format!("{rotor}.y0")].contains(&r.name.value))
+        .filter_map(|r| match r.dist {
+            Distribution::Perturb { s } => fine_perturbation(&r.name.value, s, rtol, rb - rd),
+            _ => None,
+        })
+        .collect()
+}
+
 /// The rotor geometry, resonances and pin target of one case.
 pub fn setup_for(
     study: &Study,
@@ -180,6 +229,9 @@ pub fn run(study_file: &Path, opts: &StudyOptions, png: bool) -> Result<Outcome>
     if is_ensemble {
         // The geometry of every case comes from its values; a study that lacks one fails here.
         setup_for(&study, &mds, &study.case(0), &analysis.layout)?;
+        for w in fine_perturbations(&study, &mds, &analysis.layout) {
+            eprintln!("warning: {w}");
+        }
         opts.observer = Some(Arc::new(EnsembleMetrics {
             study: study.clone(),
             mds: mds.clone(),
@@ -317,4 +369,23 @@ fn run_divergence(
 
 pub(crate) fn sanitize(s: &str) -> String {
     s.chars().map(|c| if c.is_ascii_alphanumeric() || c == '.' || c == '-' { c } else { '_' }).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fine_perturbation;
+
+    /// At rtol 1e-8 and a 5 mm gap the floor is 5e-8 m: the flagship's former 1e-12 m and the
+    /// 1e-9 m that still left a statistic 3 sigma apart are flagged, 1e-7 m and 1e-6 m are not;
+    /// the floor follows the tolerance; no perturbation is no warning.
+    #[test]
+    fn perturbations_below_the_integrators_error_are_flagged() {
+        let w = fine_perturbation("rotor.x0", 1e-12, 1e-8, 5e-3).expect("too fine");
+        assert!(w.contains("rotor.x0") && w.contains("5.0e-8"), "{w}");
+        assert!(fine_perturbation("rotor.x0", 1e-9, 1e-8, 5e-3).is_some());
+        assert!(fine_perturbation("rotor.x0", 1e-7, 1e-8, 5e-3).is_none());
+        assert!(fine_perturbation("rotor.x0", 1e-6, 1e-8, 5e-3).is_none());
+        assert!(fine_perturbation("rotor.x0", 1e-9, 1e-10, 5e-3).is_none());
+        assert!(fine_perturbation("rotor.x0", 0.0, 1e-8, 5e-3).is_none());
+    }
 }

@@ -10,6 +10,16 @@ use models::rotor::{Rotor, RotorInputs, RotorOutputs, RotorParams};
 /// The flagship's drive torque, N m.
 pub const TORQUE: f64 = 0.03378703;
 
+/// Start of ensemble member `k`: `p` with x0 moved by k 3e-8 m (32 members span a micrometre).
+/// Why the start and this much: members closer than the integrator's error (rtol x gap = 5e-11
+/// m) share their first impacts, so an ensemble of them is one draw of the build's numerics
+/// (BENCHMARKS.md 5c); from ~1e-7 m apart they part before the first pin impacts.
+pub fn member(p: RotorParams, k: usize) -> RotorParams {
+    let mut p = p;
+    p.q0[0] += k as f64 * 3e-8;
+    p
+}
+
 /// The run-up from rest at 5 T_min of `p`, with 4 pins at 1.1 L_min if `pins` (S11), else none
 /// (the no-pin case of O7).
 pub fn runup_case(pins: bool, p: RotorParams) -> (Rotor, RotorInputs) {

@@ -1,14 +1,19 @@
 //! A free-flight step taken past the communication point.
 //!
 //! Why: in free flight the error allows DOPRI5 steps of ~9 ms, but a step that must end on every
-//! 1 ms communication point takes ~9 times as many. Far from every contact (the step within
-//! no_tunnel's clear horizon: no contact can be reached and no event can occur in it), with the
-//! error well within the tolerance ([`ERR_AHEAD`]), the step is taken whole; the state at each communication point inside it is its dense output, and the
-//! next calls, with the same inputs, read on along the same step before stepping on from its end.
+//! 1 ms communication point takes ~9 times as many. With no contact located and the error well
+//! within the tolerance ([`ERR_AHEAD`]), the step is taken whole; the state at each
+//! communication point inside it is its dense output, and the next calls, with the same inputs,
+//! read on along the same step before stepping on from its end. A step that could reach a
+//! contact (beyond no_tunnel's clear horizon) is searched for events as any step is; one that
+//! finds an event is dropped and the call's steps end on the point (the event is located
+//! there), so a step ahead never holds an event: no contact is active in it. Near inserted pins
+//! (most of the flagship's free flight) the clear horizon is short, and this is what lets those
+//! steps go past the point too: 11 % fewer instructions on 32 S11 run-ups.
 //! The ODE is the one the held inputs define, so this is the solution a step ending on the point
 //! would have given, to the tolerance; inputs that change drop the step, and the integration goes
-//! on from the state at the point. The accounts need only r_max there (no contact is near): the
-//! step's largest radius is found once and counted when the point passes it.
+//! on from the state at the point. The accounts need only r_max there (no contact is active):
+//! the step's largest radius is found once and counted when the point passes it.
 
 use super::diagnostics::golden_max;
 use super::trial::{dp_eval, Dense, Trial};
@@ -81,13 +86,12 @@ impl Ahead {
 const ERR_AHEAD: f64 = 0.1;
 
 impl Integrator {
-    /// Whether the next step, of `h` with the clear horizon `clear`, may go past the point: in
-    /// DOPRI5, no contact located, none within reach, and the last step far below the tolerance.
-    pub(super) fn ahead_ok(&self, clear: f64, h: f64) -> bool {
-        self.method == super::Method::Explicit
-            && !self.any_active()
-            && h <= clear
-            && self.err_last() <= ERR_AHEAD
+    /// Whether the next step may go past the point: in DOPRI5, no contact located, and the last
+    /// step far below the tolerance. A step that can reach a contact (longer than the clear
+    /// horizon) is searched for events as any other; one that finds an event does not go past
+    /// (see [`Integrator::advance`]).
+    pub(super) fn ahead_ok(&self) -> bool {
+        self.method == super::Method::Explicit && !self.any_active() && self.err_last() <= ERR_AHEAD
     }
 
     /// Keep the accepted DOPRI5 trial `tr` of size `h` from (`t0`, `y0`) as a step ahead, and

@@ -310,6 +310,8 @@ impl Integrator {
         let mut jac: Option<Mat> = None;
         // Pending event: (end time of the redo step, contact index, step size to resume with).
         let mut pending: Option<(f64, usize)> = None;
+        // A step past the point met a contact: this call's steps end on the point.
+        let mut ahead_found_event = false;
         let mut steps: u64 = 0;
         while *t < t_end {
             steps += 1;
@@ -326,8 +328,8 @@ impl Integrator {
             let (mut to_end, mut past) = (false, false);
             if let Some((te, _)) = pending {
                 h = te - *t;
-            } else if h > remaining * (1.0 + END_AHEAD) && self.ahead_ok(clear, h) {
-                // Far from every contact: the whole step, past the point (see `ahead.rs`).
+            } else if h > remaining * (1.0 + END_AHEAD) && !ahead_found_event && self.ahead_ok() {
+                // No contact located: the whole step, past the point (see `ahead.rs`).
                 past = true;
             } else if h >= remaining * (1.0 - END_ROUND) || remaining - h < END_STRETCH * h {
                 h = remaining;
@@ -376,6 +378,11 @@ impl Integrator {
             // No contact located and none within reach (see `no_tunnel`): no switch to look for.
             let search = event_j.is_some() || h > clear || self.any_active();
             if let Some((s, j)) = search.then(|| self.find_event(plant, &tr, h, *t, event_j)).flatten() {
+                if past {
+                    // Events are handled on steps that end on the point (or before it): redo.
+                    ahead_found_event = true;
+                    continue;
+                }
                 let tol_s = time_res(*t) / h;
                 if s <= 2.0 * tol_s {
                     // The switch is at the start of the step: retry from the same state with the
