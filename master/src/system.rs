@@ -301,6 +301,10 @@ pub struct System {
     outputs: Vec<Vec<Outputs>>,
     values: Values,
     record: Vec<Column>,
+    /// `record`'s numeric columns as (column, index into `values`), reals then integers:
+    /// [`System::sample`] runs every step, and a match per column was most of its cost.
+    record_reals: Vec<(usize, usize)>,
+    record_ints: Vec<(usize, usize)>,
     /// An instance whose outputs could not be read after its last step: no row until it is.
     stale: Option<usize>,
     row: Vec<f64>,
@@ -434,7 +438,17 @@ impl System {
                     Column::Text(r.instance, var.value_reference)
                 }
             })
-            .collect();
+            .collect::<Vec<_>>();
+        let numeric = |real: bool| -> Vec<(usize, usize)> {
+            (record.iter().enumerate())
+                .filter_map(|(c, col)| match *col {
+                    Column::Real(k) if real => Some((c, k)),
+                    Column::Int(k) if !real => Some((c, k)),
+                    _ => None,
+                })
+                .collect()
+        };
+        let (record_reals, record_ints) = (numeric(true), numeric(false));
         let row = vec![f64::NAN; spec.record.len()];
         let time = spec.start;
         Ok(System {
@@ -445,6 +459,8 @@ impl System {
             outputs,
             values,
             record,
+            record_reals,
+            record_ints,
             stale: None,
             row,
             time,
@@ -683,12 +699,11 @@ impl System {
                 self.spec.instances[i].name
             )));
         }
-        for (x, col) in self.row.iter_mut().zip(&self.record) {
-            match *col {
-                Column::Real(k) => *x = self.values.reals[k],
-                Column::Int(k) => *x = self.values.ints[k] as f64,
-                Column::Text(..) => {}
-            }
+        for &(c, k) in &self.record_reals {
+            self.row[c] = self.values.reals[k];
+        }
+        for &(c, k) in &self.record_ints {
+            self.row[c] = self.values.ints[k] as f64;
         }
         Ok(&self.row)
     }
@@ -816,6 +831,9 @@ pub fn simulate(
 pub trait RowObserver {
     /// The recorded columns, before the first row.
     fn columns(&mut self, columns: &[String]);
+    /// How many rows the run will pass if it runs to its stop time, before the first row (to
+    /// reserve room for them).
+    fn expect_rows(&mut self, _rows: usize) {}
     fn row(&mut self, time: f64, values: &[f64]);
 }
 
@@ -854,6 +872,9 @@ pub fn simulate_observed(
     let every = spec.record_every.max(1);
     let (n_full, last_partial) = spec.steps();
     let last_partial = last_partial.is_some();
+    if let Some(o) = observer.as_mut() {
+        o.expect_rows(usize::try_from(n_full + 1 + u64::from(last_partial)).unwrap_or(usize::MAX));
+    }
     let mut steps = 0u64;
     let mut last_row_time = spec.start;
     let mut have_row = false;
@@ -900,6 +921,8 @@ pub fn simulate_observed(
                 // Sampled with or without a CSV: the last row is the run's final values.
                 match rec.as_mut() {
                     Some(r) => sys.record(r, t)?,
+                    // The observer's sample above is this step's row.
+                    None if observer.is_some() => {}
                     None => drop(sys.sample()?),
                 }
                 last_row_time = t;

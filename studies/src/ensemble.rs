@@ -96,6 +96,15 @@ impl RowObserver for MetricsObserver {
         self.cols = vec![Vec::new(); self.names.len()];
     }
 
+    fn expect_rows(&mut self, rows: usize) {
+        // Each column grows to the run's length anyway: reserved once instead of reallocated
+        // and copied as it doubles (a realloc's copy per column was 300 instructions a step).
+        // Up to 2^20 rows (8 MiB a column): a very long run still grows as it goes.
+        for c in &mut self.cols {
+            c.reserve_exact(rows.min(1 << 20));
+        }
+    }
+
     fn row(&mut self, time: f64, values: &[f64]) {
         self.cols[0].push(time);
         for (c, v) in self.cols[1..].iter_mut().zip(values) {
