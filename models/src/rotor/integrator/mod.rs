@@ -283,7 +283,7 @@ impl Integrator {
         let tol = Self::tol(rtol, atol);
         let resumed = self.resume_ahead(t, y, t_end);
         if let ahead::Resumed::Done = resumed {
-            // Inside a step past the last point: no contact is near (see `ahead.rs`).
+            // Inside a step past the last point: no contact is active in it (see `ahead.rs`).
             self.peak = [0.0; NC];
             self.end = None;
             return Ok(());
