@@ -55,6 +55,12 @@ pub fn write(outcome: &StudyOutcome, analysis: &Analysis, study_file: &Path, png
     let dir = &outcome.out_dir;
     let title = analysis.title.clone().unwrap_or_else(|| outcome.study.name.clone());
     let mut md = format!("# {title}\n\n{}\n\n", description_of(study_file));
+    // The warning `run` printed, where the reader of the figures sees it.
+    if let Ok(mds) = outcome.study.model_descriptions() {
+        for w in crate::runner::fine_perturbations(&outcome.study, &mds, &analysis.layout) {
+            let _ = writeln!(md, "> **Warning:** {w}\n");
+        }
+    }
     let sweep = outcome.study.sweep.as_ref();
     let runs = sweep.map_or(0, |s| s.runs_per_point());
     let _ = writeln!(

@@ -145,7 +145,7 @@ pub fn fine_perturbation(name: &str, s: f64, rtol: f64, gap: f64) -> Option<Stri
 
 /// [`fine_perturbation`] for each perturbed start of the disc (x0, y0) in the study's ensemble,
 /// at the base case's tolerance and gap.
-fn fine_perturbations(
+pub fn fine_perturbations(
     study: &Study,
     mds: &HashMap<String, Arc<ModelDescription>>,
     layout: &Layout,

@@ -11,9 +11,9 @@ use std::collections::BTreeSet;
 const RUNS: usize = 12;
 const STOP: f64 = 2.5;
 
-/// (pin impacts, wall impacts) at `STOP` of each run of the elastic-pins point, its starts
+/// The elastic-pins point of the flagship ensemble as TOML: `runs` runs to `stop`, its starts
 /// perturbed by the study's own amount or by `perturb`.
-fn impacts_at_stop(perturb: Option<f64>) -> Vec<(i64, i64)> {
+fn elastic_point(runs: usize, stop: f64, perturb: Option<f64>) -> String {
     let file = system_tests::root().join("studies").join("flagship-ensemble.toml");
     let text = std::fs::read_to_string(&file).expect("studies/flagship-ensemble.toml");
     let mut out = String::new();
@@ -30,8 +30,8 @@ fn impacts_at_stop(perturb: Option<f64>) -> Vec<(i64, i64)> {
             break;
         }
         let line = match line {
-            l if l.starts_with("samples =") => format!("samples = {RUNS}"),
-            l if l.starts_with("stop =") => format!("stop = {STOP}"),
+            l if l.starts_with("samples =") => format!("samples = {runs}"),
+            l if l.starts_with("stop =") => format!("stop = {stop}"),
             l if l.starts_with("\"rotor.x0\" = { perturb") && perturb.is_some() => {
                 format!("\"rotor.x0\" = {{ perturb = {:e} }}", perturb.expect("checked"))
             }
@@ -42,7 +42,14 @@ fn impacts_at_stop(perturb: Option<f64>) -> Vec<(i64, i64)> {
             out.push('\n');
         }
     }
-    let study = Study::parse(&out, &file).expect("the edited study parses");
+    out
+}
+
+/// (pin impacts, wall impacts) at `STOP` of each run of the elastic-pins point, its starts
+/// perturbed by the study's own amount or by `perturb`.
+fn impacts_at_stop(perturb: Option<f64>) -> Vec<(i64, i64)> {
+    let file = system_tests::root().join("studies").join("flagship-ensemble.toml");
+    let study = Study::parse(&elastic_point(RUNS, STOP, perturb), &file).expect("the edited study parses");
     let dir = tempfile::tempdir().expect("a temporary folder");
     let opts = StudyOptions { jobs: 2, out: Some(dir.path().to_path_buf()), ..Default::default() };
     let outcome = run_study(&study, &opts).expect("the ensemble runs");
@@ -77,4 +84,28 @@ fn starts_within_the_integrators_error_share_their_first_impacts() {
     let runs = impacts_at_stop(Some(1e-12));
     let distinct: BTreeSet<_> = runs.iter().collect();
     assert_eq!(distinct.len(), 1, "{runs:?}");
+}
+
+/// `pinstudy run` says so in the ensemble's report (and on stderr) when the starts are too close;
+/// the study's own perturbation draws no warning.
+#[test]
+fn the_report_warns_about_starts_within_the_integrators_error() {
+    let report = |perturb: Option<f64>| {
+        let dir = tempfile::tempdir().expect("a temporary folder");
+        // The FMU paths are relative to the study's folder: make them absolute for the copy.
+        let fmus = system_tests::root().join("target").join("fmu");
+        let text =
+            elastic_point(2, 0.01, perturb).replace("\"../target/fmu", &format!("\"{}", fmus.display()));
+        let file = dir.path().join("study.toml");
+        std::fs::write(&file, text).expect("the study copy");
+        let opts = StudyOptions { jobs: 1, out: Some(dir.path().join("out")), ..Default::default() };
+        let outcome = studies::runner::run(&file, &opts, false).expect("the ensemble runs");
+        std::fs::read_to_string(outcome.report).expect("report.md")
+    };
+    let warned = report(Some(1e-12));
+    assert!(
+        warned.contains("**Warning:**") && warned.contains("`rotor.x0` is perturbed by 1e-12 m"),
+        "{warned}"
+    );
+    assert!(!report(None).contains("**Warning:**"));
 }
