@@ -199,8 +199,8 @@ fn ensemble(mut run: impl FnMut(usize) -> (Rotor, RotorInputs)) {
 }
 
 /// The flagship's impact sequence is chaotic: a change at rounding level changes the number of
-/// impacts (and with them the work) by tens of percent. An ensemble of runs with the drive torque
-/// started k 3e-8 m apart ([`member`]) shows the spread and gives the mean work.
+/// impacts (and with them the work) by tens of percent. An ensemble of runs started k 3e-8 m
+/// apart ([`member`]) shows the spread and gives the mean work.
 #[test]
 #[ignore]
 fn profile_flagship_ensemble() {

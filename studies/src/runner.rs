@@ -137,8 +137,8 @@ pub fn fine_perturbation(name: &str, s: f64, rtol: f64, gap: f64) -> Option<Stri
     (s > 0.0 && s < floor).then(|| {
         format!(
             "`{name}` is perturbed by {s:e} m, below {PERTURB_FLOOR} x rtol x gap = {floor:.1e} m: the runs \
-             share the integrator's trajectory through the first impacts, and the probabilities depend \
-             on the numerics (perturb by at least {floor:.1e} m)"
+             share the integrator's trajectory through the first impacts, and the statistics depend on \
+             the numerics (perturb by at least {floor:.1e} m)"
         )
     })
 }
