@@ -5,7 +5,7 @@
 use models::controller::{AntiWindup, ControlMode, RetractPolicy, SpeedEstimator};
 use models::params::Choice;
 use models::pins::PinMode;
-use models::rotor::{ContactLaw, DriveMode};
+use models::rotor::{ContactLaw, DriveMode, FrictionLaw};
 
 fn pinned<C: Choice + std::fmt::Debug>(documented: &[C]) {
     assert_eq!(C::ALL.len(), documented.len(), "{}: another number of choices", C::NAME);
@@ -26,6 +26,7 @@ fn pinned<C: Choice + std::fmt::Debug>(documented: &[C]) {
 fn each_index_is_the_documented_choice() {
     pinned(&[DriveMode::Torque, DriveMode::Speed, DriveMode::Prescribed]);
     pinned(&[ContactLaw::Linear, ContactLaw::Restitution]);
+    pinned(&[FrictionLaw::Regularised, FrictionLaw::Stick]);
     pinned(&[PinMode::Command, PinMode::Length]);
     pinned(&[RetractPolicy::Standstill, RetractPolicy::AfterHold]);
     pinned(&[ControlMode::Alarm, ControlMode::Length]);

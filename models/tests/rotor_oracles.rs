@@ -281,7 +281,17 @@ fn o7_s8_backward_whirl_seed_case() {
 
 #[test]
 fn o7_rolling_whirl_after_runup_without_pins() {
-    let mut p = base();
+    o7_rolling_whirl(base());
+}
+
+/// O7 with Coulomb friction and stick (friction.law 1): the same kinematics and force balance,
+/// now rolling without any creep.
+#[test]
+fn o7_rolling_whirl_after_runup_without_pins_with_stick() {
+    o7_rolling_whirl(RotorParams { friction_law: FrictionLaw::Stick, ..base() });
+}
+
+fn o7_rolling_whirl(mut p: RotorParams) {
     p.pin_count = 0;
     p.rtol = 1e-7;
     let u = RotorInputs { torque: 5.0 * p.t_min(), ..Default::default() };

@@ -4,7 +4,8 @@
 //! plus two quadratures, D = work dissipated (damper, contact damping, friction) and W = work put in
 //! (drive torque and external load), so that E(t) + D(t) - W(t) = E(0) is checkable.
 
-use super::params::{ContactLaw, DriveMode, RotorInputs, RotorParams};
+use super::friction::{single_stick_force, stick_forces, Grip, Mobility, Sticking};
+use super::params::{ContactLaw, DriveMode, FrictionLaw, RotorInputs, RotorParams};
 use super::restitution::{restitution_alpha, V_IN_MIN};
 use crate::pins::MAX_PINS;
 use serde::{Deserialize, Serialize};
@@ -93,6 +94,11 @@ pub(crate) struct Plant {
     /// Onset step caps 0.05 pi sqrt(m/k) of the wall and the pins (exponent 1).
     cap: [f64; 2],
     v_reg2: f64,
+    friction: FrictionLaw,
+    /// Coulomb with stick: the grip of each contact (wall 0, pin i at 1 + i), as the integrator
+    /// located it; `sticking` if any is [`Grip::Stick`].
+    grip: [Grip; NC],
+    sticking: bool,
     /// Active pins: (original index, tip x, tip y).
     npins: usize,
     /// Where pin i is in `pins` ([`NO_SLOT`]: retracted or absent).
@@ -108,6 +114,17 @@ enum Drive {
     Torque(f64),
     Speed { set: f64, gain: f64, tmax: f64 },
     Prescribed,
+}
+
+/// Where the right-hand side is evaluated: the state, (sin, cos) of its angle, the contacts (the
+/// set, or with `None` those penetrating) and their grips.
+#[derive(Clone, Copy)]
+struct At<'a> {
+    y: &'a [f64; NY],
+    s: f64,
+    c: f64,
+    set: Option<&'a [bool; NC]>,
+    grip: &'a [Grip; NC],
 }
 
 /// [`Plant`]'s slot of a pin that is not in contact's reach (retracted or absent).
@@ -168,6 +185,9 @@ impl Plant {
                 }
             }),
             v_reg2: p.v_reg * p.v_reg,
+            friction: p.friction_law,
+            grip: [Grip::Sign; NC],
+            sticking: false,
             npins,
             pins,
             slot,
@@ -185,6 +205,21 @@ impl Plant {
         } else {
             Law { k: self.kp, c: self.cp, mu: self.mup, n: self.np, d: self.damp[j] }
         }
+    }
+
+    /// Coulomb friction with stick (`friction.law = 1`).
+    pub(crate) fn coulomb(&self) -> bool {
+        self.friction == FrictionLaw::Stick
+    }
+
+    /// Sets the grip of contact `j` (friction.law 1).
+    pub(crate) fn set_grip(&mut self, j: usize, g: Grip) {
+        self.grip[j] = g;
+        self.sticking = self.grip.contains(&Grip::Stick);
+    }
+
+    pub(crate) fn grip(&self, j: usize) -> Grip {
+        self.grip[j]
     }
 
     pub(crate) fn restitution(&self) -> bool {
@@ -274,7 +309,16 @@ impl Plant {
     /// magnitude and the tangential force along t = z x n. Adds force, moment about B and
     /// dissipation to the accumulators.
     #[inline(always)]
-    fn law(&self, geo: &Contact, law: &Law, q: &[f64], ext: bool, acc: &mut [f64; 4]) -> (f64, f64) {
+    #[allow(clippy::too_many_arguments)]
+    fn law(
+        &self,
+        geo: &Contact,
+        law: &Law,
+        q: &[f64],
+        ext: bool,
+        grip: Grip,
+        acc: &mut [f64; 4],
+    ) -> (f64, f64) {
         let Contact { n, lever, delta, .. } = *geo;
         let mu = law.mu;
         let (vx, vy, om) = (q[3], q[4], q[5]);
@@ -289,7 +333,11 @@ impl Plant {
         }
         // t = z x n = (-n_y, n_x); slip of the disc material at the contact point.
         let vt = -n[1] * vx + n[0] * vy + om * lever;
-        let f = -mu * nf * vt / (vt * vt + self.v_reg2).sqrt();
+        let f = match self.friction {
+            FrictionLaw::Regularised => -mu * nf * vt / (vt * vt + self.v_reg2).sqrt(),
+            // A sticking contact's force is solved once all the others are known (`add_stick`).
+            FrictionLaw::Stick => -mu * nf * grip.slip_factor(vt),
+        };
         acc[0] += -nf * n[0] - f * n[1];
         acc[1] += -nf * n[1] + f * n[0];
         acc[2] += lever * f;
@@ -393,6 +441,10 @@ impl Plant {
     /// friction accelerates the disc along t and spins it about B). Large only for a slip near
     /// v_reg: there an explicit step is unstable unless h is below ~3 / rate.
     pub(crate) fn slip_rate(&self, j: usize, q: &[f64]) -> f64 {
+        if self.coulomb() {
+            // No regularisation: the slip has no dynamics of its own.
+            return 0.0;
+        }
         let Some(c) = self.contact_at(j, q[0], q[1]) else { return 0.0 };
         let law = self.law_of(j);
         let ddot = c.n[0] * q[3] + c.n[1] * q[4];
@@ -435,11 +487,17 @@ impl Plant {
 
     /// Sum of all contact forces at state `q`; `detail` receives per-contact values if given.
     #[inline(always)]
-    fn contacts(&self, q: &[f64], set: Option<&[bool; NC]>, mut detail: Option<&mut ContactSum>) -> [f64; 4] {
+    fn contacts(
+        &self,
+        q: &[f64],
+        set: Option<&[bool; NC]>,
+        grip: &[Grip; NC],
+        mut detail: Option<&mut ContactSum>,
+    ) -> [f64; 4] {
         let mut acc = [0.0; 4];
         let ext = set.is_some();
         self.each_contact(q[0], q[1], set, |j, c, law| {
-            let (nf, f) = self.law(&c, &law, q, ext, &mut acc);
+            let (nf, f) = self.law(&c, &law, q, ext, grip[j], &mut acc);
             if let Some(d) = detail.as_deref_mut() {
                 if j == 0 {
                     d.wall_normal = nf;
@@ -483,8 +541,19 @@ impl Plant {
     /// that crosses a switch is redone to end on it, so on every accepted step the two agree.
     #[inline]
     pub(crate) fn rhs_sc(&self, y: &[f64; NY], s: f64, c: f64, set: Option<&[bool; NC]>, dy: &mut [f64; NY]) {
+        let at = At { y, s, c, set, grip: &self.grip };
+        self.rhs_slipping(at, dy);
+        if self.sticking {
+            self.add_stick(at, dy, |_, _| {});
+        }
+    }
+
+    /// [`Plant::rhs_sc`] with the grips `grip`, less the forces of the sticking contacts.
+    #[inline(always)]
+    fn rhs_slipping(&self, at: At, dy: &mut [f64; NY]) {
+        let At { y, s, c, set, grip } = at;
         let (x, yy, vx, vy, om) = (y[0], y[1], y[3], y[4], y[5]);
-        let con = self.contacts(y, set, None);
+        let con = self.contacts(y, set, grip, None);
         let fx = -self.k1 * x - self.c1 * vx + self.load[0] + con[0];
         let fy = -self.k1 * yy - self.c1 * vy + self.load[1] + con[1];
         let tau = self.lever_c(s, c, fx, fy) + con[2];
@@ -502,6 +571,126 @@ impl Plant {
         dy[5] = thdd;
         dy[6] = self.c1 * (vx * vx + vy * vy) + con[3];
         dy[7] = t_a * om + self.load[0] * vx + self.load[1] * vy;
+    }
+
+    /// Sticking contact `j` with geometry `g` at `y`, its slip rate from `dy` (the rates without
+    /// its friction): v_t = t . v + omega lever, so dv_t/dt = t . a + (dt/dt) . v + lever
+    /// theta'' - omega d delta/dt, with dn/dt = w (I - n n^T) v, t = z x n and d lever/dt =
+    /// -d delta/dt for both kinds.
+    #[inline(always)]
+    fn sticking(j: usize, g: &Contact, y: &[f64; NY], dy: &[f64; NY]) -> Sticking {
+        let (vx, vy, om) = (y[3], y[4], y[5]);
+        let t = [-g.n[1], g.n[0]];
+        let ddot = g.n[0] * vx + g.n[1] * vy;
+        let dn = [g.w * (vx - ddot * g.n[0]), g.w * (vy - ddot * g.n[1])];
+        let rate0 = t[0] * dy[3] + t[1] * dy[4] - dn[1] * vx + dn[0] * vy + g.lever * dy[5] - om * ddot;
+        Sticking { j, t, lever: g.lever, vt: t[0] * vx + t[1] * vy + om * g.lever, rate0 }
+    }
+
+    fn mobility(&self, s: f64, c: f64) -> Mobility {
+        let inv_i = if let Drive::Prescribed = self.drive { 0.0 } else { self.inv_i };
+        Mobility { inv_m: self.inv_m, inv_i, eps: self.eps, s, c }
+    }
+
+    /// Adds the forces of the sticking contacts (grip [`Grip::Stick`], among those evaluated at
+    /// `y`: the set, or those penetrating) to `dy`, the rates of [`Plant::rhs_slipping`]; `each`
+    /// gets every sticking contact with its force. One contact sticks at a time in practice: it
+    /// takes a scalar solve, more take [`stick_forces`].
+    #[inline]
+    fn add_stick(&self, at: At, dy: &mut [f64; NY], mut each: impl FnMut(&Sticking, f64)) {
+        let At { y, s, c, set, grip } = at;
+        let mob = self.mobility(s, c);
+        let mut st = [None; NC];
+        let mut n = 0;
+        self.each_contact(y[0], y[1], set, |j, g, _| {
+            if grip[j] == Grip::Stick {
+                st[n] = Some(Self::sticking(j, &g, y, dy));
+                n += 1;
+            }
+        });
+        let mut f = [0.0; NC];
+        if n == 1 {
+            f[0] = single_stick_force(st[0].as_ref().expect("one"), &mob);
+        } else if n > 1 {
+            let list: [Sticking; NC] = std::array::from_fn(|k| st[k].unwrap_or_default());
+            f = stick_forces(&list[..n], &mob);
+        }
+        for (sk, &fk) in st[..n].iter().flatten().zip(&f) {
+            let [ax, ay, th] = mob.response(sk.t, sk.lever);
+            dy[3] += fk * ax;
+            dy[4] += fk * ay;
+            dy[5] += fk * th;
+            dy[6] -= fk * sk.vt;
+            if let Drive::Prescribed = self.drive {
+                // The drive holds the spin: its torque takes the friction's moment about C.
+                dy[7] -= fk * mob.moment(sk.t, sk.lever) * y[5];
+            }
+            each(sk, fk);
+        }
+    }
+
+    /// Friction force contact `j` would need to stick at `y` (the located set, the other grips
+    /// as they are), N along t.
+    pub(crate) fn stick_force_needed(
+        &self,
+        j: usize,
+        y: &[f64; NY],
+        s: f64,
+        c: f64,
+        set: &[bool; NC],
+    ) -> f64 {
+        let mut grip = self.grip;
+        grip[j] = Grip::Stick;
+        let mut dy = [0.0; NY];
+        let at = At { y, s, c, set: Some(set), grip: &grip };
+        self.rhs_slipping(at, &mut dy);
+        let mut need = 0.0;
+        self.add_stick(at, &mut dy, |sk, f| {
+            if sk.j == j {
+                need = f;
+            }
+        });
+        need
+    }
+
+    /// The switching function of contact `j`'s grip at `y` (friction.law 1; positive while the
+    /// grip holds): the slip along its direction while slipping, the margin mu N - |f| of the
+    /// force while sticking.
+    pub(crate) fn grip_margin(&self, j: usize, y: &[f64; NY], s: f64, c: f64, set: &[bool; NC]) -> f64 {
+        let Some(g) = self.contact_at(j, y[0], y[1]) else { return 1.0 };
+        let vt = -g.n[1] * y[3] + g.n[0] * y[4] + y[5] * g.lever;
+        match self.grip[j] {
+            Grip::Forward => vt,
+            Grip::Backward => -vt,
+            Grip::Sign => 1.0,
+            Grip::Stick => {
+                let mut dy = [0.0; NY];
+                let at = At { y, s, c, set: Some(set), grip: &self.grip };
+                self.rhs_slipping(at, &mut dy);
+                let mut fj = 0.0;
+                self.add_stick(at, &mut dy, |sk, f| {
+                    if sk.j == j {
+                        fj = f;
+                    }
+                });
+                let law = self.law_of(j);
+                let ddot = g.n[0] * y[3] + g.n[1] * y[4];
+                law.mu * self.normal(&law, g.delta, ddot).1 - fj.abs()
+            }
+        }
+    }
+
+    /// mu N of contact `j` at `y`: the largest friction force it can take, N.
+    pub(crate) fn friction_limit(&self, j: usize, y: &[f64]) -> f64 {
+        let Some(g) = self.contact_at(j, y[0], y[1]) else { return 0.0 };
+        let law = self.law_of(j);
+        let ddot = g.n[0] * y[3] + g.n[1] * y[4];
+        law.mu * self.normal(&law, g.delta, ddot).1
+    }
+
+    /// Slip v_t of contact `j` at `y` (0 without its geometry).
+    pub(crate) fn slip(&self, j: usize, y: &[f64]) -> f64 {
+        self.contact_at(j, y[0], y[1]).map_or(0.0, |g| -g.n[1] * y[3] + g.n[0] * y[4] + y[5] * g.lever)
     }
 
     /// Jacobian-vector pieces of one contact (see [`Plant::law`]): adds the gradients (with
@@ -592,7 +781,7 @@ impl Plant {
     /// [`Plant::jacobian`] given (sin, cos) of theta = y[2].
     pub(crate) fn jacobian_sc(&self, y: &[f64; NY], s: f64, c: f64, active: &[bool; NC]) -> [[f64; 6]; NY] {
         let (x, yy, vx, vy, om) = (y[0], y[1], y[3], y[4], y[5]);
-        let con = self.contacts(y, Some(active), None);
+        let con = self.contacts(y, Some(active), &self.grip, None);
         let mut dcon = [[0.0; 6]; 4];
         self.each_contact(x, yy, Some(active), |_, c, law| self.law_jac(&c, &law, y, &mut dcon));
         let fx = -self.k1 * x - self.c1 * vx + self.load[0] + con[0];
@@ -661,7 +850,24 @@ impl Plant {
     /// one `sin_cos`).
     pub(crate) fn contact_sum_sc(&self, q: &[f64], (s, c): (f64, f64)) -> ContactSum {
         let mut d = ContactSum::default();
-        let acc = self.contacts(q, None, Some(&mut d));
+        let mut acc = self.contacts(q, None, &self.grip, Some(&mut d));
+        if self.sticking {
+            let y = full6(q);
+            let mut dy = [0.0; NY];
+            let at = At { y: &y, s, c, set: None, grip: &self.grip };
+            self.rhs_slipping(at, &mut dy);
+            self.add_stick(at, &mut dy, |sk, f| {
+                acc[0] += f * sk.t[0];
+                acc[1] += f * sk.t[1];
+                acc[2] += f * sk.lever;
+                acc[3] -= f * sk.vt;
+                if sk.j == 0 {
+                    d.wall_friction = f;
+                } else {
+                    d.pin_friction[sk.j - 1] = f;
+                }
+            });
+        }
         d.force = [acc[0], acc[1]];
         d.moment = acc[2] + self.lever_c(s, c, acc[0], acc[1]);
         d.dissipation = acc[3];
@@ -712,6 +918,11 @@ impl Plant {
 
 fn full(q: &[f64; 6]) -> [f64; NY] {
     [q[0], q[1], q[2], q[3], q[4], q[5], 0.0, 0.0]
+}
+
+/// The state `q` (six or eight entries) as the eight-state vector.
+fn full6(q: &[f64]) -> [f64; NY] {
+    std::array::from_fn(|i| if i < 6 { q[i] } else { 0.0 })
 }
 
 /// Contact forces at state `q = (x, y, theta, vx, vy, omega)` with the given pin protrusions

@@ -6,15 +6,17 @@
 //! with the same inputs reproduces the original bit-for-bit.
 
 mod dynamics;
+mod friction;
 mod integrator;
 mod params;
 mod restitution;
 
 pub use dynamics::{angular_momentum, contact_forces, energy, penetrations, rhs, whirl_rate, ContactSum};
+pub use friction::Grip;
 pub use integrator::{Method, SolverStats, DEFAULT_MAX_STEPS, H_MAX};
 pub use params::{
-    default_pin_stiffness, ContactLaw, ContactNames, ContactParams, DriveMode, RotorInputs, RotorParams,
-    MAX_STEPS, PIN_DIAMETER, PIN_E,
+    default_pin_stiffness, ContactLaw, ContactNames, ContactParams, DriveMode, FrictionLaw, RotorInputs,
+    RotorParams, MAX_STEPS, PIN_DIAMETER, PIN_E,
 };
 pub use restitution::{restitution_alpha, restitution_of_alpha, V_IN_MIN};
 
@@ -39,6 +41,8 @@ pub struct RotorOutputs {
     pub wall_contact: bool,
     /// Wall normal force magnitude, N.
     pub wall_force: f64,
+    /// Wall friction force along t = z x n (n from the disc centre to the wall), N.
+    pub wall_friction: f64,
     /// Axial (normal) force on each pin, N.
     pub pin_force: [f64; MAX_PINS],
     /// Contact onsets with the wall so far.
@@ -180,6 +184,11 @@ impl Rotor {
                 p.set_onset_speed(j, v);
             }
         }
+        if p.coulomb() {
+            for (j, &g) in self.integ.grip.iter().enumerate() {
+                p.set_grip(j, g);
+            }
+        }
         p
     }
 
@@ -271,6 +280,7 @@ impl Rotor {
             omega: q[5],
             wall_contact: self.contacts && r > self.params.gap(),
             wall_force: c.wall_normal,
+            wall_friction: c.wall_friction,
             pin_force: c.pin_normal,
             impacts_wall: self.integ.impacts_wall,
             impacts_pins: self.integ.impacts_pins,
@@ -293,5 +303,11 @@ impl Rotor {
 
     pub fn stats(&self) -> SolverStats {
         self.integ.stats
+    }
+
+    /// The grip of contact `j` (wall 0, pin i at 1 + i) as the integrator located it
+    /// (`friction.law = 1`; [`Grip::Sign`] out of contact and with the regularised law).
+    pub fn grip(&self, j: usize) -> Grip {
+        self.integ.grip[j]
     }
 }

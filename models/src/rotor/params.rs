@@ -32,6 +32,19 @@ pub enum ContactLaw {
     Restitution,
 }
 
+/// Tangential law of the wall and pin contacts (`friction.law`; see `friction.rs`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum FrictionLaw {
+    /// 0: regularised Coulomb f = -mu N v_t / sqrt(v_t^2 + v_reg^2): a rolling disc creeps at
+    /// |v_t| ~ v_reg |f| / (mu N), and the creep is stiff (docs/model.md, contact stiffness).
+    #[default]
+    Regularised,
+    /// 1: Coulomb with stick: f = -mu N sgn(v_t) while slipping; while sticking (rolling
+    /// without slip) f is the force that keeps v_t = 0, as long as |f| <= mu N. The switches
+    /// are located as events. `v_reg` is not used.
+    Stick,
+}
+
 impl Choice for DriveMode {
     const NAME: &'static str = "drive.mode";
     const ALL: &'static [(Self, &'static str)] = &[
@@ -39,6 +52,12 @@ impl Choice for DriveMode {
         (Self::Speed, "speed-controlled motor"),
         (Self::Prescribed, "prescribed spin"),
     ];
+}
+
+impl Choice for FrictionLaw {
+    const NAME: &'static str = "friction.law";
+    const ALL: &'static [(Self, &'static str)] =
+        &[(Self::Regularised, "regularised Coulomb"), (Self::Stick, "Coulomb with stick")];
 }
 
 impl Choice for ContactLaw {
@@ -89,7 +108,9 @@ pub struct RotorParams {
     pub pin_count: usize,
     /// `pin[i].angle` (i = 1..8), rad, counter-clockwise from +x. Entries beyond `pin_count` are unused.
     pub pin_angles: [f64; MAX_PINS],
-    /// `v_reg`: friction regularisation speed, m/s (s(v) = v / sqrt(v^2 + v_reg^2)).
+    /// `friction.law`: tangential law of every contact.
+    pub friction_law: FrictionLaw,
+    /// `v_reg`: friction regularisation speed, m/s (s(v) = v / sqrt(v^2 + v_reg^2); friction.law 0).
     pub v_reg: f64,
     /// `drive.mode`.
     pub drive_mode: DriveMode,
@@ -144,6 +165,7 @@ impl Default for RotorParams {
             pin: ContactParams { k: default_pin_stiffness(), zeta: 0.0, mu: 0.08, e: 1.0, n: 1.0 },
             pin_count: 4,
             pin_angles: [0.0, PI / 2.0, PI, 1.5 * PI, 0.0, 0.0, 0.0, 0.0],
+            friction_law: FrictionLaw::Regularised,
             v_reg: 1e-3,
             drive_mode: DriveMode::Torque,
             drive_gain: 0.05,

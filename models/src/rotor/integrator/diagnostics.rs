@@ -31,8 +31,11 @@ pub struct SolverStats {
     pub stiff_steps: u64,
     /// Located contact events (onsets and releases).
     pub events: u64,
-    /// Switches between the two methods.
+    /// Switches between the methods.
     pub switches: u64,
+    /// Located switches of a contact's grip between slip and stick (friction.law 1; also
+    /// counted in `events`).
+    pub grip_switches: u64,
 }
 
 impl Integrator {

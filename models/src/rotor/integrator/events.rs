@@ -2,8 +2,9 @@
 //! step's dense output, the earliest sign change located by bisection, and the contact set with
 //! its onset counts kept in step with the located switches.
 
-use super::trial::Trial;
+use super::trial::{Angle, Trial};
 use super::{time_res, Integrator, Plant, FREE_HOLD, NC, Y};
+use crate::rotor::friction::Grip;
 
 /// Where a trial's dense output is sampled for sign changes, as fractions of the step (the end
 /// is the step's own y1). Four samples catch every impact the step caps leave long enough
@@ -14,14 +15,16 @@ const SAMPLES: [f64; 4] = [0.25, 0.5, 0.75, 1.0];
 const BISECT_MAX: usize = 80;
 
 impl Integrator {
-    /// Earliest contact switch within the trial step: (s in (0, 1], contact index).
+    /// Earliest switch within the trial step: (s in (0, 1], index), the index j < [`NC`] for a
+    /// contact's onset or release, [`NC`] + j for a switch of its grip (friction.law 1).
     pub(super) fn find_event(
         &mut self,
         plant: &Plant,
         tr: &Trial,
+        a0: &Angle,
         h: f64,
         t: f64,
-        exclude: Option<usize>,
+        exclude: [Option<usize>; 2],
     ) -> Option<(f64, usize)> {
         if !plant.contacts {
             return None;
@@ -29,13 +32,17 @@ impl Integrator {
         let mut g = [0.0; NC];
         let mut prev = 0.0;
         let tol = time_res(t) / h;
+        let grips = plant.coulomb() && self.any_active();
         for &s in &SAMPLES {
             let (x, y) =
                 if s == 1.0 { (tr.y1[0], tr.y1[1]) } else { (tr.dense.eval(s, 0), tr.dense.eval(s, 1)) };
             plant.penetrations(x, y, &mut g);
             let mut best: Option<(f64, usize)> = None;
+            if grips {
+                best = self.grip_switch(plant, tr, a0, (prev, s), tol, exclude);
+            }
             for j in 0..NC {
-                if Some(j) == exclude || !g[j].is_finite() || (g[j] > 0.0) == self.active[j] {
+                if exclude.contains(&Some(j)) || !g[j].is_finite() || (g[j] > 0.0) == self.active[j] {
                     continue;
                 }
                 // Bisect on "still on the side of the current contact set".
@@ -71,6 +78,68 @@ impl Integrator {
         None
     }
 
+    /// The earliest switch of a grip in (s0, s1] of the trial step, with its sign change bisected
+    /// to `tol`: a slip reaching zero, or a sticking force reaching mu N.
+    fn grip_switch(
+        &self,
+        plant: &Plant,
+        tr: &Trial,
+        a0: &Angle,
+        (s0, s1): (f64, f64),
+        tol: f64,
+        exclude: [Option<usize>; 2],
+    ) -> Option<(f64, usize)> {
+        let margin = |j: usize, s: f64| {
+            let q: Y = if s == 1.0 {
+                tr.y1
+            } else {
+                std::array::from_fn(|i| if i < 6 { tr.dense.eval(s, i) } else { 0.0 })
+            };
+            let (sn, cs) = a0.at(q[2]);
+            plant.grip_margin(j, &q, sn, cs, &self.active)
+        };
+        let mut best: Option<(f64, usize)> = None;
+        for j in 0..NC {
+            if !self.active[j]
+                || plant.grip(j) == Grip::Sign
+                || exclude.contains(&Some(NC + j))
+                || margin(j, s1) > 0.0
+            {
+                continue;
+            }
+            let (mut lo, mut hi) = (s0, s1);
+            for _ in 0..BISECT_MAX {
+                if hi - lo <= tol {
+                    break;
+                }
+                let mid = 0.5 * (lo + hi);
+                if margin(j, mid) > 0.0 {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            if best.is_none_or(|(b, _)| hi < b) {
+                best = Some((hi, NC + j));
+            }
+        }
+        best
+    }
+
+    /// Contact `j`'s grip at a located switch (state `y`): a slip that reached zero sticks if
+    /// the force that takes is within mu N, else it reverses; a stick whose force reached mu N
+    /// slips. Either way a slip runs opposite to the force sticking would need.
+    pub(super) fn regrip(&mut self, plant: &mut Plant, j: usize, y: &Y) {
+        self.stats.events += 1;
+        self.stats.grip_switches += 1;
+        let (s, c) = y[2].sin_cos();
+        let need = plant.stick_force_needed(j, y, s, c, &self.active);
+        let holds = plant.grip(j) != Grip::Stick && need.abs() <= plant.friction_limit(j, y);
+        let g = if holds { Grip::Stick } else { Grip::slipping(-need) };
+        self.grip[j] = g;
+        plant.set_grip(j, g);
+    }
+
     /// Bring the contact set in line with the state (inputs such as pin protrusion may have changed).
     pub(crate) fn sync_contacts(&mut self, plant: &mut Plant, t: f64, y: &Y) {
         let mut g = [0.0; NC];
@@ -99,10 +168,27 @@ impl Integrator {
             }
             self.onset_speed[j] = plant.penetration_rate(j, y);
             plant.set_onset_speed(j, self.onset_speed[j]);
+            if plant.coulomb() {
+                // The contact begins slipping the way the disc moves on it; at a slip of
+                // exactly zero (a disc set down on the wall) it sticks if it can.
+                let vt = plant.slip(j, y);
+                if vt == 0.0 {
+                    self.grip[j] = Grip::Sign;
+                    plant.set_grip(j, Grip::Sign);
+                    self.regrip(plant, j, y);
+                } else {
+                    self.grip[j] = Grip::slipping(vt);
+                    plant.set_grip(j, Grip::slipping(vt));
+                }
+            }
         } else if j > 0 {
             // A pin impact is an isolated bounce, not a chattering contact: once it is over
             // DOPRI5 takes the free flight at once (the hold of FREE_HOLD is for the wall).
             self.free_time = FREE_HOLD;
+        }
+        if !on && plant.coulomb() {
+            self.grip[j] = Grip::Sign;
+            plant.set_grip(j, Grip::Sign);
         }
     }
 }

@@ -80,6 +80,7 @@ mod trial;
 pub use diagnostics::SolverStats;
 
 use super::dynamics::{Plant, NC, NY};
+use super::friction::Grip;
 use serde::{Deserialize, Serialize};
 use trial::{Angle, Tol};
 
@@ -175,6 +176,8 @@ pub(crate) struct Integrator {
     pub r_max: f64,
     /// Time of the first wall onset, s (-1 before it).
     pub first_wall: f64,
+    /// Coulomb friction with stick: the grip of each contact (see `friction.rs`).
+    pub grip: [Grip; NC],
     pub stats: SolverStats,
     pub max_steps: u64,
     /// Where the last `advance` call ended: its state, f there and (sin, cos) of its angle, the
@@ -216,6 +219,7 @@ impl Default for Integrator {
             force_max: [0.0; NC],
             r_max: 0.0,
             first_wall: -1.0,
+            grip: [Grip::Sign; NC],
             stats: SolverStats::default(),
             max_steps: DEFAULT_MAX_STEPS,
             end: None,
@@ -312,6 +316,10 @@ impl Integrator {
         let mut pending: Option<(f64, usize)> = None;
         // A step past the point met a contact: this call's steps end on the point.
         let mut ahead_found_event = false;
+        // A grip switched at the start of the step: its own switch is not looked for again
+        // until a step is accepted (a force exactly at mu N could otherwise flip it back and
+        // forth at one instant).
+        let mut regripped: Option<usize> = None;
         let mut steps: u64 = 0;
         while *t < t_end {
             steps += 1;
@@ -362,7 +370,7 @@ impl Integrator {
                     Method::Explicit8 => self.dp8_control(h, err, false),
                     Method::Rosenbrock => self.ros_control(h, err, false),
                 };
-                if self.method == Method::Explicit8 && err > ERR_KINK {
+                if self.method == Method::Explicit8 && err > ERR_KINK && !plant.coulomb() {
                     // Not a step a bit too long: the slip reached its kink at zero (a slow
                     // disc), where the friction is stiff. RODAS5 takes the rest of the impact.
                     self.set_method(Method::Rosenbrock);
@@ -377,7 +385,8 @@ impl Integrator {
             let mut end_j = None;
             // No contact located and none within reach (see `no_tunnel`): no switch to look for.
             let search = event_j.is_some() || h > clear || self.any_active();
-            if let Some((s, j)) = search.then(|| self.find_event(plant, &tr, h, *t, event_j)).flatten() {
+            let exclude = [event_j, regripped];
+            if let Some((s, j)) = search.then(|| self.find_event(plant, &tr, &a0, h, *t, exclude)).flatten() {
                 if past {
                     // Events are handled on steps that end on the point (or before it): redo.
                     ahead_found_event = true;
@@ -387,8 +396,15 @@ impl Integrator {
                 if s <= 2.0 * tol_s {
                     // The switch is at the start of the step: retry from the same state with the
                     // new contact set, and the Jacobian of that set.
-                    self.flip(plant, j, !self.active[j], *t, y);
-                    self.cap_after_onset(plant, j);
+                    if j >= NC {
+                        self.regrip(plant, j - NC, y);
+                        // The friction force jumps at a switch of grip: f(y) of the new one.
+                        f0 = self.f(plant, y);
+                        regripped = Some(j);
+                    } else {
+                        self.flip(plant, j, !self.active[j], *t, y);
+                        self.cap_after_onset(plant, j);
+                    }
                     jac = None;
                     continue;
                 }
@@ -411,6 +427,7 @@ impl Integrator {
                 Method::Rosenbrock => self.ros_control(h, tr.err, true),
             };
             self.rejected_last = false;
+            regripped = None;
             if past {
                 self.h = h_new;
                 let t0 = *t;
@@ -427,6 +444,11 @@ impl Integrator {
             let h_prev = self.h;
             self.h = if to_end { h_new.max(h_prev) } else { h_new };
             for j in [event_j, end_j].into_iter().flatten() {
+                if j >= NC {
+                    self.regrip(plant, j - NC, y);
+                    f0 = self.f(plant, y);
+                    continue;
+                }
                 self.flip(plant, j, !self.active[j], *t, y);
                 self.cap_after_onset(plant, j);
                 if self.active[j] && plant.restitution() {
@@ -438,6 +460,10 @@ impl Integrator {
                 // The wall is handed to RODAS5 at once (a slip below v_reg is stiff, and a
                 // chattering or rolling contact is RODAS5's work); a pin impact to DOP853 while
                 // the disc slides on it, to RODAS5 if its slip is near zero.
+                // With Coulomb friction and stick nothing is stiff: DOP853 takes every contact.
+                Method::Explicit | Method::Explicit8 if plant.coulomb() => {
+                    self.set_method(if self.any_active() { Method::Explicit8 } else { Method::Explicit });
+                }
                 Method::Explicit | Method::Explicit8 => {
                     if self.active[0] || (self.any_active() && self.slip_stiff(plant, y, self.h)) {
                         self.set_method(Method::Rosenbrock);
