@@ -5,7 +5,8 @@ use fmi2_export::{export_fmu, field, param, Model, ModelInfo, Variable};
 use models::params::Choice;
 use models::pins::MAX_PINS;
 use models::rotor::{
-    ContactLaw, DriveMode, Rotor, RotorInputs, RotorOutputs, RotorParams, DEFAULT_MAX_STEPS, MAX_STEPS,
+    ContactLaw, DriveMode, FrictionLaw, Rotor, RotorInputs, RotorOutputs, RotorParams, DEFAULT_MAX_STEPS,
+    MAX_STEPS,
 };
 use serde::{Deserialize, Serialize};
 
@@ -36,7 +37,8 @@ impl Model for RotorFmu {
     };
     // 2: the integrator's state after the RODAS5 change (no DOPRI5 stiffness counters).
     // 3: contact law parameters, onset speeds and the running accounts (issue 14).
-    const STATE_VERSION: u32 = 3;
+    // 4: the friction law and each contact's grip (slipping or sticking).
+    const STATE_VERSION: u32 = 4;
 
     fn new() -> Self {
         RotorFmu {
@@ -97,8 +99,15 @@ impl Model for RotorFmu {
             param!(P::PIN.e, real params.pin.e).doc("pin coefficient of restitution, (0, 1] (contact.law 1)"),
             param!(P::PIN.n, real params.pin.n)
                 .doc("pin force exponent n of K delta^n, [1, 3]; 1.5 Hertz point contact (contact.law 1)"),
+            param!(FrictionLaw::PARAM, choice params.friction_law: FrictionLaw).doc(
+                "tangential law of every contact: 0 regularised Coulomb f = -mu N v_t / sqrt(v_t^2 + \
+                 v_reg^2) (a rolling disc creeps, and the creep is stiff); 1 Coulomb with stick: \
+                 -mu N sgn(v_t) while slipping, and while rolling without slip the force that keeps \
+                 v_t = 0 as long as it is within mu N (the switches are located as events; no \
+                 stiffness, several times faster in rolling contact)",
+            ),
             param!(P::V_REG, real params.v_reg)
-                .doc("friction regularisation speed: s(v) = v / sqrt(v^2 + v_reg^2)"),
+                .doc("friction regularisation speed: s(v) = v / sqrt(v^2 + v_reg^2) (friction.law 0)"),
             param!(P::Q0[0], real params.q0[0]).doc("initial x of the disc centre"),
             param!(P::Q0[1], real params.q0[1]).doc("initial y of the disc centre"),
             param!(P::Q0[2], real params.q0[2]).doc("initial shaft angle"),
@@ -170,6 +179,12 @@ impl Model for RotorFmu {
                 .output()
                 .doc("the disc touches the wall"),
             out!("wall.force", wall_force, "N", "wall normal force"),
+            out!(
+                "wall.friction",
+                wall_friction,
+                "N",
+                "wall friction force along t = z x n (n from the disc centre toward the wall)"
+            ),
             Variable::real("wall.force_peak", |s: &Self| s.out.wall_force_peak)
                 .output()
                 .discrete()

@@ -1,6 +1,7 @@
 //! 20 s run-ups from rest at 5 T_min (S11 and the no-pin case of O7, docs/model.md), advanced in
 //! 1 ms communication steps as an FMU master would. `cargo bench -p models --bench runup`.
 //! RTOL=1e-7 (env) changes the tolerance; the RHS counts are printed once per case.
+//! `runup_20s_5tmin_nopins_stick` is the no-pin case with `friction.law = 1` (Coulomb with stick).
 //! `flagship_20s_active_pins` is the closed loop of studies/flagship.toml, case active-pins
 //! (rotor, controller, pins by Gauss-Seidel in the study's order, 20 s at 1 ms), on the models in
 //! process: what the three FMUs compute, without the FMI layer and the master.
@@ -11,7 +12,7 @@
 //! unperturbed run is kept beside it (`*_single`) for its trace.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use models::rotor::{Rotor, RotorInputs, RotorParams};
+use models::rotor::{FrictionLaw, Rotor, RotorInputs, RotorParams};
 use std::time::{Duration, Instant};
 
 /// Runs per ensemble of a chaotic case.
@@ -110,10 +111,18 @@ fn bench(c: &mut Criterion) {
             runup(rk, &uk)
         });
     }
-    // Without pins the run rolls on the wall and is not chaotic: one run is the figure.
-    let (r, u) = setup(false);
-    let name = "runup_20s_5tmin_nopins";
-    if run(name) {
+    // Without pins the run rolls on the wall and is not chaotic: one run is the figure, with
+    // the regularised friction (the default) and with Coulomb friction and stick.
+    for (name, law) in [
+        ("runup_20s_5tmin_nopins", FrictionLaw::Regularised),
+        ("runup_20s_5tmin_nopins_stick", FrictionLaw::Stick),
+    ] {
+        if !run(name) {
+            continue;
+        }
+        let (mut r, u) = setup(false);
+        let p = RotorParams { friction_law: law, ..r.params().clone() };
+        r = Rotor::new(p).expect("valid");
         summary(name, &format!("rtol {:e}, ", r.params().rtol), &runup(r.clone(), &u), &u);
         time(c, name, || runup(r.clone(), &u));
     }

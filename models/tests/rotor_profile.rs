@@ -2,14 +2,14 @@
 //! plant-speed cases. Not an oracle: `#[ignore]`d, run on demand and read.
 //!
 //! `cargo test --release -p models --test rotor_profile -- --ignored --nocapture`
-//! PROFILE_CASE = pins | nopins | flagship (default: all), PROFILE_STOP = horizon in s (20).
+//! PROFILE_CASE = pins | nopins | nopins_stick (friction.law 1) | flagship (default: all), PROFILE_STOP = horizon in s (20).
 //!
 //! Each 1 ms communication interval is put in one phase by what the integrator did in it:
 //! "free DOPRI5" (explicit throughout, no event), "free RODAS5" (implicit, no contact at either
 //! end, no event: the hold after a contact), "pin impact" / "wall onset" (an event on a pin / the
 //! wall in the interval), "wall rolling" (wall contact at both ends, no event).
 
-use models::rotor::{Method, Rotor, RotorInputs, RotorParams, SolverStats};
+use models::rotor::{FrictionLaw, Method, Rotor, RotorInputs, RotorParams, SolverStats};
 
 mod common {
     pub mod flagship;
@@ -28,7 +28,8 @@ struct Acc {
     events: u64,
 }
 
-const PHASES: [&str; 5] = ["free DOPRI5", "free RODAS5", "pin impact", "wall onset/release", "wall rolling"];
+const PHASES: [&str; 5] =
+    ["free DOPRI5", "free RODAS5", "pin impact", "wall onset/release/grip", "wall rolling"];
 
 fn classify(
     before: &SolverStats,
@@ -97,8 +98,8 @@ fn want(case: &str) -> bool {
     std::env::var("PROFILE_CASE").map_or(true, |c| c == case)
 }
 
-fn runup(pins: bool) {
-    let (mut r, u) = runup_case(pins, RotorParams::default());
+fn runup(pins: bool, friction_law: FrictionLaw) {
+    let (mut r, u) = runup_case(pins, RotorParams { friction_law, ..RotorParams::default() });
     let mut acc = [Acc::default(); 5];
     let mut o0 = r.outputs(&u);
     for k in 1..=stop() {
@@ -116,7 +117,8 @@ fn runup(pins: bool) {
         add(&mut acc[ph], &s0, &r.stats());
         o0 = o1;
     }
-    report(if pins { "run-up, 4 pins at 1.1 L_min" } else { "run-up, no pins" }, &acc, &r.stats());
+    let name = if pins { "run-up, 4 pins at 1.1 L_min" } else { "run-up, no pins" };
+    report(&format!("{name}, {friction_law:?} friction"), &acc, &r.stats());
 }
 
 /// The flagship closed loop of studies/flagship.toml (case active-pins), Gauss-Seidel in the
@@ -159,10 +161,13 @@ fn flagship_from(n: usize, p: RotorParams) -> (Rotor, [Acc; 5]) {
 #[ignore]
 fn profile_phases() {
     if want("pins") {
-        runup(true);
+        runup(true, FrictionLaw::Regularised);
     }
     if want("nopins") {
-        runup(false);
+        runup(false, FrictionLaw::Regularised);
+    }
+    if want("nopins_stick") {
+        runup(false, FrictionLaw::Stick);
     }
     if want("flagship") {
         let (r, acc) = flagship_run(stop());
