@@ -7,7 +7,7 @@
 //! has a tangential part below 1e-5 of the push) and the centripetal force stays below 1e-4 of
 //! the normal force.
 
-use models::rotor::{FrictionLaw, Grip, Rotor, RotorInputs, RotorOutputs, RotorParams};
+use models::rotor::{DriveMode, FrictionLaw, Grip, Rotor, RotorInputs, RotorOutputs, RotorParams};
 
 /// Outward load pressing the disc onto the wall at +x, N.
 const PRESS: f64 = 1000.0;
@@ -77,7 +77,7 @@ fn a_pushed_disc_rolls_below_the_friction_limit_and_slips_above_it() {
         let f = -push * kappa / (1.0 + kappa);
         assert!((o.wall_friction / f - 1.0).abs() < 1e-4, "friction {} vs {f}", o.wall_friction);
         // Rolling dissipates nothing (the slip is zero up to the integrator's error).
-        assert!(o.dissipated.abs() < 1e-9 * push * o.vy, "D {}", o.dissipated);
+        assert!(o.dissipated.abs() < 1e-9 * push * o.vy * t, "D {}", o.dissipated);
     }
     for scale in [1.001, 1.1, 2.0] {
         let push = scale * limit;
@@ -93,6 +93,59 @@ fn a_pushed_disc_rolls_below_the_friction_limit_and_slips_above_it() {
         // the limit: checked from 1.1 on).
         let d = mu_n * (a + alpha * lever) * t * t / 2.0;
         assert!(scale < 1.1 || (o.dissipated / d - 1.0).abs() < 1e-3, "D {} vs {d}", o.dissipated);
+    }
+}
+
+/// With the spin prescribed (the drive takes any moment), a disc rolling on the wall at
+/// v = -Omega lever cannot speed up along it while it sticks: the friction takes the whole
+/// tangential load, f = -(load . t), and the drive the moment lever (load . t): the drive's work
+/// against it is booked, so E + D - W keeps E(0), and the friction dissipates nothing. (Over the 1 ms the disc rolls 1e-3 rad around the wall, so the fixed
+/// press gets a tangential part of 1e-3 PRESS: load . t is taken at the contact's angle.) Above
+/// mu N it slips at a = (P - mu N) / m, over 50 us, with the drive holding lever mu N.
+#[test]
+fn with_a_prescribed_spin_the_friction_takes_the_push_until_mu_n() {
+    let (_, _, base) = on_the_wall(0.0, 0.0);
+    let (lever, _) = lever_kappa(&base);
+    let spin = 0.1;
+    let mu_n = base.wall.mu * PRESS;
+    let t = 1e-3;
+    for (scale, sticks) in [(0.5, true), (0.95, true), (1.2, false)] {
+        let push = scale * mu_n;
+        let mut q0 = base.q0;
+        q0[4] = -spin * lever;
+        q0[5] = spin;
+        let p = RotorParams { drive_mode: DriveMode::Prescribed, q0, ..base.clone() };
+        let u = RotorInputs { load: [PRESS, push], speed_set: spin, ..Default::default() };
+        let mut r = Rotor::new(p).expect("valid");
+        let e0 = r.outputs(&u).energy;
+        if sticks {
+            let o = run(&mut r, &u, t, 2.5e-4);
+            assert_eq!(r.grip(0), Grip::Stick, "P = {scale} mu N");
+            let phi = o.y.atan2(o.x);
+            let load_t = -PRESS * phi.sin() + push * phi.cos();
+            assert!(
+                (o.wall_friction / -load_t - 1.0).abs() < 1e-6,
+                "friction {} vs {}",
+                o.wall_friction,
+                -load_t
+            );
+            assert!((o.drive_torque / (lever * load_t) - 1.0).abs() < 1e-6, "drive {}", o.drive_torque);
+            assert!((o.vy / (-spin * lever) - 1.0).abs() < 1e-6, "vy {}", o.vy);
+            // The drive's work against the friction moment, lever f Omega t.
+            let drive_work = lever * load_t * spin * t;
+            let balance = o.energy + o.dissipated - o.work_in - e0;
+            assert!(balance.abs() < 1e-3 * drive_work, "E + D - W - E0 = {balance:e} ({drive_work:e})");
+            assert!(o.dissipated.abs() < 1e-6 * drive_work, "D {}", o.dissipated);
+        } else {
+            let t = 5e-5;
+            let o = run(&mut r, &u, t, 1.25e-5);
+            assert_eq!(r.grip(0), Grip::Forward, "P = {scale} mu N");
+            // To 1e-3: rolling 4e-5 rad around the wall gives the press a tangential part of
+            // 2e-4 of the net force, in the mean.
+            let v = -spin * lever + (push - mu_n) / base.m * t;
+            assert!((o.vy / v - 1.0).abs() < 1e-3, "vy {} vs {v}", o.vy);
+            assert!((o.drive_torque / (lever * mu_n) - 1.0).abs() < 1e-4, "drive {}", o.drive_torque);
+        }
     }
 }
 

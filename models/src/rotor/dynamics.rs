@@ -30,7 +30,8 @@ pub struct ContactSum {
     pub pin_normal: [f64; MAX_PINS],
     /// Friction force at each pin along t = z x u, N.
     pub pin_friction: [f64; MAX_PINS],
-    /// Rate of dissipation in the contacts (damping + friction), W (>= 0).
+    /// Rate of dissipation in the contacts (damping + friction), W (>= 0; a sticking contact adds
+    /// -f v_t, whose slip is zero only to the integrator's error).
     pub dissipation: f64,
 }
 

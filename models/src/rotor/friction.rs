@@ -24,6 +24,9 @@ use serde::{Deserialize, Serialize};
 /// against the whirl (a period of ~12 ms at 500 rad/s), so the slip stays at the tolerance.
 pub(crate) const RELAX: f64 = 1e-3;
 
+/// Relative pivot below which the stick solve counts a contact as dependent ([`stick_forces`]).
+const PIVOT_FLOOR: f64 = 1e-10;
+
 /// What the friction of one contact does (`friction.law = 1`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Grip {
@@ -128,8 +131,11 @@ pub(crate) fn single_stick_force(sk: &Sticking, mob: &Mobility) -> f64 {
 
 /// The friction forces (along each t, in the order of `st`) of the sticking contacts `st`: the solution of
 /// sum_k B_jk f_k = -v_t,j / RELAX - rate0_j, B_jk = d(dv_t,j/dt)/d f_k (Gaussian elimination
-/// with partial pivoting; one contact in practice, at most [`NC`]). A singular system (two
-/// contacts whose tangents coincide) leaves the dependent forces at zero.
+/// with partial pivoting; one contact in practice, at most [`NC`]). B is symmetric positive
+/// semi-definite: singular when sticking contacts constrain the same motion (two with parallel
+/// tangents and levers, three with a prescribed spin). A pivot below [`PIVOT_FLOOR`] of the
+/// largest diagonal entry counts as zero, and its contact's force stays zero: the others carry
+/// the constraint, instead of two huge opposing forces.
 pub(crate) fn stick_forces(st: &[Sticking], mob: &Mobility) -> [f64; NC] {
     let n = st.len();
     let mut a = [[0.0; NC + 1]; NC];
@@ -139,11 +145,14 @@ pub(crate) fn stick_forces(st: &[Sticking], mob: &Mobility) -> [f64; NC] {
         }
         a[r][NC] = -sj.vt / RELAX - sj.rate0;
     }
+    let floor = PIVOT_FLOOR * (0..n).map(|k| a[k][k]).fold(0.0, f64::max);
+    let mut dead = [false; NC];
     let mut f = [0.0; NC];
     for k in 0..n {
         let p = (k..n).max_by(|&i, &j| a[i][k].abs().total_cmp(&a[j][k].abs())).unwrap_or(k);
         a.swap(k, p);
-        if a[k][k] == 0.0 {
+        if a[k][k].abs() <= floor {
+            dead[k] = true;
             continue;
         }
         let pivot = a[k];
@@ -155,7 +164,7 @@ pub(crate) fn stick_forces(st: &[Sticking], mob: &Mobility) -> [f64; NC] {
         }
     }
     for k in (0..n).rev() {
-        if a[k][k] == 0.0 {
+        if dead[k] {
             continue;
         }
         let s: f64 = (k + 1..n).map(|c| a[k][c] * f[c]).sum();
@@ -192,5 +201,9 @@ mod tests {
             }
             assert!((rate + sk.vt / RELAX).abs() < 1e-9, "contact {k}: {rate}");
         }
+        // The same contact twice (parallel tangents, equal levers): one carries the force the
+        // lone contact needs, the other none, instead of two opposing forces of any size.
+        let f = stick_forces(&[one, Sticking { j: 1, ..one }], &mob);
+        assert!((f[0] + f[1] + push / 3.0).abs() < 1e-12 && f[0] * f[1] == 0.0, "{f:?}");
     }
 }

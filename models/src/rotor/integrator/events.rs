@@ -14,6 +14,14 @@ const SAMPLES: [f64; 4] = [0.25, 0.5, 0.75, 1.0];
 /// resolution, at least 1e-12 of a step up to `H_MAX`, after ~40.
 const BISECT_MAX: usize = 80;
 
+/// Switches the event search passes over: the one the step being redone ends on, and the grips
+/// switched at the step's start (see `Integrator::advance`).
+#[derive(Clone, Copy, Default)]
+pub(super) struct Passed {
+    pub(super) event: Option<usize>,
+    pub(super) grips: [bool; NC],
+}
+
 impl Integrator {
     /// Earliest switch within the trial step: (s in (0, 1], index), the index j < [`NC`] for a
     /// contact's onset or release, [`NC`] + j for a switch of its grip (friction.law 1).
@@ -24,7 +32,7 @@ impl Integrator {
         a0: &Angle,
         h: f64,
         t: f64,
-        exclude: [Option<usize>; 2],
+        passed: &Passed,
     ) -> Option<(f64, usize)> {
         if !plant.contacts {
             return None;
@@ -39,10 +47,10 @@ impl Integrator {
             plant.penetrations(x, y, &mut g);
             let mut best: Option<(f64, usize)> = None;
             if grips {
-                best = self.grip_switch(plant, tr, a0, (prev, s), tol, exclude);
+                best = self.grip_switch(plant, tr, a0, (prev, s), tol, passed);
             }
             for j in 0..NC {
-                if exclude.contains(&Some(j)) || !g[j].is_finite() || (g[j] > 0.0) == self.active[j] {
+                if Some(j) == passed.event || !g[j].is_finite() || (g[j] > 0.0) == self.active[j] {
                     continue;
                 }
                 // Bisect on "still on the side of the current contact set".
@@ -87,7 +95,7 @@ impl Integrator {
         a0: &Angle,
         (s0, s1): (f64, f64),
         tol: f64,
-        exclude: [Option<usize>; 2],
+        passed: &Passed,
     ) -> Option<(f64, usize)> {
         let margin = |j: usize, s: f64| {
             let q: Y = if s == 1.0 {
@@ -102,7 +110,8 @@ impl Integrator {
         for j in 0..NC {
             if !self.active[j]
                 || plant.grip(j) == Grip::Sign
-                || exclude.contains(&Some(NC + j))
+                || passed.grips[j]
+                || passed.event == Some(NC + j)
                 || margin(j, s1) > 0.0
             {
                 continue;
@@ -129,15 +138,30 @@ impl Integrator {
     /// Contact `j`'s grip at a located switch (state `y`): a slip that reached zero sticks if
     /// the force that takes is within mu N, else it reverses; a stick whose force reached mu N
     /// slips. Either way a slip runs opposite to the force sticking would need.
+    /// Counted as an event and a grip switch when the grip changes.
     pub(super) fn regrip(&mut self, plant: &mut Plant, j: usize, y: &Y) {
-        self.stats.events += 1;
-        self.stats.grip_switches += 1;
         let (s, c) = y[2].sin_cos();
         let need = plant.stick_force_needed(j, y, s, c, &self.active);
         let holds = plant.grip(j) != Grip::Stick && need.abs() <= plant.friction_limit(j, y);
         let g = if holds { Grip::Stick } else { Grip::slipping(-need) };
+        if g != plant.grip(j) {
+            self.stats.events += 1;
+            self.stats.grip_switches += 1;
+        }
         self.grip[j] = g;
         plant.set_grip(j, g);
+    }
+
+    /// Regrips every contact whose grip no longer holds at `y` (friction.law 1): a sticking
+    /// force beyond mu N, or a slip against its direction, after the inputs changed.
+    pub(super) fn check_grips(&mut self, plant: &mut Plant, y: &Y) {
+        let (s, c) = y[2].sin_cos();
+        for j in 0..NC {
+            let held = plant.grip(j) != Grip::Sign;
+            if self.active[j] && held && plant.grip_margin(j, y, s, c, &self.active) < 0.0 {
+                self.regrip(plant, j, y);
+            }
+        }
     }
 
     /// Bring the contact set in line with the state (inputs such as pin protrusion may have changed).
@@ -172,9 +196,9 @@ impl Integrator {
                 // The contact begins slipping the way the disc moves on it; at a slip of
                 // exactly zero (a disc set down on the wall) it sticks if it can.
                 let vt = plant.slip(j, y);
+                self.grip[j] = Grip::Sign;
+                plant.set_grip(j, Grip::Sign);
                 if vt == 0.0 {
-                    self.grip[j] = Grip::Sign;
-                    plant.set_grip(j, Grip::Sign);
                     self.regrip(plant, j, y);
                 } else {
                     self.grip[j] = Grip::slipping(vt);

@@ -81,6 +81,7 @@ pub use diagnostics::SolverStats;
 
 use super::dynamics::{Plant, NC, NY};
 use super::friction::Grip;
+use events::Passed;
 use serde::{Deserialize, Serialize};
 use trial::{Angle, Tol};
 
@@ -294,6 +295,11 @@ impl Integrator {
         }
         let events = self.stats.events;
         self.sync_contacts(plant, *t, y);
+        if plant.coulomb() {
+            // The inputs (a load, a torque, a prescribed spin) may have moved a grip out of its
+            // cone since the last call.
+            self.check_grips(plant, y);
+        }
         let mut g = [0.0; NC];
         plant.penetrations(y[0], y[1], &mut g);
         self.peak = g.map(|gj| gj.max(0.0));
@@ -316,10 +322,10 @@ impl Integrator {
         let mut pending: Option<(f64, usize)> = None;
         // A step past the point met a contact: this call's steps end on the point.
         let mut ahead_found_event = false;
-        // A grip switched at the start of the step: its own switch is not looked for again
-        // until a step is accepted (a force exactly at mu N could otherwise flip it back and
-        // forth at one instant).
-        let mut regripped: Option<usize> = None;
+        // Grips switched at the start of the step: their own switches are not looked for again
+        // until a step is accepted (a force exactly at mu N could otherwise flip one back and
+        // forth at one instant, or two contacts each other's).
+        let mut regripped = [false; NC];
         let mut steps: u64 = 0;
         while *t < t_end {
             steps += 1;
@@ -385,8 +391,12 @@ impl Integrator {
             let mut end_j = None;
             // No contact located and none within reach (see `no_tunnel`): no switch to look for.
             let search = event_j.is_some() || h > clear || self.any_active();
-            let exclude = [event_j, regripped];
-            if let Some((s, j)) = search.then(|| self.find_event(plant, &tr, &a0, h, *t, exclude)).flatten() {
+            if let Some((s, j)) = search
+                .then(|| {
+                    self.find_event(plant, &tr, &a0, h, *t, &Passed { event: event_j, grips: regripped })
+                })
+                .flatten()
+            {
                 if past {
                     // Events are handled on steps that end on the point (or before it): redo.
                     ahead_found_event = true;
@@ -399,8 +409,8 @@ impl Integrator {
                     if j >= NC {
                         self.regrip(plant, j - NC, y);
                         // The friction force jumps at a switch of grip: f(y) of the new one.
-                        f0 = self.f(plant, y);
-                        regripped = Some(j);
+                        f0 = self.fs(plant, &a0, y);
+                        regripped[j - NC] = true;
                     } else {
                         self.flip(plant, j, !self.active[j], *t, y);
                         self.cap_after_onset(plant, j);
@@ -427,7 +437,7 @@ impl Integrator {
                 Method::Rosenbrock => self.ros_control(h, tr.err, true),
             };
             self.rejected_last = false;
-            regripped = None;
+            regripped = [false; NC];
             if past {
                 self.h = h_new;
                 let t0 = *t;
@@ -446,7 +456,7 @@ impl Integrator {
             for j in [event_j, end_j].into_iter().flatten() {
                 if j >= NC {
                     self.regrip(plant, j - NC, y);
-                    f0 = self.f(plant, y);
+                    f0 = self.fs(plant, &a0, y);
                     continue;
                 }
                 self.flip(plant, j, !self.active[j], *t, y);
@@ -454,13 +464,18 @@ impl Integrator {
                 if self.active[j] && plant.restitution() {
                     // The onset set this contact's damping: f(y) with it, for the next step.
                     f0 = self.f(plant, y);
+                } else if plant.coulomb() {
+                    // The contact's grip began with it (and a damped law's force with it).
+                    f0 = self.fs(plant, &a0, y);
                 }
             }
             match self.method {
                 // The wall is handed to RODAS5 at once (a slip below v_reg is stiff, and a
                 // chattering or rolling contact is RODAS5's work); a pin impact to DOP853 while
                 // the disc slides on it, to RODAS5 if its slip is near zero.
-                // With Coulomb friction and stick nothing is stiff: DOP853 takes every contact.
+                // With Coulomb friction and stick nothing is stiff: DOP853 takes every contact,
+                // DOPRI5 the flight between (a hold in DOP853 between a chattering wall's
+                // bounces, as RODAS5 has, cost 10 % more evaluations on the no-pin run-up).
                 Method::Explicit | Method::Explicit8 if plant.coulomb() => {
                     self.set_method(if self.any_active() { Method::Explicit8 } else { Method::Explicit });
                 }
