@@ -203,6 +203,48 @@ fn the_run_up_keeps_the_friction_cone_and_rolls_without_slip() {
     assert!(last.abs() < 1e-5 * o.work_in, "energy balance {last:e} of {}", o.work_in);
 }
 
+/// The same on a pin tip (pin 1 at angle 0, 1 mm in): the disc pressed on it rolls around the
+/// tip below the limit, with lever d = R_d - delta and the pin's mu, and slips above it.
+#[test]
+fn a_disc_pushed_on_a_pin_rolls_below_the_friction_limit_and_slips_above_it() {
+    let base = RotorParams::default();
+    let protrusion = 1e-3;
+    let delta = PRESS / base.pin.k;
+    let lever = base.r_disc - delta;
+    let kappa = base.inertia / (base.m * lever * lever);
+    let mu_n = base.pin.mu * PRESS;
+    let limit = mu_n * (1.0 + kappa) / kappa;
+    let t = 5e-5;
+    for (scale, sticks) in [(0.5, true), (0.99, true), (1.1, false)] {
+        let push = scale * limit;
+        let tip = base.r_bearing - protrusion;
+        let p = RotorParams {
+            pin_count: 1,
+            k1: 0.0,
+            c1: 0.0,
+            eps: 0.0,
+            friction_law: FrictionLaw::Stick,
+            q0: [tip - lever, 0.0, 0.0, 0.0, 0.0, 0.0],
+            ..base.clone()
+        };
+        let mut u = RotorInputs { load: [PRESS, push], ..Default::default() };
+        u.protrusion[0] = protrusion;
+        let mut r = Rotor::new(p).expect("valid");
+        let o = run(&mut r, &u, t, 1.25e-5);
+        assert!((o.pin_force[0] / PRESS - 1.0).abs() < 1e-4, "N {}", o.pin_force[0]);
+        if sticks {
+            assert_eq!(r.grip(1), Grip::Stick, "P = {scale} of the limit");
+            let a = push / (base.m * (1.0 + kappa));
+            assert!((o.vy / (a * t) - 1.0).abs() < 1e-4, "vy {} vs {}", o.vy, a * t);
+            assert!((o.omega * lever / -o.vy - 1.0).abs() < 1e-6, "rolls: omega {} vy {}", o.omega, o.vy);
+        } else {
+            assert_eq!(r.grip(1), Grip::Forward, "P = {scale} of the limit");
+            assert!((o.vy / ((push - mu_n) / base.m * t) - 1.0).abs() < 1e-4, "vy {}", o.vy);
+            assert!((o.omega / (-mu_n * lever / base.inertia * t) - 1.0).abs() < 1e-4, "omega {}", o.omega);
+        }
+    }
+}
+
 /// A snapshot taken while the disc sticks resumes bit for bit (the grips are part of it).
 #[test]
 fn a_snapshot_while_sticking_resumes_exactly() {
