@@ -343,6 +343,49 @@ fn o7b_full_rub_whirl_speed_bound() {
     }
 }
 
+/// O7b with Coulomb friction and stick (friction.law 1). The disc sticks on the soft wall, so
+/// it rolls exactly at every instant: the whirl is the time mean of -Omega (R_d - delta) /
+/// (r0 + delta) along the orbit, to 1e-5. The oracle's kinematics at the mean radius is a
+/// circular orbit's; without the creep, which damps the radial oscillation under law 0, the
+/// orbit is less round and that figure is off by up to 1.3 % (at Omega = 100 rad/s), so it is
+/// held here to 2 %. The force balance and the reference values keep their 1 %.
+#[test]
+fn o7b_full_rub_whirl_with_stick_rolls_exactly() {
+    for (kw, om, expect) in
+        [(1e5, 10.0, -82.2), (1e5, 60.0, -164.1), (1e5, 100.0, -174.3), (4e5, 150.0, -337.7)]
+    {
+        let mut p = RotorParams { friction_law: FrictionLaw::Stick, ..base() };
+        p.pin_count = 0;
+        p.wall.k = kw;
+        p.drive_mode = DriveMode::Prescribed;
+        p.q0 = [0.0, 0.9 * p.gap(), 0.0, -0.1, 0.0, om];
+        let u = RotorInputs { speed_set: om, ..Default::default() };
+        let mut r = Rotor::new(p.clone()).unwrap();
+        run(&mut r, &u, 4.0, 0.01, |_, _| {});
+        let (mut whirl, t0) = (Whirl::start(&r), r.time());
+        let (mut kin, mut rs, mut n) = (0.0, 0.0, 0.0);
+        run(&mut r, &u, 5.0, 1e-4, |r, o| {
+            whirl.update(r);
+            let delta = o.r - p.gap();
+            kin += -om * (p.r_disc - delta) / (p.gap() + delta);
+            rs += o.r;
+            n += 1.0;
+            assert_eq!(r.grip(0), Grip::Stick, "kw={kw} Omega={om}: rolls throughout");
+        });
+        let (ww, kin, rm) = (whirl.total / (r.time() - t0), kin / n, rs / n);
+        let delta = rm - p.gap();
+        let at_mean = -om * (p.r_disc - delta) / (p.gap() + delta);
+        let balance = ((p.k1 + kw * (1.0 - p.gap() / rm)) / p.m).sqrt();
+        println!(
+            "kw={kw} Omega={om}: whirl {ww}, mean rolling kinematics {kin}, at the mean radius {at_mean}"
+        );
+        assert!((ww / kin - 1.0).abs() < 1e-5, "rolls exactly: {ww} vs {kin}");
+        assert!((ww / at_mean - 1.0).abs() < 0.02, "kinematics at the mean radius");
+        assert!((ww.abs() / balance - 1.0).abs() < 0.01, "steady orbit balance");
+        assert!((ww / expect - 1.0).abs() < 0.01, "vs reference {expect}");
+    }
+}
+
 fn sommerfeld(f: f64, c1: f64, t_end: f64) -> (f64, f64, Option<f64>) {
     let mut p = base();
     p.c1 = c1;
