@@ -196,13 +196,11 @@ impl Integrator {
                 // The contact begins slipping the way the disc moves on it; at a slip of
                 // exactly zero (a disc set down on the wall) it sticks if it can.
                 let vt = plant.slip(j, y);
-                self.grip[j] = Grip::Sign;
-                plant.set_grip(j, Grip::Sign);
+                let g = if vt == 0.0 { Grip::Sign } else { Grip::slipping(vt) };
+                self.grip[j] = g;
+                plant.set_grip(j, g);
                 if vt == 0.0 {
                     self.regrip(plant, j, y);
-                } else {
-                    self.grip[j] = Grip::slipping(vt);
-                    plant.set_grip(j, Grip::slipping(vt));
                 }
             }
         } else if j > 0 {

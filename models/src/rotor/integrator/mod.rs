@@ -295,9 +295,9 @@ impl Integrator {
         }
         let events = self.stats.events;
         self.sync_contacts(plant, *t, y);
-        if plant.coulomb() {
-            // The inputs (a load, a torque, a prescribed spin) may have moved a grip out of its
-            // cone since the last call.
+        if plant.coulomb() && !self.end.as_ref().is_some_and(|e| e.y == *y) {
+            // The inputs (a load, a torque, a prescribed spin) or the state may have moved a grip
+            // out of its cone since the last call, which did not end here with these inputs.
             self.check_grips(plant, y);
         }
         let mut g = [0.0; NC];
