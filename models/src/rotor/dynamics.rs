@@ -361,9 +361,12 @@ impl Plant {
         }
         let rd2 = self.r_d * self.r_d;
         for &(i, tx, ty) in &self.pins[..self.npins] {
+            if set.is_some_and(|a| !a[1 + i]) {
+                continue;
+            }
             let (dx, dy) = (tx - x, ty - y);
             let d2 = dx * dx + dy * dy;
-            if set.map_or(d2 < rd2, |a| a[1 + i] && d2 > 0.0) {
+            if set.map_or(d2 < rd2, |_| d2 > 0.0) {
                 f(1 + i, self.pin_contact(dx, dy, d2), self.law_of(1 + i));
             }
         }
