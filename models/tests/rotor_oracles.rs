@@ -314,18 +314,24 @@ fn o7_rolling_whirl(mut p: RotorParams) {
     assert!(bal.abs() < 1e-4 * o.work_in, "energy balance {bal:e} of {}", o.work_in);
 }
 
+/// O7b's cases: (k_w, Omega, reference whirl rate).
+const O7B_CASES: [(f64, f64, f64); 4] =
+    [(1e5, 10.0, -82.2), (1e5, 60.0, -164.1), (1e5, 100.0, -174.3), (4e5, 150.0, -337.7)];
+
+/// O7b's run from `p`: no pins, a soft wall k_w, the spin prescribed at Omega, the disc started
+/// off centre toward the wall.
+fn o7b_case(mut p: RotorParams, kw: f64, om: f64) -> (RotorParams, RotorInputs) {
+    p.pin_count = 0;
+    p.wall.k = kw;
+    p.drive_mode = DriveMode::Prescribed;
+    p.q0 = [0.0, 0.9 * p.gap(), 0.0, -0.1, 0.0, om];
+    (p, RotorInputs { speed_set: om, ..Default::default() })
+}
+
 #[test]
 fn o7b_full_rub_whirl_speed_bound() {
-    // (k_w, Omega, reference whirl rate)
-    for (kw, om, expect) in
-        [(1e5, 10.0, -82.2), (1e5, 60.0, -164.1), (1e5, 100.0, -174.3), (4e5, 150.0, -337.7)]
-    {
-        let mut p = base();
-        p.pin_count = 0;
-        p.wall.k = kw;
-        p.drive_mode = DriveMode::Prescribed;
-        p.q0 = [0.0, 0.9 * p.gap(), 0.0, -0.1, 0.0, om];
-        let u = RotorInputs { speed_set: om, ..Default::default() };
+    for (kw, om, expect) in O7B_CASES {
+        let (p, u) = o7b_case(base(), kw, om);
         let mut r = Rotor::new(p.clone()).unwrap();
         let (_, ww, rm, _) = whirl_ratio(&mut r, &u, 4.0, 5.0, 1e-4);
         let delta = rm - p.gap();
@@ -351,15 +357,8 @@ fn o7b_full_rub_whirl_speed_bound() {
 /// held here to 2 %. The force balance and the reference values keep their 1 %.
 #[test]
 fn o7b_full_rub_whirl_with_stick_rolls_exactly() {
-    for (kw, om, expect) in
-        [(1e5, 10.0, -82.2), (1e5, 60.0, -164.1), (1e5, 100.0, -174.3), (4e5, 150.0, -337.7)]
-    {
-        let mut p = RotorParams { friction_law: FrictionLaw::Stick, ..base() };
-        p.pin_count = 0;
-        p.wall.k = kw;
-        p.drive_mode = DriveMode::Prescribed;
-        p.q0 = [0.0, 0.9 * p.gap(), 0.0, -0.1, 0.0, om];
-        let u = RotorInputs { speed_set: om, ..Default::default() };
+    for (kw, om, expect) in O7B_CASES {
+        let (p, u) = o7b_case(RotorParams { friction_law: FrictionLaw::Stick, ..base() }, kw, om);
         let mut r = Rotor::new(p.clone()).unwrap();
         run(&mut r, &u, 4.0, 0.01, |_, _| {});
         let (mut whirl, t0) = (Whirl::start(&r), r.time());
