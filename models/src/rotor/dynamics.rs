@@ -645,16 +645,20 @@ impl Plant {
     ) -> f64 {
         let mut grip = self.grip;
         grip[j] = Grip::Stick;
+        self.stick_force(j, At { y, s, c, set: Some(set), grip: &grip })
+    }
+
+    /// The force of sticking contact `j` at `at` (0 if it is not evaluated there).
+    fn stick_force(&self, j: usize, at: At) -> f64 {
         let mut dy = [0.0; NY];
-        let at = At { y, s, c, set: Some(set), grip: &grip };
         self.rhs_slipping(at, &mut dy);
-        let mut need = 0.0;
+        let mut fj = 0.0;
         self.add_stick(at, &mut dy, |sk, f| {
             if sk.j == j {
-                need = f;
+                fj = f;
             }
         });
-        need
+        fj
     }
 
     /// The switching function of contact `j`'s grip at `y` (friction.law 1; positive while the
@@ -668,18 +672,10 @@ impl Plant {
             Grip::Backward => -vt,
             Grip::Sign => 1.0,
             Grip::Stick => {
-                let mut dy = [0.0; NY];
-                let at = At { y, s, c, set: Some(set), grip: &self.grip };
-                self.rhs_slipping(at, &mut dy);
-                let mut fj = 0.0;
-                self.add_stick(at, &mut dy, |sk, f| {
-                    if sk.j == j {
-                        fj = f;
-                    }
-                });
                 let law = self.law_of(j);
                 let ddot = g.n[0] * y[3] + g.n[1] * y[4];
-                law.mu * self.normal(&law, g.delta, ddot).1 - fj.abs()
+                let f = self.stick_force(j, At { y, s, c, set: Some(set), grip: &self.grip });
+                law.mu * self.normal(&law, g.delta, ddot).1 - f.abs()
             }
         }
     }
