@@ -77,7 +77,7 @@ pub fn merge(dirs: &[PathBuf]) -> Result<Merged> {
             manifest.cases
         )));
     }
-    let out = OutputDir::open(first, &manifest, &text, false)?;
+    let out = OutputDir::open(first, &manifest, &text, false, &[])?;
 
     let mut header: Option<Vec<String>> = None;
     let mut count = None;

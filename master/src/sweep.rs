@@ -324,7 +324,9 @@ pub fn run_study(study: &Study, opts: &StudyOptions) -> Result<StudyOutcome> {
     let fmus: Vec<(String, PathBuf)> =
         study.fmus.iter().map(|f| (f.name.value.clone(), f.path.clone())).collect();
     let manifest = Manifest::new(&study.name, &study.file, &study.text, &fmus, n_cases)?;
-    let out = OutputDir::open(&out_path, &manifest, &study.text, opts.force)?;
+    let inputs: Vec<PathBuf> =
+        std::iter::once(study.file.clone()).chain(fmus.into_iter().map(|f| f.1)).collect();
+    let out = OutputDir::open(&out_path, &manifest, &study.text, opts.force, &inputs)?;
     let out_dir = out.path.clone();
     let is_sweep = study.sweep.is_some();
     let keep = study.keep_trajectories || !is_sweep;
@@ -335,8 +337,7 @@ pub fn run_study(study: &Study, opts: &StudyOptions) -> Result<StudyOutcome> {
         if is_sweep { n_cases.saturating_sub(first).div_ceil(stride) } else { usize::from(first == 0) };
     let case_of = |j: usize| first + j * stride;
     if is_sweep && keep {
-        std::fs::create_dir_all(out_dir.join("cases"))
-            .map_err(|e| Error::io(format!("creating {}", out_dir.join("cases").display()), e))?;
+        output::case_dir(&out_dir)?;
     }
     let paths = |k: usize| -> Option<(PathBuf, PathBuf)> {
         if !keep {
