@@ -12,10 +12,13 @@ use std::collections::HashMap;
 use std::sync::Arc;
 
 /// The outcomes of an ensemble's cases, in the order `sweep.csv` lists them (an outcome a case
-/// cannot measure, such as whirl at standstill, is left empty). Events become probabilities
-/// in `statistics.csv`, numbers their distribution.
-pub const OUTCOMES: [&str; 17] = [
+/// cannot measure, such as whirl at standstill, is left empty): [`Metrics::events`] then
+/// [`Metrics::values`], each defined in [`crate::metrics::DEFINITIONS`]. Events become
+/// probabilities in `statistics.csv`, numbers their distribution.
+pub const OUTCOMES: [&str; 19] = [
     "metric:passed_resonance",
+    "metric:reached_resonance",
+    "metric:captured",
     "metric:wall_contact",
     "metric:wall_contact_before_pins_in",
     "metric:wall_contact_after_pins_in",
@@ -34,42 +37,11 @@ pub const OUTCOMES: [&str; 17] = [
     "metric:final_speed",
 ];
 
-/// A case's metrics as named outcomes (a subset of [`OUTCOMES`]).
+/// A case's metrics as named outcomes (a subset of [`OUTCOMES`]: those it can measure).
 pub fn outcomes(m: &Metrics) -> Vec<(String, Outcome)> {
-    let mut out = Vec::new();
-    let mut event = |name: &str, b: bool| out.push((format!("metric:{name}"), Outcome::Event(b)));
-    event("passed_resonance", m.passed_resonance);
-    event("wall_contact", m.wall_contacts > 0);
-    // Runs whose pins move: did the disc reach the wall before they were in (too slow)?
-    if m.pins_command_at.is_some() || m.pins_inserted_at.is_some() {
-        let before = m.first_wall_contact_at.is_some_and(|t| m.pins_inserted_at.is_none_or(|t_in| t < t_in));
-        event("wall_contact_before_pins_in", before);
-    }
-    if let Some(t) = m.wall_contact_time_after_pins_in {
-        event("wall_contact_after_pins_in", t > 0.0);
-    }
-    if let Some(t) = m.wall_contact_time_pins_in {
-        event("wall_contact_while_pins_in", t > 0.0);
-    }
-    event("full_rub", m.full_rub);
-    if let Some(b) = m.backward_whirl {
-        event("backward_whirl", b);
-    }
-    let mut value = |name: &str, v: Option<f64>| {
-        if let Some(v) = v {
-            out.push((format!("metric:{name}"), Outcome::Value(v)));
-        }
-    };
-    value("wall_contact_time", Some(m.wall_contact_time));
-    value("wall_contact_time_after_pins_in", m.wall_contact_time_after_pins_in);
-    value("wall_contact_time_while_pins_in", m.wall_contact_time_pins_in);
-    value("max_radius_ratio", Some(m.max_radius_ratio));
-    value("pin_impacts", m.pin_impacts.map(|n| n as f64));
-    value("pin_force_max", m.pin_force_peak);
-    value("lost_steps", m.lost_steps.map(|n| n as f64));
-    value("pins_inserted_at", m.pins_inserted_at);
-    value("final_speed_ratio", m.final_speed_ratio);
-    value("final_speed", m.final_speed);
+    let events = m.events().into_iter().filter_map(|(n, b)| Some((n, Outcome::Event(b?))));
+    let values = m.values().into_iter().filter_map(|(n, v)| Some((n, Outcome::Value(v?))));
+    let out: Vec<(String, Outcome)> = events.chain(values).map(|(n, o)| (format!("metric:{n}"), o)).collect();
     debug_assert!(out.iter().all(|(n, _)| OUTCOMES.contains(&n.as_str())));
     out
 }
@@ -152,5 +124,31 @@ impl Observers for EnsembleMetrics {
         let setup = crate::runner::setup_for(&self.study, &self.mds, case, &self.layout)
             .unwrap_or_else(|_| Setup::appendix_a());
         Box::new(MetricsObserver::new(self.layout.clone(), setup, self.options.clone()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::OUTCOMES;
+    use crate::metrics::tests::spiral_then_backward_roll;
+    use crate::metrics::{definition, Layout, Metrics, Options, Setup};
+
+    /// The list `sweep.csv` is laid out by is the metrics' own, and every entry has a definition.
+    #[test]
+    fn outcomes_are_the_metrics_events_and_values_and_all_are_defined() {
+        let setup = Setup::appendix_a().without_pins();
+        let (tab, _) = spiral_then_backward_roll(&setup);
+        let m = Metrics::compute(&tab, &Layout::default(), &setup, &Options::default()).unwrap();
+        let names: Vec<String> = m
+            .events()
+            .iter()
+            .map(|e| e.0)
+            .chain(m.values().iter().map(|v| v.0))
+            .map(|n| format!("metric:{n}"))
+            .collect();
+        assert_eq!(names, OUTCOMES);
+        for o in OUTCOMES {
+            assert!(definition(&o["metric:".len()..], &Options::default()).is_some(), "{o}");
+        }
     }
 }

@@ -4,6 +4,7 @@
 //! folder gives the same page as the run that wrote it.
 
 use crate::ensemble_plots::{self as ep, DivergenceCurve};
+use crate::metrics::{self, Options};
 use crate::plots::Figure;
 use crate::report::relative_link;
 use crate::runner::{description_of, setup_for, Analysis};
@@ -73,8 +74,7 @@ pub fn write(outcome: &StudyOutcome, analysis: &Analysis, study_file: &Path, png
     if let Some(p) = &outcome.statistics {
         let st = Csv::read(p)?;
         let grid = sweep.map(|s| s.grid_columns()).unwrap_or_default();
-        md.push_str(&summary(&st, &grid));
-        md.push_str(&statistics_tables(&st, &grid));
+        md.push_str(&statistics_section(&st, &grid, &analysis.options));
     }
     if let Some(p) = &outcome.sensitivity {
         let s = Csv::read(p)?;
@@ -102,9 +102,57 @@ pub fn write(outcome: &StudyOutcome, analysis: &Analysis, study_file: &Path, png
     Ok(page)
 }
 
+/// The summary, the definition of every output and the tables of each grid point, from a
+/// `statistics.csv` whose grid columns are `grid`; `opts` are the thresholds the metrics used.
+pub fn statistics_section(st: &Csv, grid: &[String], opts: &Options) -> String {
+    let mut md = summary(st, grid);
+    md.push_str(&definitions(st, opts));
+    md.push_str(&statistics_tables(st, grid));
+    md
+}
+
+/// What a `final:` output is (the master's, not a rotor metric).
+const FINAL_DEFINITION: &str = "`final:<instance>.<variable>`: the recorded variable at the end of the run (the master's last communication point)";
+
+/// "## Definitions": a line per output of `statistics.csv`, in its order, each `metric:` output's
+/// from [`crate::metrics::DEFINITIONS`], one line for all `final:` outputs.
+fn definitions(st: &Csv, opts: &Options) -> String {
+    let Some(out) = st.col("output") else { return String::new() };
+    let mut metrics: Vec<&str> = Vec::new();
+    for r in &st.rows {
+        if let Some(m) = r[out].strip_prefix("metric:") {
+            if !metrics.contains(&m) {
+                metrics.push(m);
+            }
+        }
+    }
+    let finals = st.rows.iter().any(|r| r[out].starts_with("final:"));
+    if metrics.is_empty() && !finals {
+        return String::new();
+    }
+    let rows = metrics.iter().map(|m| (format!("`metric:{m}`"), *m));
+    let mut md = format!(
+        "## Definitions
+
+{}",
+        metrics::definitions_table(rows, opts)
+    );
+    if finals {
+        let _ = writeln!(
+            md,
+            "
+{FINAL_DEFINITION}."
+        );
+    }
+    md.push('\n');
+    md
+}
+
 /// The events a reader of a rotor ensemble asks about first, with how to say them.
-const KEY_EVENTS: [(&str, &str); 6] = [
-    ("metric:passed_resonance", "the rotor passes the resonance"),
+const KEY_EVENTS: [(&str, &str); 8] = [
+    ("metric:passed_resonance", "the rotor passes the resonance and stays above it to the end (sustained)"),
+    ("metric:reached_resonance", "the rotor reaches the passage speed at some time (it may fall back)"),
+    ("metric:captured", "the run ends below the resonance"),
     ("metric:wall_contact_while_pins_in", "the disc touches the wall while the pins are in"),
     ("metric:wall_contact_before_pins_in", "the disc touches the wall before the pins are in"),
     ("metric:wall_contact", "the disc touches the wall at all (before the pins are in, too)"),

@@ -60,7 +60,8 @@ pub struct Setup {
     /// Protrusion of fixed pins (used when no protrusion column is recorded) and the insertion
     /// target of moving ones, m. `None`: the largest recorded protrusion is the target.
     pub protrusion: Option<f64>,
-    /// The resonance ω_n, rad/s: speeds are reported as Ω/ω_n and passage is Ω > 1.5 ω_n.
+    /// The resonance ω_n, rad/s: speeds are reported as Ω/ω_n, and passage and capture are
+    /// thresholds on it ([`Options::passage_ratio`], [`Options::capture_ratio`]).
     pub omega_n: f64,
     /// Half-width of the controller's resonance band, relative (0.2 = ±20 %).
     pub band: f64,
@@ -153,8 +154,12 @@ impl Setup {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Options {
-    /// Passage of the resonance: Ω > passage_ratio · ω_n (oracle O8 uses 1.5).
+    /// Passage of the resonance: Ω > passage_ratio · ω_n (oracle O8 uses 1.5); reached at
+    /// one sample, passed when it holds over the whole end window.
     pub passage_ratio: f64,
+    /// Capture: the run ends below the resonance, last Ω < capture_ratio · ω_n. 1 = below ω_n
+    /// itself, the issue's "ends below the resonance".
+    pub capture_ratio: f64,
     /// Full annular rub: near the wall for at least `rub_fraction` of the time over
     /// `rub_revolutions` whirl revolutions.
     pub rub_revolutions: f64,
@@ -162,7 +167,8 @@ pub struct Options {
     /// "Near the wall" for rub: in wall contact or r ≥ rub_radius_ratio · r0 (a chattering
     /// rolling contact is often "off" at the sampled instant while r stays at r0).
     pub rub_radius_ratio: f64,
-    /// Whirl window at the end of the run, s; `None`: the last `whirl_fraction` of the run.
+    /// End window, s, over which whirl is averaged and passage must hold; `None`: the last
+    /// `whirl_fraction` of the run.
     pub whirl_window: Option<f64>,
     pub whirl_fraction: f64,
     /// A pin counts as at its target when within this of it, m (a stepper step is 6.25 µm).
@@ -173,6 +179,7 @@ impl Default for Options {
     fn default() -> Self {
         Options {
             passage_ratio: 1.5,
+            capture_ratio: 1.0,
             rub_revolutions: 3.0,
             rub_fraction: 0.9,
             rub_radius_ratio: 0.98,
@@ -229,12 +236,21 @@ pub struct Metrics {
     pub backward_whirl: Option<bool>,
     /// The rolling-without-slip reference -R_d/r0 (oracle O7).
     pub rolling_ratio: f64,
-    /// ω_n, the largest Ω/ω_n, the first time Ω > passage_ratio·ω_n, and whether that happened.
+    /// ω_n, the passage and capture thresholds (times ω_n), the largest Ω/ω_n.
     pub omega_n: f64,
     pub passage_ratio: f64,
+    pub capture_ratio: f64,
     pub max_speed_ratio: Option<f64>,
+    /// Reached: Ω > passage_ratio·ω_n at some sample; `passage_at` is the first one.
     pub passage_at: Option<f64>,
+    pub reached_resonance: bool,
+    /// Passed (sustained): Ω > passage_ratio·ω_n at every sample of the end window
+    /// [whirl_from, t_end]. `passed_from`: start of the last stretch above it that lasts to the
+    /// end (`None`: the run ends at or below it); passed ⇔ passed_from ≤ whirl_from.
+    pub passed_from: Option<f64>,
     pub passed_resonance: bool,
+    /// Captured: the last Ω < capture_ratio·ω_n; `None` without Ω.
+    pub captured: Option<bool>,
     /// Last recorded Ω and Ω/ω_n.
     pub final_speed: Option<f64>,
     pub final_speed_ratio: Option<f64>,
@@ -403,6 +419,33 @@ fn whirl_between(t: &[f64], x: &[f64], y: &[f64], omega: Option<&[f64]>, i0: usi
     // Below ~1e-9 rad/s the spin is numerically zero and the ratio meaningless.
     let ratio = spin.filter(|s| s.abs() > 1e-9).map(|s| rate / s);
     Whirl { rate, spin, ratio }
+}
+
+/// Reached, passed and captured, from Ω (all `None`/false without it).
+struct Passage {
+    at: Option<f64>,
+    from: Option<f64>,
+    passed: bool,
+    captured: Option<bool>,
+}
+
+/// [`Passage`] with the end window starting at sample `i0`.
+fn passage(t: &[f64], omega: Option<&[f64]>, wn: f64, opts: &Options, i0: usize) -> Passage {
+    let Some(w) = omega else {
+        return Passage { at: None, from: None, passed: false, captured: None };
+    };
+    // NaN is not above: a run whose speed is lost cannot be said to have passed.
+    let above = |k: usize| w[k] > opts.passage_ratio * wn;
+    let from = match (0..t.len()).rev().find(|&k| !above(k)) {
+        None => Some(t[0]),
+        Some(k) => t.get(k + 1).copied(),
+    };
+    Passage {
+        at: first_where(t, above),
+        from,
+        passed: from.is_some_and(|f| f <= t[i0]),
+        captured: w.iter().rev().find(|v| v.is_finite()).map(|&v| v < opts.capture_ratio * wn),
+    }
 }
 
 /// The wall-contact flag at each sample, and where it came from: the plant's exact account
@@ -581,7 +624,7 @@ impl Metrics {
         let wn = setup.omega_n;
         let max_speed_ratio =
             omega.map(|w| w.iter().filter(|v| v.is_finite()).fold(f64::MIN, |a, &b| a.max(b)) / wn);
-        let passage_at = omega.and_then(|w| first_where(t, |k| w[k] > opts.passage_ratio * wn));
+        let pass = passage(t, omega, wn, opts, i0);
         let final_speed = omega.and_then(|w| w.iter().rev().find(|v| v.is_finite()).copied());
 
         // Pins.
@@ -655,9 +698,13 @@ impl Metrics {
             rolling_ratio: -setup.r_disc / r0,
             omega_n: wn,
             passage_ratio: opts.passage_ratio,
+            capture_ratio: opts.capture_ratio,
             max_speed_ratio,
-            passage_at,
-            passed_resonance: passage_at.is_some(),
+            passage_at: pass.at,
+            reached_resonance: pass.at.is_some(),
+            passed_from: pass.from,
+            passed_resonance: pass.passed,
+            captured: pass.captured,
             final_speed,
             final_speed_ratio: final_speed.map(|w| w / wn),
             pin_impacts,
@@ -685,6 +732,158 @@ impl Metrics {
             alarm_resonance_first_at: first_on("alarm.resonance"),
             alarm_position_first_at: first_on("alarm.position"),
         })
+    }
+}
+
+/// Wall contact time while the pins are in: one text for the field and its ensemble outcome.
+const WHILE_PINS_IN: &str =
+    "wall contact time while the pins are in (inside the intervals in which the pins \
+report `inserted`), s: what the pins failed to prevent";
+
+/// One line per metric the reports print, keyed by its field in [`Metrics`] or its name among
+/// [`Metrics::events`] and [`Metrics::values`] (`metric:<key>` in an ensemble). The one place a
+/// metric's meaning is written, beside the code that computes it; the reports render it through
+/// [`definitions_table`]. `{name}` stands for a threshold of [`Options`] (see [`definition`]).
+pub const DEFINITIONS: [(&str, &str); 27] = [
+    ("reached_resonance", "Ω > {passage_ratio} ω_n at some recorded sample; the rotor may fall back below it later"),
+    ("passage_at", "first recorded time with Ω > {passage_ratio} ω_n, s (– = never: reached_resonance is false)"),
+    (
+        "passed_resonance",
+        "sustained passage: Ω > {passage_ratio} ω_n at every recorded sample of the end window ({end_window}), \
+         i.e. the rotor is above it from the window's start or earlier to the end of the run",
+    ),
+    ("passed_from", "start of the last stretch with Ω > {passage_ratio} ω_n that lasts to the end of the run, s"),
+    (
+        "captured",
+        "the run ends below the resonance: Ω < {capture_ratio} ω_n at the last recorded sample (a run neither \
+         passed nor captured ends between the two thresholds, or above {passage_ratio} ω_n for less than the end window)",
+    ),
+    ("max_speed_ratio", "largest recorded Ω/ω_n"),
+    ("final_speed_ratio", "Ω/ω_n at the last recorded sample"),
+    ("final_speed", "Ω at the last recorded sample, rad/s"),
+    (
+        "max_radius",
+        "largest distance of the disc centre from the bearing centre (the rotor's exact `r_max` when recorded, \
+         else the largest sample); the runs table gives it in mm",
+    ),
+    ("max_radius_ratio", "max_radius / r0, with r0 = R_b − R_d the radial clearance: 1 = the disc reaches the wall"),
+    (
+        "wall_contact_time",
+        "total time in wall contact, s: the rotor's exact `wall.contact_time` when recorded, else sample and hold \
+         of the sampled contact flag",
+    ),
+    (
+        "wall_contacts",
+        "wall contact onsets: increase of the rotor's `impacts.wall` counter when recorded, else rising edges of \
+         the sampled contact flag",
+    ),
+    ("wall_contact", "the disc touches the wall at least once (wall_contacts > 0)"),
+    (
+        "wall_contact_before_pins_in",
+        "runs whose pins move: the first wall contact comes before the pins are in, or they never get in",
+    ),
+    ("wall_contact_after_pins_in", "wall_contact_time_after_pins_in > 0"),
+    ("wall_contact_while_pins_in", "wall_contact_time_while_pins_in > 0: the disc touches the wall while the pins are in"),
+    (
+        "wall_contact_time_after_pins_in",
+        "wall contact time from the first time the pins are in on, s, after a retraction too (fixed pins: the whole run)",
+    ),
+    ("wall_contact_time_while_pins_in", WHILE_PINS_IN),
+    ("wall_contact_time_pins_in", WHILE_PINS_IN),
+    (
+        "full_rub",
+        "full annular rub: some stretch of {rub_revolutions} whirl revolutions is near the wall (in contact, or \
+         r ≥ {rub_radius_ratio} r0) for at least {rub_percent} % of its time",
+    ),
+    ("full_rub_onset", "start of the first full_rub stretch, s (no = never)"),
+    (
+        "whirl_ratio",
+        "mean whirl rate over mean spin Ω over the end window ({end_window}); whirl is d/dt unwrap(atan2(y, x)) \
+         weighted by r²; rolling on the wall without slip gives −R_d/r0",
+    ),
+    ("backward_whirl", "whirl_ratio < 0: over the end window the disc centre circulates against the spin"),
+    ("pin_impacts", "pin contact onsets, all pins together: increase of the rotor's `impacts.pins` counter"),
+    (
+        "pin_force_max",
+        "largest normal force on any pin over the run, N: the rotor's exact `pin.force_max` when recorded, else \
+         the largest sampled `pin[i].force`",
+    ),
+    ("lost_steps", "steps the pin actuators lost to overload, all pins together (last `pins.pin[i].lost_steps`)"),
+    (
+        "pins_inserted_at",
+        "first time the pins report `inserted` (else every protrusion at its target), s; fixed pins: in throughout",
+    ),
+];
+
+/// A number of a definition: 6 significant decimals at most, so 0.9 · 100 prints as 90.
+fn short(x: f64) -> String {
+    format!("{}", (x * 1e6).round() / 1e6)
+}
+
+/// The definition of `key` with the thresholds of `opts` filled in; `None` if it has none.
+pub fn definition(key: &str, opts: &Options) -> Option<String> {
+    let text = DEFINITIONS.iter().find(|(k, _)| *k == key)?.1;
+    let end_window = match opts.whirl_window {
+        Some(w) => format!("the last {} s of the run", short(w)),
+        None => format!("the last {} % of the run", short(100.0 * opts.whirl_fraction)),
+    };
+    let fills = [
+        ("{passage_ratio}", short(opts.passage_ratio)),
+        ("{capture_ratio}", short(opts.capture_ratio)),
+        ("{end_window}", end_window),
+        ("{rub_revolutions}", short(opts.rub_revolutions)),
+        ("{rub_radius_ratio}", short(opts.rub_radius_ratio)),
+        ("{rub_percent}", short(100.0 * opts.rub_fraction)),
+    ];
+    Some(fills.iter().fold(text.to_string(), |s, (from, to)| s.replace(from, to)))
+}
+
+/// The Markdown table "| Metric | Definition |": a row per (label, key), the label as the report
+/// shows the metric. A key without a definition (a folder written by another version) says so.
+pub fn definitions_table<'a>(rows: impl IntoIterator<Item = (String, &'a str)>, opts: &Options) -> String {
+    let mut md = String::from("| Metric | Definition |\n|---|---|\n");
+    for (label, key) in rows {
+        let text = definition(key, opts).unwrap_or_else(|| "not defined by this version of pinstudy".into());
+        md.push_str(&format!("| {} | {} |\n", label.replace('|', "\\|"), text.replace('|', "\\|")));
+    }
+    md
+}
+
+impl Metrics {
+    /// The run's events, the Boolean outcomes of an ensemble, in the order it lists them
+    /// (`None`: not measurable in this run). Each is defined in [`DEFINITIONS`].
+    pub fn events(&self) -> Vec<(&'static str, Option<bool>)> {
+        // Runs whose pins move: did the disc reach the wall before they were in (too slow)?
+        let moving = self.pins_command_at.is_some() || self.pins_inserted_at.is_some();
+        let before =
+            self.first_wall_contact_at.is_some_and(|t| self.pins_inserted_at.is_none_or(|t_in| t < t_in));
+        vec![
+            ("passed_resonance", Some(self.passed_resonance)),
+            ("reached_resonance", Some(self.reached_resonance)),
+            ("captured", self.captured),
+            ("wall_contact", Some(self.wall_contacts > 0)),
+            ("wall_contact_before_pins_in", moving.then_some(before)),
+            ("wall_contact_after_pins_in", self.wall_contact_time_after_pins_in.map(|t| t > 0.0)),
+            ("wall_contact_while_pins_in", self.wall_contact_time_pins_in.map(|t| t > 0.0)),
+            ("full_rub", Some(self.full_rub)),
+            ("backward_whirl", self.backward_whirl),
+        ]
+    }
+
+    /// The run's numbers, the numeric outcomes of an ensemble, in the order it lists them.
+    pub fn values(&self) -> Vec<(&'static str, Option<f64>)> {
+        vec![
+            ("wall_contact_time", Some(self.wall_contact_time)),
+            ("wall_contact_time_after_pins_in", self.wall_contact_time_after_pins_in),
+            ("wall_contact_time_while_pins_in", self.wall_contact_time_pins_in),
+            ("max_radius_ratio", Some(self.max_radius_ratio)),
+            ("pin_impacts", self.pin_impacts.map(|n| n as f64)),
+            ("pin_force_max", self.pin_force_peak),
+            ("lost_steps", self.lost_steps.map(|n| n as f64)),
+            ("pins_inserted_at", self.pins_inserted_at),
+            ("final_speed_ratio", self.final_speed_ratio),
+            ("final_speed", self.final_speed),
+        ]
     }
 }
 

@@ -31,6 +31,8 @@ pub struct StudyReport {
     pub runs: Vec<RunEntry>,
     /// Plots of the whole study (sweep outcomes).
     pub figures: Vec<Figure>,
+    /// The thresholds the metrics were computed with, for their definitions.
+    pub options: Options,
 }
 
 /// `path` relative to the directory `base`, with `/` separators and spaces escaped for Markdown
@@ -71,36 +73,46 @@ fn yes_no(b: bool) -> &'static str {
     }
 }
 
-/// The metrics of the summary table, as (header, cell) pairs.
-fn metric_cells(m: &Metrics) -> Vec<(&'static str, String)> {
+/// The metrics of the runs table as (header, key in [`crate::metrics::DEFINITIONS`], cell).
+fn metric_cells(m: &Metrics) -> Vec<(&'static str, &'static str, String)> {
+    let passed = match (m.passed_resonance, m.passed_from) {
+        (true, Some(t)) => format!("from {t:.2} s"),
+        _ => "no".into(),
+    };
     vec![
-        ("max r [mm]", format!("{:.3}", m.max_radius * 1e3)),
-        ("max r/r0", format!("{:.3}", m.max_radius_ratio)),
-        ("wall contact [s]", format!("{:.3}", m.wall_contact_time)),
-        ("wall contacts", m.wall_contacts.to_string()),
-        ("full rub", m.full_rub_onset.map_or("no".into(), |t| format!("from {t:.2} s"))),
-        ("whirl/spin", opt(m.whirl_ratio, 2)),
-        ("backward", m.backward_whirl.map_or("–", yes_no).to_string()),
-        ("pin impacts", m.pin_impacts.map_or("–".into(), |n| n.to_string())),
-        ("passage [s]", opt(m.passage_at, 2)),
-        ("max Ω/ω_n", opt(m.max_speed_ratio, 3)),
-        ("final Ω/ω_n", opt(m.final_speed_ratio, 3)),
-        ("pins in at [s]", if m.pins_fixed { "fixed".into() } else { opt(m.pins_inserted_at, 2) }),
-        ("wall after pins in [s]", opt(m.wall_contact_time_after_pins_in, 3)),
-        ("wall while pins in [s]", opt(m.wall_contact_time_pins_in, 3)),
+        ("max r [mm]", "max_radius", format!("{:.3}", m.max_radius * 1e3)),
+        ("max r/r0", "max_radius_ratio", format!("{:.3}", m.max_radius_ratio)),
+        ("wall contact [s]", "wall_contact_time", format!("{:.3}", m.wall_contact_time)),
+        ("wall contacts", "wall_contacts", m.wall_contacts.to_string()),
+        ("full rub", "full_rub_onset", m.full_rub_onset.map_or("no".into(), |t| format!("from {t:.2} s"))),
+        ("whirl/spin", "whirl_ratio", opt(m.whirl_ratio, 2)),
+        ("backward", "backward_whirl", m.backward_whirl.map_or("–", yes_no).to_string()),
+        ("pin impacts", "pin_impacts", m.pin_impacts.map_or("–".into(), |n| n.to_string())),
+        ("reached [s]", "passage_at", opt(m.passage_at, 2)),
+        ("passed", "passed_resonance", passed),
+        ("captured", "captured", m.captured.map_or("–", yes_no).to_string()),
+        ("max Ω/ω_n", "max_speed_ratio", opt(m.max_speed_ratio, 3)),
+        ("final Ω/ω_n", "final_speed_ratio", opt(m.final_speed_ratio, 3)),
+        (
+            "pins in at [s]",
+            "pins_inserted_at",
+            if m.pins_fixed { "fixed".into() } else { opt(m.pins_inserted_at, 2) },
+        ),
+        (
+            "wall after pins in [s]",
+            "wall_contact_time_after_pins_in",
+            opt(m.wall_contact_time_after_pins_in, 3),
+        ),
+        ("wall while pins in [s]", "wall_contact_time_pins_in", opt(m.wall_contact_time_pins_in, 3)),
     ]
 }
 
-/// One-line definitions printed under the table.
-const DEFINITIONS: &str = "\
-- *max r*: largest distance of the disc centre from the bearing centre; r0 = R_b − R_d is where it touches the wall.
-- *wall contact*: total time with the wall-contact flag on (sample and hold, one recording step resolution); *wall contacts*: contact onsets (the rotor's `impacts.wall` counter when recorded).
-- *full rub*: near the wall (in contact or r ≥ 0.98 r0) for ≥ 90 % of the time over 3 whirl revolutions; the time is the start of the first such window.
-- *whirl/spin*: mean whirl rate (d/dt unwrap(atan2(y, x)) weighted by r², i.e. Σ|c_k|² ω_k / Σ|c_k|² over the orbit's circular components c_k e^{iω_k t}) over mean spin Ω, last 10 % of the run; negative = backward whirl (rolling without slip gives −R_d/r0).
-- *pin impacts*: pin contact onsets (`impacts.pins`).
-- *passage*: first time Ω > 1.5 ω_n (oracle O8); – = the rotor stayed captured below it.
-- *pins in at*: first time the pins report `inserted`; *wall after pins in*: wall contact time from then on; *wall while pins in*: the part of it while the pins report `inserted` (the rest falls after the controller retracted them).
-";
+/// The "Metric | Definition" table of the runs table's columns, from the metrics' own
+/// definitions at the thresholds in effect.
+fn definitions(m: &Metrics, opts: &Options) -> String {
+    let rows = metric_cells(m).into_iter().map(|(h, k, _)| (format!("{h} (`{k}`)"), k));
+    crate::metrics::definitions_table(rows, opts)
+}
 
 /// The page as Markdown; links are relative to `page_dir` (the folder the page is written to).
 pub fn markdown(report: &StudyReport, page_dir: &Path) -> String {
@@ -117,7 +129,7 @@ pub fn markdown(report: &StudyReport, page_dir: &Path) -> String {
             k
         };
         let with_status = report.runs.iter().any(|r| r.status.is_some());
-        let headers: Vec<&str> = metric_cells(&report.runs[0].metrics).into_iter().map(|(h, _)| h).collect();
+        let headers: Vec<&str> = metric_cells(&report.runs[0].metrics).into_iter().map(|(h, ..)| h).collect();
         let _ = writeln!(s, "## Runs\n");
         let mut head = vec!["case".to_string()];
         head.extend(keys.iter().map(|k| format!("`{}`", cell(k))));
@@ -133,10 +145,10 @@ pub fn markdown(report: &StudyReport, page_dir: &Path) -> String {
             if with_status {
                 row.push(cell(r.status.as_deref().unwrap_or("")));
             }
-            row.extend(metric_cells(&r.metrics).into_iter().map(|(_, v)| v));
+            row.extend(metric_cells(&r.metrics).into_iter().map(|(.., v)| v));
             let _ = writeln!(s, "| {} |", row.join(" | "));
         }
-        let _ = writeln!(s, "\n{DEFINITIONS}");
+        let _ = writeln!(s, "\n{}", definitions(&report.runs[0].metrics, &report.options));
     }
     if !report.figures.is_empty() {
         let _ = writeln!(s, "## Study plots\n");
@@ -315,6 +327,7 @@ mod tests {
                 caption: "wall contact vs mu".into(),
                 path: dir.path().join("sweep.svg"),
             }],
+            options: Options::default(),
         };
         let page = dir.path().join("report.md");
         write(&rep, &page).unwrap();
@@ -326,8 +339,11 @@ mod tests {
         assert!(md.contains("![orbit](runs/1-orbit.svg)"));
         assert!(md.contains("![wall contact vs mu](sweep.svg)"));
         // Header and separator have the same number of cells.
-        let lines: Vec<&str> = md.lines().filter(|l| l.starts_with('|')).collect();
+        // The runs table, before the table of definitions under it.
+        let runs = md.split("| Metric | Definition |").next().unwrap();
+        let lines: Vec<&str> = runs.lines().filter(|l| l.starts_with('|')).collect();
         assert_eq!(lines.len(), 4);
+        assert!(md.contains("| passed (`passed_resonance`) | sustained passage"), "{md}");
         assert!(lines.iter().all(|l| l.matches(" |").count() == lines[0].matches(" |").count()), "{lines:?}");
     }
 

@@ -306,6 +306,7 @@ pub fn run(study_file: &Path, opts: &StudyOptions, png: bool) -> Result<Outcome>
         description: description_of(study_file),
         runs,
         figures,
+        options: analysis.options.clone(),
     };
     if png {
         plots::to_png(rep.figures.iter().chain(rep.runs.iter().flat_map(|r| r.figures.iter())))?;

@@ -187,7 +187,13 @@ fn run(cli: &Cli) -> Result<(), String> {
                 figures.push(Figure { caption: format!("{sweep_metric} against {x}"), path });
             }
             let title = title.clone().unwrap_or_else(|| format!("Study {}", dir.display()));
-            let rep = StudyReport { title, description: String::new(), runs, figures };
+            let rep = StudyReport {
+                title,
+                description: String::new(),
+                runs,
+                figures,
+                options: cfg.options.clone(),
+            };
             if cli.png {
                 let all = rep.figures.iter().chain(rep.runs.iter().flat_map(|r| r.figures.iter()));
                 plots::to_png(all).map_err(e)?;
