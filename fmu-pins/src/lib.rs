@@ -2,8 +2,9 @@
 //! No actuator logic here.
 
 use fmi2_export::{declared, export_fmu, field, param, Model, ModelInfo, Variable};
+use models::backdrive::Backdrive;
 use models::params::Choice;
-use models::pins::{PinBank, PinInputs, PinMode, PinOutputs, PinParams, MAX_PINS};
+use models::pins::{LoadLaw, PinBank, PinInputs, PinMode, PinOutputs, PinParams, MAX_PINS};
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -24,6 +25,75 @@ fn sat(n: i64) -> i32 {
     n.clamp(i64::from(i32::MIN), i64::from(i32::MAX)) as i32
 }
 
+impl PinsFmu {
+    /// The load law, the screw and the motor, and what they give the rotor (docs/model.md, pin
+    /// back-drive).
+    fn backdrive_variables() -> Vec<Variable<Self>> {
+        type V = Variable<PinsFmu>;
+        type B = Backdrive;
+        vec![
+            param!(LoadLaw::PARAM, choice params.load_law: LoadLaw).doc(
+                "what back-drives a pin: 0 the motor periods each impact slipped (pin[i].slips from the \
+             rotor, 4 steps each, once per impact: independent of the communication step and the \
+             pulse clock); 1 legacy: the load held over a step (pin[i].force, e.g. the rotor's \
+             force_peak) against holding_force at every pulse instant, whose lost steps grow with the \
+             step and the pulse rate",
+            ),
+            param!(B::HOLDING_TORQUE, real params.backdrive.holding_torque)
+                .doc("peak static torque of the energised motor"),
+            param!(B::SCREW_DIAMETER, real params.backdrive.screw_diameter).doc("mean thread diameter d_m"),
+            param!(B::SCREW_FRICTION, real params.backdrive.screw_friction)
+                .doc("thread friction coefficient (0.1-0.2 steel on lubricated bronze; 0 an ideal screw)"),
+            param!(B::THREAD_ANGLE, real params.backdrive.thread_angle)
+                .doc("thread half-angle (pi/6 for a metric V thread)"),
+            param!(B::MOTOR_INERTIA, real params.backdrive.motor_inertia).doc("motor rotor inertia J_m"),
+            param!(B::DRAG_TORQUE, real params.backdrive.drag_torque)
+                .doc("Coulomb drag on the motor shaft while an impact slips it (detent, bearings)"),
+            V::real("backdrive.slip_impulse", |s| s.params.slip_law().impulse)
+                .calculated_parameter()
+                .unit("N.s")
+                .doc(
+                    "axial impulse of one impact that carries the motor over its first barrier (0: never, \
+                  the screw is self-locking): connect to the rotor's pin.slip_impulse",
+                ),
+            V::real("backdrive.slip_increment", |s| s.params.slip_law().increment)
+                .calculated_parameter()
+                .doc(
+                    "energy of each further barrier relative to the first: connect to the rotor's \
+                  pin.slip_increment",
+                ),
+            V::real("backdrive.holding_force", |s| s.params.slip_law().force)
+                .calculated_parameter()
+                .unit("N")
+                .doc(
+                    "axial force the motor holds statically, 2 pi motor.holding_torque / (lead efficiency) \
+                     (0: self-locking, no force turns the screw): connect to the rotor's pin.slip_force",
+                ),
+            V::real("backdrive.slip_energy", |s| s.params.slip_law().energy)
+                .calculated_parameter()
+                .unit("J")
+                .doc(
+                    "motor energy that carries it over its first barrier, (2 holding_torque + pi drag_torque) \
+                     / N_r: connect to the rotor's pin.slip_energy",
+                ),
+            V::real("backdrive.push_force", |s| s.params.backdrive.push_force(s.params.lead))
+                .calculated_parameter()
+                .unit("N")
+                .doc(
+                    "largest load the motor pushes a pin against, 2 holding_torque / (d_m tan(lambda + phi)): \
+                     load.law 0 loses a pulse toward the wall while pin[i].force is above it (a stall)",
+                ),
+            V::real("backdrive.efficiency", |s| s.params.backdrive.efficiency(s.params.lead))
+                .calculated_parameter()
+                .doc("back-drive efficiency tan(lambda - phi) / tan(lambda) of the screw (0: self-locking)"),
+            V::real("backdrive.motor_period", |s| s.params.backdrive.motor_period(s.params.step_angle))
+                .calculated_parameter()
+                .unit("s")
+                .doc("period of the motor's oscillation in a detent: impacts much shorter act as impulses"),
+        ]
+    }
+}
+
 impl Model for PinsFmu {
     const INFO: ModelInfo = ModelInfo {
         identifier: "pins",
@@ -39,7 +109,8 @@ impl Model for PinsFmu {
         variable_step: true,
     };
     // 2: the speed profile, the encoder and the re-steps (issue 17).
-    const STATE_VERSION: u32 = 2;
+    // 3: the load law, the screw and motor, and the slips applied (issue 27).
+    const STATE_VERSION: u32 = 3;
 
     fn new() -> Self {
         PinsFmu {
@@ -65,8 +136,10 @@ impl Model for PinsFmu {
             param!(P::INSERT_LENGTH, real params.insert_length).doc(
                 "protrusion on an insert command, rounded up to a whole step (default 1.1 L_min for 4 pins)",
             ),
-            param!(P::HOLDING_FORCE, real params.holding_force)
-                .doc("axial load above which a pin is back-driven and loses steps"),
+            param!(P::HOLDING_FORCE, real params.holding_force).doc(
+                "load.law 1 only: axial load above which a pin is back-driven by one step at every \
+                 pulse instant",
+            ),
             param!(P::GAP, real params.gap).doc("radial bearing gap r0; the stroke may not exceed it"),
             param!(PinMode::PARAM, choice params.mode: PinMode)
                 .doc("0 command (insert/retract), 1 length control (pin[i].target)"),
@@ -150,6 +223,13 @@ impl Model for PinsFmu {
                     .unit("Hz")
                     .doc("rate of the pin's next pulse (0 at rest)"),
             );
+        }
+        v.extend(Self::backdrive_variables());
+        for i in 0..MAX_PINS {
+            v.push(declared!(PinInputs::SLIPS.at(i), count inputs.slips[i]).input().doc(
+                "load.law 0: motor periods the plant's impacts slipped the pin since the start (the \
+                 rotor's pin[i].slips); each new period moves the pin 4 steps toward the wall",
+            ));
         }
         v.push(V::boolean("moving", |s| s.out.moving).output().doc("some pin has not reached its target"));
         v.push(

@@ -2,6 +2,7 @@
 //! No physics here: forces, integration and diagnostics all live in `models`.
 
 use fmi2_export::{export_fmu, field, param, Model, ModelInfo, Variable};
+use models::backdrive::SlipLaw;
 use models::params::Choice;
 use models::pins::MAX_PINS;
 use models::rotor::{
@@ -38,7 +39,8 @@ impl Model for RotorFmu {
     // 2: the integrator's state after the RODAS5 change (no DOPRI5 stiffness counters).
     // 3: contact law parameters, onset speeds and the running accounts (issue 14).
     // 4: the friction law and each contact's grip (slipping or sticking).
-    const STATE_VERSION: u32 = 4;
+    // 5: each contact's impulse and each pin's motor slips (issue 27).
+    const STATE_VERSION: u32 = 5;
 
     fn new() -> Self {
         RotorFmu {
@@ -207,7 +209,8 @@ impl Model for RotorFmu {
                 .unit("N")
                 .doc(
                     "peak axial force on pin i during the last communication step (an impact lasts \
-                         ~55 us)",
+                         ~55 us); feeds the pins FMU's pin[i].force only under its legacy load.law 1, \
+                         whose lost steps grow with the step",
                 ),
             );
             v.push(
@@ -261,7 +264,49 @@ impl Model for RotorFmu {
                 .discrete()
                 .unit("s")
                 .doc("time of the first wall contact onset, -1 before it"),
+            param!(SlipLaw::IMPULSE, real params.slip.impulse).doc(
+                "back-drive of the pins: axial impulse (above pin.slip_force) of one impact that carries a pin's motor over \
+                 its first barrier (0: never, a self-locking screw); connect the pins FMU's \
+                 backdrive.slip_impulse here (docs/model.md, pin back-drive)",
+            ),
+            param!(SlipLaw::INCREMENT, real params.slip.increment).doc(
+                "back-drive of the pins: energy each further barrier takes, relative to the first; an \
+                 impact of impulse J > J_1 slips ceil(((J/J_1)^2 - 1) / increment) periods; connect \
+                 the pins FMU's backdrive.slip_increment here",
+            ),
+            param!(SlipLaw::FORCE, real params.slip.force).doc(
+                "back-drive of the pins: axial force the motor holds statically; an impact's impulse \
+                 counts above it (0: all of it); connect the pins FMU's backdrive.holding_force here",
+            ),
+            param!(SlipLaw::ENERGY, real params.slip.energy).doc(
+                "back-drive of the pins: motor energy that carries it over its first barrier; an impact \
+                 gives the motor (J/J_1)^2 times it, at most the disc's normal kinetic energy at the \
+                 impact's onset; connect the pins FMU's backdrive.slip_energy here",
+            ),
         ]);
+        for i in 0..MAX_PINS {
+            v.push(
+                Variable::integer(&format!("pin[{}].slips", i + 1), move |s: &Self| {
+                    s.out.pin_slips[i].min(i32::MAX as u64) as i32
+                })
+                .output()
+                .doc(
+                    "motor periods (4 steps each) that pin i's finished impacts slipped it since the \
+                 start, by the law of pin.slip_impulse, pin.slip_increment and pin.slip_force: connect to the pins \
+                 FMU's pin[i].slips (load.law 0), which applies each impact once whatever the \
+                 communication step",
+                ),
+            );
+            v.push(
+                Variable::real(&format!("pin[{}].impulse", i + 1), move |s: &Self| s.out.pin_impulse[i])
+                    .output()
+                    .discrete()
+                    .unit("N.s")
+                    .doc(
+                        "axial impulse of pin i's finished impacts above pin.slip_force since the start, N.s",
+                    ),
+            );
+        }
         v
     }
 

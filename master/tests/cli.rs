@@ -181,9 +181,9 @@ fn inputs_that_nothing_drives_are_listed_in_one_warning() {
     assert_eq!(w.len(), 1, "{:?}", spec.warnings);
     assert!(
         w[0].ends_with(
-            "19 inputs neither connected nor given a value keep their start value: rotor: \
+            "23 inputs neither connected nor given a value keep their start value: rotor: \
              drive.speed_set = 0, pin[5..8].protrusion = 0, load.fx = 0, load.fy = 0; pins: \
-             pin[1..8].target = 0, pin[5..8].force = 0"
+             pin[1..8].target = 0, pin[5..8].force = 0, pin[5..8].slips = 0"
         ),
         "{}",
         w[0]

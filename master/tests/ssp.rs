@@ -54,7 +54,7 @@ fn the_flagship_exports_validates_and_runs_to_the_same_bytes() {
     let ssp = d.path().join("flagship.ssp");
     let text = ok(&cosim(&[&"export-ssp", &study, &"-o", &ssp, &"--case", &"active-pins"]));
     assert!(
-        text.contains("flagship: case active-pins, 3 components, 14 connections, 2 parameter values"),
+        text.contains("flagship: case active-pins, 3 components, 22 connections, 2 parameter values"),
         "{text}"
     );
     let x = d.path().join("x");
@@ -71,7 +71,8 @@ fn the_flagship_exports_validates_and_runs_to_the_same_bytes() {
     let ssd = std::fs::read_to_string(x.join("SystemStructure.ssd")).unwrap();
     for want in [
         r#"<ssd:Component name="rotor" type="application/x-fmu-sharedlibrary" source="resources/rotor.fmu">"#,
-        r#"<ssd:Connector name="pin[1].force_peak" kind="output"><ssc:Real/></ssd:Connector>"#,
+        r#"<ssd:Connector name="pin[1].slips" kind="output"><ssc:Integer/></ssd:Connector>"#,
+        r#"<ssd:Connector name="backdrive.slip_impulse" kind="calculatedParameter"><ssc:Real/></ssd:Connector>"#,
         r#"<ssd:Connector name="inserted" kind="input"><ssc:Boolean/></ssd:Connector>"#,
         r#"<ssd:Connection startElement="controller" startConnector="command" endElement="pins" endConnector="command"/>"#,
         r#"<ssv:Parameter name="drive.torque"><ssv:Real value="0.03378703"/></ssv:Parameter>"#,

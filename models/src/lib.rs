@@ -4,6 +4,7 @@
 //! Units are SI throughout (m, kg, s, rad, N).
 #![forbid(unsafe_code)]
 
+pub mod backdrive;
 pub mod controller;
 pub mod geometry;
 pub mod params;

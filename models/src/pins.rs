@@ -19,7 +19,14 @@
 //!   A new order reverses a pin in mid-travel at the next pulse instant.
 //! * Length mode: pin `i` goes to `round(target[i] / step_length)` (nearest step, halves away
 //!   from zero), clipped to `[0, stroke]`; `command` is ignored.
-//! * Lost steps: at each pulse instant (whether or not the drive is moving) a pin whose axial load
+//! * Lost steps to impacts (`load.law` 0, the default; docs/model.md, pin back-drive): the
+//!   rotor counts, per pin, the motor periods each impact slipped ([`crate::backdrive`]) and
+//!   passes the running count as `slips`; at the start of each step the bank takes the new
+//!   periods since the last step, 4 steps each, toward the wall (not below 0). The drive does
+//!   not know. So an impact loses the same steps whatever the communication step and the pulse
+//!   clock.
+//! * Lost steps to a held load (`load.law` 1, the earlier coupling, kept for comparison): at
+//!   each pulse instant (whether or not the drive is moving) a pin whose axial load
 //!   exceeds `holding_force` is back-driven by one step toward the wall (not below 0) and does not
 //!   execute the drive's step of that instant. The drive does not know: its own count
 //!   (`drive_steps`) moves as commanded. `steps` is the actual position. `lost_steps` counts
@@ -58,6 +65,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::backdrive::{Backdrive, STEPS_PER_PERIOD};
 use crate::params::{check, Bounds, Choice, Indexed, Param, ParamError};
 
 /// Most pulse instants one [`PinBank::advance`] call processes while pins move.
@@ -92,6 +100,25 @@ impl Choice for PinMode {
         &[(Self::Command, "command"), (Self::Length, "length control")];
 }
 
+/// What back-drives a pin (`load.law`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum LoadLaw {
+    /// 0: the motor periods each impact slipped, counted by the rotor (`slips`), 4 steps each,
+    /// once per impact.
+    #[default]
+    Impacts,
+    /// 1: the load held over a communication step (`force`) against `holding_force` at every
+    /// instant of the pulse clock: the earlier coupling, whose lost steps grow with the step and
+    /// the clock rate (a 55 us impact is felt for a whole step).
+    PeakForce,
+}
+
+impl Choice for LoadLaw {
+    const NAME: &'static str = "load.law";
+    const ALL: &'static [(Self, &'static str)] =
+        &[(Self::Impacts, "slips per impact"), (Self::PeakForce, "held force on the pulse clock (legacy)")];
+}
+
 /// Parameters of the pin bank (SI units).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PinParams {
@@ -107,8 +134,13 @@ pub struct PinParams {
     pub stroke: f64,
     /// Insertion length, m (1.1 L_min = 1.74859 mm for 4 pins, Appendix A).
     pub insert_length: f64,
-    /// Largest axial load the stepper holds, N; above it the pin is back-driven.
+    /// `load.law` 1: largest axial load the stepper holds, N; above it the pin is back-driven.
     pub holding_force: f64,
+    /// What back-drives a pin.
+    pub load_law: LoadLaw,
+    /// The screw and motor (`load.law` 0 reads the rotor's counts; these give the rotor its
+    /// law through [`PinParams::slip_law`]).
+    pub backdrive: Backdrive,
     /// Command or length-control mode.
     pub mode: PinMode,
     /// Radial gap r₀ of the bearing, m (5 mm): the stroke may not exceed it (a pin standing out
@@ -159,6 +191,8 @@ impl Default for PinParams {
             // 1.8° stepper), screw friction neglected: ~1.5 kN. Pin impacts reach tens of kN, so
             // series of impacts can lose steps, as the seed reports.
             holding_force: 1500.0,
+            load_law: LoadLaw::Impacts,
+            backdrive: Backdrive::default(),
             mode: PinMode::Command,
             gap: 5e-3,
             start_rate: 100.0,
@@ -198,10 +232,16 @@ impl PinParams {
             format!("at most stroke = {} m after rounding up to a whole step", self.stroke),
         )?;
         Self::HOLDING_FORCE.check(self.holding_force)?;
+        self.backdrive.validate()?;
         Self::START_RATE.check(self.start_rate)?;
         Self::ACCEL.check(self.accel)?;
         Self::PULLOUT_RATE.check(self.pullout_rate)?;
         Ok(())
+    }
+
+    /// The back-drive law the rotor applies to this bank's screws and motors.
+    pub fn slip_law(&self) -> crate::backdrive::SlipLaw {
+        self.backdrive.slip_law(self.lead, self.step_angle)
     }
 
     /// Rate of the first pulse of a ramped move, Hz.
@@ -249,8 +289,11 @@ pub struct PinInputs {
     pub command: i32,
     /// Per-pin target protrusion, m (Length mode), clipped to `[0, stroke]`.
     pub target: [f64; MAX_PINS],
-    /// Per-pin axial load from the plant, N, >= 0.
+    /// Per-pin axial load from the plant, N, >= 0 (`load.law` 1).
     pub force: [f64; MAX_PINS],
+    /// Per-pin motor periods slipped by impacts since the start, from the plant (`load.law` 0):
+    /// a running count, never decreasing.
+    pub slips: [i64; MAX_PINS],
 }
 
 /// The inputs' static ranges (the pins FMU declares them).
@@ -258,6 +301,8 @@ impl PinInputs {
     pub const COMMAND: Param = Param::new("command", "", Bounds::closed(-1.0, 1.0));
     pub const FORCE: Indexed =
         Indexed { stem: "pin", field: ".force", unit: "N", bounds: Bounds::NON_NEGATIVE };
+    pub const SLIPS: Indexed =
+        Indexed { stem: "pin", field: ".slips", unit: "", bounds: Bounds::closed(0.0, i32::MAX as f64) };
 }
 
 /// Outputs at the current time.
@@ -316,6 +361,11 @@ pub struct PinBank {
     /// Ramp: direction of the current move (0 at rest) and its steps so far.
     dir: [i64; MAX_PINS],
     run: [i64; MAX_PINS],
+    /// `load.law` 0: the rotor's slip counts already applied.
+    slips: [i64; MAX_PINS],
+    /// `load.law` 0: pins whose load over this step exceeds what the motor can push
+    /// ([`crate::backdrive::Backdrive::push_force`]): their pulses toward the wall are lost.
+    stalled: [bool; MAX_PINS],
 }
 
 impl PinBank {
@@ -340,6 +390,8 @@ impl PinBank {
             next: [None; MAX_PINS],
             dir: [0; MAX_PINS],
             run: [0; MAX_PINS],
+            slips: [0; MAX_PINS],
+            stalled: [false; MAX_PINS],
         })
     }
 
@@ -380,6 +432,11 @@ impl PinBank {
             if self.p.mode == PinMode::Length {
                 check(format_args!("pin[{}].target", i + 1), inputs.target[i], true, "finite")?;
             }
+            if self.p.load_law == LoadLaw::Impacts {
+                let (s, seen) = (inputs.slips[i], self.slips[i]);
+                let name = format_args!("pin[{}].slips", i + 1);
+                check(name, s as f64, s >= seen, format_args!(">= {seen}, the count already applied"))?;
+            }
         }
 
         // The new order is taken into a copy, so that a refused step leaves the bank as it was.
@@ -400,11 +457,19 @@ impl PinBank {
 
         let tick_end = clock_index(t_end, self.p.clock_rate()).max(self.tick);
         let mut overloaded = [false; MAX_PINS];
-        for (o, &f) in overloaded.iter_mut().zip(&inputs.force[..n]) {
-            *o = f > self.p.holding_force;
+        if self.p.load_law == LoadLaw::PeakForce {
+            for (o, &f) in overloaded.iter_mut().zip(&inputs.force[..n]) {
+                *o = f > self.p.holding_force;
+            }
         }
+        let push = self.p.backdrive.push_force(self.p.lead);
+        for (s, &f) in self.stalled.iter_mut().zip(&inputs.force[..n]) {
+            *s = self.p.load_law == LoadLaw::Impacts && f > push;
+        }
+        let slips_due = self.p.load_law == LoadLaw::Impacts && inputs.slips[..n] != self.slips[..n];
         let idle = target[..n] == self.drive[..n]
             && !overloaded.iter().any(|&o| o)
+            && !(self.p.feedback && slips_due)
             && (!self.p.feedback || self.actual[..n] == self.drive[..n])
             && self.next[..n].iter().all(Option::is_none);
         // Pulses are processed one by one: bound the work so a huge step fails instead of hanging.
@@ -422,6 +487,7 @@ impl PinBank {
                 "at most {MAX_PULSES_PER_STEP} pulse instants per step while a pin moves or is overloaded"
             ),
         )?;
+        let slipped = self.take_slips(&inputs.slips[..n]);
         let (target_before, reached_before) = (self.target, self.reached);
         self.target = target;
         self.update_reached(self.t);
@@ -437,7 +503,27 @@ impl PinBank {
         }
         self.tick = tick_end;
         self.t = t_end;
-        Ok(!idle || self.target != target_before || self.reached != reached_before)
+        Ok(slipped || !idle || self.target != target_before || self.reached != reached_before)
+    }
+
+    /// `load.law` 0: the periods the rotor counted since the last step, applied now (an impact's
+    /// slip is over within a motor period, short against a step). Returns whether a pin moved.
+    fn take_slips(&mut self, slips: &[i64]) -> bool {
+        if self.p.load_law != LoadLaw::Impacts {
+            return false;
+        }
+        let mut moved = false;
+        for (i, &s) in slips.iter().enumerate() {
+            let periods = s - self.slips[i];
+            self.slips[i] = s;
+            if periods > 0 {
+                let before = self.actual[i];
+                self.actual[i] = (before - STEPS_PER_PERIOD.saturating_mul(periods)).max(0);
+                self.lost[i] += before - self.actual[i];
+                moved |= self.actual[i] != before;
+            }
+        }
+        moved
     }
 
     /// One instant of the fixed clock for every pin (no ramp).
@@ -456,8 +542,10 @@ impl PinBank {
                 self.lost[i] += (d - (self.actual[i] - before)).max(0);
             } else {
                 let want = (before + d).clamp(0, self.max_steps);
-                // Above the pull-out rate the motor does not follow the pulse.
-                self.actual[i] = if slip { before } else { want };
+                // Above the pull-out rate the motor does not follow the pulse, nor against a
+                // load it cannot push.
+                let blocked = slip || (self.stalled[i] && d > 0);
+                self.actual[i] = if blocked { before } else { want };
                 self.lost[i] += (want - self.actual[i]).abs();
             }
         }
@@ -571,7 +659,7 @@ impl PinBank {
         let want = (before + d).clamp(0, self.max_steps);
         // An overloaded pin cannot step against the load; above the pull-out rate the motor
         // does not follow the pulse.
-        let blocked = (over && d > 0) || rate > self.p.pullout_rate;
+        let blocked = ((over || self.stalled[i]) && d > 0) || rate > self.p.pullout_rate;
         self.actual[i] = if blocked { before } else { want };
         self.lost[i] += (want - self.actual[i]).abs();
         self.run[i] += 1;

@@ -8,11 +8,17 @@ mod common {
 }
 
 use common::pins::{at, cmd, on_grids, run, Reversal};
-use models::pins::{PinBank, PinParams};
+
+/// The defaults under the legacy load law (`load.law` 1): these tests load the pins through
+/// `pin[i].force` against the holding force; pins_backdrive.rs tests the impact law.
+fn legacy() -> PinParams {
+    PinParams { load_law: LoadLaw::PeakForce, ..PinParams::default() }
+}
+use models::pins::{LoadLaw, PinBank, PinParams};
 
 /// 100 pulses/s at the start, 1000 at most, 10 000 pulses/s².
 fn ramped() -> PinParams {
-    PinParams { start_rate: 100.0, pulse_rate: 1000.0, accel: 1e4, ..PinParams::default() }
+    PinParams { start_rate: 100.0, pulse_rate: 1000.0, accel: 1e4, ..legacy() }
 }
 
 /// The documented pulse instants of a move of `n` steps from rest ordered at `t0`.
@@ -72,7 +78,7 @@ fn without_a_ramp_the_bank_is_todays_bit_for_bit() {
     let scenario =
         Reversal { reverse: 1_050_000, again: 2_100_000, overload: 2_450_000..2_800_000, force: 3000.0 };
     let input = |t_us: u64| scenario.input(t_us);
-    let d = PinParams::default;
+    let d = legacy;
     let today = run(&mut PinBank::new(d()).unwrap(), std::iter::repeat_n(1000, 4200), input);
     // accel 0 (the default) whatever the start rate, and start rate = pulse rate whatever the
     // acceleration, and a pull-out limit above the pulse rate: no ramp, no loss.
@@ -144,7 +150,7 @@ fn a_reversal_stops_and_restarts_at_the_start_rate() {
 fn above_the_pull_out_rate_steps_are_lost() {
     // No ramp, 2000 pulses/s against a 1500/s pull-out: the motor never follows; the open-loop
     // drive believes the pins are in after 0.14 s.
-    let p = PinParams { pulse_rate: 2000.0, pullout_rate: 1500.0, ..PinParams::default() };
+    let p = PinParams { pulse_rate: 2000.0, pullout_rate: 1500.0, ..legacy() };
     let rec = run(&mut PinBank::new(p).unwrap(), std::iter::repeat_n(1000, 200), |_| cmd(1));
     let o = &rec.last().unwrap().1;
     assert_eq!((o.steps[0], o.drive_steps[0], o.lost_steps[0]), (0, 280, 280));
@@ -188,7 +194,7 @@ fn above_the_pull_out_rate_steps_are_lost() {
 fn the_encoder_restores_a_pin_pushed_back_by_overload() {
     // Insert fully at 100 pulses/s, then pin 1 loaded above the holding force over (3.0, 3.5]
     // (50 clock instants), as pins_stepper's lost-steps test, with 10 ms steps.
-    let hf = PinParams::default().holding_force;
+    let hf = legacy().holding_force;
     let input = |t: u64| {
         let mut u = cmd(1);
         if (3_000_000..3_500_000).contains(&t) {
@@ -196,9 +202,9 @@ fn the_encoder_restores_a_pin_pushed_back_by_overload() {
         }
         u
     };
-    let open = run(&mut PinBank::new(PinParams::default()).unwrap(), std::iter::repeat_n(10_000, 500), input);
+    let open = run(&mut PinBank::new(legacy()).unwrap(), std::iter::repeat_n(10_000, 500), input);
     let closed = run(
-        &mut PinBank::new(PinParams { feedback: true, ..PinParams::default() }).unwrap(),
+        &mut PinBank::new(PinParams { feedback: true, ..legacy() }).unwrap(),
         std::iter::repeat_n(10_000, 500),
         input,
     );
@@ -225,7 +231,7 @@ fn the_encoder_restores_a_pin_pushed_back_by_overload() {
 
     // A retract after losses re-issues nothing: the encoder only shortens the way back.
     let rec = run(
-        &mut PinBank::new(PinParams { feedback: true, ..PinParams::default() }).unwrap(),
+        &mut PinBank::new(PinParams { feedback: true, ..legacy() }).unwrap(),
         std::iter::repeat_n(10_000, 700),
         |t| {
             let mut u = cmd(if t < 3_500_000 { 1 } else { -1 });
@@ -253,7 +259,7 @@ fn a_ramped_bank_snapshot_continues_identically() {
 #[test]
 fn bad_profile_values_are_refused_with_their_names() {
     let name = |p: PinParams| PinBank::new(p).unwrap_err().name;
-    let d = PinParams::default;
+    let d = legacy;
     assert_eq!(name(PinParams { start_rate: 0.0, ..d() }), "start_rate");
     assert_eq!(name(PinParams { start_rate: f64::NAN, ..d() }), "start_rate");
     assert_eq!(name(PinParams { accel: -1.0, ..d() }), "accel");

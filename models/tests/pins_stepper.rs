@@ -2,7 +2,7 @@
 //! (6.25 µm per step, 100 pulses/s, 1.1 L_min = 1.74859 mm) and counting pulse instants by hand.
 
 use models::params::Choice;
-use models::pins::{PinBank, PinInputs, PinMode, PinParams};
+use models::pins::{LoadLaw, PinBank, PinInputs, PinMode, PinParams};
 
 mod common {
     pub mod pins;
@@ -10,12 +10,18 @@ mod common {
 
 use common::pins::{at, cmd, on_grids, run, Reversal};
 
+/// The defaults under the legacy load law (`load.law` 1): these tests load the pins through
+/// `pin[i].force` against the holding force; pins_backdrive.rs tests the impact law.
+fn legacy() -> PinParams {
+    PinParams { load_law: LoadLaw::PeakForce, ..PinParams::default() }
+}
+
 /// 1.25 mm lead / 200 steps per turn.
 const STEP: f64 = 1.25e-3 / 200.0;
 
 #[test]
 fn defaults_give_the_physics_numbers() {
-    let p = PinParams::default();
+    let p = legacy();
     assert!((p.step_length() - STEP).abs() < 1e-12 * STEP);
     // ceil(1.74859 / 0.00625) = ceil(279.77) = 280
     assert_eq!(p.insert_steps(), 280);
@@ -29,7 +35,7 @@ fn defaults_give_the_physics_numbers() {
 
 #[test]
 fn insertion_takes_280_steps_and_2_80_s_as_a_staircase() {
-    let mut bank = PinBank::new(PinParams::default()).unwrap();
+    let mut bank = PinBank::new(legacy()).unwrap();
     let rec = run(&mut bank, std::iter::repeat_n(1000, 3500), |_| cmd(1));
     let mut prev = 0.0;
     for (t_us, o) in &rec {
@@ -57,7 +63,7 @@ fn insertion_takes_280_steps_and_2_80_s_as_a_staircase() {
 fn identical_outputs_whatever_the_communication_step() {
     // Reversal at 1.05 s, insert again at 2.1 s, pin 2 overloaded over [2.45, 2.8) s; every
     // change sits on a multiple of 350 ms, common to all grids.
-    let force = 2.0 * PinParams::default().holding_force;
+    let force = 2.0 * legacy().holding_force;
     let scenario = Reversal { reverse: 1_050_000, again: 2_100_000, overload: 2_450_000..2_800_000, force };
     let varying = [3u64, 11, 1, 17, 7, 2, 13, 40, 60, 100, 96].map(|ms| ms * 1000); // sums to 350 ms
     assert_eq!(varying.iter().sum::<u64>(), 350_000);
@@ -67,7 +73,7 @@ fn identical_outputs_whatever_the_communication_step() {
         vec![50_000; 84],
         varying.iter().copied().cycle().take(12 * varying.len()).collect(),
     ];
-    let recs = on_grids(&PinParams::default(), grids, |t| scenario.input(t), (350_000, 12), "");
+    let recs = on_grids(&legacy(), grids, |t| scenario.input(t), (350_000, 12), "");
     // Closed form, by counting 10 ms pulse instants: up 105, down 105, up 35 for everyone, then
     // pin 2 pushed back one step per instant for 35 instants (drive +1: 2 lost each), then up.
     let o = at(&recs[0], 1_050_000);
@@ -83,7 +89,7 @@ fn identical_outputs_whatever_the_communication_step() {
 
 #[test]
 fn retract_from_full_insertion() {
-    let mut bank = PinBank::new(PinParams::default()).unwrap();
+    let mut bank = PinBank::new(legacy()).unwrap();
     let rec = run(&mut bank, std::iter::repeat_n(10_000, 600), |t| cmd(if t < 3_000_000 { 1 } else { -1 }));
     assert!(at(&rec, 3_000_000).inserted);
     for (t_us, o) in rec.iter().filter(|(t, _)| *t > 3_000_000) {
@@ -99,7 +105,7 @@ fn retract_from_full_insertion() {
 
 #[test]
 fn reversal_mid_way_and_hold_finishes_the_chain() {
-    let mut bank = PinBank::new(PinParams::default()).unwrap();
+    let mut bank = PinBank::new(legacy()).unwrap();
     let rec = run(&mut bank, std::iter::repeat_n(5000, 600), |t| cmd(if t < 1_000_000 { 1 } else { -1 }));
     assert_eq!(at(&rec, 1_000_000).steps[0], 100);
     assert_eq!(at(&rec, 1_500_000).steps[0], 50);
@@ -108,7 +114,7 @@ fn reversal_mid_way_and_hold_finishes_the_chain() {
     assert!(at(&rec, 3_000_000).done);
 
     // "Hold" (0) is no new order: the insertion started goes on to the end.
-    let mut bank = PinBank::new(PinParams::default()).unwrap();
+    let mut bank = PinBank::new(legacy()).unwrap();
     let rec = run(&mut bank, std::iter::repeat_n(5000, 600), |t| cmd(if t < 1_000_000 { 1 } else { 0 }));
     assert_eq!(at(&rec, 2_000_000).steps[0], 200);
     assert!(at(&rec, 2_800_000).inserted && at(&rec, 2_800_000).done);
@@ -117,7 +123,7 @@ fn reversal_mid_way_and_hold_finishes_the_chain() {
 
 #[test]
 fn length_control_to_per_pin_targets() {
-    let p = PinParams { count: 8, mode: PinMode::Length, ..PinParams::default() };
+    let p = PinParams { count: 8, mode: PinMode::Length, ..legacy() };
     let mut bank = PinBank::new(p).unwrap();
     // Targets and the steps they round to (6.25 µm per step, clipped to [0, 5 mm] = [0, 800]):
     let targets = [1e-3, 2e-3, -1e-3, 1e-2, 3.1e-6, 3.2e-6, 0.5e-3, 4.99e-3];
@@ -143,7 +149,7 @@ fn length_control_to_per_pin_targets() {
 
 #[test]
 fn lost_steps_above_holding_force_none_at_or_below() {
-    let p = PinParams::default();
+    let p = legacy();
     let hf = p.holding_force;
     let mut bank = PinBank::new(p).unwrap();
     // Insert fully, then load the pins with 1.01, 1.0 and 0.99 holding force and 0 over (3.0, 3.5].
@@ -172,7 +178,7 @@ fn lost_steps_above_holding_force_none_at_or_below() {
     assert!(o.pins_out);
 
     // Overload while inserting from zero: the pin cannot leave its stop, every drive step is lost.
-    let mut bank = PinBank::new(PinParams::default()).unwrap();
+    let mut bank = PinBank::new(legacy()).unwrap();
     let rec = run(&mut bank, std::iter::repeat_n(7000, 143), |_| {
         let mut u = cmd(1);
         u.force[2] = 2.0 * hf;
@@ -185,7 +191,7 @@ fn lost_steps_above_holding_force_none_at_or_below() {
 
 #[test]
 fn start_time_offset_and_snapshot() {
-    let mut bank = PinBank::new(PinParams::default()).unwrap();
+    let mut bank = PinBank::new(legacy()).unwrap();
     bank.set_time(10.0);
     let rec = run(&mut bank, std::iter::repeat_n(10_000, 150), |_| cmd(1));
     assert_eq!(at(&rec, 11_000_000).steps[0], 100);
@@ -200,7 +206,7 @@ fn start_time_offset_and_snapshot() {
 #[test]
 fn bad_values_are_refused_with_their_names() {
     let name = |p: PinParams| PinBank::new(p).unwrap_err().name;
-    let d = PinParams::default;
+    let d = legacy;
     assert_eq!(name(PinParams { pulse_rate: -100.0, ..d() }), "pulse_rate");
     assert_eq!(name(PinParams { stroke: 6e-3, ..d() }), "stroke"); // beyond the 5 mm gap
     assert_eq!(name(PinParams { insert_length: 5.5e-3, stroke: 5e-3, ..d() }), "insert_length");
@@ -213,7 +219,7 @@ fn bad_values_are_refused_with_their_names() {
     let e = PinBank::new(PinParams { stroke: 6e-3, ..d() }).unwrap_err().to_string();
     assert!(e.contains("stroke") && e.contains("0.005"), "{e}");
 
-    let mut bank = PinBank::new(PinParams::default()).unwrap();
+    let mut bank = PinBank::new(legacy()).unwrap();
     let mut u = cmd(1);
     u.force[1] = f64::NAN;
     assert_eq!(bank.advance(0.1, &u).unwrap_err().name, "pin[2].force");
@@ -231,7 +237,7 @@ fn bad_values_are_refused_with_their_names() {
 /// open and closed loop, above the pull-out rate, and in length control.
 #[test]
 fn unchanged_outputs_are_reported_as_such() {
-    let base = PinParams::default();
+    let base = legacy();
     let variants = [
         base.clone(),
         PinParams { accel: 2000.0, start_rate: 20.0, ..base.clone() },
@@ -280,7 +286,7 @@ fn unchanged_outputs_are_reported_as_such() {
 /// order it carried included.
 #[test]
 fn a_refused_step_leaves_the_bank_as_it_was() {
-    let mut bank = PinBank::new(PinParams::default()).unwrap();
+    let mut bank = PinBank::new(legacy()).unwrap();
     bank.advance(0.5, &cmd(0)).unwrap();
     let before = bank.clone();
     // 100 pulses/s: 2e5 s is 2e7 instants, over the bound of 1e7 while the pins would move.

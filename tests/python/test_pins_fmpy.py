@@ -72,10 +72,44 @@ def test_length_control_to_per_pin_targets():
 
 
 def test_lost_steps_only_above_the_holding_force():
-    r = run(0.01, 1.0, start_values={"holding_force": 1500.0, "pin[1].force": 2000.0, "pin[2].force": 1000.0},
+    # the legacy load law (load.law 1): a held force against holding_force at every clock instant
+    r = run(0.01, 1.0, start_values={"load.law": 1, "holding_force": 1500.0, "pin[1].force": 2000.0,
+                                     "pin[2].force": 1000.0},
             inputs=command_table((0.0, 1), (1.0, 1)))
     assert r["pin[1].lost_steps"][-1] > 0
     assert r["pin[2].lost_steps"][-1] == 0
+
+
+@pytest.mark.parametrize("step", [5e-3, 1e-3, 1e-4])
+@pytest.mark.parametrize("rate", [100.0, 400.0])
+def test_impact_slips_are_applied_once_whatever_the_step_and_the_pulse_rate(step, rate):
+    # load.law 0 (the default): pin 1 inserted by 2.8 s, then two impacts slip it 2 and 3 motor
+    # periods (the rotor's running count), 4 steps each: 20 steps lost at every step and rate
+    table = np.array([(0.0, 1, 0), (3.0004, 1, 0), (3.0004, 1, 2), (3.2502, 1, 2), (3.2502, 1, 5),
+                      (4.0, 1, 5)],
+                     dtype=[("time", np.float64), ("command", np.int32), ("pin[1].slips", np.int32)])
+    r = run(step, 4.0, start_values={"pulse_rate": rate}, inputs=table, outputs=OUT)
+    assert r["pin[1].lost_steps"][-1] == 20 and r["pin[1].steps"][-1] == 280 - 20
+    assert r["pin[1].drive_steps"][-1] == 280
+
+
+def test_the_rig_screw_is_self_locking_and_an_ideal_one_is_not():
+    from fmpy import read_model_description
+    md = read_model_description(fmu_path("pins"))
+    names = {v.name for v in md.modelVariables}
+    assert {"backdrive.slip_impulse", "backdrive.holding_force", "backdrive.push_force"} <= names
+    r = run(0.01, 0.02, outputs=["backdrive.slip_impulse", "backdrive.efficiency", "backdrive.push_force"])
+    assert r["backdrive.slip_impulse"][-1] == 0.0 and r["backdrive.efficiency"][-1] == 0.0
+    # 2 T_h / (d_m tan(lambda + phi)), lambda = atan(l / (pi d_m)), phi = atan(0.15 / cos 30 deg)
+    lam, phi = np.arctan(1.25e-3 / (np.pi * 8e-3)), np.arctan(0.15 / np.cos(np.pi / 6))
+    assert r["backdrive.push_force"][-1] == pytest.approx(0.6 / (8e-3 * np.tan(lam + phi)), rel=1e-12)
+    r = run(0.01, 0.02, start_values={"screw.friction": 0.0},
+            outputs=["backdrive.efficiency", "backdrive.holding_force", "backdrive.slip_impulse"])
+    assert r["backdrive.efficiency"][-1] == pytest.approx(1.0, rel=1e-12)
+    assert r["backdrive.holding_force"][-1] == pytest.approx(2 * np.pi * 0.3 / 1.25e-3, rel=1e-12)
+    # J_1 = sqrt(2 J_m E_1) 2 pi / l, E_1 = (2 T_h + pi T_f) / 50
+    e1 = (0.6 + np.pi * 0.02) / 50
+    assert r["backdrive.slip_impulse"][-1] == pytest.approx(np.sqrt(2 * 5e-6 * e1) * 2 * np.pi / 1.25e-3, rel=1e-12)
 
 
 def test_bad_parameters_are_refused():
@@ -142,8 +176,8 @@ def test_the_encoder_restores_a_pin_pushed_back_by_overload():
     table = np.array([(0.0, 1, 0.0), (3.0, 1, 0.0), (3.0, 1, 2000.0), (3.5, 1, 2000.0), (3.5, 1, 0.0),
                       (5.0, 1, 0.0)],
                      dtype=[("time", np.float64), ("command", np.int32), ("pin[1].force", np.float64)])
-    open_loop = run(0.01, 5.0, inputs=table, outputs=OUT)
-    closed = run(0.01, 5.0, start_values={"feedback": True}, inputs=table, outputs=OUT)
+    open_loop = run(0.01, 5.0, start_values={"load.law": 1}, inputs=table, outputs=OUT)
+    closed = run(0.01, 5.0, start_values={"load.law": 1, "feedback": True}, inputs=table, outputs=OUT)
     assert open_loop["pin[1].steps"][-1] == 230 and open_loop["pin[1].lost_steps"][-1] == 50
     # reached_at is the first arrival: 2.80 s for both
     assert open_loop["reached_at"][-1] == pytest.approx(2.8, abs=1e-12) and open_loop["inserted"][-1]

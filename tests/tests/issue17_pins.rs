@@ -46,7 +46,8 @@ fn e3_with_an_encoder_no_pin_is_left_below_l_min_after_the_bump() {
     // pulses of an undisturbed insertion, within a second of them.
     let t_in = *reached.last().unwrap();
     assert!((1.5..2.5).contains(&t_in), "pins really in at {t_in} s");
-    assert!(col(&t, "pins.pin[1].resteps").last().unwrap() > &0.0, "the bump cost steps that were made up");
+    // The rig's screw is self-locking (docs/model.md, 4.1): the bump slips no pin; a pulse is
+    // lost only where a pin stalls against the pressed disc, and the encoder issues it again.
     let wall = col(&t, "rotor.wall.contact");
     let prot: Vec<&[f64]> = (1..=4).map(|i| col(&t, &format!("pins.pin[{i}].protrusion"))).collect();
     for k in (0..time.len()).filter(|&k| time[k] > t_in) {
@@ -118,17 +119,23 @@ fn e3_ensemble_the_encoder_keeps_every_pin_at_its_length() {
     let resteps = |r: &BTreeMap<String, String>| {
         (1..=4).map(|i| num(r, &format!("final:pins.pin[{i}].resteps"))).sum::<f64>()
     };
-    // Open loop: the lost steps are never made up; most runs end with a pin below L_min, none
-    // with every pin at its length.
-    assert!(open.iter().filter(|r| lowest(r) < L_MIN_RIG_4).count() > 25);
-    assert!(open.iter().all(|r| num(r, "final:pins.reached_at") == -1.0 && resteps(r) == 0.0));
+    // The rig's screw is self-locking (docs/model.md, 4.1): no impact slips a pin, so with or
+    // without an encoder every pin ends at L_min or more; the only lost pulses are stalls
+    // against the pressed disc, which only the encoder issues again.
+    for r in open {
+        assert!(lowest(r) >= L_MIN_RIG_4, "{}: {} m", r["name"], lowest(r));
+        assert_eq!(resteps(r), 0.0, "{}", r["name"]);
+    }
+    let lost = |rs: &[BTreeMap<String, String>]| rs.iter().map(|r| num(r, "metric:lost_steps")).sum::<f64>();
+    assert!(lost(open) < 4.0 * open.len() as f64, "{} steps lost in {} runs", lost(open), open.len());
     // Closed loop: every run ends with every pin at L_min or more, every pin got there, the
     // steps lost were issued again, and the wall is never touched after the pins are in.
     for r in closed {
         assert!(lowest(r) >= L_MIN_RIG_4, "{}: {} m", r["name"], lowest(r));
-        assert!(num(r, "final:pins.reached_at") > 0.0 && resteps(r) > 0.0, "{}", r["name"]);
+        assert!(num(r, "final:pins.reached_at") > 0.0, "{}", r["name"]);
         assert!(!is(r, "metric:wall_contact_after_pins_in"), "{}", r["name"]);
     }
+    assert_eq!(closed.iter().map(resteps).sum::<f64>(), lost(closed));
 }
 
 #[test]

@@ -7,6 +7,7 @@
 use super::friction::{single_stick_force, stick_forces, Grip, Mobility, Sticking};
 use super::params::{ContactLaw, DriveMode, FrictionLaw, RotorInputs, RotorParams};
 use super::restitution::{restitution_alpha, V_IN_MIN};
+use crate::backdrive::SlipLaw;
 use crate::pins::MAX_PINS;
 use serde::{Deserialize, Serialize};
 
@@ -95,6 +96,8 @@ pub(crate) struct Plant {
     /// Onset step caps 0.05 pi sqrt(m/k) of the wall and the pins (exponent 1).
     cap: [f64; 2],
     v_reg2: f64,
+    /// The pins' back-drive law, applied at each pin impact's release.
+    slip: SlipLaw,
     friction: FrictionLaw,
     /// Coulomb with stick: the grip of each contact (wall 0, pin i at 1 + i), as the integrator
     /// located it; `sticking` if any is [`Grip::Stick`].
@@ -186,6 +189,7 @@ impl Plant {
                 }
             }),
             v_reg2: p.v_reg * p.v_reg,
+            slip: p.slip,
             friction: p.friction_law,
             grip: [Grip::Sign; NC],
             sticking: false,
@@ -206,6 +210,16 @@ impl Plant {
         } else {
             Law { k: self.kp, c: self.cp, mu: self.mup, n: self.np, d: self.damp[j] }
         }
+    }
+
+    /// The pins' back-drive law.
+    pub(crate) fn slip_law(&self) -> SlipLaw {
+        self.slip
+    }
+
+    /// The disc's mass, kg.
+    pub(crate) fn mass(&self) -> f64 {
+        self.m
     }
 
     /// Coulomb friction with stick (`friction.law = 1`).

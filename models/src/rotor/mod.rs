@@ -64,6 +64,11 @@ pub struct RotorOutputs {
     pub pin_force_peak: [f64; MAX_PINS],
     /// Peak wall normal force during the last `advance` call, N (k_w delta_max).
     pub wall_force_peak: f64,
+    /// Normal impulse of each pin's finished impacts since the start, N s.
+    pub pin_impulse: [f64; MAX_PINS],
+    /// Motor periods each pin's finished impacts slipped it since the start (docs/model.md,
+    /// pin back-drive).
+    pub pin_slips: [u64; MAX_PINS],
     /// Work done by the drive and the external load so far, J (E + dissipated - work_in = E(0)).
     pub work_in: f64,
     /// Time in wall contact since the start (sum of the located onset-to-release intervals), s.
@@ -117,6 +122,7 @@ impl Rotor {
         let finite = self.t.is_finite() && self.y.iter().all(|v| v.is_finite());
         let accounts =
             self.integ.onset_speed.iter().chain(&self.integ.contact_time).chain(&self.integ.force_max);
+        let accounts = accounts.chain(&self.integ.impulse_now).chain(&self.integ.impulse);
         if !finite || !accounts.chain([&self.integ.r_max, &self.integ.first_wall]).all(|v| v.is_finite()) {
             return Err("rotor: the state holds a non-finite time, state or account".into());
         }
@@ -291,6 +297,8 @@ impl Rotor {
             pin_impacts: std::array::from_fn(|i| self.integ.impacts[1 + i]),
             pin_force_peak: std::array::from_fn(|i| plant.spring_force(1 + i, self.integ.peak[1 + i])),
             wall_force_peak: plant.spring_force(0, self.integ.peak[0]),
+            pin_impulse: std::array::from_fn(|i| self.integ.impulse[1 + i]),
+            pin_slips: std::array::from_fn(|i| self.integ.slips[1 + i]),
             work_in: q[7],
             wall_contact_time: self.integ.contact_time[0],
             pin_contact_time: self.integ.contact_time[1..].iter().sum(),

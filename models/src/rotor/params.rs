@@ -1,5 +1,6 @@
 //! Parameters and inputs of the rotor-bearing plant, their defaults (docs/model.md, parameters and defaults) and validation.
 
+use crate::backdrive::SlipLaw;
 use crate::geometry::within_gap;
 use crate::params::{check, Bounds, Choice, Indexed, Param, ParamError};
 use crate::pins::MAX_PINS;
@@ -108,6 +109,9 @@ pub struct RotorParams {
     pub pin_count: usize,
     /// `pin[i].angle` (i = 1..8), rad, counter-clockwise from +x. Entries beyond `pin_count` are unused.
     pub pin_angles: [f64; MAX_PINS],
+    /// `pin.slip_impulse`, `pin.slip_increment`: the motor periods an impact slips a pin
+    /// (docs/model.md, pin back-drive), counted per pin as `pin[i].slips`.
+    pub slip: SlipLaw,
     /// `friction.law`: tangential law of every contact.
     pub friction_law: FrictionLaw,
     /// `v_reg`: friction regularisation speed, m/s (s(v) = v / sqrt(v^2 + v_reg^2); friction.law 0).
@@ -165,6 +169,7 @@ impl Default for RotorParams {
             pin: ContactParams { k: default_pin_stiffness(), zeta: 0.0, mu: 0.08, e: 1.0, n: 1.0 },
             pin_count: 4,
             pin_angles: [0.0, PI / 2.0, PI, 1.5 * PI, 0.0, 0.0, 0.0, 0.0],
+            slip: SlipLaw::default(),
             friction_law: FrictionLaw::Regularised,
             v_reg: 1e-3,
             drive_mode: DriveMode::Torque,
@@ -263,6 +268,7 @@ impl RotorParams {
             Self::PIN_ANGLE.at(i).check(a)?;
         }
         self.pin.validate(&Self::PIN)?;
+        self.slip.validate()?;
         Self::V_REG.check(self.v_reg)?;
         Self::DRIVE_GAIN.check(self.drive_gain)?;
         Self::DRIVE_TORQUE_MAX.check(self.drive_torque_max)?;

@@ -55,8 +55,13 @@ impl Loop {
     pub fn step(&mut self, t: f64, o: &RotorOutputs, ru: &mut RotorInputs) {
         let ci = ControllerInputs { x: o.x, y: o.y, theta: o.theta, omega: o.omega, inserted: self.inserted };
         self.ctl.advance(t, &ci).expect("controller");
-        let pi =
-            PinInputs { command: self.ctl.outputs().command, force: o.pin_force_peak, ..Default::default() };
+        let pi = PinInputs {
+            command: self.ctl.outputs().command,
+            force: o.pin_force_peak,
+            // Counts stay far below i64::MAX: one slip needs an impact.
+            slips: o.pin_slips.map(|n| n as i64),
+            ..Default::default()
+        };
         self.pins.advance(t, &pi).expect("pins");
         let po = self.pins.outputs();
         self.inserted = po.inserted;

@@ -64,9 +64,49 @@ impl Integrator {
                     (plant.normal_force_and_rate(j, y0, f0), plant.normal_force_and_rate(j, y1, f1));
                 let force = |s: f64| plant.normal_force_and_rate(j, &at(s), &[0.0; NY]).0;
                 self.force_max[j] = step_max(self.force_max[j], dt, n0, n1, force);
+                // A pin's impulse above the force its motor holds (the wall's whole impulse).
+                let threshold = if j > 0 { plant.slip_law().force } else { 0.0 };
+                self.impulse_now[j] += excess_integral(dt, threshold, force);
             }
         }
     }
+}
+
+/// The integral over a step of length `dt` of max(g(s) - `threshold`, 0), g the force on the
+/// step's dense output, s in [0, 1]: crossings of the threshold are found on 8 sub-intervals,
+/// then by bisection to 1e-12 of the step, and each piece above it takes 3-point Gauss-Legendre
+/// (exact for degree 5; a step in contact is at most 1/20 of an impact). Interior nodes only:
+/// at an onset or release the force's rate jumps, which a rule on the end values would miss.
+pub(super) fn excess_integral(dt: f64, threshold: f64, g: impl Fn(f64) -> f64) -> f64 {
+    const PIECES: usize = 8;
+    // Nodes and weights on [0, 1].
+    const NODES: [f64; 3] = [0.112_701_665_379_258_31, 0.5, 0.887_298_334_620_741_7];
+    const WEIGHTS: [f64; 3] = [5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0];
+    let p = |s: f64| g(s) - threshold;
+    let mut cuts = vec![0.0];
+    let mut before = p(0.0);
+    for k in 0..PIECES {
+        let (mut lo, mut hi) = (k as f64 / PIECES as f64, (k + 1) as f64 / PIECES as f64);
+        let after = p(hi);
+        if (before > 0.0) != (after > 0.0) {
+            let up = before <= 0.0;
+            while hi - lo > 1e-12 {
+                let mid = 0.5 * (lo + hi);
+                if (p(mid) > 0.0) == up {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            cuts.push(0.5 * (lo + hi));
+        }
+        before = after;
+    }
+    cuts.push(1.0);
+    let piece = |a: f64, b: f64| -> f64 {
+        NODES.iter().zip(WEIGHTS).map(|(x, w)| w * p(a + x * (b - a)).max(0.0)).sum::<f64>() * (b - a)
+    };
+    dt * cuts.windows(2).map(|w| piece(w[0], w[1])).sum::<f64>()
 }
 
 /// The larger of `current` and the largest value over a step of length `dt` of a quantity with
@@ -110,5 +150,28 @@ pub(super) fn golden_max(g: impl Fn(f64) -> f64) -> (f64, f64) {
         (c, gc)
     } else {
         (d, gd)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::excess_integral;
+
+    /// Against a fine midpoint sum of a clipped cubic, with the threshold below, across and
+    /// above the values of a force that rises and falls within the step.
+    #[test]
+    fn excess_integral_is_that_of_the_clipped_force() {
+        let dt = 2e-6;
+        let g = |s: f64| 100.0 + 80.0 * s - 130.0 * s * s + 7.0 * s * s * s;
+        let n = 400_000;
+        for thr in [0.0, 60.0, 100.0, 110.0, 1e4] {
+            let sum: f64 =
+                (0..n).map(|k| (g((k as f64 + 0.5) / n as f64) - thr).max(0.0)).sum::<f64>() * dt / n as f64;
+            let got = excess_integral(dt, thr, g);
+            assert!((got - sum).abs() <= 1e-9 * dt * 100.0, "threshold {thr}: {got} vs {sum}");
+        }
+        // No threshold: exact for the cubic, 100 + 40 - 130/3 + 7/4.
+        let whole = dt * (100.0 + 40.0 - 130.0 / 3.0 + 1.75);
+        assert!((excess_integral(dt, 0.0, g) - whole).abs() < 1e-12 * whole);
     }
 }

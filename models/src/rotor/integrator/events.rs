@@ -208,6 +208,15 @@ impl Integrator {
             // DOPRI5 takes the free flight at once (the hold of FREE_HOLD is for the wall).
             self.free_time = FREE_HOLD;
         }
+        if !on {
+            // The impact is over: its impulse is complete, and with it the pin's back-drive.
+            let j_imp = std::mem::take(&mut self.impulse_now[j]);
+            self.impulse[j] += j_imp;
+            if j > 0 {
+                let brought = 0.5 * plant.mass() * self.onset_speed[j] * self.onset_speed[j];
+                self.slips[j] += plant.slip_law().periods(j_imp, brought);
+            }
+        }
         if !on && plant.coulomb() {
             self.grip[j] = Grip::Sign;
             plant.set_grip(j, Grip::Sign);

@@ -173,6 +173,12 @@ pub(crate) struct Integrator {
     pub contact_time: [f64; NC],
     /// Largest normal force of each contact since the start, N (see [`Integrator::accumulate`]).
     pub force_max: [f64; NC],
+    /// Normal impulse of each contact's current impact so far, N s (0 out of contact).
+    pub impulse_now: [f64; NC],
+    /// Normal impulse of each contact's finished impacts since the start, N s.
+    pub impulse: [f64; NC],
+    /// Motor periods each pin's finished impacts slipped it (docs/model.md, pin back-drive).
+    pub slips: [u64; NC],
     /// Largest radius |r_B| since the start, m.
     pub r_max: f64,
     /// Time of the first wall onset, s (-1 before it).
@@ -218,6 +224,9 @@ impl Default for Integrator {
             onset_speed: [0.0; NC],
             contact_time: [0.0; NC],
             force_max: [0.0; NC],
+            impulse_now: [0.0; NC],
+            impulse: [0.0; NC],
+            slips: [0; NC],
             r_max: 0.0,
             first_wall: -1.0,
             grip: [Grip::Sign; NC],
