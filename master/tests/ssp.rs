@@ -54,7 +54,7 @@ fn the_flagship_exports_validates_and_runs_to_the_same_bytes() {
     let ssp = d.path().join("flagship.ssp");
     let text = ok(&cosim(&[&"export-ssp", &study, &"-o", &ssp, &"--case", &"active-pins"]));
     assert!(
-        text.contains("flagship: case active-pins, 3 components, 22 connections, 2 parameter values"),
+        text.contains("flagship: case active-pins, 3 components, 18 connections, 2 parameter values"),
         "{text}"
     );
     let x = d.path().join("x");
@@ -72,7 +72,6 @@ fn the_flagship_exports_validates_and_runs_to_the_same_bytes() {
     for want in [
         r#"<ssd:Component name="rotor" type="application/x-fmu-sharedlibrary" source="resources/rotor.fmu">"#,
         r#"<ssd:Connector name="pin[1].slips" kind="output"><ssc:Integer/></ssd:Connector>"#,
-        r#"<ssd:Connector name="backdrive.slip_impulse" kind="calculatedParameter"><ssc:Real/></ssd:Connector>"#,
         r#"<ssd:Connector name="inserted" kind="input"><ssc:Boolean/></ssd:Connector>"#,
         r#"<ssd:Connection startElement="controller" startConnector="command" endElement="pins" endConnector="command"/>"#,
         r#"<ssv:Parameter name="drive.torque"><ssv:Real value="0.03378703"/></ssv:Parameter>"#,

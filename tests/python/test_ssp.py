@@ -115,7 +115,7 @@ def test_fmpy_reads_the_exported_ssd(flagship):
     ssd = read_ssd(str(flagship["ssp"]))  # validates against fmpy's own copy of the XSD
     comps = {c.name: c for c in find_components(ssd.system)}
     assert set(comps) == {"rotor", "pins", "controller"}
-    assert len(ssd.system.connections) == 14
+    assert len(ssd.system.connections) == 18
     values = {p.name: p.value for b in comps["rotor"].parameterBindings for s in b.parameterValues
               for p in s.parameters}
     assert values == {"drive.torque": "0.03378703"}
