@@ -15,6 +15,7 @@
 pub mod archive;
 pub mod cache;
 pub mod cases;
+pub mod converge;
 pub mod convert;
 pub mod crash;
 pub mod error;

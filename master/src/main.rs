@@ -70,6 +70,26 @@ enum Command {
         #[arg(long)]
         fmu_logging: bool,
     },
+    /// Run a study at several communication steps with the same cases (an ensemble included),
+    /// each into OUT/step-H, and compare every statistic with the finest step's:
+    /// OUT/convergence.csv (docs: master/src/converge.rs).
+    Converge {
+        study: PathBuf,
+        #[command(flatten)]
+        args: master::converge::ConvergeArgs,
+        /// Cases run in parallel.
+        #[arg(long, short, default_value_t = 1)]
+        jobs: usize,
+        /// Output folder (overrides the study's [output] dir); one folder per step inside.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Replace earlier results of cosim in the step folders.
+        #[arg(long)]
+        force: bool,
+        /// Keep the cases already final in each step folder and run the rest.
+        #[arg(long)]
+        resume: bool,
+    },
     /// Join the shards of a sweep (sweep-shard-I-of-N.csv in one or more folders) into the
     /// study's sweep.csv, statistics.csv and sensitivity.csv, in the first folder.
     Merge {
@@ -235,6 +255,12 @@ fn main() -> ExitCode {
             let run_opts = RunFlags { jobs, shard, out, force, resume, isolate, fmu_logging };
             run(study, run_opts)
         }
+        Command::Converge { study, args, jobs, out, force, resume } => {
+            let flags =
+                RunFlags { jobs, shard: None, out, force, resume, isolate: false, fmu_logging: false };
+            let tol = args.tolerance();
+            converge(study, args.steps, tol, flags)
+        }
         Command::Merge { dirs } => merge(dirs),
         Command::RunCase { study, index, out, fmu_logging } => {
             let cancel = Arc::new(AtomicBool::new(false));
@@ -305,15 +331,12 @@ struct RunFlags {
     fmu_logging: bool,
 }
 
-fn run(study: PathBuf, f: RunFlags) -> u8 {
-    if let Some(problem) = unreadable_study(&study) {
-        eprintln!("error: {problem}");
-        return 2;
-    }
-    let study = match Study::load(&study) {
-        Ok(s) => s,
-        Err(e) => return fail(&e),
-    };
+/// The run options of `cosim run` and `cosim converge`: SIGINT and SIGTERM stop the cases at
+/// their next step (a second one kills at once); `--isolate` runs each case in a child.
+/// Also returns the SIGINT and SIGTERM flags, which the exit code reports.
+type Signalled = (Arc<AtomicBool>, Arc<AtomicBool>);
+
+fn study_options(f: RunFlags) -> std::result::Result<(StudyOptions, Signalled), u8> {
     // SIGINT and SIGTERM stop the cases at their next step (a second one kills at once).
     let (int, term) = (Arc::new(AtomicBool::new(false)), Arc::new(AtomicBool::new(false)));
     let cancel = Arc::new(AtomicBool::new(false));
@@ -328,7 +351,7 @@ fn run(study: PathBuf, f: RunFlags) -> u8 {
     let isolate = match f.isolate.then(std::env::current_exe) {
         None => None,
         Some(Ok(exe)) => Some(exe),
-        Some(Err(e)) => return fail(&Error::io("finding the cosim binary for --isolate", e)),
+        Some(Err(e)) => return Err(fail(&Error::io("finding the cosim binary for --isolate", e))),
     };
     let opts = StudyOptions {
         jobs: f.jobs.max(1),
@@ -340,6 +363,56 @@ fn run(study: PathBuf, f: RunFlags) -> u8 {
         force: f.force,
         resume: f.resume,
         isolate,
+    };
+    Ok((opts, (int, term)))
+}
+
+/// `cosim converge`: the study at each step, and convergence.csv.
+fn converge(study: PathBuf, steps: Vec<f64>, tol: master::converge::Tolerance, f: RunFlags) -> u8 {
+    if let Some(problem) = unreadable_study(&study) {
+        eprintln!("error: {problem}");
+        return 2;
+    }
+    let study = match Study::load(&study) {
+        Ok(s) => s,
+        Err(e) => return fail(&e),
+    };
+    let (opts, _) = match study_options(f) {
+        Ok(o) => o,
+        Err(code) => return code,
+    };
+    match master::converge::converge(&study, &steps, &opts, tol) {
+        Ok(c) => {
+            for (h, o) in &c.runs {
+                println!(
+                    "step {}: {} cases -> {}",
+                    master::converge::number(*h),
+                    o.ran + o.resumed,
+                    o.out_dir.display()
+                );
+            }
+            for line in master::converge::summary(&c.rows) {
+                println!("{line}");
+            }
+            println!("convergence table: {}", c.table.display());
+            0
+        }
+        Err(e) => fail(&e),
+    }
+}
+
+fn run(study: PathBuf, f: RunFlags) -> u8 {
+    if let Some(problem) = unreadable_study(&study) {
+        eprintln!("error: {problem}");
+        return 2;
+    }
+    let study = match Study::load(&study) {
+        Ok(s) => s,
+        Err(e) => return fail(&e),
+    };
+    let (opts, (int, term)) = match study_options(f) {
+        Ok(o) => o,
+        Err(code) => return code,
     };
     let outcome = match run_study(&study, &opts) {
         Ok(o) => o,

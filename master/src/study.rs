@@ -487,6 +487,10 @@ impl Study {
         let Some(sweep) = &self.sweep else { return Ok(()) };
         let checker = Checker { study: self, mds };
         for a in sweep.fixed_assignments() {
+            if SWEPT_EXPERIMENT.contains(&a.name.value.as_str()) {
+                checker.experiment(std::slice::from_ref(&a))?;
+                continue;
+            }
             let r = checker.resolve(&a.name)?;
             checker.assignment(&a, r)?;
         }
@@ -526,6 +530,18 @@ impl Study {
         self.spec(mds, &self.case(0).values).map(|_| ())
     }
 }
+
+/// `experiment.algorithm` by name (also as a swept value).
+pub(crate) fn parse_algorithm(name: &str) -> Option<Algorithm> {
+    match name {
+        "gauss-seidel" | "gauss_seidel" | "gaussseidel" => Some(Algorithm::GaussSeidel),
+        "jacobi" => Some(Algorithm::Jacobi),
+        _ => None,
+    }
+}
+
+/// The names of the experiment's settings a sweep may set, like any variable.
+pub const SWEPT_EXPERIMENT: [&str; 2] = ["experiment.step", "experiment.algorithm"];
 
 /// The steps of [`Study::parse`]: each table of the raw study checked and located.
 struct Parse<'a> {
@@ -588,15 +604,15 @@ impl Parse<'_> {
         };
         let algorithm = match &ex.algorithm {
             None => Algorithm::GaussSeidel,
-            Some(a) => match a.get_ref().as_str() {
-                "gauss-seidel" | "gauss_seidel" | "gaussseidel" => Algorithm::GaussSeidel,
-                "jacobi" => Algorithm::Jacobi,
-                other => {
+            Some(a) => match parse_algorithm(a.get_ref()) {
+                Some(alg) => alg,
+                None => {
+                    let other = a.get_ref().as_str();
                     return Err(self.err(
                         a.span(),
                         format!("unknown algorithm `{other}`: use \"gauss-seidel\" or \"jacobi\""),
                         suggest(other, ["gauss-seidel", "jacobi"]),
-                    ))
+                    ));
                 }
             },
         };

@@ -431,3 +431,97 @@ fn divergence_note(c: &DivergenceCurve, delta: f64, limit: Option<f64>) -> Strin
     parts.push(format!("largest {:.3} mm", c.max() * 1e3));
     format!("Distance: {}.", parts.join("; "))
 }
+
+/// "# Convergence in the communication step": a row per point, metric and step of `rows`
+/// (`master::converge`), the value and the difference to the finest step with their 95 %
+/// intervals and the verdict, then the metrics' definitions. Only the `metric:` outputs when
+/// there are any (the `final:` ones are in convergence.csv).
+pub fn convergence_section(rows: &[master::converge::Row], opts: &Options) -> String {
+    let n = master::converge::number;
+    let shown: Vec<&master::converge::Row> = if rows.iter().any(|r| r.output.starts_with("metric:")) {
+        rows.iter().filter(|r| r.output.starts_with("metric:")).collect()
+    } else {
+        rows.iter().collect()
+    };
+    let g = |x: f64| if x.is_finite() { format!("{x:.4}") } else { "–".into() };
+    let mut md = String::from(
+        "# Convergence in the communication step\n\nEach statistic at each step against the finest \
+         step's (`convergence.csv`; master/src/converge.rs): the difference carries both 95 % \
+         intervals, sqrt(hw² + hw²); *converged* when that interval holds 0 or the difference is \
+         within the tolerance.\n\n| point | output | step [s] | value [95 %] | difference to the finest [95 %] | verdict |\n|---|---|---|---|---|---|\n",
+    );
+    for r in &shown {
+        let e = &r.estimate;
+        let value =
+            if e.lo == e.hi { g(e.value) } else { format!("{} [{}, {}]", g(e.value), g(e.lo), g(e.hi)) };
+        let diff = if r.verdict == "reference" {
+            "–".to_string()
+        } else if r.diff_lo == r.diff_hi {
+            g(r.diff)
+        } else {
+            format!("{} [{}, {}]", g(r.diff), g(r.diff_lo), g(r.diff_hi))
+        };
+        let _ = writeln!(
+            md,
+            "| {} | `{}` | {} | {value} | {diff} | {} |",
+            r.point,
+            r.output,
+            n(r.step),
+            r.verdict
+        );
+    }
+    let mut keys: Vec<&str> = Vec::new();
+    for r in &shown {
+        if let Some(k) = r.output.strip_prefix("metric:") {
+            if !keys.contains(&k) {
+                keys.push(k);
+            }
+        }
+    }
+    if !keys.is_empty() {
+        md.push_str("\n## Definitions\n\n");
+        md.push_str(&metrics::definitions_table(keys.iter().map(|k| (format!("`metric:{k}`"), *k)), opts));
+    }
+    md
+}
+
+#[cfg(test)]
+mod tests {
+    use super::convergence_section;
+    use crate::metrics::Options;
+    use master::converge::{Estimate, Row};
+
+    fn row(output: &str, step: f64, p: f64, verdict: &'static str) -> Row {
+        let estimate = Estimate { statistic: "p", value: p, lo: p - 0.05, hi: p + 0.05 };
+        Row {
+            point: "a".into(),
+            output: output.into(),
+            step,
+            estimate,
+            diff: p - 0.2,
+            diff_lo: p - 0.27,
+            diff_hi: p - 0.13,
+            verdict,
+            order: None,
+        }
+    }
+
+    /// The metrics' rows only (the `final:` ones stay in the CSV), each with its verdict, and the
+    /// definition of every metric shown.
+    #[test]
+    fn the_convergence_table_shows_the_metrics_and_defines_them() {
+        let rows = [
+            row("metric:captured", 0.004, 0.4, "not converged"),
+            row("metric:captured", 0.001, 0.2, "reference"),
+            row("final:rotor.x", 0.004, 0.0, "converged"),
+        ];
+        let md = convergence_section(&rows, &Options::default());
+        assert!(md.contains("| a | `metric:captured` | 0.004 | 0.4000 [0.3500, 0.4500] | 0.2000 [0.1300, 0.2700] | not converged |"), "{md}");
+        assert!(
+            md.contains("| a | `metric:captured` | 0.001 | 0.2000 [0.1500, 0.2500] | – | reference |"),
+            "{md}"
+        );
+        assert!(!md.contains("final:rotor.x"));
+        assert!(md.contains("| `metric:captured` | the run ends below the resonance"), "{md}");
+    }
+}

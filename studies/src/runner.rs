@@ -211,6 +211,49 @@ pub struct Outcome {
     pub failed: usize,
 }
 
+/// The observer that computes an ensemble's metrics in memory as each case runs. The geometry
+/// of every case comes from its values: a study that lacks one fails here, before any case.
+fn ensemble_observer(
+    study: &Study,
+    mds: &HashMap<String, Arc<ModelDescription>>,
+    analysis: &Analysis,
+) -> Result<Arc<EnsembleMetrics>> {
+    setup_for(study, mds, &study.case(0), &analysis.layout)?;
+    for w in fine_perturbations(study, mds, &analysis.layout) {
+        eprintln!("warning: {w}");
+    }
+    Ok(Arc::new(EnsembleMetrics {
+        study: study.clone(),
+        mds: mds.clone(),
+        layout: analysis.layout.clone(),
+        options: analysis.options.clone(),
+    }))
+}
+
+/// `study_file` at each of `steps` with the same cases (`master::converge`), an ensemble's
+/// metrics included; writes `convergence.csv` and `convergence.md` (the metrics' rows with their
+/// definitions) into the output folder.
+pub fn converge(
+    study_file: &Path,
+    steps: &[f64],
+    opts: &StudyOptions,
+    tol: master::converge::Tolerance,
+) -> Result<master::converge::Converged> {
+    let me = |e: master::Error| Error::Invalid(e.to_string());
+    let study = Study::load(study_file).map_err(me)?;
+    let analysis = Analysis::of_file(study_file)?;
+    let mds = study.model_descriptions().map_err(me)?;
+    let mut opts = opts.clone();
+    if study.sweep.as_ref().is_some_and(|s| s.design().is_some()) {
+        opts.observer = Some(ensemble_observer(&study, &mds, &analysis)?);
+    }
+    let c = master::converge::converge(&study, steps, &opts, tol).map_err(me)?;
+    let page = c.out_dir.join("convergence.md");
+    let md = crate::ensemble_report::convergence_section(&c.rows, &analysis.options);
+    std::fs::write(&page, md).map_err(|e| Error::Invalid(format!("writing {}: {e}", page.display())))?;
+    Ok(c)
+}
+
 /// Run `study_file` with the master, then write per-case metrics and plots and `report.md`.
 /// `png` also converts each plot to PNG (needs `rsvg-convert`). An ensemble (a random sweep)
 /// gets its metrics computed in memory as each case runs, and a report of their statistics.
@@ -227,17 +270,7 @@ pub fn run(study_file: &Path, opts: &StudyOptions, png: bool) -> Result<Outcome>
         _ => None,
     };
     if is_ensemble {
-        // The geometry of every case comes from its values; a study that lacks one fails here.
-        setup_for(&study, &mds, &study.case(0), &analysis.layout)?;
-        for w in fine_perturbations(&study, &mds, &analysis.layout) {
-            eprintln!("warning: {w}");
-        }
-        opts.observer = Some(Arc::new(EnsembleMetrics {
-            study: study.clone(),
-            mds: mds.clone(),
-            layout: analysis.layout.clone(),
-            options: analysis.options.clone(),
-        }));
+        opts.observer = Some(ensemble_observer(&study, &mds, &analysis)?);
     }
     let outcome = run_study(&study, &opts).map_err(me)?;
     if let Some(cases) = &divergence {

@@ -3,7 +3,10 @@
 //! output to an input of the same type, inputs fed once, the stepping order and the recorded
 //! variables; with the warnings a study deserves (units, idle inputs, linked values that differ).
 
-use super::{warn_once, Assignment, Connection, Located, SharedParameter, Study};
+use super::{
+    parse_algorithm, warn_once, Assignment, Connection, Located, SharedParameter, Study, MAX_STEPS,
+    SWEPT_EXPERIMENT,
+};
 use crate::convert::convert_value;
 use crate::error::{suggest, Error, Result};
 use crate::model_description::{readable, Causality, ModelDescription, ScalarVariable, Value, VarType};
@@ -183,8 +186,12 @@ impl Checker<'_> {
             })
             .collect();
         let mut warnings = Vec::new();
+        // A case may set the experiment's step and algorithm, like any variable.
+        let (experiment, overrides): (Vec<Assignment>, Vec<Assignment>) =
+            overrides.iter().cloned().partition(|a| SWEPT_EXPERIMENT.contains(&a.name.value.as_str()));
+        let (step, algorithm) = self.experiment(&experiment)?;
         let (fed, connections) = self.connections(&mut warnings)?;
-        let set = self.values(&fed, overrides, &mut instances)?;
+        let set = self.values(&fed, &overrides, &mut instances)?;
         let signals = self.signals(&fed, &set)?;
         for w in self
             .linked_differences(&instances)
@@ -194,16 +201,16 @@ impl Checker<'_> {
             warn_once(&w);
             warnings.push(w);
         }
-        let order = self.order(&connections)?;
+        let order = self.order(&connections, algorithm)?;
         let record = self.record()?;
         let mut spec = SystemSpec {
             instances,
             connections,
-            algorithm: st.experiment.algorithm,
+            algorithm,
             order,
             start: st.experiment.start,
             stop: st.experiment.stop,
-            step: st.experiment.step,
+            step,
             tolerance: st.experiment.tolerance,
             record,
             record_every: st.record.every,
@@ -215,6 +222,48 @@ impl Checker<'_> {
             spec.warnings.push(w);
         }
         Ok(spec)
+    }
+
+    /// The communication step and the algorithm: the study's, or those a case sets
+    /// (`experiment.step` a positive number of at most the run and [`MAX_STEPS`] steps,
+    /// `experiment.algorithm` a name).
+    pub(super) fn experiment(&self, set: &[Assignment]) -> Result<(f64, Algorithm)> {
+        let ex = &self.study.experiment;
+        let (mut step, mut algorithm) = (ex.step, ex.algorithm);
+        for a in set {
+            let v = &a.value.value;
+            if a.name.value == "experiment.step" {
+                let h = v.as_float().or_else(|| v.as_integer().map(|i| i as f64));
+                let run = ex.stop - ex.start;
+                match h {
+                    Some(h) if h.is_finite() && h > 0.0 && h <= run && (run / h).ceil() <= MAX_STEPS as f64 => {
+                        step = h
+                    }
+                    _ => {
+                        return Err(self.err(
+                            &a.value,
+                            format!(
+                                "experiment.step = {v} is not a communication step of this run (a positive number \
+                                 of at most {run} s and {MAX_STEPS:e} steps)"
+                            ),
+                            None,
+                        ))
+                    }
+                }
+            } else {
+                match v.as_str().and_then(parse_algorithm) {
+                    Some(alg) => algorithm = alg,
+                    None => {
+                        return Err(self.err(
+                            &a.value,
+                            format!("experiment.algorithm = {v}: use \"gauss-seidel\" or \"jacobi\""),
+                            None,
+                        ))
+                    }
+                }
+            }
+        }
+        Ok((step, algorithm))
     }
 
     /// The connections, each from an output (or a calculated parameter) to an input of the
@@ -474,10 +523,10 @@ impl Checker<'_> {
 
     /// The stepping order: experiment.order, else declaration order (Jacobi) or the
     /// connections' topological order (Gauss-Seidel).
-    fn order(&self, connections: &[ConnectionSpec]) -> Result<Vec<usize>> {
+    fn order(&self, connections: &[ConnectionSpec], algorithm: Algorithm) -> Result<Vec<usize>> {
         let st = self.study;
         let n = st.fmus.len();
-        let order = match (&st.experiment.order, st.experiment.algorithm) {
+        let order = match (&st.experiment.order, algorithm) {
             (Some(o), _) => self.given_order(o)?,
             (None, Algorithm::Jacobi) => (0..n).collect(),
             (None, Algorithm::GaussSeidel) => topological_order(n, connections).map_err(|cycle| {

@@ -67,6 +67,25 @@ enum Cmd {
         #[arg(long)]
         resume: bool,
     },
+    /// Run a study at several communication steps with the same cases (cosim converge) with
+    /// its metrics, and write convergence.csv and convergence.md into its output folder.
+    Converge {
+        study: PathBuf,
+        #[command(flatten)]
+        args: master::converge::ConvergeArgs,
+        /// Cases run in parallel.
+        #[arg(long, default_value_t = 2)]
+        jobs: usize,
+        /// Output folder (default: the study's [output] dir); one folder per step inside.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Replace earlier results of cosim in the step folders.
+        #[arg(long)]
+        force: bool,
+        /// Keep the cases already final in each step folder and run the rest.
+        #[arg(long)]
+        resume: bool,
+    },
     /// Metrics (JSON on stdout and <out>/<name>.metrics.json) and plots of one results CSV.
     Analyze {
         csv: PathBuf,
@@ -135,6 +154,21 @@ fn run(cli: &Cli) -> Result<(), String> {
             if outcome.failed > 0 {
                 return Err(format!("{} case(s) failed; see the report", outcome.failed));
             }
+        }
+        Cmd::Converge { study, args, jobs, out, force, resume } => {
+            let opts = master::sweep::StudyOptions {
+                jobs: (*jobs).max(1),
+                out: out.clone(),
+                progress: true,
+                force: *force,
+                resume: *resume,
+                ..Default::default()
+            };
+            let c = studies::runner::converge(study, &args.steps, &opts, args.tolerance()).map_err(e)?;
+            for line in master::converge::summary(&c.rows) {
+                println!("{line}");
+            }
+            println!("convergence: {} and {}", c.table.display(), c.out_dir.join("convergence.md").display());
         }
         Cmd::Analyze { csv, out, name } => {
             let dir = out.clone().unwrap_or_else(|| csv.parent().unwrap_or(Path::new(".")).to_path_buf());
