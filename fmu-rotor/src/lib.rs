@@ -6,8 +6,8 @@ use models::backdrive::SlipLaw;
 use models::params::Choice;
 use models::pins::MAX_PINS;
 use models::rotor::{
-    ContactLaw, DriveMode, FrictionLaw, Rotor, RotorInputs, RotorOutputs, RotorParams, DEFAULT_MAX_STEPS,
-    MAX_STEPS,
+    ContactLaw, DriveMode, FrictionLaw, Hertz, PinStiffness, Rotor, RotorInputs, RotorOutputs, RotorParams,
+    DEFAULT_MAX_STEPS, MAX_STEPS,
 };
 use serde::{Deserialize, Serialize};
 
@@ -40,7 +40,7 @@ impl Model for RotorFmu {
     // 3: contact law parameters, onset speeds and the running accounts (issue 14).
     // 4: the friction law and each contact's grip (slipping or sticking).
     // 5: each contact's impulse and each pin's motor slips (issue 27).
-    const STATE_VERSION: u32 = 5;
+    const STATE_VERSION: u32 = 6;
 
     fn new() -> Self {
         RotorFmu {
@@ -282,6 +282,35 @@ impl Model for RotorFmu {
                 "back-drive of the pins: motor energy that carries it over its first barrier; an impact \
                  gives the motor (J/J_1)^2 times it, at most the disc's normal kinetic energy at the \
                  impact's onset; connect the pins FMU's backdrive.slip_energy here",
+            ),
+            param!(PinStiffness::PARAM, choice params.pin_stiffness: PinStiffness).doc(
+                "where the pin contact's constants come from: 0 pin.k and pin.n as given; 1 Hertz: \
+                 K = 4/3 E* sqrt(R_e) from pin.tip_radius, R_d and the elastic constants, n = 1.5 \
+                 (needs contact.law 1; docs/model.md, contact stiffness)",
+            ),
+            param!(Hertz::TIP_RADIUS, real params.hertz.tip_radius)
+                .doc("radius of the pin's spherical tip (Hertz; default the 0.375 in pin's radius)"),
+            param!(Hertz::E_PIN, real params.hertz.e_pin).doc("Young's modulus of the pin (Hertz)"),
+            param!(Hertz::NU_PIN, real params.hertz.nu_pin).doc("Poisson's ratio of the pin (Hertz)"),
+            param!(Hertz::E_DISC, real params.hertz.e_disc).doc("Young's modulus of the disc (Hertz)"),
+            param!(Hertz::NU_DISC, real params.hertz.nu_disc).doc("Poisson's ratio of the disc (Hertz)"),
+            param!(Hertz::YIELD, real params.hertz.yield_strength)
+                .doc("tensile yield strength of the softer body: first yield at a peak pressure of 1.60 Y"),
+            Variable::real("pin.k_hertz", |s: &Self| s.params.hertz.stiffness(s.params.r_disc))
+                .calculated_parameter()
+                .doc("Hertz stiffness K of F = K delta^1.5 of the pin tip on the disc rim, N/m^1.5 (no SI unit with \
+                      whole exponents; pin.stiffness 1 uses it)"),
+            out!(
+                "pin.pressure_max",
+                pin_pressure_max,
+                "Pa",
+                "Hertz peak contact pressure of pin.force_max on the tip and rim (whatever pin.stiffness)"
+            ),
+            out!(
+                "pin.yield_ratio",
+                pin_yield_ratio,
+                "1",
+                "pin.pressure_max over the pressure of first yield 1.60 pin.yield_strength: above 1 the contact yields"
             ),
         ]);
         for i in 0..MAX_PINS {

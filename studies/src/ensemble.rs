@@ -15,7 +15,7 @@ use std::sync::Arc;
 /// cannot measure, such as whirl at standstill, is left empty): [`Metrics::events`] then
 /// [`Metrics::values`], each defined in [`crate::metrics::DEFINITIONS`]. Events become
 /// probabilities in `statistics.csv`, numbers their distribution.
-pub const OUTCOMES: [&str; 19] = [
+pub const OUTCOMES: [&str; 21] = [
     "metric:passed_resonance",
     "metric:reached_resonance",
     "metric:captured",
@@ -31,6 +31,8 @@ pub const OUTCOMES: [&str; 19] = [
     "metric:max_radius_ratio",
     "metric:pin_impacts",
     "metric:pin_force_max",
+    "metric:pin_pressure_max",
+    "metric:pin_yield_ratio",
     "metric:lost_steps",
     "metric:pins_inserted_at",
     "metric:final_speed_ratio",

@@ -263,6 +263,10 @@ pub struct Metrics {
     /// Largest normal force on any pin over the whole run: the plant's exact `pin.force_max`
     /// when recorded, else the largest sampled one.
     pub pin_force_peak: Option<f64>,
+    /// The rotor's Hertz peak contact pressure of that force, Pa, and its ratio to the pressure
+    /// of first yield (`pin.pressure_max`, `pin.yield_ratio`; `None` when not recorded).
+    pub pin_pressure_max: Option<f64>,
+    pub pin_yield_ratio: Option<f64>,
     /// Steps the actuators lost to overload, all pins (last value of `pin[i].lost_steps`).
     pub lost_steps: Option<u64>,
     /// Pins are fixed inputs (no protrusion or `inserted` column): in for the whole run.
@@ -712,6 +716,8 @@ impl Metrics {
             pin_force_max,
             lost_steps,
             pin_force_peak,
+            pin_pressure_max: last("pin.pressure_max"),
+            pin_yield_ratio: last("pin.yield_ratio"),
             pins_fixed: ins.pins_fixed,
             pins_target: ins.pins_target,
             pins_command_at: ins.pins_command_at,
@@ -744,7 +750,7 @@ report `inserted`), s: what the pins failed to prevent";
 /// [`Metrics::events`] and [`Metrics::values`] (`metric:<key>` in an ensemble). The one place a
 /// metric's meaning is written, beside the code that computes it; the reports render it through
 /// [`definitions_table`]. `{name}` stands for a threshold of [`Options`] (see [`definition`]).
-pub const DEFINITIONS: [(&str, &str); 27] = [
+pub const DEFINITIONS: [(&str, &str); 29] = [
     ("reached_resonance", "Ω > {passage_ratio} ω_n at some recorded sample; the rotor may fall back below it later"),
     ("passage_at", "first recorded time with Ω > {passage_ratio} ω_n, s (– = never: reached_resonance is false)"),
     (
@@ -808,7 +814,17 @@ pub const DEFINITIONS: [(&str, &str); 27] = [
         "largest normal force on any pin over the run, N: the rotor's exact `pin.force_max` when recorded, else \
          the largest sampled `pin[i].force`",
     ),
-    ("lost_steps", "steps the pin actuators lost to overload, all pins together (last `pins.pin[i].lost_steps`)"),
+    (
+        "pin_pressure_max",
+        "Hertz peak contact pressure of pin_force_max on the pin tip and the disc rim, Pa (the rotor's \
+         `pin.pressure_max`; docs/model.md, contact stiffness)",
+    ),
+    (
+        "pin_yield_ratio",
+        "pin_pressure_max over the pressure of first yield, 1.60 × `rotor.pin.yield_strength`: above 1 the \
+         contact yields (the rotor's `pin.yield_ratio`)",
+    ),
+    ("lost_steps", "steps the pin actuators lost, all pins together (last `pins.pin[i].lost_steps`): slipped by impacts, stalled against a load, or above the pull-out rate (docs/model.md, 4 and 4.1)"),
     (
         "pins_inserted_at",
         "first time the pins report `inserted` (else every protrusion at its target), s; fixed pins: in throughout",
@@ -879,6 +895,8 @@ impl Metrics {
             ("max_radius_ratio", Some(self.max_radius_ratio)),
             ("pin_impacts", self.pin_impacts.map(|n| n as f64)),
             ("pin_force_max", self.pin_force_peak),
+            ("pin_pressure_max", self.pin_pressure_max),
+            ("pin_yield_ratio", self.pin_yield_ratio),
             ("lost_steps", self.lost_steps.map(|n| n as f64)),
             ("pins_inserted_at", self.pins_inserted_at),
             ("final_speed_ratio", self.final_speed_ratio),

@@ -45,6 +45,10 @@ fn outside(v: &ScalarVariable, old: &Value) -> Vec<Value> {
     bad
 }
 
+/// Choices that need another variable set first (documented in their descriptions): the
+/// variable, the one it needs and that one's value.
+const NEEDS: [(&str, &str, Value); 1] = [("pin.stiffness", "contact.law", Value::Integer(1))];
+
 #[test]
 fn every_settable_variable_reads_back_and_its_range_is_enforced() {
     for name in ["rotor", "pins", "controller"] {
@@ -80,8 +84,15 @@ fn every_settable_variable_reads_back_and_its_range_is_enforced() {
                 refused += 1;
             }
             let candidates = fresh(v, &old);
+            let needs = NEEDS.iter().find(|n| n.0 == v.name).map(|n| {
+                let w = vars.iter().find(|w| w.name == n.1).expect("the needed variable exists");
+                (w, n.2.clone())
+            });
             let taken = candidates.iter().find(|new| {
                 let mut inst = initializing();
+                if let Some((w, value)) = &needs {
+                    inst.set(w, value).unwrap();
+                }
                 inst.set(v, new)
                     .unwrap_or_else(|e| panic!("{name}.{} = {new:?} in range refused: {e}", v.name));
                 // Err: the model refuses this value with the others (read on the next one).
@@ -90,7 +101,8 @@ fn every_settable_variable_reads_back_and_its_range_is_enforced() {
                 // The value went to this variable's own field: every other one still reads its
                 // start value (a getter and setter pointing at another field, or two variables
                 // sharing one, would show here).
-                for w in vars.iter().filter(|w| w.name != v.name) {
+                let needed = needs.as_ref().map(|n| n.0.name.as_str());
+                for w in vars.iter().filter(|w| w.name != v.name && Some(w.name.as_str()) != needed) {
                     let other = inst.get(w).unwrap();
                     assert_eq!(
                         Some(&other),

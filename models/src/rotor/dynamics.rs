@@ -136,6 +136,7 @@ const NO_SLOT: usize = usize::MAX;
 
 impl Plant {
     pub(crate) fn new(p: &RotorParams, u: &RotorInputs) -> Plant {
+        let pin = p.pin_contact();
         let mut pins = [(0usize, 0.0, 0.0); MAX_PINS];
         let mut slot = [NO_SLOT; MAX_PINS];
         let mut npins = 0;
@@ -170,18 +171,18 @@ impl Plant {
             kw: p.wall.k,
             cw: 2.0 * p.wall.zeta * (p.wall.k * p.m).sqrt(),
             muw: p.wall.mu,
-            kp: p.pin.k,
-            cp: 2.0 * p.pin.zeta * (p.pin.k * p.m).sqrt(),
+            kp: pin.k,
+            cp: 2.0 * pin.zeta * (pin.k * p.m).sqrt(),
             mup: p.pin.mu,
             law: p.contact_law,
             nw: p.wall.n,
-            np: p.pin.n,
+            np: pin.n,
             alpha: match p.contact_law {
                 ContactLaw::Linear => [0.0; 2],
                 ContactLaw::Restitution => [restitution_alpha(p.wall.e), restitution_alpha(p.pin.e)],
             },
             damp: [0.0; NC],
-            cap: [p.wall.k, p.pin.k].map(|k| {
+            cap: [p.wall.k, pin.k].map(|k| {
                 if k > 0.0 {
                     0.05 * std::f64::consts::PI * (p.m / k).sqrt()
                 } else {

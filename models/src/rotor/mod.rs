@@ -7,16 +7,18 @@
 
 mod dynamics;
 mod friction;
+mod hertz;
 mod integrator;
 mod params;
 mod restitution;
 
 pub use dynamics::{angular_momentum, contact_forces, energy, penetrations, rhs, whirl_rate, ContactSum};
 pub use friction::Grip;
+pub use hertz::{Hertz, YIELD_PRESSURE_RATIO};
 pub use integrator::{Method, SolverStats, DEFAULT_MAX_STEPS, H_MAX};
 pub use params::{
-    default_pin_stiffness, ContactLaw, ContactNames, ContactParams, DriveMode, FrictionLaw, RotorInputs,
-    RotorParams, MAX_STEPS, PIN_DIAMETER, PIN_E,
+    default_pin_stiffness, ContactLaw, ContactNames, ContactParams, DriveMode, FrictionLaw, PinStiffness,
+    RotorInputs, RotorParams, MAX_STEPS, PIN_DIAMETER, PIN_E,
 };
 pub use restitution::{restitution_alpha, restitution_of_alpha, V_IN_MIN};
 
@@ -83,6 +85,10 @@ pub struct RotorOutputs {
     pub wall_force_max: f64,
     /// Largest normal force on any pin since the start, N.
     pub pin_force_max: f64,
+    /// Hertz peak contact pressure of `pin_force_max` on the tip and rim geometry, Pa, and its
+    /// ratio to the pressure of first yield (1.60 Y): above 1 the contact yields.
+    pub pin_pressure_max: f64,
+    pub pin_yield_ratio: f64,
     /// Time of the first wall contact, s; -1 before it.
     pub wall_first_contact: f64,
 }
@@ -276,6 +282,7 @@ impl Rotor {
         // sqrt, not hypot: radii of millimetres cannot overflow, and hypot is 5x the cost.
         let r = (q[0] * q[0] + q[1] * q[1]).sqrt();
         let c = plant.contact_sum_sc(q, sc);
+        let pin_force_max = self.integ.force_max[1..].iter().fold(0.0, |a: f64, &b| a.max(b));
         *out = RotorOutputs {
             x: q[0],
             y: q[1],
@@ -304,7 +311,9 @@ impl Rotor {
             pin_contact_time: self.integ.contact_time[1..].iter().sum(),
             r_max: self.integ.r_max,
             wall_force_max: self.integ.force_max[0],
-            pin_force_max: self.integ.force_max[1..].iter().fold(0.0, |a: f64, &b| a.max(b)),
+            pin_force_max,
+            pin_pressure_max: self.params.hertz.peak_pressure(pin_force_max, self.params.r_disc),
+            pin_yield_ratio: self.params.hertz.yield_ratio(pin_force_max, self.params.r_disc),
             wall_first_contact: self.integ.first_wall,
         };
     }

@@ -1,5 +1,6 @@
 //! Parameters and inputs of the rotor-bearing plant, their defaults (docs/model.md, parameters and defaults) and validation.
 
+use super::hertz::Hertz;
 use crate::backdrive::SlipLaw;
 use crate::geometry::within_gap;
 use crate::params::{check, Bounds, Choice, Indexed, Param, ParamError};
@@ -67,6 +68,25 @@ impl Choice for ContactLaw {
         &[(Self::Linear, "linear spring-dashpot"), (Self::Restitution, "Hunt-Crossley with restitution")];
 }
 
+/// Where the pins' normal-force constants come from (`pin.stiffness`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum PinStiffness {
+    /// 0: `pin.k` and `pin.n` as given.
+    #[default]
+    Given,
+    /// 1: Hertz: K from the tip and rim radii and the elastic constants, n = 1.5 (`hertz.rs`);
+    /// needs `contact.law` 1, whose force is K δ^n (1 + D δ').
+    Hertz,
+}
+
+impl Choice for PinStiffness {
+    const NAME: &'static str = "pin.stiffness";
+    const ALL: &'static [(Self, &'static str)] = &[
+        (Self::Given, "pin.k and pin.n as given"),
+        (Self::Hertz, "Hertz from geometry, n = 1.5 (contact.law 1)"),
+    ];
+}
+
 /// One kind of contact (wall or pins): normal law constants and Coulomb friction mu.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ContactParams {
@@ -109,6 +129,10 @@ pub struct RotorParams {
     pub pin_count: usize,
     /// `pin[i].angle` (i = 1..8), rad, counter-clockwise from +x. Entries beyond `pin_count` are unused.
     pub pin_angles: [f64; MAX_PINS],
+    /// `pin.stiffness`, and the Hertz geometry and materials it uses (also for the contact
+    /// pressure of `pin.pressure_max`, whatever the stiffness).
+    pub pin_stiffness: PinStiffness,
+    pub hertz: Hertz,
     /// `pin.slip_impulse`, `pin.slip_increment`: the motor periods an impact slips a pin
     /// (docs/model.md, pin back-drive), counted per pin as `pin[i].slips`.
     pub slip: SlipLaw,
@@ -169,6 +193,8 @@ impl Default for RotorParams {
             pin: ContactParams { k: default_pin_stiffness(), zeta: 0.0, mu: 0.08, e: 1.0, n: 1.0 },
             pin_count: 4,
             pin_angles: [0.0, PI / 2.0, PI, 1.5 * PI, 0.0, 0.0, 0.0, 0.0],
+            pin_stiffness: PinStiffness::Given,
+            hertz: Hertz::default(),
             slip: SlipLaw::default(),
             friction_law: FrictionLaw::Regularised,
             v_reg: 1e-3,
@@ -222,6 +248,16 @@ impl ContactParams {
 /// The plant's parameters as data: FMU name, unit and static range of each (docs/model.md,
 /// parameters and defaults). `validate` checks them; the rotor FMU declares them.
 impl RotorParams {
+    /// The pins' contact constants in effect: as given, or K and n = 1.5 from Hertz.
+    pub fn pin_contact(&self) -> ContactParams {
+        match self.pin_stiffness {
+            PinStiffness::Given => self.pin.clone(),
+            PinStiffness::Hertz => {
+                ContactParams { k: self.hertz.stiffness(self.r_disc), n: 1.5, ..self.pin.clone() }
+            }
+        }
+    }
+
     pub const M: Param = Param::new("m", "kg", Bounds::POSITIVE);
     pub const R_D: Param = Param::new("R_d", "m", Bounds::POSITIVE);
     /// Also > R_d (checked in `validate`).
@@ -268,6 +304,14 @@ impl RotorParams {
             Self::PIN_ANGLE.at(i).check(a)?;
         }
         self.pin.validate(&Self::PIN)?;
+        self.hertz.validate()?;
+        if self.pin_stiffness == PinStiffness::Hertz && self.contact_law != ContactLaw::Restitution {
+            return Err(ParamError {
+                name: PinStiffness::NAME.into(),
+                value: 1.0,
+                allowed: "0 with contact.law 0 (Hertz's K δ^1.5 needs contact.law 1)".into(),
+            });
+        }
         self.slip.validate()?;
         Self::V_REG.check(self.v_reg)?;
         Self::DRIVE_GAIN.check(self.drive_gain)?;
