@@ -169,11 +169,11 @@ impl Model for PinsFmu {
                     .unit("m")
                     .doc("target protrusion in length-control mode"),
             );
-            v.push(
-                declared!(PinInputs::FORCE.at(i), real inputs.force[i])
-                    .input()
-                    .doc("axial load on the pin from the plant"),
-            );
+            v.push(declared!(PinInputs::FORCE.at(i), real inputs.force[i]).input().doc(
+                "axial load on the pin from the plant: load.law 0 stalls pulses toward the wall while it \
+                         is above backdrive.push_force (connect rotor.pin[i].force); load.law 1 back-drives \
+                         the pin above holding_force (connect rotor.pin[i].force_peak)",
+            ));
         }
         for i in 0..MAX_PINS {
             let n = i + 1;
