@@ -40,3 +40,4 @@ pub mod summary;
 pub mod sweep;
 pub mod sweep_table;
 pub mod system;
+pub mod user_file;

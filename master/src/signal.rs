@@ -294,8 +294,7 @@ fn read_csv(path: &Path, column: Option<&str>) -> Result<Vec<(f64, f64)>, String
         .has_headers(false)
         .trim(csv::Trim::All)
         .comment(Some(b'#'))
-        .from_path(path)
-        .map_err(|e| format!("cannot read {shown}: {e}"))?;
+        .from_reader(crate::user_file::open_regular(path, crate::user_file::MAX_SIGNAL_BYTES)?);
     let mut points = Vec::new();
     let mut col = None;
     let mut line = 0;
@@ -424,6 +423,8 @@ mod tests {
         assert!(sig("{ ramp = 1.0, slop = 2 }").unwrap_err().contains("unknown key `slop`"));
         assert!(sig("\"high\"").unwrap_err().contains("an input signal is"));
         assert!(sig("{ csv = \"/no/such.csv\" }").unwrap_err().contains("cannot read"));
+        // Issue 32 item 4: a device (or a FIFO) is refused at once, not read for ever.
+        assert!(sig("{ csv = \"/dev/zero\" }").unwrap_err().contains("not a regular file"));
     }
 
     #[test]

@@ -26,7 +26,6 @@ use crate::error::{Error, Result};
 use crate::model_description::{Causality, ModelDescription, Value, VarType};
 use crate::study::Study;
 use crate::system::Algorithm;
-use quick_xml::escape::escape;
 use quick_xml::events::Event;
 use quick_xml::name::ResolveResult;
 use quick_xml::reader::NsReader;
@@ -91,6 +90,32 @@ fn type_element(ty: VarType, warnings: &mut Vec<String>, name: &str) -> &'static
             "<ssc:Integer/>"
         }
     }
+}
+
+/// `s` for an XML 1.0 attribute: the markup characters as entities, and tab, line feed and
+/// carriage return as character references (a reader would turn them into spaces).
+fn escape(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '&' => out.push_str("&amp;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&apos;"),
+            '\t' => out.push_str("&#9;"),
+            '\n' => out.push_str("&#10;"),
+            '\r' => out.push_str("&#13;"),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+/// A character XML 1.0 cannot hold, even as a reference (C0 controls but tab, line feed and
+/// carriage return; U+FFFE, U+FFFF).
+fn xml_forbidden(s: &str) -> Option<char> {
+    s.chars().find(|&c| (c < ' ' && !matches!(c, '\t' | '\n' | '\r')) || matches!(c, '\u{FFFE}' | '\u{FFFF}'))
 }
 
 fn ssv_value(v: &Value) -> String {
@@ -231,6 +256,17 @@ pub fn export(study: &Study, opts: &ExportOptions, out: &Path) -> Result<Exporte
         }
         let params: Vec<(String, Value)> =
             is.parameters.iter().map(|(v, x)| (is.md.variables[*v].name.clone(), x.clone())).collect();
+        for (name, v) in &params {
+            if let Some(c) = xml_forbidden(name).or(match v {
+                Value::String(text) => xml_forbidden(text),
+                _ => None,
+            }) {
+                return Err(Error::Usage(format!(
+                    "`{}.{name}`: its value holds the character U+{:04X}, which XML 1.0 (and so SSP) cannot hold",
+                    is.name, c as u32
+                )));
+            }
+        }
         n_params += params.len();
         if !params.is_empty() {
             let _ = writeln!(ssd, "        <ssd:ParameterBindings>");
@@ -255,9 +291,22 @@ pub fn export(study: &Study, opts: &ExportOptions, out: &Path) -> Result<Exporte
         let _ = writeln!(ssd, "      </ssd:Component>");
     }
     let _ = writeln!(ssd, "    </ssd:Elements>");
-    if !spec.connections.is_empty() {
+    // A link from a calculated parameter into a parameter is passed once, at initialization,
+    // by cosim (which reads this SSP back so). SSP has no such connection: other masters
+    // (fmpy, libcosim) set connected variables at every step, which a fixed parameter refuses.
+    for c in spec.connections.iter().filter(|c| spec.var(c.to).causality == Causality::Parameter) {
+        warnings.push(format!(
+            "connection {} -> {} links a calculated parameter into a parameter: cosim passes it once at \
+             initialization, but SSP has no such connection and other SSP masters (fmpy, libcosim) set \
+             it at every step, which the FMU refuses for a fixed parameter",
+            spec.full_name(c.from),
+            spec.full_name(c.to)
+        ));
+    }
+    let signals = &spec.connections;
+    if !signals.is_empty() {
         let _ = writeln!(ssd, "    <ssd:Connections>");
-        for c in &spec.connections {
+        for c in signals {
             let (a, b) = (&spec.instances[c.from.instance], &spec.instances[c.to.instance]);
             let _ = writeln!(
                 ssd,
@@ -598,34 +647,56 @@ fn read_ssd(path: &Path) -> Result<Ssd> {
     Ok(Ssd { file, root, given: path.to_path_buf() })
 }
 
-/// A relative URI of the SSD (`resources/x.fmu`, `./x.ssv`, `file:x.fmu`) as a path.
+/// A relative URI of the SSD (`resources/x.fmu`, `./x.ssv`, `file:x.fmu`) as a path inside the
+/// SSD's folder (the unpacked archive's, or a bare SSD's). Percent-decoded first, then checked:
+/// no other scheme, not absolute, no `..`, and once resolved (links followed) still inside.
 fn local_path(ssd: &Ssd, uri: &str, line: usize) -> Result<PathBuf> {
-    let mut s = uri.trim();
-    if let Some(rest) = s.strip_prefix("file:") {
-        s = rest;
+    let bad = |why: &str| Err(xml_err(&ssd.given, format!("line {line}: source `{uri}`: {why}")));
+    let s = uri.trim();
+    let s = s.strip_prefix("file:").unwrap_or(s);
+    let Some(decoded) = percent_decode(s) else {
+        return bad("its percent-encoding is not UTF-8 text");
+    };
+    if decoded.contains("://") || decoded.starts_with('/') || decoded.contains('\0') {
+        return bad("only paths relative to the SSD are supported");
     }
-    if s.contains("://") || s.starts_with('/') {
-        return Err(xml_err(
-            &ssd.given,
-            format!("line {line}: source `{uri}`: only paths relative to the SSD are supported"),
-        ));
-    }
-    let mut decoded = String::new();
-    let b = s.as_bytes();
-    let mut i = 0;
-    while i < b.len() {
-        if b[i] == b'%' && i + 2 < b.len() {
-            if let Ok(x) = u8::from_str_radix(&s[i + 1..i + 3], 16) {
-                decoded.push(x as char);
-                i += 3;
-                continue;
-            }
-        }
-        decoded.push(b[i] as char);
-        i += 1;
+    let rel = Path::new(decoded.trim_start_matches("./"));
+    if rel.components().any(|c| !matches!(c, std::path::Component::Normal(_) | std::path::Component::CurDir))
+    {
+        return bad("`..` would lead out of the SSD's folder");
     }
     let dir = ssd.file.parent().unwrap_or(Path::new("."));
-    Ok(dir.join(decoded.trim_start_matches("./")))
+    let p = dir.join(rel);
+    if let (Ok(real), Ok(base)) = (p.canonicalize(), dir.canonicalize()) {
+        if !real.starts_with(&base) {
+            return bad("it is a symbolic link that leads out of the SSD's folder");
+        }
+    }
+    Ok(p)
+}
+
+/// `%XX` sequences as bytes, the result as UTF-8 (`None` if it is not).
+fn percent_decode(s: &str) -> Option<String> {
+    let b = s.as_bytes();
+    let mut out = Vec::with_capacity(b.len());
+    let mut i = 0;
+    while i < b.len() {
+        let hex = (b[i] == b'%')
+            .then(|| s.get(i + 1..i + 3))
+            .flatten()
+            .and_then(|h| u8::from_str_radix(h, 16).ok());
+        match hex {
+            Some(x) => {
+                out.push(x);
+                i += 3;
+            }
+            None => {
+                out.push(b[i]);
+                i += 1;
+            }
+        }
+    }
+    String::from_utf8(out).ok()
 }
 
 /// The parameter values of `element`'s bindings, in order, with the set's name: (name, value).
@@ -654,9 +725,10 @@ fn bindings(
         let set: Node = match b.attr("source") {
             Some(src) => {
                 let file = local_path(ssd, src, b.line)?;
-                let text = std::fs::read_to_string(&file).map_err(|e| {
-                    xml_err(&ssd.given, format!("line {}: parameter source `{src}`: {e}", b.line))
-                })?;
+                let text = crate::user_file::read_text(&file, crate::user_file::MAX_PARAMETER_SET_BYTES)
+                    .map_err(|e| {
+                        xml_err(&ssd.given, format!("line {}: parameter source `{src}`: {e}", b.line))
+                    })?;
                 let root = parse_xml(&text, &file)?;
                 if !root.is(NS_SSV, "ParameterSet") {
                     return Err(xml_err(&file, format!("the root is <{}>, not ssv:ParameterSet", root.name)));

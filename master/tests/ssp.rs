@@ -263,3 +263,98 @@ fn unsupported_ssp_features_are_refused_with_a_reason() {
         "a.x(1) with k = 2 from the system's binding: {last:?}"
     );
 }
+
+/// Issue 32 item 3 (ssp_sources_outside_the_folder_are_refused): a component or parameter-set
+/// source is percent-decoded before it is checked, and `..`, an absolute path, a link out of
+/// the SSD's folder, a FIFO and a device are refused with exit 2 and the SSD's line; nothing
+/// outside is loaded or read, and nothing blocks.
+#[test]
+fn ssp_sources_outside_the_folder_are_refused() {
+    let Some(dq) = packed("dahlquist") else { return };
+    let d = tempfile::tempdir().unwrap();
+    let outside = d.path().join("outside");
+    std::fs::create_dir_all(&outside).unwrap();
+    std::fs::copy(&dq, outside.join("o.fmu")).unwrap();
+    std::fs::write(outside.join("p.ssv"), "not read").unwrap();
+    let sys = d.path().join("sys");
+    std::fs::create_dir_all(sys.join("resources")).unwrap();
+    std::fs::copy(&dq, sys.join("resources/d.fmu")).unwrap();
+    std::os::unix::fs::symlink(outside.join("o.fmu"), sys.join("resources/link.fmu")).unwrap();
+    let fifo = std::ffi::CString::new(sys.join("fifo.ssv").to_str().unwrap()).unwrap();
+    // SAFETY: a valid NUL-terminated path.
+    assert_eq!(unsafe { libc::mkfifo(fifo.as_ptr(), 0o600) }, 0);
+    let ssd = |fmu: &str, ssv: &str| {
+        let binding = if ssv.is_empty() {
+            String::new()
+        } else {
+            format!(
+                r#"<ssd:ParameterBindings><ssd:ParameterBinding source="{ssv}"/></ssd:ParameterBindings>"#
+            )
+        };
+        format!(
+            r#"<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" version="1.0" name="t">
+  <ssd:System name="root">{binding}<ssd:Elements><ssd:Component name="a" source="{fmu}"/></ssd:Elements></ssd:System>
+  <ssd:DefaultExperiment startTime="0" stopTime="1"/>
+</ssd:SystemStructureDescription>
+"#
+        )
+    };
+    let cases = [
+        (ssd("../outside/o.fmu", ""), "would lead out of the SSD's folder"),
+        (ssd("%2e%2e/outside/o.fmu", ""), "would lead out of the SSD's folder"),
+        (
+            ssd(&format!("file:{}", outside.join("o.fmu").display().to_string().replace('/', "%2F")), ""),
+            "only paths relative",
+        ),
+        (ssd("resources/link.fmu", ""), "symbolic link that leads out"),
+        (ssd("resources/d.fmu", "../outside/p.ssv"), "would lead out of the SSD's folder"),
+        (ssd("resources/d.fmu", "%2Fdev/zero"), "only paths relative"),
+        (ssd("resources/d.fmu", "fifo.ssv"), "not a regular file"),
+    ];
+    for (k, (text, want)) in cases.iter().enumerate() {
+        let f = sys.join(format!("t{k}.ssd"));
+        std::fs::write(&f, text).unwrap();
+        let o = Command::new(env!("CARGO_BIN_EXE_cosim"))
+            .args(["run-ssp"])
+            .arg(&f)
+            .args(["--step", "0.01", "--out"])
+            .arg(d.path().join(format!("o{k}")))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{k}: {err}");
+        assert!(err.contains(want) && err.contains("line "), "{k}: {err}");
+    }
+}
+
+/// Issue 32 item 11 (export_ssp_writes_xml_that_is_not_well_formed): a String parameter with a
+/// character XML 1.0 cannot hold is refused with the variable's name (exit 2); a line break is
+/// written as a character reference, so that a reader gets it back.
+#[test]
+fn export_ssp_escapes_text_for_xml() {
+    let Some(dq) = packed("dahlquist") else { return };
+    let d = tempfile::tempdir().unwrap();
+    let study = |label: &str| {
+        let p = d.path().join("s.toml");
+        std::fs::write(
+            &p,
+            format!(
+                "[experiment]\nstop = 1.0\nstep = 0.1\n[fmu.a]\npath = \"{}\"\n[fmu.a.parameters]\nlabel = \"{label}\"\n",
+                dq.display()
+            ),
+        )
+        .unwrap();
+        p
+    };
+    let o = cosim(&[&"export-ssp", &study("a\\u0001b"), &"-o", &d.path().join("bad.ssp")]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("`a.label`") && err.contains("U+0001"), "{err}");
+    let ssp = d.path().join("ok.ssp");
+    ok(&cosim(&[&"export-ssp", &study("two\\nlines \\\"quoted\\\""), &"-o", &ssp]));
+    let x = d.path().join("x");
+    unzip(&ssp, &x);
+    let ssd = std::fs::read_to_string(x.join("SystemStructure.ssd")).unwrap();
+    assert!(ssd.contains(r#"<ssv:String value="two&#10;lines &quot;quoted&quot;"/>"#), "{ssd}");
+}
