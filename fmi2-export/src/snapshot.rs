@@ -79,6 +79,13 @@ pub fn decode<M: Model>(bytes: &[u8], guid: &str) -> Result<Core<M>, String> {
     }
     let core: Core<M> =
         postcard::from_bytes(payload).map_err(|e| format!("serialized FMU state does not decode: {e}"))?;
+    // The glue's own times: a NaN time would pass every comparison of the calling sequence.
+    let times_ok = core.time.is_finite()
+        && core.start_time.is_finite()
+        && core.stop_time.is_none_or(|t| t.is_finite() && t >= core.start_time);
+    if !times_ok {
+        return Err("serialized FMU state refused: its time, start time or stop time is not finite".into());
+    }
     core.model.validate().map_err(|e| format!("serialized FMU state refused: {e}"))?;
     Ok(core)
 }

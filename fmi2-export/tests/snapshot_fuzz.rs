@@ -52,7 +52,8 @@ fn spec() -> impl Strategy<Value = Spec> {
             phase,
             time,
             start,
-            stop,
+            // fmi2SetupExperiment takes a stop time after the start only: a state holds no other.
+            stop: stop.map(|d| start + d.abs()),
             dirty,
         })
 }

@@ -287,9 +287,11 @@ fn run_single_exit_codes() {
     let o = cosim(&[&"run-single", &fmu, &"--set", &"k=-1", &"--out", &d.path().join("e")]);
     assert_eq!(o.status.code(), Some(2), "{:?}", text(&o));
     assert!(text(&o).1.contains("`dahlquist.k` = -1 is outside its range [0, inf]"), "{:?}", text(&o));
-    // 1: the FMU refuses a value at initialization (NaN, which no range comparison catches).
+    // 2: NaN, which no range comparison catches, is refused before instantiating (issue 32
+    // item 8; the FMU refused it at initialization before, exit 1).
     let o = cosim(&[&"run-single", &fmu, &"--set", &"k=nan", &"--out", &d.path().join("e2")]);
-    assert_eq!(o.status.code(), Some(1), "{:?}", text(&o));
+    assert_eq!(o.status.code(), Some(2), "{:?}", text(&o));
+    assert!(text(&o).1.contains("`dahlquist.k` = NaN is not a finite number"), "{:?}", text(&o));
     // 4: the results cannot be written.
     let o = cosim(&[&"run-single", &fmu, &"--out", &"/dev/null/x"]);
     assert_eq!(o.status.code(), Some(4), "{:?}", text(&o));

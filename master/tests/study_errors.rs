@@ -241,3 +241,18 @@ fn product_sweep_enumerates_in_order() {
     assert_eq!(cases[1].name, "a.k=1.0,a.count=2");
     assert_eq!(cases[5].name, "a.k=3.0,a.count=2");
 }
+
+/// Issue 32 item 8 (nan_and_inf_pass_the_range_checks): NaN and infinities, given or drawn, are
+/// refused at the study's line (exit 2 from the CLI), not at fmi2SetReal.
+#[test]
+fn nan_and_inf_are_refused_with_their_line() {
+    for (tail, line) in [
+        ("[fmu.a.parameters]\nk = nan\n", 9),
+        ("[fmu.a.parameters]\nk = -inf\n", 9),
+        ("[sweep.values]\n\"a.k\" = [1.0, inf]\n", 9),
+        ("[sweep]\nmode = \"monte-carlo\"\nsamples = 4\n[sweep.random]\n\"a.k\" = { uniform = [-1.7e308, 1.7e308] }\n", 12),
+    ] {
+        let e = refused(tail, "is not a finite number");
+        assert_eq!(e.line, line, "{tail}: {e}");
+    }
+}

@@ -149,6 +149,16 @@ impl Checker<'_> {
             _ => None,
         };
         if let Some(x) = x {
+            // NaN is neither below nor above a bound, and an overflowing draw gives inf: no FMU
+            // variable of this project, nor most others, takes either; refused here, not at
+            // fmi2SetReal (issue 32 item 8).
+            if !x.is_finite() {
+                return Err(self.err(
+                    &a.value,
+                    format!("`{}` = {x} is not a finite number", self.full(r)),
+                    None,
+                ));
+            }
             if var.min.is_some_and(|lo| x < lo) || var.max.is_some_and(|hi| x > hi) {
                 let num = |b: Option<f64>, none: f64| readable(b.unwrap_or(none));
                 // A min of f64::MIN_POSITIVE is how an exporter says `> 0` (the XML has no open

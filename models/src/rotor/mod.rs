@@ -125,14 +125,10 @@ impl Rotor {
         self.params.validate().map_err(|e| e.to_string())?;
         // The next call trusts the inputs kept if they come again (see `advance_with`).
         self.inputs.validate(&self.params).map_err(|e| e.to_string())?;
-        let finite = self.t.is_finite() && self.y.iter().all(|v| v.is_finite());
-        let accounts =
-            self.integ.onset_speed.iter().chain(&self.integ.contact_time).chain(&self.integ.force_max);
-        let accounts = accounts.chain(&self.integ.impulse_now).chain(&self.integ.impulse);
-        if !finite || !accounts.chain([&self.integ.r_max, &self.integ.first_wall]).all(|v| v.is_finite()) {
-            return Err("rotor: the state holds a non-finite time, state or account".into());
+        if !(self.t.is_finite() && self.y.iter().all(|v| v.is_finite())) {
+            return Err("rotor: the state holds a non-finite time or state".into());
         }
-        Ok(())
+        self.integ.validate(self.params.r_bearing)
     }
 
     pub fn params(&self) -> &RotorParams {

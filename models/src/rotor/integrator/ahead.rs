@@ -38,6 +38,20 @@ pub(crate) struct Ahead {
     y_at: Y,
 }
 
+impl Ahead {
+    /// Every number finite, the step positive and the fraction reached within it (a restored
+    /// state is checked so).
+    pub(super) fn is_valid(&self) -> bool {
+        let nums = [self.t0, self.h, self.sc1.0, self.sc1.1, self.t_at, self.s_at];
+        let arrays = self.rcont.iter().chain([&self.y1, &self.f1, &self.y_at]).flatten();
+        let peak = self.peak.is_none_or(|(r2, s)| r2.is_finite() && (0.0..=1.0).contains(&s));
+        nums.iter().chain(arrays).all(|v| v.is_finite())
+            && self.h > 0.0
+            && (0.0..=1.0).contains(&self.s_at)
+            && peak
+    }
+}
+
 /// What [`Integrator::resume_ahead`] did.
 pub(super) enum Resumed {
     /// The call ends inside the step: `t`, `y` are set, nothing else to do.

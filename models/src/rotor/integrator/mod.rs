@@ -196,6 +196,43 @@ pub(crate) struct Integrator {
     pub ahead: Option<ahead::Ahead>,
 }
 
+impl Integrator {
+    /// Checks an integrator that did not come from [`Integrator::default`] (a restored FMU
+    /// state): every number finite, step sizes and accounts not negative, the step bound at
+    /// least 1, and the kept step end and step ahead finite.
+    /// `r_b` (the bearing radius) bounds the radius and every penetration: the disc's centre
+    /// cannot leave the bearing, and a larger value would overflow the outputs derived from it.
+    pub(crate) fn validate(&self, r_b: f64) -> Result<(), String> {
+        let scalars = [self.h, self.fac_old, self.err_old, self.h_old, self.free_time, self.r_max];
+        let accounts = [&self.peak, &self.contact_time, &self.force_max, &self.impulse_now, &self.impulse];
+        let non_negative = scalars.iter().chain(accounts.into_iter().flatten()).all(|v| v.is_finite() && *v >= 0.0)
+            // A pin stepping in on a receding disc starts a contact at a negative rate.
+            && self.onset_speed.iter().chain([&self.first_wall]).all(|v| v.is_finite());
+        if !non_negative {
+            return Err(
+                "rotor: the integrator's state holds a negative or non-finite step, factor or account".into(),
+            );
+        }
+        if self.r_max > r_b || self.peak.iter().any(|&p| p > r_b) {
+            return Err(format!(
+                "rotor: the integrator's largest radius or penetration exceeds the bearing radius {r_b} m"
+            ));
+        }
+        if self.max_steps == 0 {
+            return Err("rotor: the integrator's step bound max_steps is 0".into());
+        }
+        if let Some(e) = &self.end {
+            if !(e.y.iter().chain(&e.f).chain([&e.s, &e.c]).all(|v| v.is_finite())) {
+                return Err("rotor: the integrator's kept step end is not finite".into());
+            }
+        }
+        if self.ahead.as_ref().is_some_and(|a| !a.is_valid()) {
+            return Err("rotor: the integrator's step ahead is not finite or not within its step".into());
+        }
+        Ok(())
+    }
+}
+
 /// The end of an `advance` call (see [`Integrator::end`]).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub(crate) struct StepEnd {
