@@ -1,20 +1,19 @@
 //! The stepping order of a system's instances: Gauss-Seidel steps them in a topological order
 //! of the connection graph (an instance after the ones feeding it), found here.
 
-use crate::system::ConnectionSpec;
-
-/// Kahn's algorithm over instance indices, ties broken by declaration order; on a cycle,
+/// Kahn's algorithm over instance indices, ties broken by declaration order, for the edges
+/// (from, to) of `n` instances (a connection's source and destination instance); on a cycle,
 /// returns it as a closed path `[a, b, ..., a]`.
 pub fn topological_order(
     n: usize,
-    connections: &[ConnectionSpec],
+    edges: impl IntoIterator<Item = (usize, usize)>,
 ) -> std::result::Result<Vec<usize>, Vec<usize>> {
     let mut succ = vec![Vec::new(); n];
     let mut indeg = vec![0usize; n];
-    for c in connections {
-        if c.from.instance != c.to.instance && !succ[c.from.instance].contains(&c.to.instance) {
-            succ[c.from.instance].push(c.to.instance);
-            indeg[c.to.instance] += 1;
+    for (from, to) in edges {
+        if from != to && !succ[from].contains(&to) {
+            succ[from].push(to);
+            indeg[to] += 1;
         }
     }
     let mut done = vec![false; n];

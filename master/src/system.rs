@@ -528,7 +528,10 @@ impl System {
         // Acyclic: one pass in topological order suffices. With cycles: repeat until the
         // connected values stop changing (bounded by the number of instances + 1).
         let n = self.instances.len();
-        let (order, passes) = match crate::order::topological_order(n, &self.spec.connections) {
+        let (order, passes) = match crate::order::topological_order(
+            n,
+            self.spec.connections.iter().map(|c| (c.from.instance, c.to.instance)),
+        ) {
             Ok(o) => (o, 1),
             Err(_) => (self.spec.order.clone(), n + 1),
         };

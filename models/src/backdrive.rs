@@ -158,13 +158,6 @@ pub struct SlipLaw {
     pub energy: f64,
 }
 
-impl Default for SlipLaw {
-    fn default() -> Self {
-        let p = crate::pins::PinParams::default();
-        Backdrive::default().slip_law(p.lead, p.step_angle)
-    }
-}
-
 impl SlipLaw {
     pub const IMPULSE: Param = Param::new("pin.slip_impulse", "N.s", Bounds::NON_NEGATIVE);
     pub const INCREMENT: Param = Param::new("pin.slip_increment", "", Bounds::POSITIVE);

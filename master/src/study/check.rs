@@ -539,7 +539,8 @@ impl Checker<'_> {
         let order = match (&st.experiment.order, algorithm) {
             (Some(o), _) => self.given_order(o)?,
             (None, Algorithm::Jacobi) => (0..n).collect(),
-            (None, Algorithm::GaussSeidel) => topological_order(n, connections).map_err(|cycle| {
+            (None, Algorithm::GaussSeidel) => {
+                topological_order(n, connections.iter().map(|c| (c.from.instance, c.to.instance))).map_err(|cycle| {
                 let names: Vec<&str> = cycle.iter().map(|&i| st.fmus[i].name.value.as_str()).collect();
                 Error::file(
                     &st.file,
@@ -554,7 +555,8 @@ impl Checker<'_> {
                         names[..names.len() - 1].iter().map(|n| format!("\"{n}\"")).collect::<Vec<_>>().join(", ")
                     )),
                 )
-            })?,
+            })?
+            }
         };
         Ok(order)
     }

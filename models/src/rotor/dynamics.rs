@@ -13,8 +13,7 @@ use serde::{Deserialize, Serialize};
 
 /// Length of the integrated state vector.
 pub(crate) const NY: usize = 8;
-/// Number of contact switching functions: index 0 is the wall, 1 + i is pin i.
-pub(crate) const NC: usize = 1 + MAX_PINS;
+pub(crate) use super::params::NC;
 
 /// Contact forces at one state, from [`contact_forces`].
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]

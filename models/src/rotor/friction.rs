@@ -15,7 +15,7 @@
 //! force reaches mu N slips, opposite to the force it needed (the standard "switch model" of dry
 //! friction: Leine, van Campen, van de Vrande, Nonlinear Dyn. 16 (1998) 41).
 
-use super::dynamics::NC;
+use super::params::NC;
 use serde::{Deserialize, Serialize};
 
 /// Relaxation time of the slip while sticking, s: dv_t/dt = -v_t / RELAX. The slip is zero up to

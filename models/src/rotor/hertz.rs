@@ -14,6 +14,11 @@ use crate::params::{Bounds, Param, ParamError};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
+/// Young's modulus of the default steel pins, Pa.
+pub const PIN_E: f64 = 200e9;
+/// Diameter of the default pins (0.375 in), m.
+pub const PIN_DIAMETER: f64 = 0.375 * 0.0254;
+
 /// p_0 / Y at the first yield of a Hertz point contact (ν = 0.3, von Mises).
 pub const YIELD_PRESSURE_RATIO: f64 = 1.60;
 
@@ -36,8 +41,8 @@ pub struct Hertz {
 impl Default for Hertz {
     fn default() -> Self {
         Hertz {
-            tip_radius: super::params::PIN_DIAMETER / 2.0,
-            e_pin: super::params::PIN_E,
+            tip_radius: PIN_DIAMETER / 2.0,
+            e_pin: PIN_E,
             nu_pin: 0.3,
             e_disc: 200e9,
             nu_disc: 0.3,

@@ -14,11 +14,11 @@ mod restitution;
 
 pub use dynamics::{angular_momentum, contact_forces, energy, penetrations, rhs, whirl_rate, ContactSum};
 pub use friction::Grip;
-pub use hertz::{Hertz, YIELD_PRESSURE_RATIO};
+pub use hertz::{Hertz, PIN_DIAMETER, PIN_E, YIELD_PRESSURE_RATIO};
 pub use integrator::{Method, SolverStats, DEFAULT_MAX_STEPS, H_MAX};
 pub use params::{
     default_pin_stiffness, ContactLaw, ContactNames, ContactParams, DriveMode, FrictionLaw, PinStiffness,
-    RotorInputs, RotorParams, MAX_STEPS, PIN_DIAMETER, PIN_E,
+    RotorInputs, RotorParams, MAX_STEPS,
 };
 pub use restitution::{restitution_alpha, restitution_of_alpha, V_IN_MIN};
 

@@ -1,6 +1,6 @@
 //! Parameters and inputs of the rotor-bearing plant, their defaults (docs/model.md, parameters and defaults) and validation.
 
-use super::hertz::Hertz;
+use super::hertz::{Hertz, PIN_DIAMETER, PIN_E};
 use crate::backdrive::SlipLaw;
 use crate::geometry::within_gap;
 use crate::params::{check, Bounds, Choice, Indexed, Param, ParamError};
@@ -154,14 +154,12 @@ pub struct RotorParams {
     pub q0: [f64; 6],
 }
 
+/// Number of contacts (and of their switching functions): index 0 is the wall, 1 + i is pin i.
+pub(crate) const NC: usize = 1 + MAX_PINS;
+
 /// `max_steps`: the bound on internal integrator steps per communication step
 /// ([`super::Rotor::set_max_steps`]), an fmi2Integer parameter of the FMU.
 pub const MAX_STEPS: Param = Param::new("max_steps", "", Bounds::closed(1.0, f64::INFINITY));
-
-/// Young's modulus of the default steel pins, Pa.
-pub const PIN_E: f64 = 200e9;
-/// Diameter of the default pins (0.375 in), m.
-pub const PIN_DIAMETER: f64 = 0.375 * 0.0254;
 
 /// Default pin stiffness K_p = E A / L with the elastic length equal to the Appendix-A insertion
 /// 1.1 L_min (docs/model.md, contact stiffness: 8.1501e9 N/m).
@@ -195,7 +193,8 @@ impl Default for RotorParams {
             pin_angles: [0.0, PI / 2.0, PI, 1.5 * PI, 0.0, 0.0, 0.0, 0.0],
             pin_stiffness: PinStiffness::Given,
             hertz: Hertz::default(),
-            slip: SlipLaw::default(),
+            // The pins' default screw and motor (the rig's: self-locking).
+            slip: crate::pins::PinParams::default().slip_law(),
             friction_law: FrictionLaw::Regularised,
             v_reg: 1e-3,
             drive_mode: DriveMode::Torque,
