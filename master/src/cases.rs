@@ -11,11 +11,18 @@
 use crate::error::{suggest, Error, Result};
 use crate::located::{Lines, Located};
 use crate::sampling::{Design, Distribution, Draw, Sampler, SOBOL_MAX_SAMPLES, SOBOL_MAX_VARIABLES};
-use crate::study::Assignment;
 use serde::Deserialize;
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 use toml::Spanned;
+
+/// One `instance.variable = value` assignment (parameters, sweep values).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Assignment {
+    /// `instance.variable`.
+    pub name: Located<String>,
+    pub value: Located<toml::Value>,
+}
 
 /// The column that names the point of an ensemble at `[[sweep.case]]` points.
 pub const POINT: &str = "point";

@@ -6,10 +6,9 @@
 //! file and the index), writes the case's files as an in-process run would, and prints its
 //! progress (`progress T`) and at the end its table row (`row [..]`, JSON) on stdout.
 
+use crate::case_result::CaseResult;
 use crate::error::{Error, Result};
-use crate::output::{Manifest, STUDY_COPY};
 use crate::study::{Case, Study};
-use crate::sweep::{run_case, CaseResult, StudyOptions};
 use crate::sweep_table::{parse_outcome, Header, FIXED};
 use crate::system::{RunOptions, RunReport, RunStatus};
 use std::io::{BufRead, BufReader, Read};
@@ -126,44 +125,4 @@ pub(crate) fn run_in_child(
         _ => (None, None),
     };
     Ok(CaseResult { index: k, case, csv, summary, report, outcomes })
-}
-
-/// The child's side (`cosim run-case STUDY --index K --out DIR`): runs case `k` into `out_dir`
-/// and prints its row.
-pub fn child_main(study_file: &Path, k: usize, out_dir: &Path, run: RunOptions) -> Result<()> {
-    // The study the parent runs is the folder's copy (the file may have been edited since), and
-    // its FMUs must still be the ones the manifest names: else rows would mix two studies.
-    let manifest = Manifest::read(out_dir)?
-        .ok_or_else(|| Error::Usage(format!("{} has no manifest.json", out_dir.display())))?;
-    let copy = out_dir.join(STUDY_COPY);
-    let text =
-        std::fs::read_to_string(&copy).map_err(|e| Error::io(format!("reading {}", copy.display()), e))?;
-    let mut study = Study::parse(&text, study_file)?;
-    let fmus: Vec<(String, PathBuf)> =
-        study.fmus.iter().map(|f| (f.name.value.clone(), f.path.clone())).collect();
-    let now = Manifest::new(&study.name, study_file, &text, &fmus, study.case_count())?;
-    if let Some(why) = manifest.difference(&now) {
-        return Err(Error::Usage(format!("case {k}: {why} since the sweep started")));
-    }
-    let mds = study.model_descriptions()?;
-    study.check_sweep(&mds)?;
-    if k >= study.case_count() {
-        return Err(Error::Usage(format!("case {k} of a study with {} cases", study.case_count())));
-    }
-    let keep = study.keep_trajectories || study.sweep.is_none();
-    let files = keep.then(|| {
-        let d = out_dir.join("cases");
-        (d.join(format!("{k:04}.csv")), d.join(format!("{k:04}.json")))
-    });
-    let spec0 = study.spec(&mds, &study.case(0).values)?;
-    let header = Header {
-        values: study.sweep.as_ref().map(|s| s.value_columns()).unwrap_or_default(),
-        outcomes: spec0.record.iter().map(|r| format!("final:{}", spec0.full_name(*r))).collect(),
-    };
-    let opts = StudyOptions::default();
-    let case = study.case(k);
-    let r = run_case(&study, &mds, k, case, files, &opts, &run, &mut |t| println!("progress {t}"))?;
-    let row = header.format(k, &r.case, &r.report, &r.outcomes);
-    println!("row {}", serde_json::to_string(&row).expect("strings serialise"));
-    Ok(())
 }

@@ -14,13 +14,16 @@
 
 pub mod archive;
 pub mod cache;
+pub mod case_result;
 pub mod cases;
+pub mod child;
 pub mod converge;
 pub mod convert;
 pub mod crash;
 pub mod error;
 pub mod instance;
 pub mod isolate;
+pub mod load;
 pub mod located;
 pub mod merge;
 pub mod model_description;

@@ -268,7 +268,7 @@ fn main() -> ExitCode {
                 let _ = signal_hook::flag::register(sig, cancel.clone());
             }
             let run = RunOptions { logging_on: fmu_logging, cancel: Some(cancel), ..RunOptions::default() };
-            match master::isolate::child_main(&study, index, &out, run) {
+            match master::child::child_main(&study, index, &out, run) {
                 Ok(()) => 0,
                 Err(e) => fail(&e),
             }
@@ -373,7 +373,7 @@ fn converge(study: PathBuf, steps: Vec<f64>, tol: master::converge::Tolerance, f
         eprintln!("error: {problem}");
         return 2;
     }
-    let study = match Study::load(&study) {
+    let study = match master::load::study(&study) {
         Ok(s) => s,
         Err(e) => return fail(&e),
     };
@@ -406,7 +406,7 @@ fn run(study: PathBuf, f: RunFlags) -> u8 {
         eprintln!("error: {problem}");
         return 2;
     }
-    let study = match Study::load(&study) {
+    let study = match master::load::study(&study) {
         Ok(s) => s,
         Err(e) => return fail(&e),
     };
@@ -540,7 +540,7 @@ fn check_study(path: PathBuf) -> u8 {
         return 2;
     }
     let checked = (|| -> master::Result<(Study, master::system::SystemSpec)> {
-        let mut study = Study::load(&path)?;
+        let mut study = master::load::study(&path)?;
         let mds = study.model_descriptions()?;
         study.check_sweep(&mds)?;
         let spec = study.spec(&mds, &[])?;
@@ -833,7 +833,7 @@ fn export_ssp(study: &Path, output: &Path, case: Option<String>, ssv: bool) -> u
         eprintln!("error: {problem}");
         return 2;
     }
-    let study = match Study::load(study) {
+    let study = match master::load::study(study) {
         Ok(s) => s,
         Err(e) => return fail(&e),
     };

@@ -5,7 +5,7 @@
 //! the closest existing name. Unknown keys are errors (a typo must not be silently ignored).
 
 use crate::archive::{self, Limits};
-pub use crate::cases::Case;
+pub use crate::cases::{Assignment, Case};
 use crate::cases::{RawSweep, Sweep};
 pub use crate::convert::convert_value;
 use crate::error::{suggest, Error, Result};
@@ -28,14 +28,6 @@ pub const MAX_STEPS: u64 = 1_000_000_000;
 
 /// A step must span at least this many units in the last place of the run's times.
 const STEP_RESOLUTION: f64 = 1e6;
-
-/// One `instance.variable = value` assignment (parameters, sweep values).
-#[derive(Debug, Clone, PartialEq)]
-pub struct Assignment {
-    /// `instance.variable`.
-    pub name: Located<String>,
-    pub value: Located<toml::Value>,
-}
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct FmuEntry {
@@ -380,13 +372,9 @@ impl Study {
         Ok(study)
     }
 
-    /// Reads and parses a study file (structure only; [`Study::spec`] checks it against FMUs),
-    /// or the study of an SSP ([`crate::ssp`]).
+    /// Reads and parses a study TOML file (structure only; [`Study::spec`] checks it against
+    /// FMUs). [`crate::load::study`] also takes an SSP.
     pub fn load(file: &Path) -> Result<Study> {
-        // An SSP (`.ssp` archive or `.ssd`) is run as the study it describes.
-        if crate::ssp::is_ssp(file) {
-            return crate::ssp::load(file, &Default::default());
-        }
         let text = std::fs::read_to_string(file)
             .map_err(|e| Error::io(format!("reading study file {}", file.display()), e))?;
         Study::parse(&text, file)

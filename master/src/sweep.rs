@@ -140,24 +140,7 @@ impl std::fmt::Debug for StudyOptions {
     }
 }
 
-/// One case's result.
-#[derive(Debug)]
-pub struct CaseResult {
-    pub index: usize,
-    pub case: Case,
-    /// The case's trajectory and summary (`None` when the study keeps no trajectories).
-    pub csv: Option<PathBuf>,
-    pub summary: Option<PathBuf>,
-    pub report: RunReport,
-    /// The final values and what the observer derived from the case.
-    pub outcomes: Vec<(String, Outcome)>,
-}
-
-impl CaseResult {
-    pub fn name(&self) -> &str {
-        &self.case.name
-    }
-}
+pub use crate::case_result::CaseResult;
 
 #[derive(Debug)]
 pub struct StudyOutcome {

@@ -123,7 +123,7 @@ impl Observers for EnsembleMetrics {
 
     fn observer(&self, _index: usize, case: &Case) -> Box<dyn CaseObserver> {
         // Checked on case 0 before the run; a case whose values break it gets the defaults.
-        let setup = crate::runner::setup_for(&self.study, &self.mds, case, &self.layout)
+        let setup = crate::analysis::setup_for(&self.study, &self.mds, case, &self.layout)
             .unwrap_or_else(|_| Setup::appendix_a());
         Box::new(MetricsObserver::new(self.layout.clone(), setup, self.options.clone()))
     }

@@ -19,12 +19,12 @@
 //!
 //! Every chart keeps its legend in a column to the right of the plot, clear of the data.
 
-use crate::ensemble_report::Csv;
+use crate::analysis::{sanitize, Divergence};
+use crate::csv_table::Csv;
 use crate::metrics::Layout;
 use crate::plots::{
     captioned, decimate, finish, line_key, root, wrap, Figure, Res, FONT, ORBIT, PALETTE, PIN, WALL,
 };
-use crate::runner::{sanitize, Divergence};
 use crate::table::Table;
 use crate::{Error, Result};
 use master::statistics::{event_stats, EventStats, CONFIDENCE};

@@ -3,44 +3,17 @@
 //! `statistics.csv` (and `sensitivity.csv` for Sobol' designs), so that `pinstudy report` on a
 //! folder gives the same page as the run that wrote it.
 
+use crate::analysis::{description_of, setup_for, Analysis};
 use crate::ensemble_plots::{self as ep, DivergenceCurve};
 use crate::metrics::{self, Options};
 use crate::plots::Figure;
 use crate::report::relative_link;
-use crate::runner::{description_of, setup_for, Analysis};
 use crate::{io_err, Error, Result};
 use master::sweep::StudyOutcome;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-/// A CSV file as a header and rows of strings.
-pub struct Csv {
-    pub header: Vec<String>,
-    pub rows: Vec<Vec<String>>,
-}
-
-impl Csv {
-    pub fn read(path: &Path) -> Result<Csv> {
-        let mut rd =
-            csv::Reader::from_path(path).map_err(|e| Error::Invalid(format!("{}: {e}", path.display())))?;
-        let header = rd
-            .headers()
-            .map_err(|e| Error::Invalid(format!("{}: {e}", path.display())))?
-            .iter()
-            .map(String::from)
-            .collect();
-        let rows = rd
-            .records()
-            .map(|r| r.map(|r| r.iter().map(String::from).collect()))
-            .collect::<std::result::Result<_, _>>()
-            .map_err(|e| Error::Invalid(format!("{}: {e}", path.display())))?;
-        Ok(Csv { header, rows })
-    }
-
-    pub fn col(&self, name: &str) -> Option<usize> {
-        self.header.iter().position(|h| h == name)
-    }
-}
+pub use crate::csv_table::Csv;
 
 /// A number as the report shows it: 4 significant digits.
 fn num(s: &str) -> String {
@@ -58,7 +31,7 @@ pub fn write(outcome: &StudyOutcome, analysis: &Analysis, study_file: &Path, png
     let mut md = format!("# {title}\n\n{}\n\n", description_of(study_file));
     // The warning `run` printed, where the reader of the figures sees it.
     if let Ok(mds) = outcome.study.model_descriptions() {
-        for w in crate::runner::fine_perturbations(&outcome.study, &mds, &analysis.layout) {
+        for w in crate::analysis::fine_perturbations(&outcome.study, &mds, &analysis.layout) {
             let _ = writeln!(md, "> **Warning:** {w}\n");
         }
     }

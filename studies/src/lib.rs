@@ -4,6 +4,7 @@
 //! * [`metrics`]: run metrics of a rotor in a retainer bearing with pins ([`metrics::Metrics`]).
 //! * [`plots`]: orbit, radius, speed and sweep plots as SVG.
 //! * [`report`]: a Markdown page gathering a study's runs.
+//! * [`analysis`]: what a study file asks of pinstudy (`[analysis]`) and each case's geometry.
 //! * [`runner`]: run a study file through the master and analyse every case.
 //! * [`ensemble`], [`ensemble_report`]: metrics of random ensembles computed as each case runs,
 //!   and the report of their probabilities, distributions and sensitivity indices.
@@ -14,6 +15,8 @@
 //! names are set in [`metrics::Layout`], the geometry in [`metrics::Setup`].
 #![forbid(unsafe_code)]
 
+pub mod analysis;
+pub mod csv_table;
 pub mod ensemble;
 pub mod ensemble_plots;
 pub mod ensemble_report;
