@@ -11,7 +11,7 @@ pub use crate::convert::convert_value;
 use crate::error::{suggest, Error, Result};
 pub use crate::located::Located;
 use crate::located::{toml_error, Lines};
-use crate::model_description::ModelDescription;
+use crate::model_description::{readable, ModelDescription};
 pub use crate::order::topological_order;
 use crate::system::{Algorithm, SystemSpec};
 use check::Checker;
@@ -633,9 +633,12 @@ impl Parse<'_> {
         if step < ulp * STEP_RESOLUTION {
             return Err(self.err(
                 at,
+                // Short numbers: a time of 1e300 printed in full is 300 digits (issue 32 item 13).
                 format!(
-                    "experiment.step ({step}) is below the time resolution at t = {t_max} (a step there \
+                    "experiment.step ({}) is below the time resolution at t = {} (a step there \
                      is represented to {ulp:e} s): use a step of at least {:e}",
+                    readable(step),
+                    readable(t_max),
                     ulp * STEP_RESOLUTION
                 ),
                 None,

@@ -46,6 +46,9 @@ impl std::str::FromStr for Shard {
     }
 }
 
+/// The most shards a sweep is split into: as many as the cases of the largest sweep.
+pub const MAX_SHARDS: usize = crate::cases::MAX_CASES;
+
 impl Shard {
     /// `--shard auto`: the shard of this task of a Slurm job array (SLURM_ARRAY_TASK_ID,
     /// SLURM_ARRAY_TASK_MIN, SLURM_ARRAY_TASK_COUNT, and SLURM_ARRAY_TASK_STEP when the array
@@ -69,13 +72,15 @@ impl Shard {
             if id < min || (id - min) % step != 0 {
                 return Err(format!("SLURM_ARRAY_TASK_ID {id} is not in the array {min}..:{step}"));
             }
-            let index = (id - min) / step + 1;
+            let index = ((id - min) / step).saturating_add(1);
             return Shard::try_new(index, count).map_err(|e| format!("from Slurm's variables: {e}"));
         }
         if let Some(i) = num("JOB_COMPLETION_INDEX")? {
             let count =
                 shards.ok_or("JOB_COMPLETION_INDEX is set: give the job's completions as --shards N")?;
-            return Shard::try_new(i + 1, count).map_err(|e| format!("from JOB_COMPLETION_INDEX: {e}"));
+            // An index near the top of usize does not wrap to shard 0 (issue 32 item 13).
+            return Shard::try_new(i.saturating_add(1), count)
+                .map_err(|e| format!("from JOB_COMPLETION_INDEX: {e}"));
         }
         Err("--shard auto needs a Slurm job array (SLURM_ARRAY_TASK_ID) or a Kubernetes Indexed Job \
              (JOB_COMPLETION_INDEX with --shards N); neither is set"
@@ -85,6 +90,11 @@ impl Shard {
     fn try_new(index: usize, count: usize) -> std::result::Result<Shard, String> {
         if count == 0 || index == 0 || index > count {
             return Err(format!("shard {index} of {count}: need 1 <= I <= N"));
+        }
+        if count > MAX_SHARDS {
+            return Err(format!(
+                "{count} shards: at most {MAX_SHARDS} (one shard per case of the largest sweep)"
+            ));
         }
         Ok(Shard { index, count })
     }
@@ -658,4 +668,32 @@ pub(crate) fn run_case(
     }
     let (csv, summary) = files.map_or((None, None), |(c, j)| (Some(c), Some(j)));
     Ok(CaseResult { index: k, case, csv, summary, report, outcomes })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Shard, MAX_SHARDS};
+
+    /// Issue 32 item 13: an index at the top of usize is refused, not wrapped to shard 0, and a
+    /// shard count above the largest sweep is refused.
+    #[test]
+    fn shard_indices_and_counts_do_not_wrap() {
+        let env = |vars: &'static [(&'static str, &'static str)]| {
+            move |k: &str| vars.iter().find(|v| v.0 == k).map(|v| v.1.to_string())
+        };
+        let e = Shard::auto(env(&[("JOB_COMPLETION_INDEX", "18446744073709551615")]), Some(4)).unwrap_err();
+        assert!(e.contains("18446744073709551615 of 4"), "{e}");
+        let e = Shard::auto(
+            env(&[
+                ("SLURM_ARRAY_TASK_ID", "1"),
+                ("SLURM_ARRAY_TASK_MIN", "1"),
+                ("SLURM_ARRAY_TASK_COUNT", "99999999999"),
+            ]),
+            None,
+        )
+        .unwrap_err();
+        assert!(e.contains(&format!("at most {MAX_SHARDS}")), "{e}");
+        let ok = Shard::auto(env(&[("JOB_COMPLETION_INDEX", "2")]), Some(4)).unwrap();
+        assert_eq!((ok.index, ok.count), (3, 4));
+    }
 }

@@ -256,3 +256,12 @@ fn nan_and_inf_are_refused_with_their_line() {
         assert_eq!(e.line, line, "{tail}: {e}");
     }
 }
+
+/// Issue 32 item 13: the step-resolution message prints short numbers, not 300 digits.
+#[test]
+fn the_step_resolution_message_is_short() {
+    let f = Fixture::new();
+    let e = f.error("[experiment]\nstop = 1e300\nstep = 1.0\n[fmu.a]\npath = \"src.fmu\"\n");
+    assert!(e.message.contains("below the time resolution at t = 1e300"), "{e}");
+    assert!(e.message.len() < 300, "{} characters: {e}", e.message.len());
+}
