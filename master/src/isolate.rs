@@ -17,6 +17,32 @@ use std::process::{Command, Stdio};
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
+/// How long a child asked to stop (SIGTERM) may take before it is killed (SIGKILL): it stops
+/// at its next communication point, which a healthy FMU reaches in far less.
+pub const GRACE: Duration = Duration::from_secs(5);
+
+/// How much of a child's stderr is kept: its last 64 KiB (the messages before a crash), so a
+/// chatty FMU cannot fill the parent's memory.
+const STDERR_KEPT: usize = 64 << 10;
+
+/// The last [`STDERR_KEPT`] bytes of `r`, read to its end.
+fn tail_of(mut r: impl Read) -> String {
+    let (mut kept, mut buf) = (Vec::new(), [0u8; 8192]);
+    while let Ok(n) = r.read(&mut buf) {
+        if n == 0 {
+            break;
+        }
+        kept.extend_from_slice(&buf[..n]);
+        if kept.len() > 2 * STDERR_KEPT {
+            kept.drain(..kept.len() - STDERR_KEPT);
+        }
+    }
+    if kept.len() > STDERR_KEPT {
+        kept.drain(..kept.len() - STDERR_KEPT);
+    }
+    String::from_utf8_lossy(&kept).into_owned()
+}
+
 /// The parent's side: runs case `k` in a child and reads back its result.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn run_in_child(
@@ -53,23 +79,30 @@ pub(crate) fn run_in_child(
         }
         (last_t, row)
     });
-    let err_reader = std::thread::spawn(move || {
-        let mut s = String::new();
-        let _ = stderr.read_to_string(&mut s);
-        s
-    });
-    let mut signalled = false;
+    let err_reader = std::thread::spawn(move || tail_of(&mut stderr));
+    // When the child was asked to stop (SIGTERM), and whether for its time limit.
+    let (mut signalled, mut timed_out): (Option<Instant>, bool) = (None, false);
     let status = loop {
         match child.try_wait() {
             Ok(Some(s)) => break s,
             Ok(None) => {}
             Err(e) => return Err(Error::io("waiting for a case's process", e)),
         }
-        // The parent was asked to stop: so is the child (it stops at its next step).
-        if !signalled && run.cancel.as_ref().is_some_and(|c| c.load(Ordering::Relaxed)) {
-            // SAFETY: a signal to our own child, whose pid we hold until it is reaped.
-            unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
-            signalled = true;
+        // The parent was asked to stop, or the case ran out of time: so is the child (it stops
+        // at its next step); one that does not within GRACE is killed, never left behind.
+        let cancelled = run.cancel.as_ref().is_some_and(|c| c.load(Ordering::Relaxed));
+        let late = run.case_timeout.is_some_and(|t| wall.elapsed() > t);
+        match signalled {
+            None if cancelled || late => {
+                timed_out = late && !cancelled;
+                // SAFETY: a signal to our own child, whose pid we hold until it is reaped.
+                unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+                signalled = Some(Instant::now());
+            }
+            Some(at) if at.elapsed() > GRACE => {
+                let _ = child.kill();
+            }
+            _ => {}
         }
         std::thread::sleep(Duration::from_millis(5));
     };
@@ -91,6 +124,19 @@ pub(crate) fn run_in_child(
         columns: Vec::new(),
     };
     let mut outcomes = Vec::new();
+    if timed_out {
+        let limit = run.case_timeout.unwrap_or_default().as_secs_f64();
+        report.status = RunStatus::Failed(Error::Usage(format!(
+            "case {k} ({}) exceeded --case-timeout {limit} s near t = {}: its process was stopped",
+            case.name, report.end_time
+        )));
+        log::warn!("case {k} ({}) exceeded --case-timeout {limit} s: stopped", case.name);
+        let (csv, summary) = match files {
+            Some((c, j)) if c.exists() => (Some(c), Some(j)),
+            _ => (None, None),
+        };
+        return Ok(CaseResult { index: k, case, csv, summary, report, outcomes });
+    }
     match row {
         Some(row) if row.len() == header.row().len() => {
             let first = FIXED.len() + header.values.len();

@@ -66,6 +66,11 @@ enum Command {
         /// Run each case in a child process, so that a crashing FMU fails only its case.
         #[arg(long)]
         isolate: bool,
+        /// With --isolate: a case whose child runs longer than this many seconds of wall time is
+        /// stopped (SIGTERM, then SIGKILL after 5 s) and `failed`. No default: how long a case
+        /// may take depends on its FMUs; a hung child is also stopped by SIGINT/SIGTERM.
+        #[arg(long, value_name = "SECONDS")]
+        case_timeout: Option<f64>,
         /// Turn on the FMUs' own debug logging (loggingOn = true).
         #[arg(long)]
         fmu_logging: bool,
@@ -240,7 +245,18 @@ fn main() -> ExitCode {
         log::set_max_level(level);
     }
     let code = match cli.command {
-        Command::Run { study, jobs, shard, shards, out, force, resume, isolate, fmu_logging } => {
+        Command::Run {
+            study,
+            jobs,
+            shard,
+            shards,
+            out,
+            force,
+            resume,
+            isolate,
+            case_timeout,
+            fmu_logging,
+        } => {
             let shard = match shard.as_deref().map(|s| match s {
                 "auto" => Shard::auto(|k| std::env::var(k).ok(), shards),
                 s => s.parse::<Shard>(),
@@ -252,12 +268,34 @@ fn main() -> ExitCode {
                     return ExitCode::from(2);
                 }
             };
-            let run_opts = RunFlags { jobs, shard, out, force, resume, isolate, fmu_logging };
+            let case_timeout = match case_timeout {
+                None => None,
+                Some(t) if t.is_finite() && t > 0.0 && isolate => Some(std::time::Duration::from_secs_f64(t)),
+                Some(t) if isolate => {
+                    eprintln!("error: --case-timeout {t}: give a positive number of seconds");
+                    return ExitCode::from(2);
+                }
+                Some(_) => {
+                    eprintln!(
+                        "error: --case-timeout needs --isolate (a case in this process cannot be stopped)"
+                    );
+                    return ExitCode::from(2);
+                }
+            };
+            let run_opts = RunFlags { jobs, shard, out, force, resume, isolate, case_timeout, fmu_logging };
             run(study, run_opts)
         }
         Command::Converge { study, args, jobs, out, force, resume } => {
-            let flags =
-                RunFlags { jobs, shard: None, out, force, resume, isolate: false, fmu_logging: false };
+            let flags = RunFlags {
+                jobs,
+                shard: None,
+                out,
+                force,
+                resume,
+                isolate: false,
+                case_timeout: None,
+                fmu_logging: false,
+            };
             let tol = args.tolerance();
             converge(study, args.steps, tol, flags)
         }
@@ -328,6 +366,7 @@ struct RunFlags {
     force: bool,
     resume: bool,
     isolate: bool,
+    case_timeout: Option<std::time::Duration>,
     fmu_logging: bool,
 }
 
@@ -357,7 +396,12 @@ fn study_options(f: RunFlags) -> std::result::Result<(StudyOptions, Signalled), 
         jobs: f.jobs.max(1),
         shard: f.shard,
         out: f.out,
-        run: RunOptions { logging_on: f.fmu_logging, cancel: Some(cancel), ..RunOptions::default() },
+        run: RunOptions {
+            logging_on: f.fmu_logging,
+            cancel: Some(cancel),
+            case_timeout: f.case_timeout,
+            ..RunOptions::default()
+        },
         progress: std::io::stderr().is_terminal(),
         observer: None,
         force: f.force,
@@ -881,7 +925,19 @@ fn run_ssp(ssp: &Path, opts: &master::ssp::ImportOptions, force: bool, fmu_loggi
         return fail(&Error::io(format!("writing {}", file.display()), e));
     }
     let out = Some(opts.out.clone().unwrap_or_else(|| PathBuf::from("results").join(&stem)));
-    run(file, RunFlags { jobs: 1, shard: None, out, force, resume: false, isolate: false, fmu_logging })
+    run(
+        file,
+        RunFlags {
+            jobs: 1,
+            shard: None,
+            out,
+            force,
+            resume: false,
+            isolate: false,
+            case_timeout: None,
+            fmu_logging,
+        },
+    )
 }
 
 /// `cosim run-single`: one FMU, no study file; the CSV and summary.json of a study's run.

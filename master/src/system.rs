@@ -291,6 +291,9 @@ pub struct RunOptions {
     /// Checked at every communication point: when set, the run stops there as
     /// [`RunStatus::Interrupted`] (the rows so far stay written).
     pub cancel: Option<Arc<std::sync::atomic::AtomicBool>>,
+    /// `--isolate`: the wall-time limit of one case's child process; past it the child gets
+    /// SIGTERM, then SIGKILL after [`crate::isolate::GRACE`].
+    pub case_timeout: Option<std::time::Duration>,
 }
 
 /// How a step of the whole system went.

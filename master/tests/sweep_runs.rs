@@ -361,6 +361,63 @@ fn an_isolated_case_that_aborts_fails_alone() {
     assert_eq!(o.status.signal(), Some(libc::SIGABRT));
 }
 
+/// Issue 32 item 5 (isolated_children_have_no_time_limit): a child stuck in fmi2DoStep (the
+/// FMU calls pause() for ever; the child's SIGTERM handler only sets a flag) is stopped at --case-timeout (SIGTERM, then SIGKILL), its case `failed`, the others complete,
+/// sweep.csv is written and no process is left behind.
+#[test]
+fn an_isolated_case_that_hangs_is_stopped_at_its_time_limit() {
+    let d = tempfile::tempdir().unwrap();
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fmus/fatal.c");
+    let so = d.path().join("fatal.so");
+    let ok =
+        Command::new("gcc").args(["-shared", "-fPIC", "-O1", "-DHANGS", "-o"]).arg(&so).arg(&src).status();
+    if !ok.is_ok_and(|s| s.success()) {
+        common::skip("gcc could not build tests/fmus/fatal.c");
+        return;
+    }
+    let xml = include_str!("fmus/fatal.xml");
+    let fmu = d.path().join("fatal.fmu");
+    common::zip_with(
+        &fmu,
+        &[
+            ("modelDescription.xml", xml.as_bytes()),
+            ("binaries/linux64/fatal.so", &std::fs::read(&so).unwrap()),
+        ],
+    );
+    std::fs::write(
+        d.path().join("s.toml"),
+        format!(
+            "[experiment]\nstop = 1.0\nstep = 0.01\n[fmu.f]\npath = \"{}\"\n[sweep.values]\n\"f.fatal_at\" = [1e300, 0.5, 1e300]\n",
+            fmu.display()
+        ),
+    )
+    .unwrap();
+    let started = std::time::Instant::now();
+    let o = run(d.path(), &["run", "s.toml", "--out", "iso", "--isolate", "--case-timeout", "2"]);
+    let took = started.elapsed().as_secs_f64();
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let table = read(d.path().join("iso/sweep.csv"));
+    assert_eq!(statuses(&table), ["completed", "failed", "completed"], "{table}");
+    assert!(table.lines().nth(2).unwrap().contains("exceeded --case-timeout 2 s"), "{table}");
+    // 2 s, at most 5 s more for SIGKILL, and the two quick cases.
+    assert!(took < 15.0, "{took} s");
+    // No child left: none of this test's cosim run-case processes is alive.
+    let ps = Command::new("pgrep")
+        .args(["-f", &format!("run-case {}", d.path().join("s.toml").display())])
+        .output();
+    if let Ok(ps) = ps {
+        assert!(
+            String::from_utf8_lossy(&ps.stdout).trim().is_empty(),
+            "left behind: {}",
+            String::from_utf8_lossy(&ps.stdout)
+        );
+    }
+    // Without --isolate the limit cannot be kept: refused.
+    let o = run(d.path(), &["run", "s.toml", "--out", "plain", "--case-timeout", "2"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("--case-timeout needs --isolate"), "{}", text(&o));
+}
+
 #[test]
 fn a_write_error_leaves_whole_rows_and_a_failed_summary() {
     let Some(fmu) = dahlquist() else { return };

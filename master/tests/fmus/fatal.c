@@ -2,6 +2,7 @@
  * time in output `t` (vr 0) and returns fmi2Fatal from fmi2DoStep once t reaches the parameter
  * `fatal_at` (vr 1), with a log message. Another exporter than ours, by construction. */
 #include "fmi2_min.h"
+#include <unistd.h>
 
 typedef struct {
     fmi2CallbackFunctions cb;
@@ -36,6 +37,9 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean np) {
     if (t + h >= C->fatal_at - 1e-12) {
 #ifdef ABORTS
         abort(); /* built with -DABORTS: the process dies inside fmi2DoStep */
+#endif
+#ifdef HANGS
+        for (;;) pause(); /* built with -DHANGS: stuck inside fmi2DoStep, deaf to SIGTERM */
 #endif
         if (C->cb.logger) C->cb.logger(C->cb.componentEnvironment, C->name, fmi2Fatal, "logStatusFatal",
                                        "unrecoverable fault at t = %g", t + h);
