@@ -321,19 +321,18 @@ fn shard_auto_reads_slurm_and_kubernetes() {
     assert!(text(&o).contains("neither is set"), "{}", text(&o));
 }
 
-#[test]
-fn an_isolated_case_that_aborts_fails_alone() {
-    let d = tempfile::tempdir().unwrap();
+/// `dir/s.toml`: a sweep of three cases of tests/fmus/fatal.c built with `flag`, the middle one
+/// reaching its fault at t = 0.5; false (with a skip message) when gcc cannot build it.
+fn fatal_sweep(dir: &Path, flag: &str) -> bool {
     let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fmus/fatal.c");
-    let so = d.path().join("fatal.so");
-    let ok =
-        Command::new("gcc").args(["-shared", "-fPIC", "-O1", "-DABORTS", "-o"]).arg(&so).arg(&src).status();
+    let so = dir.join("fatal.so");
+    let ok = Command::new("gcc").args(["-shared", "-fPIC", "-O1", flag, "-o"]).arg(&so).arg(&src).status();
     if !ok.is_ok_and(|s| s.success()) {
         common::skip("gcc could not build tests/fmus/fatal.c");
-        return;
+        return false;
     }
     let xml = include_str!("fmus/fatal.xml");
-    let fmu = d.path().join("fatal.fmu");
+    let fmu = dir.join("fatal.fmu");
     common::zip_with(
         &fmu,
         &[
@@ -342,13 +341,22 @@ fn an_isolated_case_that_aborts_fails_alone() {
         ],
     );
     std::fs::write(
-        d.path().join("s.toml"),
+        dir.join("s.toml"),
         format!(
             "[experiment]\nstop = 1.0\nstep = 0.01\n[fmu.f]\npath = \"{}\"\n[sweep.values]\n\"f.fatal_at\" = [1e300, 0.5, 1e300]\n",
             fmu.display()
         ),
     )
     .unwrap();
+    true
+}
+
+#[test]
+fn an_isolated_case_that_aborts_fails_alone() {
+    let d = tempfile::tempdir().unwrap();
+    if !fatal_sweep(d.path(), "-DABORTS") {
+        return;
+    }
     let o = run(d.path(), &["run", "s.toml", "--out", "iso", "--isolate", "--jobs", "2"]);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     let table = read(d.path().join("iso/sweep.csv"));
@@ -367,31 +375,9 @@ fn an_isolated_case_that_aborts_fails_alone() {
 #[test]
 fn an_isolated_case_that_hangs_is_stopped_at_its_time_limit() {
     let d = tempfile::tempdir().unwrap();
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fmus/fatal.c");
-    let so = d.path().join("fatal.so");
-    let ok =
-        Command::new("gcc").args(["-shared", "-fPIC", "-O1", "-DHANGS", "-o"]).arg(&so).arg(&src).status();
-    if !ok.is_ok_and(|s| s.success()) {
-        common::skip("gcc could not build tests/fmus/fatal.c");
+    if !fatal_sweep(d.path(), "-DHANGS") {
         return;
     }
-    let xml = include_str!("fmus/fatal.xml");
-    let fmu = d.path().join("fatal.fmu");
-    common::zip_with(
-        &fmu,
-        &[
-            ("modelDescription.xml", xml.as_bytes()),
-            ("binaries/linux64/fatal.so", &std::fs::read(&so).unwrap()),
-        ],
-    );
-    std::fs::write(
-        d.path().join("s.toml"),
-        format!(
-            "[experiment]\nstop = 1.0\nstep = 0.01\n[fmu.f]\npath = \"{}\"\n[sweep.values]\n\"f.fatal_at\" = [1e300, 0.5, 1e300]\n",
-            fmu.display()
-        ),
-    )
-    .unwrap();
     let started = std::time::Instant::now();
     let o = run(d.path(), &["run", "s.toml", "--out", "iso", "--isolate", "--case-timeout", "2"]);
     let took = started.elapsed().as_secs_f64();
