@@ -17,6 +17,7 @@ pub mod cache;
 pub mod case_result;
 pub mod cases;
 pub mod child;
+pub mod cli_args;
 pub mod converge;
 pub mod convert;
 pub mod crash;

@@ -2,6 +2,7 @@
 
 use clap::{Parser, Subcommand};
 use master::archive::Limits;
+use master::cli_args::OutputArgs;
 use master::error::Error;
 use master::instance::{Fmu, Instance, InstanceOptions, StepOutcome};
 use master::model_description::{readable, Causality, ModelDescription, Value};
@@ -54,15 +55,8 @@ enum Command {
         /// The number of shards, with `--shard auto` under Kubernetes (or to override Slurm's).
         #[arg(long)]
         shards: Option<usize>,
-        /// Output folder (overrides the study's [output] dir).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Empty an output folder that holds another study's results, instead of refusing it.
-        #[arg(long)]
-        force: bool,
-        /// Keep the cases already final in the output folder's table and run the rest.
-        #[arg(long)]
-        resume: bool,
+        #[command(flatten)]
+        output: OutputArgs,
         /// Run each case in a child process, so that a crashing FMU fails only its case.
         #[arg(long)]
         isolate: bool,
@@ -85,15 +79,8 @@ enum Command {
         /// Cases run in parallel.
         #[arg(long, short, default_value_t = 1)]
         jobs: usize,
-        /// Output folder (overrides the study's [output] dir); one folder per step inside.
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Replace earlier results of cosim in the step folders.
-        #[arg(long)]
-        force: bool,
-        /// Keep the cases already final in each step folder and run the rest.
-        #[arg(long)]
-        resume: bool,
+        #[command(flatten)]
+        output: OutputArgs,
     },
     /// Join the shards of a sweep (sweep-shard-I-of-N.csv in one or more folders) into the
     /// study's sweep.csv, statistics.csv and sensitivity.csv, in the first folder.
@@ -250,9 +237,7 @@ fn main() -> ExitCode {
             jobs,
             shard,
             shards,
-            out,
-            force,
-            resume,
+            output: OutputArgs { out, force, resume },
             isolate,
             case_timeout,
             fmu_logging,
@@ -285,7 +270,7 @@ fn main() -> ExitCode {
             let run_opts = RunFlags { jobs, shard, out, force, resume, isolate, case_timeout, fmu_logging };
             run(study, run_opts)
         }
-        Command::Converge { study, args, jobs, out, force, resume } => {
+        Command::Converge { study, args, jobs, output: OutputArgs { out, force, resume } } => {
             let flags = RunFlags {
                 jobs,
                 shard: None,

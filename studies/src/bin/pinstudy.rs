@@ -6,6 +6,7 @@
 #![forbid(unsafe_code)]
 
 use clap::{Parser, Subcommand};
+use master::cli_args::OutputArgs;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -57,15 +58,8 @@ enum Cmd {
         /// Run only shard I of N of the cases (I/N).
         #[arg(long)]
         shard: Option<master::sweep::Shard>,
-        /// Output folder (default: the study's [output] dir).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Empty an output folder that holds another study's results instead of refusing it.
-        #[arg(long)]
-        force: bool,
-        /// Keep the cases already final in the output folder's table and run the rest.
-        #[arg(long)]
-        resume: bool,
+        #[command(flatten)]
+        output: OutputArgs,
     },
     /// Run a study at several communication steps with the same cases (cosim converge) with
     /// its metrics, and write convergence.csv and convergence.md into its output folder.
@@ -76,15 +70,8 @@ enum Cmd {
         /// Cases run in parallel.
         #[arg(long, default_value_t = 2)]
         jobs: usize,
-        /// Output folder (default: the study's [output] dir); one folder per step inside.
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Replace earlier results of cosim in the step folders.
-        #[arg(long)]
-        force: bool,
-        /// Keep the cases already final in each step folder and run the rest.
-        #[arg(long)]
-        resume: bool,
+        #[command(flatten)]
+        output: OutputArgs,
     },
     /// Metrics (JSON on stdout and <out>/<name>.metrics.json) and plots of one results CSV.
     Analyze {
@@ -134,7 +121,7 @@ fn run(cli: &Cli) -> Result<(), String> {
     let cfg = load_config(cli)?;
     let e = |e: studies::Error| e.to_string();
     match &cli.cmd {
-        Cmd::Run { study, jobs, shard, out, force, resume } => {
+        Cmd::Run { study, jobs, shard, output: OutputArgs { out, force, resume } } => {
             let opts = master::sweep::StudyOptions {
                 jobs: (*jobs).max(1),
                 shard: *shard,
@@ -155,7 +142,7 @@ fn run(cli: &Cli) -> Result<(), String> {
                 return Err(format!("{} case(s) failed; see the report", outcome.failed));
             }
         }
-        Cmd::Converge { study, args, jobs, out, force, resume } => {
+        Cmd::Converge { study, args, jobs, output: OutputArgs { out, force, resume } } => {
             let opts = master::sweep::StudyOptions {
                 jobs: (*jobs).max(1),
                 out: out.clone(),
