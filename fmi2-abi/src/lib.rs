@@ -16,12 +16,10 @@
 
 use std::os::raw::{c_char, c_double, c_int, c_uint, c_void};
 
-mod attributes;
 pub mod rules;
-mod value;
-pub use attributes::{Causality, Initial, Variability};
+pub use fmi_types::{BaseType, Value};
+pub use fmi_types::{Causality, Initial, Variability};
 pub use rules::{Function, Phase, Phases, CS_FUNCTIONS};
-pub use value::{BaseType, Value};
 
 pub type fmi2Component = *mut c_void;
 pub type fmi2ComponentEnvironment = *mut c_void;

@@ -16,10 +16,10 @@
 
 use crate::abi::*;
 use crate::instance::Instance;
-use crate::snapshot;
-use crate::variable::{Access, Type, Value};
-use crate::Model;
 use fmi2_abi::Function;
+use fmu_model::snapshot::{self, MAGIC};
+use fmu_model::token::OwnToken;
+use fmu_model::{Access, Model, Type, Value};
 use std::ffi::CStr;
 use std::os::raw::c_char;
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -114,7 +114,7 @@ pub unsafe fn instantiate<M: Model>(
     functions: *const fmi2CallbackFunctions,
     _visible: fmi2Boolean,
     logging: fmi2Boolean,
-    own_guid: &crate::description::OwnGuid<M>,
+    own_guid: &OwnToken<M>,
 ) -> fmi2Component {
     let made = catch_unwind(AssertUnwindSafe(|| -> Result<Box<Instance<M>>, String> {
         if functions.is_null() {
@@ -143,7 +143,7 @@ pub unsafe fn instantiate<M: Model>(
             Ok(g) => g,
             Err(e) => return refuse(e),
         };
-        let own = match own_guid.get() {
+        let own = match own_guid.get(crate::description::guid::<M>) {
             Ok(own) => own,
             Err(e) => return refuse(e),
         };
@@ -369,7 +369,7 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(
                 return Err("size is NULL".into());
             }
             let guid = i.guid().to_string();
-            let bytes = snapshot::encode(i.own_state(s as usize)?, &guid)?;
+            let bytes = snapshot::encode(i.own_state(s as usize)?, MAGIC, &guid)?;
             *size = bytes.len();
             Ok(fmi2OK)
         })
@@ -386,7 +386,7 @@ pub unsafe fn serialize_fmu_state<M: Model>(
     unsafe {
         with::<M>(c, Function::SerializeFMUstate, |i| {
             let guid = i.guid().to_string();
-            let bytes = snapshot::encode(i.own_state(s as usize)?, &guid)?;
+            let bytes = snapshot::encode(i.own_state(s as usize)?, MAGIC, &guid)?;
             if size < bytes.len() {
                 return Err(format!("buffer of {size} bytes is too small: the state needs {}", bytes.len()));
             }
@@ -410,7 +410,7 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
                 return Err("FMUstate is NULL".into());
             }
             let data = slice(bytes as *const u8, size, "serializedState")?;
-            let core = snapshot::decode::<M>(data, i.guid())?;
+            let core = snapshot::decode::<M, crate::Phase>(data, MAGIC, i.guid())?;
             if !(*s).is_null() {
                 *i.own_state(*s as usize)? = core;
             } else {

@@ -7,75 +7,38 @@
 
 use crate::abi::{fmi2CallbackFunctions, fmi2Status, rules, Function, Phases};
 use crate::logger::Logger;
-use crate::variable::{assign_value_references, Access, Type, Value, Variable};
-use crate::Model;
-use serde::{Deserialize, Serialize};
-use std::collections::HashMap;
+use crate::Core;
+use fmu_model::log::to_cstring;
+use fmu_model::states::States;
+use fmu_model::table::Table;
+use fmu_model::{Access, Model, Type, Value, Variable};
 use std::ffi::CString;
 
 pub use crate::abi::Phase;
-
-/// What a snapshot (`fmi2GetFMUstate`) captures: the model and the whole calling-sequence state.
-#[derive(Clone, Serialize, Deserialize)]
-pub struct Core<M> {
-    pub model: M,
-    pub phase: Phase,
-    pub time: f64,
-    pub start_time: f64,
-    pub stop_time: Option<f64>,
-    /// Inputs or parameters changed since the outputs were last computed.
-    pub dirty: bool,
-}
-
-impl<M: Model> Core<M> {
-    fn fresh() -> Self {
-        Core {
-            model: M::new(),
-            phase: Phase::Instantiated,
-            time: 0.0,
-            start_time: 0.0,
-            stop_time: None,
-            dirty: true,
-        }
-    }
-}
 
 /// Relative tolerance on `currentCommunicationPoint` (masters accumulate `t += h` and send
 /// e.g. 0.10000000000000003 for 0.1).
 pub const TIME_TOLERANCE: f64 = 1e-9;
 
-/// What the per-step calls check of a variable, kept apart from its declaration (name, texts,
-/// boxed accessors: some 200 bytes each) so that checking a call's references reads 2 bytes
-/// per reference.
-#[derive(Clone, Copy)]
-struct Slot {
-    ty: Type,
-    /// The phases in which `fmi2Set*` may write it ([`rules::settable_in`]).
-    settable: Phases,
-}
-
-impl Slot {
-    fn of<M>(v: &Variable<M>) -> Slot {
-        let phases: Vec<Phase> = (Phase::ALL.into_iter())
-            .filter(|&p| rules::settable_in(p, v.causality, v.variability, v.initial))
-            .collect();
-        Slot { ty: v.ty(), settable: Phases::of(&phases) }
-    }
+/// The phases in which `fmi2Set*` may write `v` ([`rules::settable_in`]).
+fn settable<M>(v: &Variable<M>) -> Phases {
+    let phases: Vec<Phase> = (Phase::ALL.into_iter())
+        .filter(|&p| rules::settable_in(p, v.causality, v.variability, v.initial))
+        .collect();
+    Phases::of(&phases)
 }
 
 pub struct Instance<M: Model> {
     pub logger: Logger,
-    vars: Vec<Variable<M>>,
-    /// One per variable, by value reference.
-    slots: Vec<Slot>,
+    table: Table<M>,
+    /// Where each variable may be set, by value reference: one byte each.
+    settable: Vec<Phases>,
     guid: String,
     pub core: Core<M>,
     /// Strings handed out by `fmi2GetString`, alive until the next call on this instance.
     strings: Vec<CString>,
-    /// FMU states made by this instance, by the address of their box: the `fmi2FMUstate`
-    /// handed out is that address, used as a key only (never dereferenced), so a stale or
-    /// foreign pointer is refused by the lookup.
-    states: HashMap<usize, Box<Core<M>>>,
+    /// FMU states made by this instance.
+    states: States<Core<M>>,
 }
 
 use Phase::*;
@@ -96,17 +59,16 @@ impl<M: Model> Instance<M> {
             logger.error(&msg);
             return Err(msg);
         }
-        let mut vars = M::variables();
-        assign_value_references(&mut vars);
-        let slots = vars.iter().map(Slot::of).collect();
+        let table = Table::new();
+        let settable = table.vars().iter().map(settable).collect();
         Ok(Instance {
             logger,
-            vars,
-            slots,
+            table,
+            settable,
             guid: own,
-            core: Core::fresh(),
+            core: Core::fresh(Instantiated),
             strings: Vec::new(),
-            states: HashMap::new(),
+            states: States::default(),
         })
     }
 
@@ -177,25 +139,17 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn reset(&mut self) -> Result<fmi2Status, String> {
-        self.core = Core::fresh();
+        self.core = Core::fresh(Instantiated);
         Ok(fmi2Status::fmi2OK)
     }
 
     /// `vr` names a variable of type `ty`.
     #[inline]
-    fn check_reference(&self, vr: u32, ty: Type) -> Result<Slot, String> {
-        match self.slots.get(vr as usize) {
-            Some(&s) if s.ty == ty => Ok(s),
-            _ => Err(self.bad_reference(vr, ty)),
-        }
-    }
-
-    #[cold]
-    #[inline(never)]
-    fn bad_reference(&self, vr: u32, ty: Type) -> String {
-        match self.vars.get(vr as usize) {
-            Some(v) => format!("value reference {vr} is {} ({}), not a {ty}", v.name, v.ty()),
-            None => format!("unknown {ty} value reference {vr}"),
+    fn check_reference(&self, vr: u32, ty: Type) -> Result<(), String> {
+        if self.table.is(vr, ty) {
+            Ok(())
+        } else {
+            Err(self.table.bad_reference(vr, ty, Type::as_str))
         }
     }
 
@@ -217,12 +171,8 @@ impl<M: Model> Instance<M> {
             self.check_reference(vr, ty)?;
         }
         self.refresh_outputs()?;
-        for (o, &vr) in out.iter_mut().zip(vrs) {
-            // Checked above: the reference exists and has this type.
-            if let Some(x) = read(&self.vars[vr as usize].access, &self.core.model) {
-                *o = x;
-            }
-        }
+        // Checked above: every reference exists and has this type.
+        self.table.read_into(&self.core.model, vrs, out, read);
         Ok(fmi2Status::fmi2OK)
     }
 
@@ -250,7 +200,7 @@ impl<M: Model> Instance<M> {
     ) -> Result<fmi2Status, String> {
         self.check_settable(function, ty, vrs)?;
         for (&vr, &x) in vrs.iter().zip(values) {
-            self.core.dirty |= write(&self.vars[vr as usize], &mut self.core.model, x)?;
+            self.core.dirty |= write(&self.table.vars()[vr as usize], &mut self.core.model, x)?;
         }
         Ok(fmi2Status::fmi2OK)
     }
@@ -259,7 +209,8 @@ impl<M: Model> Instance<M> {
     fn check_settable(&self, function: Function, ty: Type, vrs: &[u32]) -> Result<(), String> {
         self.require(function)?;
         for &vr in vrs {
-            if !self.check_reference(vr, ty)?.settable.contains(self.core.phase) {
+            self.check_reference(vr, ty)?;
+            if !self.settable[vr as usize].contains(self.core.phase) {
                 return Err(self.not_settable(vr));
             }
         }
@@ -269,7 +220,7 @@ impl<M: Model> Instance<M> {
     #[cold]
     #[inline(never)]
     fn not_settable(&self, vr: u32) -> String {
-        let v = &self.vars[vr as usize];
+        let v = &self.table.vars()[vr as usize];
         format!(
             "{} ({} {}) cannot be set in state {:?}",
             v.name,
@@ -294,7 +245,7 @@ impl<M: Model> Instance<M> {
         }
         self.refresh_outputs()?;
         for (i, &vr) in vrs.iter().enumerate() {
-            out(i, self.vars[vr as usize].get(&self.core.model));
+            out(i, self.table.vars()[vr as usize].get(&self.core.model));
         }
         Ok(fmi2Status::fmi2OK)
     }
@@ -309,7 +260,7 @@ impl<M: Model> Instance<M> {
     ) -> Result<fmi2Status, String> {
         self.check_settable(function, ty, vrs)?;
         for (i, &vr) in vrs.iter().enumerate() {
-            self.vars[vr as usize].set(&mut self.core.model, value(i))?;
+            self.table.vars()[vr as usize].set(&mut self.core.model, value(i))?;
             self.core.dirty = true;
         }
         Ok(fmi2Status::fmi2OK)
@@ -317,7 +268,7 @@ impl<M: Model> Instance<M> {
 
     /// Keep returned C strings alive until the next call, as the standard requires.
     pub fn hold_string(&mut self, s: String) -> *const std::os::raw::c_char {
-        self.strings.push(crate::logger::to_cstring(&s));
+        self.strings.push(to_cstring(&s));
         self.strings.last().map_or(std::ptr::null(), |c| c.as_ptr())
     }
 
@@ -360,21 +311,14 @@ impl<M: Model> Instance<M> {
         }
     }
 
-    /// Keep `state` and return its handle: the address of its box, which is unique among the
-    /// live states and never NULL.
+    /// Keep `state` and return its handle.
     pub fn adopt_state(&mut self, state: Core<M>) -> usize {
-        let state = Box::new(state);
-        let p = &*state as *const Core<M> as usize;
-        self.states.insert(p, state);
-        p
+        self.states.adopt(state)
     }
 
     /// A state made by this instance and not yet freed.
     pub fn own_state(&mut self, p: usize) -> Result<&mut Core<M>, String> {
-        match self.states.get_mut(&p) {
-            Some(state) => Ok(state),
-            None => Err(not_ours(p)),
-        }
+        self.states.get_mut(p)
     }
 
     pub fn restore_state(&mut self, p: usize) -> Result<fmi2Status, String> {
@@ -384,22 +328,15 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn free_state(&mut self, p: usize) -> Result<fmi2Status, String> {
-        match self.states.remove(&p) {
-            Some(_) => Ok(fmi2Status::fmi2OK),
-            None => Err(not_ours(p)),
-        }
+        self.states.free(p).map(|()| fmi2Status::fmi2OK)
     }
-}
-
-#[cold]
-fn not_ours(p: usize) -> String {
-    format!("FMU state {p:#x} was not created by this instance or was already freed")
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ModelInfo;
+    use fmu_model::ModelInfo;
+    use serde::{Deserialize, Serialize};
 
     /// An output `y = 2 u`, counting how often it is computed.
     #[derive(Clone, Serialize, Deserialize)]
@@ -481,10 +418,10 @@ mod tests {
 
     #[test]
     fn the_binarys_guid_is_computed_once_and_is_the_descriptions() {
-        let own = crate::description::OwnGuid::<Double>::new();
+        let own = fmu_model::token::OwnToken::<Double>::new();
         let g = crate::description::guid::<Double>().unwrap();
-        assert_eq!(own.get().unwrap(), g);
-        assert_eq!(own.get().unwrap(), g);
+        assert_eq!(own.get(crate::description::guid::<Double>).unwrap(), g);
+        assert_eq!(own.get(|| Err("computed again".into())).unwrap(), g);
     }
 
     #[test]

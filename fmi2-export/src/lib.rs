@@ -1,13 +1,14 @@
 //! FMI 2.0 co-simulation export: a Rust model becomes an FMU.
 //!
-//! A model implements [`Model`]: its variable table (one declaration per variable, with the
-//! accessors that read and write it), initialization and `do_step`. [`export_fmu!`] then emits
-//! the 34 `fmi2*` functions of a co-simulation FMU, each a thin `extern "C"` shim over the
-//! generic, safe `Instance` state machine. The same table generates `modelDescription.xml`
-//! ([`description`]), so the binary and its XML cannot disagree, and [`pack`] writes the `.fmu`.
+//! A model implements `fmu_model::Model` (the version-neutral interface: its variable table,
+//! initialization and `do_step`). [`export_fmu!`] then emits the 34 `fmi2*` functions of a
+//! co-simulation FMU, each a thin `extern "C"` shim over the generic, safe `Instance` state
+//! machine. The same table generates `modelDescription.xml` 2.0 ([`description`]), so the binary
+//! and its XML cannot disagree, and [`pack`] gives the archive's contents.
 //!
 //! The split follows the Reference FMUs (`model.c` over one shared `fmi2Functions.c`): the model
-//! knows nothing of the C ABI, this crate knows nothing of the model's physics.
+//! knows nothing of the C ABI, this crate knows nothing of the model's physics, and `fmi3-export`
+//! is the same glue for FMI 3.0 over the same model.
 
 #![deny(clippy::undocumented_unsafe_blocks)]
 
@@ -15,86 +16,17 @@ pub mod description;
 /// The C side, for [`export_fmu!`]'s expansion only: not an API.
 #[doc(hidden)]
 pub mod ffi;
-mod field;
 mod instance;
 mod logger;
 pub mod pack;
-pub mod snapshot;
-pub mod variable;
 
 pub use fmi2_abi as abi;
-/// What a serialized FMU state holds ([`snapshot`]): the model and the calling-sequence state.
-pub use instance::{Core, Phase};
-pub use variable::{Causality, Initial, Type, Value, Variability, Variable};
+pub use fmu_model as model;
+pub use instance::Phase;
 
-/// Static facts about a model that go into `modelDescription.xml`.
-#[derive(Debug, Clone, Copy)]
-pub struct ModelInfo {
-    /// `modelIdentifier`: the binary's file name and the `.fmu`'s base name.
-    pub identifier: &'static str,
-    /// `modelName`.
-    pub name: &'static str,
-    pub description: &'static str,
-    /// The model's own version (`version` attribute); part of the GUID.
-    pub version: &'static str,
-    pub author: &'static str,
-    /// `DefaultExperiment`.
-    pub start_time: f64,
-    pub stop_time: f64,
-    pub step_size: f64,
-    /// `canHandleVariableCommunicationStepSize`: true only if every step size gives the same
-    /// trajectory at common instants.
-    pub variable_step: bool,
-}
-
-/// A co-simulation model. The FMU's whole state is `Self`: cloning it is a snapshot
-/// (`fmi2GetFMUstate`), serializing it is `fmi2SerializeFMUstate`.
-pub trait Model: Clone + Send + serde::Serialize + serde::de::DeserializeOwned + 'static {
-    const INFO: ModelInfo;
-
-    /// Version of the serialized state's layout (`fmi2SerializeFMUstate`): bump it when the
-    /// model's fields change, so a blob from an older build is refused instead of misread.
-    const STATE_VERSION: u32 = 1;
-
-    /// A fresh instance with every parameter at its default (`fmi2Instantiate`, `fmi2Reset`).
-    fn new() -> Self;
-
-    /// The variable table: the only declaration of the FMU's interface. Value references must
-    /// be unique per type ([`variable::assign_value_references`] numbers them by position).
-    fn variables() -> Vec<Variable<Self>>;
-
-    /// `fmi2SetupExperiment`: the master's relative tolerance when it defines one
-    /// (`toleranceDefined`), for a model with an error-controlled integrator to use. Called
-    /// before the master sets parameters, so a tolerance parameter it sets afterwards takes
-    /// precedence. Default: ignored (a model without an integrator has no use for it).
-    fn setup_experiment(&mut self, tolerance: Option<f64>) {
-        let _ = tolerance;
-    }
-
-    /// `fmi2ExitInitializationMode`: check the parameters as a whole and build what depends on
-    /// them. An `Err` names the variable and its allowed range.
-    fn exit_initialization(&mut self, start_time: f64) -> Result<(), String>;
-
-    /// Advance from `time` by `step` (> 0), landing exactly on `time + step`, with the inputs
-    /// held at their current values.
-    fn do_step(&mut self, time: f64, step: f64) -> Result<(), String>;
-
-    /// Check a model restored by `fmi2DeSerializeFMUstate` with the rules it was built under
-    /// (those of `exit_initialization`): a blob with a correct checksum can still carry values
-    /// the model would have refused (a negative mass), and must not run. An `Err` names the
-    /// variable and its allowed range. Default: nothing to check.
-    fn validate(&self) -> Result<(), String> {
-        Ok(())
-    }
-
-    /// Bring outputs up to date after inputs or parameters changed (called lazily before a
-    /// `fmi2Get*` that follows a `fmi2Set*` that changed a value). The outputs must be a
-    /// function of the model's values: a set that changes none of them does not call this
-    /// again. Default: outputs are always current.
-    fn update_outputs(&mut self) -> Result<(), String> {
-        Ok(())
-    }
-}
+/// What a serialized FMU state of this glue holds (`fmu_model::snapshot`): the model and the
+/// FMI 2.0 calling-sequence state.
+pub type Core<M> = fmu_model::Core<M, Phase>;
 
 /// Emit the 34 `fmi2*` C functions of a co-simulation FMU for the model type `$model`.
 ///
@@ -149,7 +81,7 @@ macro_rules! export_fmu {
             ) -> fmi2Component {
                 ffi::instantiate::<M>(name, kind, guid, resources, functions, visible, logging, &GUID)
             }
-            static GUID: $crate::description::OwnGuid<M> = $crate::description::OwnGuid::new();
+            static GUID: $crate::model::token::OwnToken<M> = $crate::model::token::OwnToken::new();
             typed!(fmi2Instantiate: fmi2InstantiateTYPE);
             #[no_mangle]
             pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {

@@ -1,14 +1,8 @@
 //! Logging through the environment's callback, as FMI 2.0 prescribes.
 
 use crate::abi::*;
+use fmu_model::log::{to_cstring, Filter};
 use std::ffi::CString;
-
-/// Log categories this layer declares in `LogCategories`, in that order.
-pub const CATEGORIES: [(&str, &str); 3] = [
-    ("logEvents", "Model events: contacts, commands, state changes (OK-level, debug logging)"),
-    ("logStatusWarning", "Calls that returned fmi2Warning"),
-    ("logStatusError", "Calls that returned fmi2Error or fmi2Fatal, with the reason"),
-];
 
 /// The environment's logger plus which categories are on. `Copy` of the caller's callbacks:
 /// the standard lets the environment free its struct after `fmi2Instantiate`.
@@ -16,8 +10,7 @@ pub struct Logger {
     callback: fmi2CallbackLogger,
     env: fmi2ComponentEnvironment,
     instance: CString,
-    debug: bool,
-    enabled: [bool; CATEGORIES.len()],
+    filter: Filter,
 }
 
 // SAFETY: the environment pointer is opaque to us and only handed back to the callback; the
@@ -30,41 +23,20 @@ impl Logger {
             callback: callbacks.logger,
             env: callbacks.componentEnvironment,
             instance: to_cstring(instance),
-            debug,
-            enabled: [true; CATEGORIES.len()],
+            filter: Filter::new(debug),
         }
     }
 
     /// `fmi2SetDebugLogging`: with no categories, all of them.
     pub fn set_debug(&mut self, on: bool, categories: &[String]) -> Result<(), String> {
-        let mut idx = Vec::with_capacity(categories.len());
-        for c in categories {
-            match CATEGORIES.iter().position(|(n, _)| n == c) {
-                Some(i) => idx.push(i),
-                None => {
-                    let known: Vec<_> = CATEGORIES.iter().map(|(n, _)| *n).collect();
-                    return Err(format!("unknown log category {c:?}; known: {}", known.join(", ")));
-                }
-            }
-        }
-        self.debug = on;
-        if idx.is_empty() {
-            self.enabled = [on; CATEGORIES.len()];
-        } else {
-            for i in idx {
-                self.enabled[i] = on;
-            }
-        }
-        Ok(())
+        self.filter.set_debug(on, categories)
     }
 
     /// Errors and warnings always reach the environment (they explain a status code);
     /// OK-level messages only when debug logging is on for their category.
     pub fn log(&self, status: fmi2Status, category: &str, message: &str) {
         let Some(cb) = self.callback else { return };
-        let enabled = CATEGORIES.iter().position(|(n, _)| *n == category).is_some_and(|i| self.enabled[i]);
-        let always = status >= fmi2Status::fmi2Warning;
-        if !(always || (self.debug && enabled)) {
+        if !self.filter.passes(status >= fmi2Status::fmi2Warning, category) {
             return;
         }
         let category = to_cstring(category);
@@ -85,9 +57,4 @@ impl Logger {
     pub fn event(&self, message: &str) {
         self.log(fmi2Status::fmi2OK, "logEvents", message);
     }
-}
-
-/// A C string from Rust text; interior NULs (which C cannot carry) become spaces.
-pub fn to_cstring(s: &str) -> CString {
-    CString::new(s.replace('\0', " ")).unwrap_or_default()
 }

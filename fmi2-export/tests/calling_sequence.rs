@@ -71,8 +71,8 @@ impl Fmu {
 
     /// The binary's own name for a value reference, from the table it numbers.
     fn name_of(&self, vr: u32) -> String {
-        let mut vars = <fmu_dahlquist::Dahlquist as fmi2_export::Model>::variables();
-        fmi2_export::variable::assign_value_references(&mut vars);
+        let mut vars = <fmu_dahlquist::Dahlquist as fmu_model::Model>::variables();
+        fmu_model::variable::assign_value_references(&mut vars);
         vars.swap_remove(vr as usize).name
     }
 }

@@ -8,10 +8,11 @@
 //!     PROPTEST_CASES=100000 cargo test -p fmi2-export --test snapshot_fuzz -- --nocapture
 //! Each property prints how many cases it ran (one or more `decode` calls each).
 
-use fmi2_export::snapshot::{self, FORMAT_VERSION, MAGIC};
 use fmi2_export::Core;
-use fmi2_export::{Model, Phase, Value};
+use fmi2_export::Phase;
 use fmu_dahlquist::Dahlquist;
+use fmu_model::snapshot::{self, FORMAT_VERSION, MAGIC};
+use fmu_model::{Model, Value};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestCaseError, TestRunner};
 use std::cell::Cell;
@@ -99,13 +100,13 @@ fn valid_blob() -> Vec<u8> {
         stop: Some(2.0),
         dirty: false,
     };
-    snapshot::encode(&build(&spec), &guid()).unwrap()
+    snapshot::encode(&build(&spec), MAGIC, &guid()).unwrap()
 }
 
 /// decode in a way that would also catch a panic (decode runs inside `catch_unwind` in the FFI,
 /// but a panic there is still a bug: the message would be "internal error").
 fn decode(bytes: &[u8]) -> Result<Core<Dahlquist>, String> {
-    match std::panic::catch_unwind(|| snapshot::decode::<Dahlquist>(bytes, &guid())) {
+    match std::panic::catch_unwind(|| snapshot::decode::<Dahlquist, Phase>(bytes, MAGIC, &guid())) {
         Ok(r) => r,
         Err(_) => panic!(
             "snapshot::decode panicked on {} bytes: {:02x?}",
@@ -116,7 +117,7 @@ fn decode(bytes: &[u8]) -> Result<Core<Dahlquist>, String> {
 }
 
 fn reencode(c: &Core<Dahlquist>) -> Vec<u8> {
-    snapshot::encode(c, &guid()).unwrap()
+    snapshot::encode(c, MAGIC, &guid()).unwrap()
 }
 
 fn fnv1a(bytes: &[u8]) -> u64 {
@@ -332,7 +333,7 @@ fn mutations_of_a_valid_blob_are_refused() {
 fn any_state_round_trips_and_is_bound_to_its_guid() {
     run("round trips", spec(), |s| {
         let core = build(&s);
-        let blob = snapshot::encode(&core, &guid()).map_err(TestCaseError::fail)?;
+        let blob = snapshot::encode(&core, MAGIC, &guid()).map_err(TestCaseError::fail)?;
         let back = decode(&blob).map_err(TestCaseError::fail)?;
         prop_assert_eq!(reencode(&back), blob.clone(), "re-encoding differs");
         prop_assert_eq!(back.phase, core.phase);
@@ -340,9 +341,12 @@ fn any_state_round_trips_and_is_bound_to_its_guid() {
         prop_assert_eq!(back.stop_time.map(f64::to_bits), core.stop_time.map(f64::to_bits));
         // the same bytes are refused by an FMU with another GUID
         let other = "{00000000-0000-0000-0000-000000000000}";
-        prop_assert!(snapshot::decode::<Dahlquist>(&blob, other).is_err(), "accepted under another GUID");
+        prop_assert!(
+            snapshot::decode::<Dahlquist, Phase>(&blob, MAGIC, other).is_err(),
+            "accepted under another GUID"
+        );
         // and a blob written for another GUID is refused by this one
-        let foreign = snapshot::encode(&core, other).map_err(TestCaseError::fail)?;
+        let foreign = snapshot::encode(&core, MAGIC, other).map_err(TestCaseError::fail)?;
         prop_assert!(decode(&foreign).is_err(), "a foreign GUID's blob was accepted");
         Ok(())
     });

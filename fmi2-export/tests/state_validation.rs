@@ -3,9 +3,10 @@
 //! with the model's message; the valid state still decodes. And `Variable::check_real`: a
 //! model-dependent rule on top of the declared range, applied on both set paths.
 
-use fmi2_export::snapshot;
 use fmi2_export::Core;
-use fmi2_export::{Model, ModelInfo, Phase, Value, Variable};
+use fmi2_export::Phase;
+use fmu_model::snapshot::{self, MAGIC};
+use fmu_model::{Model, ModelInfo, Value, Variable};
 use serde::{Deserialize, Serialize};
 
 /// A mass on a spring: `m` must be positive once initialized; `x` at most `limit`.
@@ -82,11 +83,13 @@ fn core(m: f64) -> Core<Spring> {
 #[test]
 fn a_restored_state_is_validated() {
     let guid = fmi2_export::description::guid::<Spring>().unwrap();
-    let good = snapshot::encode(&core(2.0), &guid).unwrap();
-    assert_eq!(snapshot::decode::<Spring>(&good, &guid).unwrap().model.m, 2.0);
+    let good = snapshot::encode(&core(2.0), MAGIC, &guid).unwrap();
+    assert_eq!(snapshot::decode::<Spring, Phase>(&good, MAGIC, &guid).unwrap().model.m, 2.0);
     // Correctly framed and checksummed (encode does both), but a mass the model refuses.
-    let forged = snapshot::encode(&core(-1.0), &guid).unwrap();
-    let err = snapshot::decode::<Spring>(&forged, &guid).err().expect("a forged mass must be refused");
+    let forged = snapshot::encode(&core(-1.0), MAGIC, &guid).unwrap();
+    let err = snapshot::decode::<Spring, Phase>(&forged, MAGIC, &guid)
+        .err()
+        .expect("a forged mass must be refused");
     assert!(err.contains("m = -1") && err.contains("> 0"), "{err}");
 }
 

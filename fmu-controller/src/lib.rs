@@ -1,7 +1,7 @@
 //! The controller FMU: the variable table of docs/fmus.md mapped onto
 //! [`models::controller::Controller`]. No alarm logic here.
 
-use fmi2_export::{export_fmu, field, param, Model, ModelInfo, Variable};
+use fmu_model::{field, param, Model, ModelInfo, Variable};
 use models::controller::ProbeParams;
 use models::controller::{
     AntiWindup, ControlMode, Controller, ControllerInputs, ControllerOutputs, ControllerParams,
@@ -205,4 +205,4 @@ impl Model for ControllerFmu {
     }
 }
 
-export_fmu!(ControllerFmu);
+fmi2_export::export_fmu!(ControllerFmu);

@@ -1,7 +1,7 @@
 //! The pins FMU: the variable table of docs/fmus.md mapped onto [`models::pins::PinBank`].
 //! No actuator logic here.
 
-use fmi2_export::{declared, export_fmu, field, param, Model, ModelInfo, Variable};
+use fmu_model::{declared, field, param, Model, ModelInfo, Variable};
 use models::backdrive::Backdrive;
 use models::params::Choice;
 use models::pins::{LoadLaw, PinBank, PinInputs, PinMode, PinOutputs, PinParams, MAX_PINS};
@@ -283,4 +283,4 @@ impl Model for PinsFmu {
     }
 }
 
-export_fmu!(PinsFmu);
+fmi2_export::export_fmu!(PinsFmu);

@@ -1,7 +1,7 @@
 //! The rotor FMU: the variable table of docs/fmus.md mapped onto [`models::rotor::Rotor`].
 //! No physics here: forces, integration and diagnostics all live in `models`.
 
-use fmi2_export::{export_fmu, field, param, Model, ModelInfo, Variable};
+use fmu_model::{field, param, Model, ModelInfo, Variable};
 use models::backdrive::SlipLaw;
 use models::params::Choice;
 use models::pins::MAX_PINS;
@@ -395,4 +395,4 @@ impl RotorFmu {
     }
 }
 
-export_fmu!(RotorFmu);
+fmi2_export::export_fmu!(RotorFmu);

@@ -1,3 +1,4 @@
 fn main() {
-    fmi2_export::pack::main::<fmu_controller::ControllerFmu>()
+    use fmu_controller::ControllerFmu as M;
+    fmu_model::pack::main(<M as fmu_model::Model>::INFO.identifier, &[fmi2_export::pack::archive::<M>])
 }

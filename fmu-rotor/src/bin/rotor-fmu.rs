@@ -1,3 +1,4 @@
 fn main() {
-    fmi2_export::pack::main::<fmu_rotor::RotorFmu>()
+    use fmu_rotor::RotorFmu as M;
+    fmu_model::pack::main(<M as fmu_model::Model>::INFO.identifier, &[fmi2_export::pack::archive::<M>])
 }

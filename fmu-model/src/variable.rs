@@ -1,15 +1,17 @@
 //! The variable table: one declaration per FMU variable, carrying both its
 //! `modelDescription.xml` attributes and the accessors the binary uses.
 
-/// FMI 2.0 base type (one of fmi2-abi's, shared with the master).
-pub use fmi2_abi::BaseType as Type;
-pub use fmi2_abi::{rules, Causality, Initial, Value, Variability};
+/// The type a variable is read and written as: Real (FMI 3.0's Float64), Integer (Int32),
+/// Boolean, String.
+pub use fmi_types::BaseType as Type;
+use fmi_types::{attribute_rules as rules, Causality, Initial, Value, Variability};
 
 type Getter<M, T> = Box<dyn Fn(&M) -> T + Send + Sync>;
 type Setter<M, T> = Box<dyn Fn(&mut M, T) + Send + Sync>;
 type Check<M> = Box<dyn Fn(&M, f64) -> Result<(), String> + Send + Sync>;
 
 /// How the binary reads and writes a variable. A variable without a setter is read-only.
+#[allow(missing_docs)] // the variants are the types
 pub enum Access<M> {
     Real(Getter<M, f64>, Option<Setter<M, f64>>),
     Integer(Getter<M, i32>, Option<Setter<M, i32>>),
@@ -21,16 +23,25 @@ pub enum Access<M> {
 /// the role methods ([`parameter`](Variable::parameter), [`input`](Variable::input),
 /// [`output`](Variable::output), ...).
 pub struct Variable<M> {
+    /// `name`, structured (`pin[2].force`).
     pub name: String,
+    /// `description` (empty: none).
     pub description: String,
+    /// `causality`.
     pub causality: Causality,
+    /// `variability`.
     pub variability: Variability,
+    /// `initial`, where declared.
     pub initial: Option<Initial>,
+    /// The unit, one of [`crate::units::UNITS`].
     pub unit: Option<&'static str>,
+    /// Inclusive lower bound (`min`), enforced on every set.
     pub min: Option<f64>,
+    /// Inclusive upper bound (`max`), enforced on every set.
     pub max: Option<f64>,
     /// Filled in by [`assign_value_references`].
     pub value_reference: u32,
+    /// The accessors.
     pub access: Access<M>,
     /// A rule for a Real beyond its declared range, which depends on the model (see
     /// [`Variable::check_real`]).
@@ -80,6 +91,7 @@ impl<M> Variable<M> {
         v
     }
 
+    /// The type its accessors move.
     pub fn ty(&self) -> Type {
         match self.access {
             Access::Real(..) => Type::Real,
@@ -141,11 +153,13 @@ impl<M> Variable<M> {
         }
     }
 
+    /// Its unit, one of [`crate::units::UNITS`].
     pub fn unit(mut self, unit: &'static str) -> Self {
         self.unit = Some(unit);
         self
     }
 
+    /// Its description.
     pub fn doc(mut self, text: &str) -> Self {
         self.description = text.to_string();
         self
@@ -158,11 +172,13 @@ impl<M> Variable<M> {
         self
     }
 
+    /// An inclusive lower bound.
     pub fn min(mut self, min: f64) -> Self {
         self.min = Some(min);
         self
     }
 
+    /// An inclusive upper bound.
     pub fn max(mut self, max: f64) -> Self {
         self.max = Some(max);
         self
@@ -347,8 +363,8 @@ pub fn assign_value_references<M>(vars: &mut [Variable<M>]) {
 }
 
 /// Check the table against the rules third-party tools enforce (FMI-CHECKLIST.md): legal
-/// causality/variability/initial combinations ([`rules::legal`]), unique names, setters exactly
-/// where settable.
+/// causality/variability/initial combinations ([`rules::legal`], the same table in FMI 2.0 and
+/// 3.0), unique names, setters exactly where settable.
 pub fn check_table<M>(vars: &[Variable<M>]) -> Result<(), String> {
     let mut names = std::collections::HashSet::new();
     for v in vars {

@@ -1,13 +1,13 @@
 //! The enumerated attributes of a `<ScalarVariable>` in `modelDescription.xml` (FMI 2.0 section
-//! 2.2.7): written by the exporter, read by the master, so both use these and their strings are
-//! spelled once.
+//! 2.2.7, FMI 3.0 section 2.4.7): written by the exporters, read by the master, so all use these
+//! and their strings are spelled once.
 
 macro_rules! attribute {
     ($(#[$doc:meta])* $name:ident { $($variant:ident => $text:literal),+ $(,)? }) => {
         $(#[$doc])*
         #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
         pub enum $name {
-            $($variant),+
+            $(#[doc = concat!("`", $text, "`")] $variant),+
         }
 
         impl $name {

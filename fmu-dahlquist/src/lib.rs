@@ -3,7 +3,7 @@
 //! `x(t+h) = x e^{-kh} + u (1 - e^{-kh}) / k`. Any deviation in a tool is the tool's or the
 //! layer's, never the integrator's.
 
-use fmi2_export::{export_fmu, Model, ModelInfo, Variable};
+use fmu_model::{Model, ModelInfo, Variable};
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -84,4 +84,4 @@ impl Model for Dahlquist {
     }
 }
 
-export_fmu!(Dahlquist);
+fmi2_export::export_fmu!(Dahlquist);

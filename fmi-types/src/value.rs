@@ -1,5 +1,6 @@
-//! The four FMI 2.0 base types and a value of one of them: what `fmi2Get*`/`fmi2Set*` move, what
-//! a `start` attribute holds. One type for the exporter and the master.
+//! The four value types (FMI 2.0's base types Real, Integer, Boolean, String; FMI 3.0's Float64,
+//! Int32, Boolean, String) and a value of one of them: what a get or a set moves, what a `start`
+//! attribute holds. One type for the exporters and the master.
 
 use std::fmt;
 
@@ -7,9 +8,13 @@ use std::fmt;
 /// Integer here).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum BaseType {
+    /// `fmi2Real`, `fmi3Float64`: an f64.
     Real,
+    /// `fmi2Integer`, `fmi3Int32`: an i32.
     Integer,
+    /// `fmi2Boolean`, `fmi3Boolean`.
     Boolean,
+    /// `fmi2String`, `fmi3String`.
     String,
 }
 
@@ -31,8 +36,9 @@ impl fmt::Display for BaseType {
     }
 }
 
-/// A value of one of the four FMI 2.0 base types.
+/// A value of one of the four types.
 #[derive(Debug, Clone, PartialEq)]
+#[allow(missing_docs)] // the variants are the types
 pub enum Value {
     Real(f64),
     Integer(i32),
@@ -41,6 +47,7 @@ pub enum Value {
 }
 
 impl Value {
+    /// The type it is a value of.
     pub fn base_type(&self) -> BaseType {
         match self {
             Value::Real(_) => BaseType::Real,

@@ -1,3 +1,0 @@
-fn main() {
-    fmi2_export::pack::main::<fmu_dahlquist::Dahlquist>()
-}

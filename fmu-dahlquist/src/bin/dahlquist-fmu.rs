@@ -1,0 +1,4 @@
+fn main() {
+    use fmu_dahlquist::Dahlquist as M;
+    fmu_model::pack::main(<M as fmu_model::Model>::INFO.identifier, &[fmi2_export::pack::archive::<M>])
+}
