@@ -17,10 +17,10 @@
 use crate::abi::*;
 use crate::instance::Instance;
 use fmi2_abi::Function;
+use fmu_model::c_args::{panic_text, slice, slice_mut, text};
 use fmu_model::snapshot::{self, MAGIC};
 use fmu_model::token::OwnToken;
 use fmu_model::{Access, Model, Type, Value};
-use std::ffi::CStr;
 use std::os::raw::c_char;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
@@ -30,13 +30,6 @@ pub fn types_platform() -> *const c_char {
 
 pub fn version() -> *const c_char {
     fmi2_abi::VERSION_C.as_ptr()
-}
-
-fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
-    p.downcast_ref::<&str>()
-        .map(|s| s.to_string())
-        .or_else(|| p.downcast_ref::<String>().cloned())
-        .unwrap_or_else(|| "unknown panic".into())
 }
 
 /// Run `f` on the instance behind `c`: the one place that dereferences a component pointer.
@@ -65,43 +58,6 @@ unsafe fn with<M: Model>(
 fn refused<M: Model>(inst: &Instance<M>, function: Function, msg: &str) -> fmi2Status {
     inst.logger.error(&format!("{}: {msg}", function.name()));
     fmi2Error
-}
-
-#[cold]
-#[inline(never)]
-fn null_array(what: &str, n: usize) -> String {
-    format!("{what} is NULL but {n} values were requested")
-}
-
-/// A slice from a C array, refusing NULL unless the array is empty.
-unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str) -> Result<&'a [T], String> {
-    if n == 0 {
-        return Ok(&[]);
-    }
-    if p.is_null() {
-        return Err(null_array(what, n));
-    }
-    // SAFETY: the caller passes an array of n elements (FMI contract), non-null checked above.
-    Ok(unsafe { std::slice::from_raw_parts(p, n) })
-}
-
-unsafe fn slice_mut<'a, T>(p: *mut T, n: usize, what: &str) -> Result<&'a mut [T], String> {
-    if n == 0 {
-        return Ok(&mut []);
-    }
-    if p.is_null() {
-        return Err(null_array(what, n));
-    }
-    // SAFETY: as in slice.
-    Ok(unsafe { std::slice::from_raw_parts_mut(p, n) })
-}
-
-unsafe fn text(p: fmi2String, what: &str) -> Result<String, String> {
-    if p.is_null() {
-        return Err(format!("{what} is NULL"));
-    }
-    // SAFETY: a non-null fmi2String is a NUL-terminated C string (FMI contract).
-    Ok(unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned())
 }
 
 // fmi2Instantiate's seven arguments, and the binary's GUID.

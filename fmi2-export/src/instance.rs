@@ -16,10 +16,6 @@ use std::ffi::CString;
 
 pub use crate::abi::Phase;
 
-/// Relative tolerance on `currentCommunicationPoint` (masters accumulate `t += h` and send
-/// e.g. 0.10000000000000003 for 0.1).
-pub const TIME_TOLERANCE: f64 = 1e-9;
-
 /// The phases in which `fmi2Set*` may write `v` ([`rules::settable_in`]).
 fn settable<M>(v: &Variable<M>) -> Phases {
     let phases: Vec<Phase> = (Phase::ALL.into_iter())
@@ -94,21 +90,7 @@ impl<M: Model> Instance<M> {
         tolerance: Option<f64>,
     ) -> Result<fmi2Status, String> {
         self.require(Function::SetupExperiment)?;
-        if !start.is_finite() {
-            return Err(format!("startTime = {start} is not finite"));
-        }
-        if let Some(stop) = stop {
-            // NaN fails this test too
-            if stop.is_nan() || stop < start {
-                return Err(format!("stopTime = {stop} is before startTime = {start}"));
-            }
-        }
-        self.core.start_time = start;
-        self.core.time = start;
-        self.core.stop_time = stop;
-        // The tolerance is advisory (any value is accepted); one that is not a positive number
-        // is not passed on.
-        self.core.model.setup_experiment(tolerance.filter(|t| *t > 0.0 && t.is_finite()));
+        self.core.setup(tolerance, start, stop)?;
         Ok(fmi2Status::fmi2OK)
     }
 
@@ -278,24 +260,7 @@ impl<M: Model> Instance<M> {
 
     pub fn do_step(&mut self, t: f64, h: f64) -> Result<fmi2Status, String> {
         self.require(Function::DoStep)?;
-        if !t.is_finite() || !h.is_finite() || h <= 0.0 {
-            return Err(format!("currentCommunicationPoint = {t}, communicationStepSize = {h}: need finite values and a step > 0"));
-        }
-        let expected = self.core.time;
-        if (t - expected).abs() > TIME_TOLERANCE * expected.abs().max(h) {
-            return Err(format!("currentCommunicationPoint = {t} but the instance is at t = {expected}"));
-        }
-        if let Some(stop) = self.core.stop_time {
-            if t + h > stop + TIME_TOLERANCE * stop.abs().max(h) {
-                return Err(format!("step to t = {} passes the stop time {stop}", t + h));
-            }
-        }
-        if let Err(e) = self.core.model.do_step(t, h) {
-            self.core.phase = Error;
-            return Err(format!("at t = {t}: {e}"));
-        }
-        self.core.time = t + h;
-        self.core.dirty = false;
+        self.core.step(t, h, Error)?;
         Ok(fmi2Status::fmi2OK)
     }
 

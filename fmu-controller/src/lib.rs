@@ -206,3 +206,4 @@ impl Model for ControllerFmu {
 }
 
 fmi2_export::export_fmu!(ControllerFmu);
+fmi3_export::export_fmu!(ControllerFmu);

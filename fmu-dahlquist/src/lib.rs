@@ -85,3 +85,4 @@ impl Model for Dahlquist {
 }
 
 fmi2_export::export_fmu!(Dahlquist);
+fmi3_export::export_fmu!(Dahlquist);

@@ -6,15 +6,17 @@
 //! common ones), initialization and `do_step`. What the glues share sits here too: the checked
 //! table and its units ([`table`], [`units`]), the instantiation token ([`token`]), the FMU-state
 //! snapshot ([`Core`], [`snapshot`], [`states`]), log categories ([`log`]), the documentation page
-//! and the archive writer ([`documentation`], [`pack`]).
+//! and the archive writer ([`documentation`], [`pack`]), and the C arguments both glues read
+//! ([`c_args`], the crate's only `unsafe`).
 //!
 //! The split follows the Reference FMUs: `model.c` knows nothing of the FMI version, and
 //! `fmi2Functions.c`/`fmi3Functions.c` hold the calling sequence. Here the model knows nothing of
 //! the C ABI either; the glue knows nothing of the model's physics.
-#![forbid(unsafe_code)]
-#![deny(missing_docs)]
+#![deny(unsafe_code, missing_docs)]
+#![deny(clippy::undocumented_unsafe_blocks)]
 
-mod core;
+pub mod c_args;
+pub mod core;
 pub mod documentation;
 mod field;
 pub mod log;

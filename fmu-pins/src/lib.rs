@@ -284,3 +284,4 @@ impl Model for PinsFmu {
 }
 
 fmi2_export::export_fmu!(PinsFmu);
+fmi3_export::export_fmu!(PinsFmu);

@@ -396,3 +396,4 @@ impl RotorFmu {
 }
 
 fmi2_export::export_fmu!(RotorFmu);
+fmi3_export::export_fmu!(RotorFmu);

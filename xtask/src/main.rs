@@ -1,5 +1,5 @@
 //! Project chores: `cargo xtask pack` builds the FMU cdylibs in release mode and writes
-//! `target/fmu/<name>.fmu`; `cargo xtask flagship` also runs the flagship study and its plots.
+//! `target/fmu/<name>.fmu` (FMI 2.0) and `target/fmu/fmi3/<name>.fmu` (FMI 3.0, the same binary); `cargo xtask flagship` also runs the flagship study and its plots.
 #![forbid(unsafe_code)]
 
 use std::path::{Path, PathBuf};
@@ -46,6 +46,9 @@ fn pack() -> Result<(), String> {
         let fmu = out.join(format!("{id}.fmu"));
         run(Command::new(release.join(bin)).arg("pack").arg(&so).arg(&fmu))?;
         println!("{}", fmu.display());
+        let fmu3 = out.join("fmi3").join(format!("{id}.fmu"));
+        run(Command::new(release.join(bin)).args(["--fmi", "3.0", "pack"]).arg(&so).arg(&fmu3))?;
+        println!("{}", fmu3.display());
     }
     Ok(())
 }
