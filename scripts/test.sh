@@ -18,7 +18,7 @@ if [ -n "$missing" ]; then
 fi
 
 PY=${PYTHON:-python3}
-if [ ! -x .venv/bin/python ] || ! .venv/bin/python -c "import fmpy, libcosimpy, pythonfmu, pytest, scipy, SALib" 2>/dev/null; then
+if [ ! -x .venv/bin/python ] || ! .venv/bin/python -c "import fmpy, libcosimpy, pythonfmu, pytest, scipy, SALib" 2>/dev/null || [ ! -x .venv/bin/cmake ]; then
   echo "== creating .venv with the FMI tools"
   "$PY" -m venv .venv
   .venv/bin/pip install -q --disable-pip-version-check -r tests/python/requirements.txt
@@ -30,6 +30,8 @@ echo "== cargo clippy"
 cargo clippy --quiet --release --workspace --all-targets -- -D warnings
 echo "== cargo xtask pack"
 cargo xtask pack
+echo "== the Reference FMUs, FMI 2.0 and 3.0 (third-party/Reference-FMUs)"
+bash scripts/reference-fmus.sh
 echo "== cargo test"
 # The master's tests build pythonfmu FMUs with this venv (and fail under CI without it).
 export COSIM_VENV="$PWD/.venv"

@@ -6,8 +6,10 @@
 
 use crate::archive::{self, Limits};
 use crate::error::{Error, FmuCallError, LogRecord, Result};
+use crate::functions3::{resolve3, Functions3};
 use crate::model_description::{BaseType, ModelDescription, ScalarVariable, Value};
 use fmi2_abi as abi;
+use fmi3_abi as abi3;
 use libloading::Library;
 use std::collections::VecDeque;
 use std::ffi::{CStr, CString};
@@ -23,6 +25,20 @@ pub const PLATFORM: &str = if cfg!(target_os = "windows") {
     "darwin64"
 } else {
     "linux64"
+};
+/// The FMI 3.0 platform tuple for this host (`<arch>-<sys>`).
+pub const PLATFORM3: &str = if cfg!(target_os = "windows") {
+    "x86_64-windows"
+} else if cfg!(target_os = "macos") {
+    if cfg!(target_arch = "aarch64") {
+        "aarch64-darwin"
+    } else {
+        "x86_64-darwin"
+    }
+} else if cfg!(target_arch = "aarch64") {
+    "aarch64-linux"
+} else {
+    "x86_64-linux"
 };
 /// Shared-library suffix on this host.
 pub const LIB_SUFFIX: &str = if cfg!(target_os = "windows") {
@@ -76,6 +92,12 @@ extern "C" {
     fn cosim_free(p: *mut c_void);
 }
 
+/// The functions of one FMI version's binary.
+enum Api {
+    V2(Functions),
+    V3(Functions3),
+}
+
 /// An unpacked FMU with its binary loaded. Shared by all instances made from it.
 pub struct Fmu {
     pub md: ModelDescription,
@@ -86,7 +108,7 @@ pub struct Fmu {
     pub binary: PathBuf,
     /// Standard functions the binary does not export (empty for a complete FMU).
     pub missing_functions: Vec<&'static str>,
-    f: Functions,
+    f: Api,
     /// An instance of this library returned fmi2Fatal (or its instantiation failed): FMI 2.0
     /// then holds every instance of the FMU corrupt, so no new one is made in it.
     poisoned: std::sync::atomic::AtomicBool,
@@ -166,14 +188,15 @@ impl Fmu {
         })?;
         // The parser refuses an identifier that is not a plain file name; the binary must
         // still resolve inside the unpacked folder (nothing else on this host gets loaded).
+        let platform = if md.is_fmi3() { PLATFORM3 } else { PLATFORM };
         let binary =
-            dir.join("binaries").join(PLATFORM).join(format!("{}.{LIB_SUFFIX}", cs.model_identifier));
+            dir.join("binaries").join(platform).join(format!("{}.{LIB_SUFFIX}", cs.model_identifier));
         if let (Ok(real), Ok(root)) = (binary.canonicalize(), dir.canonicalize()) {
             if !real.starts_with(&root) {
                 return Err(bin_err(
                     archive,
                     format!(
-                        "binaries/{PLATFORM}/{}.{LIB_SUFFIX} resolves to {}, outside the unpacked FMU: refused",
+                        "binaries/{platform}/{}.{LIB_SUFFIX} resolves to {}, outside the unpacked FMU: refused",
                         cs.model_identifier,
                         real.display()
                     ),
@@ -189,7 +212,7 @@ impl Fmu {
             return Err(bin_err(
                 archive,
                 format!(
-                    "no binary binaries/{PLATFORM}/{}.{LIB_SUFFIX} for this platform (binaries/ holds: {})",
+                    "no binary binaries/{platform}/{}.{LIB_SUFFIX} for this platform (binaries/ holds: {})",
                     cs.model_identifier,
                     if have.is_empty() { "nothing".to_string() } else { have.join(", ") }
                 ),
@@ -197,12 +220,15 @@ impl Fmu {
         }
         // SAFETY: loading a library runs its initializers; that is what loading an FMU means.
         let lib = unsafe { Library::new(&binary) }.map_err(|e| {
-            let mut m = format!("cannot load binaries/{PLATFORM}/{}.{LIB_SUFFIX}: {e}", cs.model_identifier);
+            let mut m = format!("cannot load binaries/{platform}/{}.{LIB_SUFFIX}: {e}", cs.model_identifier);
             if m.contains("undefined symbol: Py") {
                 m.push_str(" (a pythonfmu FMU needs libpython in the host process: run with LD_PRELOAD=<libpython3.x.so.1.0> and PYTHONPATH=<site-packages>)");
             }
             bin_err(archive, m)
         })?;
+        if md.is_fmi3() {
+            return Fmu::load3(md, archive, dir, binary, lib, guard);
+        }
         let missing_functions: Vec<&'static str> = abi::CS_FUNCTIONS
             .iter()
             .copied()
@@ -233,7 +259,48 @@ impl Fmu {
             dir: dir.to_path_buf(),
             binary,
             missing_functions,
-            f,
+            f: Api::V2(f),
+            poisoned: Default::default(),
+            _lib: lib,
+            _guard: guard,
+        }))
+    }
+
+    /// The FMI 3.0 half of [`Fmu::load_into`]: resolve the fmi3 functions, check the version and
+    /// refuse what this master cannot drive (naming the capability).
+    fn load3(
+        md: ModelDescription,
+        archive: &Path,
+        dir: &Path,
+        binary: PathBuf,
+        lib: Library,
+        guard: Option<Arc<TempDir>>,
+    ) -> Result<Arc<Fmu>> {
+        if let Some(clock) = md.skipped.iter().find(|s| s.contains("type Clock")) {
+            return Err(bin_err(
+                archive,
+                format!("{clock}: clocks need Event Mode or Scheduled Execution, which this master does not offer"),
+            ));
+        }
+        let missing_functions: Vec<&'static str> = (abi3::FUNCTIONS.iter().copied())
+            // SAFETY: only the symbol's presence is checked; it is not called.
+            .filter(|name| unsafe { lib.get::<*const c_void>(name.as_bytes()) }.is_err())
+            .collect();
+        let f = resolve3(&lib).map_err(|name| {
+            bin_err(archive, format!("the binary does not export the required function {name}"))
+        })?;
+        // SAFETY: returns a pointer to a static C string per the standard; NULL is handled.
+        let version = unsafe { cstr_opt((f.get_version)()) };
+        if !version.as_deref().unwrap_or("").starts_with("3.") {
+            return Err(bin_err(archive, format!("fmi3GetVersion returned {version:?}, expected \"3.0\"")));
+        }
+        Ok(Arc::new(Fmu {
+            md,
+            archive: archive.to_path_buf(),
+            dir: dir.to_path_buf(),
+            binary,
+            missing_functions,
+            f: Api::V3(f),
             poisoned: Default::default(),
             _lib: lib,
             _guard: guard,
@@ -243,6 +310,17 @@ impl Fmu {
     /// Whether an instance of this library failed fatally (see the field).
     pub fn is_poisoned(&self) -> bool {
         self.poisoned.load(std::sync::atomic::Ordering::Relaxed)
+    }
+
+    /// The resources folder as the FMU's version wants it: FMI 2.0 a `file://` URI, FMI 3.0 a
+    /// native path ending in the separator.
+    pub fn resource_location(&self) -> String {
+        if self.md.is_fmi3() {
+            let abs = std::fs::canonicalize(&self.dir).unwrap_or_else(|_| self.dir.clone()).join("resources");
+            format!("{}{}", abs.display(), std::path::MAIN_SEPARATOR)
+        } else {
+            self.resource_uri()
+        }
     }
 
     /// `file://` URI of the resources folder, as fmpy passes it (absolute, percent-encoded).
@@ -325,6 +403,19 @@ struct LogEnv {
     forward: unsafe extern "C" fn(*mut c_void, *const c_char, c_int, *const c_char, *const c_char),
     name: String,
     records: Mutex<VecDeque<LogRecord>>,
+    /// Statuses are named as the FMU's version names them.
+    fmi3: bool,
+}
+
+/// FMI 3.0's `logMessage`: the message comes formatted, with no instance name.
+unsafe extern "C" fn log3(
+    env: abi3::fmi3InstanceEnvironment,
+    status: abi3::fmi3Status,
+    category: abi3::fmi3String,
+    message: abi3::fmi3String,
+) {
+    // SAFETY: the same contract as the FMI 2.0 path through logger.c: env is our LogEnv.
+    unsafe { forward_log(env, std::ptr::null(), status.0, category, message) }
 }
 
 unsafe extern "C" fn forward_log(
@@ -355,7 +446,8 @@ unsafe extern "C" fn forward_log(
             _ => log::Level::Error,
         };
         log::log!(target: "fmu", level, "[{who}] {category}: {message}");
-        let record = LogRecord { status: abi::fmi2Status(status).name(), category, message };
+        let status = if env.fmi3 { abi3::fmi3Status(status).name() } else { abi::fmi2Status(status).name() };
+        let record = LogRecord { status, category, message };
         if let Ok(mut r) = env.records.lock() {
             if r.len() == KEPT_MESSAGES {
                 r.pop_front();
@@ -402,9 +494,12 @@ pub struct Instance {
     comp: abi::fmi2Component,
     health: Health,
     time: Option<f64>,
+    /// FMI 3.0 has no `fmi2SetupExperiment`: its arguments wait for
+    /// `fmi3EnterInitializationMode`.
+    experiment: (Option<f64>, f64, Option<f64>),
     // Kept alive as long as the instance: FMUs may hold on to the pointers they were given.
     env: Box<LogEnv>,
-    _callbacks: Box<abi::fmi2CallbackFunctions>,
+    _callbacks: Option<Box<abi::fmi2CallbackFunctions>>,
     _name: CString,
     _guid: CString,
     _resources: CString,
@@ -427,41 +522,72 @@ impl Instance {
             .map_err(|_| Error::Usage(format!("instance name `{name}` contains a NUL byte")))?;
         let guid = CString::new(fmu.md.guid.clone())
             .map_err(|_| Error::Usage("the FMU's guid contains a NUL byte".into()))?;
-        let resources = CString::new(fmu.resource_uri())
+        let resources = CString::new(fmu.resource_location())
             .map_err(|_| Error::Usage("the resources path contains a NUL byte".into()))?;
         let env = Box::new(LogEnv {
             forward: forward_log,
             name: name.to_string(),
             records: Mutex::new(VecDeque::new()),
+            fmi3: fmu.md.is_fmi3(),
         });
-        let callbacks = Box::new(abi::fmi2CallbackFunctions {
-            logger: Some(cosim_logger),
-            allocateMemory: Some(cosim_calloc),
-            freeMemory: Some(cosim_free),
-            stepFinished: None,
-            componentEnvironment: &*env as *const LogEnv as *mut c_void,
-        });
+        let env_ptr = &*env as *const LogEnv as *mut c_void;
         // Instantiation is serialized process-wide: exporters often do one-time global set-up
         // there (pythonfmu starts its interpreter) that races when sweep workers start together.
         static INSTANTIATE: Mutex<()> = Mutex::new(());
         let serial = INSTANTIATE.lock().unwrap_or_else(|e| e.into_inner());
-        // SAFETY: all pointers are valid, NUL-terminated and outlive the instance.
-        let comp = unsafe {
-            (fmu.f.instantiate)(
-                cname.as_ptr(),
-                abi::fmi2CoSimulation,
-                guid.as_ptr(),
-                resources.as_ptr(),
-                &*callbacks,
-                abi::fmi2False,
-                if opts.logging_on { abi::fmi2True } else { abi::fmi2False },
-            )
+        let (comp, callbacks) = match &fmu.f {
+            Api::V2(f) => {
+                let callbacks = Box::new(abi::fmi2CallbackFunctions {
+                    logger: Some(cosim_logger),
+                    allocateMemory: Some(cosim_calloc),
+                    freeMemory: Some(cosim_free),
+                    stepFinished: None,
+                    componentEnvironment: env_ptr,
+                });
+                // SAFETY: all pointers are valid, NUL-terminated and outlive the instance.
+                let comp = unsafe {
+                    (f.instantiate)(
+                        cname.as_ptr(),
+                        abi::fmi2CoSimulation,
+                        guid.as_ptr(),
+                        resources.as_ptr(),
+                        &*callbacks,
+                        abi::fmi2False,
+                        if opts.logging_on { abi::fmi2True } else { abi::fmi2False },
+                    )
+                };
+                (comp, Some(callbacks))
+            }
+            // No event mode, no early return, no intermediate updates: this master steps on
+            // its communication grid only.
+            // SAFETY: all pointers are valid, NUL-terminated and outlive the instance.
+            Api::V3(f) => (
+                // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
+                unsafe {
+                    (f.instantiate)(
+                        cname.as_ptr(),
+                        guid.as_ptr(),
+                        resources.as_ptr(),
+                        false,
+                        opts.logging_on,
+                        false,
+                        false,
+                        std::ptr::null(),
+                        0,
+                        env_ptr,
+                        Some(log3),
+                        None,
+                    )
+                },
+                None,
+            ),
         };
         drop(serial);
         let mut inst = Instance {
             comp,
             health: Health::Ok,
             time: None,
+            experiment: (None, 0.0, None),
             env,
             _callbacks: callbacks,
             _name: cname,
@@ -471,7 +597,8 @@ impl Instance {
         };
         if comp.is_null() {
             inst.fatal();
-            return Err(inst.error("fmi2Instantiate", "NULL (instantiation failed)".into()));
+            let function = inst.name_of("fmi2Instantiate", "fmi3InstantiateCoSimulation");
+            return Err(inst.error(function, "NULL (instantiation failed)".into()));
         }
         if !opts.logging_on {
             // Some exporters (pythonfmu among them) stay silent about their own failures
@@ -515,6 +642,15 @@ impl Instance {
         self.env.records.lock().map(|r| r.iter().cloned().collect()).unwrap_or_default()
     }
 
+    /// The name of a call in the FMU's version.
+    #[inline]
+    fn name_of(&self, fmi2: &'static str, fmi3: &'static str) -> &'static str {
+        match self.fmu.f {
+            Api::V2(_) => fmi2,
+            Api::V3(_) => fmi3,
+        }
+    }
+
     #[cold]
     fn fatal(&mut self) {
         self.health = Health::Fatal;
@@ -545,36 +681,63 @@ impl Instance {
     fn check(&mut self, function: &'static str, st: St) -> Result<()> {
         match st.0 {
             0 | 1 => Ok(()),
-            2 => Err(self.error(function, st.name())),
-            4 => {
-                self.fatal();
-                Err(self.error(function, st.name()))
-            }
-            _ => {
-                self.health = Health::Failed;
-                Err(self.error(function, st.name()))
-            }
+            code => Err(self.refused(function, code)),
         }
     }
 
+    /// FMI 3.0's statuses are FMI 2.0's numbers (OK 0 to Fatal 4, no Pending).
+    #[inline]
+    fn check3(&mut self, function: &'static str, st: abi3::fmi3Status) -> Result<()> {
+        self.check(function, abi::fmi2Status(st.0))
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn refused(&mut self, function: &'static str, code: c_int) -> Error {
+        let name = if self.env.fmi3 { abi3::fmi3Status(code).name() } else { abi::fmi2Status(code).name() };
+        match code {
+            2 => {}
+            4 => self.fatal(),
+            _ => self.health = Health::Failed,
+        }
+        self.error(function, name)
+    }
+
     pub fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Result<()> {
-        self.guard("fmi2SetDebugLogging")?;
+        let function = self.name_of("fmi2SetDebugLogging", "fmi3SetDebugLogging");
+        self.guard(function)?;
         let cats: Vec<CString> = categories
             .iter()
             .map(|c| CString::new(*c).map_err(|_| Error::Usage("category with NUL".into())))
             .collect::<Result<_>>()?;
         let ptrs: Vec<*const c_char> = cats.iter().map(|c| c.as_ptr()).collect();
         // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
-        let st = unsafe { (self.fmu.f.set_debug_logging)(self.comp, on as c_int, ptrs.len(), ptrs.as_ptr()) };
-        self.check("fmi2SetDebugLogging", st)
+        match &self.fmu.f {
+            Api::V2(f) => {
+                // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
+                let st = unsafe { (f.set_debug_logging)(self.comp, on as c_int, ptrs.len(), ptrs.as_ptr()) };
+                self.check(function, st)
+            }
+            Api::V3(f) => {
+                // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
+                let st = unsafe { (f.set_debug_logging)(self.comp, on, ptrs.len(), ptrs.as_ptr()) };
+                self.check3(function, st)
+            }
+        }
     }
 
+    /// `fmi2SetupExperiment`; for FMI 3.0 the arguments are kept for
+    /// `fmi3EnterInitializationMode`, which takes them.
     pub fn setup_experiment(&mut self, tolerance: Option<f64>, start: f64, stop: Option<f64>) -> Result<()> {
-        self.guard("fmi2SetupExperiment")?;
+        self.guard(self.name_of("fmi2SetupExperiment", "fmi3EnterInitializationMode"))?;
         self.time = Some(start);
+        let Api::V2(f) = &self.fmu.f else {
+            self.experiment = (tolerance, start, stop);
+            return Ok(());
+        };
         // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
         let st = unsafe {
-            (self.fmu.f.setup_experiment)(
+            (f.setup_experiment)(
                 self.comp,
                 tolerance.is_some() as c_int,
                 tolerance.unwrap_or(0.0),
@@ -587,36 +750,84 @@ impl Instance {
     }
 
     pub fn enter_initialization_mode(&mut self) -> Result<()> {
-        self.guard("fmi2EnterInitializationMode")?;
+        let function = self.name_of("fmi2EnterInitializationMode", "fmi3EnterInitializationMode");
+        self.guard(function)?;
+        let (tol, start, stop) = self.experiment;
         // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
-        let st = unsafe { (self.fmu.f.enter_initialization_mode)(self.comp) };
-        self.check("fmi2EnterInitializationMode", st)
+        match &self.fmu.f {
+            Api::V2(f) => {
+                // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
+                let st = unsafe { (f.enter_initialization_mode)(self.comp) };
+                self.check(function, st)
+            }
+            Api::V3(f) => {
+                // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
+                let st = unsafe {
+                    (f.enter_initialization_mode)(
+                        self.comp,
+                        tol.is_some(),
+                        tol.unwrap_or(0.0),
+                        start,
+                        stop.is_some(),
+                        stop.unwrap_or(0.0),
+                    )
+                };
+                self.check3(function, st)
+            }
+        }
     }
 
     pub fn exit_initialization_mode(&mut self) -> Result<()> {
-        self.guard("fmi2ExitInitializationMode")?;
+        let function = self.name_of("fmi2ExitInitializationMode", "fmi3ExitInitializationMode");
+        self.guard(function)?;
         // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
-        let st = unsafe { (self.fmu.f.exit_initialization_mode)(self.comp) };
-        self.check("fmi2ExitInitializationMode", st)
+        match &self.fmu.f {
+            Api::V2(f) => {
+                // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
+                let st = unsafe { (f.exit_initialization_mode)(self.comp) };
+                self.check(function, st)
+            }
+            Api::V3(f) => {
+                // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
+                let st = unsafe { (f.exit_initialization_mode)(self.comp) };
+                self.check3(function, st)
+            }
+        }
     }
 
     pub fn terminate(&mut self) -> Result<()> {
-        self.guard("fmi2Terminate")?;
+        let function = self.name_of("fmi2Terminate", "fmi3Terminate");
+        self.guard(function)?;
         // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
-        let st = unsafe { (self.fmu.f.terminate)(self.comp) };
-        self.check("fmi2Terminate", st)
+        match &self.fmu.f {
+            Api::V2(f) => {
+                // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
+                let st = unsafe { (f.terminate)(self.comp) };
+                self.check(function, st)
+            }
+            Api::V3(f) => {
+                // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
+                let st = unsafe { (f.terminate)(self.comp) };
+                self.check3(function, st)
+            }
+        }
     }
 
     pub fn reset(&mut self) -> Result<()> {
+        let function = self.name_of("fmi2Reset", "fmi3Reset");
         if self.health == Health::Fatal {
-            return Err(self.error("fmi2Reset", "not called after fmi2Fatal".into()));
+            return Err(self.error(function, "not called after the FMU's fatal status".into()));
         }
-        // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
-        let st = unsafe { (self.fmu.f.reset)(self.comp) };
-        if st.0 <= 1 {
+        let code = match &self.fmu.f {
+            // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
+            Api::V2(f) => unsafe { (f.reset)(self.comp) }.0,
+            // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
+            Api::V3(f) => unsafe { (f.reset)(self.comp) }.0,
+        };
+        if code <= 1 {
             self.health = Health::Ok;
         }
-        self.check("fmi2Reset", st)
+        self.check(function, abi::fmi2Status(code))
     }
 
     #[inline]
@@ -636,37 +847,95 @@ impl Instance {
     #[inline]
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<()> {
         Self::lengths(vrs.len(), out.len())?;
-        self.guard("fmi2GetReal")?;
-        // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
-        let st = unsafe { (self.fmu.f.get_real)(self.comp, vrs.as_ptr(), vrs.len(), out.as_mut_ptr()) };
-        self.check("fmi2GetReal", st)
+        let (n, vp, op) = (vrs.len(), vrs.as_ptr(), out.as_mut_ptr());
+        match &self.fmu.f {
+            Api::V2(f) => {
+                let get = f.get_real;
+                self.guard("fmi2GetReal")?;
+                // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
+                let st = unsafe { get(self.comp, vp, n, op) };
+                self.check("fmi2GetReal", st)
+            }
+            Api::V3(f) => {
+                let get = f.get_float64;
+                self.guard("fmi3GetFloat64")?;
+                // SAFETY: as above; every variable this master moves is a scalar (nValues = n).
+                let st = unsafe { get(self.comp, vp, n, op, n) };
+                self.check3("fmi3GetFloat64", st)
+            }
+        }
     }
 
     #[inline]
     pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<()> {
         Self::lengths(vrs.len(), out.len())?;
-        self.guard("fmi2GetInteger")?;
-        // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
-        let st = unsafe { (self.fmu.f.get_integer)(self.comp, vrs.as_ptr(), vrs.len(), out.as_mut_ptr()) };
-        self.check("fmi2GetInteger", st)
+        let (n, vp, op) = (vrs.len(), vrs.as_ptr(), out.as_mut_ptr());
+        match &self.fmu.f {
+            Api::V2(f) => {
+                let get = f.get_integer;
+                self.guard("fmi2GetInteger")?;
+                // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
+                let st = unsafe { get(self.comp, vp, n, op) };
+                self.check("fmi2GetInteger", st)
+            }
+            Api::V3(f) => {
+                let get = f.get_int32;
+                self.guard("fmi3GetInt32")?;
+                // SAFETY: as above; scalars only (nValues = n).
+                let st = unsafe { get(self.comp, vp, n, op, n) };
+                self.check3("fmi3GetInt32", st)
+            }
+        }
     }
 
-    /// Booleans as the C `fmi2Boolean` (an `int`, 0 false): avoids a conversion per value.
+    /// Booleans as the C `fmi2Boolean` (an `int`, 0 false): avoids a conversion per value for
+    /// FMI 2.0; FMI 3.0's C `bool` is converted.
     #[inline]
     pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<()> {
         Self::lengths(vrs.len(), out.len())?;
-        self.guard("fmi2GetBoolean")?;
-        // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
-        let st = unsafe { (self.fmu.f.get_boolean)(self.comp, vrs.as_ptr(), vrs.len(), out.as_mut_ptr()) };
-        self.check("fmi2GetBoolean", st)
+        let n = vrs.len();
+        match &self.fmu.f {
+            Api::V2(f) => {
+                let get = f.get_boolean;
+                self.guard("fmi2GetBoolean")?;
+                // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
+                let st = unsafe { get(self.comp, vrs.as_ptr(), n, out.as_mut_ptr()) };
+                self.check("fmi2GetBoolean", st)
+            }
+            Api::V3(f) => {
+                let get = f.get_boolean;
+                self.guard("fmi3GetBoolean")?;
+                let mut b = vec![false; n];
+                // SAFETY: as above; scalars only (nValues = n).
+                let st = unsafe { get(self.comp, vrs.as_ptr(), n, b.as_mut_ptr(), n) };
+                self.check3("fmi3GetBoolean", st)?;
+                for (o, x) in out.iter_mut().zip(b) {
+                    *o = x as i32;
+                }
+                Ok(())
+            }
+        }
     }
 
     pub fn get_string(&mut self, vrs: &[u32]) -> Result<Vec<String>> {
-        self.guard("fmi2GetString")?;
-        let mut ptrs: Vec<abi::fmi2String> = vec![std::ptr::null(); vrs.len()];
-        // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
-        let st = unsafe { (self.fmu.f.get_string)(self.comp, vrs.as_ptr(), vrs.len(), ptrs.as_mut_ptr()) };
-        self.check("fmi2GetString", st)?;
+        let n = vrs.len();
+        let mut ptrs: Vec<abi::fmi2String> = vec![std::ptr::null(); n];
+        match &self.fmu.f {
+            Api::V2(f) => {
+                let get = f.get_string;
+                self.guard("fmi2GetString")?;
+                // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
+                let st = unsafe { get(self.comp, vrs.as_ptr(), n, ptrs.as_mut_ptr()) };
+                self.check("fmi2GetString", st)?;
+            }
+            Api::V3(f) => {
+                let get = f.get_string;
+                self.guard("fmi3GetString")?;
+                // SAFETY: as above; scalars only (nValues = n).
+                let st = unsafe { get(self.comp, vrs.as_ptr(), n, ptrs.as_mut_ptr(), n) };
+                self.check3("fmi3GetString", st)?;
+            }
+        }
         // Copied at once: the FMU's strings are only valid until its next call.
         // SAFETY: each pointer is NULL or a C string the FMU keeps until its next call.
         Ok(ptrs.into_iter().map(|p| unsafe { cstr_opt(p) }.unwrap_or_default()).collect())
@@ -675,41 +944,94 @@ impl Instance {
     #[inline]
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<()> {
         Self::lengths(vrs.len(), values.len())?;
-        self.guard("fmi2SetReal")?;
-        // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
-        let st = unsafe { (self.fmu.f.set_real)(self.comp, vrs.as_ptr(), vrs.len(), values.as_ptr()) };
-        self.check("fmi2SetReal", st)
+        let (n, vp, xp) = (vrs.len(), vrs.as_ptr(), values.as_ptr());
+        match &self.fmu.f {
+            Api::V2(f) => {
+                let set = f.set_real;
+                self.guard("fmi2SetReal")?;
+                // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
+                let st = unsafe { set(self.comp, vp, n, xp) };
+                self.check("fmi2SetReal", st)
+            }
+            Api::V3(f) => {
+                let set = f.set_float64;
+                self.guard("fmi3SetFloat64")?;
+                // SAFETY: as above; scalars only (nValues = n).
+                let st = unsafe { set(self.comp, vp, n, xp, n) };
+                self.check3("fmi3SetFloat64", st)
+            }
+        }
     }
 
     #[inline]
     pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Result<()> {
         Self::lengths(vrs.len(), values.len())?;
-        self.guard("fmi2SetInteger")?;
-        // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
-        let st = unsafe { (self.fmu.f.set_integer)(self.comp, vrs.as_ptr(), vrs.len(), values.as_ptr()) };
-        self.check("fmi2SetInteger", st)
+        let (n, vp, xp) = (vrs.len(), vrs.as_ptr(), values.as_ptr());
+        match &self.fmu.f {
+            Api::V2(f) => {
+                let set = f.set_integer;
+                self.guard("fmi2SetInteger")?;
+                // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
+                let st = unsafe { set(self.comp, vp, n, xp) };
+                self.check("fmi2SetInteger", st)
+            }
+            Api::V3(f) => {
+                let set = f.set_int32;
+                self.guard("fmi3SetInt32")?;
+                // SAFETY: as above; scalars only (nValues = n).
+                let st = unsafe { set(self.comp, vp, n, xp, n) };
+                self.check3("fmi3SetInt32", st)
+            }
+        }
     }
 
     #[inline]
     pub fn set_boolean(&mut self, vrs: &[u32], values: &[i32]) -> Result<()> {
         Self::lengths(vrs.len(), values.len())?;
-        self.guard("fmi2SetBoolean")?;
-        // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
-        let st = unsafe { (self.fmu.f.set_boolean)(self.comp, vrs.as_ptr(), vrs.len(), values.as_ptr()) };
-        self.check("fmi2SetBoolean", st)
+        let n = vrs.len();
+        match &self.fmu.f {
+            Api::V2(f) => {
+                let set = f.set_boolean;
+                self.guard("fmi2SetBoolean")?;
+                // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
+                let st = unsafe { set(self.comp, vrs.as_ptr(), n, values.as_ptr()) };
+                self.check("fmi2SetBoolean", st)
+            }
+            Api::V3(f) => {
+                let set = f.set_boolean;
+                self.guard("fmi3SetBoolean")?;
+                let b: Vec<bool> = values.iter().map(|&x| x != 0).collect();
+                // SAFETY: as above; scalars only (nValues = n).
+                let st = unsafe { set(self.comp, vrs.as_ptr(), n, b.as_ptr(), n) };
+                self.check3("fmi3SetBoolean", st)
+            }
+        }
     }
 
     pub fn set_string(&mut self, vrs: &[u32], values: &[&str]) -> Result<()> {
         Self::lengths(vrs.len(), values.len())?;
-        self.guard("fmi2SetString")?;
         let owned: Vec<CString> = values
             .iter()
             .map(|s| CString::new(*s).map_err(|_| Error::Usage("string value with a NUL byte".into())))
             .collect::<Result<_>>()?;
         let ptrs: Vec<abi::fmi2String> = owned.iter().map(|c| c.as_ptr()).collect();
-        // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
-        let st = unsafe { (self.fmu.f.set_string)(self.comp, vrs.as_ptr(), vrs.len(), ptrs.as_ptr()) };
-        self.check("fmi2SetString", st)
+        let n = vrs.len();
+        match &self.fmu.f {
+            Api::V2(f) => {
+                let set = f.set_string;
+                self.guard("fmi2SetString")?;
+                // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
+                let st = unsafe { set(self.comp, vrs.as_ptr(), n, ptrs.as_ptr()) };
+                self.check("fmi2SetString", st)
+            }
+            Api::V3(f) => {
+                let set = f.set_string;
+                self.guard("fmi3SetString")?;
+                // SAFETY: as above; scalars only (nValues = n).
+                let st = unsafe { set(self.comp, vrs.as_ptr(), n, ptrs.as_ptr(), n) };
+                self.check3("fmi3SetString", st)
+            }
+        }
     }
 
     /// Reads one variable, whatever its type.
@@ -747,15 +1069,22 @@ impl Instance {
         }
     }
 
-    /// `fmi2DoStep(t, h, noSetFMUStatePriorToCurrentPoint = true)`.
+    /// `fmi2DoStep(t, h, noSetFMUStatePriorToCurrentPoint = true)`, or `fmi3DoStep` likewise.
     #[inline]
     pub fn do_step(&mut self, t: f64, h: f64) -> Result<StepOutcome> {
+        let f = match &self.fmu.f {
+            Api::V2(f) => f.do_step,
+            Api::V3(f) => {
+                let step = f.do_step;
+                return self.do_step3(step, t, h);
+            }
+        };
         self.guard("fmi2DoStep")?;
         self.time = Some(t);
         let st = {
             let _in_step = crate::crash::entering_step(&self.env.name, t);
             // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
-            unsafe { (self.fmu.f.do_step)(self.comp, t, h, abi::fmi2True) }
+            unsafe { f(self.comp, t, h, abi::fmi2True) }
         };
         if st.0 == 0 || st.0 == 1 {
             return Ok(StepOutcome::Done);
@@ -772,11 +1101,40 @@ impl Instance {
         Ok(StepOutcome::Done)
     }
 
+    /// `fmi3DoStep`: its outputs replace FMI 2.0's status queries. A request to end the
+    /// simulation is a discarded step that terminates; an early return, which this master did
+    /// not allow (`earlyReturnAllowed` false), is an error.
+    fn do_step3(&mut self, step: abi3::fmi3DoStepTYPE, t: f64, h: f64) -> Result<StepOutcome> {
+        self.guard("fmi3DoStep")?;
+        self.time = Some(t);
+        let (mut event, mut terminate, mut early, mut last) = (false, false, false, f64::NAN);
+        let st = {
+            let _in_step = crate::crash::entering_step(&self.env.name, t);
+            // SAFETY: the invariant of `Instance`; the four outputs are live locals.
+            unsafe { step(self.comp, t, h, true, &mut event, &mut terminate, &mut early, &mut last) }
+        };
+        let finite = |x: f64| x.is_finite().then_some(x);
+        match st.0 {
+            0 | 1 if early && last < t + h => Err(self.error(
+                "fmi3DoStep",
+                format!("returned early at t = {last}, which this master did not allow (earlyReturnAllowed is false)"),
+            )),
+            0 | 1 if terminate => Ok(StepOutcome::Discarded { terminated: true, last_successful_time: finite(last) }),
+            0 | 1 => Ok(StepOutcome::Done),
+            2 => Ok(StepOutcome::Discarded { terminated: terminate, last_successful_time: finite(last) }),
+            _ => {
+                self.check3("fmi3DoStep", st)?;
+                Ok(StepOutcome::Done)
+            }
+        }
+    }
+
     /// `fmi2GetBooleanStatus`; `None` when the FMU does not export it or refuses the kind.
     pub fn boolean_status(&mut self, kind: abi::fmi2StatusKind) -> Result<Option<bool>> {
-        let Some(f) = self.fmu.f.get_boolean_status else {
+        let Api::V2(Functions { get_boolean_status: Some(f), .. }) = &self.fmu.f else {
             return Ok(None);
         };
+        let f = *f;
         let mut v: c_int = 0;
         // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
         let st = unsafe { f(self.comp, kind, &mut v) };
@@ -785,7 +1143,10 @@ impl Instance {
 
     /// `fmi2GetRealStatus`; `None` when not available.
     pub fn real_status(&mut self, kind: abi::fmi2StatusKind) -> Option<f64> {
-        let f = self.fmu.f.get_real_status?;
+        let Api::V2(Functions { get_real_status: Some(f), .. }) = &self.fmu.f else {
+            return None;
+        };
+        let f = *f;
         let mut v = 0.0;
         // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
         let st = unsafe { f(self.comp, kind, &mut v) };
@@ -797,8 +1158,12 @@ impl Drop for Instance {
     fn drop(&mut self) {
         // After fmi2Fatal the standard forbids every call, fmi2FreeInstance included: leak it.
         if self.health != Health::Fatal && !self.comp.is_null() {
-            // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
-            unsafe { (self.fmu.f.free_instance)(self.comp) };
+            match &self.fmu.f {
+                // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
+                Api::V2(f) => unsafe { (f.free_instance)(self.comp) },
+                // SAFETY: as above.
+                Api::V3(f) => unsafe { (f.free_instance)(self.comp) },
+            }
         }
     }
 }

@@ -22,6 +22,7 @@ pub mod converge;
 pub mod convert;
 pub mod crash;
 pub mod error;
+pub mod functions3;
 pub mod instance;
 pub mod isolate;
 pub mod load;

@@ -16,7 +16,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 const EXIT_CODES: &str = "Exit codes (every command):
-  0    success: every run completed or ended cleanly (fmi2Terminated); every check or
+  0    success: every run completed or ended cleanly (fmi2Terminated, terminateSimulation); every check or
        expectation passed
   1    a run failed: an FMU returned fmi2Error/fmi2Fatal or could not be instantiated (`check`:
        the smoke run failed; `test`: a case could not finish)
@@ -456,7 +456,9 @@ fn run(study: PathBuf, f: RunFlags) -> u8 {
         }
         let what = match &r.status {
             RunStatus::Completed => "completed".to_string(),
-            RunStatus::Terminated { instance } => format!("ended early by `{instance}` (fmi2Terminated)"),
+            RunStatus::Terminated { instance } => {
+                format!("ended early by `{instance}` (fmi2Terminated, fmi3 terminateSimulation)")
+            }
             RunStatus::Failed(_) => "FAILED".to_string(),
             RunStatus::Interrupted => "interrupted".to_string(),
             s @ RunStatus::Crashed { .. } => format!("CRASHED ({})", s.crash_text().unwrap_or_default()),
@@ -634,7 +636,14 @@ fn check(path: PathBuf) -> u8 {
         &format!("binary: {} loaded", fmu.binary.strip_prefix(&fmu.dir).unwrap_or(&fmu.binary).display()),
     );
     if fmu.missing_functions.is_empty() {
-        say(true, "binary: all 34 FMI 2.0 co-simulation functions exported");
+        say(
+            true,
+            if md.is_fmi3() {
+                "binary: all 75 FMI 3.0 functions exported"
+            } else {
+                "binary: all 34 FMI 2.0 co-simulation functions exported"
+            },
+        );
     } else {
         say(false, &format!("binary: missing {}", fmu.missing_functions.join(", ")));
         problems += 1;
@@ -647,9 +656,13 @@ fn check(path: PathBuf) -> u8 {
         .or_else(|| de.stop_time.map(|s| (s - start) / 100.0))
         .filter(|h| *h > 0.0)
         .unwrap_or(1e-3);
+    // The DefaultExperiment's stop time is passed on, as `cosim run` does (an FMU may need
+    // `stopTimeDefined`); the ten steps then stay within it.
+    let stop = de.stop_time.filter(|s| *s > start);
+    let step = stop.map_or(step, |s| step.min((s - start) / 10.0));
     let smoke = (|| -> master::Result<String> {
         let mut inst = Instance::new(&fmu, "smoke", InstanceOptions::default())?;
-        inst.setup_experiment(de.tolerance, start, None)?;
+        inst.setup_experiment(de.tolerance, start, stop)?;
         inst.enter_initialization_mode()?;
         inst.exit_initialization_mode()?;
         let outputs: Vec<_> = md.outputs().cloned().collect();
@@ -738,7 +751,7 @@ fn print_info(md: &ModelDescription) {
     }
     if let Some(cs) = &md.co_simulation {
         println!("co-simulation: modelIdentifier {}", cs.model_identifier);
-        for (n, v) in capabilities(cs) {
+        for (n, v) in capabilities(md, cs) {
             println!("  {n} = {v}");
         }
     }
@@ -763,7 +776,7 @@ fn print_info(md: &ModelDescription) {
                 v.name,
                 v.causality.to_string(),
                 v.variability.to_string(),
-                v.ty.to_string(),
+                v.ty.spelled(md.is_fmi3()),
                 v.start.as_ref().map(shown).unwrap_or_default(),
                 v.min.map(shown_min).unwrap_or_default(),
                 v.max.map(readable).unwrap_or_default(),
@@ -771,6 +784,9 @@ fn print_info(md: &ModelDescription) {
                 v.description.clone().unwrap_or_default()
             );
         }
+    }
+    for s in &md.skipped {
+        println!("not moved by cosim: {s}");
     }
     for w in &md.warnings {
         println!("warning: {w}");
@@ -787,8 +803,25 @@ fn shown_min(x: f64) -> String {
     }
 }
 
-fn capabilities(cs: &master::model_description::CoSimulation) -> [(&'static str, bool); 7] {
-    [
+/// The capability flags, spelled as the FMU's version spells them.
+fn capabilities(
+    md: &ModelDescription,
+    cs: &master::model_description::CoSimulation,
+) -> Vec<(&'static str, bool)> {
+    if md.is_fmi3() {
+        return vec![
+            ("canHandleVariableCommunicationStepSize", cs.can_handle_variable_communication_step_size),
+            ("canGetAndSetFMUState", cs.can_get_and_set_fmu_state),
+            ("canSerializeFMUState", cs.can_serialize_fmu_state),
+            ("canBeInstantiatedOnlyOncePerProcess", cs.can_be_instantiated_only_once_per_process),
+            ("needsExecutionTool", cs.needs_execution_tool),
+            ("providesDirectionalDerivatives", cs.provides_directional_derivative),
+            ("hasEventMode", cs.has_event_mode),
+            ("providesIntermediateUpdate", cs.provides_intermediate_update),
+            ("mightReturnEarlyFromDoStep", cs.might_return_early),
+        ];
+    }
+    vec![
         ("canHandleVariableCommunicationStepSize", cs.can_handle_variable_communication_step_size),
         ("canGetAndSetFMUstate", cs.can_get_and_set_fmu_state),
         ("canSerializeFMUstate", cs.can_serialize_fmu_state),
@@ -821,7 +854,7 @@ fn info_json(md: &ModelDescription) -> serde_json::Value {
                 "causality": v.causality.to_string(),
                 "variability": v.variability.to_string(),
                 "initial": v.initial().map(|i| i.to_string()),
-                "type": v.ty.to_string(),
+                "type": v.ty.spelled(md.is_fmi3()),
                 "start": start(&v.start),
                 "min": num(v.min),
                 "max": num(v.max),
@@ -840,7 +873,7 @@ fn info_json(md: &ModelDescription) -> serde_json::Value {
         "coSimulation": md.co_simulation.as_ref().map(|cs| {
             let mut m = serde_json::Map::new();
             m.insert("modelIdentifier".into(), json!(cs.model_identifier));
-            for (n, v) in capabilities(cs) {
+            for (n, v) in capabilities(md, cs) {
                 m.insert(n.into(), json!(v));
             }
             serde_json::Value::Object(m)
@@ -853,6 +886,7 @@ fn info_json(md: &ModelDescription) -> serde_json::Value {
         })),
         "variables": variables,
         "warnings": md.warnings,
+        "skipped": md.skipped,
     })
 }
 
@@ -951,7 +985,9 @@ fn run_single(single: &master::study::Single, fmu_logging: bool) -> u8 {
     }
     let what = match &report.status {
         RunStatus::Completed => "completed".to_string(),
-        RunStatus::Terminated { instance } => format!("ended early by `{instance}` (fmi2Terminated)"),
+        RunStatus::Terminated { instance } => {
+            format!("ended early by `{instance}` (fmi2Terminated, fmi3 terminateSimulation)")
+        }
         other => other.label().to_uppercase(),
     };
     println!(

@@ -54,9 +54,13 @@ fn structural_errors_name_the_line() {
     let bad = XML.replace(r#"<ScalarVariable name="n" valueReference="1""#, r#"<ScalarVariable name="n""#);
     let e = ModelDescription::parse(&bad, Path::new("m.fmu")).unwrap_err().to_string();
     assert!(e.contains("modelDescription.xml:11") && e.contains("no `valueReference`"), "{e}");
+    let fmi4 = XML.replace(r#"fmiVersion="2.0""#, r#"fmiVersion="4.0""#);
+    let e = ModelDescription::parse(&fmi4, Path::new("m.fmu")).unwrap_err().to_string();
+    assert!(e.contains("only FMI 2.0 and 3.0"), "{e}");
+    // An FMI 2.0 file relabelled 3.0 lacks 3.0's token.
     let fmi3 = XML.replace(r#"fmiVersion="2.0""#, r#"fmiVersion="3.0""#);
     let e = ModelDescription::parse(&fmi3, Path::new("m.fmu")).unwrap_err().to_string();
-    assert!(e.contains("only FMI 2.0"), "{e}");
+    assert!(e.contains("missing attribute `instantiationToken`"), "{e}");
     let dup = XML.replace(r#"name="p""#, r#"name="w""#);
     let e = ModelDescription::parse(&dup, Path::new("m.fmu")).unwrap_err().to_string();
     assert!(e.contains("declared twice"), "{e}");

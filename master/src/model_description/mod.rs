@@ -1,4 +1,5 @@
-//! `modelDescription.xml` (FMI 2.0) parsed with quick-xml into typed structs.
+//! `modelDescription.xml` (FMI 2.0, and FMI 3.0 through [`fmi3`]) parsed with quick-xml into typed
+//! structs.
 //!
 //! Structural errors (not well-formed XML, missing `guid`, a variable without a type) are
 //! errors; attributes this parser does not know (vendor extensions, or typos) are collected
@@ -15,6 +16,8 @@ use quick_xml::Reader;
 use std::collections::{BTreeMap, HashMap};
 use std::fmt;
 use std::path::Path;
+
+mod fmi3;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum VarType {
@@ -36,6 +39,21 @@ impl VarType {
             VarType::Integer | VarType::Enumeration => BaseType::Integer,
             VarType::Boolean => BaseType::Boolean,
             VarType::String => BaseType::String,
+        }
+    }
+}
+
+impl VarType {
+    /// The type's name in the FMU's version: FMI 3.0 says Float64 and Int32.
+    pub fn spelled(self, fmi3: bool) -> &'static str {
+        match (self, fmi3) {
+            (VarType::Real, false) => "Real",
+            (VarType::Real, true) => "Float64",
+            (VarType::Integer, false) => "Integer",
+            (VarType::Integer, true) => "Int32",
+            (VarType::Boolean, _) => "Boolean",
+            (VarType::String, _) => "String",
+            (VarType::Enumeration, _) => "Enumeration",
         }
     }
 }
@@ -110,6 +128,12 @@ pub struct CoSimulation {
     pub can_get_and_set_fmu_state: bool,
     pub can_serialize_fmu_state: bool,
     pub provides_directional_derivative: bool,
+    /// FMI 3.0: `hasEventMode`.
+    pub has_event_mode: bool,
+    /// FMI 3.0: `providesIntermediateUpdate`.
+    pub provides_intermediate_update: bool,
+    /// FMI 3.0: `mightReturnEarlyFromDoStep`.
+    pub might_return_early: bool,
 }
 
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -139,6 +163,8 @@ pub struct ModelDescription {
     pub structure_outputs: Vec<usize>,
     /// Unknown attributes and other tolerated oddities.
     pub warnings: Vec<String>,
+    /// FMI 3.0 variables this master does not move (their types, arrays), with the reason.
+    pub skipped: Vec<String>,
     by_name: HashMap<String, usize>,
     /// For each variable, the index of the first variable of its alias set (see
     /// [`ModelDescription::alias_base`]).
@@ -146,6 +172,11 @@ pub struct ModelDescription {
 }
 
 impl ModelDescription {
+    /// Whether the file is FMI 3.0 (else 2.0).
+    pub fn is_fmi3(&self) -> bool {
+        self.fmi_version.starts_with("3.")
+    }
+
     pub fn variable(&self, name: &str) -> Option<&ScalarVariable> {
         self.by_name.get(name).map(|&i| &self.variables[i])
     }
@@ -311,6 +342,9 @@ const ROOT_CHILDREN: &[&str] = &[
     "VendorAnnotations",
     "ModelVariables",
     "ModelStructure",
+    // FMI 3.0
+    "ScheduledExecution",
+    "Annotations",
 ];
 const ROOT: &str = "fmiModelDescription";
 
@@ -329,6 +363,16 @@ struct Parser<'a> {
     seen_root: bool,
     /// Unique elements met so far ("fmiModelDescription/CoSimulation") and their lines.
     unique_seen: HashMap<String, usize>,
+    /// The file is FMI 3.0.
+    v3: bool,
+    /// FMI 3.0: why the variable being read is skipped, if it is.
+    skip3: Option<String>,
+    /// FMI 3.0: value references of the skipped variables.
+    skipped_vrs: Vec<u32>,
+    /// FMI 3.0: `<ModelStructure><Output>` value references.
+    output_vrs: Vec<u32>,
+    /// FMI 3.0: the start value's text of the variable being read, and where it is.
+    start3: Option<(String, u64)>,
 }
 
 const ROOT_ATTRS: &[&str] = &[
@@ -399,6 +443,11 @@ impl<'a> Parser<'a> {
             variability_explicit: false,
             seen_root: false,
             unique_seen: HashMap::new(),
+            v3: false,
+            skip3: None,
+            skipped_vrs: Vec::new(),
+            output_vrs: Vec::new(),
+            start3: None,
         }
     }
 
@@ -491,6 +540,9 @@ impl<'a> Parser<'a> {
         if !self.seen_root {
             return Err(self.err(0, "no <fmiModelDescription> element"));
         }
+        if self.v3 {
+            self.finish3();
+        }
         let md = &mut self.md;
         md.by_name = HashMap::with_capacity(md.variables.len());
         let mut first_of: HashMap<(BaseType, u32), usize> = HashMap::with_capacity(md.variables.len());
@@ -523,6 +575,12 @@ impl<'a> Parser<'a> {
             }
             ([], other) => return Err(self.err(pos, format!("root element is <{other}>, expected <{ROOT}>"))),
             ([ROOT], "CoSimulation") => self.co_simulation(e, pos)?,
+            ([ROOT, "ModelVariables"], ty) if self.v3 && fmi3::TYPES3.contains(&ty) => {
+                self.variable3(ty, e, pos)?
+            }
+            ([ROOT, "ModelVariables", _], child) if self.v3 => self.variable_child3(child, e, pos)?,
+            ([ROOT, "ModelStructure"], "Output") if self.v3 => self.structure_output3(e, pos)?,
+            ([ROOT, "TypeDefinitions"], t) if self.v3 && t.ends_with("Type") => self.simple_type3(e, pos)?,
             ([ROOT], "ModelExchange") => self.md.has_model_exchange = true,
             ([ROOT], "DefaultExperiment") => self.default_experiment(e, pos)?,
             ([ROOT, "UnitDefinitions"], "Unit") => {
@@ -593,17 +651,21 @@ impl<'a> Parser<'a> {
         Ok(())
     }
 
-    /// `<fmiModelDescription>`: FMI 2.0, its guid and model name.
+    /// `<fmiModelDescription>`: FMI 2.0 or 3.0, its guid (instantiation token) and model name.
     fn root(&mut self, e: &BytesStart, pos: u64) -> Result<()> {
         self.seen_root = true;
+        self.v3 =
+            e.try_get_attribute("fmiVersion").ok().flatten().is_some_and(|a| a.value.starts_with(b"3."));
+        let (known, token_attr) =
+            if self.v3 { (fmi3::ROOT_ATTRS3, "instantiationToken") } else { (ROOT_ATTRS, "guid") };
         let mut guid = None;
         let mut model_name = None;
         let mut version = None;
-        for (k, v) in self.attrs(e, ROOT_ATTRS, pos)? {
+        for (k, v) in self.attrs(e, known, pos)? {
             match k.as_str() {
                 "fmiVersion" => version = Some(v),
                 "modelName" => model_name = Some(v),
-                "guid" => guid = Some(v),
+                t if t == token_attr => guid = Some(v),
                 "description" => self.md.description = Some(v),
                 "generationTool" => self.md.generation_tool = Some(v),
                 "variableNamingConvention" => self.md.variable_naming_convention = Some(v),
@@ -611,11 +673,13 @@ impl<'a> Parser<'a> {
             }
         }
         let version = version.ok_or_else(|| self.err(pos, "missing attribute `fmiVersion`"))?;
-        if !version.starts_with("2.") {
-            return Err(self.err(pos, format!("fmiVersion is `{version}`: only FMI 2.0 is supported")));
+        if !version.starts_with("2.") && !self.v3 {
+            return Err(
+                self.err(pos, format!("fmiVersion is `{version}`: only FMI 2.0 and 3.0 are supported"))
+            );
         }
         self.md.fmi_version = version;
-        self.md.guid = guid.ok_or_else(|| self.err(pos, "missing attribute `guid`"))?;
+        self.md.guid = guid.ok_or_else(|| self.err(pos, format!("missing attribute `{token_attr}`")))?;
         self.md.model_name = model_name.ok_or_else(|| self.err(pos, "missing attribute `modelName`"))?;
         Ok(())
     }
@@ -623,7 +687,11 @@ impl<'a> Parser<'a> {
     /// `<CoSimulation>`: its capabilities and a model identifier that is a plain file name.
     fn co_simulation(&mut self, e: &BytesStart, pos: u64) -> Result<()> {
         let mut cs = CoSimulation::default();
-        for (k, v) in self.attrs(e, CS_ATTRS, pos)? {
+        if self.v3 {
+            cs = self.co_simulation3(e, pos)?;
+        }
+        let attrs = if self.v3 { Vec::new() } else { self.attrs(e, CS_ATTRS, pos)? };
+        for (k, v) in attrs {
             match k.as_str() {
                 "modelIdentifier" => cs.model_identifier = v,
                 "needsExecutionTool" => cs.needs_execution_tool = self.bool_attr(&k, &v, pos)?,
@@ -841,7 +909,9 @@ impl<'a> Parser<'a> {
 
     /// An element `name` closing at `path` (its ancestors).
     fn close(&mut self, path: &[&str], name: &str, pos: u64) -> Result<()> {
-        if path == [ROOT, "ModelVariables"] && name == "ScalarVariable" {
+        if self.v3 && path == [ROOT, "ModelVariables"] {
+            self.close_variable3()?;
+        } else if path == [ROOT, "ModelVariables"] && name == "ScalarVariable" {
             if let Some(v) = self.current_var.take() {
                 if !self.var_has_type {
                     return Err(self.err(

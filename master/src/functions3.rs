@@ -1,0 +1,56 @@
+//! The FMI 3.0 co-simulation functions this master calls, resolved from a loaded binary, and
+//! the `logMessage` callback it passes (FMI 3.0's is not variadic, so it is plain Rust).
+
+use fmi3_abi as abi3;
+use libloading::Library;
+
+/// The symbols an FMI 3.0 CS binary must export for this master to drive it.
+#[derive(Clone, Copy)]
+pub struct Functions3 {
+    pub get_version: abi3::fmi3GetVersionTYPE,
+    pub set_debug_logging: abi3::fmi3SetDebugLoggingTYPE,
+    pub instantiate: abi3::fmi3InstantiateCoSimulationTYPE,
+    pub free_instance: abi3::fmi3FreeInstanceTYPE,
+    pub enter_initialization_mode: abi3::fmi3EnterInitializationModeTYPE,
+    pub exit_initialization_mode: abi3::fmi3ExitInitializationModeTYPE,
+    pub terminate: abi3::fmi3TerminateTYPE,
+    pub reset: abi3::fmi3ResetTYPE,
+    pub get_float64: abi3::fmi3GetFloat64TYPE,
+    pub get_int32: abi3::fmi3GetInt32TYPE,
+    pub get_boolean: abi3::fmi3GetBooleanTYPE,
+    pub get_string: abi3::fmi3GetStringTYPE,
+    pub set_float64: abi3::fmi3SetFloat64TYPE,
+    pub set_int32: abi3::fmi3SetInt32TYPE,
+    pub set_boolean: abi3::fmi3SetBooleanTYPE,
+    pub set_string: abi3::fmi3SetStringTYPE,
+    pub do_step: abi3::fmi3DoStepTYPE,
+}
+
+/// The functions of `lib`, or the name of the first required one it lacks.
+pub fn resolve3(lib: &Library) -> std::result::Result<Functions3, &'static str> {
+    macro_rules! req {
+        ($name:literal) => {
+            // SAFETY: the type is the standard's signature for this symbol (fmi3-abi's typedef).
+            *unsafe { lib.get(concat!($name, "\0").as_bytes()) }.map_err(|_| $name)?
+        };
+    }
+    Ok(Functions3 {
+        get_version: req!("fmi3GetVersion"),
+        set_debug_logging: req!("fmi3SetDebugLogging"),
+        instantiate: req!("fmi3InstantiateCoSimulation"),
+        free_instance: req!("fmi3FreeInstance"),
+        enter_initialization_mode: req!("fmi3EnterInitializationMode"),
+        exit_initialization_mode: req!("fmi3ExitInitializationMode"),
+        terminate: req!("fmi3Terminate"),
+        reset: req!("fmi3Reset"),
+        get_float64: req!("fmi3GetFloat64"),
+        get_int32: req!("fmi3GetInt32"),
+        get_boolean: req!("fmi3GetBoolean"),
+        get_string: req!("fmi3GetString"),
+        set_float64: req!("fmi3SetFloat64"),
+        set_int32: req!("fmi3SetInt32"),
+        set_boolean: req!("fmi3SetBoolean"),
+        set_string: req!("fmi3SetString"),
+        do_step: req!("fmi3DoStep"),
+    })
+}
