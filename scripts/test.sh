@@ -2,7 +2,7 @@
 # Run every test of the project on a fresh machine: formatting and lints, the Rust unit,
 # integration and system tests, and the Python interoperability suite (fmpy, libcosim,
 # pythonfmu) against the packed FMUs. Installs what it needs: xmllint, valgrind, gcc and
-# rsvg-convert from Debian if missing, and a venv in .venv with the pinned FMI tools.
+# rsvg-convert and libtbb12 (for ecos) from Debian if missing, and a venv in .venv with the pinned FMI tools.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -11,6 +11,8 @@ command -v xmllint >/dev/null || missing="$missing libxml2-utils"
 command -v valgrind >/dev/null || missing="$missing valgrind"
 command -v gcc >/dev/null || missing="$missing gcc"
 command -v rsvg-convert >/dev/null || missing="$missing librsvg2-bin"
+# ecos (ecospy) links Intel TBB.
+ldconfig -p 2>/dev/null | grep -q libtbb.so.12 || missing="$missing libtbb12"
 if [ -n "$missing" ]; then
   echo "== installing$missing"
   if [ "$(id -u)" = 0 ]; then SUDO=""; else SUDO="sudo"; fi
@@ -18,7 +20,7 @@ if [ -n "$missing" ]; then
 fi
 
 PY=${PYTHON:-python3}
-if [ ! -x .venv/bin/python ] || ! .venv/bin/python -c "import fmpy, libcosimpy, pythonfmu, pytest, scipy, SALib" 2>/dev/null || [ ! -x .venv/bin/cmake ]; then
+if [ ! -x .venv/bin/python ] || ! .venv/bin/python -c "import fmpy, libcosimpy, pythonfmu, pythonfmu3, ecospy, pytest, scipy, SALib" 2>/dev/null || [ ! -x .venv/bin/cmake ]; then
   echo "== creating .venv with the FMI tools"
   "$PY" -m venv .venv
   .venv/bin/pip install -q --disable-pip-version-check -r tests/python/requirements.txt

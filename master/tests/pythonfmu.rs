@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{cosim, pythonfmu};
+use common::{cosim, pythonfmu, pythonfmu3};
 use std::path::Path;
 
 fn read_csv(p: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
@@ -91,6 +91,30 @@ fn gauss_seidel_and_jacobi_differ_by_one_step_of_delay() {
     let even = column(hg, rg, "ramp.even");
     assert_eq!(nn[7], 7.0);
     assert_eq!((even[7], even[8]), (0.0, 1.0));
+}
+
+/// A foreign FMI 3.0 FMU (pythonfmu3) fed by a foreign FMI 2.0 one (pythonfmu): the chain of
+/// the test above with the FMI 3.0 gain gives the FMI 2.0 gain's results bit for bit, under
+/// both algorithms.
+#[test]
+fn a_pythonfmu3_fmu_in_a_chain_with_an_fmi2_one_equals_its_fmi2_twin() {
+    let (Some(ramp), Some(gain), Some(gain3)) = (pythonfmu("Ramp"), pythonfmu("Gain"), pythonfmu3("Gain3"))
+    else {
+        return;
+    };
+    let d = tempfile::tempdir().unwrap();
+    for alg in ["gauss-seidel", "jacobi"] {
+        let mut results = Vec::new();
+        for (g, out) in [(&gain, format!("{alg}-2")), (&gain3, format!("{alg}-3"))] {
+            let s = chain_study(d.path(), &ramp, g, alg, &out);
+            let run = cosim().arg("run").arg(&s).output().unwrap();
+            assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+            results.push(read_csv(&d.path().join(&out).join("results.csv")));
+        }
+        assert_eq!(results[0].1.len(), 41);
+        assert!(results[0].1.last().unwrap()[4] > 10.0, "the gain's output grew: {:?}", results[0].1.last());
+        assert_eq!(results[0], results[1], "{alg}: the FMI 3.0 gain differs from the FMI 2.0 one");
+    }
 }
 
 #[test]

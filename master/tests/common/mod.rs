@@ -95,13 +95,23 @@ pub fn python() -> Option<&'static Python> {
     .as_ref()
 }
 
-/// Builds `tests/fmus/<name>.py` into a cached `.fmu` (rebuilt when the script is newer).
+/// Builds `tests/fmus/<name>.py` into a cached FMI 2.0 `.fmu` with pythonfmu (rebuilt when the
+/// script is newer).
 pub fn pythonfmu(name: &str) -> Option<PathBuf> {
+    python_fmu_built_by("pythonfmu", name)
+}
+
+/// As [`pythonfmu`], an FMI 3.0 `.fmu` with pythonfmu3 (the script derives from `Fmi3Slave`).
+pub fn pythonfmu3(name: &str) -> Option<PathBuf> {
+    python_fmu_built_by("pythonfmu3", name)
+}
+
+fn python_fmu_built_by(tool: &str, name: &str) -> Option<PathBuf> {
     static LOCK: Mutex<()> = Mutex::new(());
     let py = python()?;
     let _g = LOCK.lock().unwrap_or_else(|e| e.into_inner());
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fmus").join(format!("{name}.py"));
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("pythonfmu");
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(tool);
     std::fs::create_dir_all(&dir).unwrap();
     let fmu = dir.join(format!("{name}.fmu"));
     let fresh =
@@ -110,14 +120,18 @@ pub fn pythonfmu(name: &str) -> Option<PathBuf> {
             _ => false,
         };
     if !fresh {
-        let st = Command::new(py.venv.join("bin/pythonfmu"))
+        if !py.venv.join("bin").join(tool).exists() {
+            skip(&format!("no {tool} in the venv {}", py.venv.display()));
+            return None;
+        }
+        let st = Command::new(py.venv.join("bin").join(tool))
             .args(["build", "-f"])
             .arg(&script)
             .arg("-d")
             .arg(&dir)
             .output()
             .expect("running pythonfmu");
-        assert!(st.status.success(), "pythonfmu build {name}: {}", String::from_utf8_lossy(&st.stderr));
+        assert!(st.status.success(), "{tool} build {name}: {}", String::from_utf8_lossy(&st.stderr));
     }
     Some(fmu)
 }
