@@ -425,6 +425,15 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
             }
             let data = slice(bytes, size, "serializedState")?;
             let core = snapshot::decode::<M, Phase>(data, MAGIC3, i.token())?;
+            // A state this FMU can be in: it has no Event Mode and no structural parameters, so
+            // a blob in those modes is forged.
+            if matches!(core.phase, Phase::EventMode | Phase::ConfigurationMode | Phase::ReconfigurationMode)
+            {
+                return Err(format!(
+                    "serialized FMU state refused: it is in {:?}, a state this FMU never enters (hasEventMode false, no structural parameters)",
+                    core.phase
+                ));
+            }
             if !(*s).is_null() {
                 *i.own_state(*s as usize)? = core;
             } else {

@@ -54,7 +54,7 @@ impl Model for Dahlquist {
             Variable::string("label", |s: &Self| s.label.clone())
                 .parameter()
                 .set_string(|s, v| s.label = v)
-                .doc("a string parameter, to exercise fmi2Get/SetString"),
+                .doc("a string parameter, to exercise the String get and set"),
             Variable::real("x", |s: &Self| s.x).output().doc("state"),
             Variable::integer("steps", |s: &Self| s.steps).output().doc("number of steps taken"),
         ]

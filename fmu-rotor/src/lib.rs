@@ -15,10 +15,10 @@ use serde::{Deserialize, Serialize};
 pub struct RotorFmu {
     params: RotorParams,
     inputs: RotorInputs,
-    /// Built at `fmi2ExitInitializationMode`, from the parameters then set.
+    /// Built at exit of initialization mode, from the parameters then set.
     rotor: Option<Rotor>,
     out: RotorOutputs,
-    /// Bound on the integrator's internal steps per `fmi2DoStep`.
+    /// Bound on the integrator's internal steps per communication step.
     max_steps: i32,
 }
 
@@ -123,11 +123,11 @@ impl Model for RotorFmu {
             param!(P::DRIVE_GAIN, real params.drive_gain).doc("speed mode: torque per unit speed error"),
             param!(P::DRIVE_TORQUE_MAX, real params.drive_torque_max).doc("speed mode: torque limit"),
             param!(P::RTOL, real params.rtol)
-                .doc("integrator relative tolerance (fmi2SetupExperiment's tolerance sets it when defined)"),
+                .doc("integrator relative tolerance (the experiment's tolerance sets it when the master defines one)"),
             param!(P::ATOL, real params.atol).doc("integrator absolute tolerance (SI units of each state)"),
             param!(MAX_STEPS, integer max_steps).doc(
-                "bound on internal integrator steps per fmi2DoStep: a step that needs more fails with \
-                 fmi2Error instead of hanging",
+                "bound on internal integrator steps per communication step: a step that needs more \
+                 fails with an error status instead of hanging",
             ),
             Variable::real("r0", |s: &Self| s.params.gap())
                 .calculated_parameter()
@@ -364,6 +364,16 @@ impl Model for RotorFmu {
             self.inputs.validate(r.params()).map_err(|e| e.to_string())?;
         }
         MAX_STEPS.check(f64::from(self.max_steps)).map_err(|e| e.to_string())?;
+        // The outputs travel in the state too (peaks and counts over the last step): every one
+        // is finite in a state this FMU wrote.
+        for v in Self::variables().iter().filter(|v| v.causality == fmu_model::Causality::Output) {
+            if let fmu_model::Access::Real(get, _) = &v.access {
+                let x = get(self);
+                if !x.is_finite() {
+                    return Err(format!("output {} = {x} is not finite", v.name));
+                }
+            }
+        }
         Ok(())
     }
 

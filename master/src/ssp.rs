@@ -127,7 +127,9 @@ fn ssv_value(v: &Value) -> String {
     }
 }
 
-/// An `ssv:ParameterSet` (the root of an .ssv file when `root`).
+/// An `ssv:ParameterSet` (the root of an .ssv file when `root`). Every component's set is named
+/// after the case: ecos applies the sets of one name (`init(parameter_set="base")`), so it applies
+/// them all.
 fn parameter_set(name: &str, params: &[(String, Value)], root: bool, indent: &str) -> String {
     let mut s = String::new();
     let ns = if root { format!(" xmlns:ssv=\"{NS_SSV}\" xmlns:ssc=\"{NS_SSC}\"") } else { String::new() };
@@ -276,13 +278,13 @@ pub fn export(study: &Study, opts: &ExportOptions, out: &Path) -> Result<Exporte
                     writeln!(ssd, "          <ssd:ParameterBinding source=\"{}\"/>", escape(file.as_str()));
                 let text = format!(
                     "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n{}",
-                    parameter_set(&is.name, &params, true, "")
+                    parameter_set(&case, &params, true, "")
                 );
                 ssv_files.push((file, text));
             } else {
                 let _ = writeln!(ssd, "          <ssd:ParameterBinding>");
                 let _ = writeln!(ssd, "            <ssd:ParameterValues>");
-                ssd += &parameter_set(&is.name, &params, false, "              ");
+                ssd += &parameter_set(&case, &params, false, "              ");
                 let _ = writeln!(ssd, "            </ssd:ParameterValues>");
                 let _ = writeln!(ssd, "          </ssd:ParameterBinding>");
             }

@@ -47,3 +47,29 @@ LIVELY = {
     "pins": {"command": 1, "pin[1].force": 2000.0},
     "controller": {"omega": 140.0, "theta": 0.3, "x": 4.8e-3, "noise": 1e-4, "seed": 7},
 }
+
+
+# -- FMI 3.0 ----------------------------------------------------------------------------------
+# `cargo xtask pack` writes the FMI 3.0 archive of each FMU to FMU_DIR/fmi3/<name>.fmu (the same
+# binary as the FMI 2.0 one, which exports both fmi2* and fmi3*). Missing fails, as above.
+FMU3_DIR = FMU_DIR / "fmi3"
+
+
+def fmu3_path(name: str) -> str:
+    path = FMU3_DIR / f"{name}.fmu"
+    if not path.exists():
+        pytest.fail(f"{path} is missing: run `cargo xtask pack` first")
+    return str(path)
+
+
+@contextlib.contextmanager
+def loaded3(name: str):
+    """The FMI 3.0 archive of project FMU `name` loaded through ctypes (fmi3_ctypes.Binary),
+    closed when the block ends."""
+    import fmi3_ctypes
+
+    b = fmi3_ctypes.Binary(fmu3_path(name))
+    try:
+        yield b
+    finally:
+        b.close()

@@ -3,6 +3,8 @@ fmpy's validator, the FMI 2.0 XSD, the exported symbols, fmpy and libcosim runs,
 FMU-state round trip that must continue the trajectory bit for bit."""
 import contextlib
 import os
+import pathlib
+import re
 import shutil
 import subprocess
 import tempfile
@@ -52,7 +54,14 @@ def test_schema_valid_against_fmpy_xsd(fmu, tmp_path):
     assert r.returncode == 0, r.stderr
 
 
-def test_archive_layout_and_exactly_34_symbols(fmu, tmp_path):
+# The binary serves the FMI 3.0 archive too (target/fmu/fmi3/): it also exports every function
+# of fmi3Functions.h (read from the Reference FMUs' copy of the standard's header), no more.
+FMI3_FUNCTIONS = set(re.findall(r"^FMI3_Export \w+\s+(fmi3\w+);", (
+    pathlib.Path(__file__).resolve().parents[2] / "third-party" / "Reference-FMUs" / "include" / "fmi3Functions.h"
+).read_text(), re.M))
+
+
+def test_archive_layout_and_exactly_the_fmi2_and_fmi3_symbols(fmu, tmp_path):
     md = read_model_description(fmu)
     ident = md.coSimulation.modelIdentifier
     with zipfile.ZipFile(fmu) as z:
@@ -66,7 +75,8 @@ def test_archive_layout_and_exactly_34_symbols(fmu, tmp_path):
     out = subprocess.run(["nm", "-D", "--defined-only", str(tmp_path / so)],
                          capture_output=True, text=True, check=True).stdout
     exported = {line.split()[-1] for line in out.splitlines() if line.strip()}
-    assert exported == CS_FUNCTIONS
+    assert len(CS_FUNCTIONS) == 34 and len(FMI3_FUNCTIONS) == 75
+    assert exported == CS_FUNCTIONS | FMI3_FUNCTIONS
 
 
 @contextlib.contextmanager
