@@ -114,14 +114,15 @@ macro_rules! calling_sequence {
             /// The phases in which the standard lets it be called: the calling-sequence table.
             #[inline]
             pub const fn allowed(self) -> Phases {
-                match self {
-                    $(Function::$function => $phases),+
-                }
+                // A table built at compile time: the per-step calls index it.
+                const ALLOWED: [Phases; FUNCTION_COUNT] = [$($phases),+];
+                ALLOWED[self as usize]
             }
         }
 
         /// The 34 functions a co-simulation FMU exports (25 common + 9 co-simulation), by C name.
         pub const CS_FUNCTIONS: [&str; 34] = [$($name),+];
+        const FUNCTION_COUNT: usize = CS_FUNCTIONS.len();
     };
 }
 

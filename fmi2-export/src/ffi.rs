@@ -33,6 +33,8 @@ pub fn version() -> *const c_char {
 }
 
 /// Run `f` on the instance behind `c`: the one place that dereferences a component pointer.
+/// Inlined into each function, so that the per-step calls pay no extra call.
+#[inline(always)]
 unsafe fn with<M: Model>(
     c: fmi2Component,
     function: Function,

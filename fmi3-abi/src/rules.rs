@@ -152,14 +152,15 @@ macro_rules! calling_sequence {
             /// calling-sequence table.
             #[inline]
             pub const fn allowed(self) -> Phases {
-                match self {
-                    $(Function::$function => $phases),+
-                }
+                // A table built at compile time: the per-step calls index it.
+                const ALLOWED: [Phases; FUNCTION_COUNT] = [$($phases),+];
+                ALLOWED[self as usize]
             }
         }
 
         /// The 75 functions an FMI 3.0 binary may export, by C name, in header order.
         pub const FUNCTIONS: [&str; 75] = [$($name),+];
+        const FUNCTION_COUNT: usize = FUNCTIONS.len();
     };
 }
 

@@ -26,6 +26,8 @@ pub fn version() -> *const std::os::raw::c_char {
 }
 
 /// Run `f` on the instance behind `c`: the one place that dereferences an instance pointer.
+/// Inlined into each function, as in fmi2-export: the per-step calls pay no extra call.
+#[inline(always)]
 unsafe fn with<M: Model>(
     c: fmi3Instance,
     function: Function,
@@ -315,24 +317,18 @@ pub unsafe fn do_step<M: Model>(
     // SAFETY: the contract above; the four output pointers are checked for NULL before use.
     unsafe {
         with::<M>(c, Function::DoStep, |i| {
-            let null = [
-                out.event_handling_needed.is_null(),
-                out.terminate_simulation.is_null(),
-                out.early_return.is_null(),
-            ];
-            if null.iter().any(|&n| n) || out.last_successful_time.is_null() {
+            let flags = [out.event_handling_needed, out.terminate_simulation, out.early_return];
+            if flags.iter().any(|p| p.is_null()) || out.last_successful_time.is_null() {
                 return Err("an output argument (eventHandlingNeeded, terminateSimulation, earlyReturn or lastSuccessfulTime) is NULL".into());
             }
-            // This FMU has no events, never ends the simulation and never returns early.
-            *out.event_handling_needed = false;
-            *out.terminate_simulation = false;
-            *out.early_return = false;
             let result = i.do_step(t, h);
-            *out.last_successful_time = match &result {
-                Ok(end) => end.last_successful_time,
-                Err(_) => i.core.time,
-            };
-            result.map(|_| ())
+            // This FMU has no events, never ends the simulation and never returns early: it is
+            // at t + h after a step, still at t after a failed one.
+            for p in flags {
+                *p = false;
+            }
+            *out.last_successful_time = i.core.time;
+            result
         })
     }
 }

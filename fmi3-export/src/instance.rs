@@ -29,12 +29,10 @@ fn settable<M>(v: &Variable<M>) -> Phases {
     Phases::of(&phases)
 }
 
-/// What `fmi3DoStep` reports besides its status.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StepEnd {
-    /// Where the step ended: `currentCommunicationPoint + communicationStepSize`, or the start
-    /// of a step that failed.
-    pub last_successful_time: f64,
+#[cold]
+#[inline(never)]
+fn count_mismatch(n_refs: usize, n_values: usize) -> String {
+    format!("nValues = {n_values} for {n_refs} value references: every variable of this FMU is a scalar")
 }
 
 pub struct Instance<M: Model> {
@@ -133,12 +131,18 @@ impl<M: Model> Instance<M> {
     fn check_reference(&self, vr: u32, ty: Type) -> Result<(), String> {
         if self.table.is(vr, ty) {
             Ok(())
-        } else if vr == self.time_reference() {
-            Err(format!(
-                "value reference {vr} is time, the independent variable (a Float64 that cannot be set)"
-            ))
         } else {
-            Err(self.table.bad_reference(vr, ty, spell))
+            Err(self.bad_reference(vr, ty))
+        }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn bad_reference(&self, vr: u32, ty: Type) -> String {
+        if vr == self.time_reference() {
+            format!("value reference {vr} is time, the independent variable (a Float64 that cannot be set)")
+        } else {
+            self.table.bad_reference(vr, ty, spell)
         }
     }
 
@@ -148,9 +152,7 @@ impl<M: Model> Instance<M> {
         if n_refs == n_values {
             Ok(())
         } else {
-            Err(format!(
-                "nValues = {n_values} for {n_refs} value references: every variable of this FMU is a scalar"
-            ))
+            Err(count_mismatch(n_refs, n_values))
         }
     }
 
@@ -165,16 +167,24 @@ impl<M: Model> Instance<M> {
         Ok(())
     }
 
-    /// `fmi3GetFloat64`: as [`Instance::get_scalars`], plus the independent variable.
+    /// `fmi3GetFloat64`: as [`Instance::get_scalars`], plus the independent variable, which
+    /// only the refused path looks for (the per-step gets name table variables).
+    #[inline]
     pub fn get_float64(&mut self, vrs: &[u32], out: &mut [f64], n_values: usize) -> Result<(), String> {
-        let time = self.time_reference();
-        if !vrs.contains(&time) {
-            return self.get_scalars(Function::GetFloat64, Type::Real, vrs, out, n_values, |a, m| match a {
-                Access::Real(g, _) => Some(g(m)),
-                _ => None,
-            });
+        let read = |a: &Access<M>, m: &M| match a {
+            Access::Real(g, _) => Some(g(m)),
+            _ => None,
+        };
+        match self.get_scalars(Function::GetFloat64, Type::Real, vrs, out, n_values, read) {
+            Err(_) if vrs.contains(&self.time_reference()) => self.get_with_time(vrs, out, n_values),
+            done => done,
         }
-        // The rare path: a get that names the time.
+    }
+
+    /// A get that names the time among Float64 variables.
+    #[cold]
+    fn get_with_time(&mut self, vrs: &[u32], out: &mut [f64], n_values: usize) -> Result<(), String> {
+        let time = self.time_reference();
         self.require(Function::GetFloat64)?;
         Self::check_count(vrs.len(), n_values)?;
         for &vr in vrs.iter().filter(|&&vr| vr != time) {
@@ -236,7 +246,7 @@ impl<M: Model> Instance<M> {
         Ok(())
     }
 
-    #[inline]
+    #[inline(always)]
     fn check_settable(
         &self,
         function: Function,
@@ -302,10 +312,10 @@ impl<M: Model> Instance<M> {
     }
 
     /// `fmi3DoStep` to `t + h`, landing exactly there (this FMU never returns early).
-    pub fn do_step(&mut self, t: f64, h: f64) -> Result<StepEnd, String> {
+    #[inline]
+    pub fn do_step(&mut self, t: f64, h: f64) -> Result<(), String> {
         self.require(Function::DoStep)?;
-        self.core.step(t, h, Error)?;
-        Ok(StepEnd { last_successful_time: self.core.time })
+        self.core.step(t, h, Error)
     }
 
     /// `fmi3GetFMUState`: a new state, or `into` overwritten (must be one of ours).

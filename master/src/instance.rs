@@ -1104,6 +1104,7 @@ impl Instance {
     /// `fmi3DoStep`: its outputs replace FMI 2.0's status queries. A request to end the
     /// simulation is a discarded step that terminates; an early return, which this master did
     /// not allow (`earlyReturnAllowed` false), is an error.
+    #[inline]
     fn do_step3(&mut self, step: abi3::fmi3DoStepTYPE, t: f64, h: f64) -> Result<StepOutcome> {
         self.guard("fmi3DoStep")?;
         self.time = Some(t);

@@ -86,3 +86,39 @@ def test_the_fmi3_flagship_under_ecos_equals_the_fmi2_one_and_agrees_with_cosim(
     # The rotor moved: it left the centre by more than a micrometre.
     assert np.max(np.abs(xc[:1500])) > 1e-6
     assert np.max(np.abs(x3[:1500] - xc[:1500])) < 1e-10
+
+
+def export_ssp(tmp_path, folder, name):
+    """`cosim export-ssp` of the flagship built of `folder`'s FMUs (its base values)."""
+    text = FLAGSHIP.read_text().replace('"../target/fmu/', f'"{folder}/')
+    study = tmp_path / f"{name}.toml"
+    study.write_text(text)
+    ssp = tmp_path / f"{name}.ssp"
+    subprocess.run([str(COSIM), "-q", "export-ssp", str(study), "-o", str(ssp)], check=True)
+    return ssp
+
+
+def test_the_exported_fmi3_ssp_runs_in_ecos_and_back_in_cosim(tmp_path):
+    """SSP with FMI 3.0 components (issue 28 item 5): ecos runs the exported flagship with all
+    its parameter sets (one name, the case's) and gives the loop built by hand; cosim reads it
+    back and gives the FMI 2.0 SSP's trajectories bit for bit. (libcosim 0.0.6 does not load
+    FMI 3.0 FMUs: it crashes on the Reference FMUs' FMI 3.0 Dahlquist as on ours.)"""
+    ssp3 = export_ssp(tmp_path, FMU_DIR / "fmi3", "flagship3")
+    ssp2 = export_ssp(tmp_path, FMU_DIR, "flagship2")
+    xs = []
+    with ecospy.EcosSimulation(ssp_path=str(ssp3), step_size=1e-3) as sim:
+        sim.init(parameter_set="base")
+        assert sim.get_real("rotor::drive.torque") == 0.03378703
+        assert sim.get_real("controller::f_res[1]") == 2.229047
+        xs.append(sim.get_real("rotor::x"))
+        for _ in range(STEPS):
+            sim.step(1)
+            xs.append(sim.get_real("rotor::x"))
+        sim.terminate()
+    assert np.array_equal(np.array(xs), ecos_loop(FMU_DIR / "fmi3"))
+    runs = []
+    for ssp in (ssp2, ssp3):
+        out = tmp_path / f"{ssp.stem}-run"
+        subprocess.run([str(COSIM), "-q", "run-ssp", str(ssp), "--stop", "3", "--out", str(out)], check=True)
+        runs.append((out / "results.csv").read_bytes())
+    assert len(runs[0]) > 10000 and runs[0] == runs[1]
