@@ -115,6 +115,37 @@ impl ScalarVariable {
     }
 }
 
+#[cfg(test)]
+mod version_tests {
+    use super::*;
+    use fmi3_abi::rules as rules3;
+
+    /// The master asks FMI 2.0's set rules for FMI 3.0 variables too: for the two phases it
+    /// sets in (before the end of initialization, and while stepping) FMI 3.0's table gives the
+    /// same answer for every causality, variability and initial.
+    #[test]
+    fn fmi3_set_rules_agree_with_fmi2_where_the_master_sets() {
+        let initials = [None, Some(Initial::Exact), Some(Initial::Approx), Some(Initial::Calculated)];
+        let mut settable = 0;
+        for &c in Causality::ALL {
+            for &v in Variability::ALL {
+                for i in initials {
+                    let (init2, init3) = (
+                        rules::settable_in(Phase::InitializationMode, c, v, i),
+                        rules3::settable_in(rules3::Phase::InitializationMode, c, v, i),
+                    );
+                    assert_eq!(init2, init3, "{c} {v} {i:?} before the end of initialization");
+                    let step2 = rules::settable_in(Phase::StepComplete, c, v, i);
+                    let step3 = rules3::settable_in(rules3::Phase::StepMode, c, v, i);
+                    assert_eq!(step2, step3, "{c} {v} {i:?} while stepping");
+                    settable += init2 as usize + step2 as usize;
+                }
+            }
+        }
+        assert!(settable > 10);
+    }
+}
+
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct CoSimulation {
     pub model_identifier: String,
