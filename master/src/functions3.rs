@@ -24,6 +24,10 @@ pub struct Functions3 {
     pub set_boolean: abi3::fmi3SetBooleanTYPE,
     pub set_string: abi3::fmi3SetStringTYPE,
     pub do_step: abi3::fmi3DoStepTYPE,
+    // For a rollback (the adaptive algorithm), when the FMU says canGetAndSetFMUState.
+    pub get_fmu_state: Option<abi3::fmi3GetFMUStateTYPE>,
+    pub set_fmu_state: Option<abi3::fmi3SetFMUStateTYPE>,
+    pub free_fmu_state: Option<abi3::fmi3FreeFMUStateTYPE>,
 }
 
 /// The functions of `lib`, or the name of the first required one it lacks.
@@ -32,6 +36,12 @@ pub fn resolve3(lib: &Library) -> std::result::Result<Functions3, &'static str> 
         ($name:literal) => {
             // SAFETY: the type is the standard's signature for this symbol (fmi3-abi's typedef).
             *unsafe { lib.get(concat!($name, "\0").as_bytes()) }.map_err(|_| $name)?
+        };
+    }
+    macro_rules! opt {
+        ($name:literal) => {
+            // SAFETY: as in req!: the standard's signature for this symbol.
+            unsafe { lib.get(concat!($name, "\0").as_bytes()) }.ok().map(|s| *s)
         };
     }
     Ok(Functions3 {
@@ -52,5 +62,8 @@ pub fn resolve3(lib: &Library) -> std::result::Result<Functions3, &'static str> 
         set_boolean: req!("fmi3SetBoolean"),
         set_string: req!("fmi3SetString"),
         do_step: req!("fmi3DoStep"),
+        get_fmu_state: opt!("fmi3GetFMUState"),
+        set_fmu_state: opt!("fmi3SetFMUState"),
+        free_fmu_state: opt!("fmi3FreeFMUState"),
     })
 }

@@ -76,6 +76,10 @@ struct Functions {
     // Optional for this master: used when present.
     get_boolean_status: Option<abi::fmi2GetBooleanStatusTYPE>,
     get_real_status: Option<abi::fmi2GetRealStatusTYPE>,
+    // For a rollback (the adaptive algorithm), when the FMU says canGetAndSetFMUstate.
+    get_fmu_state: Option<abi::fmi2GetFMUstateTYPE>,
+    set_fmu_state: Option<abi::fmi2SetFMUstateTYPE>,
+    free_fmu_state: Option<abi::fmi2FreeFMUstateTYPE>,
 }
 
 extern "C" {
@@ -391,6 +395,9 @@ fn resolve(lib: &Library) -> std::result::Result<Functions, &'static str> {
         do_step: req!("fmi2DoStep"),
         get_boolean_status: opt!("fmi2GetBooleanStatus"),
         get_real_status: opt!("fmi2GetRealStatus"),
+        get_fmu_state: opt!("fmi2GetFMUstate"),
+        set_fmu_state: opt!("fmi2SetFMUstate"),
+        free_fmu_state: opt!("fmi2FreeFMUstate"),
     })
 }
 
@@ -497,6 +504,8 @@ pub struct Instance {
     /// FMI 3.0 has no `fmi2SetupExperiment`: its arguments wait for
     /// `fmi3EnterInitializationMode`.
     experiment: (Option<f64>, f64, Option<f64>),
+    /// The rollback point of [`Instance::save_state`] (the FMU's state handle; NULL: none).
+    saved: *mut c_void,
     // Kept alive as long as the instance: FMUs may hold on to the pointers they were given.
     env: Box<LogEnv>,
     _callbacks: Option<Box<abi::fmi2CallbackFunctions>>,
@@ -588,6 +597,7 @@ impl Instance {
             health: Health::Ok,
             time: None,
             experiment: (None, 0.0, None),
+            saved: std::ptr::null_mut(),
             env,
             _callbacks: callbacks,
             _name: cname,
@@ -1034,6 +1044,53 @@ impl Instance {
         }
     }
 
+    /// Save the FMU's state as this instance's rollback point (`fmi2GetFMUstate`,
+    /// `fmi3GetFMUState`), over the previous one.
+    pub fn save_state(&mut self) -> Result<()> {
+        let (function, code) = match &self.fmu.f {
+            Api::V2(f) => {
+                let get = f.get_fmu_state.ok_or_else(|| self.lacks("fmi2GetFMUstate"))?;
+                self.guard("fmi2GetFMUstate")?;
+                // SAFETY: the invariant of `Instance`; `saved` is NULL or a state of this instance.
+                ("fmi2GetFMUstate", unsafe { get(self.comp, &mut self.saved) }.0)
+            }
+            Api::V3(f) => {
+                let get = f.get_fmu_state.ok_or_else(|| self.lacks("fmi3GetFMUState"))?;
+                self.guard("fmi3GetFMUState")?;
+                // SAFETY: as above.
+                ("fmi3GetFMUState", unsafe { get(self.comp, &mut self.saved) }.0)
+            }
+        };
+        self.check(function, abi::fmi2Status(code))
+    }
+
+    /// Return the FMU to the state [`Instance::save_state`] saved.
+    pub fn restore_state(&mut self) -> Result<()> {
+        if self.saved.is_null() {
+            return Err(Error::Usage(format!("{}: no saved FMU state to restore", self.env.name)));
+        }
+        let (function, code) = match &self.fmu.f {
+            Api::V2(f) => {
+                let set = f.set_fmu_state.ok_or_else(|| self.lacks("fmi2SetFMUstate"))?;
+                self.guard("fmi2SetFMUstate")?;
+                // SAFETY: the invariant of `Instance`; `saved` is a state of this instance.
+                ("fmi2SetFMUstate", unsafe { set(self.comp, self.saved) }.0)
+            }
+            Api::V3(f) => {
+                let set = f.set_fmu_state.ok_or_else(|| self.lacks("fmi3SetFMUState"))?;
+                self.guard("fmi3SetFMUState")?;
+                // SAFETY: as above.
+                ("fmi3SetFMUState", unsafe { set(self.comp, self.saved) }.0)
+            }
+        };
+        self.check(function, abi::fmi2Status(code))
+    }
+
+    #[cold]
+    fn lacks(&self, function: &str) -> Error {
+        Error::Usage(format!("{}: the FMU does not export {function}, which a rollback needs", self.env.name))
+    }
+
     /// Reads one variable, whatever its type.
     pub fn get(&mut self, var: &ScalarVariable) -> Result<Value> {
         let vr = [var.value_reference];
@@ -1159,6 +1216,19 @@ impl Drop for Instance {
     fn drop(&mut self) {
         // After fmi2Fatal the standard forbids every call, fmi2FreeInstance included: leak it.
         if self.health != Health::Fatal && !self.comp.is_null() {
+            if !self.saved.is_null() {
+                match &self.fmu.f {
+                    Api::V2(Functions { free_fmu_state: Some(free), .. }) => {
+                        // SAFETY: the invariant of `Instance`; `saved` is a live state of it.
+                        unsafe { free(self.comp, &mut self.saved) };
+                    }
+                    Api::V3(Functions3 { free_fmu_state: Some(free), .. }) => {
+                        // SAFETY: as above.
+                        unsafe { free(self.comp, &mut self.saved) };
+                    }
+                    _ => {}
+                }
+            }
             match &self.fmu.f {
                 // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
                 Api::V2(f) => unsafe { (f.free_instance)(self.comp) },

@@ -122,6 +122,7 @@ pub(crate) fn run_in_child(
         wall_time: wall.elapsed(),
         final_values: Vec::new(),
         columns: Vec::new(),
+        coupling: None,
     };
     let mut outcomes = Vec::new();
     if timed_out {

@@ -12,6 +12,7 @@
 
 #![deny(clippy::undocumented_unsafe_blocks)]
 
+pub mod algorithm;
 pub mod archive;
 pub mod cache;
 pub mod case_result;

@@ -25,7 +25,6 @@ use crate::archive::{self, Limits};
 use crate::error::{Error, Result};
 use crate::model_description::{Causality, ModelDescription, Value, VarType};
 use crate::study::Study;
-use crate::system::Algorithm;
 use quick_xml::events::Event;
 use quick_xml::name::ResolveResult;
 use quick_xml::reader::NsReader;
@@ -341,10 +340,7 @@ pub fn export(study: &Study, opts: &ExportOptions, out: &Path) -> Result<Exporte
     // This master's annotation: what the study has beyond SSP 1.0.
     let _ = writeln!(ssd, "  <ssd:Annotations>");
     let _ = writeln!(ssd, "    <ssc:Annotation type=\"{COSIM_TYPE}\">");
-    let algorithm = match spec.algorithm {
-        Algorithm::GaussSeidel => "gauss-seidel",
-        Algorithm::Jacobi => "jacobi",
-    };
+    let algorithm = spec.algorithm.name();
     let order: Vec<&str> = spec.order.iter().map(|&i| spec.instances[i].name.as_str()).collect();
     let mut attrs = format!(
         "step=\"{}\" algorithm=\"{algorithm}\" order=\"{}\" recordEvery=\"{}\" case=\"{}\"",

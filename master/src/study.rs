@@ -13,7 +13,7 @@ pub use crate::located::Located;
 use crate::located::{toml_error, Lines};
 use crate::model_description::{readable, ModelDescription};
 pub use crate::order::topological_order;
-use crate::system::{Algorithm, SystemSpec};
+use crate::system::{AdaptiveSettings, Algorithm, SystemSpec};
 use check::Checker;
 use serde::de::{self, Deserializer, MapAccess, SeqAccess, Visitor};
 use serde::Deserialize;
@@ -48,6 +48,8 @@ pub struct Experiment {
     pub step: f64,
     pub tolerance: Option<f64>,
     pub algorithm: Algorithm,
+    /// `[experiment.adaptive]`: the adaptive algorithm's error test.
+    pub adaptive: AdaptiveSettings,
     pub order: Option<Vec<Located<String>>>,
     pub loc: Located<()>,
 }
@@ -134,6 +136,28 @@ struct RawExperiment {
     tolerance: Option<Spanned<f64>>,
     algorithm: Option<Spanned<String>>,
     order: Option<Vec<Spanned<String>>>,
+    adaptive: Option<Spanned<RawAdaptive>>,
+}
+
+/// `[experiment.adaptive]`.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawAdaptive {
+    rtol: Option<Spanned<f64>>,
+    atol: Option<Spanned<f64>>,
+    h_min: Option<Spanned<f64>>,
+    h_max: Option<Spanned<f64>>,
+    sync: Option<Spanned<f64>>,
+    /// Per connected source variable, `"rotor.x" = { rtol = 1e-4, atol = 1e-7 }`.
+    #[serde(default)]
+    tolerances: BTreeMap<Spanned<String>, Spanned<RawTolerance>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawTolerance {
+    rtol: Option<f64>,
+    atol: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -524,6 +548,7 @@ pub(crate) fn parse_algorithm(name: &str) -> Option<Algorithm> {
     match name {
         "gauss-seidel" | "gauss_seidel" | "gaussseidel" => Some(Algorithm::GaussSeidel),
         "jacobi" => Some(Algorithm::Jacobi),
+        "adaptive" => Some(Algorithm::Adaptive),
         _ => None,
     }
 }
@@ -592,20 +617,83 @@ impl Parse<'_> {
         };
         let algorithm = match &ex.algorithm {
             None => Algorithm::GaussSeidel,
-            Some(a) => match parse_algorithm(a.get_ref()) {
-                Some(alg) => alg,
-                None => {
-                    let other = a.get_ref().as_str();
-                    return Err(self.err(
+            Some(a) => {
+                match parse_algorithm(a.get_ref()) {
+                    Some(alg) => alg,
+                    None => {
+                        let other = a.get_ref().as_str();
+                        return Err(self.err(
                         a.span(),
-                        format!("unknown algorithm `{other}`: use \"gauss-seidel\" or \"jacobi\""),
-                        suggest(other, ["gauss-seidel", "jacobi"]),
+                        format!("unknown algorithm `{other}`: use \"gauss-seidel\", \"jacobi\" or \"adaptive\""),
+                        suggest(other, ["gauss-seidel", "jacobi", "adaptive"]),
                     ));
+                    }
                 }
-            },
+            }
         };
         let order = ex.order.map(|o| o.into_iter().map(|s| self.locate(s)).collect());
-        Ok(Experiment { start, stop, step, tolerance, algorithm, order, loc: self.lines.locate(ex_span, ()) })
+        let adaptive = match ex.adaptive {
+            Some(a) => self.adaptive(a, step)?,
+            None => AdaptiveSettings::default(),
+        };
+        let loc = self.lines.locate(ex_span, ());
+        Ok(Experiment { start, stop, step, tolerance, algorithm, adaptive, order, loc })
+    }
+
+    /// `[experiment.adaptive]`: positive tolerances and steps, `h_min` below `h_max`.
+    fn adaptive(&self, raw: Spanned<RawAdaptive>, step: f64) -> Result<AdaptiveSettings> {
+        let a = raw.into_inner();
+        let mut s = AdaptiveSettings::default();
+        let positive = |v: &Option<Spanned<f64>>, key: &str, into: &mut f64| -> Result<()> {
+            if let Some(x) = v {
+                if !(x.get_ref().is_finite() && *x.get_ref() > 0.0) {
+                    return Err(self.err(
+                        x.span(),
+                        format!("experiment.adaptive.{key} must be a positive number"),
+                        None,
+                    ));
+                }
+                *into = *x.get_ref();
+            }
+            Ok(())
+        };
+        positive(&a.rtol, "rtol", &mut s.rtol)?;
+        positive(&a.atol, "atol", &mut s.atol)?;
+        positive(&a.h_min, "h_min", &mut s.h_min)?;
+        let mut h_max = step;
+        positive(&a.h_max, "h_max", &mut h_max)?;
+        s.h_max = a.h_max.is_some().then_some(h_max);
+        let mut sync = 0.0;
+        positive(&a.sync, "sync", &mut sync)?;
+        s.sync = a.sync.is_some().then_some(sync);
+        if s.h_min > h_max.min(step) {
+            let at = a.h_min.as_ref().map(|x| x.span()).unwrap_or(0..0);
+            return Err(self.err(
+                at,
+                format!(
+                    "experiment.adaptive.h_min ({}) is above the largest step ({})",
+                    s.h_min,
+                    h_max.min(step)
+                ),
+                None,
+            ));
+        }
+        for (name, t) in a.tolerances {
+            let (span, t) = (t.span(), t.into_inner());
+            let (rtol, atol) = (t.rtol.unwrap_or(s.rtol), t.atol.unwrap_or(s.atol));
+            if !(rtol > 0.0 && atol > 0.0 && rtol.is_finite() && atol.is_finite()) {
+                return Err(self.err(
+                    span,
+                    format!(
+                        "experiment.adaptive.tolerances.\"{}\": rtol and atol must be positive",
+                        name.get_ref()
+                    ),
+                    None,
+                ));
+            }
+            s.tolerances.push((name.into_inner(), rtol, atol));
+        }
+        Ok(s)
     }
 
     /// The communication step: positive, within the run, resolved at the run's largest time and

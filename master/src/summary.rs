@@ -39,6 +39,10 @@ pub struct Summary {
     pub final_values: BTreeMap<String, f64>,
     pub instances: Vec<InstanceSummary>,
     pub warnings: Vec<String>,
+    /// The adaptive algorithm's statistics: accepted and rejected macro steps, doStep calls,
+    /// the smallest and largest step, the largest error estimate, the time in rollbacks.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub coupling: Option<crate::system::Statistics>,
 }
 
 impl Summary {
@@ -86,6 +90,7 @@ impl Summary {
                 })
                 .collect(),
             warnings: spec.warnings.clone(),
+            coupling: report.coupling.clone(),
         }
     }
 

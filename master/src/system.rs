@@ -1,6 +1,9 @@
 //! A coupled system of FMU instances: instantiation, initialization with connected values
-//! propagated in dependency order, and fixed-step Gauss-Seidel or Jacobi stepping.
+//! propagated in dependency order, and stepping by a coupling algorithm ([`crate::algorithm`])
+//! through the system's [`Coupled`] view.
 
+pub use crate::algorithm::{AdaptiveSettings, Algorithm, Statistics, SystemStep};
+use crate::algorithm::{Coupled, CouplingAlgorithm};
 use crate::archive::{Limits, UnpackCache};
 pub use crate::cache::KeptFmus;
 use crate::error::{Error, Result};
@@ -12,16 +15,6 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tempfile::TempDir;
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Algorithm {
-    /// Instances step one after another; each sees the outputs its predecessors in the order
-    /// just computed for the new time.
-    GaussSeidel,
-    /// All inputs are set from the outputs at the start of the step, then all instances step.
-    Jacobi,
-}
 
 /// A variable of one instance: indices into [`SystemSpec::instances`] and its variables.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -52,6 +45,8 @@ pub struct SystemSpec {
     pub instances: Vec<InstanceSpec>,
     pub connections: Vec<ConnectionSpec>,
     pub algorithm: Algorithm,
+    /// The error test of the adaptive algorithm (unused by the others).
+    pub adaptive: AdaptiveSettings,
     /// Stepping order for Gauss-Seidel (every instance once).
     pub order: Vec<usize>,
     pub start: f64,
@@ -262,7 +257,7 @@ impl Outputs {
 
 /// Every instance's [`Outputs`], in two flat arrays: connections and recorded columns index
 /// straight into them.
-#[derive(Default)]
+#[derive(Default, Clone)]
 struct Values {
     reals: Vec<f64>,
     /// Integers, and Booleans normalised to 0 or 1.
@@ -296,18 +291,6 @@ pub struct RunOptions {
     pub case_timeout: Option<std::time::Duration>,
 }
 
-/// How a step of the whole system went.
-#[derive(Debug, Clone, PartialEq)]
-pub enum SystemStep {
-    Done,
-    /// An instance returned fmi2Discard and reports fmi2Terminated: a clean early end, at
-    /// `time`, its fmi2LastSuccessfulTime (the step's start when it does not report one).
-    Terminated {
-        instance: String,
-        time: f64,
-    },
-}
-
 /// Live instances of a [`SystemSpec`], each FMU unpacked into one temporary folder per
 /// system (or kept by a sweep worker, see [`KeptFmus`]), so that systems running side by side
 /// share no files and no loaded library.
@@ -331,6 +314,12 @@ pub struct System {
     stale: Option<usize>,
     row: Vec<f64>,
     time: f64,
+    /// How the system is advanced; taken out while it runs.
+    algorithm: Option<Box<dyn CouplingAlgorithm>>,
+    /// The rollback point of [`Coupled::save`]: the outputs read and the time.
+    saved: Option<(Values, f64)>,
+    /// Where each coupled Real value is in `values.reals`, and its source's name.
+    coupled: Vec<(usize, String)>,
     // Dropped after the instances (declaration order): the folder outlives the libraries.
     _tmp: Arc<TempDir>,
 }
@@ -338,6 +327,9 @@ pub struct System {
 impl System {
     /// Unpacks, loads and instantiates every FMU of `spec`.
     pub fn new(spec: SystemSpec, opts: &RunOptions) -> Result<System> {
+        if spec.algorithm == Algorithm::Adaptive {
+            refuse_without_rollback(&spec)?;
+        }
         let tmp = Arc::new(crate::output::scratch_dir("system")?);
         let mut loaded: HashMap<PathBuf, Arc<Fmu>> = HashMap::new();
         let mut instances = Vec::with_capacity(spec.instances.len());
@@ -475,6 +467,24 @@ impl System {
         let (record_reals, record_ints) = (numeric(true), numeric(false));
         let row = vec![f64::NAN; spec.record.len()];
         let time = spec.start;
+        // The Real values the connections carry while stepping, once each: what the adaptive
+        // algorithm's error test compares.
+        let mut coupled: Vec<(usize, String)> = Vec::new();
+        let stepping = |c: &&ConnectionSpec| {
+            c.base == BaseType::Real && spec.var(c.to).causality == crate::model_description::Causality::Input
+        };
+        for c in spec.connections.iter().filter(stepping) {
+            let vr = spec.var(c.from).value_reference;
+            let Some(g) = outputs[c.from.instance].iter().find(|o| o.base == BaseType::Real) else {
+                continue;
+            };
+            let k = g.start + g.vrs.iter().position(|&v| v == vr).unwrap_or(0);
+            if !coupled.iter().any(|(j, _)| *j == k) {
+                coupled.push((k, spec.full_name(c.from)));
+            }
+        }
+        let algorithm =
+            crate::algorithm::build(spec.algorithm, &spec.order, &spec.adaptive, spec.start, spec.step);
         Ok(System {
             spec,
             instances,
@@ -488,6 +498,9 @@ impl System {
             stale: None,
             row,
             time,
+            algorithm: Some(algorithm),
+            saved: None,
+            coupled,
             _tmp: tmp,
         })
     }
@@ -639,45 +652,26 @@ impl System {
         Ok(())
     }
 
-    /// One communication step of length `h` from the current time.
+    /// One communication step of length `h` from the current time, by the study's algorithm.
     pub fn step(&mut self, h: f64) -> Result<SystemStep> {
-        let t = self.time;
-        match self.spec.algorithm {
-            Algorithm::GaussSeidel => {
-                for k in 0..self.spec.order.len() {
-                    let i = self.spec.order[k];
-                    self.feed(i, false)?;
-                    if let Some(end) = self.step_and_read(i, t, h)? {
-                        return Ok(end);
-                    }
-                }
-            }
-            Algorithm::Jacobi => {
-                // Gather every input before anything is set: a String source, read live, would
-                // otherwise see this step's inputs through direct feedthrough.
-                for i in 0..self.instances.len() {
-                    let mut list = std::mem::take(&mut self.inputs[i]);
-                    let res = list.iter_mut().try_for_each(|tr| {
-                        tr.due = tr.gather(&self.values, &mut self.instances)?;
-                        Ok(())
-                    });
-                    self.inputs[i] = list;
-                    res?;
-                }
-                for i in 0..self.instances.len() {
-                    for tr in self.inputs[i].iter_mut().filter(|tr| tr.due) {
-                        tr.put(&mut self.instances[i])?;
-                    }
-                }
-                for i in 0..self.instances.len() {
-                    if let Some(end) = self.step_and_read(i, t, h)? {
-                        return Ok(end);
-                    }
-                }
-            }
-        }
-        self.time = t + h;
-        Ok(SystemStep::Done)
+        self.advance(self.time + h)
+    }
+
+    /// Advance to the communication point `t_next` by the study's algorithm (the adaptive one
+    /// may take several macro steps on the way).
+    #[inline]
+    pub fn advance(&mut self, t_next: f64) -> Result<SystemStep> {
+        let mut algorithm = self.algorithm.take().ok_or_else(|| {
+            Error::FmuMisbehaved("the system's algorithm was lost in an earlier failed step".into())
+        })?;
+        let done = algorithm.advance(self, t_next);
+        self.algorithm = Some(algorithm);
+        done
+    }
+
+    /// What the adaptive algorithm took so far (None for the fixed-step ones).
+    pub fn coupling_statistics(&self) -> Option<Statistics> {
+        self.algorithm.as_ref().and_then(|a| a.statistics())
     }
 
     /// doStep on instance `i`, then the read of its outputs. After a clean early end the
@@ -783,6 +777,111 @@ impl System {
     }
 }
 
+/// The adaptive algorithm rolls steps back through FMU states and changes the step: every FMU
+/// must say it can do both (FMI 2.0 `canGetAndSetFMUstate`, FMI 3.0 `canGetAndSetFMUState`).
+fn refuse_without_rollback(spec: &SystemSpec) -> Result<()> {
+    for is in &spec.instances {
+        let cs = is.md.co_simulation.clone().unwrap_or_default();
+        let (state, variable) = if is.md.is_fmi3() {
+            ("canGetAndSetFMUState", "canHandleVariableCommunicationStepSize")
+        } else {
+            ("canGetAndSetFMUstate", "canHandleVariableCommunicationStepSize")
+        };
+        let missing = match (cs.can_get_and_set_fmu_state, cs.can_handle_variable_communication_step_size) {
+            (false, _) => Some((state, "it rolls a rejected step back through the FMUs' states")),
+            (_, false) => Some((variable, "it changes the communication step")),
+            _ => None,
+        };
+        if let Some((capability, why)) = missing {
+            return Err(Error::Usage(format!(
+                "instance `{}` ({}): algorithm = \"adaptive\" needs {capability} = \"true\", because {why}; use \"gauss-seidel\" or \"jacobi\" with a fixed step",
+                is.name,
+                is.path.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
+impl Coupled for System {
+    #[inline]
+    fn time(&self) -> f64 {
+        self.time
+    }
+
+    #[inline]
+    fn set_time(&mut self, t: f64) {
+        self.time = t;
+    }
+
+    #[inline]
+    fn instance_count(&self) -> usize {
+        self.instances.len()
+    }
+
+    #[inline]
+    fn feed(&mut self, i: usize) -> Result<()> {
+        System::feed(self, i, false)
+    }
+
+    #[inline]
+    fn gather(&mut self, i: usize) -> Result<()> {
+        let mut list = std::mem::take(&mut self.inputs[i]);
+        let res = list.iter_mut().try_for_each(|tr| {
+            tr.due = tr.gather(&self.values, &mut self.instances)?;
+            Ok(())
+        });
+        self.inputs[i] = list;
+        res
+    }
+
+    #[inline]
+    fn put_gathered(&mut self, i: usize) -> Result<()> {
+        for tr in self.inputs[i].iter_mut().filter(|tr| tr.due) {
+            tr.put(&mut self.instances[i])?;
+        }
+        Ok(())
+    }
+
+    #[inline]
+    fn step_and_read(&mut self, i: usize, t: f64, h: f64) -> Result<Option<SystemStep>> {
+        System::step_and_read(self, i, t, h)
+    }
+
+    fn save(&mut self) -> Result<()> {
+        for inst in &mut self.instances {
+            inst.save_state()?;
+        }
+        self.saved = Some((self.values.clone(), self.time));
+        Ok(())
+    }
+
+    fn restore(&mut self) -> Result<()> {
+        for inst in &mut self.instances {
+            inst.restore_state()?;
+        }
+        let (values, time) =
+            self.saved.clone().ok_or_else(|| Error::Usage("no saved point to restore".into()))?;
+        self.values = values;
+        self.time = time;
+        self.stale = None;
+        // The FMUs hold the inputs of the saved point again: send every input at the next step.
+        for t in self.inputs.iter_mut().flatten() {
+            t.held = false;
+        }
+        Ok(())
+    }
+
+    fn coupled_reals(&self, out: &mut Vec<f64>) {
+        out.clear();
+        out.extend(self.coupled.iter().map(|&(k, _)| self.values.reals[k]));
+    }
+
+    fn coupled_names(&self) -> Vec<String> {
+        self.coupled.iter().map(|(_, n)| n.clone()).collect()
+    }
+}
+
 /// How a run ended.
 #[derive(Debug)]
 pub enum RunStatus {
@@ -849,6 +948,8 @@ pub struct RunReport {
     /// Last recorded value of each recorded variable, by column name.
     pub final_values: Vec<(String, f64)>,
     pub columns: Vec<String>,
+    /// What the adaptive algorithm took (None for the fixed-step ones).
+    pub coupling: Option<Statistics>,
 }
 
 /// Loads, initializes and runs `spec` to its stop time, streaming a CSV to `csv` (if given).
@@ -896,6 +997,7 @@ pub fn simulate_observed(
                 wall_time: wall.elapsed(),
                 final_values: Vec::new(),
                 columns: Vec::new(),
+                coupling: None,
             })
         }
         Err(e) => return Err(e),
@@ -938,7 +1040,7 @@ pub fn simulate_observed(
                 return Ok(RunStatus::Interrupted);
             }
             let t0 = sys.time();
-            match sys.step(t_next - t0)? {
+            match sys.advance(t_next)? {
                 SystemStep::Done => {}
                 SystemStep::Terminated { instance, time } => {
                     // The run ends at the FMU's last successful time (as fmpy ends it).
@@ -1005,5 +1107,15 @@ pub fn simulate_observed(
     let final_values =
         if have_row { columns.iter().cloned().zip(sys.row.iter().copied()).collect() } else { Vec::new() };
     progress(end_time);
-    Ok(RunReport { status, end_time, steps, rows, wall_time: wall.elapsed(), final_values, columns })
+    let coupling = sys.coupling_statistics();
+    Ok(RunReport {
+        status,
+        end_time,
+        steps,
+        rows,
+        wall_time: wall.elapsed(),
+        final_values,
+        columns,
+        coupling,
+    })
 }

@@ -255,3 +255,19 @@ fn a_kept_fmu_is_dropped_after_fmi2fatal() {
     assert!(r.status.is_ok(), "{:?}", r.status);
     assert!(kept.get(&fmu).is_some_and(|f| !f.is_poisoned()), "a fresh copy is kept");
 }
+
+/// The adaptive algorithm rolls steps back through FMU states: a C FMU that does not declare
+/// canGetAndSetFMUstate is refused before anything runs, with a message that names the
+/// instance, the capability and the fixed-step way out (exit 2, bad input).
+#[test]
+fn an_fmu_without_state_is_refused_by_the_adaptive_algorithm() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(fmu) = c_fmu(dir.path(), "ends_early", ENDS_EARLY_XML) else { return };
+    let (code, stderr, rows) =
+        run_one(dir.path(), &fmu, "stop = 1.0\nstep = 0.1\nalgorithm = \"adaptive\"", "");
+    assert_eq!(code, Some(2), "{stderr}");
+    for word in ["`f`", "canGetAndSetFMUstate", "adaptive", "gauss-seidel"] {
+        assert!(stderr.contains(word), "no {word} in: {stderr}");
+    }
+    assert!(rows.is_empty(), "nothing may run: {rows:?}");
+}

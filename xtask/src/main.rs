@@ -9,6 +9,7 @@ use std::process::{exit, Command};
 /// crate's own rlib, so the XML comes from the very table the `.so` was built from.
 const FMUS: &[(&str, &str, &str)] = &[
     ("fmu-dahlquist", "dahlquist-fmu", "dahlquist"),
+    ("fmu-oscillator", "oscillator-fmu", "oscillator"),
     ("fmu-rotor", "rotor-fmu", "rotor"),
     ("fmu-pins", "pins-fmu", "pins"),
     ("fmu-controller", "controller-fmu", "controller"),

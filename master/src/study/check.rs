@@ -217,6 +217,7 @@ impl Checker<'_> {
             instances,
             connections,
             algorithm,
+            adaptive: st.experiment.adaptive.clone(),
             order,
             start: st.experiment.start,
             stop: st.experiment.stop,
@@ -539,7 +540,7 @@ impl Checker<'_> {
         let order = match (&st.experiment.order, algorithm) {
             (Some(o), _) => self.given_order(o)?,
             (None, Algorithm::Jacobi) => (0..n).collect(),
-            (None, Algorithm::GaussSeidel) => {
+            (None, Algorithm::GaussSeidel | Algorithm::Adaptive) => {
                 topological_order(n, connections.iter().map(|c| (c.from.instance, c.to.instance))).map_err(|cycle| {
                 let names: Vec<&str> = cycle.iter().map(|&i| st.fmus[i].name.value.as_str()).collect();
                 Error::file(
