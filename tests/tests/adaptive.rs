@@ -162,3 +162,53 @@ fn sync_points_are_hit_inside_the_output_grid() {
     assert!(c["accepted"].as_f64().unwrap() >= 80.0, "2 s / 0.025 s = 80 sync intervals: {c}");
     assert!(c["h_max"].as_f64().unwrap() <= 0.025 * (1.0 + 1e-9), "{c}");
 }
+
+/// Runs `text` (a study) in `dir`; the results table.
+fn run_text(dir: &Path, name: &str, text: &str) -> Table {
+    let file = dir.join(format!("{name}.toml"));
+    std::fs::write(&file, text).unwrap();
+    let study = master::study::Study::load(&file).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let out = dir.join(name);
+    let opts = StudyOptions { out: Some(out.clone()), ..Default::default() };
+    let outcome = master::sweep::run_study(&study, &opts).unwrap_or_else(|e| panic!("{name}: {e}"));
+    assert_eq!(outcome.failed(), 0, "{name}");
+    Table::from_path(&out.join("results.csv")).unwrap()
+}
+
+/// The Reference FMUs (FMI 2.0, built by scripts/reference-fmus.sh), FMUs this project did not
+/// write, under the adaptive algorithm with a tolerance no step fails: then every macro step is
+/// the two half steps taken after a rollback, so the run must equal the fixed-step run at half
+/// the grid bit for bit, which holds only if every FMU state is restored exactly. VanDerPol
+/// feeds Feedthrough (a connection the error test watches); BouncingBall bounces alone.
+#[test]
+fn with_a_loose_tolerance_the_reference_fmus_run_as_at_half_the_step_bit_for_bit() {
+    let dir = root().join("target/reference-fmus/2/fmus");
+    assert!(dir.join("VanDerPol.fmu").exists(), "run `bash scripts/reference-fmus.sh` first");
+    let d = tempfile::tempdir().unwrap();
+    let loose = "[experiment.adaptive]\nrtol = 1e6\natol = 1e6\n";
+    let chain = |alg: &str, step: f64, every: u32, extra: &str| {
+        format!(
+            "[experiment]\nstop = 5.0\nstep = {step}\nalgorithm = \"{alg}\"\n{extra}\
+             [fmu.vdp]\npath = \"{0}/VanDerPol.fmu\"\n[fmu.ft]\npath = \"{0}/Feedthrough.fmu\"\n\
+             [connections]\n\"vdp.x0\" = \"ft.Float64_continuous_input\"\n\
+             [record]\nvariables = [\"vdp.x0\", \"vdp.x1\", \"ft.Float64_continuous_output\"]\nevery = {every}\n",
+            dir.display()
+        )
+    };
+    let ball = |alg: &str, step: f64, every: u32, extra: &str| {
+        format!(
+            "[experiment]\nstop = 3.0\nstep = {step}\nalgorithm = \"{alg}\"\n{extra}\
+             [fmu.ball]\npath = \"{}/BouncingBall.fmu\"\n[record]\nvariables = [\"ball.h\", \"ball.v\"]\nevery = {every}\n",
+            dir.display()
+        )
+    };
+    for (name, study) in [("chain", &chain as &dyn Fn(&str, f64, u32, &str) -> String), ("ball", &ball)] {
+        let adaptive = run_text(d.path(), &format!("{name}-adaptive"), &study("adaptive", 0.02, 1, loose));
+        let fixed = run_text(d.path(), &format!("{name}-fixed"), &study("gauss-seidel", 0.01, 2, ""));
+        assert_eq!(adaptive.time(), fixed.time(), "{name}");
+        for c in adaptive.names().iter().filter(|c| c.as_str() != "time") {
+            assert_eq!(adaptive.require(c).unwrap(), fixed.require(c).unwrap(), "{name}: {c}");
+        }
+        assert!(adaptive.require(&adaptive.names()[1]).unwrap().iter().any(|&x| x != 0.0), "{name} moved");
+    }
+}
