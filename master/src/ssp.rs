@@ -352,7 +352,32 @@ pub fn export(study: &Study, opts: &ExportOptions, out: &Path) -> Result<Exporte
     if let Some(t) = spec.tolerance {
         attrs += &format!(" tolerance=\"{}\"", double(t));
     }
+    let ad = &spec.adaptive;
+    if spec.algorithm == crate::system::Algorithm::Adaptive {
+        attrs += &format!(
+            " rtol=\"{}\" atol=\"{}\" hMin=\"{}\"",
+            double(ad.rtol),
+            double(ad.atol),
+            double(ad.h_min)
+        );
+        for (key, v) in [("hMax", ad.h_max), ("sync", ad.sync)] {
+            if let Some(v) = v {
+                attrs += &format!(" {key}=\"{}\"", double(v));
+            }
+        }
+    }
     let _ = writeln!(ssd, "      <cosim:Study {attrs}>");
+    for (name, rtol, atol) in
+        spec.adaptive.tolerances.iter().filter(|_| spec.algorithm == crate::system::Algorithm::Adaptive)
+    {
+        let _ = writeln!(
+            ssd,
+            "        <cosim:Tolerance variable=\"{}\" rtol=\"{}\" atol=\"{}\"/>",
+            escape(name.as_str()),
+            double(*rtol),
+            double(*atol)
+        );
+    }
     for r in &spec.record {
         let _ = writeln!(ssd, "        <cosim:Record variable=\"{}\"/>", escape(spec.full_name(*r).as_str()));
     }
@@ -951,6 +976,11 @@ pub fn study_text(path: &Path, opts: &ImportOptions) -> Result<(String, Vec<Stri
         experiment.insert("tolerance".into(), T::Float(t));
     }
     experiment.insert("algorithm".into(), T::String(algorithm.clone()));
+    if algorithm == "adaptive" {
+        if let Some(n) = &cosim {
+            experiment.insert("adaptive".into(), T::Table(adaptive_from(n, &given)?));
+        }
+    }
     if algorithm != "jacobi" {
         if let Some(order) = annotated("order").filter(|o| !o.trim().is_empty()) {
             experiment.insert(
@@ -1049,6 +1079,35 @@ pub fn load(path: &Path, opts: &ImportOptions) -> Result<Study> {
 /// Whether `path` names an SSP (by its extension: `.ssp` archive or `.ssd` file).
 pub fn is_ssp(path: &Path) -> bool {
     path.extension().is_some_and(|e| e.eq_ignore_ascii_case("ssp") || e.eq_ignore_ascii_case("ssd"))
+}
+
+/// `[experiment.adaptive]` from cosim's annotation: the error test's attributes and its
+/// per-variable `<cosim:Tolerance>` children.
+fn adaptive_from(n: &Node, file: &Path) -> Result<toml::Table> {
+    use toml::Value as T;
+    let mut t = toml::Table::new();
+    for (attr, key) in
+        [("rtol", "rtol"), ("atol", "atol"), ("hMin", "h_min"), ("hMax", "h_max"), ("sync", "sync")]
+    {
+        if let Some(x) = num_attr(n, attr, file)? {
+            t.insert(key.into(), T::Float(x));
+        }
+    }
+    let mut tolerances = toml::Table::new();
+    for c in n.all(NS_COSIM, "Tolerance") {
+        let Some(var) = c.attr("variable") else { continue };
+        let mut one = toml::Table::new();
+        for key in ["rtol", "atol"] {
+            if let Some(x) = num_attr(c, key, file)? {
+                one.insert(key.into(), T::Float(x));
+            }
+        }
+        tolerances.insert(var.to_string(), T::Table(one));
+    }
+    if !tolerances.is_empty() {
+        t.insert("tolerances".into(), T::Table(tolerances));
+    }
+    Ok(t)
 }
 
 #[cfg(test)]

@@ -212,3 +212,43 @@ fn with_a_loose_tolerance_the_reference_fmus_run_as_at_half_the_step_bit_for_bit
         assert!(adaptive.require(&adaptive.names()[1]).unwrap().iter().any(|&x| x != 0.0), "{name} moved");
     }
 }
+
+/// SSP export and import carry the adaptive algorithm in cosim's annotation (algorithm, rtol,
+/// atol, h_min, h_max, sync, per-variable tolerances): the SSP run back equals the study's run
+/// bit for bit, with the same statistics.
+#[test]
+fn the_adaptive_settings_travel_through_ssp() {
+    let d = tempfile::tempdir().unwrap();
+    let fmu = root().join("target/fmu/oscillator.fmu");
+    assert!(fmu.exists(), "run `cargo xtask pack` first");
+    let text = format!(
+        "[experiment]\nstop = 5.0\nstep = 0.1\nalgorithm = \"adaptive\"\norder = [\"a\", \"b\"]\n\
+         [experiment.adaptive]\nrtol = 1e-9\natol = 1e-3\nh_min = 1e-6\nh_max = 0.05\nsync = 0.025\n\
+         [experiment.adaptive.tolerances]\n\"a.v\" = {{ atol = 1e-4 }}\n\
+         [fmu.a]\npath = \"{0}\"\n[fmu.a.parameters]\nx0 = 1.0\nkc = 20.0\nc = 2.0\ncg = 0.4\n\
+         [fmu.b]\npath = \"{0}\"\n[fmu.b.parameters]\nkc = 20.0\nc = 2.0\ncg = 0.4\n\
+         [connections]\n\"a.x\" = \"b.x_other\"\n\"a.v\" = \"b.v_other\"\n\"b.x\" = \"a.x_other\"\n\"b.v\" = \"a.v_other\"\n\
+         [record]\nvariables = [\"a.x\", \"b.x\", \"a.v\"]\n",
+        fmu.display()
+    );
+    let file = d.path().join("osc.toml");
+    std::fs::write(&file, &text).unwrap();
+    let study = master::study::Study::load(&file).unwrap();
+    let ssp = d.path().join("osc.ssp");
+    master::ssp::export(&study, &Default::default(), &ssp).unwrap_or_else(|e| panic!("{e}"));
+    let back = master::load::study(&ssp).unwrap_or_else(|e| panic!("{e}"));
+    let (a, b) = (&study.experiment, &back.experiment);
+    assert_eq!((b.algorithm, &b.adaptive), (a.algorithm, &a.adaptive));
+    assert_eq!(b.adaptive.tolerances, vec![("a.v".to_string(), 1e-9, 1e-4)]);
+    let mut runs = Vec::new();
+    for (name, s) in [("study", &study), ("ssp", &back)] {
+        let out = d.path().join(name);
+        let opts = StudyOptions { out: Some(out.clone()), ..Default::default() };
+        assert_eq!(master::sweep::run_study(s, &opts).unwrap().failed(), 0);
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+        runs.push((std::fs::read(out.join("results.csv")).unwrap(), summary["coupling"]["accepted"].clone()));
+    }
+    assert!(runs[0].1.as_f64().unwrap() >= 200.0, "sync 0.025 over 5 s: {:?}", runs[0].1);
+    assert_eq!(runs[0], runs[1]);
+}
