@@ -8,12 +8,14 @@
 //! (FMI 2.0 section 2.2.7, FMI 3.0 section 2.4.7.4). So they live once, below both ABI crates
 //! (`fmi2-abi`, `fmi3-abi`) and the version-neutral model interface (`fmu-model`). What differs
 //! per version (the C types, the calling sequence, which variable may be set in which state) is
-//! each ABI crate's own.
+//! each ABI crate's own; the macros they declare their state machines with are here
+//! ([`phase_set!`], [`calling_sequence!`]).
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
 pub mod attribute_rules;
 mod attributes;
+mod calling_sequence;
 mod value;
 
 pub use attributes::{Causality, Initial, Variability};

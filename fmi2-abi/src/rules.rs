@@ -39,46 +39,9 @@ impl Phase {
         Phase::Terminated,
         Phase::Error,
     ];
-
-    const fn bit(self) -> u8 {
-        1 << self as u8
-    }
 }
 
-/// A set of phases: the bit mask of the Reference FMUs (`MASK_fmi2SetReal` and so on).
-/// Its `Debug` is the list of phases, `[Instantiated, InitializationMode]`.
-#[derive(Clone, Copy, PartialEq, Eq, Hash)]
-pub struct Phases(u8);
-
-impl Phases {
-    pub const NONE: Phases = Phases(0);
-    pub const ALL: Phases = Phases::of(&Phase::ALL);
-
-    pub const fn of(phases: &[Phase]) -> Phases {
-        let mut bits = 0;
-        let mut i = 0;
-        while i < phases.len() {
-            bits |= phases[i].bit();
-            i += 1;
-        }
-        Phases(bits)
-    }
-
-    #[inline]
-    pub const fn contains(self, phase: Phase) -> bool {
-        self.0 & phase.bit() != 0
-    }
-
-    pub fn iter(self) -> impl Iterator<Item = Phase> {
-        Phase::ALL.into_iter().filter(move |&p| self.contains(p))
-    }
-}
-
-impl std::fmt::Debug for Phases {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_list().entries(self.iter()).finish()
-    }
-}
+fmi_types::phase_set!(Phase, Phases);
 
 use Phase::*;
 
@@ -92,43 +55,10 @@ const SET: Phases = Phases::of(&[Instantiated, InitializationMode, StepComplete]
 /// The status functions: after a step.
 const STATUS: Phases = Phases::of(&[StepComplete, Terminated, Error]);
 
-macro_rules! calling_sequence {
-    ($($function:ident => $name:literal: $phases:expr,)+) => {
-        /// A function of the FMI 2.0 co-simulation interface.
-        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-        pub enum Function {
-            $($function),+
-        }
-
-        impl Function {
-            /// Every function, in the order of `fmi2FunctionTypes.h`.
-            pub const ALL: [Function; CS_FUNCTIONS.len()] = [$(Function::$function),+];
-
-            /// The C name, `fmi2SetReal`.
-            pub const fn name(self) -> &'static str {
-                match self {
-                    $(Function::$function => $name),+
-                }
-            }
-
-            /// The phases in which the standard lets it be called: the calling-sequence table.
-            #[inline]
-            pub const fn allowed(self) -> Phases {
-                // A table built at compile time: the per-step calls index it.
-                const ALLOWED: [Phases; FUNCTION_COUNT] = [$($phases),+];
-                ALLOWED[self as usize]
-            }
-        }
-
-        /// The 34 functions a co-simulation FMU exports (25 common + 9 co-simulation), by C name.
-        pub const CS_FUNCTIONS: [&str; 34] = [$($name),+];
-        const FUNCTION_COUNT: usize = CS_FUNCTIONS.len();
-    };
-}
-
 // The calling sequence (FMI 2.0 section 4.2.4, the co-simulation state machine), one line per
 // function: the Reference FMUs' masks restricted to the phases above.
-calling_sequence! {
+fmi_types::calling_sequence! {
+    names: CS_FUNCTIONS[34], header: "fmi2FunctionTypes.h";
     GetTypesPlatform => "fmi2GetTypesPlatform": ANY,
     GetVersion => "fmi2GetVersion": ANY,
     SetDebugLogging => "fmi2SetDebugLogging": ANY,
@@ -165,26 +95,6 @@ calling_sequence! {
     GetIntegerStatus => "fmi2GetIntegerStatus": STATUS,
     GetBooleanStatus => "fmi2GetBooleanStatus": STATUS,
     GetStringStatus => "fmi2GetStringStatus": STATUS,
-}
-
-impl Function {
-    /// Whether the function may be called in `phase`; `Err` is the refusal's text, naming the
-    /// function, the phase and the phases it is allowed in.
-    #[inline]
-    pub fn check(self, phase: Phase) -> Result<(), String> {
-        if self.allowed().contains(phase) {
-            Ok(())
-        } else {
-            Err(self.not_allowed(phase))
-        }
-    }
-
-    // Built out of line: the per-step calls stay small.
-    #[cold]
-    #[inline(never)]
-    fn not_allowed(self, phase: Phase) -> String {
-        format!("{} is not allowed in state {phase:?} (allowed in {:?})", self.name(), self.allowed())
-    }
 }
 
 /// Whether `fmi2Set*` may write the variable in `phase` (section 4.2.4, the footnotes of the

@@ -193,23 +193,10 @@ impl<M: Model> Instance<M> {
         for &vr in vrs {
             self.check_reference(vr, ty)?;
             if !self.settable[vr as usize].contains(self.core.phase) {
-                return Err(self.not_settable(vr));
+                return Err(self.table.not_settable(vr, &self.core.phase));
             }
         }
         Ok(())
-    }
-
-    #[cold]
-    #[inline(never)]
-    fn not_settable(&self, vr: u32) -> String {
-        let v = &self.table.vars()[vr as usize];
-        format!(
-            "{} ({} {}) cannot be set in state {:?}",
-            v.name,
-            v.variability.as_str(),
-            v.causality.as_str(),
-            self.core.phase
-        )
     }
 
     /// `fmi2GetString` (and any type, through [`Value`]): every value reference is checked
@@ -266,14 +253,7 @@ impl<M: Model> Instance<M> {
 
     /// `fmi2GetFMUstate`: a new state, or `into` overwritten (must be one of ours).
     pub fn save_state(&mut self, into: Option<usize>) -> Result<usize, String> {
-        match into {
-            None => Ok(self.adopt_state(self.core.clone())),
-            Some(p) => {
-                let now = self.core.clone();
-                *self.own_state(p)? = now;
-                Ok(p)
-            }
-        }
+        self.states.save(&self.core, into)
     }
 
     /// Keep `state` and return its handle.
@@ -287,8 +267,7 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn restore_state(&mut self, p: usize) -> Result<fmi2Status, String> {
-        let s = self.own_state(p)?.clone();
-        self.core = s;
+        self.core = self.states.copy(p)?;
         Ok(fmi2Status::fmi2OK)
     }
 

@@ -54,46 +54,9 @@ impl Phase {
         Phase::Terminated,
         Phase::Error,
     ];
-
-    const fn bit(self) -> u8 {
-        1 << self as u8
-    }
 }
 
-/// A set of phases: the bit mask of the Reference FMUs (`MASK_fmi3SetFloat64` and so on).
-/// Its `Debug` is the list of phases, `[Instantiated, InitializationMode]`.
-#[derive(Clone, Copy, PartialEq, Eq, Hash)]
-pub struct Phases(u8);
-
-impl Phases {
-    pub const NONE: Phases = Phases(0);
-    pub const ALL: Phases = Phases::of(&Phase::ALL);
-
-    pub const fn of(phases: &[Phase]) -> Phases {
-        let mut bits = 0;
-        let mut i = 0;
-        while i < phases.len() {
-            bits |= phases[i].bit();
-            i += 1;
-        }
-        Phases(bits)
-    }
-
-    #[inline]
-    pub const fn contains(self, phase: Phase) -> bool {
-        self.0 & phase.bit() != 0
-    }
-
-    pub fn iter(self) -> impl Iterator<Item = Phase> {
-        Phase::ALL.into_iter().filter(move |&p| self.contains(p))
-    }
-}
-
-impl std::fmt::Debug for Phases {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_list().entries(self.iter()).finish()
-    }
-}
+fmi_types::phase_set!(Phase, Phases);
 
 use Phase::*;
 
@@ -129,44 +92,10 @@ const CONFIGURING: Phases = Phases::of(&[ConfigurationMode, ReconfigurationMode]
 /// Model Exchange or Scheduled Execution only: a co-simulation instance refuses it everywhere.
 const NOT_CS: Phases = Phases::NONE;
 
-macro_rules! calling_sequence {
-    ($($function:ident => $name:literal: $phases:expr,)+) => {
-        /// A function of the FMI 3.0 C interface (all three interface types).
-        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-        pub enum Function {
-            $($function),+
-        }
-
-        impl Function {
-            /// Every function, in the order of `fmi3FunctionTypes.h`.
-            pub const ALL: [Function; FUNCTIONS.len()] = [$(Function::$function),+];
-
-            /// The C name, `fmi3GetFloat64`.
-            pub const fn name(self) -> &'static str {
-                match self {
-                    $(Function::$function => $name),+
-                }
-            }
-
-            /// The phases of a co-simulation instance in which it may be called: the
-            /// calling-sequence table.
-            #[inline]
-            pub const fn allowed(self) -> Phases {
-                // A table built at compile time: the per-step calls index it.
-                const ALLOWED: [Phases; FUNCTION_COUNT] = [$($phases),+];
-                ALLOWED[self as usize]
-            }
-        }
-
-        /// The 75 functions an FMI 3.0 binary may export, by C name, in header order.
-        pub const FUNCTIONS: [&str; 75] = [$($name),+];
-        const FUNCTION_COUNT: usize = FUNCTIONS.len();
-    };
-}
-
 // The calling sequence, one line per function: the Reference FMUs' masks restricted to the
 // phases above, where the standard does not confine a function more narrowly.
-calling_sequence! {
+fmi_types::calling_sequence! {
+    names: FUNCTIONS[75], header: "fmi3FunctionTypes.h";
     GetVersion => "fmi3GetVersion": ANY,
     SetDebugLogging => "fmi3SetDebugLogging": ANY,
     InstantiateModelExchange => "fmi3InstantiateModelExchange": NOT_CS,
@@ -250,26 +179,6 @@ calling_sequence! {
     GetOutputDerivatives => "fmi3GetOutputDerivatives": Phases::of(&[StepMode, Terminated, Error]),
     DoStep => "fmi3DoStep": Phases::of(&[StepMode]),
     ActivateModelPartition => "fmi3ActivateModelPartition": NOT_CS,
-}
-
-impl Function {
-    /// Whether the function may be called in `phase`; `Err` is the refusal's text, naming the
-    /// function, the phase and the phases it is allowed in.
-    #[inline]
-    pub fn check(self, phase: Phase) -> Result<(), String> {
-        if self.allowed().contains(phase) {
-            Ok(())
-        } else {
-            Err(self.not_allowed(phase))
-        }
-    }
-
-    // Built out of line: the per-step calls stay small.
-    #[cold]
-    #[inline(never)]
-    fn not_allowed(self, phase: Phase) -> String {
-        format!("{} is not allowed in state {phase:?} (allowed in {:?})", self.name(), self.allowed())
-    }
 }
 
 /// Whether `fmi3Set*` may write the variable in `phase` of a co-simulation instance. The

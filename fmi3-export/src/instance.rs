@@ -259,23 +259,10 @@ impl<M: Model> Instance<M> {
         for &vr in vrs {
             self.check_reference(vr, ty)?;
             if !self.settable[vr as usize].contains(self.core.phase) {
-                return Err(self.not_settable(vr));
+                return Err(self.table.not_settable(vr, &self.core.phase));
             }
         }
         Ok(())
-    }
-
-    #[cold]
-    #[inline(never)]
-    fn not_settable(&self, vr: u32) -> String {
-        let v = &self.table.vars()[vr as usize];
-        format!(
-            "{} ({} {}) cannot be set in state {:?}",
-            v.name,
-            v.variability.as_str(),
-            v.causality.as_str(),
-            self.core.phase
-        )
     }
 
     /// `fmi3GetString`: the values, every reference checked before any is read.
@@ -320,14 +307,7 @@ impl<M: Model> Instance<M> {
 
     /// `fmi3GetFMUState`: a new state, or `into` overwritten (must be one of ours).
     pub fn save_state(&mut self, into: Option<usize>) -> Result<usize, String> {
-        match into {
-            None => Ok(self.states.adopt(self.core.clone())),
-            Some(p) => {
-                let now = self.core.clone();
-                *self.states.get_mut(p)? = now;
-                Ok(p)
-            }
-        }
+        self.states.save(&self.core, into)
     }
 
     /// Keep `state` and return its handle.
@@ -341,7 +321,7 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn restore_state(&mut self, p: usize) -> Result<(), String> {
-        self.core = self.states.get_mut(p)?.clone();
+        self.core = self.states.copy(p)?;
         Ok(())
     }
 

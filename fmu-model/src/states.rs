@@ -33,6 +33,24 @@ impl<C> States<C> {
     }
 }
 
+impl<C: Clone> States<C> {
+    /// Get FMU state: `now` kept as a new state, or written over `into` (one of ours).
+    pub fn save(&mut self, now: &C, into: Option<usize>) -> Result<usize, String> {
+        match into {
+            None => Ok(self.adopt(now.clone())),
+            Some(p) => {
+                *self.get_mut(p)? = now.clone();
+                Ok(p)
+            }
+        }
+    }
+
+    /// Set FMU state: a copy of state `p`.
+    pub fn copy(&self, p: usize) -> Result<C, String> {
+        self.0.get(&p).map(|b| (**b).clone()).ok_or_else(|| not_ours(p))
+    }
+}
+
 #[cold]
 fn not_ours(p: usize) -> String {
     format!("FMU state {p:#x} was not created by this instance or was already freed")

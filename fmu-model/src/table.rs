@@ -80,6 +80,19 @@ impl<M> Table<M> {
         }
     }
 
+    /// The refusal of a set of `vr` in `phase` (its causality and variability say why).
+    #[cold]
+    #[inline(never)]
+    pub fn not_settable(&self, vr: u32, phase: &dyn std::fmt::Debug) -> String {
+        let v = &self.vars[vr as usize];
+        format!(
+            "{} ({} {}) cannot be set in state {phase:?}",
+            v.name,
+            v.variability.as_str(),
+            v.causality.as_str()
+        )
+    }
+
     /// Read the variables `vrs` into `out` through `read` (None: not of the type `read` wants;
     /// the caller has looked every reference up first).
     #[inline]
