@@ -23,7 +23,8 @@ pub fn child_main(study_file: &Path, k: usize, out_dir: &Path, run: RunOptions) 
     let mut study = Study::parse(&text, study_file)?;
     let fmus: Vec<(String, PathBuf)> =
         study.fmus.iter().map(|f| (f.name.value.clone(), f.path.clone())).collect();
-    let now = Manifest::new(&study.name, study_file, &text, &fmus, study.case_count())?;
+    let now =
+        Manifest::new(&study.name, study_file, &crate::ssp::stable_text(&text), &fmus, study.case_count())?;
     if let Some(why) = manifest.difference(&now) {
         return Err(Error::Usage(format!("case {k}: {why} since the sweep started")));
     }

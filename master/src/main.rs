@@ -435,10 +435,14 @@ fn run(study: PathBuf, f: RunFlags) -> u8 {
         eprintln!("error: {problem}");
         return 2;
     }
-    let study = match master::load::study(&study) {
-        Ok(s) => s,
-        Err(e) => return fail(&e),
-    };
+    match master::load::study(&study) {
+        Ok(s) => run_loaded(s, f),
+        Err(e) => fail(&e),
+    }
+}
+
+/// [`run`] of a study already loaded (from a file, or from an SSP with `run-ssp`'s options).
+fn run_loaded(study: master::study::Study, f: RunFlags) -> u8 {
     let (opts, (int, term)) = match study_options(f) {
         Ok(o) => o,
         Err(code) => return code,
@@ -927,25 +931,16 @@ fn run_ssp(ssp: &Path, opts: &master::ssp::ImportOptions, force: bool, fmu_loggi
         eprintln!("error: {}: cannot read the SSP: {e}", ssp.display());
         return 2;
     }
-    let (text, warnings) = match master::ssp::study_text(ssp, opts) {
-        Ok(t) => t,
-        Err(e) => return fail(&e),
-    };
-    for w in &warnings {
-        log::warn!("{}: {w}", ssp.display());
-    }
-    let dir = match master::output::scratch_dir("ssp-study") {
-        Ok(d) => d,
+    // Loaded as `cosim run` loads an SSP (so messages name the SSP, not a generated file), with
+    // the experiment given here.
+    let study = match master::ssp::load(ssp, opts) {
+        Ok(s) => s,
         Err(e) => return fail(&e),
     };
     let stem = ssp.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or("ssp".into());
-    let file = dir.path().join(format!("{stem}.toml"));
-    if let Err(e) = std::fs::write(&file, text) {
-        return fail(&Error::io(format!("writing {}", file.display()), e));
-    }
     let out = Some(opts.out.clone().unwrap_or_else(|| PathBuf::from("results").join(&stem)));
-    run(
-        file,
+    run_loaded(
+        study,
         RunFlags {
             jobs: 1,
             shard: None,

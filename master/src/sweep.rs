@@ -316,7 +316,8 @@ pub fn run_study(study: &Study, opts: &StudyOptions) -> Result<StudyOutcome> {
     let out_path = opts.out.clone().unwrap_or_else(|| study.output_dir.clone());
     let fmus: Vec<(String, PathBuf)> =
         study.fmus.iter().map(|f| (f.name.value.clone(), f.path.clone())).collect();
-    let manifest = Manifest::new(&study.name, &study.file, &study.text, &fmus, n_cases)?;
+    let manifest =
+        Manifest::new(&study.name, &study.file, &crate::ssp::stable_text(&study.text), &fmus, n_cases)?;
     let inputs: Vec<PathBuf> =
         std::iter::once(study.file.clone()).chain(fmus.into_iter().map(|f| f.1)).collect();
     let out = OutputDir::open(&out_path, &manifest, &study.text, opts.force, &inputs)?;

@@ -358,3 +358,43 @@ fn export_ssp_escapes_text_for_xml() {
     let ssd = std::fs::read_to_string(x.join("SystemStructure.ssd")).unwrap();
     assert!(ssd.contains(r#"<ssv:String value="two&#10;lines &quot;quoted&quot;"/>"#), "{ssd}");
 }
+
+/// Issue 30's SSP paths: the same SSP run again into its own folder is the same study (its
+/// unpack folder, new at every run, does not count); a bare SSD named by a relative path with
+/// a folder finds its FMUs once, not under `sub/sub/`; `run-ssp`'s messages name the SSP, not a
+/// generated file that is gone after the run.
+#[test]
+fn an_ssp_reruns_into_its_folder_and_a_relative_ssd_finds_its_fmus() {
+    if packed("rotor").is_none() {
+        return;
+    }
+    let d = tempfile::tempdir().unwrap();
+    let ssp = d.path().join("f.ssp");
+    ok(&cosim(&[&"export-ssp", &root().join("studies/flagship.toml"), &"-o", &ssp]));
+    let out = d.path().join("r");
+    for _ in 0..2 {
+        ok(&cosim(&[&"run-ssp", &ssp, &"--stop", &"0.2", &"--out", &out]));
+    }
+    let first = std::fs::read(out.join("results.csv")).unwrap();
+    ok(&cosim(&[&"run", &ssp, &"--out", &d.path().join("r2")]));
+    ok(&cosim(&[&"run", &ssp, &"--out", &d.path().join("r2")]));
+    // run-ssp's warnings name the SSP.
+    let o = Command::new(env!("CARGO_BIN_EXE_cosim"))
+        .args(["run-ssp"])
+        .arg(&ssp)
+        .args(["--stop", "0.2", "--out"])
+        .arg(d.path().join("r3"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success() && stderr.contains("f.ssp: ") && !stderr.contains(".toml"), "{stderr}");
+    // The bare SSD in sub/, named relative to its parent folder.
+    unzip(&ssp, &d.path().join("sub"));
+    let o = Command::new(env!("CARGO_BIN_EXE_cosim"))
+        .current_dir(d.path())
+        .args(["-q", "run-ssp", "sub/SystemStructure.ssd", "--stop", "0.2", "--out", "r4"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read(d.path().join("r4/results.csv")).unwrap(), first);
+}
