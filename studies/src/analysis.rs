@@ -200,6 +200,12 @@ pub fn setup_for(
 }
 
 /// A name made safe for a file name.
+/// The name a case's plots are filed under in the study's folder: the study's, with the case's
+/// for a sweep (all cases share one folder).
+pub fn plot_name(study: &Study, case: &str) -> String {
+    sanitize(&if study.sweep.is_some() { format!("{}-{case}", study.name) } else { study.name.clone() })
+}
+
 pub(crate) fn sanitize(s: &str) -> String {
     s.chars().map(|c| if c.is_ascii_alphanumeric() || c == '.' || c == '-' { c } else { '_' }).collect()
 }

@@ -193,6 +193,20 @@ pub fn collect_runs(
     opts: &Options,
     plots_dir: Option<&Path>,
 ) -> Result<Vec<RunEntry>> {
+    collect_runs_with(out_dir, layout, &|_| None, setup, opts, plots_dir)
+}
+
+/// [`collect_runs`], with each case's own setup and plot name where `setup_of(case name)` knows
+/// them (a folder's study: its cases set the pin count, the gap, ...; its plots are named as
+/// `pinstudy run` names them), `setup` and the CSV's name elsewhere.
+pub fn collect_runs_with(
+    out_dir: &Path,
+    layout: &Layout,
+    setup_of: &dyn Fn(&str) -> Option<(Setup, String)>,
+    setup: &Setup,
+    opts: &Options,
+    plots_dir: Option<&Path>,
+) -> Result<Vec<RunEntry>> {
     let mut csvs: Vec<(PathBuf, PathBuf)> = Vec::new();
     let single = out_dir.join("results.csv");
     if single.is_file() {
@@ -230,9 +244,11 @@ pub fn collect_runs(
             .filter(|c| !c.is_empty())
             .unwrap_or_else(|| stem.clone());
         let table = Table::from_path(&csv)?;
+        let own = setup_of(&name);
+        let (setup, stem) = own.as_ref().map_or((setup, &stem), |(s, n)| (s, n));
         let metrics = Metrics::compute(&table, layout, setup, opts)?;
         let figures = match plots_dir {
-            Some(d) => crate::plots::run_plots(&table, layout, setup, &metrics, &stem, d)?,
+            Some(d) => crate::plots::run_plots(&table, layout, setup, &metrics, stem, d)?,
             None => Vec::new(),
         };
         runs.push(RunEntry {

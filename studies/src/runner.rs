@@ -118,10 +118,14 @@ pub fn run(study_file: &Path, opts: &StudyOptions, png: bool) -> Result<Outcome>
         let table = Table::from_path(csv)?;
         let metrics = Metrics::compute(&table, &analysis.layout, &setup, &analysis.options)?;
         // The name titles the plots and prefixes their files, which all cases share one folder for.
-        let name =
-            if study.sweep.is_some() { format!("{}-{}", study.name, c.name()) } else { study.name.clone() };
-        let figures =
-            plots::run_plots(&table, &analysis.layout, &setup, &metrics, &sanitize(&name), &plots_dir)?;
+        let figures = plots::run_plots(
+            &table,
+            &analysis.layout,
+            &setup,
+            &metrics,
+            &crate::analysis::plot_name(&study, c.name()),
+            &plots_dir,
+        )?;
         let metrics_path = csv.with_extension("metrics.json");
         let json = serde_json::to_string_pretty(&metrics).map_err(|e| Error::Invalid(e.to_string()))?;
         std::fs::write(&metrics_path, json)

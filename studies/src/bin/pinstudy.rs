@@ -193,8 +193,23 @@ fn run(cli: &Cli) -> Result<(), String> {
                 return Ok(());
             }
             let plots_dir = dir.join("plots");
-            let runs = report::collect_runs(dir, &cfg.layout, &cfg.setup, &cfg.options, Some(&plots_dir))
-                .map_err(e)?;
+            // Each case as its study set it up (the no-pins case has no pins), as `run` does.
+            let study = folder_study(dir);
+            let setup_of = |name: &str| -> Option<(Setup, String)> {
+                let (s, mds) = study.as_ref()?;
+                let k = (0..s.case_count()).find(|&k| s.case(k).name == name)?;
+                let setup = studies::analysis::setup_for(s, mds, &s.case(k), &cfg.layout).ok()?;
+                Some((setup, studies::analysis::plot_name(s, name)))
+            };
+            let runs = report::collect_runs_with(
+                dir,
+                &cfg.layout,
+                &setup_of,
+                &cfg.setup,
+                &cfg.options,
+                Some(&plots_dir),
+            )
+            .map_err(e)?;
             let mut figures = Vec::new();
             if let Some(x) = sweep_x {
                 let pts = report::sweep_points(&runs, x, sweep_group.as_deref(), sweep_metric).map_err(e)?;
@@ -225,6 +240,21 @@ fn run(cli: &Cli) -> Result<(), String> {
         }
     }
     Ok(())
+}
+
+/// The study a master output folder was written by: its copy (`study.toml`), its paths resolved
+/// against the study file the manifest names; `None` if either is missing or no longer loads.
+type FolderStudy = (
+    master::study::Study,
+    std::collections::HashMap<String, std::sync::Arc<master::model_description::ModelDescription>>,
+);
+
+fn folder_study(dir: &Path) -> Option<FolderStudy> {
+    let manifest = master::output::Manifest::read(dir).ok()??;
+    let text = std::fs::read_to_string(dir.join(master::output::STUDY_COPY)).ok()?;
+    let study = master::study::Study::parse(&text, &manifest.study_file).ok()?;
+    let mds = study.model_descriptions().ok()?;
+    Some((study, mds))
 }
 
 /// PNG beside each SVG.
