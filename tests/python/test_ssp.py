@@ -30,6 +30,9 @@ from pathlib import Path
 
 import pytest
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "python"))
+import cosim_ssp  # noqa: E402  (the users' helper, python/cosim_ssp.py)
+
 from conftest import ROOT, fmu_path
 
 COSIM = ROOT / "target" / "release" / "cosim"
@@ -278,16 +281,19 @@ def test_on_its_own_grid_each_master_equals_a_jacobi_loop_over_fmpy_to_the_bit(f
 # --------------------------------------------------------------------------- fmpy's SSP runner
 
 def flagship_parameter_set(ssp):
-    """The SSD's parameter values as the `component.variable` parameter set fmpy applies."""
-    from fmpy.ssp.ssd import read_ssd, find_components, ParameterSet, Parameter
-    ssd = read_ssd(str(ssp))
-    ps = ParameterSet(name="bindings")
-    for c in find_components(ssd.system):
-        for b in c.parameterBindings:
-            for s in b.parameterValues:
-                for p in s.parameters:
-                    ps.parameters.append(Parameter(name=f"{c.name}.{p.name}", type=p.type, value=p.value))
-    return ps
+    """The SSD's parameter values as fmpy wants them: the helper users get (python/cosim_ssp.py)."""
+    return cosim_ssp.ssd_parameter_set(ssp)
+
+
+def test_the_libcosim_helper_reads_the_values_cosim_computes(flagship):
+    """python/cosim_ssp.py's libcosim runner (quiet, values out) on the exported flagship: the
+    same command and impact count as cosim's Jacobi run, the rotor within 1e-9 of its scale."""
+    ours = flagship["cosim"]
+    k = int(round(1.0 / H))
+    got = cosim_ssp.libcosim_final_values(flagship["ssp"], 1.0, ["rotor.omega", "rotor.x", "controller.command"])
+    assert got["controller.command"] == ours["controller.command"][k]
+    assert abs(got["rotor.omega"] - ours["rotor.omega"][k]) <= 1e-9 * max(1.0, abs(ours["rotor.omega"][k]))
+    assert abs(got["rotor.x"] - ours["rotor.x"][k]) <= 1e-9 * 5e-3
 
 
 def test_fmpy_simulate_ssp_runs_the_exported_flagship(flagship):
