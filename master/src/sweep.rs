@@ -364,8 +364,18 @@ pub fn run_study(study: &Study, opts: &StudyOptions) -> Result<StudyOutcome> {
                     .flatten()
                     .is_none_or(|(c, j)| c.exists() && j.exists());
                 let mine = k < n_cases && k >= first && (k - first) % stride == 0;
-                if sweep_table::is_final(&row[2]) && files_ok && mine {
-                    kept_rows.insert(k, row);
+                if !(sweep_table::is_final(&row[2]) && files_ok && mine) {
+                    continue;
+                }
+                // Only a row of this study's case k is its result.
+                match header.mismatch(&row, k, &study.case(k)) {
+                    None => {
+                        kept_rows.insert(k, row);
+                    }
+                    Some(why) => log::warn!(
+                        "{}: the row of case {k} is not this study's ({why}): case {k} runs again",
+                        table_file.display()
+                    ),
                 }
             }
         }

@@ -37,6 +37,43 @@ impl Header {
         h
     }
 
+    /// The cells of the value columns of `case`, as its row holds them.
+    fn value_cells<'a>(&'a self, case: &'a Case) -> impl Iterator<Item = String> + 'a {
+        self.values.iter().map(move |vc| {
+            if vc == POINT {
+                // Cases of an ensemble at named points are called `<point>,sample=<run>`.
+                case.name.split_once(",sample=").map_or(case.name.clone(), |(p, _)| p.to_string())
+            } else {
+                case.values
+                    .iter()
+                    .find(|a| &a.name.value == vc)
+                    .map_or(String::new(), |a| cell(&a.value.value))
+            }
+        })
+    }
+
+    /// Why `row` is not a row of case `index` as the study makes it now (its name or one of
+    /// its values differ: an edited row, or one from another study or seed), if it is not.
+    pub fn mismatch(&self, row: &[String], index: usize, case: &Case) -> Option<String> {
+        if row.first().map(String::as_str) != Some(index.to_string().as_str()) {
+            return Some(format!("its index is not {index}"));
+        }
+        if row.get(1) != Some(&case.name) {
+            return Some(format!(
+                "its name is {:?}, the study's case {index} is {:?}",
+                row.get(1),
+                case.name
+            ));
+        }
+        let cells = row.iter().skip(FIXED.len());
+        for ((column, have), want) in self.values.iter().zip(cells).zip(self.value_cells(case)) {
+            if *have != want {
+                return Some(format!("its {column} is {have}, the study's is {want}"));
+            }
+        }
+        None
+    }
+
     /// The row of case `index`.
     pub fn format(
         &self,
@@ -53,17 +90,7 @@ impl Header {
             format_f64(&mut buf, report.end_time).to_string(),
             report.steps.to_string(),
         ];
-        for vc in &self.values {
-            row.push(if vc == POINT {
-                // Cases of an ensemble at named points are called `<point>,sample=<run>`.
-                case.name.split_once(",sample=").map_or(case.name.clone(), |(p, _)| p.to_string())
-            } else {
-                case.values
-                    .iter()
-                    .find(|a| &a.name.value == vc)
-                    .map_or(String::new(), |a| cell(&a.value.value))
-            });
-        }
+        row.extend(self.value_cells(case));
         for oc in &self.outcomes {
             row.push(match outcomes.iter().find(|(n, _)| n == oc).map(|(_, o)| *o) {
                 Some(Outcome::Value(v)) => format_f64(&mut buf, v).to_string(),
@@ -155,7 +182,15 @@ pub fn read_table(path: &Path) -> Result<Option<TableText>> {
         return Ok(None);
     }
     let bad = |e: csv::Error| Error::Usage(format!("{}: {e}", file.display()));
-    let mut rd = csv::ReaderBuilder::new().flexible(false).from_path(&file).map_err(bad)?;
+    let mut bytes = std::fs::read(&file).map_err(|e| Error::io(format!("reading {}", file.display()), e))?;
+    // A run killed while writing leaves a last line without its end: not a row (its case runs
+    // again), not an error.
+    if !bytes.is_empty() && !bytes.ends_with(b"\n") {
+        let whole = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+        log::warn!("{}: its last line is cut short; that case runs again", file.display());
+        bytes.truncate(whole);
+    }
+    let mut rd = csv::ReaderBuilder::new().flexible(false).from_reader(&bytes[..]);
     let header = rd.headers().map_err(bad)?.iter().map(String::from).collect();
     let rows = rd
         .records()

@@ -456,3 +456,32 @@ fn final_values_without_trajectories_are_those_at_the_stop_time() {
         assert!((x - exact).abs() <= 1e-12 * exact, "case {i}: x(1) = {x}, e^-k = {exact}");
     }
 }
+
+/// `--resume` keeps only rows of this study's cases (issue 32 item 9): a row whose value was
+/// edited runs again, as does a case whose row was cut short by a kill; the table then equals
+/// the uninterrupted one.
+#[test]
+fn resume_runs_again_what_is_not_this_studys_row_and_a_cut_last_line() {
+    let Some(fmu) = dahlquist() else { return };
+    let d = tempfile::tempdir().unwrap();
+    sweep(d.path(), &fmu, "s", 4, 100, "");
+    assert!(run(d.path(), &["run", "s.toml", "--out", "whole"]).status.success());
+    let whole = read(d.path().join("whole/sweep.csv"));
+    assert!(run(d.path(), &["run", "s.toml", "--out", "o"]).status.success());
+    let table = d.path().join("o/sweep.csv");
+    let mut lines: Vec<String> = read(&table).lines().map(String::from).collect();
+    // Case 1 with another value of a.k (the 6th column), and case 3's line cut mid-way.
+    let mut cells: Vec<String> = lines[2].split(',').map(String::from).collect();
+    assert_eq!(cells[0], "1");
+    cells[5] = "9".into();
+    lines[2] = cells.join(",");
+    let last = lines.pop().unwrap();
+    let mut text = lines.join("\n") + "\n";
+    text.push_str(&last[..last.len() / 2]);
+    std::fs::write(&table, text).unwrap();
+    let o = run(d.path(), &["run", "s.toml", "--out", "o", "--resume"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("the row of case 1 is not this study's"), "{}", text(&o));
+    assert!(text(&o).contains("cut short"), "{}", text(&o));
+    assert_eq!(read(&table), whole);
+}
