@@ -476,9 +476,9 @@ fn resume_runs_again_what_is_not_this_studys_row_and_a_cut_last_line() {
     cells[5] = "9".into();
     lines[2] = cells.join(",");
     let last = lines.pop().unwrap();
-    let mut text = lines.join("\n") + "\n";
-    text.push_str(&last[..last.len() / 2]);
-    std::fs::write(&table, text).unwrap();
+    let mut edited = lines.join("\n") + "\n";
+    edited.push_str(&last[..last.len() / 2]);
+    std::fs::write(&table, edited).unwrap();
     let o = run(d.path(), &["run", "s.toml", "--out", "o", "--resume"]);
     assert!(o.status.success(), "{}", text(&o));
     assert!(text(&o).contains("the row of case 1 is not this study's"), "{}", text(&o));
