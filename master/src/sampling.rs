@@ -290,10 +290,20 @@ fn open_unit(u: f64) -> f64 {
     }
 }
 
+/// The study's 64-bit seed as sobol_burley's 32-bit scramble seed: mixed (SplitMix64's
+/// finalizer) before it is cut, so that seeds that differ only above bit 32 give other designs
+/// (folding the halves, `seed ^ seed >> 32`, gave 0 and 2^32 + 1 one design).
+fn scramble_seed(seed: u64) -> u32 {
+    let mut z = seed.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    ((z ^ (z >> 31)) >> 32) as u32
+}
+
 /// Coordinate `d` of Sobol' point `j`, moved to the centre of its 2^-24 cell: sobol_burley
 /// returns f32 values in [0, 1), and the centre keeps them off 0 and symmetric.
 fn sobol(j: usize, d: usize, seed: u64) -> f64 {
-    let u = sobol_burley::sample(j as u32, d as u32, (seed ^ (seed >> 32)) as u32) as f64;
+    let u = sobol_burley::sample(j as u32, d as u32, scramble_seed(seed)) as f64;
     let cells = (1u32 << 24) as f64;
     ((u * cells).floor() + 0.5) / cells
 }
@@ -301,6 +311,15 @@ fn sobol(j: usize, d: usize, seed: u64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Seeds that differ only above bit 32 scramble differently (issue 32 item 10).
+    #[test]
+    fn seeds_apart_above_bit_32_give_other_designs() {
+        for (a, b) in [(0u64, (1u64 << 32) + 1), (7, 7 + (5u64 << 40)), (1, 1u64 << 32 | 1)] {
+            assert_ne!(scramble_seed(a), scramble_seed(b), "{a} {b}");
+            assert_ne!(sobol(3, 0, a), sobol(3, 0, b));
+        }
+    }
 
     fn number(d: Draw) -> f64 {
         match d {

@@ -299,7 +299,18 @@ fn write_sensitivity(path: &Path, sweep: &Sweep, ys: &[Outputs]) -> Result<()> {
         for (name, y) in outputs {
             let mut y = y.clone();
             y.resize(runs, f64::NAN);
-            let Some(idx) = sensitivity::sobol_indices(&y, k, sweep.seed()) else { continue };
+            let Some(idx) = sensitivity::sobol_indices(&y, k, sweep.seed()) else {
+                // Said, not left as a table with only its header.
+                let missing = y.iter().filter(|v| !v.is_finite()).count();
+                let why = if missing > 0 {
+                    format!("{missing} of its {runs} runs have no value (failed cases): Sobol' indices need every run")
+                } else {
+                    "it has the same value in every run".to_string()
+                };
+                let at = if grid.is_empty() { String::new() } else { format!(" at {}", grid.join(", ")) };
+                log::warn!("sensitivity.csv: no Sobol' indices of {name}{at}: {why}");
+                continue;
+            };
             for (v, i) in sweep.random().iter().zip(idx) {
                 let mut row = grid.clone();
                 row.extend([name.clone(), v.name.value.clone()]);

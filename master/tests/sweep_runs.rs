@@ -485,3 +485,31 @@ fn resume_runs_again_what_is_not_this_studys_row_and_a_cut_last_line() {
     assert!(text(&o).contains("cut short"), "{}", text(&o));
     assert_eq!(read(&table), whole);
 }
+
+/// An output the Sobol' indices cannot be estimated for is said, not left out silently (issue
+/// 32 item 10): `a.steps` is the same in every run, `a.x` depends on `a.k`.
+#[test]
+fn a_sobol_output_without_indices_is_named_with_the_reason() {
+    let Some(fmu) = dahlquist() else { return };
+    let d = tempfile::tempdir().unwrap();
+    std::fs::write(
+        d.path().join("s.toml"),
+        format!(
+            "[experiment]\nstop = 1.0\nstep = 0.1\n[fmu.a]\npath = \"{}\"\n[record]\nvariables = [\"a.x\", \"a.steps\"]\n\
+             [output]\ntrajectories = false\n[sweep]\nmode = \"sobol\"\nsamples = 8\nseed = 5\n[sweep.random]\n\
+             \"a.k\" = {{ uniform = [0.5, 2.0] }}\n\"a.x0\" = {{ uniform = [0.5, 1.5] }}\n",
+            fmu.display()
+        ),
+    )
+    .unwrap();
+    let o = run(d.path(), &["run", "s.toml", "--out", "o"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("no Sobol' indices of final:a.steps: it has the same value in every run"),
+        "{}",
+        text(&o)
+    );
+    let sens = read(d.path().join("o/sensitivity.csv"));
+    assert!(sens.lines().any(|l| l.starts_with("final:a.x,a.k,")), "{sens}");
+    assert!(!sens.contains("final:a.steps"), "{sens}");
+}
