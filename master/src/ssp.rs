@@ -402,7 +402,15 @@ pub fn export(study: &Study, opts: &ExportOptions, out: &Path) -> Result<Exporte
         ));
     }
 
-    // The archive: written beside, renamed whole.
+    // `-o DIR`: the archive goes into the folder, named after the study.
+    let into_dir;
+    let out = if out.is_dir() {
+        into_dir = out.join(format!("{}.ssp", study.name));
+        into_dir.as_path()
+    } else {
+        out
+    };
+    // The archive: written beside, renamed whole; a failed write leaves no part behind.
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(format!("creating {}", dir.display()), e))?;
     }
@@ -410,7 +418,7 @@ pub fn export(study: &Study, opts: &ExportOptions, out: &Path) -> Result<Exporte
     let io = |e: std::io::Error| Error::io(format!("writing {}", part.display()), e);
     let zerr =
         |e: zip::result::ZipError| Error::io(format!("writing {}", part.display()), std::io::Error::other(e));
-    {
+    let written = (|| -> Result<()> {
         let f = std::fs::File::create(&part).map_err(io)?;
         let mut z = zip::ZipWriter::new(f);
         let deflated =
@@ -430,9 +438,13 @@ pub fn export(study: &Study, opts: &ExportOptions, out: &Path) -> Result<Exporte
             z.write_all(&bytes).map_err(io)?;
         }
         z.finish().map_err(zerr)?.sync_all().map_err(io)?;
+        std::fs::rename(&part, out)
+            .map_err(|e| Error::io(format!("renaming {} to {}", part.display(), out.display()), e))
+    })();
+    if let Err(e) = written {
+        let _ = std::fs::remove_file(&part);
+        return Err(e);
     }
-    std::fs::rename(&part, out)
-        .map_err(|e| Error::io(format!("renaming {} to {}", part.display(), out.display()), e))?;
     Ok(Exported {
         path: out.to_path_buf(),
         case,

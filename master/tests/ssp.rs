@@ -398,3 +398,25 @@ fn an_ssp_reruns_into_its_folder_and_a_relative_ssd_finds_its_fmus() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(std::fs::read(d.path().join("r4/results.csv")).unwrap(), first);
 }
+
+/// `export-ssp -o DIR` writes DIR/<study>.ssp (it exited 4 and left DIR.ssp.part; issue 32
+/// item 11), and leaves no part file anywhere.
+#[test]
+fn export_ssp_into_a_folder_names_the_archive_after_the_study() {
+    if packed("rotor").is_none() {
+        return;
+    }
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path().join("out");
+    std::fs::create_dir(&dir).unwrap();
+    let text = ok(&cosim(&[&"export-ssp", &root().join("studies/flagship.toml"), &"-o", &dir]));
+    assert!(text.contains("out/flagship.ssp"), "{text}");
+    assert!(dir.join("flagship.ssp").is_file());
+    let left: Vec<_> = std::fs::read_dir(d.path())
+        .unwrap()
+        .chain(std::fs::read_dir(&dir).unwrap())
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".part"))
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
+}
