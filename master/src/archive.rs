@@ -71,6 +71,15 @@ pub fn safe_entry_path(name: &str) -> std::result::Result<PathBuf, String> {
     let mut out = PathBuf::new();
     for c in Path::new(name).components() {
         match c {
+            // No file system here takes a longer name (NAME_MAX): refused as the archive's
+            // fault, by name, before anything is written.
+            Component::Normal(p) if p.len() > 255 => {
+                let short: String = name.chars().take(40).collect();
+                return Err(format!(
+                    "entry `{short}...` has a path component of {} bytes, longer than the 255 a file name may have",
+                    p.len()
+                ));
+            }
             Component::Normal(p) => out.push(p),
             Component::CurDir => {}
             Component::ParentDir => return Err(format!("entry `{name}` contains `..`")),
@@ -262,6 +271,15 @@ mod tests {
         w.start_file("binaries/linux64/m.so", opts).unwrap();
         w.write_all(&[7u8; 1000]).unwrap();
         w.finish().unwrap();
+    }
+
+    /// A name component longer than a file name may be is the archive's fault, named, not an
+    /// I/O error half-way through unpacking (issue 32 item 13); 255 bytes still unpack.
+    #[test]
+    fn an_entry_name_too_long_for_a_file_is_refused_by_name() {
+        let e = safe_entry_path(&format!("resources/{}.txt", "a".repeat(300))).unwrap_err();
+        assert!(e.contains("304 bytes") && e.contains("255"), "{e}");
+        assert!(safe_entry_path(&format!("resources/{}", "b".repeat(255))).is_ok());
     }
 
     /// The cache inflates an archive once (the second use works with the archive gone) and
