@@ -61,10 +61,13 @@ fn put_time(t: f64) {
     put(&buf[i + 1..]);
 }
 
+/// How the handler's line starts (the parent of an isolated case looks for it).
+pub const PREFIX: &str = "cosim: killed by signal ";
+
 extern "C" fn on_fatal_signal(sig: c_int) {
     let (p, n, t) = CURRENT.with(|c| c.get());
     let mut buf = [0u8; 24];
-    put(b"cosim: killed by signal ");
+    put(PREFIX.as_bytes());
     let i = digits(sig as u64, &mut buf);
     put(&buf[i..]);
     if !p.is_null() {

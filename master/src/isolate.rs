@@ -157,7 +157,15 @@ pub(crate) fn run_in_child(
         }
         _ => {
             use std::os::unix::process::ExitStatusExt;
-            let said = stderr.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("").trim().to_string();
+            // The crash handler's line names the FMU call; any other last line is only quoted as
+            // what the child wrote last, not as the cause.
+            let lines = || stderr.lines().rev().map(str::trim).filter(|l| !l.is_empty());
+            let said = match lines().find(|l| l.starts_with(crate::crash::PREFIX)) {
+                Some(l) => l.to_string(),
+                None => {
+                    lines().next().map(|l| format!("its last line on stderr was: {l}")).unwrap_or_default()
+                }
+            };
             report.status = RunStatus::Crashed { signal: status.signal(), code: status.code(), said };
             log::warn!(
                 "case {k} ({}) near t = {}: {}",

@@ -369,6 +369,22 @@ fn an_isolated_case_that_aborts_fails_alone() {
     assert_eq!(o.status.signal(), Some(libc::SIGABRT));
 }
 
+/// A child killed where no handler runs (SIGKILL) after unrelated chatter on stderr: the table
+/// says the signal and quotes the line as its last one, not as the cause (issue 32 item 13).
+#[test]
+fn a_crash_without_the_handlers_line_quotes_the_last_line_as_such() {
+    let d = tempfile::tempdir().unwrap();
+    if !fatal_sweep(d.path(), "-DKILLED") {
+        return;
+    }
+    let o = run(d.path(), &["run", "s.toml", "--out", "iso", "--isolate"]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let table = read(d.path().join("iso/sweep.csv"));
+    let crashed = table.lines().nth(2).unwrap();
+    assert!(crashed.contains("killed by signal 9"), "{crashed}");
+    assert!(crashed.contains("its last line on stderr was: fatal.c: some unrelated chatter"), "{crashed}");
+}
+
 /// Issue 32 item 5 (isolated_children_have_no_time_limit): a child stuck in fmi2DoStep (the
 /// FMU calls pause() for ever; the child's SIGTERM handler only sets a flag) is stopped at --case-timeout (SIGTERM, then SIGKILL), its case `failed`, the others complete,
 /// sweep.csv is written and no process is left behind.

@@ -3,6 +3,8 @@
  * `fatal_at` (vr 1), with a log message. Another exporter than ours, by construction. */
 #include "fmi2_min.h"
 #include <unistd.h>
+#include <signal.h>
+#include <stdio.h>
 
 typedef struct {
     fmi2CallbackFunctions cb;
@@ -40,6 +42,12 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean np) {
 #endif
 #ifdef HANGS
         for (;;) pause(); /* built with -DHANGS: stuck inside fmi2DoStep, deaf to SIGTERM */
+#endif
+#ifdef KILLED
+        /* built with -DKILLED: chatter on stderr, then a death no handler sees (as the OOM
+         * killer deals it) */
+        fputs("fatal.c: some unrelated chatter\n", stderr);
+        kill(getpid(), SIGKILL);
 #endif
         if (C->cb.logger) C->cb.logger(C->cb.componentEnvironment, C->name, fmi2Fatal, "logStatusFatal",
                                        "unrecoverable fault at t = %g", t + h);
