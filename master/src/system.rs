@@ -316,8 +316,10 @@ pub struct System {
     time: f64,
     /// How the system is advanced; taken out while it runs.
     algorithm: Option<Box<dyn CouplingAlgorithm>>,
-    /// The rollback point of [`Coupled::save`]: the outputs read and the time.
-    saved: Option<(Values, f64)>,
+    /// The rollback point of [`Coupled::save`]: the outputs read and the time (kept buffers:
+    /// a save per macro step allocates nothing).
+    saved: Values,
+    saved_time: Option<f64>,
     /// Where each coupled Real value is in `values.reals`, and its source's name.
     coupled: Vec<(usize, String)>,
     // Dropped after the instances (declaration order): the folder outlives the libraries.
@@ -478,9 +480,19 @@ impl System {
             let Some(g) = outputs[c.from.instance].iter().find(|o| o.base == BaseType::Real) else {
                 continue;
             };
-            let k = g.start + g.vrs.iter().position(|&v| v == vr).unwrap_or(0);
+            let Some(at) = g.vrs.iter().position(|&v| v == vr) else { continue };
+            let k = g.start + at;
             if !coupled.iter().any(|(j, _)| *j == k) {
                 coupled.push((k, spec.full_name(c.from)));
+            }
+        }
+        for (name, ..) in &spec.adaptive.tolerances {
+            if !coupled.iter().any(|(_, n)| n == name) {
+                let known: Vec<&str> = coupled.iter().map(|(_, n)| n.as_str()).collect();
+                return Err(Error::Usage(format!(
+                    "experiment.adaptive.tolerances names `{name}`, which is not a connected Real output (those are: {})",
+                    known.join(", ")
+                )));
             }
         }
         let algorithm =
@@ -499,7 +511,8 @@ impl System {
             row,
             time,
             algorithm: Some(algorithm),
-            saved: None,
+            saved: Values::default(),
+            saved_time: None,
             coupled,
             _tmp: tmp,
         })
@@ -708,11 +721,17 @@ impl System {
                 Ok(Some(SystemStep::Terminated { instance: inst.name().to_string(), time }))
             }
             StepOutcome::Discarded { terminated: false, last_successful_time } => {
+                let fmi3 = inst.model_description().is_fmi3();
                 Err(Error::Fmu(Box::new(crate::error::FmuCallError {
                     instance: inst.name().to_string(),
-                    function: "fmi2DoStep",
+                    function: if fmi3 { "fmi3DoStep" } else { "fmi2DoStep" },
                     status: format!(
-                        "fmi2Discard without fmi2Terminated{} (this master does not retry a step)",
+                        "{}{} (this master does not retry a step)",
+                        if fmi3 {
+                            "fmi3Discard without terminateSimulation"
+                        } else {
+                            "fmi2Discard without fmi2Terminated"
+                        },
                         last_successful_time
                             .map(|t| format!(", last successful time {t}"))
                             .unwrap_or_default()
@@ -852,17 +871,19 @@ impl Coupled for System {
         for inst in &mut self.instances {
             inst.save_state()?;
         }
-        self.saved = Some((self.values.clone(), self.time));
+        self.saved.reals.clone_from(&self.values.reals);
+        self.saved.ints.clone_from(&self.values.ints);
+        self.saved_time = Some(self.time);
         Ok(())
     }
 
     fn restore(&mut self) -> Result<()> {
+        let time = self.saved_time.ok_or_else(|| Error::Usage("no saved point to restore".into()))?;
         for inst in &mut self.instances {
             inst.restore_state()?;
         }
-        let (values, time) =
-            self.saved.clone().ok_or_else(|| Error::Usage("no saved point to restore".into()))?;
-        self.values = values;
+        self.values.reals.clone_from(&self.saved.reals);
+        self.values.ints.clone_from(&self.saved.ints);
         self.time = time;
         self.stale = None;
         // The FMUs hold the inputs of the saved point again: send every input at the next step.

@@ -458,3 +458,75 @@ dir = "{alg}"
         }
     }
 }
+
+/// The adaptive algorithm on FMUs from another exporter (issue 29 item 4): two pythonfmu
+/// `Oscillator` instances (tests/fmus/Oscillator.py, built with --handle-state) are the damped
+/// two-mass oscillator of tests/tests/adaptive.rs, whose modal solution is exact. Fixed-step
+/// Gauss-Seidel is first order; the adaptive error falls about sqrt(10) per 10x of tolerance
+/// (local error O(H^2)), and at equal error it takes fewer FMU steps than the fixed step.
+#[test]
+fn the_adaptive_algorithm_on_pythonfmu_oscillators_beats_the_fixed_step() {
+    let Some(fmu) = common::pythonfmu_with_state("Oscillator") else { return };
+    let d = tempfile::tempdir().unwrap();
+    const STOP: f64 = 20.0;
+    let exact = |t: f64| {
+        let damped = |w02: f64, c2: f64| {
+            let z = c2 / 2.0;
+            let wd = (w02 - z * z).sqrt();
+            0.5 * (-z * t).exp() * ((wd * t).cos() + z / wd * (wd * t).sin())
+        };
+        let (q1, q2) = (damped(1.0, 0.4), damped(41.0, 4.4));
+        (q1 + q2, q1 - q2)
+    };
+    let run = |name: &str, algorithm: &str, step: f64, atol: Option<f64>| -> (f64, f64) {
+        let every = (0.1 / step).round() as i64;
+        let mut text = format!(
+            "[experiment]\nstop = {STOP}\nstep = {step}\nalgorithm = \"{algorithm}\"\norder = [\"a\", \"b\"]\n"
+        );
+        if let Some(a) = atol {
+            text += &format!("[experiment.adaptive]\nrtol = 1e-9\natol = {a}\n");
+        }
+        for (n, x0) in [("a", 1.0), ("b", 0.0)] {
+            text += &format!(
+                "[fmu.{n}]\npath = \"{}\"\n[fmu.{n}.parameters]\nx0 = {x0}\nk = 1.0\nkc = 20.0\nc = 2.0\ncg = 0.4\n",
+                fmu.display()
+            );
+        }
+        text += "[connections]\n\"a.x\" = \"b.x_other\"\n\"a.v\" = \"b.v_other\"\n\"b.x\" = \"a.x_other\"\n\"b.v\" = \"a.v_other\"\n";
+        text += &format!(
+            "[record]\nvariables = [\"a.x\", \"b.x\"]\nevery = {every}\n[output]\ndir = \"{name}\"\n"
+        );
+        let p = d.path().join(format!("{name}.toml"));
+        std::fs::write(&p, text).unwrap();
+        let out = cosim().arg("run").arg(&p).output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let (h, rows) = read_csv(&d.path().join(name).join("results.csv"));
+        let (t, x1, x2) = (column(&h, &rows, "time"), column(&h, &rows, "a.x"), column(&h, &rows, "b.x"));
+        let error = (0..t.len())
+            .map(|k| {
+                let (e1, e2) = exact(t[k]);
+                (x1[k] - e1).abs().max((x2[k] - e2).abs())
+            })
+            .fold(0.0, f64::max);
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.path().join(name).join("summary.json")).unwrap())
+                .unwrap();
+        let steps = s
+            .get("coupling")
+            .map_or(2.0 * s["steps"].as_f64().unwrap(), |c| c["fmu_steps"].as_f64().unwrap());
+        (error, steps)
+    };
+    let (e_fixed, _) = run("fixed", "gauss-seidel", 0.01, None);
+    let per_h = e_fixed / 0.01;
+    let (e3, n3) = run("adaptive3", "adaptive", 0.1, Some(1e-3));
+    let (e4, n4) = run("adaptive4", "adaptive", 0.1, Some(1e-4));
+    let ratio = e3 / e4;
+    assert!((2.2..4.5).contains(&ratio), "10x tighter gave {ratio:.2}x smaller, not about 3.2x");
+    for (e, n) in [(e3, n3), (e4, n4)] {
+        let fixed_steps = 2.0 * STOP / (e / per_h);
+        println!(
+            "pythonfmu oscillators: error {e:.3e} in {n} FMU steps, a fixed step needs {fixed_steps:.0}"
+        );
+        assert!(fixed_steps / n > 2.0, "only x{:.2} fewer FMU steps", fixed_steps / n);
+    }
+}

@@ -69,7 +69,8 @@ pub struct Statistics {
     pub accepted: u64,
     /// Macro steps refused by the error test and retried with a smaller step.
     pub rejected: u64,
-    /// doStep calls over all instances, the rejected attempts included.
+    /// doStep calls over all instances (three per attempt and instance), the rejected
+    /// attempts included.
     pub fmu_steps: u64,
     /// Smallest and largest accepted macro step.
     pub h_min: f64,
@@ -79,6 +80,7 @@ pub struct Statistics {
     pub max_error: f64,
     /// Accepted steps taken at `h_min` with an error above 1 (the tolerance was not met there).
     pub forced: u64,
-    /// Wall time spent restoring states and in rejected attempts.
+    /// Wall time spent in rejected attempts (their steps and the restore after them; the
+    /// restore between the coarse and the fine steps of every attempt is not counted).
     pub rollback_s: f64,
 }

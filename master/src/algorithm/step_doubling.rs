@@ -28,7 +28,7 @@ pub struct AdaptiveSettings {
     pub atol: f64,
     /// Per source variable (`instance.variable`): its own (rtol, atol).
     pub tolerances: Vec<(String, f64, f64)>,
-    /// Bounds of the macro step; `h_max` is also bounded by the output grid.
+    /// Bounds of the macro step (a step never passes an output point either).
     pub h_min: f64,
     pub h_max: Option<f64>,
     /// A period the macro steps must land on (a sampled controller's), from the start.
@@ -66,6 +66,7 @@ pub struct StepDoubling {
     err_old: f64,
     /// Per coupled value: (rtol, atol), built at the first step.
     weights: Vec<(f64, f64)>,
+    weighted: bool,
     y_coarse: Vec<f64>,
     y_fine: Vec<f64>,
     stats: Statistics,
@@ -83,6 +84,7 @@ impl StepDoubling {
             h,
             err_old: 1e-4,
             weights: Vec::new(),
+            weighted: false,
             y_coarse: Vec::new(),
             y_fine: Vec::new(),
             stats: Statistics { h_min: f64::INFINITY, ..Default::default() },
@@ -97,10 +99,18 @@ impl StepDoubling {
             .collect();
     }
 
-    /// The weighted error of the coarse result against the fine one.
+    /// The weighted error of the coarse result against the fine one; a value that is not finite
+    /// in either is an infinite error (a step that produced it is never accepted as small).
     fn error(&self) -> f64 {
         (self.y_coarse.iter().zip(&self.y_fine).zip(&self.weights))
-            .map(|((a, b), (rtol, atol))| (a - b).abs() / (atol + rtol * a.abs().max(b.abs())))
+            .map(|((a, b), (rtol, atol))| {
+                let e = (a - b).abs() / (atol + rtol * a.abs().max(b.abs()));
+                if e.is_finite() {
+                    e
+                } else {
+                    f64::INFINITY
+                }
+            })
             .fold(0.0, f64::max)
     }
 
@@ -124,16 +134,21 @@ impl StepDoubling {
     /// One macro step from the saved point at `t` by `h`, both ways; the system is left at
     /// the fine result. `Some` when an instance ended the run.
     fn attempt(&mut self, sys: &mut dyn Coupled, t: f64, h: f64) -> Result<Option<SystemStep>> {
-        self.stats.fmu_steps += 3 * self.n_instances;
-        if let SystemStep::Terminated { instance, time } = self.base.advance(sys, t + h)? {
-            return Ok(Some(SystemStep::Terminated { instance, time }));
-        }
+        self.stats.fmu_steps += self.n_instances;
+        let coarse = self.base.advance(sys, t + h)?;
         sys.coupled_reals(&mut self.y_coarse);
         sys.restore()?;
+        // An end the coarse step met is met again by the fine steps, which the run keeps.
         for t_half in [t + 0.5 * h, t + h] {
+            self.stats.fmu_steps += self.n_instances;
             if let end @ SystemStep::Terminated { .. } = self.base.advance(sys, t_half)? {
                 return Ok(Some(end));
             }
+        }
+        if let SystemStep::Terminated { .. } = coarse {
+            // The coarse step ended early but the fine ones did not: not an end of the run,
+            // and not a step to compare (its values are at another time).
+            self.y_coarse.clone_from(&self.y_fine);
         }
         sys.coupled_reals(&mut self.y_fine);
         Ok(None)
@@ -142,8 +157,9 @@ impl StepDoubling {
 
 impl CouplingAlgorithm for StepDoubling {
     fn advance(&mut self, sys: &mut dyn Coupled, t_next: f64) -> Result<SystemStep> {
-        if self.weights.is_empty() {
+        if !self.weighted {
             self.weights_for(sys);
+            self.weighted = true;
         }
         loop {
             let t = sys.time();
@@ -153,11 +169,14 @@ impl CouplingAlgorithm for StepDoubling {
             }
             let target = self.target(t, t_next);
             let span = target - t;
-            // Land on the target exactly, and never leave a sliver before it.
+            let h_max = self.settings.h_max.unwrap_or(f64::INFINITY);
+            // Land on the target exactly, and never leave a sliver before it: stretch the step
+            // to the target, or halve the span where that would pass h_max.
             let mut h = self.h.min(span);
             if span - h < 0.25 * h {
-                h = span;
+                h = if span <= h_max { span } else { 0.5 * span };
             }
+            let cut = h < self.h;
             sys.save()?;
             loop {
                 let began = Instant::now();
@@ -172,13 +191,13 @@ impl CouplingAlgorithm for StepDoubling {
                     self.stats.h_min = self.stats.h_min.min(h);
                     self.stats.h_max = self.stats.h_max.max(h);
                     self.stats.max_error = self.stats.max_error.max(err);
-                    let e = err.max(1e-10);
+                    // A step cut short to land on a target speaks for the step it was cut from:
+                    // its error scaled as H^2 to that one, the controller's proposal from there.
+                    let (base, e) = if cut { (self.h, err * (self.h / h).powi(2)) } else { (h, err) };
+                    let e = e.max(1e-10);
                     let fac = SAFETY * e.powf(-ALPHA) * self.err_old.powf(BETA);
-                    let grown = h * fac.clamp(SHRINK_MIN, GROW_MAX);
                     self.err_old = e;
-                    // A step cut short to land on a target does not shrink the next one.
-                    let tried = if h < self.h { self.h.max(grown) } else { grown };
-                    self.h = tried.clamp(self.settings.h_min, self.settings.h_max.unwrap_or(f64::INFINITY));
+                    self.h = (base * fac.clamp(SHRINK_MIN, GROW_MAX)).clamp(self.settings.h_min, h_max);
                     sys.set_time(t + h);
                     break;
                 }

@@ -98,15 +98,20 @@ pub fn python() -> Option<&'static Python> {
 /// Builds `tests/fmus/<name>.py` into a cached FMI 2.0 `.fmu` with pythonfmu (rebuilt when the
 /// script is newer).
 pub fn pythonfmu(name: &str) -> Option<PathBuf> {
-    python_fmu_built_by("pythonfmu", name)
+    python_fmu_built_by("pythonfmu", name, &[])
+}
+
+/// As [`pythonfmu`], built with `--handle-state` (canGetAndSetFMUstate = true).
+pub fn pythonfmu_with_state(name: &str) -> Option<PathBuf> {
+    python_fmu_built_by("pythonfmu", name, &["--handle-state"])
 }
 
 /// As [`pythonfmu`], an FMI 3.0 `.fmu` with pythonfmu3 (the script derives from `Fmi3Slave`).
 pub fn pythonfmu3(name: &str) -> Option<PathBuf> {
-    python_fmu_built_by("pythonfmu3", name)
+    python_fmu_built_by("pythonfmu3", name, &[])
 }
 
-fn python_fmu_built_by(tool: &str, name: &str) -> Option<PathBuf> {
+fn python_fmu_built_by(tool: &str, name: &str, options: &[&str]) -> Option<PathBuf> {
     static LOCK: Mutex<()> = Mutex::new(());
     let py = python()?;
     let _g = LOCK.lock().unwrap_or_else(|e| e.into_inner());
@@ -127,6 +132,7 @@ fn python_fmu_built_by(tool: &str, name: &str) -> Option<PathBuf> {
         let st = Command::new(py.venv.join("bin").join(tool))
             .args(["build", "-f"])
             .arg(&script)
+            .args(options)
             .arg("-d")
             .arg(&dir)
             .output()
