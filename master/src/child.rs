@@ -29,7 +29,7 @@ pub fn child_main(study_file: &Path, k: usize, out_dir: &Path, run: RunOptions) 
         return Err(Error::Usage(format!("case {k}: {why} since the sweep started")));
     }
     let mds = study.model_descriptions()?;
-    study.check_sweep(&mds)?;
+    study.check_sweep_for(&mds, Some(k))?;
     if k >= study.case_count() {
         return Err(Error::Usage(format!("case {k} of a study with {} cases", study.case_count())));
     }

@@ -496,6 +496,17 @@ impl Study {
     /// bad sweep fails before any case runs (not in case 900, nor never for a sweep too big
     /// to run). Binds `perturb` variables to their base values.
     pub fn check_sweep(&mut self, mds: &HashMap<String, Arc<ModelDescription>>) -> Result<()> {
+        self.check_sweep_for(mds, None)
+    }
+
+    /// [`Study::check_sweep`], the random draws of case `only`'s run alone when given: an
+    /// isolated child runs one case, and checking every draw of the design in each child made
+    /// isolation cost grow as the square of the cases (the parent checked them all already).
+    pub fn check_sweep_for(
+        &mut self,
+        mds: &HashMap<String, Arc<ModelDescription>>,
+        only: Option<usize>,
+    ) -> Result<()> {
         let Some(sweep) = &self.sweep else { return Ok(()) };
         let checker = Checker { study: self, mds };
         for a in sweep.fixed_assignments() {
@@ -526,7 +537,12 @@ impl Study {
         if let Some(sweep) = &self.sweep {
             let checker = Checker { study: self, mds };
             let random: Vec<&str> = sweep.random().iter().map(|v| v.name.value.as_str()).collect();
-            for k in 0..sweep.runs_per_point().min(sweep.len()) {
+            let runs = sweep.runs_per_point().min(sweep.len());
+            let ks = match only {
+                Some(k) if runs > 0 => (k % runs)..(k % runs + 1),
+                _ => 0..runs,
+            };
+            for k in ks {
                 for a in sweep.case(k).values.iter().filter(|a| random.contains(&a.name.value.as_str())) {
                     let r = checker.resolve(&a.name)?;
                     checker.assignment(a, r).map_err(|e| match e {

@@ -299,3 +299,28 @@ fn a_sobol_design_beyond_the_sequences_dimensions_is_refused() {
     let m = message(check(d.path(), &fmu, "stop = 1.0\nstep = 0.1", &body));
     assert!(m.contains("at most 128 random variables, not 130"), "{m}");
 }
+
+/// An isolated child checks the draws of its own case only (issue 32 item 12: each child
+/// checked every draw of the design, so isolation cost grew as the square of the cases): a
+/// design with one draw out of `e`'s range [1e-6, 1] is refused as a whole, and checked for one
+/// good case alone it passes.
+#[test]
+fn a_child_checks_only_its_own_draws() {
+    let d = tempfile::tempdir().unwrap();
+    let fmu = fake(d.path());
+    let body = "[sweep]\nmode = \"monte-carlo\"\nsamples = 50\nseed = 1\n[sweep.random]\n\"a.e\" = { uniform = [0.5, 1.02] }\n";
+    let p = d.path().join("s.toml");
+    std::fs::write(
+        &p,
+        format!("[experiment]\nstop = 1.0\nstep = 0.1\n[fmu.a]\npath = \"{}\"\n{body}", fmu.display()),
+    )
+    .unwrap();
+    let mut s = Study::load(&p).unwrap();
+    let mds = s.model_descriptions().unwrap();
+    let e = s.clone().check_sweep(&mds).unwrap_err().to_string();
+    assert!(e.contains("sweep.random, run"), "{e}");
+    let good = (0..s.case_count())
+        .find(|&k| s.case(k).values.iter().all(|a| a.value.value.as_float().is_some_and(|x| x <= 1.0)))
+        .expect("a case whose draw is in range");
+    s.check_sweep_for(&mds, Some(good)).unwrap();
+}
