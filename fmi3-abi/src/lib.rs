@@ -9,8 +9,10 @@
 //! these types.
 //!
 //! Unlike FMI 2.0, the header fixes every width (`stdint.h`, `stdbool.h`), so the aliases are
-//! Rust's fixed-width types rather than `c_int` and friends; `fmi3Boolean` and `fmi3Clock` are
-//! C99 `bool`, which Rust's `bool` matches (one byte, 0 or 1).
+//! Rust's fixed-width types rather than `c_int` and friends. `fmi3Boolean` and `fmi3Clock` are
+//! C99 `bool`, one byte, declared here as `u8` rather than Rust's `bool`: a hostile or buggy
+//! caller can pass any byte, and a Rust `bool` holding anything but 0 or 1 is undefined
+//! behaviour. Both sides read nonzero as true and write 0 or 1.
 //!
 //! Beside the ABI, the co-simulation calling sequence and set permissions ([`rules`]). The
 //! attribute vocabulary FMI 2.0 and 3.0 share (causality, variability, initial) comes from
@@ -38,18 +40,18 @@ pub type fmi3Int32 = i32;
 pub type fmi3UInt32 = u32;
 pub type fmi3Int64 = i64;
 pub type fmi3UInt64 = u64;
-pub type fmi3Boolean = bool;
+pub type fmi3Boolean = u8;
 pub type fmi3Char = c_char;
 pub type fmi3String = *const fmi3Char;
 pub type fmi3Byte = u8;
 /// Binary data whose length travels beside it (`valueSizes`), not a terminated string.
 pub type fmi3Binary = *const fmi3Byte;
-pub type fmi3Clock = bool;
+pub type fmi3Clock = u8;
 
-pub const fmi3True: fmi3Boolean = true;
-pub const fmi3False: fmi3Boolean = false;
-pub const fmi3ClockActive: fmi3Clock = true;
-pub const fmi3ClockInactive: fmi3Clock = false;
+pub const fmi3True: fmi3Boolean = 1;
+pub const fmi3False: fmi3Boolean = 0;
+pub const fmi3ClockActive: fmi3Clock = 1;
+pub const fmi3ClockInactive: fmi3Clock = 0;
 
 // The three C enums are declared as transparent `int` newtypes, not Rust enums: a foreign FMU
 // or importer may pass any int, and an out-of-range Rust enum is undefined behaviour.

@@ -68,7 +68,7 @@ pub struct Instantiation {
 
 pub unsafe fn instantiate_co_simulation<M: Model>(args: Instantiation, own: &OwnToken<M>) -> fmi3Instance {
     let made = catch_unwind(AssertUnwindSafe(|| -> Result<Box<Instance<M>>, String> {
-        let logger = Logger::new(args.log, args.env, args.logging);
+        let logger = Logger::new(args.log, args.env, args.logging != 0);
         let refuse = |msg: String| {
             logger.error(&format!("fmi3InstantiateCoSimulation: {msg}"));
             Err(msg)
@@ -78,7 +78,7 @@ pub unsafe fn instantiate_co_simulation<M: Model>(args: Instantiation, own: &Own
         if name.is_empty() {
             return refuse("instanceName is NULL or empty".into());
         }
-        if args.event_mode_used {
+        if args.event_mode_used != 0 {
             return refuse(
                 "eventModeUsed is true, but this FMU has no Event Mode (hasEventMode is false)".into(),
             );
@@ -128,7 +128,7 @@ pub unsafe fn set_debug_logging<M: Model>(
         with::<M>(c, Function::SetDebugLogging, |i| {
             let cats = slice(cats, n, "categories")?;
             let names = cats.iter().map(|&p| text(p, "category")).collect::<Result<Vec<_>, _>>()?;
-            i.set_debug_logging(on, &names)
+            i.set_debug_logging(on != 0, &names)
         })
     }
 }
@@ -144,7 +144,11 @@ pub unsafe fn enter_initialization_mode<M: Model>(
     // SAFETY: the contract above.
     unsafe {
         with::<M>(c, Function::EnterInitializationMode, |i| {
-            i.enter_initialization_mode(tol_defined.then_some(tol), start, stop_defined.then_some(stop))
+            i.enter_initialization_mode(
+                (tol_defined != 0).then_some(tol),
+                start,
+                (stop_defined != 0).then_some(stop),
+            )
         })
     }
 }
@@ -211,7 +215,7 @@ macro_rules! getter {
 }
 
 getter!(get_int32, GetInt32, Integer, fmi3Int32, |x| x);
-getter!(get_boolean, GetBoolean, Boolean, fmi3Boolean, |x| x);
+getter!(get_boolean, GetBoolean, Boolean, fmi3Boolean, |x: bool| x as fmi3Boolean);
 
 pub unsafe fn get_string<M: Model>(
     c: fmi3Instance,
@@ -235,7 +239,7 @@ pub unsafe fn get_string<M: Model>(
 }
 
 macro_rules! setter {
-    ($fn:ident, $function:ident, $ty:ident, $c:ty, $write:ident) => {
+    ($fn:ident, $function:ident, $ty:ident, $c:ty, $write:ident, $conv:expr) => {
         pub unsafe fn $fn<M: Model>(
             c: fmi3Instance,
             vr: *const fmi3ValueReference,
@@ -248,16 +252,19 @@ macro_rules! setter {
                 with::<M>(c, Function::$function, |i| {
                     let vrs = slice(vr, n, "valueReferences")?;
                     let vals = slice(v, n.min(nv), "values")?;
-                    i.set_scalars(Function::$function, Type::$ty, vrs, vals, nv, |var, m, x| var.$write(m, x))
+                    i.set_scalars(Function::$function, Type::$ty, vrs, vals, nv, |var, m, x| {
+                        var.$write(m, $conv(x))
+                    })
                 })
             }
         }
     };
 }
 
-setter!(set_float64, SetFloat64, Real, fmi3Float64, set_real_value);
-setter!(set_int32, SetInt32, Integer, fmi3Int32, set_integer_value);
-setter!(set_boolean, SetBoolean, Boolean, fmi3Boolean, set_boolean_value);
+setter!(set_float64, SetFloat64, Real, fmi3Float64, set_real_value, |x| x);
+setter!(set_int32, SetInt32, Integer, fmi3Int32, set_integer_value, |x| x);
+// Any nonzero byte is true (a Rust bool could not hold what a C caller may pass).
+setter!(set_boolean, SetBoolean, Boolean, fmi3Boolean, set_boolean_value, |x: fmi3Boolean| x != 0);
 
 pub unsafe fn set_string<M: Model>(
     c: fmi3Instance,
@@ -325,7 +332,7 @@ pub unsafe fn do_step<M: Model>(
             // This FMU has no events, never ends the simulation and never returns early: it is
             // at t + h after a step, still at t after a failed one.
             for p in flags {
-                *p = false;
+                *p = fmi3False;
             }
             *out.last_successful_time = i.core.time;
             result

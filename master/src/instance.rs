@@ -577,10 +577,10 @@ impl Instance {
                         cname.as_ptr(),
                         guid.as_ptr(),
                         resources.as_ptr(),
-                        false,
-                        opts.logging_on,
-                        false,
-                        false,
+                        abi3::fmi3False,
+                        opts.logging_on as u8,
+                        abi3::fmi3False,
+                        abi3::fmi3False,
                         std::ptr::null(),
                         0,
                         env_ptr,
@@ -730,7 +730,7 @@ impl Instance {
             }
             Api::V3(f) => {
                 // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
-                let st = unsafe { (f.set_debug_logging)(self.comp, on, ptrs.len(), ptrs.as_ptr()) };
+                let st = unsafe { (f.set_debug_logging)(self.comp, on as u8, ptrs.len(), ptrs.as_ptr()) };
                 self.check3(function, st)
             }
         }
@@ -775,10 +775,10 @@ impl Instance {
                 let st = unsafe {
                     (f.enter_initialization_mode)(
                         self.comp,
-                        tol.is_some(),
+                        tol.is_some() as u8,
                         tol.unwrap_or(0.0),
                         start,
-                        stop.is_some(),
+                        stop.is_some() as u8,
                         stop.unwrap_or(0.0),
                     )
                 };
@@ -915,12 +915,12 @@ impl Instance {
             Api::V3(f) => {
                 let get = f.get_boolean;
                 self.guard("fmi3GetBoolean")?;
-                let mut b = vec![false; n];
+                let mut b = vec![0u8; n];
                 // SAFETY: as above; scalars only (nValues = n).
                 let st = unsafe { get(self.comp, vrs.as_ptr(), n, b.as_mut_ptr(), n) };
                 self.check3("fmi3GetBoolean", st)?;
                 for (o, x) in out.iter_mut().zip(b) {
-                    *o = x as i32;
+                    *o = (x != 0) as i32;
                 }
                 Ok(())
             }
@@ -1010,7 +1010,7 @@ impl Instance {
             Api::V3(f) => {
                 let set = f.set_boolean;
                 self.guard("fmi3SetBoolean")?;
-                let b: Vec<bool> = values.iter().map(|&x| x != 0).collect();
+                let b: Vec<u8> = values.iter().map(|&x| (x != 0) as u8).collect();
                 // SAFETY: as above; scalars only (nValues = n).
                 let st = unsafe { set(self.comp, vrs.as_ptr(), n, b.as_ptr(), n) };
                 self.check3("fmi3SetBoolean", st)
@@ -1165,21 +1165,23 @@ impl Instance {
     fn do_step3(&mut self, step: abi3::fmi3DoStepTYPE, t: f64, h: f64) -> Result<StepOutcome> {
         self.guard("fmi3DoStep")?;
         self.time = Some(t);
-        let (mut event, mut terminate, mut early, mut last) = (false, false, false, f64::NAN);
+        let (mut event, mut terminate, mut early, mut last) = (0u8, 0u8, 0u8, f64::NAN);
         let st = {
             let _in_step = crate::crash::entering_step(&self.env.name, t);
             // SAFETY: the invariant of `Instance`; the four outputs are live locals.
-            unsafe { step(self.comp, t, h, true, &mut event, &mut terminate, &mut early, &mut last) }
+            unsafe { step(self.comp, t, h, 1, &mut event, &mut terminate, &mut early, &mut last) }
         };
         let finite = |x: f64| x.is_finite().then_some(x);
         match st.0 {
-            0 | 1 if early && last < t + h => Err(self.error(
+            0 | 1 if early != 0 && last < t + h => Err(self.error(
                 "fmi3DoStep",
                 format!("returned early at t = {last}, which this master did not allow (earlyReturnAllowed is false)"),
             )),
-            0 | 1 if terminate => Ok(StepOutcome::Discarded { terminated: true, last_successful_time: finite(last) }),
+            0 | 1 if terminate != 0 => {
+                Ok(StepOutcome::Discarded { terminated: true, last_successful_time: finite(last) })
+            }
             0 | 1 => Ok(StepOutcome::Done),
-            2 => Ok(StepOutcome::Discarded { terminated: terminate, last_successful_time: finite(last) }),
+            2 => Ok(StepOutcome::Discarded { terminated: terminate != 0, last_successful_time: finite(last) }),
             _ => {
                 self.check3("fmi3DoStep", st)?;
                 Ok(StepOutcome::Done)

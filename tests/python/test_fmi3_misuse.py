@@ -1242,3 +1242,25 @@ def test_instances_stepped_concurrently_on_two_threads(b):
     assert results == refs
     for i in insts:
         i.free()
+
+
+def test_a_boolean_byte_other_than_0_or_1_is_true():
+    """C99 bool holds 0 or 1, but a buggy or hostile caller can pass any byte (fmi3Boolean is
+    read as a byte, never as a Rust bool, which could not hold it): 2 and 255 set dahlquist's
+    `frozen` input, which then holds x over a step, and it reads back as 1."""
+    b = binary_for("dahlquist")
+    vr = b.by_name["frozen"].vr
+    for byte in (2, 255):
+        i = b.instance("bytes").step_mode({"k": 3.0, "u": 1.0})
+        raw = (C.c_uint8 * 1)(byte)
+        refs = (F.c_vr * 1)(vr)
+        st = b.SetBoolean(i.c, refs, 1, C.cast(raw, C.POINTER(C.c_bool)), 1)
+        assert st == OK, i.log
+        (st, (x0,)) = i.get("Float64", [b.by_name["x"].vr])
+        i.step()
+        (st, (x1,)) = i.get("Float64", [b.by_name["x"].vr])
+        assert x1 == x0, f"frozen = {byte} did not hold x: {x0} -> {x1}"
+        out = (C.c_uint8 * 1)(7)
+        assert b.GetBoolean(i.c, refs, 1, C.cast(out, C.POINTER(C.c_bool)), 1) == OK
+        assert out[0] == 1
+        i.free()
