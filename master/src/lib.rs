@@ -1,4 +1,4 @@
-//! A co-simulation master for FMI 2.0 co-simulation FMUs.
+//! A co-simulation master for FMI 2.0 and 3.0 co-simulation FMUs.
 //!
 //! It knows nothing about any particular model: it unpacks FMUs safely ([`archive`]), reads
 //! their `modelDescription.xml` ([`model_description`]), loads their binaries ([`instance`]),

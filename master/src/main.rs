@@ -18,7 +18,7 @@ use std::sync::Arc;
 const EXIT_CODES: &str = "Exit codes (every command):
   0    success: every run completed or ended cleanly (fmi2Terminated, terminateSimulation); every check or
        expectation passed
-  1    a run failed: an FMU returned fmi2Error/fmi2Fatal or could not be instantiated (`check`:
+  1    a run failed: an FMU returned an error or fatal status or could not be instantiated (`check`:
        the smoke run failed; `test`: a case could not finish)
   2    bad input: a study, case, SSP or FMU file missing, unreadable or wrong (archive, XML,
        binary, names, values), or the command line
@@ -28,7 +28,7 @@ const EXIT_CODES: &str = "Exit codes (every command):
   130  interrupted by SIGINT, 143 by SIGTERM (the rows so far are written)";
 
 #[derive(Parser)]
-#[command(name = "cosim", version, about = "FMI 2.0 co-simulation master", after_help = EXIT_CODES)]
+#[command(name = "cosim", version, about = "FMI 2.0 and 3.0 co-simulation master", after_help = EXIT_CODES)]
 struct Cli {
     /// More log output (-v: FMU debug messages, -vv: trace).
     #[arg(short, long, action = clap::ArgAction::Count, global = true)]
@@ -137,7 +137,7 @@ enum Command {
         /// FixedStepMaster).
         #[arg(long)]
         step: Option<f64>,
-        /// gauss-seidel or jacobi (default: the cosim annotation's, else jacobi).
+        /// gauss-seidel, jacobi or adaptive (default: the cosim annotation's, else jacobi).
         #[arg(long)]
         algorithm: Option<String>,
         /// Apply only the parameter sets of this name.
