@@ -73,3 +73,38 @@ def loaded3(name: str):
         yield b
     finally:
         b.close()
+
+
+# -- the misuse suites' shared machinery (FMI 2.0 and 3.0) ---------------------------------
+class Binaries:
+    """Each FMU's binary loaded once per suite (`load(path)` of a binding), closed at its end."""
+
+    def __init__(self, load, path_of):
+        self.load, self.path_of, self.open = load, path_of, {}
+
+    def __call__(self, name):
+        if name not in self.open:
+            self.open[name] = self.load(self.path_of(name))
+        return self.open[name]
+
+    def close(self):
+        for b in self.open.values():
+            b.close()
+
+
+def report_calls(request, binaries, count_calls, version):
+    """A module fixture's body: yields, then prints how many calls of `version` the suite made
+    (past pytest's capture) and closes the binaries."""
+    before = count_calls()
+    yield
+    n = count_calls() - before
+    line = f"{version} misuse suite: {n} {version} calls tried on {len(binaries.open)} FMUs, process alive"
+    capture = request.config.pluginmanager.getplugin("capturemanager")
+    tr = request.config.pluginmanager.getplugin("terminalreporter")
+    if capture is not None and tr is not None:
+        with capture.global_and_fixture_disabled():
+            tr.write_line("")
+            tr.write_line(line)
+    else:
+        print(line)
+    binaries.close()

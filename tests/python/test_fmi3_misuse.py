@@ -29,34 +29,15 @@ import pytest
 
 import fmi3_ctypes as F
 import fmi_ctypes as F2
-from conftest import LIVELY, PROJECT_FMUS, fmu3_path, fmu_path
+from conftest import LIVELY, PROJECT_FMUS, Binaries, report_calls, fmu3_path, fmu_path
 from fmi3_ctypes import ERROR, OK, STATES, in_state
 
-_binaries = {}
-
-
-def binary_for(name):
-    if name not in _binaries:
-        _binaries[name] = F.Binary(fmu3_path(name))
-    return _binaries[name]
+binary_for = Binaries(F.Binary, fmu3_path)
 
 
 @pytest.fixture(scope="module", autouse=True)
 def _report_calls(request):
-    before = F.count_calls()
-    yield
-    n = F.count_calls() - before
-    line = f"fmi3 misuse suite: {n} fmi3 calls tried on {len(_binaries)} FMUs, process alive"
-    capture = request.config.pluginmanager.getplugin("capturemanager")
-    tr = request.config.pluginmanager.getplugin("terminalreporter")
-    if capture is not None and tr is not None:
-        with capture.global_and_fixture_disabled():
-            tr.write_line("")
-            tr.write_line(line)
-    else:
-        print(line)
-    for b in _binaries.values():
-        b.close()
+    yield from report_calls(request, binary_for, F.count_calls, "fmi3")
 
 
 @pytest.fixture(params=PROJECT_FMUS)

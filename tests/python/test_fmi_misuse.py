@@ -20,36 +20,17 @@ import threading
 import pytest
 
 import fmi_ctypes as F
-from conftest import LIVELY, PROJECT_FMUS, fmu_path
+from conftest import LIVELY, PROJECT_FMUS, Binaries, report_calls, fmu_path
 from fmi_ctypes import ERROR, OK
 
 STATES = ["Instantiated", "InitializationMode", "StepComplete", "Terminated", "Error"]
 
-_binaries = {}
-
-
-def binary_for(name):
-    if name not in _binaries:
-        _binaries[name] = F.Binary(fmu_path(name))
-    return _binaries[name]
+binary_for = Binaries(F.Binary, fmu_path)
 
 
 @pytest.fixture(scope="module", autouse=True)
 def _report_calls(request):
-    before = F.count_calls()
-    yield
-    n = F.count_calls() - before
-    line = f"fmi2 misuse suite: {n} fmi2 calls tried on {len(_binaries)} FMUs, process alive"
-    capture = request.config.pluginmanager.getplugin("capturemanager")
-    tr = request.config.pluginmanager.getplugin("terminalreporter")
-    if capture is not None and tr is not None:
-        with capture.global_and_fixture_disabled():
-            tr.write_line("")
-            tr.write_line(line)
-    else:
-        print(line)
-    for b in _binaries.values():
-        b.close()
+    yield from report_calls(request, binary_for, F.count_calls, "fmi2")
 
 
 @pytest.fixture(params=PROJECT_FMUS)
