@@ -40,7 +40,8 @@ impl Model for RotorFmu {
     // 3: contact law parameters, onset speeds and the running accounts (issue 14).
     // 4: the friction law and each contact's grip (slipping or sticking).
     // 5: each contact's impulse and each pin's motor slips (issue 27).
-    const STATE_VERSION: u32 = 6;
+    // 7: each pin's time above its stall load (issue 27).
+    const STATE_VERSION: u32 = 7;
 
     fn new() -> Self {
         RotorFmu {
@@ -283,6 +284,11 @@ impl Model for RotorFmu {
                  gives the motor (J/J_1)^2 times it, at most the disc's normal kinetic energy at the \
                  impact's onset; connect the pins FMU's backdrive.slip_energy here",
             ),
+            param!(SlipLaw::STALL, real params.slip.stall).doc(
+                "stall of the pins: the largest axial load a pin's motor pushes against; the rotor times \
+                 each pin's load above it (pin[i].overload_time, pin[i].overload_from and _to); \
+                 connect the pins FMU's backdrive.push_force here",
+            ),
             param!(PinStiffness::PARAM, choice params.pin_stiffness: PinStiffness).doc(
                 "where the pin contact's constants come from: 0 pin.k and pin.n as given; 1 Hertz: \
                  K = 4/3 E* sqrt(R_e) from pin.tip_radius, R_d and the elastic constants, n = 1.5 \
@@ -335,6 +341,37 @@ impl Model for RotorFmu {
                         "axial impulse of pin i's finished impacts above pin.slip_force since the start, N.s",
                     ),
             );
+            v.push(
+                Variable::real(&format!("pin[{}].overload_time", i + 1), move |s: &Self| {
+                    s.out.pin_overload[i]
+                })
+                .output()
+                .unit("s")
+                .doc(
+                    "time pin i's normal force spent above pin.stall_force since the start, found on the \
+                     integrator's dense output",
+                ),
+            );
+            for (end, what) in [("from", "start"), ("to", "end (now while it lasts)")] {
+                v.push(
+                    Variable::real(&format!("pin[{}].overload_{end}", i + 1), move |s: &Self| {
+                        let span = s.out.pin_overload_span[i];
+                        if end == "from" {
+                            span.0
+                        } else {
+                            span.1
+                        }
+                    })
+                    .output()
+                    .unit("s")
+                    .doc(&format!(
+                        "{what} of pin i's latest interval with its normal force above pin.stall_force, \
+                         found on the integrator's dense output (-1 before the first): connect to the \
+                         pins FMU's pin[i].overload_{end} (load.law 0), which loses a pulse toward the \
+                         wall issued inside it, whatever the communication step"
+                    )),
+                );
+            }
         }
         v
     }

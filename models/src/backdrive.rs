@@ -21,9 +21,14 @@
 //!   barrier's extra energy relative to the first, an impact of impulse `J` slips
 //!   `k = ceil(((J / J_1)^2 - 1) / beta)` periods for `J > J_1`, none otherwise.
 //!
+//! * Stall: the motor raises the pin against an axial load up to `F_push = 2 T_h / (d_m
+//!   tan(lambda + phi))`. A pulse toward the wall issued while the load is above it is lost.
+//!
 //! The rotor counts the periods per pin and impact ([`SlipLaw`], given `J_1` and `beta` as its
 //! parameters); the pins apply 4 steps per period once per impact, whatever the communication
-//! step and the pulse clock.
+//! step and the pulse clock. The rotor also finds, inside its steps, the intervals in which each
+//! pin's load is above `F_push`; a pulse toward the wall issued inside one is lost (see
+//! [`crate::pins`]), whatever the communication step.
 
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{PI, TAU};
@@ -138,7 +143,8 @@ impl Backdrive {
         let impulse =
             if eta > 0.0 { (2.0 * self.motor_inertia * e1).sqrt() * TAU / (lead * eta) } else { 0.0 };
         let force = if eta > 0.0 { self.holding_force(lead) } else { 0.0 };
-        SlipLaw { impulse, increment: TAU * tf / (2.0 * th + PI * tf), force, energy: e1 }
+        let increment = TAU * tf / (2.0 * th + PI * tf);
+        SlipLaw { impulse, increment, force, energy: e1, stall: self.push_force(lead) }
     }
 }
 
@@ -156,6 +162,10 @@ pub struct SlipLaw {
     /// E_1: the motor's kinetic energy that just carries it over its first barrier, J; the
     /// energy an impact can give it is capped by the disc's normal kinetic energy at onset.
     pub energy: f64,
+    /// F_push: the largest axial load the motor pushes the pin against, N
+    /// ([`Backdrive::push_force`]). The rotor finds the intervals with each pin's load above it
+    /// (`pin[i].overload_from`, `_to`), and the pins lose a pulse toward the wall inside one.
+    pub stall: f64,
 }
 
 impl SlipLaw {
@@ -163,13 +173,15 @@ impl SlipLaw {
     pub const INCREMENT: Param = Param::new("pin.slip_increment", "", Bounds::POSITIVE);
     pub const FORCE: Param = Param::new("pin.slip_force", "N", Bounds::NON_NEGATIVE);
     pub const ENERGY: Param = Param::new("pin.slip_energy", "J", Bounds::POSITIVE);
+    pub const STALL: Param = Param::new("pin.stall_force", "N", Bounds::NON_NEGATIVE);
 
     /// Refuse values outside their ranges.
     pub fn validate(&self) -> Result<(), ParamError> {
         Self::IMPULSE.check(self.impulse)?;
         Self::INCREMENT.check(self.increment)?;
         Self::FORCE.check(self.force)?;
-        Self::ENERGY.check(self.energy)
+        Self::ENERGY.check(self.energy)?;
+        Self::STALL.check(self.stall)
     }
 
     /// Periods slipped by one impact of axial impulse `j` above [`SlipLaw::force`], N s, that
@@ -200,8 +212,8 @@ mod tests {
         assert!((b.lead_angle(1.25e-3).to_degrees() - 2.848).abs() < 1e-3);
         assert!((b.friction_angle().to_degrees() - 9.826).abs() < 1e-3);
         assert!(b.self_locking(1.25e-3));
-        // 2 T_h / (d_m tan(lambda + phi)) = 0.6 / (8e-3 tan 12.674 deg) = 333.6 N.
-        assert!((b.push_force(1.25e-3) - 0.6 / (8e-3 * 12.674_f64.to_radians().tan())).abs() < 0.1);
+        // 2 T_h / (d_m tan(lambda + phi)) = 0.6 / (8e-3 tan 12.6741 deg) = 333.51 N.
+        assert!((b.push_force(1.25e-3) - 333.51).abs() < 0.01);
         assert_eq!(b.slip_law(1.25e-3, 1.8_f64.to_radians()).periods(1e6, 1e6), 0);
     }
 

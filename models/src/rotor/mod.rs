@@ -71,6 +71,12 @@ pub struct RotorOutputs {
     /// Motor periods each pin's finished impacts slipped it since the start (docs/model.md,
     /// pin back-drive).
     pub pin_slips: [u64; MAX_PINS],
+    /// Time each pin's normal force spent above the stall load `pin.stall_force` since the
+    /// start, s (docs/model.md, pin back-drive).
+    pub pin_overload: [f64; MAX_PINS],
+    /// Each pin's latest interval of normal force above `pin.stall_force`, (from, to) in s (to:
+    /// now while it lasts; (-1, -1) before the first).
+    pub pin_overload_span: [(f64, f64); MAX_PINS],
     /// Work done by the drive and the external load so far, J (E + dissipated - work_in = E(0)).
     pub work_in: f64,
     /// Time in wall contact since the start (sum of the located onset-to-release intervals), s.
@@ -302,6 +308,8 @@ impl Rotor {
             wall_force_peak: plant.spring_force(0, self.integ.peak[0]),
             pin_impulse: std::array::from_fn(|i| self.integ.impulse[1 + i]),
             pin_slips: std::array::from_fn(|i| self.integ.slips[1 + i]),
+            pin_overload: std::array::from_fn(|i| self.integ.overload[1 + i]),
+            pin_overload_span: std::array::from_fn(|i| self.integ.overload_span[1 + i]),
             work_in: q[7],
             wall_contact_time: self.integ.contact_time[0],
             pin_contact_time: self.integ.contact_time[1..].iter().sum(),

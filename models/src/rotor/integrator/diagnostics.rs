@@ -39,12 +39,13 @@ pub struct SolverStats {
 }
 
 impl Integrator {
-    /// Running accounts over one accepted step from `y0` (derivative `f0`), dt long, with the
+    /// Running accounts over one accepted step from `y0` at `t0` (derivative `f0`) to `t1`, with the
     /// contact set `self.active` throughout (steps end at every located onset and release).
     /// Contact times add dt. The maxima of r and of each active contact's normal force are those
     /// of the step's dense output, not only of its ends ([`step_max`]), so they do not depend on
     /// where communication points cut the steps.
-    pub(super) fn accumulate(&mut self, plant: &Plant, y0: &Y, f0: &Y, tr: &Trial, dt: f64) {
+    pub(super) fn accumulate(&mut self, plant: &Plant, (t0, y0, f0): (f64, &Y, &Y), tr: &Trial, t1: f64) {
+        let dt = t1 - t0;
         let (y1, f1) = (&tr.y1, &tr.f1);
         let at = |s: f64| -> Y {
             // x, y, vx, vy are all the radius and the normal forces need.
@@ -64,27 +65,58 @@ impl Integrator {
                     (plant.normal_force_and_rate(j, y0, f0), plant.normal_force_and_rate(j, y1, f1));
                 let force = |s: f64| plant.normal_force_and_rate(j, &at(s), &[0.0; NY]).0;
                 self.force_max[j] = step_max(self.force_max[j], dt, n0, n1, force);
-                // A pin's impulse above the force its motor holds (the wall's whole impulse).
-                let threshold = if j > 0 { plant.slip_law().force } else { 0.0 };
-                self.impulse_now[j] += excess_integral(dt, threshold, force);
+                // A pin's impulse above the force its motor holds (the wall's whole impulse),
+                // and its time above the load its motor can push.
+                let law = plant.slip_law();
+                let threshold = if j > 0 { law.force } else { 0.0 };
+                self.impulse_now[j] += excess_integral(dt, threshold, &force);
+                if j > 0 {
+                    self.overload_account(j, (t0, t1), pieces_above(&|s| force(s) - law.stall));
+                }
             }
         }
     }
 }
 
 /// The integral over a step of length `dt` of max(g(s) - `threshold`, 0), g the force on the
-/// step's dense output, s in [0, 1]: crossings of the threshold are found on 8 sub-intervals,
-/// then by bisection to 1e-12 of the step, and each piece above it takes 3-point Gauss-Legendre
-/// (exact for degree 5; a step in contact is at most 1/20 of an impact). Interior nodes only:
-/// at an onset or release the force's rate jumps, which a rule on the end values would miss.
+/// step's dense output, s in [0, 1]: each piece above the threshold ([`pieces_above`]) takes
+/// 3-point Gauss-Legendre (exact for degree 5; a step in contact is at most 1/20 of an impact).
+/// Interior nodes only: at an onset or release the force's rate jumps, which a rule on the end
+/// values would miss.
 pub(super) fn excess_integral(dt: f64, threshold: f64, g: impl Fn(f64) -> f64) -> f64 {
-    const PIECES: usize = 8;
     // Nodes and weights on [0, 1].
     const NODES: [f64; 3] = [0.112_701_665_379_258_31, 0.5, 0.887_298_334_620_741_7];
     const WEIGHTS: [f64; 3] = [5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0];
     let p = |s: f64| g(s) - threshold;
-    let mut cuts = vec![0.0];
+    let piece = |a: f64, b: f64| -> f64 {
+        NODES.iter().zip(WEIGHTS).map(|(x, w)| w * p(a + x * (b - a)).max(0.0)).sum::<f64>() * (b - a)
+    };
+    dt * pieces_above(&p).iter().map(|&(a, b)| piece(a, b)).sum::<f64>()
+}
+
+impl Integrator {
+    /// Pin contact `j`'s time above its stall load over the step from `t0` to `t1`, given as
+    /// the `pieces` of the step (s in [0, 1]) where it was: its running total, and its latest
+    /// interval, continued when a piece starts where the last one ended.
+    fn overload_account(&mut self, j: usize, (t0, t1): (f64, f64), pieces: Vec<(f64, f64)>) {
+        let dt = t1 - t0;
+        for (a, b) in pieces {
+            self.overload[j] += (b - a) * dt;
+            let (from, to) = (t0 + a * dt, if b == 1.0 { t1 } else { t0 + b * dt });
+            let span = &mut self.overload_span[j];
+            *span = if a == 0.0 && span.1 == t0 { (span.0, to) } else { (from, to) };
+        }
+    }
+}
+
+/// The pieces of [0, 1] where p > 0: sign changes are found on 8 sub-intervals, then by
+/// bisection to 1e-12 of the step (a step in contact is short against an impact, so p crosses
+/// zero at most once per sub-interval).
+fn pieces_above(p: &impl Fn(f64) -> f64) -> Vec<(f64, f64)> {
+    const PIECES: usize = 8;
+    let mut pieces = Vec::new();
     let mut before = p(0.0);
+    let mut start = (before > 0.0).then_some(0.0);
     for k in 0..PIECES {
         let (mut lo, mut hi) = (k as f64 / PIECES as f64, (k + 1) as f64 / PIECES as f64);
         let after = p(hi);
@@ -98,15 +130,18 @@ pub(super) fn excess_integral(dt: f64, threshold: f64, g: impl Fn(f64) -> f64) -
                     lo = mid;
                 }
             }
-            cuts.push(0.5 * (lo + hi));
+            let cut = 0.5 * (lo + hi);
+            match start.take() {
+                Some(a) => pieces.push((a, cut)),
+                None => start = Some(cut),
+            }
         }
         before = after;
     }
-    cuts.push(1.0);
-    let piece = |a: f64, b: f64| -> f64 {
-        NODES.iter().zip(WEIGHTS).map(|(x, w)| w * p(a + x * (b - a)).max(0.0)).sum::<f64>() * (b - a)
-    };
-    dt * cuts.windows(2).map(|w| piece(w[0], w[1])).sum::<f64>()
+    if let Some(a) = start {
+        pieces.push((a, 1.0));
+    }
+    pieces
 }
 
 /// The larger of `current` and the largest value over a step of length `dt` of a quantity with
@@ -155,7 +190,25 @@ pub(super) fn golden_max(g: impl Fn(f64) -> f64) -> (f64, f64) {
 
 #[cfg(test)]
 mod tests {
-    use super::excess_integral;
+    use super::{excess_integral, pieces_above};
+
+    /// A parabola above the threshold between its two roots, 0.5 -/+ sqrt(0.25 - c / 4)
+    /// for g = 4 s (1 - s) and threshold c.
+    #[test]
+    fn the_pieces_above_a_threshold_end_at_its_roots() {
+        let g = |s: f64| 4.0 * s * (1.0 - s);
+        for c in [0.0, 0.3, 0.75, 0.99] {
+            let half = (0.25 - c / 4.0_f64).sqrt();
+            let got = pieces_above(&|s| g(s) - c);
+            assert_eq!(got.len(), 1, "threshold {c}");
+            assert!(
+                (got[0].0 - (0.5 - half)).abs() < 1e-11 && (got[0].1 - (0.5 + half)).abs() < 1e-11,
+                "{got:?}"
+            );
+        }
+        assert!(pieces_above(&|s| g(s) - 1.5).is_empty());
+        assert_eq!(pieces_above(&|s| g(s) + 1.0), vec![(0.0, 1.0)]);
+    }
 
     /// Against a fine midpoint sum of a clipped cubic, with the threshold below, across and
     /// above the values of a force that rises and falls within the step.
