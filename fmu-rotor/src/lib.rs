@@ -40,7 +40,8 @@ impl Model for RotorFmu {
     // 3: contact law parameters, onset speeds and the running accounts (issue 14).
     // 4: the friction law and each contact's grip (slipping or sticking).
     // 5: each contact's impulse and each pin's motor slips (issue 27).
-    const STATE_VERSION: u32 = 6;
+    // 7: the onset speeds and grips in one record, the contact memory (issue 31).
+    const STATE_VERSION: u32 = 7;
 
     fn new() -> Self {
         RotorFmu {

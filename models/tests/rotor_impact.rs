@@ -4,7 +4,7 @@
 //! What is independent of the model: the restitution e each run is given; the energy E0 = m v^2/2
 //! it starts with; and, for the force, the law K delta^n (1 + D delta_dot) written out here with
 //! D = alpha / v_in and alpha solved here by bisection on phi(alpha) = phi(-e alpha),
-//! phi(u) = u - ln(1 + u) (Carvalho & Martins 2019; see models/src/rotor/restitution.rs).
+//! phi(u) = u - ln(1 + u) (Carvalho & Martins 2019; see models/src/rotor/contact/restitution.rs).
 
 use models::params::Choice;
 use models::rotor::{ContactLaw, Rotor, RotorInputs, RotorOutputs, RotorParams};

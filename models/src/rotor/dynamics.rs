@@ -4,9 +4,9 @@
 //! plus two quadratures, D = work dissipated (damper, contact damping, friction) and W = work put in
 //! (drive torque and external load), so that E(t) + D(t) - W(t) = E(0) is checkable.
 
+use super::contact::{ContactMemory, Law, NormalLaw, Slopes};
 use super::friction::{single_stick_force, stick_forces, Grip, Mobility, Sticking};
-use super::params::{ContactLaw, DriveMode, FrictionLaw, RotorInputs, RotorParams};
-use super::restitution::{restitution_alpha, V_IN_MIN};
+use super::params::{DriveMode, FrictionLaw, RotorInputs, RotorParams};
 use crate::backdrive::SlipLaw;
 use crate::pins::MAX_PINS;
 use serde::{Deserialize, Serialize};
@@ -46,27 +46,6 @@ struct Contact {
     delta: f64,
 }
 
-/// Constants of one contact's law: stiffness, damping (linear law), friction coefficient, and
-/// for the restitution law the exponent and D = alpha / v_in.
-#[derive(Clone, Copy)]
-struct Law {
-    k: f64,
-    c: f64,
-    mu: f64,
-    n: f64,
-    d: f64,
-}
-
-/// x^n, exact for the default n = 1.
-#[inline(always)]
-fn pow_n(x: f64, n: f64) -> f64 {
-    if n == 1.0 {
-        x
-    } else {
-        x.powf(n)
-    }
-}
-
 /// Everything the right-hand side needs, precomputed from parameters and the held inputs.
 #[derive(Clone, Debug)]
 pub(crate) struct Plant {
@@ -79,29 +58,14 @@ pub(crate) struct Plant {
     c1: f64,
     r_d: f64,
     r0: f64,
-    kw: f64,
-    cw: f64,
-    muw: f64,
-    kp: f64,
-    cp: f64,
-    mup: f64,
-    law: ContactLaw,
-    /// Restitution law: exponents of the wall and the pins, and alpha(e) of each.
-    nw: f64,
-    np: f64,
-    alpha: [f64; 2],
-    /// Restitution law: D = alpha / v_in of each contact (wall 0, pin i at 1 + i), s/m.
-    damp: [f64; NC],
-    /// Onset step caps 0.05 pi sqrt(m/k) of the wall and the pins (exponent 1).
-    cap: [f64; 2],
+    /// The normal-force laws of the wall (0) and the pins (1), before any onset.
+    laws: [Law; 2],
+    /// Friction coefficients of the wall (0) and the pins (1).
+    mu: [f64; 2],
     v_reg2: f64,
     /// The pins' back-drive law, applied at each pin impact's release.
     slip: SlipLaw,
     friction: FrictionLaw,
-    /// Coulomb with stick: the grip of each contact (wall 0, pin i at 1 + i), as the integrator
-    /// located it; `sticking` if any is [`Grip::Stick`].
-    grip: [Grip; NC],
-    sticking: bool,
     /// Active pins: (original index, tip x, tip y).
     npins: usize,
     /// Where pin i is in `pins` ([`NO_SLOT`]: retracted or absent).
@@ -120,14 +84,14 @@ enum Drive {
 }
 
 /// Where the right-hand side is evaluated: the state, (sin, cos) of its angle, the contacts (the
-/// set, or with `None` those penetrating) and their grips.
+/// set, or with `None` those penetrating) and their memory (onset speeds and grips).
 #[derive(Clone, Copy)]
 struct At<'a> {
     y: &'a [f64; NY],
     s: f64,
     c: f64,
     set: Option<&'a [bool; NC]>,
-    grip: &'a [Grip; NC],
+    mem: &'a ContactMemory,
 }
 
 /// [`Plant`]'s slot of a pin that is not in contact's reach (retracted or absent).
@@ -167,32 +131,11 @@ impl Plant {
             c1: p.c1,
             r_d: p.r_disc,
             r0: p.gap(),
-            kw: p.wall.k,
-            cw: 2.0 * p.wall.zeta * (p.wall.k * p.m).sqrt(),
-            muw: p.wall.mu,
-            kp: pin.k,
-            cp: 2.0 * pin.zeta * (pin.k * p.m).sqrt(),
-            mup: p.pin.mu,
-            law: p.contact_law,
-            nw: p.wall.n,
-            np: pin.n,
-            alpha: match p.contact_law {
-                ContactLaw::Linear => [0.0; 2],
-                ContactLaw::Restitution => [restitution_alpha(p.wall.e), restitution_alpha(p.pin.e)],
-            },
-            damp: [0.0; NC],
-            cap: [p.wall.k, pin.k].map(|k| {
-                if k > 0.0 {
-                    0.05 * std::f64::consts::PI * (p.m / k).sqrt()
-                } else {
-                    f64::INFINITY
-                }
-            }),
+            laws: [Law::new(p.contact_law, &p.wall, p.m), Law::new(p.contact_law, &pin, p.m)],
+            mu: [p.wall.mu, pin.mu],
             v_reg2: p.v_reg * p.v_reg,
             slip: p.slip,
             friction: p.friction_law,
-            grip: [Grip::Sign; NC],
-            sticking: false,
             npins,
             pins,
             slot,
@@ -202,14 +145,22 @@ impl Plant {
         }
     }
 
-    /// Law constants of contact `j` (wall 0, pin i at 1 + i).
+    /// The law of contact `j`'s kind (wall 0, pin i at 1 + i), before any onset.
     #[inline(always)]
-    fn law_of(&self, j: usize) -> Law {
-        if j == 0 {
-            Law { k: self.kw, c: self.cw, mu: self.muw, n: self.nw, d: self.damp[0] }
-        } else {
-            Law { k: self.kp, c: self.cp, mu: self.mup, n: self.np, d: self.damp[j] }
-        }
+    fn kind_law(&self, j: usize) -> &Law {
+        &self.laws[(j > 0) as usize]
+    }
+
+    /// The law of contact `j` since its last onset, as `mem` remembers it.
+    #[inline(always)]
+    fn law_of(&self, j: usize, mem: &ContactMemory) -> Law {
+        self.kind_law(j).at_onset(mem.onset_speed[j])
+    }
+
+    /// Friction coefficient of contact `j`.
+    #[inline(always)]
+    fn mu(&self, j: usize) -> f64 {
+        self.mu[(j > 0) as usize]
     }
 
     /// The pins' back-drive law.
@@ -227,82 +178,33 @@ impl Plant {
         self.friction == FrictionLaw::Stick
     }
 
-    /// Sets the grip of contact `j` (friction.law 1).
-    pub(crate) fn set_grip(&mut self, j: usize, g: Grip) {
-        self.grip[j] = g;
-        self.sticking = self.grip.contains(&Grip::Stick);
+    /// Whether the sticking contacts' forces are to be solved (friction.law 1 and a grip
+    /// [`Grip::Stick`] in `mem`).
+    #[inline(always)]
+    fn sticks(&self, mem: &ContactMemory) -> bool {
+        self.coulomb() && mem.sticking()
     }
 
-    pub(crate) fn grip(&self, j: usize) -> Grip {
-        self.grip[j]
+    /// Whether contact `j`'s onset sets its force (the restitution law's damping): f(y) is then
+    /// to be evaluated again after it.
+    pub(crate) fn onset_sets_force(&self, j: usize) -> bool {
+        self.kind_law(j).remembers_onset()
     }
 
-    pub(crate) fn restitution(&self) -> bool {
-        self.law == ContactLaw::Restitution
+    /// Whether a contact's force is a power law delta^n with n != 1 (whose steps are graded).
+    pub(crate) fn power_law(&self) -> bool {
+        self.laws.iter().any(|l| l.exponent() != 1.0)
     }
 
-    /// Restitution law: contact `j` began with penetration rate `v_in` (floored at
-    /// [`V_IN_MIN`]), which sets its damping D = alpha / v_in until the next onset.
-    pub(crate) fn set_onset_speed(&mut self, j: usize, v_in: f64) {
-        if self.law == ContactLaw::Restitution {
-            self.damp[j] = self.alpha[(j > 0) as usize] / v_in.max(V_IN_MIN);
-        }
-    }
-
-    /// 1/20 of the duration scale of an impact on contact `j` at approach speed `v`: the
-    /// half-period pi sqrt(m/k) of the linear law (any v; infinite without stiffness); for
-    /// delta^n, pi delta*/v with delta* = ((n + 1) m v^2 / (2 K))^(1/(n + 1)) the undamped
-    /// impact's depth, which is the same pi sqrt(m/K) at n = 1.
+    /// The onset cap of contact `j` at approach speed `v` (see [`NormalLaw::onset_cap`]), s.
     #[inline]
     pub(crate) fn onset_cap(&self, j: usize, v: f64) -> f64 {
-        let kind = (j > 0) as usize;
-        if self.law == ContactLaw::Linear || self.law_of(j).n == 1.0 {
-            self.cap[kind]
-        } else {
-            self.power_law_cap(j, v)
-        }
-    }
-
-    // Out of line: kept off the per-step path of the linear law (an inlined powf gets hoisted).
-    #[inline(never)]
-    fn power_law_cap(&self, j: usize, v: f64) -> f64 {
-        let Law { k, n, .. } = self.law_of(j);
-        if k <= 0.0 {
-            return f64::INFINITY;
-        }
-        let v = v.max(V_IN_MIN);
-        let depth = ((n + 1.0) * self.m * v * v / (2.0 * k)).powf(1.0 / (n + 1.0));
-        0.05 * std::f64::consts::PI * depth / v
-    }
-
-    /// (Elastic force, normal force N >= 0) of a law at penetration `delta` and rate `ddot`.
-    #[inline(always)]
-    fn normal(&self, law: &Law, delta: f64, ddot: f64) -> (f64, f64) {
-        match self.law {
-            ContactLaw::Linear => {
-                let fe = law.k * delta;
-                (fe, (fe + law.c * ddot).max(0.0))
-            }
-            ContactLaw::Restitution => {
-                let fe = law.k * pow_n(delta.max(0.0), law.n);
-                (fe, (fe * (1.0 + law.d * ddot)).max(0.0))
-            }
-        }
+        self.kind_law(j).onset_cap(self.m, v)
     }
 
     /// Elastic force of contact `j` at penetration `delta` > 0 (k delta, or K delta^n), N.
     pub(crate) fn spring_force(&self, j: usize, delta: f64) -> f64 {
-        let law = self.law_of(j);
-        self.normal(&law, delta, 0.0).0
-    }
-
-    /// Elastic energy of contact `j` at penetration `delta` > 0, J.
-    fn spring_energy(&self, j: usize, delta: f64) -> f64 {
-        let Law { k, n, .. } = self.law_of(j);
-        match self.law {
-            ContactLaw::Linear => 0.5 * k * delta * delta,
-            ContactLaw::Restitution => k * pow_n(delta, n + 1.0) / (n + 1.0),
-        }
+        self.kind_law(j).normal(delta, 0.0).0
     }
 
     /// Penetrations (> 0 in contact) of the wall (index 0) and the pins (1 + original index);
@@ -320,30 +222,28 @@ impl Plant {
         }
     }
 
-    /// Contact law at one contact (penetration rate from `q`). Returns (N, f): the normal force
-    /// magnitude and the tangential force along t = z x n. Adds force, moment about B and
-    /// dissipation to the accumulators.
+    /// Forces of contact `j` with geometry `geo` (penetration rate from `q`, law and grip as
+    /// `mem` remembers them). Returns (N, f): the normal force magnitude and the tangential force
+    /// along t = z x n. Adds force, moment about B and dissipation to the accumulators.
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
-    fn law(
+    fn contact_force(
         &self,
-        geo: &Contact,
-        law: &Law,
+        (j, geo): (usize, &Contact),
         q: &[f64],
         ext: bool,
-        grip: Grip,
+        mem: &ContactMemory,
         acc: &mut [f64; 4],
     ) -> (f64, f64) {
         let Contact { n, lever, delta, .. } = *geo;
-        let mu = law.mu;
+        let (law, mu, grip) = (self.law_of(j, mem), self.mu(j), mem.grip[j]);
         let (vx, vy, om) = (q[3], q[4], q[5]);
         let ddot = n[0] * vx + n[1] * vy;
-        let (fe, mut nf) = self.normal(law, delta, ddot);
+        let (fe, mut nf) = law.normal(delta, ddot);
         // A contact of the located set evaluated past its release (`ext`, only in an integrator
         // trial that is then redone to end on the release): the undamped linear law continues
         // as k delta, so the trial's field stays smooth and its error test does not fail on the
         // kink of the clip. Never in an accepted step (there delta >= 0 up to the location).
-        if ext && delta < 0.0 && law.c == 0.0 && self.law == ContactLaw::Linear {
+        if ext && delta < 0.0 && law.elastic_past_release() {
             nf = fe;
         }
         // t = z x n = (-n_y, n_x); slip of the disc material at the contact point.
@@ -363,15 +263,15 @@ impl Plant {
 
     /// Calls `f` for each contact to evaluate at the disc centre (x, y): those penetrating, or
     /// with `set`, those in the set (the Jacobian's side of an onset). `f` gets the contact's
-    /// index (wall 0, pin i at 1 + i), the law's [`Contact`] geometry and its constants.
+    /// index (wall 0, pin i at 1 + i) and its [`Contact`] geometry.
     #[inline(always)]
-    fn each_contact(&self, x: f64, y: f64, set: Option<&[bool; NC]>, mut f: impl FnMut(usize, Contact, Law)) {
+    fn each_contact(&self, x: f64, y: f64, set: Option<&[bool; NC]>, mut f: impl FnMut(usize, Contact)) {
         if !self.contacts {
             return;
         }
         let r2 = x * x + y * y;
         if set.map_or(r2 > self.r0 * self.r0, |a| a[0] && r2 > 0.0) {
-            f(0, self.wall_contact(x, y, r2), self.law_of(0));
+            f(0, self.wall_contact(x, y, r2));
         }
         let rd2 = self.r_d * self.r_d;
         for &(i, tx, ty) in &self.pins[..self.npins] {
@@ -381,7 +281,7 @@ impl Plant {
             let (dx, dy) = (tx - x, ty - y);
             let d2 = dx * dx + dy * dy;
             if set.map_or(d2 < rd2, |_| d2 > 0.0) {
-                f(1 + i, self.pin_contact(dx, dy, d2), self.law_of(1 + i));
+                f(1 + i, self.pin_contact(dx, dy, d2));
             }
         }
     }
@@ -458,49 +358,47 @@ impl Plant {
     /// regularised friction, mu N v_reg^2 / (v_t^2 + v_reg^2)^(3/2) (1/m + lever^2 / I) (the
     /// friction accelerates the disc along t and spins it about B). Large only for a slip near
     /// v_reg: there an explicit step is unstable unless h is below ~3 / rate.
-    pub(crate) fn slip_rate(&self, j: usize, q: &[f64]) -> f64 {
+    pub(crate) fn slip_rate(&self, j: usize, q: &[f64], mem: &ContactMemory) -> f64 {
         if self.coulomb() {
             // No regularisation: the slip has no dynamics of its own.
             return 0.0;
         }
         let Some(c) = self.contact_at(j, q[0], q[1]) else { return 0.0 };
-        let law = self.law_of(j);
         let ddot = c.n[0] * q[3] + c.n[1] * q[4];
-        let nf = self.normal(&law, c.delta.max(0.0), ddot).1;
+        let nf = self.law_of(j, mem).normal(c.delta.max(0.0), ddot).1;
         let vt = -c.n[1] * q[3] + c.n[0] * q[4] + q[5] * c.lever;
         let root2 = vt * vt + self.v_reg2;
-        law.mu * nf * self.v_reg2 / (root2 * root2.sqrt()) * (self.inv_m + c.lever * c.lever * self.inv_i)
+        self.mu(j) * nf * self.v_reg2 / (root2 * root2.sqrt()) * (self.inv_m + c.lever * c.lever * self.inv_i)
     }
 
-    /// Force exponent of contact `j` (restitution law).
+    /// Force exponent n of contact `j` (1 for the linear law).
     pub(crate) fn exponent(&self, j: usize) -> f64 {
-        self.law_of(j).n
+        self.kind_law(j).exponent()
     }
 
     /// Normal force of contact `j` at state `q` (0 when it does not penetrate), N, the same law
     /// the right-hand side evaluates, and its rate of change given dq/dt = `dq`, N/s.
-    pub(crate) fn normal_force_and_rate(&self, j: usize, q: &[f64], dq: &[f64]) -> (f64, f64) {
+    pub(crate) fn normal_force_and_rate(
+        &self,
+        j: usize,
+        q: &[f64],
+        dq: &[f64],
+        mem: &ContactMemory,
+    ) -> (f64, f64) {
         let c = match self.contact_at(j, q[0], q[1]) {
             Some(c) if self.contacts && c.delta > 0.0 => c,
             _ => return (0.0, 0.0),
         };
-        let law = self.law_of(j);
+        let law = self.law_of(j, mem);
         let (v, a) = ([q[3], q[4]], [dq[3], dq[4]]);
         let ddot = c.n[0] * v[0] + c.n[1] * v[1];
-        let (fe, nf) = self.normal(&law, c.delta, ddot);
+        let (fe, nf) = law.normal(c.delta, ddot);
         if nf <= 0.0 {
             return (0.0, 0.0);
         }
         // delta'' = n . a + (d n / dt) . v, d n / dt = w (I - n n^T) v.
         let ddot2 = c.n[0] * a[0] + c.n[1] * a[1] + c.w * (v[0] * v[0] + v[1] * v[1] - ddot * ddot);
-        let rate = match self.law {
-            ContactLaw::Linear => law.k * ddot + law.c * ddot2,
-            ContactLaw::Restitution => {
-                let ke = if law.n == 1.0 { law.k } else { law.k * law.n * c.delta.powf(law.n - 1.0) };
-                ke * ddot * (1.0 + law.d * ddot) + fe * law.d * ddot2
-            }
-        };
-        (nf, rate)
+        (nf, law.rate(c.delta, ddot, ddot2, fe))
     }
 
     /// Sum of all contact forces at state `q`; `detail` receives per-contact values if given.
@@ -509,13 +407,13 @@ impl Plant {
         &self,
         q: &[f64],
         set: Option<&[bool; NC]>,
-        grip: &[Grip; NC],
+        mem: &ContactMemory,
         mut detail: Option<&mut ContactSum>,
     ) -> [f64; 4] {
         let mut acc = [0.0; 4];
         let ext = set.is_some();
-        self.each_contact(q[0], q[1], set, |j, c, law| {
-            let (nf, f) = self.law(&c, &law, q, ext, grip[j], &mut acc);
+        self.each_contact(q[0], q[1], set, |j, c| {
+            let (nf, f) = self.contact_force((j, &c), q, ext, mem, &mut acc);
             if let Some(d) = detail.as_deref_mut() {
                 if j == 0 {
                     d.wall_normal = nf;
@@ -547,9 +445,9 @@ impl Plant {
 
     /// Right-hand side dy/dt of the 8-state system. Allocation-free.
     #[inline]
-    pub(crate) fn rhs(&self, y: &[f64; NY], dy: &mut [f64; NY]) {
+    pub(crate) fn rhs(&self, y: &[f64; NY], mem: &ContactMemory, dy: &mut [f64; NY]) {
         let (s, c) = y[2].sin_cos();
-        self.rhs_sc(y, s, c, None, dy);
+        self.rhs_sc(y, s, c, None, mem, dy);
     }
 
     /// [`Plant::rhs`] given (sin, cos) of theta = y[2] (the integrator rotates them from the
@@ -558,20 +456,28 @@ impl Plant {
     /// integrator's trial steps integrate the smooth field of the located contact set, and a step
     /// that crosses a switch is redone to end on it, so on every accepted step the two agree.
     #[inline]
-    pub(crate) fn rhs_sc(&self, y: &[f64; NY], s: f64, c: f64, set: Option<&[bool; NC]>, dy: &mut [f64; NY]) {
-        let at = At { y, s, c, set, grip: &self.grip };
+    pub(crate) fn rhs_sc(
+        &self,
+        y: &[f64; NY],
+        s: f64,
+        c: f64,
+        set: Option<&[bool; NC]>,
+        mem: &ContactMemory,
+        dy: &mut [f64; NY],
+    ) {
+        let at = At { y, s, c, set, mem };
         self.rhs_slipping(at, dy);
-        if self.sticking {
+        if self.sticks(mem) {
             self.add_stick(at, dy, |_, _| {});
         }
     }
 
-    /// [`Plant::rhs_sc`] with the grips `grip`, less the forces of the sticking contacts.
+    /// [`Plant::rhs_sc`] with the memory of `at`, less the forces of the sticking contacts.
     #[inline(always)]
     fn rhs_slipping(&self, at: At, dy: &mut [f64; NY]) {
-        let At { y, s, c, set, grip } = at;
+        let At { y, s, c, set, mem } = at;
         let (x, yy, vx, vy, om) = (y[0], y[1], y[3], y[4], y[5]);
-        let con = self.contacts(y, set, grip, None);
+        let con = self.contacts(y, set, mem, None);
         let fx = -self.k1 * x - self.c1 * vx + self.load[0] + con[0];
         let fy = -self.k1 * yy - self.c1 * vy + self.load[1] + con[1];
         let tau = self.lever_c(s, c, fx, fy) + con[2];
@@ -616,12 +522,12 @@ impl Plant {
     /// takes a scalar solve, more take [`stick_forces`].
     #[inline]
     fn add_stick(&self, at: At, dy: &mut [f64; NY], mut each: impl FnMut(&Sticking, f64)) {
-        let At { y, s, c, set, grip } = at;
+        let At { y, s, c, set, mem } = at;
         let mob = self.mobility(s, c);
         let mut st = [None; NC];
         let mut n = 0;
-        self.each_contact(y[0], y[1], set, |j, g, _| {
-            if grip[j] == Grip::Stick {
+        self.each_contact(y[0], y[1], set, |j, g| {
+            if mem.grip[j] == Grip::Stick {
                 st[n] = Some(Self::sticking(j, &g, y, dy));
                 n += 1;
             }
@@ -653,13 +559,13 @@ impl Plant {
         &self,
         j: usize,
         y: &[f64; NY],
-        s: f64,
-        c: f64,
+        (s, c): (f64, f64),
         set: &[bool; NC],
+        mem: &ContactMemory,
     ) -> f64 {
-        let mut grip = self.grip;
-        grip[j] = Grip::Stick;
-        self.stick_force(j, At { y, s, c, set: Some(set), grip: &grip })
+        let mut mem = *mem;
+        mem.grip[j] = Grip::Stick;
+        self.stick_force(j, At { y, s, c, set: Some(set), mem: &mem })
     }
 
     /// The force of sticking contact `j` at `at` (0 if it is not evaluated there).
@@ -678,28 +584,32 @@ impl Plant {
     /// The switching function of contact `j`'s grip at `y` (friction.law 1; positive while the
     /// grip holds): the slip along its direction while slipping, the margin mu N - |f| of the
     /// force while sticking.
-    pub(crate) fn grip_margin(&self, j: usize, y: &[f64; NY], s: f64, c: f64, set: &[bool; NC]) -> f64 {
+    pub(crate) fn grip_margin(
+        &self,
+        j: usize,
+        y: &[f64; NY],
+        (s, c): (f64, f64),
+        set: &[bool; NC],
+        mem: &ContactMemory,
+    ) -> f64 {
         let Some(g) = self.contact_at(j, y[0], y[1]) else { return 1.0 };
         let vt = -g.n[1] * y[3] + g.n[0] * y[4] + y[5] * g.lever;
-        match self.grip[j] {
+        match mem.grip[j] {
             Grip::Forward => vt,
             Grip::Backward => -vt,
             Grip::Sign => 1.0,
             Grip::Stick => {
-                let law = self.law_of(j);
-                let ddot = g.n[0] * y[3] + g.n[1] * y[4];
-                let f = self.stick_force(j, At { y, s, c, set: Some(set), grip: &self.grip });
-                law.mu * self.normal(&law, g.delta, ddot).1 - f.abs()
+                let f = self.stick_force(j, At { y, s, c, set: Some(set), mem });
+                self.friction_limit(j, y, mem) - f.abs()
             }
         }
     }
 
     /// mu N of contact `j` at `y`: the largest friction force it can take, N.
-    pub(crate) fn friction_limit(&self, j: usize, y: &[f64]) -> f64 {
+    pub(crate) fn friction_limit(&self, j: usize, y: &[f64], mem: &ContactMemory) -> f64 {
         let Some(g) = self.contact_at(j, y[0], y[1]) else { return 0.0 };
-        let law = self.law_of(j);
         let ddot = g.n[0] * y[3] + g.n[1] * y[4];
-        law.mu * self.normal(&law, g.delta, ddot).1
+        self.mu(j) * self.law_of(j, mem).normal(g.delta, ddot).1
     }
 
     /// Slip v_t of contact `j` at `y` (0 without its geometry).
@@ -707,14 +617,14 @@ impl Plant {
         self.contact_at(j, y[0], y[1]).map_or(0.0, |g| -g.n[1] * y[3] + g.n[0] * y[4] + y[5] * g.lever)
     }
 
-    /// Jacobian-vector pieces of one contact (see [`Plant::law`]): adds the gradients (with
+    /// Jacobian-vector pieces of one contact (see [`Plant::contact_force`]): adds the gradients (with
     /// respect to `q = (x, y, theta, vx, vy, omega)`) of Fx, Fy, the moment about B and the
     /// dissipation rate to `dacc`. For both kinds of contact the penetration has gradient n and
     /// the lever -n in (x, y); d n / d B = w (I - n n^T).
     #[inline(always)]
-    fn law_jac(&self, geo: &Contact, law: &Law, q: &[f64], dacc: &mut [[f64; 6]; 4]) {
+    fn law_jac(&self, (j, geo): (usize, &Contact), q: &[f64], mem: &ContactMemory, dacc: &mut [[f64; 6]; 4]) {
         let Contact { n, w, lever, delta } = *geo;
-        let mu = law.mu;
+        let (law, mu) = (self.law_of(j, mem), self.mu(j));
         let (vx, vy, om) = (q[3], q[4], q[5]);
         // Gradients of n_x, n_y, delta and the lever.
         let mut dnx = [0.0; 6];
@@ -727,21 +637,8 @@ impl Plant {
         ddel[0] = n[0];
         ddel[1] = n[1];
         let ddot = n[0] * vx + n[1] * vy;
-        // Elastic force fe and its slope ke; raw normal force nraw = fe + c ddot (linear) or
-        // fe (1 + D ddot) (restitution), with d nraw = a d delta + b d ddot.
-        let (fe, ke, nraw, a, b) = match self.law {
-            ContactLaw::Linear => {
-                let fe = law.k * delta;
-                (fe, law.k, fe + law.c * ddot, law.k, law.c)
-            }
-            ContactLaw::Restitution => {
-                let dp = delta.max(0.0);
-                let fe = law.k * pow_n(dp, law.n);
-                let ke = if law.n == 1.0 { law.k } else { law.k * law.n * dp.powf(law.n - 1.0) };
-                let g = 1.0 + law.d * ddot;
-                (fe, ke, fe * g, ke * g, fe * law.d)
-            }
-        };
+        // Elastic force fe and its slope ke; raw normal force nraw, d nraw = a d delta + b d ddot.
+        let Slopes { fe, ke, nraw, a, b } = law.slopes(delta, ddot);
         let nf = nraw.max(0.0);
         let vt = -n[1] * vx + n[0] * vy + om * lever;
         let root2 = vt * vt + self.v_reg2;
@@ -787,17 +684,24 @@ impl Plant {
     /// zero to rounding, and a Rosenbrock step needs the Jacobian of the side it integrates on
     /// (with the stiffness of a just-touched wall missing, its order and error estimate fail).
     #[cfg(test)]
-    pub(crate) fn jacobian(&self, y: &[f64; NY], active: &[bool; NC]) -> [[f64; 6]; NY] {
+    pub(crate) fn jacobian(&self, y: &[f64; NY], active: &[bool; NC], mem: &ContactMemory) -> [[f64; 6]; NY] {
         let (s, c) = y[2].sin_cos();
-        self.jacobian_sc(y, s, c, active)
+        self.jacobian_sc(y, s, c, active, mem)
     }
 
     /// [`Plant::jacobian`] given (sin, cos) of theta = y[2].
-    pub(crate) fn jacobian_sc(&self, y: &[f64; NY], s: f64, c: f64, active: &[bool; NC]) -> [[f64; 6]; NY] {
+    pub(crate) fn jacobian_sc(
+        &self,
+        y: &[f64; NY],
+        s: f64,
+        c: f64,
+        active: &[bool; NC],
+        mem: &ContactMemory,
+    ) -> [[f64; 6]; NY] {
         let (x, yy, vx, vy, om) = (y[0], y[1], y[3], y[4], y[5]);
-        let con = self.contacts(y, Some(active), &self.grip, None);
+        let con = self.contacts(y, Some(active), mem, None);
         let mut dcon = [[0.0; 6]; 4];
-        self.each_contact(x, yy, Some(active), |_, c, law| self.law_jac(&c, &law, y, &mut dcon));
+        self.each_contact(x, yy, Some(active), |j, c| self.law_jac((j, &c), y, mem, &mut dcon));
         let fx = -self.k1 * x - self.c1 * vx + self.load[0] + con[0];
         let fy = -self.k1 * yy - self.c1 * vy + self.load[1] + con[1];
         let mut dfx = dcon[0];
@@ -856,19 +760,19 @@ impl Plant {
     }
 
     /// Contact forces with per-contact detail.
-    pub(crate) fn contact_sum(&self, q: &[f64]) -> ContactSum {
-        self.contact_sum_sc(q, q[2].sin_cos())
+    pub(crate) fn contact_sum(&self, q: &[f64], mem: &ContactMemory) -> ContactSum {
+        self.contact_sum_sc(q, q[2].sin_cos(), mem)
     }
 
     /// [`Plant::contact_sum`] given (sin, cos) of q[2] (the `_sc` variants let the outputs take
     /// one `sin_cos`).
-    pub(crate) fn contact_sum_sc(&self, q: &[f64], (s, c): (f64, f64)) -> ContactSum {
+    pub(crate) fn contact_sum_sc(&self, q: &[f64], (s, c): (f64, f64), mem: &ContactMemory) -> ContactSum {
         let mut d = ContactSum::default();
-        let mut acc = self.contacts(q, None, &self.grip, Some(&mut d));
-        if self.sticking {
+        let mut acc = self.contacts(q, None, mem, Some(&mut d));
+        if self.sticks(mem) {
             let y = full6(q);
             let mut dy = [0.0; NY];
-            let at = At { y: &y, s, c, set: None, grip: &self.grip };
+            let at = At { y: &y, s, c, set: None, mem };
             self.rhs_slipping(at, &mut dy);
             self.add_stick(at, &mut dy, |sk, f| {
                 acc[0] += f * sk.t[0];
@@ -909,9 +813,9 @@ impl Plant {
             + 0.5 * self.inertia * q[5] * q[5]
             + 0.5 * self.k1 * (q[0] * q[0] + q[1] * q[1]);
         // The contacts the force law selects (a penetration's sqrt only for those).
-        self.each_contact(q[0], q[1], None, |j, c, _| {
+        self.each_contact(q[0], q[1], None, |j, c| {
             if c.delta > 0.0 {
-                e += self.spring_energy(j, c.delta);
+                e += self.kind_law(j).energy(c.delta);
             }
         });
         e
@@ -944,7 +848,7 @@ fn full6(q: &[f64]) -> [f64; NY] {
 /// restitution law no onset is known here, so its damping D is 0.
 pub fn contact_forces(p: &RotorParams, q: &[f64; 6], protrusion: &[f64; MAX_PINS]) -> ContactSum {
     let u = RotorInputs { protrusion: *protrusion, ..Default::default() };
-    Plant::new(p, &u).contact_sum(&full(q))
+    Plant::new(p, &u).contact_sum(&full(q), &ContactMemory::UNLOCATED)
 }
 
 /// Penetrations of the wall (index 0) and pins (1 + i; -inf for absent or retracted pins), m:
@@ -959,7 +863,7 @@ pub fn penetrations(p: &RotorParams, x: f64, y: f64, protrusion: &[f64; MAX_PINS
 /// dq/dt of the mechanical state (the same function the integrator uses).
 pub fn rhs(p: &RotorParams, inputs: &RotorInputs, q: &[f64; 6]) -> [f64; 6] {
     let mut dy = [0.0; NY];
-    Plant::new(p, inputs).rhs(&full(q), &mut dy);
+    Plant::new(p, inputs).rhs(&full(q), &ContactMemory::UNLOCATED, &mut dy);
     [dy[0], dy[1], dy[2], dy[3], dy[4], dy[5]]
 }
 
@@ -987,6 +891,7 @@ pub fn whirl_rate(q: &[f64; 6]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::rotor::params::ContactLaw;
 
     type Y = [f64; NY];
     type Mat = [[f64; 6]; NY];
@@ -996,7 +901,7 @@ mod tests {
     const TYP: [f64; 6] = [1e-3, 1e-3, 1.0, 1e-2, 1e-2, 1.0];
 
     /// Central-difference Jacobian, for checking the analytic one.
-    fn fd_jacobian(plant: &Plant, y: &Y) -> Mat {
+    fn fd_jacobian(plant: &Plant, y: &Y, mem: &ContactMemory) -> Mat {
         let mut j: Mat = [[0.0; 6]; NY];
         for c in 0..6 {
             let d = 1e-7 * y[c].abs().max(TYP[c]);
@@ -1004,8 +909,8 @@ mod tests {
             yp[c] += d;
             ym[c] -= d;
             let (mut fp, mut fm) = ([0.0; NY], [0.0; NY]);
-            plant.rhs(&yp, &mut fp);
-            plant.rhs(&ym, &mut fm);
+            plant.rhs(&yp, mem, &mut fp);
+            plant.rhs(&ym, mem, &mut fm);
             for r in 0..NY {
                 j[r][c] = (fp[r] - fm[r]) / (yp[c] - ym[c]);
             }
@@ -1071,10 +976,8 @@ mod tests {
         hpin.pin.e = 0.3;
         cases.push(("restitution pin", hpin, pins, pin));
         for (name, p, u, y) in cases {
-            let mut plant = Plant::new(&p, &u);
-            for j in 0..NC {
-                plant.set_onset_speed(j, 0.05);
-            }
+            let plant = Plant::new(&p, &u);
+            let mem = ContactMemory { onset_speed: [0.05; NC], ..Default::default() };
             let mut g = [0.0; NC];
             plant.penetrations(y[0], y[1], &mut g);
             let touching = g.iter().filter(|&&v| v > 0.0).count();
@@ -1084,8 +987,8 @@ mod tests {
                 _ => 1,
             };
             assert_eq!(touching, expect, "{name}: contacts {g:?}");
-            let ja = plant.jacobian(&y, &g.map(|v| v > 0.0));
-            let jf = fd_jacobian(&plant, &y);
+            let ja = plant.jacobian(&y, &g.map(|v| v > 0.0), &mem);
+            let jf = fd_jacobian(&plant, &y, &mem);
             for r in 0..NY {
                 let scale = (0..6).map(|c| (ja[r][c] * TYP[c]).abs()).fold(0.0, f64::max);
                 for c in 0..6 {

@@ -5,13 +5,14 @@
 //! contact set, counters), so `Clone` and serde give an exact FMU snapshot: a restored copy advanced
 //! with the same inputs reproduces the original bit-for-bit.
 
+mod contact;
 mod dynamics;
 mod friction;
 mod hertz;
 mod integrator;
 mod params;
-mod restitution;
 
+pub use contact::{restitution_alpha, restitution_of_alpha, V_IN_MIN};
 pub use dynamics::{angular_momentum, contact_forces, energy, penetrations, rhs, whirl_rate, ContactSum};
 pub use friction::Grip;
 pub use hertz::{Hertz, PIN_DIAMETER, PIN_E, YIELD_PRESSURE_RATIO};
@@ -20,7 +21,6 @@ pub use params::{
     default_pin_stiffness, ContactLaw, ContactNames, ContactParams, DriveMode, FrictionLaw, PinStiffness,
     RotorInputs, RotorParams, MAX_STEPS,
 };
-pub use restitution::{restitution_alpha, restitution_of_alpha, V_IN_MIN};
 
 use crate::params::ParamError;
 use crate::pins::MAX_PINS;
@@ -184,19 +184,10 @@ impl Rotor {
         self.cache = None;
     }
 
+    /// The plant of these inputs (the contact memory stays the integrator's: nothing to copy).
     fn plant(&self, inputs: &RotorInputs) -> Plant {
         let mut p = Plant::new(&self.params, inputs);
         p.contacts = self.contacts;
-        if p.restitution() {
-            for (j, &v) in self.integ.onset_speed.iter().enumerate() {
-                p.set_onset_speed(j, v);
-            }
-        }
-        if p.coulomb() {
-            for (j, &g) in self.integ.grip.iter().enumerate() {
-                p.set_grip(j, g);
-            }
-        }
         p
     }
 
@@ -248,7 +239,7 @@ impl Rotor {
         if self.cache.is_none() {
             self.cache = Some(self.plant(inputs));
         }
-        let plant = self.cache.as_mut().expect("set above");
+        let plant = self.cache.as_ref().expect("set above");
         if self.params.drive_mode == DriveMode::Prescribed && self.y[5] != inputs.speed_set {
             let e0 = plant.energy(&self.y);
             self.y[5] = inputs.speed_set;
@@ -256,11 +247,9 @@ impl Rotor {
         }
         if t_end > self.t {
             let (rtol, atol) = (self.params.rtol, self.params.atol);
-            if let Err(e) = self.integ.advance(plant, rtol, atol, &mut self.t, &mut self.y, t_end) {
-                // A failed call may leave the plant mid-event: rebuild it next time.
-                self.cache = None;
-                return Err(e);
-            }
+            // The plant is only read (the contact memory is the integrator's), so a failed call
+            // leaves it fit for the next.
+            self.integ.advance(plant, rtol, atol, &mut self.t, &mut self.y, t_end)?;
         }
         Ok(())
     }
@@ -277,7 +266,7 @@ impl Rotor {
         let sc = self.integ.end_angle(q).unwrap_or_else(|| q[2].sin_cos());
         // sqrt, not hypot: radii of millimetres cannot overflow, and hypot is 5x the cost.
         let r = (q[0] * q[0] + q[1] * q[1]).sqrt();
-        let c = plant.contact_sum_sc(q, sc);
+        let c = plant.contact_sum_sc(q, sc, &self.integ.memory);
         let pin_force_max = self.integ.force_max[1..].iter().fold(0.0, |a: f64, &b| a.max(b));
         *out = RotorOutputs {
             x: q[0],
@@ -321,6 +310,6 @@ impl Rotor {
     /// The grip of contact `j` (wall 0, pin i at 1 + i) as the integrator located it
     /// (`friction.law = 1`; [`Grip::Sign`] out of contact and with the regularised law).
     pub fn grip(&self, j: usize) -> Grip {
-        self.integ.grip[j]
+        self.integ.memory.grip[j]
     }
 }

@@ -21,7 +21,8 @@ pub enum DriveMode {
     Prescribed,
 }
 
-/// Normal-force law of the wall and pin contacts (`contact.law`; see `restitution.rs`).
+/// Normal-force law of the wall and pin contacts (`contact.law`; see `contact/linear.rs` and
+/// `contact/restitution.rs`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum ContactLaw {
     /// 0: linear spring-dashpot N = max(0, k delta + c delta_dot), c = 2 zeta sqrt(k m)

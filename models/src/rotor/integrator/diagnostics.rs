@@ -60,9 +60,11 @@ impl Integrator {
         for j in 0..NC {
             if self.active[j] {
                 self.contact_time[j] += dt;
-                let (n0, n1) =
-                    (plant.normal_force_and_rate(j, y0, f0), plant.normal_force_and_rate(j, y1, f1));
-                let force = |s: f64| plant.normal_force_and_rate(j, &at(s), &[0.0; NY]).0;
+                let (n0, n1) = (
+                    plant.normal_force_and_rate(j, y0, f0, &self.memory),
+                    plant.normal_force_and_rate(j, y1, f1, &self.memory),
+                );
+                let force = |s: f64| plant.normal_force_and_rate(j, &at(s), &[0.0; NY], &self.memory).0;
                 self.force_max[j] = step_max(self.force_max[j], dt, n0, n1, force);
                 // A pin's impulse above the force its motor holds (the wall's whole impulse).
                 let threshold = if j > 0 { plant.slip_law().force } else { 0.0 };

@@ -104,12 +104,12 @@ impl Integrator {
                 std::array::from_fn(|i| if i < 6 { tr.dense.eval(s, i) } else { 0.0 })
             };
             let (sn, cs) = a0.at(q[2]);
-            plant.grip_margin(j, &q, sn, cs, &self.active)
+            plant.grip_margin(j, &q, (sn, cs), &self.active, &self.memory)
         };
         let mut best: Option<(f64, usize)> = None;
         for j in 0..NC {
             if !self.active[j]
-                || plant.grip(j) == Grip::Sign
+                || self.memory.grip[j] == Grip::Sign
                 || passed.grips[j]
                 || passed.event == Some(NC + j)
                 || margin(j, s1) > 0.0
@@ -139,33 +139,33 @@ impl Integrator {
     /// the force that takes is within mu N, else it reverses; a stick whose force reached mu N
     /// slips. Either way a slip runs opposite to the force sticking would need.
     /// Counted as an event and a grip switch when the grip changes.
-    pub(super) fn regrip(&mut self, plant: &mut Plant, j: usize, y: &Y) {
+    pub(super) fn regrip(&mut self, plant: &Plant, j: usize, y: &Y) {
         let (s, c) = y[2].sin_cos();
-        let need = plant.stick_force_needed(j, y, s, c, &self.active);
-        let holds = plant.grip(j) != Grip::Stick && need.abs() <= plant.friction_limit(j, y);
+        let mem = &self.memory;
+        let need = plant.stick_force_needed(j, y, (s, c), &self.active, mem);
+        let holds = mem.grip[j] != Grip::Stick && need.abs() <= plant.friction_limit(j, y, mem);
         let g = if holds { Grip::Stick } else { Grip::slipping(-need) };
-        if g != plant.grip(j) {
+        if g != mem.grip[j] {
             self.stats.events += 1;
             self.stats.grip_switches += 1;
         }
-        self.grip[j] = g;
-        plant.set_grip(j, g);
+        self.memory.grip[j] = g;
     }
 
     /// Regrips every contact whose grip no longer holds at `y` (friction.law 1): a sticking
     /// force beyond mu N, or a slip against its direction, after the inputs changed.
-    pub(super) fn check_grips(&mut self, plant: &mut Plant, y: &Y) {
-        let (s, c) = y[2].sin_cos();
+    pub(super) fn check_grips(&mut self, plant: &Plant, y: &Y) {
+        let sc = y[2].sin_cos();
         for j in 0..NC {
-            let held = plant.grip(j) != Grip::Sign;
-            if self.active[j] && held && plant.grip_margin(j, y, s, c, &self.active) < 0.0 {
+            let held = self.memory.grip[j] != Grip::Sign;
+            if self.active[j] && held && plant.grip_margin(j, y, sc, &self.active, &self.memory) < 0.0 {
                 self.regrip(plant, j, y);
             }
         }
     }
 
     /// Bring the contact set in line with the state (inputs such as pin protrusion may have changed).
-    pub(crate) fn sync_contacts(&mut self, plant: &mut Plant, t: f64, y: &Y) {
+    pub(crate) fn sync_contacts(&mut self, plant: &Plant, t: f64, y: &Y) {
         let mut g = [0.0; NC];
         plant.penetrations(y[0], y[1], &mut g);
         for j in 0..NC {
@@ -177,7 +177,7 @@ impl Integrator {
     }
 
     /// Contact `j` begins (`on`) or ends at time `t`, state `y`.
-    pub(super) fn flip(&mut self, plant: &mut Plant, j: usize, on: bool, t: f64, y: &Y) {
+    pub(super) fn flip(&mut self, plant: &Plant, j: usize, on: bool, t: f64, y: &Y) {
         self.active[j] = on;
         self.stats.events += 1;
         if on {
@@ -190,15 +190,12 @@ impl Integrator {
             } else {
                 self.impacts_pins += 1;
             }
-            self.onset_speed[j] = plant.penetration_rate(j, y);
-            plant.set_onset_speed(j, self.onset_speed[j]);
+            self.memory.onset_speed[j] = plant.penetration_rate(j, y);
             if plant.coulomb() {
                 // The contact begins slipping the way the disc moves on it; at a slip of
                 // exactly zero (a disc set down on the wall) it sticks if it can.
                 let vt = plant.slip(j, y);
-                let g = if vt == 0.0 { Grip::Sign } else { Grip::slipping(vt) };
-                self.grip[j] = g;
-                plant.set_grip(j, g);
+                self.memory.grip[j] = if vt == 0.0 { Grip::Sign } else { Grip::slipping(vt) };
                 if vt == 0.0 {
                     self.regrip(plant, j, y);
                 }
@@ -213,13 +210,13 @@ impl Integrator {
             let j_imp = std::mem::take(&mut self.impulse_now[j]);
             self.impulse[j] += j_imp;
             if j > 0 {
-                let brought = 0.5 * plant.mass() * self.onset_speed[j] * self.onset_speed[j];
+                let v_in = self.memory.onset_speed[j];
+                let brought = 0.5 * plant.mass() * v_in * v_in;
                 self.slips[j] += plant.slip_law().periods(j_imp, brought);
             }
         }
         if !on && plant.coulomb() {
-            self.grip[j] = Grip::Sign;
-            plant.set_grip(j, Grip::Sign);
+            self.memory.grip[j] = Grip::Sign;
         }
     }
 }

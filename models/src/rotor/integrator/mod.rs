@@ -79,8 +79,8 @@ mod trial;
 
 pub use diagnostics::SolverStats;
 
+use super::contact::ContactMemory;
 use super::dynamics::{Plant, NC, NY};
-use super::friction::Grip;
 use events::Passed;
 use serde::{Deserialize, Serialize};
 use trial::{Angle, Tol};
@@ -165,9 +165,8 @@ pub(crate) struct Integrator {
     /// the dense-output points the event search uses), m: the peak load of an impact shorter
     /// than a communication step, which the state at the communication point misses.
     pub peak: [f64; NC],
-    /// Penetration rate of each contact at its last located onset, m/s (the restitution law's
-    /// v_in).
-    pub onset_speed: [f64; NC],
+    /// Each contact's onset speed and grip: set at the located events, read by the plant.
+    pub memory: ContactMemory,
     /// Time spent in each contact since the start: the sum of its located onset-to-release
     /// intervals, s.
     pub contact_time: [f64; NC],
@@ -183,8 +182,6 @@ pub(crate) struct Integrator {
     pub r_max: f64,
     /// Time of the first wall onset, s (-1 before it).
     pub first_wall: f64,
-    /// Coulomb friction with stick: the grip of each contact (see `friction.rs`).
-    pub grip: [Grip; NC],
     pub stats: SolverStats,
     pub max_steps: u64,
     /// Where the last `advance` call ended: its state, f there and (sin, cos) of its angle, the
@@ -207,7 +204,7 @@ impl Integrator {
         let accounts = [&self.peak, &self.contact_time, &self.force_max, &self.impulse_now, &self.impulse];
         let non_negative = scalars.iter().chain(accounts.into_iter().flatten()).all(|v| v.is_finite() && *v >= 0.0)
             // A pin stepping in on a receding disc starts a contact at a negative rate.
-            && self.onset_speed.iter().chain([&self.first_wall]).all(|v| v.is_finite());
+            && self.memory.onset_speed.iter().chain([&self.first_wall]).all(|v| v.is_finite());
         if !non_negative {
             return Err(
                 "rotor: the integrator's state holds a negative or non-finite step, factor or account".into(),
@@ -258,7 +255,7 @@ impl Default for Integrator {
             impacts_pins: 0,
             impacts: [0; NC],
             peak: [0.0; NC],
-            onset_speed: [0.0; NC],
+            memory: ContactMemory::default(),
             contact_time: [0.0; NC],
             force_max: [0.0; NC],
             impulse_now: [0.0; NC],
@@ -266,7 +263,6 @@ impl Default for Integrator {
             slips: [0; NC],
             r_max: 0.0,
             first_wall: -1.0,
-            grip: [Grip::Sign; NC],
             stats: SolverStats::default(),
             max_steps: DEFAULT_MAX_STEPS,
             end: None,
@@ -307,7 +303,7 @@ impl Integrator {
     /// Whether a step of `h` of an explicit method would be unstable on the slip of a located
     /// contact: h times the slip's rate ([`Plant::slip_rate`]) beyond DOP853's real-axis bound.
     fn slip_stiff(&self, plant: &Plant, y: &Y, h: f64) -> bool {
-        (0..NC).any(|j| self.active[j] && h * plant.slip_rate(j, y) > dop853::STABLE_H_LAMBDA)
+        (0..NC).any(|j| self.active[j] && h * plant.slip_rate(j, y, &self.memory) > dop853::STABLE_H_LAMBDA)
     }
 
     /// Switch to method `m` (counted), restarting the controllers' memory of past steps.
@@ -324,7 +320,7 @@ impl Integrator {
     /// Integrate from `*t` to exactly `t_end` with the plant's inputs held.
     pub(crate) fn advance(
         &mut self,
-        plant: &mut Plant,
+        plant: &Plant,
         rtol: f64,
         atol: f64,
         t: &mut f64,
@@ -507,7 +503,7 @@ impl Integrator {
                 }
                 self.flip(plant, j, !self.active[j], *t, y);
                 self.cap_after_onset(plant, j);
-                if self.active[j] && plant.restitution() {
+                if self.active[j] && plant.onset_sets_force(j) {
                     // The onset set this contact's damping: f(y) with it, for the next step.
                     f0 = self.f(plant, y);
                 } else if plant.coulomb() {

@@ -68,7 +68,7 @@ impl Integrator {
     /// The analytic Jacobian at a step's start, of the located contact set ([`Plant::jacobian_sc`]).
     pub(super) fn jacobian(&mut self, plant: &Plant, a0: &Angle, y: &Y) -> Mat {
         self.stats.jacobians += 1;
-        plant.jacobian_sc(y, a0.s, a0.c, &self.active)
+        plant.jacobian_sc(y, a0.s, a0.c, &self.active, &self.memory)
     }
 
     /// One RODAS5 trial step of size `h` from `y0` with f(y0) = `f0` and the Jacobian `jac`; `None`
@@ -180,7 +180,7 @@ mod tests {
             let mut y = y0;
             for _ in 0..n {
                 let f0 = it.f(&plant, &y);
-                let jac = plant.jacobian(&y, &[false; NC]);
+                let jac = plant.jacobian(&y, &[false; NC], &it.memory);
                 y = it.rodas(&plant, &tol, &Angle::new(y[2]), &y, &f0, &jac, h).expect("regular").y1;
             }
             y

@@ -96,7 +96,7 @@ impl Integrator {
     /// 0.7-3 rtol for rtol 1e-6 to 1e-11, at ~100 steps per impact (rtol 1e-8) instead of ~25.
     #[inline]
     pub(super) fn grade(&self, plant: &Plant, y: &Y, rtol: f64) -> f64 {
-        if plant.restitution() {
+        if plant.power_law() {
             self.grade_power_law(plant, y, rtol)
         } else {
             f64::INFINITY
@@ -110,8 +110,9 @@ impl Integrator {
             let n = plant.exponent(j);
             if self.active[j] && n != 1.0 {
                 let c = (GRADE_C * rtol.powf(1.0 / 6.0)).min(1.0);
-                let floor =
-                    GRADE_FLOOR_CAPS * plant.onset_cap(j, self.onset_speed[j]) * rtol.powf(1.0 / (n + 1.0));
+                let floor = GRADE_FLOOR_CAPS
+                    * plant.onset_cap(j, self.memory.onset_speed[j])
+                    * rtol.powf(1.0 / (n + 1.0));
                 let (delta, rate) = plant.penetration_and_rate(j, y);
                 h = h.min((c * delta.max(0.0) / rate.abs()).max(floor));
             }
@@ -123,7 +124,7 @@ impl Integrator {
     /// scale, [`Plant::onset_cap`]), so that the impact does not begin with a run of rejections.
     pub(super) fn cap_after_onset(&mut self, plant: &Plant, j: usize) {
         if self.active[j] {
-            self.h = self.h.min(plant.onset_cap(j, self.onset_speed[j]));
+            self.h = self.h.min(plant.onset_cap(j, self.memory.onset_speed[j]));
         }
     }
 }

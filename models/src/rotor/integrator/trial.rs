@@ -136,7 +136,7 @@ impl Integrator {
     pub(super) fn f(&mut self, plant: &Plant, y: &Y) -> Y {
         self.stats.rhs_evals += 1;
         let mut d = [0.0; NY];
-        plant.rhs(y, &mut d);
+        plant.rhs(y, &self.memory, &mut d);
         d
     }
 
@@ -146,7 +146,7 @@ impl Integrator {
         self.stats.rhs_evals += 1;
         let (s, c) = a0.at(y[2]);
         let mut d = [0.0; NY];
-        plant.rhs_sc(y, s, c, Some(&self.active), &mut d);
+        plant.rhs_sc(y, s, c, Some(&self.active), &self.memory, &mut d);
         d
     }
 
@@ -156,7 +156,7 @@ impl Integrator {
         self.stats.rhs_evals += 1;
         let sc = y[2].sin_cos();
         let mut d = [0.0; NY];
-        plant.rhs_sc(y, sc.0, sc.1, Some(&self.active), &mut d);
+        plant.rhs_sc(y, sc.0, sc.1, Some(&self.active), &self.memory, &mut d);
         (d, sc)
     }
 }

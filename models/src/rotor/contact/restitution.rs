@@ -29,6 +29,126 @@
 //! the oracles ask over e in [0.3, 1], so the root is solved here, once per plant (a few Newton
 //! steps).
 
+use super::law::{spring_cap, NormalLaw, Slopes, CAP_FRACTION};
+use std::f64::consts::PI;
+
+/// Constants of the restitution law for one kind of contact, and the damping D of one contact's
+/// impact once [`NormalLaw::at_onset`] gave it its onset speed.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Restitution {
+    /// K of K delta^n, N/m^n.
+    k: f64,
+    /// The exponent n.
+    n: f64,
+    /// alpha(e) = D v_in ([`restitution_alpha`]), solved once per plant.
+    alpha: f64,
+    /// D = alpha / v_in, s/m: 0 (undamped) until an onset is known.
+    d: f64,
+    /// The onset cap at n = 1 (then independent of the approach speed).
+    cap: f64,
+}
+
+impl Restitution {
+    /// The law K delta^n with restitution `e` on the disc's mass `m`, no onset known.
+    pub(crate) fn new(k: f64, n: f64, e: f64, m: f64) -> Restitution {
+        Restitution { k, n, alpha: restitution_alpha(e), d: 0.0, cap: spring_cap(m, k) }
+    }
+
+    /// d(K delta^n)/d delta at `delta` >= 0 (exact k at n = 1).
+    #[inline(always)]
+    fn stiffness_at(&self, delta: f64) -> f64 {
+        if self.n == 1.0 {
+            self.k
+        } else {
+            self.k * self.n * delta.powf(self.n - 1.0)
+        }
+    }
+
+    /// delta* = ((n + 1) m v^2 / (2 K))^(1/(n + 1)) is the undamped impact's depth, and pi delta*/v
+    /// its duration scale. Out of line: kept off the per-step path of n = 1 (an inlined powf gets
+    /// hoisted).
+    #[inline(never)]
+    fn power_law_cap(&self, m: f64, v: f64) -> f64 {
+        let (k, n) = (self.k, self.n);
+        if k <= 0.0 {
+            return f64::INFINITY;
+        }
+        let v = v.max(V_IN_MIN);
+        let depth = ((n + 1.0) * m * v * v / (2.0 * k)).powf(1.0 / (n + 1.0));
+        CAP_FRACTION * PI * depth / v
+    }
+}
+
+impl NormalLaw for Restitution {
+    /// D = alpha / v_in, with v_in floored at [`V_IN_MIN`].
+    #[inline(always)]
+    fn at_onset(self, v_in: f64) -> Self {
+        Restitution { d: self.alpha / v_in.max(V_IN_MIN), ..self }
+    }
+
+    #[inline(always)]
+    fn remembers_onset(&self) -> bool {
+        true
+    }
+
+    #[inline(always)]
+    fn exponent(&self) -> f64 {
+        self.n
+    }
+
+    #[inline(always)]
+    fn normal(&self, delta: f64, ddot: f64) -> (f64, f64) {
+        let fe = self.k * pow_n(delta.max(0.0), self.n);
+        (fe, (fe * (1.0 + self.d * ddot)).max(0.0))
+    }
+
+    #[inline(always)]
+    fn rate(&self, delta: f64, ddot: f64, ddot2: f64, fe: f64) -> f64 {
+        self.stiffness_at(delta) * ddot * (1.0 + self.d * ddot) + fe * self.d * ddot2
+    }
+
+    #[inline(always)]
+    fn slopes(&self, delta: f64, ddot: f64) -> Slopes {
+        let dp = delta.max(0.0);
+        let fe = self.k * pow_n(dp, self.n);
+        let ke = self.stiffness_at(dp);
+        let g = 1.0 + self.d * ddot;
+        Slopes { fe, ke, nraw: fe * g, a: ke * g, b: fe * self.d }
+    }
+
+    #[inline(always)]
+    fn energy(&self, delta: f64) -> f64 {
+        self.k * pow_n(delta, self.n + 1.0) / (self.n + 1.0)
+    }
+
+    /// At n = 1 the linear law's pi sqrt(m/K), any v; else pi delta*/v, which is the same at
+    /// n = 1 (see [`Restitution::power_law_cap`]).
+    #[inline]
+    fn onset_cap(&self, m: f64, v: f64) -> f64 {
+        if self.n == 1.0 {
+            self.cap
+        } else {
+            self.power_law_cap(m, v)
+        }
+    }
+
+    /// The elastic force K max(delta, 0)^n is itself clipped at delta = 0: nothing to continue.
+    #[inline(always)]
+    fn elastic_past_release(&self) -> bool {
+        false
+    }
+}
+
+/// x^n, exact for the default n = 1.
+#[inline(always)]
+fn pow_n(x: f64, n: f64) -> f64 {
+    if n == 1.0 {
+        x
+    } else {
+        x.powf(n)
+    }
+}
+
 /// Lowest onset speed used in D = alpha / v_in, m/s. A contact that starts with a vanishing or
 /// negative penetration rate (a graze, a rolling disc, a pin moved into a resting disc) has no
 /// impact speed; below this floor it is damped as an impact at this speed would be. The oracles'
