@@ -1,6 +1,7 @@
 //! TOML values as FMI values: a study's parameters, a case file's values and the harness's
 //! [`crate::harness::Param`]s are converted to the variable's declared type here, one rule for
-//! all (a Real takes an integer, an Integer must fit 32 bits, nothing else is coerced).
+//! all (a Real takes an integer, an Integer must fit 32 bits and its FMI 3.0 type, nothing else is
+//! coerced).
 
 use crate::model_description::{ScalarVariable, Value, VarType};
 
@@ -20,7 +21,10 @@ pub fn convert_value(var: &ScalarVariable, v: &toml::Value) -> std::result::Resu
         (VarType::Real, T::Float(x)) => Ok(Value::Real(*x)),
         (VarType::Real, T::Integer(x)) => Ok(Value::Real(*x as f64)),
         (VarType::Integer | VarType::Enumeration, T::Integer(x)) => {
-            i32::try_from(*x).map(Value::Integer).map_err(|_| format!("{x} does not fit a 32-bit Integer"))
+            let i = i32::try_from(*x).map_err(|_| format!("{x} does not fit a 32-bit Integer"))?;
+            // An FMI 3.0 integer type narrower than 32 bits (UInt8, ...) holds fewer.
+            var.native.check_int((*x).into()).map_err(|m| format!("`{}`: {m}", var.name))?;
+            Ok(Value::Integer(i))
         }
         (VarType::Boolean, T::Boolean(b)) => Ok(Value::Boolean(*b)),
         (VarType::String, T::String(s)) => Ok(Value::String(s.clone())),

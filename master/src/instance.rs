@@ -7,7 +7,7 @@
 use crate::archive::{self, Limits};
 use crate::error::{Error, FmuCallError, LogRecord, Result};
 use crate::functions3::{resolve3, Functions3};
-use crate::model_description::{BaseType, ModelDescription, ScalarVariable, Value};
+use crate::model_description::{ModelDescription, Native, ScalarVariable, Value, VarType};
 use fmi2_abi as abi;
 use fmi3_abi as abi3;
 use libloading::Library;
@@ -17,6 +17,8 @@ use std::os::raw::{c_char, c_int, c_void};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 use tempfile::TempDir;
+
+mod values3;
 
 /// The FMI 2.0 platform folder for this host.
 pub const PLATFORM: &str = if cfg!(target_os = "windows") {
@@ -280,11 +282,8 @@ impl Fmu {
         lib: Library,
         guard: Option<Arc<TempDir>>,
     ) -> Result<Arc<Fmu>> {
-        if let Some(clock) = md.skipped.iter().find(|s| s.contains("type Clock")) {
-            return Err(bin_err(
-                archive,
-                format!("{clock}: clocks need Event Mode or Scheduled Execution, which this master does not offer"),
-            ));
+        if let Some(clock) = md.unmoved.iter().find(|u| u.ty == "Clock") {
+            return Err(bin_err(archive, format!("`{}` is {}", clock.name, clock.reason)));
         }
         let missing_functions: Vec<&'static str> = (abi3::FUNCTIONS.iter().copied())
             // SAFETY: only the symbol's presence is checked; it is not called.
@@ -1091,39 +1090,100 @@ impl Instance {
         Error::Usage(format!("{}: the FMU does not export {function}, which a rollback needs", self.env.name))
     }
 
-    /// Reads one variable, whatever its type.
+    /// Reads `vrs` of C type `native`, scalars or whole FMI 3.0 arrays: Reals into `reals`, the
+    /// others into `ints` (Booleans as 0 or 1), the slice used holding every value. Strings are
+    /// read by [`Instance::get_string`].
+    #[inline]
+    pub fn read(&mut self, native: Native, vrs: &[u32], reals: &mut [f64], ints: &mut [i32]) -> Result<()> {
+        if let Api::V3(_) = self.fmu.f {
+            return self.read3(native, vrs, reals, ints);
+        }
+        match native {
+            Native::Float64 => self.get_real(vrs, reals),
+            Native::Boolean => {
+                self.get_boolean(vrs, ints)?;
+                // fmi2Boolean on the way in, whatever non-zero the FMU returned.
+                ints.iter_mut().for_each(|b| *b = (*b != 0) as i32);
+                Ok(())
+            }
+            Native::String => Ok(()),
+            _ => self.get_integer(vrs, ints),
+        }
+    }
+
+    /// Sets `vrs` of C type `native` (as [`Instance::read`]) from `reals` or `ints`.
+    #[inline]
+    pub fn write(&mut self, native: Native, vrs: &[u32], reals: &[f64], ints: &[i32]) -> Result<()> {
+        if let Api::V3(_) = self.fmu.f {
+            return self.write3(native, vrs, reals, ints);
+        }
+        match native {
+            Native::Float64 => self.set_real(vrs, reals),
+            Native::Boolean => self.set_boolean(vrs, ints),
+            Native::String => Err(Error::Usage("Strings are set with set_string".into())),
+            _ => self.set_integer(vrs, ints),
+        }
+    }
+
+    /// Reads one variable, whatever its type (an array's element: the array, then its value).
     pub fn get(&mut self, var: &ScalarVariable) -> Result<Value> {
         let vr = [var.value_reference];
-        Ok(match var.ty.base() {
-            BaseType::Real => {
-                let mut v = [0.0];
-                self.get_real(&vr, &mut v)?;
-                Value::Real(v[0])
-            }
-            BaseType::Integer => {
-                let mut v = [0];
-                self.get_integer(&vr, &mut v)?;
-                Value::Integer(v[0])
-            }
-            BaseType::Boolean => {
-                let mut v = [0];
-                self.get_boolean(&vr, &mut v)?;
-                Value::Boolean(v[0] != 0)
-            }
-            BaseType::String => Value::String(self.get_string(&vr)?.remove(0)),
+        if var.native == Native::String {
+            return Ok(Value::String(self.get_string(&vr)?.remove(0)));
+        }
+        let n = var.element.as_ref().map_or(1, |e| e.len);
+        let (mut reals, mut ints) = (vec![0.0; n], vec![0; n]);
+        self.read(var.native, &vr, &mut reals, &mut ints)?;
+        let k = var.offset();
+        Ok(match var.native.kind() {
+            VarType::Real => Value::Real(reals[k]),
+            VarType::Boolean => Value::Boolean(ints[k] != 0),
+            _ => Value::Integer(ints[k]),
         })
     }
 
-    /// Writes one variable; the value must already have the variable's base type.
+    /// Writes one scalar variable; the value must already have the variable's kind. An array's
+    /// elements are set all at once, by [`Instance::set_array`].
     pub fn set(&mut self, var: &ScalarVariable, value: &Value) -> Result<()> {
-        let vr = [var.value_reference];
-        match (var.ty.base(), value) {
-            (BaseType::Real, Value::Real(x)) => self.set_real(&vr, &[*x]),
-            (BaseType::Integer, Value::Integer(x)) => self.set_integer(&vr, &[*x]),
-            (BaseType::Boolean, Value::Boolean(x)) => self.set_boolean(&vr, &[*x as i32]),
-            (BaseType::String, Value::String(x)) => self.set_string(&vr, &[x.as_str()]),
-            (b, v) => Err(Error::Usage(format!("variable `{}` is {b:?}, cannot set it to {v}", var.name))),
+        if let Some(e) = &var.element {
+            return Err(Error::Usage(format!(
+                "`{}` is an element of the FMI 3.0 array `{}`, whose values are set all at once",
+                var.name, e.array
+            )));
         }
+        self.set_values(var, std::slice::from_ref(value))
+    }
+
+    /// Writes every value of the array `elements` belongs to (or of one scalar), in row-major
+    /// order: one value per element.
+    pub fn set_array(&mut self, elements: &[&ScalarVariable], values: &[Value]) -> Result<()> {
+        match elements.first() {
+            Some(first) => self.set_values(first, values),
+            None => Ok(()),
+        }
+    }
+
+    fn set_values(&mut self, var: &ScalarVariable, values: &[Value]) -> Result<()> {
+        let vr = [var.value_reference];
+        let (mut reals, mut ints) = (Vec::new(), Vec::new());
+        for value in values {
+            match (var.native.kind(), value) {
+                (VarType::Real, Value::Real(x)) => reals.push(*x),
+                (VarType::Integer, Value::Integer(x)) => ints.push(*x),
+                (VarType::Boolean, Value::Boolean(x)) => ints.push(*x as i32),
+                (VarType::String, Value::String(x)) if values.len() == 1 => {
+                    return self.set_string(&vr, &[x.as_str()])
+                }
+                (_, v) => {
+                    return Err(Error::Usage(format!(
+                        "variable `{}` is {}, cannot set it to {v}",
+                        var.name,
+                        var.type_name(self.fmu.md.is_fmi3())
+                    )))
+                }
+            }
+        }
+        self.write(var.native, &vr, &reals, &ints)
     }
 
     /// `fmi2DoStep(t, h, noSetFMUStatePriorToCurrentPoint = true)`, or `fmi3DoStep` likewise.

@@ -7,13 +7,14 @@
 //! sweeps and ensembles in parallel ([`cases`], [`sampling`], [`sweep`]) with their statistics
 //! and sensitivity indices ([`statistics`], [`sensitivity`]), and unit-tests one FMU alone
 //! ([`harness`]). Shared pieces: positions in the user's files ([`located`]), TOML values as FMI
-//! values ([`convert`]), the stepping order ([`order`]) and what a sweep keeps between its cases
-//! ([`cache`]).
+//! values ([`convert`]), FMI 3.0 arrays set whole ([`arrays`]), the stepping order ([`order`])
+//! and what a sweep keeps between its cases ([`cache`]).
 
 #![deny(clippy::undocumented_unsafe_blocks)]
 
 pub mod algorithm;
 pub mod archive;
+pub mod arrays;
 pub mod cache;
 pub mod case_result;
 pub mod cases;

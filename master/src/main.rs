@@ -778,9 +778,9 @@ fn print_info(md: &ModelDescription) {
             println!(
                 "{:<32} {:<20} {:<11} {:<10} {:>14} {:>12} {:>12} {:<8} {}",
                 v.name,
-                v.causality.to_string(),
+                causality(v),
                 v.variability.to_string(),
-                v.ty.spelled(md.is_fmi3()),
+                v.type_name(md.is_fmi3()),
                 v.start.as_ref().map(shown).unwrap_or_default(),
                 v.min.map(shown_min).unwrap_or_default(),
                 v.max.map(readable).unwrap_or_default(),
@@ -789,11 +789,33 @@ fn print_info(md: &ModelDescription) {
             );
         }
     }
-    for s in &md.skipped {
-        println!("not moved by cosim: {s}");
+    // Listed like the others, with why cosim leaves them alone in place of the description.
+    for u in &md.unmoved {
+        println!(
+            "{:<32} {:<20} {:<11} {:<10} {:>14} {:>12} {:>12} {:<8} not moved by cosim: {}",
+            u.name,
+            u.causality.to_string(),
+            u.variability.to_string(),
+            u.ty,
+            u.start.clone().unwrap_or_default(),
+            "",
+            "",
+            "",
+            u.reason
+        );
     }
     for w in &md.warnings {
         println!("warning: {w}");
+    }
+}
+
+/// The causality as the file writes it: FMI 3.0's `structuralParameter` is a parameter to the
+/// master, but shown as such.
+fn causality(v: &master::model_description::ScalarVariable) -> String {
+    if v.structural {
+        "structuralParameter".into()
+    } else {
+        v.causality.to_string()
     }
 }
 
@@ -855,10 +877,11 @@ fn info_json(md: &ModelDescription) -> serde_json::Value {
             json!({
                 "name": v.name,
                 "valueReference": v.value_reference,
-                "causality": v.causality.to_string(),
+                "causality": causality(v),
                 "variability": v.variability.to_string(),
                 "initial": v.initial().map(|i| i.to_string()),
-                "type": v.ty.spelled(md.is_fmi3()),
+                "type": v.type_name(md.is_fmi3()),
+                "array": v.element.as_ref().map(|e| json!({"name": e.array, "offset": e.offset, "length": e.len})),
                 "start": start(&v.start),
                 "min": num(v.min),
                 "max": num(v.max),
@@ -890,7 +913,16 @@ fn info_json(md: &ModelDescription) -> serde_json::Value {
         })),
         "variables": variables,
         "warnings": md.warnings,
-        "skipped": md.skipped,
+        "unmoved": md.unmoved.iter().map(|u| json!({
+            "name": u.name,
+            "valueReference": u.value_reference,
+            "causality": u.causality.to_string(),
+            "variability": u.variability.to_string(),
+            "type": u.ty,
+            "start": u.start,
+            "description": u.description,
+            "reason": u.reason,
+        })).collect::<Vec<_>>(),
     })
 }
 

@@ -346,6 +346,9 @@ pub fn value_for(var: &ScalarVariable, x: f64) -> Result<Value, String> {
             if x.fract() != 0.0 || !x.is_finite() || x.abs() > i32::MAX as f64 {
                 return Err(format!("input `{}` is an Integer; its signal gave {x}", var.name));
             }
+            var.native
+                .check_int(x as i128)
+                .map_err(|m| format!("input `{}`: its signal gave {m}", var.name))?;
             Ok(Value::Integer(x as i32))
         }
         BaseType::Boolean => Ok(Value::Boolean(x != 0.0)),
@@ -356,6 +359,12 @@ pub fn value_for(var: &ScalarVariable, x: f64) -> Result<Value, String> {
 /// Why `signal` cannot drive `var`, checked before a run: a String input, or an Integer or
 /// Boolean one with a ramp, an interpolated table or a level that is not an integer.
 pub fn check_for(var: &ScalarVariable, signal: &Signal) -> Result<(), String> {
+    if let Some(e) = &var.element {
+        return Err(format!(
+            "`{}` is an element of the FMI 3.0 array `{}`, which is set whole: signals drive scalar inputs",
+            var.name, e.array
+        ));
+    }
     match var.ty.base() {
         BaseType::Real => Ok(()),
         BaseType::String => Err(format!("`{}` is a String input: signals are numbers", var.name)),

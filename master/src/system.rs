@@ -8,7 +8,7 @@ use crate::archive::{Limits, UnpackCache};
 pub use crate::cache::KeptFmus;
 use crate::error::{Error, Result};
 use crate::instance::{Fmu, Instance, InstanceOptions, StepOutcome};
-use crate::model_description::{BaseType, ModelDescription, ScalarVariable, Value};
+use crate::model_description::{BaseType, ModelDescription, Native, ScalarVariable, Value, VarType};
 use crate::recorder::Recorder;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -103,29 +103,6 @@ impl SystemSpec {
     }
 }
 
-/// One fmi2Get of `vrs` into `reals` (Real) or `ints` (Integer, Boolean normalised to 0 or 1:
-/// fmi2Boolean on the way in, whatever non-zero the source returned). Strings are not read here.
-fn read_scalars(
-    inst: &mut Instance,
-    base: BaseType,
-    vrs: &[u32],
-    reals: &mut [f64],
-    ints: &mut [i32],
-) -> Result<()> {
-    match base {
-        BaseType::Real => inst.get_real(vrs, reals),
-        BaseType::Integer => inst.get_integer(vrs, ints),
-        BaseType::Boolean => {
-            inst.get_boolean(vrs, ints)?;
-            for b in ints {
-                *b = (*b != 0) as i32;
-            }
-            Ok(())
-        }
-        BaseType::String => Ok(()),
-    }
-}
-
 /// What one [`Transfer`] moved in one pass of initialization.
 #[derive(PartialEq)]
 enum Moved {
@@ -134,10 +111,12 @@ enum Moved {
     Strings(Vec<String>),
 }
 
-/// Values moved from one source instance to one destination, for one base type.
+/// Values moved from one source instance to one destination, for one pair of C types (the
+/// source's may be narrower: a Float32 output feeds a Float64 input).
 struct Transfer {
     src: usize,
-    base: BaseType,
+    src_native: Native,
+    dst_native: Native,
     src_vrs: Vec<u32>,
     /// Where each source value sits in the [`Values`] of its type (not for Strings).
     src_at: Vec<usize>,
@@ -159,24 +138,24 @@ impl Transfer {
     /// only now and then, and a call per step for each cost more than the check.
     fn gather(&mut self, values: &Values, instances: &mut [Instance]) -> Result<bool> {
         let mut same = self.held;
-        match self.base {
-            BaseType::Real => {
+        match self.src_native.kind() {
+            VarType::Real => {
                 for (v, &k) in self.reals.iter_mut().zip(&self.src_at) {
                     let x = values.reals[k];
                     same &= v.to_bits() == x.to_bits();
                     *v = x;
                 }
             }
-            BaseType::Integer | BaseType::Boolean => {
+            VarType::String => {
+                self.fetch(instances)?;
+                same = false;
+            }
+            _ => {
                 for (v, &k) in self.ints.iter_mut().zip(&self.src_at) {
                     let x = values.ints[k];
                     same &= *v == x;
                     *v = x;
                 }
-            }
-            BaseType::String => {
-                self.fetch(instances)?;
-                same = false;
             }
         }
         Ok(!same)
@@ -185,27 +164,23 @@ impl Transfer {
     /// Reads the source values from the source instance now (initialization mode, Strings).
     fn fetch(&mut self, instances: &mut [Instance]) -> Result<()> {
         let src = &mut instances[self.src];
-        match self.base {
-            BaseType::String => {
+        match self.src_native {
+            Native::String => {
                 self.strings = src.get_string(&self.src_vrs)?;
                 Ok(())
             }
-            base => read_scalars(src, base, &self.src_vrs, &mut self.reals, &mut self.ints),
+            native => src.read(native, &self.src_vrs, &mut self.reals, &mut self.ints),
         }
     }
 
     fn put(&mut self, dst: &mut Instance) -> Result<()> {
         // Not held if the set fails (the run stops then anyway).
         self.held = false;
-        match self.base {
-            BaseType::Real => dst.set_real(&self.dst_vrs, &self.reals)?,
-            BaseType::Integer => dst.set_integer(&self.dst_vrs, &self.ints)?,
-            BaseType::Boolean => dst.set_boolean(&self.dst_vrs, &self.ints)?,
-            BaseType::String => {
-                let v: Vec<&str> = self.strings.iter().map(String::as_str).collect();
-                return dst.set_string(&self.dst_vrs, &v);
-            }
+        if self.dst_native == Native::String {
+            let v: Vec<&str> = self.strings.iter().map(String::as_str).collect();
+            return dst.set_string(&self.dst_vrs, &v);
         }
+        dst.write(self.dst_native, &self.dst_vrs, &self.reals, &self.ints)?;
         self.held = true;
         Ok(())
     }
@@ -213,45 +188,54 @@ impl Transfer {
     /// The values moved, to see when initialization has settled (Reals by their bits, so
     /// NaN equals itself).
     fn snapshot(&self) -> Moved {
-        match self.base {
-            BaseType::Real => Moved::Bits(self.reals.iter().map(|v| v.to_bits()).collect()),
-            BaseType::Integer | BaseType::Boolean => Moved::Ints(self.ints.clone()),
-            BaseType::String => Moved::Strings(self.strings.clone()),
+        match self.src_native.kind() {
+            VarType::Real => Moved::Bits(self.reals.iter().map(|v| v.to_bits()).collect()),
+            VarType::String => Moved::Strings(self.strings.clone()),
+            _ => Moved::Ints(self.ints.clone()),
         }
     }
 }
 
-/// One instance's connected and recorded variables of one type, read with one fmi2Get call
+/// One instance's connected and recorded variables of one C type, read with one Get call
 /// right after each of its steps (and after initialization) into [`Values`]. Connections and
 /// the recorder take their values from there, so each value is read once per step, as
 /// libcosim's slave value cache does. Equivalent to reading at use: an instance's outputs
 /// change only in its doStep or when its inputs are set, which happens just before its next
 /// doStep.
 struct Outputs {
-    base: BaseType,
+    native: Native,
     vrs: Vec<u32>,
-    /// Where the group's values start in [`Values`] (`reals` or `ints`, by type).
+    /// Where each value reference's values start within the group (an FMI 3.0 array has
+    /// several, read whole).
+    at: Vec<usize>,
+    /// The number of values of the group.
+    len: usize,
+    /// Where the group's values start in [`Values`] (`reals` or `ints`, by kind).
     start: usize,
 }
 
 impl Outputs {
-    /// Position of `vr` within the group of `base` of `list`, added if new.
-    fn slot(list: &mut Vec<Outputs>, base: BaseType, vr: u32) -> usize {
-        let g = match list.iter().position(|o| o.base == base) {
+    /// Position of `var`'s value within the group of its type of `list`, added if new.
+    fn slot(list: &mut Vec<Outputs>, var: &ScalarVariable) -> usize {
+        let native = var.native;
+        let g = match list.iter().position(|o| o.native == native) {
             Some(g) => g,
             None => {
-                list.push(Outputs { base, vrs: Vec::new(), start: 0 });
+                list.push(Outputs { native, vrs: Vec::new(), at: Vec::new(), len: 0, start: 0 });
                 list.len() - 1
             }
         };
         let o = &mut list[g];
-        match o.vrs.iter().position(|&v| v == vr) {
-            Some(k) => k,
+        let first = match o.vrs.iter().position(|&v| v == var.value_reference) {
+            Some(k) => o.at[k],
             None => {
-                o.vrs.push(vr);
-                o.vrs.len() - 1
+                o.vrs.push(var.value_reference);
+                o.at.push(o.len);
+                o.len += var.element.as_ref().map_or(1, |e| e.len);
+                o.at[o.at.len() - 1]
             }
-        }
+        };
+        first + var.offset()
     }
 }
 
@@ -381,12 +365,17 @@ impl System {
         for c in &spec.connections {
             let init_only = spec.var(c.to).causality != crate::model_description::Causality::Input;
             let list = if init_only { &mut init_inputs[c.to.instance] } else { &mut inputs[c.to.instance] };
-            let k = match list.iter().position(|t| t.src == c.from.instance && t.base == c.base) {
+            let (src_native, dst_native) = (spec.var(c.from).native, spec.var(c.to).native);
+            let same = |t: &Transfer| {
+                (t.src, t.src_native, t.dst_native) == (c.from.instance, src_native, dst_native)
+            };
+            let k = match list.iter().position(same) {
                 Some(k) => k,
                 None => {
                     list.push(Transfer {
                         src: c.from.instance,
-                        base: c.base,
+                        src_native,
+                        dst_native,
                         src_vrs: Vec::new(),
                         src_at: Vec::new(),
                         dst_vrs: Vec::new(),
@@ -403,7 +392,7 @@ impl System {
             let vr = spec.var(c.from).value_reference;
             if c.base != BaseType::String && !init_only {
                 // The position within the source's group for now; made flat below.
-                t.src_at.push(Outputs::slot(&mut outputs[c.from.instance], c.base, vr));
+                t.src_at.push(Outputs::slot(&mut outputs[c.from.instance], spec.var(c.from)));
             }
             t.src_vrs.push(vr);
             t.dst_vrs.push(spec.var(c.to).value_reference);
@@ -411,36 +400,31 @@ impl System {
             t.ints.push(0);
         }
 
-        let record_at: Vec<Option<(usize, BaseType, usize)>> = spec
+        let record_at: Vec<Option<(usize, Native, usize)>> = spec
             .record
             .iter()
             .map(|r| {
-                let base = spec.var(*r).ty.base();
-                (base != BaseType::String).then(|| {
-                    (
-                        r.instance,
-                        base,
-                        Outputs::slot(&mut outputs[r.instance], base, spec.var(*r).value_reference),
-                    )
-                })
+                let var = spec.var(*r);
+                (var.native != Native::String)
+                    .then(|| (r.instance, var.native, Outputs::slot(&mut outputs[r.instance], var)))
             })
             .collect();
         // Lay the groups out in the flat arrays, then turn positions within a group into
         // positions in the arrays.
         let mut values = Values::default();
         for o in outputs.iter_mut().flatten() {
-            if o.base == BaseType::Real {
+            if o.native.kind() == VarType::Real {
                 o.start = values.reals.len();
-                values.reals.resize(o.start + o.vrs.len(), f64::NAN);
+                values.reals.resize(o.start + o.len, f64::NAN);
             } else {
                 o.start = values.ints.len();
-                values.ints.resize(o.start + o.vrs.len(), 0);
+                values.ints.resize(o.start + o.len, 0);
             }
         }
         let start =
-            |i: usize, base: BaseType| outputs[i].iter().find(|o| o.base == base).map_or(0, |o| o.start);
+            |i: usize, native: Native| outputs[i].iter().find(|o| o.native == native).map_or(0, |o| o.start);
         for t in inputs.iter_mut().flatten() {
-            let s0 = start(t.src, t.base);
+            let s0 = start(t.src, t.src_native);
             for k in &mut t.src_at {
                 *k += s0;
             }
@@ -449,8 +433,8 @@ impl System {
             .iter()
             .zip(&spec.record)
             .map(|(at, r)| match *at {
-                Some((i, BaseType::Real, k)) => Column::Real(start(i, BaseType::Real) + k),
-                Some((i, base, k)) => Column::Int(start(i, base) + k),
+                Some((i, native, k)) if native.kind() == VarType::Real => Column::Real(start(i, native) + k),
+                Some((i, native, k)) => Column::Int(start(i, native) + k),
                 None => {
                     let var = spec.var(*r);
                     Column::Text(r.instance, var.value_reference)
@@ -476,12 +460,12 @@ impl System {
             c.base == BaseType::Real && spec.var(c.to).causality == crate::model_description::Causality::Input
         };
         for c in spec.connections.iter().filter(stepping) {
-            let vr = spec.var(c.from).value_reference;
-            let Some(g) = outputs[c.from.instance].iter().find(|o| o.base == BaseType::Real) else {
+            let from = spec.var(c.from);
+            let Some(g) = outputs[c.from.instance].iter().find(|o| o.native == from.native) else {
                 continue;
             };
-            let Some(at) = g.vrs.iter().position(|&v| v == vr) else { continue };
-            let k = g.start + at;
+            let Some(at) = g.vrs.iter().position(|&v| v == from.value_reference) else { continue };
+            let k = g.start + g.at[at] + from.offset();
             if !coupled.iter().any(|(j, _)| *j == k) {
                 coupled.push((k, spec.full_name(c.from)));
             }
@@ -546,9 +530,7 @@ impl System {
         let (start, stop, tol) = (self.spec.start, self.spec.stop, self.spec.tolerance);
         for (inst, is) in self.instances.iter_mut().zip(&self.spec.instances) {
             inst.setup_experiment(tol, start, Some(stop))?;
-            for (v, value) in &is.parameters {
-                inst.set(&is.md.variables[*v], value)?;
-            }
+            crate::arrays::set_parameters(inst, &is.md, &is.parameters)?;
         }
         self.apply_signals(start)?;
         for inst in &mut self.instances {
@@ -600,12 +582,12 @@ impl System {
     fn read_outputs(&mut self, i: usize) -> Result<()> {
         self.stale = Some(i);
         for o in &self.outputs[i] {
-            let span = o.start..o.start + o.vrs.len();
-            let (reals, ints): (&mut [f64], &mut [i32]) = match o.base {
-                BaseType::Real => (&mut self.values.reals[span], &mut []),
+            let span = o.start..o.start + o.len;
+            let (reals, ints): (&mut [f64], &mut [i32]) = match o.native.kind() {
+                VarType::Real => (&mut self.values.reals[span], &mut []),
                 _ => (&mut [], &mut self.values.ints[span]),
             };
-            read_scalars(&mut self.instances[i], o.base, &o.vrs, reals, ints)?;
+            self.instances[i].read(o.native, &o.vrs, reals, ints)?;
         }
         self.stale = None;
         Ok(())

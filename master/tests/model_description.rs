@@ -76,3 +76,94 @@ fn lint_finds_standard_violations() {
     assert!(lint.contains("ModelStructure/Outputs"), "{lint}");
     assert!(lint.contains("`n`: start value required"), "{lint}");
 }
+
+/// FMI 3.0 types and arrays: a fixed and a parameter-sized dimension (the parameter declared
+/// after the array), every numeric type's C type, and what is listed but not moved.
+const XML3: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="3.0" modelName="a" instantiationToken="{t}">
+  <CoSimulation modelIdentifier="a"/>
+  <ModelVariables>
+    <Float64 name="A" valueReference="10" causality="parameter" variability="tunable" start="1 2 3 4 5 6">
+      <Dimension start="2"/>
+      <Dimension valueReference="2"/>
+    </Float64>
+    <UInt64 name="n" valueReference="2" causality="structuralParameter" variability="fixed" start="3"/>
+    <Float32 name="f" valueReference="3" causality="input" start="0.1"/>
+    <Int8 name="i8" valueReference="4" causality="input" start="-128"/>
+    <UInt16 name="u16" valueReference="5" causality="output"/>
+    <Int64 name="i64" valueReference="6" causality="input" start="-7"/>
+    <Boolean name="b" valueReference="7" causality="output">
+      <Dimension start="2"/>
+    </Boolean>
+    <Enumeration name="e" valueReference="8" causality="input" start="2"/>
+    <Binary name="bin" valueReference="9" causality="input"><Start value="666f6f"/></Binary>
+    <String name="s" valueReference="11" causality="parameter" variability="fixed" start="x">
+      <Dimension start="2"/>
+    </String>
+  </ModelVariables>
+  <ModelStructure>
+    <Output valueReference="5"/>
+    <Output valueReference="7"/>
+  </ModelStructure>
+</fmiModelDescription>"#;
+
+#[test]
+fn fmi3_arrays_are_listed_element_by_element_with_their_types() {
+    use master::model_description::Native;
+    let md = ModelDescription::parse(XML3, Path::new("a.fmu")).unwrap();
+    // A is 2 x n with n = 3 from the start of the parameter declared after it, row-major.
+    let a: Vec<(&str, Option<&Value>)> = md
+        .variables
+        .iter()
+        .filter(|v| v.element.as_ref().is_some_and(|e| e.array == "A"))
+        .map(|v| (v.name.as_str(), v.start.as_ref()))
+        .collect();
+    assert_eq!(a.len(), 6);
+    assert_eq!(a[0], ("A[1,1]", Some(&Value::Real(1.0))));
+    assert_eq!(a[2], ("A[1,3]", Some(&Value::Real(3.0))));
+    assert_eq!(a[3], ("A[2,1]", Some(&Value::Real(4.0))));
+    let a23 = md.variable("A[2,3]").unwrap();
+    assert_eq!((a23.value_reference, a23.offset(), a23.element.as_ref().unwrap().len), (10, 5, 6));
+    let n = md.variable("n").unwrap();
+    assert!(n.structural && n.causality == Causality::Parameter);
+    assert_eq!(
+        (n.native, n.ty, n.start.clone()),
+        (Native::UInt64, VarType::Integer, Some(Value::Integer(3)))
+    );
+    let f = md.variable("f").unwrap();
+    assert_eq!((f.native, f.ty, f.variability), (Native::Float32, VarType::Real, Variability::Continuous));
+    assert_eq!(md.variable("i8").unwrap().start, Some(Value::Integer(-128)));
+    assert_eq!(md.variable("i64").unwrap().native, Native::Int64);
+    let e = md.variable("e").unwrap();
+    assert_eq!((e.ty, e.native, e.type_name(true)), (VarType::Enumeration, Native::Int64, "Enumeration"));
+    assert_eq!(md.variable("u16").unwrap().type_name(true), "UInt16");
+    assert_eq!(md.variable("b[2]").unwrap().ty, VarType::Boolean);
+    // Outputs are every element of an array output, by index.
+    let outputs: Vec<&str> =
+        md.structure_outputs.iter().map(|&i| md.variables[i - 1].name.as_str()).collect();
+    assert_eq!(outputs, ["u16", "b[1]", "b[2]"]);
+    assert!(
+        md.lint().iter().all(|l| !l.contains("ModelStructure") && !l.contains("share")),
+        "{:?}",
+        md.lint()
+    );
+    // Binary and the String array are listed, not moved, with the reason.
+    let unmoved: Vec<(&str, &str)> = md.unmoved.iter().map(|u| (u.name.as_str(), u.ty.as_str())).collect();
+    assert_eq!(unmoved, [("bin", "Binary"), ("s", "String")]);
+    assert_eq!(md.unmoved[0].start.as_deref(), Some("666f6f"));
+    assert!(md.unmoved[1].reason.contains("array of Strings"));
+    assert!(md.variable("bin").is_none() && md.variable("s[1]").is_none());
+}
+
+#[test]
+fn fmi3_bad_arrays_and_integers_are_errors_naming_the_variable() {
+    let parse = |xml: String| ModelDescription::parse(&xml, Path::new("a.fmu")).unwrap_err().to_string();
+    let e = parse(XML3.replace(r#"start="1 2 3 4 5 6""#, r#"start="1 2 3""#));
+    assert!(e.contains("array `A` has 6 values") && e.contains("gives 3"), "{e}");
+    let e = parse(XML3.replace(r#"<Dimension valueReference="2"/>"#, r#"<Dimension valueReference="99"/>"#));
+    assert!(e.contains("array `A`") && e.contains("value reference 99"), "{e}");
+    let e = parse(XML3.replace(r#"start="-128""#, r#"start="-129""#));
+    assert!(e.contains("`i8`") && e.contains("range of Int8"), "{e}");
+    let e = parse(XML3.replace(r#"start="-7""#, r#"start="-9000000000""#));
+    assert!(e.contains("`i64`") && e.contains("32 bits"), "{e}");
+}

@@ -3,10 +3,12 @@
 //! is a `<Start value=.../>` child, `<ModelStructure>` lists value references, and the
 //! capability flags are spelled `canGetAndSetFMUState`.
 //!
-//! This master moves four types, FMI 2.0's four: Float64 (Real), Int32 (Integer), Boolean and
-//! String. A variable of another type (Float32, the other integers, an Int64 Enumeration,
-//! Binary, Clock) or an array (`<Dimension>`) is listed in [`ModelDescription::skipped`] with the
-//! reason, not loaded: it can be neither connected nor recorded, and the FMU still runs.
+//! Every numeric type, Boolean, String and Enumeration is read, each with its C type
+//! ([`Native`]). An array (`<Dimension>`) becomes one variable per element, `y[1]`, `y[2]`, or
+//! `A[1,2]` (row-major, as FMI 3.0 stores it), sized by its fixed dimensions or by the start
+//! values of the parameters they name. Binary, Clock and arrays of Strings are listed in
+//! [`ModelDescription::unmoved`] with the reason: they are not moved (and a Clock makes the
+//! FMU refused at load).
 
 use super::*;
 
@@ -96,15 +98,46 @@ pub(super) const TYPES3: &[&str] = &[
     "Clock",
 ];
 
-/// The master's type for an FMI 3.0 type element, if it moves that type.
-fn moved(ty: &str) -> Option<VarType> {
-    match ty {
-        "Float64" => Some(VarType::Real),
-        "Int32" => Some(VarType::Integer),
-        "Boolean" => Some(VarType::Boolean),
-        "String" => Some(VarType::String),
-        _ => None,
+/// A `<Dimension>`: a fixed size, or the value reference of the (structural) parameter that
+/// holds it.
+#[derive(Debug, Clone, Copy)]
+pub(super) enum Dim {
+    Fixed(usize),
+    Parameter(u32),
+}
+
+/// An array read but not yet expanded (see `Parser::arrays3`): the template variable at `at` in
+/// the variables, its dimensions and its start values' text (and where it is).
+pub(super) struct PendingArray {
+    at: usize,
+    dims: Vec<Dim>,
+    start: Option<(String, u64)>,
+}
+
+/// The master's value kind and C type of an FMI 3.0 type element, or why it does not move it.
+fn moved(ty: &str) -> std::result::Result<(VarType, Native), String> {
+    if ty == "Enumeration" {
+        return Ok((VarType::Enumeration, Native::Int64));
     }
+    match Native::from_fmi3(ty) {
+        Some(n) => Ok((n.kind(), n)),
+        None if ty == "Clock" => {
+            Err("a Clock: clocks need Event Mode or Scheduled Execution, which this master does not offer"
+                .into())
+        }
+        None => Err(format!("a {ty}: this master does not move {ty} values")),
+    }
+}
+
+/// `A[2,3]`: the name of the element at 0-based row-major `offset` of an array of `shape`.
+fn element_name(array: &str, shape: &[usize], mut offset: usize) -> String {
+    let mut index = vec![0; shape.len()];
+    for (i, &n) in shape.iter().enumerate().rev() {
+        index[i] = offset % n + 1;
+        offset /= n;
+    }
+    let index: Vec<String> = index.iter().map(usize::to_string).collect();
+    format!("{array}[{}]", index.join(","))
 }
 
 impl Parser<'_> {
@@ -140,7 +173,7 @@ impl Parser<'_> {
     }
 
     /// A type element of `<ModelVariables>`: the variable itself. One this master does not
-    /// move is noted in `skipped` and parsed no further.
+    /// move is noted in `unmoved3`, and joins [`ModelDescription::unmoved`] at its end.
     pub(super) fn variable3(&mut self, ty: &str, e: &BytesStart, pos: u64) -> Result<()> {
         let attrs = self.attrs(e, VAR_ATTRS3, pos)?;
         let mut var = ScalarVariable {
@@ -150,13 +183,16 @@ impl Parser<'_> {
             causality: Causality::Local,
             variability: Variability::Continuous,
             initial_attr: None,
-            ty: moved(ty).unwrap_or(VarType::Real),
+            ty: moved(ty).map_or(VarType::Real, |m| m.0),
             start: None,
             unit: None,
             declared_type: None,
             min: None,
             max: None,
             index: self.md.variables.len() + 1,
+            native: moved(ty).map_or(Native::Float64, |m| m.1),
+            element: None,
+            structural: false,
         };
         let mut variability = None;
         let mut start = None;
@@ -169,7 +205,10 @@ impl Parser<'_> {
                     })?
                 }
                 "description" => var.description = Some(v.clone()),
-                "causality" if v == "structuralParameter" => var.causality = Causality::Parameter,
+                "causality" if v == "structuralParameter" => {
+                    var.causality = Causality::Parameter;
+                    var.structural = true;
+                }
                 "causality" => {
                     var.causality = Causality::parse(v)
                         .ok_or_else(|| self.err(pos, format!("unknown causality `{v}`")))?
@@ -188,8 +227,12 @@ impl Parser<'_> {
                 "start" => start = Some(v.clone()),
                 "unit" => var.unit = Some(v.clone()),
                 "declaredType" => var.declared_type = Some(v.clone()),
-                "min" if moved(ty).is_some() => var.min = Some(self.f64_attr("min", v, pos)?),
-                "max" if moved(ty).is_some() => var.max = Some(self.f64_attr("max", v, pos)?),
+                "min" if var.native.kind() != VarType::String && moved(ty).is_ok() => {
+                    var.min = Some(self.f64_attr("min", v, pos)?)
+                }
+                "max" if var.native.kind() != VarType::String && moved(ty).is_ok() => {
+                    var.max = Some(self.f64_attr("max", v, pos)?)
+                }
                 _ => {}
             }
         }
@@ -214,11 +257,8 @@ impl Parser<'_> {
                 var.max = var.max.or(hi);
             }
         }
-        self.skip3 = match moved(ty) {
-            None => Some(format!("{}: FMI 3.0 type {ty}, which this master does not move", var.name)),
-            Some(_) if var.causality == Causality::Independent => None,
-            Some(_) => None,
-        };
+        self.unmoved3 = moved(ty).err().map(|why| (ty.to_string(), why));
+        self.dims3.clear();
         // Parsed at the element's end: a `<Dimension>` child may yet make it an array, whose
         // start holds several values.
         self.start3 = start.map(|s| (s, pos));
@@ -227,31 +267,60 @@ impl Parser<'_> {
         Ok(())
     }
 
-    /// A start value's text as the variable's type.
+    /// A start value's text as the variable's type (an integer within its C type and 32 bits).
     fn start_value(&self, var: &ScalarVariable, text: &str, pos: u64) -> Result<Value> {
         Ok(match var.ty {
             VarType::Real => Value::Real(self.f64_attr("start", text, pos)?),
-            VarType::Integer | VarType::Enumeration => Value::Integer(text.trim().parse().map_err(|_| {
-                self.err(pos, format!("variable `{}`: start `{text}` is not a 32-bit integer", var.name))
-            })?),
+            VarType::Integer | VarType::Enumeration => {
+                let x: i128 = text.trim().parse().map_err(|_| {
+                    self.err(pos, format!("variable `{}`: start `{text}` is not an integer", var.name))
+                })?;
+                var.native
+                    .check_int(x)
+                    .map_err(|m| self.err(pos, format!("variable `{}`: start {m}", var.name)))?;
+                Value::Integer(x as i32)
+            }
             VarType::Boolean => Value::Boolean(self.bool_attr("start", text, pos)?),
             VarType::String => Value::String(text.to_string()),
         })
     }
 
     /// A child of a variable's element: `<Start value=.../>` (Strings, Binaries) or
-    /// `<Dimension>` (an array, which this master does not move).
+    /// `<Dimension>` (an array).
     pub(super) fn variable_child3(&mut self, child: &str, e: &BytesStart, pos: u64) -> Result<()> {
         let Some(var) = self.current_var.take() else {
             return Ok(());
         };
         match child {
             "Dimension" => {
-                self.attrs(e, &["start", "valueReference"], pos)?;
-                self.skip3.get_or_insert(format!(
-                    "{}: an FMI 3.0 array, which this master does not move",
-                    var.name
-                ));
+                let mut dim = None;
+                for (k, v) in self.attrs(e, &["start", "valueReference"], pos)? {
+                    let n = v.trim().parse::<u64>().map_err(|_| {
+                        self.err(
+                            pos,
+                            format!(
+                                "array `{}`: <Dimension {k}=\"{v}\"> is not an unsigned integer",
+                                var.name
+                            ),
+                        )
+                    })?;
+                    dim = Some(match k.as_str() {
+                        "start" => Dim::Fixed(usize::try_from(n).unwrap_or(usize::MAX)),
+                        _ => Dim::Parameter(u32::try_from(n).map_err(|_| {
+                            self.err(
+                                pos,
+                                format!("array `{}`: value reference {n} does not fit 32 bits", var.name),
+                            )
+                        })?),
+                    });
+                }
+                let dim = dim.ok_or_else(|| {
+                    self.err(
+                        pos,
+                        format!("array `{}`: <Dimension> needs `start` or `valueReference`", var.name),
+                    )
+                })?;
+                self.dims3.push(dim);
             }
             "Start" => {
                 for (k, v) in self.attrs(e, &["value"], pos)? {
@@ -266,25 +335,102 @@ impl Parser<'_> {
         Ok(())
     }
 
-    /// The end of a variable's element: it joins the variables (with its start value), or the
-    /// skipped ones.
+    /// The end of a variable's element: it joins the variables (with its start value; an
+    /// array waits for the end of the file), or the unmoved ones.
     pub(super) fn close_variable3(&mut self) -> Result<()> {
         let start = self.start3.take();
-        if let Some(mut v) = self.current_var.take() {
-            match self.skip3.take() {
-                Some(why) => {
-                    self.skipped_vrs.push(v.value_reference);
-                    self.md.skipped.push(why)
-                }
-                None => {
-                    if let Some((s, pos)) = start {
-                        v.start = Some(self.start_value(&v, &s, pos)?);
-                    }
-                    self.md.variables.push(v)
-                }
-            }
+        let dims = std::mem::take(&mut self.dims3);
+        let Some(mut v) = self.current_var.take() else {
+            return Ok(());
+        };
+        let unmoved = self.unmoved3.take().or_else(|| {
+            (!dims.is_empty() && v.ty == VarType::String).then(|| {
+                ("String".to_string(), "an array of Strings, which this master does not move".to_string())
+            })
+        });
+        if let Some((ty, reason)) = unmoved {
+            self.skipped_vrs.push(v.value_reference);
+            self.md.unmoved.push(Unmoved {
+                name: v.name,
+                value_reference: v.value_reference,
+                ty,
+                causality: v.causality,
+                variability: v.variability,
+                description: v.description,
+                start: start.map(|s| s.0),
+                reason,
+            });
+            return Ok(());
         }
+        if dims.is_empty() {
+            if let Some((s, pos)) = start {
+                v.start = Some(self.start_value(&v, &s, pos)?);
+            }
+        } else {
+            self.arrays3.push(PendingArray { at: self.md.variables.len(), dims, start });
+        }
+        self.md.variables.push(v);
         Ok(())
+    }
+
+    /// An array's size along `dim`: fixed, or the start value of the integer parameter it
+    /// names (this master enters no Configuration Mode, so a structural parameter keeps it).
+    fn dimension(&self, array: &str, dim: Dim) -> Result<usize> {
+        let vr = match dim {
+            Dim::Fixed(n) => return Ok(n),
+            Dim::Parameter(vr) => vr,
+        };
+        let holder = self.md.variables.iter().find(|v| v.value_reference == vr && v.element.is_none());
+        match holder.map(|v| (v, &v.start)) {
+            Some((_, Some(Value::Integer(n)))) if *n >= 0 => Ok(*n as usize),
+            Some((v, _)) => Err(self.unlocated(format!("array `{array}`: its dimension `{}` (value reference {vr}) has no start value that is a size", v.name
+            ))),
+            None => Err(self.unlocated(format!(
+                "array `{array}`: its dimension names value reference {vr}, which is no integer variable"
+            ))),
+        }
+    }
+
+    /// An error about the file as a whole (an array is expanded after the last line).
+    fn unlocated(&self, message: String) -> Error {
+        Error::ModelDescription { path: self.path.to_path_buf(), line: None, message }
+    }
+
+    /// `pending`'s elements, each a variable of its own (`y[1]`, `y[2]`, ...) with its start.
+    fn elements(&self, pending: &PendingArray) -> Result<Vec<ScalarVariable>> {
+        let template = &self.md.variables[pending.at];
+        let shape = pending
+            .dims
+            .iter()
+            .map(|&d| self.dimension(&template.name, d))
+            .collect::<Result<Vec<usize>>>()?;
+        let len = shape.iter().product::<usize>();
+        let starts = match &pending.start {
+            None => vec![None; len],
+            Some((text, pos)) => {
+                let words: Vec<&str> = text.split_whitespace().collect();
+                if words.len() != len {
+                    return Err(self.err(
+                        *pos,
+                        format!(
+                            "array `{}` has {len} values (dimensions {shape:?}) but its start gives {}",
+                            template.name,
+                            words.len()
+                        ),
+                    ));
+                }
+                let start = |w: &&str| self.start_value(template, w, *pos).map(Some);
+                words.iter().map(start).collect::<Result<Vec<_>>>()?
+            }
+        };
+        Ok((starts.into_iter().enumerate())
+            .map(|(offset, start)| ScalarVariable {
+                name: element_name(&template.name, &shape, offset),
+                start,
+                element: Some(Element { array: template.name.clone(), offset, len }),
+                ..template.clone()
+            })
+            .collect())
     }
 
     /// A `<Float64Type>` (and the other type definitions): its unit and range, by name.
@@ -340,14 +486,28 @@ impl Parser<'_> {
         Ok(())
     }
 
-    /// After the file: ModelStructure's value references as the 1-based indices FMI 2.0 uses
-    /// (a skipped variable's are left out).
-    pub(super) fn finish3(&mut self) {
-        let index_of: HashMap<u32, usize> =
-            self.md.variables.iter().map(|v| (v.value_reference, v.index)).collect();
+    /// After the file: the arrays expanded into their elements, and ModelStructure's value
+    /// references as the 1-based indices FMI 2.0 uses (every element of an array output; the
+    /// variables not moved are left out).
+    pub(super) fn finish3(&mut self) -> Result<()> {
+        let pending = std::mem::take(&mut self.arrays3);
+        let expanded = pending.iter().map(|p| self.elements(p)).collect::<Result<Vec<_>>>()?;
+        for (p, elements) in pending.iter().zip(expanded).rev() {
+            self.md.variables.splice(p.at..=p.at, elements);
+        }
+        for (i, v) in self.md.variables.iter_mut().enumerate() {
+            v.index = i + 1;
+        }
+        let mut index_of: HashMap<u32, Vec<usize>> = HashMap::new();
+        for v in &self.md.variables {
+            index_of.entry(v.value_reference).or_default().push(v.index);
+        }
         self.md.structure_outputs = (self.output_vrs.iter())
             .filter(|vr| !self.skipped_vrs.contains(vr))
-            .filter_map(|vr| index_of.get(vr).copied())
+            .filter_map(|vr| index_of.get(vr))
+            .flatten()
+            .copied()
             .collect();
+        Ok(())
     }
 }

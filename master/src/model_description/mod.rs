@@ -18,6 +18,8 @@ use std::fmt;
 use std::path::Path;
 
 mod fmi3;
+mod native;
+pub use native::Native;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum VarType {
@@ -91,9 +93,51 @@ pub struct ScalarVariable {
     pub max: Option<f64>,
     /// 1-based position in ModelVariables (what ModelStructure refers to).
     pub index: usize,
+    /// The C type of its values, which picks its Get/Set function.
+    pub native: Native,
+    /// Set when the variable is one element of an FMI 3.0 array (which is listed element by
+    /// element, `y[1]`, `y[2]`, ...).
+    pub element: Option<Element>,
+    /// An FMI 3.0 `structuralParameter` (its causality here is `parameter`): it can change only
+    /// in Configuration Mode, which this master does not enter.
+    pub structural: bool,
+}
+
+/// Where an element sits in its FMI 3.0 array: the array's values are got and set all at once
+/// (one value reference), in row-major order.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Element {
+    /// The array's name (`A` for `A[2,1]`).
+    pub array: String,
+    /// 0-based position in the array's values.
+    pub offset: usize,
+    /// The number of values of the array (the product of its dimensions).
+    pub len: usize,
+}
+
+/// An FMI 3.0 variable this master lists but does not move (a Binary, a Clock, an array of
+/// Strings): it cannot be connected, set nor recorded, and saying so names it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Unmoved {
+    pub name: String,
+    pub value_reference: u32,
+    /// The type element (`Binary`).
+    pub ty: String,
+    pub causality: Causality,
+    pub variability: Variability,
+    pub description: Option<String>,
+    /// The start value's text, as written.
+    pub start: Option<String>,
+    /// Why it is not moved.
+    pub reason: String,
 }
 
 impl ScalarVariable {
+    /// The position in its array's values (0 for a scalar).
+    pub fn offset(&self) -> usize {
+        self.element.as_ref().map_or(0, |e| e.offset)
+    }
+
     /// The effective `initial` (FMI 2.0 section 2.2.7, the default table).
     pub fn initial(&self) -> Option<Initial> {
         rules::effective_initial(self.causality, self.variability, self.initial_attr)
@@ -102,6 +146,15 @@ impl ScalarVariable {
     /// May be set in `phase` ([`rules::settable_in`], the rule the exporter applies too).
     pub fn settable_in(&self, phase: Phase) -> bool {
         rules::settable_in(phase, self.causality, self.variability, self.initial_attr)
+    }
+
+    /// The type as the FMU's version names it (`Real`, or FMI 3.0's `UInt8`, `Enumeration`).
+    pub fn type_name(&self, fmi3: bool) -> &'static str {
+        match (fmi3, self.ty) {
+            (true, VarType::Enumeration) => "Enumeration",
+            (true, _) => self.native.name(),
+            (false, ty) => ty.spelled(false),
+        }
     }
 
     /// May be set between instantiation and the end of initialization.
@@ -194,8 +247,8 @@ pub struct ModelDescription {
     pub structure_outputs: Vec<usize>,
     /// Unknown attributes and other tolerated oddities.
     pub warnings: Vec<String>,
-    /// FMI 3.0 variables this master does not move (their types, arrays), with the reason.
-    pub skipped: Vec<String>,
+    /// FMI 3.0 variables this master does not move (Binary, Clock, String arrays).
+    pub unmoved: Vec<Unmoved>,
     by_name: HashMap<String, usize>,
     /// For each variable, the index of the first variable of its alias set (see
     /// [`ModelDescription::alias_base`]).
@@ -245,12 +298,13 @@ impl ModelDescription {
                 out.push(format!("modelIdentifier `{id}` is not a C identifier (FMI 2.0 asks for one)"));
             }
         }
-        // Alias sets: variables of one base type sharing a value reference.
-        let mut sets: BTreeMap<(BaseType, u32), Vec<&ScalarVariable>> = BTreeMap::new();
+        // Alias sets: variables of one base type sharing a value reference (the elements of
+        // an array share one too, each at its own offset).
+        let mut sets: BTreeMap<(BaseType, u32, usize), Vec<&ScalarVariable>> = BTreeMap::new();
         for v in &self.variables {
-            sets.entry((v.ty.base(), v.value_reference)).or_default().push(v);
+            sets.entry((v.ty.base(), v.value_reference, v.offset())).or_default().push(v);
         }
-        for ((_, vr), set) in sets.iter().filter(|(_, s)| s.len() > 1) {
+        for ((_, vr, _), set) in sets.iter().filter(|(_, s)| s.len() > 1) {
             alias_problems(*vr, set, &mut out);
         }
         for v in &self.variables {
@@ -396,10 +450,15 @@ struct Parser<'a> {
     unique_seen: HashMap<String, usize>,
     /// The file is FMI 3.0.
     v3: bool,
-    /// FMI 3.0: why the variable being read is skipped, if it is.
-    skip3: Option<String>,
-    /// FMI 3.0: value references of the skipped variables.
+    /// FMI 3.0: the type element of the variable being read and why it is not moved, if it is not.
+    unmoved3: Option<(String, String)>,
+    /// FMI 3.0: value references of the variables not moved.
     skipped_vrs: Vec<u32>,
+    /// FMI 3.0: the `<Dimension>`s of the variable being read (none: a scalar).
+    dims3: Vec<fmi3::Dim>,
+    /// FMI 3.0: the arrays read, expanded into their elements at the end of the file (a
+    /// dimension may name a parameter declared after the array).
+    arrays3: Vec<fmi3::PendingArray>,
     /// FMI 3.0: `<ModelStructure><Output>` value references.
     output_vrs: Vec<u32>,
     /// FMI 3.0: the start value's text of the variable being read, and where it is.
@@ -475,8 +534,10 @@ impl<'a> Parser<'a> {
             seen_root: false,
             unique_seen: HashMap::new(),
             v3: false,
-            skip3: None,
+            unmoved3: None,
             skipped_vrs: Vec::new(),
+            dims3: Vec::new(),
+            arrays3: Vec::new(),
             output_vrs: Vec::new(),
             start3: None,
         }
@@ -572,11 +633,11 @@ impl<'a> Parser<'a> {
             return Err(self.err(0, "no <fmiModelDescription> element"));
         }
         if self.v3 {
-            self.finish3();
+            self.finish3()?;
         }
         let md = &mut self.md;
         md.by_name = HashMap::with_capacity(md.variables.len());
-        let mut first_of: HashMap<(BaseType, u32), usize> = HashMap::with_capacity(md.variables.len());
+        let mut first_of: HashMap<(BaseType, u32, usize), usize> = HashMap::with_capacity(md.variables.len());
         for (i, v) in md.variables.iter().enumerate() {
             if md.by_name.insert(v.name.clone(), i).is_some() {
                 return Err(Error::ModelDescription {
@@ -585,7 +646,7 @@ impl<'a> Parser<'a> {
                     message: format!("variable name `{}` is declared twice", v.name),
                 });
             }
-            md.alias_base.push(*first_of.entry((v.ty.base(), v.value_reference)).or_insert(i));
+            md.alias_base.push(*first_of.entry((v.ty.base(), v.value_reference, v.offset())).or_insert(i));
         }
         Ok(self.md)
     }
@@ -860,6 +921,9 @@ impl<'a> Parser<'a> {
             min: None,
             max: None,
             index: self.md.variables.len() + 1,
+            native: Native::Float64,
+            element: None,
+            structural: false,
         });
         self.var_has_type = false;
         Ok(())
@@ -886,6 +950,12 @@ impl<'a> Parser<'a> {
             ));
         }
         var.ty = vt;
+        var.native = match vt {
+            VarType::Real => Native::Float64,
+            VarType::Integer | VarType::Enumeration => Native::Int32,
+            VarType::Boolean => Native::Boolean,
+            VarType::String => Native::String,
+        };
         for (k, v) in attrs {
             match k.as_str() {
                 "start" => {

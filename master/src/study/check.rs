@@ -72,6 +72,9 @@ impl Checker<'_> {
         match md.variables.iter().position(|v| v.name == var) {
             Some(v) => Ok(VarRef { instance: i, variable: v }),
             None => {
+                if let Some(why) = not_moved(md, var) {
+                    return Err(self.err(name, format!("`{inst}.{var}` is {why}"), None));
+                }
                 // `rotor.drive.torque` inside [fmu.rotor.parameters]: the prefix is the problem.
                 if let Some(bare) = var.strip_prefix(&format!("{inst}.")).filter(|b| md.variable(b).is_some())
                 {
@@ -122,6 +125,16 @@ impl Checker<'_> {
 
     pub(super) fn assignment(&self, a: &Assignment, r: VarRef) -> Result<Value> {
         let var = self.var(r);
+        if var.structural {
+            return Err(self.err(
+                &a.name,
+                format!(
+                    "`{}` is an FMI 3.0 structural parameter: it changes only in Configuration Mode, which this master does not enter, so it keeps its start value",
+                    self.full(r)
+                ),
+                None,
+            ));
+        }
         if !var.settable_before_init() {
             return Err(self.err(
                 &a.name,
@@ -213,6 +226,10 @@ impl Checker<'_> {
         }
         let order = self.order(&connections, algorithm)?;
         let record = self.record()?;
+        for w in self.unrecorded_outputs() {
+            warn_once(&w);
+            warnings.push(w);
+        }
         let mut spec = SystemSpec {
             instances,
             connections,
@@ -353,10 +370,31 @@ impl Checker<'_> {
                 c.from.line, c.from.value
             ));
         }
-        if fv.ty.base() != tv.ty.base() {
+        for (r, v, at) in [(from, fv, &c.from), (to, tv, &c.to)] {
+            if let Some(e) = &v.element {
+                return Err(self.err(
+                    at,
+                    format!(
+                        "`{}` is an element of the FMI 3.0 array `{}.{}`: this master records arrays and sets them from values, but does not connect them",
+                        at.value, self.study.fmus[r.instance].name.value, e.array
+                    ),
+                    None,
+                ));
+            }
+        }
+        if !fv.native.connects_to(tv.native) {
+            let named = |r: VarRef, v: &ScalarVariable| {
+                v.type_name(self.mds[&self.study.fmus[r.instance].name.value].is_fmi3())
+            };
             return Err(self.err(
                 &c.to,
-                format!("type mismatch: `{}` is {} but `{}` is {}", c.from.value, fv.ty, c.to.value, tv.ty),
+                format!(
+                    "type mismatch: `{}` is {} but `{}` is {} (a connection only passes values the input's type holds exactly: the same type, or Float32 to Float64, or an integer type to a wider one)",
+                    c.from.value,
+                    named(from, fv),
+                    c.to.value,
+                    named(to, tv)
+                ),
                 None,
             ));
         }
@@ -638,6 +676,21 @@ impl Checker<'_> {
         Ok(record)
     }
 
+    /// The outputs this master does not move (Binary ones): recording every output leaves them
+    /// out, and says so.
+    fn unrecorded_outputs(&self) -> Vec<String> {
+        if self.study.record.variables.as_ref().is_some_and(|l| !l.iter().any(|n| n.value.ends_with(".*"))) {
+            return Vec::new();
+        }
+        let outputs = self.study.fmus.iter().flat_map(|f| {
+            let md = &self.mds[&f.name.value];
+            md.unmoved.iter().filter(|u| u.causality == Causality::Output).map(move |u| (f, u))
+        });
+        outputs
+            .map(|(f, u)| format!("output `{}.{}` is not recorded: it is {}", f.name.value, u.name, u.reason))
+            .collect()
+    }
+
     /// The inputs that no connection feeds and the study gives no value: they keep their start
     /// value for the whole run. One line, by instance, index runs folded (`pin[5..8].force`).
     fn idle_inputs(
@@ -780,4 +833,20 @@ fn fold_indices(vars: &[(String, String)]) -> Vec<String> {
             None => plain.next(),
         })
         .collect()
+}
+
+/// Why `name` of `md` is listed but cannot be used: a variable this master does not move, or
+/// an array named as a whole (its elements are the variables).
+fn not_moved(md: &ModelDescription, name: &str) -> Option<String> {
+    if let Some(u) = md.unmoved.iter().find(|u| u.name == name) {
+        return Some(format!("{}, so it cannot be set, connected or recorded", u.reason));
+    }
+    let elements = crate::arrays::elements_of(md, name);
+    let (first, last) = (elements.first()?, elements.last()?);
+    Some(format!(
+        "an FMI 3.0 array of {} values: name its elements, `{}` to `{}`",
+        elements.len(),
+        first.name,
+        last.name
+    ))
 }
