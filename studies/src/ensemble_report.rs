@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 pub use crate::csv_table::Csv;
 
 /// A number as the report shows it: 4 significant digits.
-fn num(s: &str) -> String {
+pub(crate) fn num(s: &str) -> String {
     match s.parse::<f64>() {
         Ok(x) if x != 0.0 && (x.abs() < 1e-3 || x.abs() >= 1e5) => format!("{x:.3e}"),
         Ok(x) => format!("{}", (x * 1e4).round() / 1e4),
@@ -28,7 +28,8 @@ fn num(s: &str) -> String {
 pub fn write(outcome: &StudyOutcome, analysis: &Analysis, study_file: &Path, png: bool) -> Result<PathBuf> {
     let dir = &outcome.out_dir;
     let title = analysis.title.clone().unwrap_or_else(|| outcome.study.name.clone());
-    let mut md = format!("# {title}\n\n{}\n\n", description_of(study_file));
+    let notes = description_of(study_file);
+    let mut md = format!("# {title}\n\n{}", crate::introduction::introduction(&outcome.study, &notes));
     // The warning `run` printed, where the reader of the figures sees it.
     if let Ok(mds) = outcome.study.model_descriptions() {
         for w in crate::analysis::fine_perturbations(&outcome.study, &mds, &analysis.layout) {
@@ -91,31 +92,29 @@ const FINAL_DEFINITION: &str = "`final:<instance>.<variable>`: the recorded vari
 /// from [`crate::metrics::DEFINITIONS`], one line for all `final:` outputs.
 fn definitions(st: &Csv, opts: &Options) -> String {
     let Some(out) = st.col("output") else { return String::new() };
+    definitions_of(st.rows.iter().map(|r| r[out].as_str()), opts)
+}
+
+/// "## Definitions" of these outputs (repeats allowed), in their order: each `metric:` output's
+/// from [`crate::metrics::DEFINITIONS`], one line for all `final:` outputs; empty if neither.
+pub(crate) fn definitions_of<'a>(outputs: impl IntoIterator<Item = &'a str>, opts: &Options) -> String {
     let mut metrics: Vec<&str> = Vec::new();
-    for r in &st.rows {
-        if let Some(m) = r[out].strip_prefix("metric:") {
+    let mut finals = false;
+    for o in outputs {
+        finals |= o.starts_with("final:");
+        if let Some(m) = o.strip_prefix("metric:") {
             if !metrics.contains(&m) {
                 metrics.push(m);
             }
         }
     }
-    let finals = st.rows.iter().any(|r| r[out].starts_with("final:"));
     if metrics.is_empty() && !finals {
         return String::new();
     }
     let rows = metrics.iter().map(|m| (format!("`metric:{m}`"), *m));
-    let mut md = format!(
-        "## Definitions
-
-{}",
-        metrics::definitions_table(rows, opts)
-    );
+    let mut md = format!("## Definitions\n\n{}", metrics::definitions_table(rows, opts));
     if finals {
-        let _ = writeln!(
-            md,
-            "
-{FINAL_DEFINITION}."
-        );
+        let _ = writeln!(md, "\n{FINAL_DEFINITION}.");
     }
     md.push('\n');
     md

@@ -8,6 +8,10 @@
 //! * [`runner`]: run a study file through the master and analyse every case.
 //! * [`ensemble`], [`ensemble_report`]: metrics of random ensembles computed as each case runs,
 //!   and the report of their probabilities, distributions and sensitivity indices.
+//! * [`compare`], [`compare_report`]: two ensembles (or each point with a baseline) side by
+//!   side, each difference with its interval ([`difference`]) and a verdict.
+//! * [`introduction`]: a report's introduction, generated from the study (its points, values
+//!   and draws), the header comment after it as the author's notes.
 //! * [`ensemble_plots`]: the ensemble's plots (probability against a parameter, ECDFs,
 //!   convergence, Sobol' bars, divergence of two nearby runs).
 //!
@@ -16,10 +20,14 @@
 #![forbid(unsafe_code)]
 
 pub mod analysis;
+pub mod compare;
+pub mod compare_report;
 pub mod csv_table;
+pub mod difference;
 pub mod ensemble;
 pub mod ensemble_plots;
 pub mod ensemble_report;
+pub mod introduction;
 pub mod metrics;
 pub mod plots;
 pub mod report;

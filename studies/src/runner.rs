@@ -155,7 +155,7 @@ pub fn run(study_file: &Path, opts: &StudyOptions, png: bool) -> Result<Outcome>
     }
     let rep = StudyReport {
         title: analysis.title.clone().unwrap_or_else(|| study.name.clone()),
-        description: description_of(study_file),
+        description: crate::introduction::introduction(&study, &description_of(study_file)),
         runs,
         figures,
         options: analysis.options.clone(),

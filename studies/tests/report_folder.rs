@@ -1,6 +1,7 @@
 //! `pinstudy report DIR` on a folder `pinstudy run` wrote (issue 30): each case is analysed as
 //! its study set it up, so the no-pins case has no pins (no "pins in at"), and the plots keep
-//! the names the run gave them, with no second set beside them. Needs `cargo xtask pack`.
+//! the names the run gave them, with no second set beside them. Needs `cargo xtask pack`
+//! (target/fmu, or the folder FMU_DIR names).
 
 use std::path::Path;
 use std::process::Command;
@@ -36,7 +37,7 @@ fn row(report: &str, case: &str) -> Vec<String> {
 #[test]
 fn the_report_of_a_run_folder_is_the_runs_report() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
-    let fmus = root.join("target/fmu");
+    let fmus = std::env::var_os("FMU_DIR").map_or_else(|| root.join("target/fmu"), std::path::PathBuf::from);
     assert!(fmus.join("rotor.fmu").exists(), "run `cargo xtask pack` first");
     let text = std::fs::read_to_string(root.join("studies/flagship.toml")).unwrap();
     assert!(text.contains("stop = 20.0\n"), "flagship.toml changed shape");

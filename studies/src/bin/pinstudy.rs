@@ -2,7 +2,8 @@
 //!
 //! `pinstudy analyze run.csv` prints a run's metrics as JSON and writes its plots;
 //! `pinstudy report OUT_DIR` gathers a study folder (results.csv or cases/*.csv) into
-//! `OUT_DIR/report.md` with plots in `OUT_DIR/plots/`, plus a sweep plot on request.
+//! `OUT_DIR/report.md` with plots in `OUT_DIR/plots/`, plus a sweep plot on request;
+//! `pinstudy compare A B` sets two ensembles' statistics side by side.
 #![forbid(unsafe_code)]
 
 use clap::{Parser, Subcommand};
@@ -10,6 +11,7 @@ use master::cli_args::OutputArgs;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use studies::compare::{self, Comparison, Ensemble};
 use studies::plots::{self, Figure, SweepLabels};
 use studies::report::{self, StudyReport};
 use studies::{Layout, Metrics, Options, Setup, Table};
@@ -82,6 +84,25 @@ enum Cmd {
         /// Name for titles and files (default: the CSV's stem).
         #[arg(long)]
         name: Option<String>,
+    },
+    /// Two finished ensembles side by side, point by point (or every point against a baseline
+    /// point): each probability and mean of both with its 95 % interval and n, the difference
+    /// B − A with its 95 % interval (Newcombe for probabilities, Welch for means) and a verdict.
+    /// Prints the Markdown, or writes compare.md and compare.csv into --out and nothing else.
+    Compare {
+        /// Output folder A of a finished ensemble (the reference).
+        a: PathBuf,
+        /// Output folder B (default with --baseline: A itself).
+        b: Option<PathBuf>,
+        /// Compare every point of B with this point of A.
+        #[arg(long)]
+        baseline: Option<String>,
+        /// Write compare.md and compare.csv into this folder (created if missing).
+        #[arg(long, short)]
+        out: Option<PathBuf>,
+        /// Print the table of compare.csv instead of the Markdown.
+        #[arg(long, conflicts_with = "out")]
+        csv: bool,
     },
     /// A Markdown report of a master output folder.
     Report {
@@ -178,6 +199,18 @@ fn run(cli: &Cli) -> Result<(), String> {
             }
             eprintln!("metrics: {}", mpath.display());
         }
+        Cmd::Compare { a, b, baseline, out, csv } => {
+            let c = comparison(a, b.as_deref(), baseline.as_deref()).map_err(e)?;
+            match out {
+                Some(dir) => {
+                    for p in studies::compare_report::write(&c, dir).map_err(e)? {
+                        println!("{}", p.display());
+                    }
+                }
+                None if *csv => print!("{}", studies::compare_report::csv(&c)),
+                None => print!("{}", studies::compare_report::markdown(&c)),
+            }
+        }
         Cmd::Report { dir, title, sweep_x, sweep_group, sweep_metric } => {
             // An ensemble's folder (after a run or `cosim merge`): its statistics and plots,
             // the same page the run wrote.
@@ -225,7 +258,10 @@ fn run(cli: &Cli) -> Result<(), String> {
             let title = title.clone().unwrap_or_else(|| format!("Study {}", dir.display()));
             let rep = StudyReport {
                 title,
-                description: String::new(),
+                description: study.as_ref().map_or(String::new(), |(s, _)| {
+                    let notes = studies::analysis::description_of(&dir.join(master::output::STUDY_COPY));
+                    studies::introduction::introduction(s, &notes)
+                }),
                 runs,
                 figures,
                 options: cfg.options.clone(),
@@ -240,6 +276,24 @@ fn run(cli: &Cli) -> Result<(), String> {
         }
     }
     Ok(())
+}
+
+/// `compare A B` by point name, or every point of B (default A) against A's `baseline`.
+fn comparison(a: &Path, b: Option<&Path>, baseline: Option<&str>) -> studies::Result<Comparison> {
+    let ea = Ensemble::read(a)?;
+    let eb = match b {
+        Some(b) => Ensemble::read(b)?,
+        None if baseline.is_some() => ea.clone(),
+        None => {
+            return Err(studies::Error::Invalid(
+                "compare needs a second folder, or --baseline POINT to compare the points of one".into(),
+            ))
+        }
+    };
+    match baseline {
+        Some(p) => compare::against_baseline(ea, eb, p),
+        None => Ok(compare::by_name(ea, eb)),
+    }
 }
 
 /// The study a master output folder was written by: its copy (`study.toml`), its paths resolved
