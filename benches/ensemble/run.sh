@@ -5,12 +5,8 @@
 # one short: memory per worker depends on the run's length, not on the number of cases).
 # Run under the shared cargo lock so that no build runs beside it:
 #   flock /tmp/cargo.lock bash benches/ensemble/run.sh
-set -euo pipefail
-cd "$(dirname "$0")/../.."
-PIN=target/release/pinstudy
-[ -x "$PIN" ] || { echo "build first: cargo build --release -p studies" >&2; exit 2; }
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
+# shellcheck source=benches/ensemble/prelude.sh
+source "$(dirname "$0")/prelude.sh"
 
 # The flagship ensemble's closed loop at one point (elastic pins), N samples, stop T, into $work/$3.
 make_study() { # N T name

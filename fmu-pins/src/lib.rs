@@ -81,8 +81,7 @@ impl PinsFmu {
                 .unit("N")
                 .doc(
                     "largest load the motor pushes a pin against, 2 holding_torque / (d_m tan(lambda + phi)): \
-                     connect to the rotor's pin.stall_force, which finds each pin's intervals with the load \
-                     above it (pin[i].overload_from, _to): load.law 0 loses a pulse toward the wall inside one",
+                     load.law 0 loses a pulse toward the wall while pin[i].force is above it (a stall)",
                 ),
             V::real("backdrive.efficiency", |s| s.params.backdrive.efficiency(s.params.lead))
                 .calculated_parameter()
@@ -111,8 +110,7 @@ impl Model for PinsFmu {
     };
     // 2: the speed profile, the encoder and the re-steps (issue 17).
     // 3: the load law, the screw and motor, and the slips applied (issue 27).
-    // 4: the stall from the rotor's overload intervals (issue 27).
-    const STATE_VERSION: u32 = 4;
+    const STATE_VERSION: u32 = 3;
 
     fn new() -> Self {
         PinsFmu {
@@ -172,18 +170,9 @@ impl Model for PinsFmu {
                     .doc("target protrusion in length-control mode"),
             );
             v.push(declared!(PinInputs::FORCE.at(i), real inputs.force[i]).input().doc(
-                "load.law 1 (legacy) only: axial load on the pin from the plant, held over the step, which \
-                 back-drives the pin at each pulse instant while above holding_force (connect \
-                 rotor.pin[i].force_peak)",
-            ));
-            v.push(declared!(PinInputs::OVERLOAD_FROM.at(i), real inputs.overload_from[i]).input().doc(
-                "load.law 0: start of the latest interval with the plant's load on the pin above \
-                 backdrive.push_force (-1 before the first; connect rotor.pin[i].overload_from): a pulse \
-                 toward the wall issued inside the interval is lost (a stall)",
-            ));
-            v.push(declared!(PinInputs::OVERLOAD_TO.at(i), real inputs.overload_to[i]).input().doc(
-                "load.law 0: end of that interval, the plant's time while it lasts (connect \
-                 rotor.pin[i].overload_to)",
+                "axial load on the pin from the plant: load.law 0 stalls pulses toward the wall while it \
+                         is above backdrive.push_force (connect rotor.pin[i].force); load.law 1 back-drives \
+                         the pin above holding_force (connect rotor.pin[i].force_peak)",
             ));
         }
         for i in 0..MAX_PINS {

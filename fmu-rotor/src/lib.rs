@@ -41,8 +41,9 @@ impl Model for RotorFmu {
     // 4: the friction law and each contact's grip (slipping or sticking).
     // 5: each contact's impulse and each pin's motor slips (issue 27).
     // 6: the Hertz pin stiffness and its accounts (issue 27).
-    // 7: each pin's time and latest interval above its stall load (issue 27), and the onset
-    //    speeds and grips in one record, the contact memory (issue 31).
+    // 7: each pin's time above its stall load (issue 27), and the onset
+    //    speeds and grips in one record, the contact memory (issue 31), and the whirl
+    //    angle travelled (issue 29).
     const STATE_VERSION: u32 = 7;
 
     fn new() -> Self {
@@ -125,6 +126,11 @@ impl Model for RotorFmu {
             ),
             param!(P::DRIVE_GAIN, real params.drive_gain).doc("speed mode: torque per unit speed error"),
             param!(P::DRIVE_TORQUE_MAX, real params.drive_torque_max).doc("speed mode: torque limit"),
+            param!(P::DRIVE_TORQUE_RATIO, real params.drive_torque_ratio).doc(
+                "torque mode: a drive torque of this many T_min added to the input drive.torque, so a \
+                 study states the drive relative to the run-up's minimum whatever eps, m and I (0: the \
+                 input alone; T_min is the calculated parameter of that name)",
+            ),
             param!(P::RTOL, real params.rtol)
                 .doc("integrator relative tolerance (the experiment's tolerance sets it when the master defines one)"),
             param!(P::ATOL, real params.atol).doc("integrator absolute tolerance (SI units of each state)"),
@@ -260,6 +266,13 @@ impl Model for RotorFmu {
                 "m",
                 "largest radius of the disc centre since the start, over the integrator's dense output"
             ),
+            out!(
+                "whirl.travel",
+                whirl_travel,
+                "rad",
+                "whirl angle the disc centre has travelled about the bearing centre since the start, \
+                 forward and backward alike, over the integrator's dense output"
+            ),
             out!("wall.force_max", wall_force_max, "N", "largest wall normal force since the start"),
             out!("pin.force_max", pin_force_max, "N", "largest normal force on any pin since the start"),
             Variable::real("wall.first_contact", |s: &Self| s.out.wall_first_contact)
@@ -288,8 +301,8 @@ impl Model for RotorFmu {
             ),
             param!(SlipLaw::STALL, real params.slip.stall).doc(
                 "stall of the pins: the largest axial load a pin's motor pushes against; the rotor times \
-                 each pin's load above it (pin[i].overload_time, pin[i].overload_from and _to); \
-                 connect the pins FMU's backdrive.push_force here",
+                 each pin's load above it (pin[i].overload_time); connect the pins FMU's \
+                 backdrive.push_force here",
             ),
             param!(PinStiffness::PARAM, choice params.pin_stiffness: PinStiffness).doc(
                 "where the pin contact's constants come from: 0 pin.k and pin.n as given; 1 Hertz: \
@@ -350,30 +363,11 @@ impl Model for RotorFmu {
                 .output()
                 .unit("s")
                 .doc(
-                    "time pin i's normal force spent above pin.stall_force since the start, found on the \
-                     integrator's dense output",
+                    "time pin i's normal force spent above pin.stall_force (what its motor can push) \
+                     since the start, found on the integrator's dense output: how long a pulse toward \
+                     the wall would have stalled",
                 ),
             );
-            for (end, what) in [("from", "start"), ("to", "end (now while it lasts)")] {
-                v.push(
-                    Variable::real(&format!("pin[{}].overload_{end}", i + 1), move |s: &Self| {
-                        let span = s.out.pin_overload_span[i];
-                        if end == "from" {
-                            span.0
-                        } else {
-                            span.1
-                        }
-                    })
-                    .output()
-                    .unit("s")
-                    .doc(&format!(
-                        "{what} of pin i's latest interval with its normal force above pin.stall_force, \
-                         found on the integrator's dense output (-1 before the first): connect to the \
-                         pins FMU's pin[i].overload_{end} (load.law 0), which loses a pulse toward the \
-                         wall issued inside it, whatever the communication step"
-                    )),
-                );
-            }
         }
         v
     }

@@ -24,10 +24,7 @@
 //!   passes the running count as `slips`; at the start of each step the bank takes the new
 //!   periods since the last step, 4 steps each, toward the wall (not below 0). The drive does
 //!   not know. So an impact loses the same steps whatever the communication step and the pulse
-//!   clock. Stalls: the rotor also passes, per pin, its latest interval with the load above the
-//!   push force ([`crate::backdrive::Backdrive::push_force`]), found on its dense output; a
-//!   pulse toward the wall issued inside it is lost (the drive counts it, the pin does not
-//!   move), whatever the communication step ([`PinBank::stalls`]).
+//!   clock.
 //! * Lost steps to a held load (`load.law` 1, the earlier coupling, kept for comparison): at
 //!   each pulse instant (whether or not the drive is moving) a pin whose axial load
 //!   exceeds `holding_force` is back-driven by one step toward the wall (not below 0) and does not
@@ -294,10 +291,6 @@ pub struct PinInputs {
     pub target: [f64; MAX_PINS],
     /// Per-pin axial load from the plant, N, >= 0 (`load.law` 1).
     pub force: [f64; MAX_PINS],
-    /// Per-pin latest interval with the plant's load above `backdrive.push_force`, start and
-    /// end, s (`load.law` 0; −1 before the first).
-    pub overload_from: [f64; MAX_PINS],
-    pub overload_to: [f64; MAX_PINS],
     /// Per-pin motor periods slipped by impacts since the start, from the plant (`load.law` 0):
     /// a running count, never decreasing.
     pub slips: [i64; MAX_PINS],
@@ -308,18 +301,6 @@ impl PinInputs {
     pub const COMMAND: Param = Param::new("command", "", Bounds::closed(-1.0, 1.0));
     pub const FORCE: Indexed =
         Indexed { stem: "pin", field: ".force", unit: "N", bounds: Bounds::NON_NEGATIVE };
-    pub const OVERLOAD_FROM: Indexed = Indexed {
-        stem: "pin",
-        field: ".overload_from",
-        unit: "s",
-        bounds: Bounds::closed(-1.0, f64::INFINITY),
-    };
-    pub const OVERLOAD_TO: Indexed = Indexed {
-        stem: "pin",
-        field: ".overload_to",
-        unit: "s",
-        bounds: Bounds::closed(-1.0, f64::INFINITY),
-    };
     pub const SLIPS: Indexed =
         Indexed { stem: "pin", field: ".slips", unit: "", bounds: Bounds::closed(0.0, i32::MAX as f64) };
 }
@@ -382,10 +363,9 @@ pub struct PinBank {
     run: [i64; MAX_PINS],
     /// `load.law` 0: the rotor's slip counts already applied.
     slips: [i64; MAX_PINS],
-    /// `load.law` 0: each pin's latest overload interval, from this step's inputs
-    /// ([`PinBank::stalls`]).
-    overload_from: [f64; MAX_PINS],
-    overload_to: [f64; MAX_PINS],
+    /// `load.law` 0: pins whose load over this step exceeds what the motor can push
+    /// ([`crate::backdrive::Backdrive::push_force`]): their pulses toward the wall are lost.
+    stalled: [bool; MAX_PINS],
 }
 
 impl PinBank {
@@ -411,8 +391,7 @@ impl PinBank {
             dir: [0; MAX_PINS],
             run: [0; MAX_PINS],
             slips: [0; MAX_PINS],
-            overload_from: [-1.0; MAX_PINS],
-            overload_to: [-1.0; MAX_PINS],
+            stalled: [false; MAX_PINS],
         })
     }
 
@@ -457,14 +436,6 @@ impl PinBank {
                 let (s, seen) = (inputs.slips[i], self.slips[i]);
                 let name = format_args!("pin[{}].slips", i + 1);
                 check(name, s as f64, s >= seen, format_args!(">= {seen}, the count already applied"))?;
-                let (from, to) = (inputs.overload_from[i], inputs.overload_to[i]);
-                let name = format_args!("pin[{}].overload_to", i + 1);
-                check(
-                    name,
-                    to,
-                    from.is_finite() && from <= to,
-                    format_args!(">= pin[{}].overload_from", i + 1),
-                )?;
             }
         }
 
@@ -491,8 +462,10 @@ impl PinBank {
                 *o = f > self.p.holding_force;
             }
         }
-        self.overload_from = inputs.overload_from;
-        self.overload_to = inputs.overload_to;
+        let push = self.p.backdrive.push_force(self.p.lead);
+        for (s, &f) in self.stalled.iter_mut().zip(&inputs.force[..n]) {
+            *s = self.p.load_law == LoadLaw::Impacts && f > push;
+        }
         let slips_due = self.p.load_law == LoadLaw::Impacts && inputs.slips[..n] != self.slips[..n];
         let idle = target[..n] == self.drive[..n]
             && !overloaded.iter().any(|&o| o)
@@ -523,9 +496,8 @@ impl PinBank {
                 self.ramp(t_end, tick_end, &overloaded[..n]);
             } else {
                 for k in self.tick..tick_end {
-                    let tk = (k + 1) as f64 / self.p.pulse_rate;
-                    self.pulse(tk, &overloaded[..n]);
-                    self.update_reached(tk);
+                    self.pulse(&overloaded[..n]);
+                    self.update_reached((k + 1) as f64 / self.p.pulse_rate);
                 }
             }
         }
@@ -554,16 +526,8 @@ impl PinBank {
         moved
     }
 
-    /// `load.law` 0: whether pin `i`'s pulse toward the wall at `tk` is lost: issued while its
-    /// load was above what the motor can push (inside the latest overload interval the rotor
-    /// found on its dense output, which holds the step's pulses when the rotor steps first).
-    fn stalls(&self, i: usize, tk: f64) -> bool {
-        let (from, to) = (self.overload_from[i], self.overload_to[i]);
-        from >= 0.0 && from <= tk && tk <= to
-    }
-
     /// One instant of the fixed clock for every pin (no ramp).
-    fn pulse(&mut self, tk: f64, overloaded: &[bool]) {
+    fn pulse(&mut self, overloaded: &[bool]) {
         let slip = self.p.pulse_rate > self.p.pullout_rate;
         for (i, &over) in overloaded.iter().enumerate() {
             if self.p.feedback {
@@ -580,7 +544,7 @@ impl PinBank {
                 let want = (before + d).clamp(0, self.max_steps);
                 // Above the pull-out rate the motor does not follow the pulse, nor against a
                 // load it cannot push.
-                let blocked = slip || (d > 0 && self.p.load_law == LoadLaw::Impacts && self.stalls(i, tk));
+                let blocked = slip || (self.stalled[i] && d > 0);
                 self.actual[i] = if blocked { before } else { want };
                 self.lost[i] += (want - self.actual[i]).abs();
             }
@@ -695,8 +659,7 @@ impl PinBank {
         let want = (before + d).clamp(0, self.max_steps);
         // An overloaded pin cannot step against the load; above the pull-out rate the motor
         // does not follow the pulse.
-        let stalled = self.p.load_law == LoadLaw::Impacts && self.stalls(i, tp);
-        let blocked = rate > self.p.pullout_rate || (d > 0 && (over || stalled));
+        let blocked = ((over || self.stalled[i]) && d > 0) || rate > self.p.pullout_rate;
         self.actual[i] = if blocked { before } else { want };
         self.lost[i] += (want - self.actual[i]).abs();
         self.run[i] += 1;

@@ -187,12 +187,11 @@ fn a_slip_count_that_decreases_is_refused() {
     assert_eq!((LoadLaw::Impacts.index(), LoadLaw::PeakForce.index()), (0, 1));
 }
 
-/// The bare disc hits one pin head on at v with the linear undamped law: F = F_p sin(w (t -
-/// t_c)) from the touch at t_c = 1 ms, F_p = v sqrt(k m), w = sqrt(k / m). It is above a stall
-/// load F_s from t_c + asin(F_s / F_p) / w to t_c + (pi - asin(F_s / F_p)) / w, which the rotor
-/// gives as the pin's overload interval and time at every communication step.
+/// The bare disc hits one pin head on at v with the linear undamped law: F = F_p sin(w t) in
+/// contact, F_p = v sqrt(k m), w = sqrt(k / m). It is above a stall load F_s for
+/// (pi - 2 asin(F_s / F_p)) / w, the time the rotor accounts at every communication step.
 #[test]
-fn the_rotor_finds_a_pins_interval_above_its_stall_force() {
+fn the_rotor_times_a_pins_load_above_its_stall_force() {
     let v = 0.5;
     let l = 1e-3;
     let mut p = RotorParams { k1: 0.0, c1: 0.0, eps: 0.0, pin_count: 1, ..Default::default() };
@@ -202,69 +201,15 @@ fn the_rotor_finds_a_pins_interval_above_its_stall_force() {
     p.contact_law = ContactLaw::Linear;
     let (f_peak, w) = (v * (p.pin.k * p.m).sqrt(), (p.pin.k / p.m).sqrt());
     p.slip.stall = 0.3 * f_peak;
-    let t_c = 1e-3;
-    let (from, to) = (t_c + 0.3_f64.asin() / w, t_c + (PI - 0.3_f64.asin()) / w);
-    p.q0 = [p.gap() - l - v * t_c, 0.0, 0.0, v, 0.0, 0.0];
+    let want = (PI - 2.0 * 0.3_f64.asin()) / w;
+    p.q0 = [p.gap() - l - v * 1e-3, 0.0, 0.0, v, 0.0, 0.0];
     let u = RotorInputs { protrusion: [l, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], ..Default::default() };
     for h in [5e-3_f64, 1e-3, 2e-4, 1e-4] {
         let mut r = Rotor::new(p.clone()).unwrap();
         for k in 1..=(0.01 / h).round() as usize {
             r.advance(k as f64 * h, &u).unwrap();
         }
-        let o = r.outputs(&u);
-        let (a, b) = o.pin_overload_span[0];
-        assert!((a - from).abs() < 1e-9 && (b - to).abs() < 1e-9, "h = {h}: [{a}, {b}], want [{from}, {to}]");
-        assert!((o.pin_overload[0] - (to - from)).abs() < 1e-6 * (to - from), "h = {h}");
+        let got = r.outputs(&u).pin_overload[0];
+        assert!((got - want).abs() < 1e-6 * want, "h = {h}: {got} s above the stall load, want {want} s");
     }
-}
-
-/// The rotor's latest overload interval at `t`, for a load above the push force over each of
-/// `spans`: the last one begun by `t`, cut at `t` while it lasts.
-fn latest(spans: &[(f64, f64)], t: f64) -> (f64, f64) {
-    spans.iter().rev().find(|s| s.0 <= t).map_or((-1.0, -1.0), |&(a, b)| (a, b.min(t)))
-}
-
-/// Inserting pins (1 s: 100 or 280 pulses) under loads above the push force: every pulse
-/// toward the wall issued inside one is lost, counted here from the intervals, the same at
-/// every communication step and both pulse rates: a load held over (0.2005, 0.4495) s, and
-/// 1.1 ms impacts at irregular phases.
-#[test]
-fn a_pulse_issued_under_a_load_it_cannot_push_is_lost_at_every_step_and_pulse_rate() {
-    let held = vec![(0.2005, 0.4495)];
-    let impacts: Vec<(f64, f64)> =
-        (0..40).map(|j| 0.0503 + 0.0137 * j as f64).map(|a| (a, a + 1.1e-3)).collect();
-    for spans in [&held, &impacts] {
-        for rate in [100.0, 400.0] {
-            let pulses = (1..=(rate as usize).min(280)).map(|k| k as f64 / rate);
-            let want = pulses.filter(|&tk| spans.iter().any(|&(a, b)| a <= tk && tk <= b)).count() as i64;
-            assert!(want > 0, "{rate}/s");
-            for h in [5e-3_f64, 1e-3, 2e-4, 1e-4] {
-                let p = PinParams {
-                    pulse_rate: rate,
-                    load_law: LoadLaw::Impacts,
-                    count: 1,
-                    ..Default::default()
-                };
-                let mut bank = PinBank::new(p).unwrap();
-                for k in 1..=(1.0 / h).round() as usize {
-                    let t = k as f64 * h;
-                    let mut u = PinInputs { command: 1, ..Default::default() };
-                    (u.overload_from[0], u.overload_to[0]) = latest(spans, t);
-                    bank.advance(t, &u).unwrap();
-                }
-                let o = bank.outputs();
-                assert_eq!(o.lost_steps[0], want, "{rate}/s, h = {h}, {} spans", spans.len());
-                assert_eq!(o.steps[0], o.drive_steps[0] - want, "{rate}/s, h = {h}");
-            }
-        }
-    }
-}
-
-/// An overload interval that ends before it starts is refused, with the variable's name.
-#[test]
-fn an_overload_interval_backwards_is_refused() {
-    let mut bank = PinBank::new(PinParams::default()).unwrap();
-    let mut u = PinInputs { command: 1, ..Default::default() };
-    (u.overload_from[2], u.overload_to[2]) = (0.005, 0.004);
-    assert_eq!(bank.advance(0.01, &u).unwrap_err().name, "pin[3].overload_to");
 }

@@ -290,3 +290,22 @@ fn restitution_parameters_are_validated_by_name() {
     }
     assert_eq!(ContactLaw::from_index(2).unwrap_err().name, "contact.law");
 }
+
+/// A free circular orbit at the shaft's natural frequency (no unbalance, no damping, no
+/// contact): the whirl angle travelled is omega_n t, at a coarse and a fine communication step.
+#[test]
+fn the_whirl_travel_of_a_circular_orbit_is_omega_n_t() {
+    let mut p = RotorParams { eps: 0.0, c1: 0.0, pin_count: 0, ..Default::default() };
+    let wn = (p.k1 / p.m).sqrt();
+    let r = 1e-3;
+    p.q0 = [r, 0.0, 0.0, 0.0, r * wn, 0.0];
+    for h in [1e-2_f64, 1e-3] {
+        let mut rotor = Rotor::new(p.clone()).unwrap();
+        let u = RotorInputs::default();
+        for k in 1..=(2.0 / h).round() as usize {
+            rotor.advance(k as f64 * h, &u).unwrap();
+        }
+        let got = rotor.outputs(&u).whirl_travel;
+        assert!((got - 2.0 * wn).abs() < 1e-6 * 2.0 * wn, "h = {h}: {got} rad, want {}", 2.0 * wn);
+    }
+}

@@ -470,17 +470,33 @@ fn wall_contact(table: &Table, layout: &Layout, r: &[f64], r0: f64) -> (Vec<bool
     }
 }
 
-/// Full annular rub: the first time from which the disc whirls `rub_revolutions` while `near`
-/// the wall for at least `rub_fraction` of the time, and whether the run ends so; two pointers
-/// over the travelled whirl angle (monotone).
-fn full_rub(t: &[f64], x: &[f64], y: &[f64], near: &[bool], opts: &Options) -> (Option<f64>, bool) {
+/// Full annular rub: the first time from which the disc whirls `rub_revolutions` while near
+/// the wall (`near_dt` of each row) for at least `rub_fraction` of the time, and whether the
+/// run ends so; two pointers
+/// over the travelled whirl angle (monotone). The angle is the plant's exact account
+/// `whirl.travel` where recorded; unwrapping the sampled orbit instead misses turns on a coarse
+/// output grid (a backward whirl in rub turns faster than half a turn per 10 ms sample).
+fn full_rub(
+    t: &[f64],
+    (x, y, travel): (&[f64], &[f64], Option<&[f64]>),
+    near_dt: &[f64],
+    opts: &Options,
+) -> (Option<f64>, bool) {
     let n = t.len();
-    let phi = unwrapped_angle(x, y);
-    let mut travelled = vec![0.0; n];
+    let travelled: Vec<f64> = match travel {
+        Some(acc) => acc.iter().map(|&a| a - acc[0]).collect(),
+        None => {
+            let phi = unwrapped_angle(x, y);
+            let mut out = vec![0.0; n];
+            for k in 1..n {
+                out[k] = out[k - 1] + (phi[k] - phi[k - 1]).abs();
+            }
+            out
+        }
+    };
     let mut near_time = vec![0.0; n];
     for k in 1..n {
-        travelled[k] = travelled[k - 1] + (phi[k] - phi[k - 1]).abs();
-        near_time[k] = near_time[k - 1] + if near[k - 1] { t[k] - t[k - 1] } else { 0.0 };
+        near_time[k] = near_time[k - 1] + near_dt[k];
     }
     let span = TAU * opts.rub_revolutions;
     let rubbing = |i: usize, j: usize| {
@@ -615,8 +631,23 @@ impl Metrics {
         let wall_impacts = table.column(&layout.rotor("impacts.wall"));
         let wall_contacts = wall_impacts.and_then(counter_increase).unwrap_or(contact_iv.len() as u64);
 
-        let near: Vec<bool> = (0..n).map(|k| contact[k] || r[k] >= opts.rub_radius_ratio * r0).collect();
-        let (full_rub_onset, full_rub_at_end) = full_rub(t, x, y, &near, opts);
+        // Time near the wall in each row: with the plant's contact account, its exact contact
+        // time unless the row starts near by radius (a row's flag would count a 55 µs impact as
+        // the whole row); else the sampled flags.
+        let near_dt: Vec<f64> = (0..n)
+            .map(|k| {
+                let by_radius = k > 0 && r[k - 1] >= opts.rub_radius_ratio * r0;
+                match contact_acc {
+                    _ if k == 0 => 0.0,
+                    _ if by_radius => t[k] - t[k - 1],
+                    Some(acc) => acc[k] - acc[k - 1],
+                    None if contact[k - 1] => t[k] - t[k - 1],
+                    None => 0.0,
+                }
+            })
+            .collect();
+        let travel = table.column(&layout.rotor("whirl.travel"));
+        let (full_rub_onset, full_rub_at_end) = full_rub(t, (x, y, travel), &near_dt, opts);
 
         // Whirl over the end window.
         let omega = table.column(&layout.rotor("omega"));

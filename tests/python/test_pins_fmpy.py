@@ -193,24 +193,3 @@ def test_bad_profile_values_are_refused():
     for bad in ({"start_rate": 0.0}, {"accel": -1.0}, {"pullout_rate": 0.0}):
         with pytest.raises(Exception):
             run(0.01, 0.1, start_values=bad)
-
-
-# -------------------------------------------------------------------------------------------------
-# issue 27: stalls from the rotor's overload intervals, whatever the step and the clock
-
-@pytest.mark.parametrize("rate", [100.0, 400.0])
-@pytest.mark.parametrize("step", [5e-3, 1e-3, 1e-4])
-def test_pulses_issued_under_a_load_above_the_push_force_are_lost(step, rate):
-    # load.law 0: the rotor reports the interval [0.2005, 0.4495] s with the load above the push
-    # force while the pins insert (280 pulses: 2.8 s at 100/s, 0.7 s at 400/s); held inputs, so
-    # that fmpy's interpolation and its steps to input events do not enter.
-    a, b = 0.2005, 0.4495
-    table = np.array([(0.0, 1, a, b), (1.0, 1, a, b)],
-                     dtype=[("time", np.float64), ("command", np.int32), ("pin[1].overload_from", np.float64),
-                            ("pin[1].overload_to", np.float64)])
-    r = run(step, 1.0, start_values={"pulse_rate": rate}, inputs=table, outputs=OUT)
-    lost = sum(1 for k in range(1, 281) if a <= k / rate <= b)
-    assert r["pin[1].lost_steps"][-1] == lost > 0
-    assert r["pin[1].steps"][-1] == r["pin[1].drive_steps"][-1] - lost
-    # the drive counted every pulse
-    assert r["pin[1].drive_steps"][-1] == min(280, round(rate * 1.0))

@@ -117,3 +117,16 @@ def test_bad_parameters_name_the_variable():
     for bad in ({"m": -1.0}, {"R_d": 0.06}, {"pin.count": 9}):
         with pytest.raises(Exception):
             rotor(0.01, 0.01, ["x"], **bad)
+
+
+@pytest.mark.parametrize("eps", [0.5e-3, 1e-3, 2e-3])
+def test_the_drive_torque_can_be_stated_in_t_min(eps):
+    # issue 30: drive.torque_ratio = 5 gives 5 T_min whatever the unbalance, T_min = 1.3
+    # (m eps^2 / I)^(2/3) I omega_n^2 (Markert; docs/model.md, derived quantities), added to the
+    # input drive.torque; a balanced spin-up from rest checks the torque acts on the spin.
+    t_min = 1.3 * (M * eps ** 2 / I) ** (2 / 3) * I * OMEGA ** 2
+    r = rotor(0.1, 0.01, ["drive.torque_out", "T_min"], eps=eps, **{"drive.torque_ratio": 5.0})
+    assert r["T_min"][-1] == pytest.approx(t_min, rel=1e-12)
+    assert np.all(r["drive.torque_out"] == pytest.approx(5 * t_min, rel=1e-12))
+    r = rotor(0.1, 0.01, ["drive.torque_out"], eps=eps, **{"drive.torque_ratio": 5.0, "drive.torque": 0.01})
+    assert r["drive.torque_out"][-1] == pytest.approx(0.01 + 5 * t_min, rel=1e-12)

@@ -75,9 +75,9 @@ fn both_descriptions_of_each_fmu_declare_the_same_table() {
         assert_eq!(time.value_reference as usize, md2.variables.len());
         assert!(md3.lint().is_empty(), "{name}: {:?}", md3.lint());
         assert!(
-            md3.skipped.is_empty() && md3.warnings.is_empty(),
+            md3.unmoved.is_empty() && md3.warnings.is_empty(),
             "{name}: {:?} {:?}",
-            md3.skipped,
+            md3.unmoved,
             md3.warnings
         );
     }

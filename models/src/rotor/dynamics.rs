@@ -115,7 +115,7 @@ impl Plant {
             }
         }
         let drive = match p.drive_mode {
-            DriveMode::Torque => Drive::Torque(u.torque),
+            DriveMode::Torque => Drive::Torque(u.torque + p.drive_torque_ratio * p.t_min()),
             DriveMode::Speed => {
                 Drive::Speed { set: u.speed_set, gain: p.drive_gain, tmax: p.drive_torque_max }
             }

@@ -74,9 +74,6 @@ pub struct RotorOutputs {
     /// Time each pin's normal force spent above the stall load `pin.stall_force` since the
     /// start, s (docs/model.md, pin back-drive).
     pub pin_overload: [f64; MAX_PINS],
-    /// Each pin's latest interval of normal force above `pin.stall_force`, (from, to) in s (to:
-    /// now while it lasts; (-1, -1) before the first).
-    pub pin_overload_span: [(f64, f64); MAX_PINS],
     /// Work done by the drive and the external load so far, J (E + dissipated - work_in = E(0)).
     pub work_in: f64,
     /// Time in wall contact since the start (sum of the located onset-to-release intervals), s.
@@ -87,6 +84,8 @@ pub struct RotorOutputs {
     /// Largest radius |r_B| since the start, m (over the dense output, not only at
     /// communication points).
     pub r_max: f64,
+    /// Whirl angle travelled by the disc centre since the start, either way, rad.
+    pub whirl_travel: f64,
     /// Largest wall normal force since the start, N.
     pub wall_force_max: f64,
     /// Largest normal force on any pin since the start, N.
@@ -298,11 +297,11 @@ impl Rotor {
             pin_impulse: std::array::from_fn(|i| self.integ.impulse[1 + i]),
             pin_slips: std::array::from_fn(|i| self.integ.slips[1 + i]),
             pin_overload: std::array::from_fn(|i| self.integ.overload[1 + i]),
-            pin_overload_span: std::array::from_fn(|i| self.integ.overload_span[1 + i]),
             work_in: q[7],
             wall_contact_time: self.integ.contact_time[0],
             pin_contact_time: self.integ.contact_time[1..].iter().sum(),
             r_max: self.integ.r_max,
+            whirl_travel: self.integ.whirl_travel,
             wall_force_max: self.integ.force_max[0],
             pin_force_max,
             pin_pressure_max: self.params.hertz.peak_pressure(pin_force_max, self.params.r_disc),

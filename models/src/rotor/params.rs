@@ -147,6 +147,10 @@ pub struct RotorParams {
     pub drive_gain: f64,
     /// `drive.torque_max`: speed-mode torque limit, N m.
     pub drive_torque_max: f64,
+    /// `drive.torque_ratio`: torque mode, a drive torque of this many T_min ([`RotorParams::t_min`])
+    /// added to the input `drive.torque`, so that a study can state the drive relative to the
+    /// run-up's minimum whatever the unbalance and inertia (0: the input alone).
+    pub drive_torque_ratio: f64,
     /// `rtol`: relative tolerance of the integrator.
     pub rtol: f64,
     /// `atol`: absolute tolerance on x, y in m; the other states use it scaled (see integrator/mod.rs, `ATOL_SCALE`).
@@ -201,6 +205,7 @@ impl Default for RotorParams {
             drive_mode: DriveMode::Torque,
             drive_gain: 0.05,
             drive_torque_max: 0.05,
+            drive_torque_ratio: 0.0,
             rtol: 1e-8,
             atol: 1e-11,
             q0: [0.0; 6],
@@ -275,6 +280,7 @@ impl RotorParams {
     pub const V_REG: Param = Param::new("v_reg", "m/s", Bounds::POSITIVE);
     pub const DRIVE_GAIN: Param = Param::new("drive.gain", "N.m.s/rad", Bounds::NON_NEGATIVE);
     pub const DRIVE_TORQUE_MAX: Param = Param::new("drive.torque_max", "N.m", Bounds::NON_NEGATIVE);
+    pub const DRIVE_TORQUE_RATIO: Param = Param::new("drive.torque_ratio", "1", Bounds::closed(-1e6, 1e6));
     pub const RTOL: Param = Param::new("rtol", "1", Bounds::closed(1e-13, 1e-2));
     pub const ATOL: Param = Param::new("atol", "1", Bounds::closed(1e-20, 1e-3));
     /// `x0, y0, theta0, vx0, vy0, omega0`; (x0, y0) also within R_b (checked in `validate`).
@@ -316,6 +322,7 @@ impl RotorParams {
         Self::V_REG.check(self.v_reg)?;
         Self::DRIVE_GAIN.check(self.drive_gain)?;
         Self::DRIVE_TORQUE_MAX.check(self.drive_torque_max)?;
+        Self::DRIVE_TORQUE_RATIO.check(self.drive_torque_ratio)?;
         Self::RTOL.check(self.rtol)?;
         Self::ATOL.check(self.atol)?;
         for (p, &v) in Self::Q0.iter().zip(&self.q0) {

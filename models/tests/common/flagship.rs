@@ -58,8 +58,6 @@ impl Loop {
         let pi = PinInputs {
             command: self.ctl.outputs().command,
             force: o.pin_force_peak,
-            overload_from: o.pin_overload_span.map(|s| s.0),
-            overload_to: o.pin_overload_span.map(|s| s.1),
             // Counts stay far below i64::MAX: one slip needs an impact.
             slips: o.pin_slips.map(|n| n as i64),
             ..Default::default()

@@ -12,10 +12,11 @@
 //! steps go past the point too: 11 % fewer instructions on 32 S11 run-ups.
 //! The ODE is the one the held inputs define, so this is the solution a step ending on the point
 //! would have given, to the tolerance; inputs that change drop the step, and the integration goes
-//! on from the state at the point. The accounts need only r_max there (no contact is active):
-//! the step's largest radius is found once and counted when the point passes it.
+//! on from the state at the point. The accounts need only r_max and the whirl travel there (no
+//! contact is active): the step's largest radius is found once and counted when the point
+//! passes it, and the travel is added from point to point.
 
-use super::diagnostics::golden_max;
+use super::diagnostics::{golden_max, whirl_travel};
 use super::trial::{dp_eval, Dense, Trial};
 use super::{Integrator, Y};
 use serde::{Deserialize, Serialize};
@@ -71,11 +72,20 @@ impl Ahead {
         std::array::from_fn(|i| dp_eval(&self.rcont, s, i))
     }
 
+    /// The whirl angle travelled along the step from where the last call left it to `s`.
+    fn travel_to(&self, s: f64, q: &Y) -> f64 {
+        whirl_travel(&self.y_at, q, |u| {
+            let p = self.at(self.s_at + u * (s - self.s_at));
+            (p[0], p[1], p[0] * p[4] - p[1] * p[3])
+        })
+    }
+
     /// Move along the step to `t_end` (inside it), raising `r_max` to the largest radius on the
-    /// way.
-    fn read(&mut self, r_max: &mut f64, t: &mut f64, y: &mut Y, t_end: f64) {
+    /// way and adding the whirl angle travelled.
+    fn read(&mut self, (r_max, travel): (&mut f64, &mut f64), t: &mut f64, y: &mut Y, t_end: f64) {
         let s = (t_end - self.t0) / self.h;
         let q = self.at(s);
+        *travel += self.travel_to(s, &q);
         let mut m = *r_max * *r_max;
         m = m.max(r2(&q));
         if let Some((sp, v)) = self.peak {
@@ -140,7 +150,7 @@ impl Integrator {
         if v0 > 0.0 && v1 < 0.0 {
             a.peak = Some(golden_max(|s| r2(&a.at(s))));
         }
-        a.read(&mut self.r_max, t, y, t_end);
+        a.read((&mut self.r_max, &mut self.whirl_travel), t, y, t_end);
         self.ahead = Some(a);
     }
 
@@ -154,7 +164,7 @@ impl Integrator {
             return Resumed::No;
         }
         if t_end < a.t0 + a.h * (1.0 - super::END_ROUND) {
-            a.read(&mut self.r_max, t, y, t_end);
+            a.read((&mut self.r_max, &mut self.whirl_travel), t, y, t_end);
             return Resumed::Done;
         }
         // The rest of the step: its end and any maximum after the last point.
@@ -165,6 +175,7 @@ impl Integrator {
             }
         }
         self.r_max = m.sqrt();
+        self.whirl_travel += a.travel_to(1.0, &a.y1);
         // A call that ends within rounding of the step's end (on either side) ends there.
         let t1 = a.t0 + a.h;
         *t = if t_end - t1 <= super::END_ROUND * a.h { t_end } else { t1 };

@@ -1,5 +1,6 @@
 //! What the integrator reports beyond the state: the solver counters ([`SolverStats`]) and the
-//! running accounts over the accepted steps (largest radius, largest normal force and time in
+//! running accounts over the accepted steps (largest radius, whirl angle travelled, largest
+//! normal force and time in
 //! contact per contact), taken on the dense output so that they do not depend on where
 //! communication points cut the steps.
 
@@ -39,13 +40,12 @@ pub struct SolverStats {
 }
 
 impl Integrator {
-    /// Running accounts over one accepted step from `y0` at `t0` (derivative `f0`) to `t1`, with the
+    /// Running accounts over one accepted step from `y0` (derivative `f0`), dt long, with the
     /// contact set `self.active` throughout (steps end at every located onset and release).
     /// Contact times add dt. The maxima of r and of each active contact's normal force are those
     /// of the step's dense output, not only of its ends ([`step_max`]), so they do not depend on
     /// where communication points cut the steps.
-    pub(super) fn accumulate(&mut self, plant: &Plant, (t0, y0, f0): (f64, &Y, &Y), tr: &Trial, t1: f64) {
-        let dt = t1 - t0;
+    pub(super) fn accumulate(&mut self, plant: &Plant, y0: &Y, f0: &Y, tr: &Trial, dt: f64) {
         let (y1, f1) = (&tr.y1, &tr.f1);
         let at = |s: f64| -> Y {
             // x, y, vx, vy are all the radius and the normal forces need.
@@ -58,6 +58,10 @@ impl Integrator {
             x * x + y * y
         };
         self.r_max = step_max(self.r_max * self.r_max, dt, r2(y0), r2(y1), dense_r2).sqrt();
+        self.whirl_travel += whirl_travel(y0, y1, |s| {
+            let q = at(s);
+            (q[0], q[1], q[0] * q[4] - q[1] * q[3])
+        });
         for j in 0..NC {
             if self.active[j] {
                 self.contact_time[j] += dt;
@@ -71,9 +75,9 @@ impl Integrator {
                 // and its time above the load its motor can push.
                 let law = plant.slip_law();
                 let threshold = if j > 0 { law.force } else { 0.0 };
-                self.impulse_now[j] += excess_integral(dt, threshold, &force);
+                self.impulse_now[j] += excess_integral(dt, threshold, force);
                 if j > 0 {
-                    self.overload_account(j, (t0, t1), pieces_above(&|s| force(s) - law.stall));
+                    self.overload[j] += time_above(dt, law.stall, force);
                 }
             }
         }
@@ -96,19 +100,35 @@ pub(super) fn excess_integral(dt: f64, threshold: f64, g: impl Fn(f64) -> f64) -
     dt * pieces_above(&p).iter().map(|&(a, b)| piece(a, b)).sum::<f64>()
 }
 
-impl Integrator {
-    /// Pin contact `j`'s time above its stall load over the step from `t0` to `t1`, given as
-    /// the `pieces` of the step (s in [0, 1]) where it was: its running total, and its latest
-    /// interval, continued when a piece starts where the last one ended.
-    fn overload_account(&mut self, j: usize, (t0, t1): (f64, f64), pieces: Vec<(f64, f64)>) {
-        let dt = t1 - t0;
-        for (a, b) in pieces {
-            self.overload[j] += (b - a) * dt;
-            let (from, to) = (t0 + a * dt, if b == 1.0 { t1 } else { t0 + b * dt });
-            let span = &mut self.overload_span[j];
-            *span = if a == 0.0 && span.1 == t0 { (span.0, to) } else { (from, to) };
+/// The time over a step of length `dt` during which g(s) > `threshold` (a pin's load above what
+/// its motor can push).
+pub(super) fn time_above(dt: f64, threshold: f64, g: impl Fn(f64) -> f64) -> f64 {
+    dt * pieces_above(&|s| g(s) - threshold).iter().map(|&(a, b)| b - a).sum::<f64>()
+}
+
+/// The whirl angle travelled over a step from `y0` to `y1`, either way: the angle between the
+/// end positions where the whirl rate (x v_y - y v_x) / r^2 keeps its sign, else split where it
+/// changes, found by bisection on the dense output `q(s)` = (x, y, x v_y - y v_x). A step turns
+/// the disc centre by less than half a turn (steps of at most 10 ms against whirls slower than
+/// 50 Hz), so the angle between the ends is the angle travelled.
+pub(super) fn whirl_travel(y0: &Y, y1: &Y, q: impl Fn(f64) -> (f64, f64, f64)) -> f64 {
+    let turn = |a: (f64, f64), b: (f64, f64)| (a.0 * b.1 - a.1 * b.0).atan2(a.0 * b.0 + a.1 * b.1).abs();
+    let (p0, p1) = ((y0[0], y0[1]), (y1[0], y1[1]));
+    let (w0, w1) = (y0[0] * y0[4] - y0[1] * y0[3], y1[0] * y1[4] - y1[1] * y1[3]);
+    if (w0 > 0.0) == (w1 > 0.0) {
+        return turn(p0, p1);
+    }
+    let (mut lo, mut hi) = (0.0, 1.0);
+    while hi - lo > 1e-12 {
+        let mid = 0.5 * (lo + hi);
+        if (q(mid).2 > 0.0) == (w0 > 0.0) {
+            lo = mid;
+        } else {
+            hi = mid;
         }
     }
+    let (x, y, _) = q(0.5 * (lo + hi));
+    turn(p0, (x, y)) + turn((x, y), p1)
 }
 
 /// The pieces of [0, 1] where p > 0: sign changes are found on 8 sub-intervals, then by
@@ -192,7 +212,24 @@ pub(super) fn golden_max(g: impl Fn(f64) -> f64) -> (f64, f64) {
 
 #[cfg(test)]
 mod tests {
-    use super::{excess_integral, pieces_above};
+    use super::{excess_integral, pieces_above, whirl_travel};
+
+    /// A centre on the unit circle that turns forward by 0.3 rad and back again, phi(s) =
+    /// 0.3 sin(pi s): it travels 0.6 rad though it ends where it started.
+    #[test]
+    fn whirl_travel_counts_a_turn_and_its_return() {
+        let phi = |s: f64| 0.3 * (std::f64::consts::PI * s).sin();
+        let rate = |s: f64| 0.3 * std::f64::consts::PI * (std::f64::consts::PI * s).cos();
+        // x v_y - y v_x = r^2 phi' on the unit circle.
+        let y_at = |s: f64| {
+            let (p, w) = (phi(s), rate(s));
+            [p.cos(), p.sin(), 0.0, -p.sin() * w, p.cos() * w, 0.0, 0.0, 0.0]
+        };
+        let q = |s: f64| (phi(s).cos(), phi(s).sin(), rate(s));
+        assert!((whirl_travel(&y_at(0.0), &y_at(1.0), q) - 0.6).abs() < 1e-9);
+        // No change of direction: the angle between the ends.
+        assert!((whirl_travel(&y_at(0.0), &y_at(0.5), q) - 0.3).abs() < 1e-12);
+    }
 
     /// A parabola above the threshold between its two roots, 0.5 -/+ sqrt(0.25 - c / 4)
     /// for g = 4 s (1 - s) and threshold c.

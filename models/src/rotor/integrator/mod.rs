@@ -181,11 +181,11 @@ pub(crate) struct Integrator {
     /// Time each pin's normal force spent above its stall load since the start, s (the
     /// wall's entry is unused).
     pub overload: [f64; NC],
-    /// Each pin's latest interval with its normal force above its stall load, (from, to) in s
-    /// (to: now while it lasts; (-1, -1) before the first).
-    pub overload_span: [(f64, f64); NC],
     /// Largest radius |r_B| since the start, m.
     pub r_max: f64,
+    /// Whirl angle the disc centre has travelled about the bearing centre since the start, in
+    /// either direction, rad (see [`Integrator::accumulate`]).
+    pub whirl_travel: f64,
     /// Time of the first wall onset, s (-1 before it).
     pub first_wall: f64,
     pub stats: SolverStats,
@@ -206,7 +206,8 @@ impl Integrator {
     /// `r_b` (the bearing radius) bounds the radius and every penetration: the disc's centre
     /// cannot leave the bearing, and a larger value would overflow the outputs derived from it.
     pub(crate) fn validate(&self, r_b: f64) -> Result<(), String> {
-        let scalars = [self.h, self.fac_old, self.err_old, self.h_old, self.free_time, self.r_max];
+        let scalars =
+            [self.h, self.fac_old, self.err_old, self.h_old, self.free_time, self.r_max, self.whirl_travel];
         let accounts = [
             &self.peak,
             &self.contact_time,
@@ -217,8 +218,7 @@ impl Integrator {
         ];
         let non_negative = scalars.iter().chain(accounts.into_iter().flatten()).all(|v| v.is_finite() && *v >= 0.0)
             // A pin stepping in on a receding disc starts a contact at a negative rate.
-            && self.memory.onset_speed.iter().chain([&self.first_wall]).all(|v| v.is_finite())
-            && self.overload_span.iter().all(|&(a, b)| a.is_finite() && b.is_finite() && a <= b);
+            && self.memory.onset_speed.iter().chain([&self.first_wall]).all(|v| v.is_finite());
         if !non_negative {
             return Err(
                 "rotor: the integrator's state holds a negative or non-finite step, factor or account".into(),
@@ -276,8 +276,8 @@ impl Default for Integrator {
             impulse: [0.0; NC],
             slips: [0; NC],
             overload: [0.0; NC],
-            overload_span: [(-1.0, -1.0); NC],
             r_max: 0.0,
+            whirl_travel: 0.0,
             first_wall: -1.0,
             stats: SolverStats::default(),
             max_steps: DEFAULT_MAX_STEPS,
@@ -505,7 +505,7 @@ impl Integrator {
             }
             let t0 = *t;
             *t = if to_end { t_end } else { *t + h };
-            self.accumulate(plant, (t0, y, &f0), &tr, *t);
+            self.accumulate(plant, y, &f0, &tr, *t - t0);
             *y = tr.y1;
             f0 = tr.f1;
             a0 = Angle { theta: y[2], s: tr.sc1.0, c: tr.sc1.1 };
