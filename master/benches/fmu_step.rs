@@ -13,6 +13,7 @@
 //! - `pins_insert`: command = 1 from t = 0 (stepper pulses at 100 Hz, no load);
 //! - `controller_runup`: x, y, theta, omega of a synthetic run-up (Hall edges, moving average);
 //! - `dahlquist`: the trivial FMU (the floor: an empty step through a function pointer).
+#![allow(missing_docs)] // criterion_group! defines an undocumented public function
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use master::instance::{Fmu, Instance, InstanceOptions};

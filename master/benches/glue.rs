@@ -6,6 +6,7 @@
 //! state machine, the reference checks, the FMI 3.0 `nValues` check and `fmi3DoStep`'s outputs.
 //! The two run interleaved in every sample (see `bench`), and the ratio is printed.
 //! `cargo bench -p master --bench glue`.
+#![allow(missing_docs)] // criterion_group! defines an undocumented public function
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use master::instance::{Fmu, Instance, InstanceOptions};

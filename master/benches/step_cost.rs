@@ -11,6 +11,7 @@
 //! - `instance_get_real`: one fmi2GetReal of one value through the wrapper.
 //!
 //! Master overhead per step, one FMU = system_1fmu - instance_do_step - instance_get_real.
+#![allow(missing_docs)] // criterion_group! defines an undocumented public function
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use master::instance::{Fmu, Instance, InstanceOptions};

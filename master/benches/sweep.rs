@@ -4,6 +4,7 @@
 //! 10th point, the summary JSON) plus the sweep table. `cargo bench -p master --bench sweep`.
 //! Needs target/fmu/rotor.fmu (`cargo xtask pack`); skipped if it is absent.
 //! Speed-up = time(jobs 1) / time(jobs 2); the ideal on this 2-core machine is 2.
+#![allow(missing_docs)] // criterion_group! defines an undocumented public function
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use master::study::Study;

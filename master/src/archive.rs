@@ -17,7 +17,9 @@ use std::path::{Component, Path, PathBuf};
 /// Bounds on what one archive may unpack to.
 #[derive(Debug, Clone, Copy)]
 pub struct Limits {
+    /// Bytes of all entries, uncompressed (a zip bomb stops here).
     pub max_total_bytes: u64,
+    /// Entries in the archive.
     pub max_entries: usize,
     /// `modelDescription.xml` is read into memory: bound it separately.
     pub max_model_description_bytes: u64,
@@ -32,7 +34,9 @@ impl Default for Limits {
 /// What an unpack wrote.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Unpacked {
+    /// Files written.
     pub files: usize,
+    /// Bytes written.
     pub bytes: u64,
 }
 
@@ -51,7 +55,7 @@ fn open(path: &Path) -> Result<zip::ZipArchive<fs::File>> {
 }
 
 /// The relative path an entry name stands for, or why it is refused.
-pub fn safe_entry_path(name: &str) -> std::result::Result<PathBuf, String> {
+pub(crate) fn safe_entry_path(name: &str) -> std::result::Result<PathBuf, String> {
     if name.is_empty() {
         return Err("empty entry name".into());
     }

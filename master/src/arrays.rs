@@ -8,7 +8,7 @@ use crate::model_description::{ModelDescription, ScalarVariable, Value};
 
 /// Sets `parameters` (variable index, value) on `inst`: scalars one by one, each array once
 /// with every value, where it is first named.
-pub fn set_parameters(
+pub(crate) fn set_parameters(
     inst: &mut Instance,
     md: &ModelDescription,
     parameters: &[(usize, Value)],
@@ -32,7 +32,7 @@ pub fn set_parameters(
 }
 
 /// The elements of the array `array`, in order.
-pub fn elements_of<'a>(md: &'a ModelDescription, array: &str) -> Vec<&'a ScalarVariable> {
+pub(crate) fn elements_of<'a>(md: &'a ModelDescription, array: &str) -> Vec<&'a ScalarVariable> {
     let mut out: Vec<&ScalarVariable> =
         md.variables.iter().filter(|v| v.element.as_ref().is_some_and(|e| e.array == array)).collect();
     out.sort_by_key(|v| v.offset());

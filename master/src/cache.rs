@@ -22,6 +22,7 @@ pub struct UnpackCache {
 }
 
 impl UnpackCache {
+    /// An empty cache in a fresh scratch folder.
     pub fn new() -> Result<UnpackCache> {
         let dir = crate::output::scratch_dir("cache")?;
         Ok(UnpackCache { dir, trees: Default::default() })
@@ -82,6 +83,7 @@ pub struct KeptFmus {
 }
 
 impl KeptFmus {
+    /// None kept yet, in a fresh scratch folder.
     pub fn new() -> Result<KeptFmus> {
         let dir = crate::output::scratch_dir("kept")?;
         Ok(KeptFmus { dir: Arc::new(dir), map: Default::default() })
@@ -92,6 +94,7 @@ impl KeptFmus {
         self.map.lock().map_or(0, |m| m.0.len())
     }
 
+    /// Whether no FMU is kept.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }

@@ -21,6 +21,7 @@ use toml::Spanned;
 pub struct Assignment {
     /// `instance.variable`.
     pub name: Located<String>,
+    /// The value, as written.
     pub value: Located<toml::Value>,
 }
 
@@ -28,12 +29,14 @@ pub struct Assignment {
 pub const POINT: &str = "point";
 
 /// The most cases one sweep may have (any mode).
-pub const MAX_CASES: usize = 1_000_000;
+pub(crate) const MAX_CASES: usize = 1_000_000;
 
 /// One case of a sweep: a name and the values it sets on top of the base study.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Case {
+    /// Its name: the column `name` of the sweep table and its folder.
     pub name: String,
+    /// What it sets, in file order.
     pub values: Vec<Assignment>,
 }
 
@@ -62,9 +65,11 @@ struct RawCase {
 /// A random variable of an ensemble.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RandomVar {
+    /// `instance.variable`.
     pub name: Located<String>,
+    /// What it is drawn from.
     pub dist: Distribution,
-    /// The value a `perturb` is added to (see [`Sweep::bind_bases`]).
+    /// The value a `perturb` is added to (see `Sweep::bind_bases`).
     pub base: Option<f64>,
 }
 
@@ -306,6 +311,7 @@ impl Sweep {
         self.len
     }
 
+    /// Whether the sweep has no case.
     pub fn is_empty(&self) -> bool {
         self.len == 0
     }
@@ -318,6 +324,7 @@ impl Sweep {
         }
     }
 
+    /// The seed of the random design (`[sweep] seed`).
     pub fn seed(&self) -> u64 {
         self.seed
     }
@@ -361,7 +368,7 @@ impl Sweep {
     }
 
     /// Every variable a case may set, in the order of `sweep.csv`'s value columns.
-    pub fn value_columns(&self) -> Vec<String> {
+    pub(crate) fn value_columns(&self) -> Vec<String> {
         let mut cols: Vec<String> = self.grid.iter().map(|(n, _)| n.value.clone()).collect();
         if matches!(&self.kind, Kind::Random { points, .. } if !points.is_empty()) {
             // An ensemble at named points: the point is a column of its own (the grouping of
@@ -386,7 +393,7 @@ impl Sweep {
 
     /// Every distinct (name, value) a case can set, except the random draws: checked once
     /// against the FMUs before any case runs.
-    pub fn fixed_assignments(&self) -> Vec<Assignment> {
+    pub(crate) fn fixed_assignments(&self) -> Vec<Assignment> {
         let mut out: Vec<Assignment> = self
             .grid
             .iter()
@@ -400,7 +407,7 @@ impl Sweep {
 
     /// Sets the base values that `perturb` variables are drawn around; `base` gives a
     /// variable's value in the study (its parameter, else the FMU's start value).
-    pub fn bind_bases(&mut self, base: impl Fn(&str) -> Option<f64>, file: &Path) -> Result<()> {
+    pub(crate) fn bind_bases(&mut self, base: impl Fn(&str) -> Option<f64>, file: &Path) -> Result<()> {
         if let Kind::Random { vars, .. } = &mut self.kind {
             for v in vars.iter_mut().filter(|v| matches!(v.dist, Distribution::Perturb { .. })) {
                 v.base = Some(base(&v.name.value).ok_or_else(|| {

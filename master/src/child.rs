@@ -1,6 +1,6 @@
 //! The child's side of `--isolate` (`cosim run-case STUDY --index K --out DIR`): case k run in
 //! process into the sweep's folder, its progress and its table row printed on stdout for the
-//! parent ([`crate::isolate`]).
+//! parent (`isolate`).
 
 use crate::error::{Error, Result};
 use crate::output::{Manifest, STUDY_COPY};

@@ -39,6 +39,7 @@ pub struct ConvergeArgs {
 }
 
 impl ConvergeArgs {
+    /// The tolerance the arguments give.
     pub fn tolerance(&self) -> Tolerance {
         Tolerance { rtol: self.rtol, atol: self.atol }
     }
@@ -47,7 +48,9 @@ impl ConvergeArgs {
 /// What counts as converged without intervals.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Tolerance {
+    /// Relative tolerance of the difference to the finest step.
     pub rtol: f64,
+    /// Absolute tolerance of that difference.
     pub atol: f64,
 }
 
@@ -62,9 +65,11 @@ impl Default for Tolerance {
 pub struct Estimate {
     /// `mean`, `p` (probability) or `final` (an exact value).
     pub statistic: &'static str,
+    /// The estimate.
     pub value: f64,
     /// Its 95 % interval (`value` twice for an exact value).
     pub lo: f64,
+    /// Upper end of the 95 % interval.
     pub hi: f64,
 }
 
@@ -77,13 +82,19 @@ impl Estimate {
 /// A row of `convergence.csv`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Row {
+    /// The ensemble point (or the study, when it has none).
     pub point: String,
+    /// The output.
     pub output: String,
+    /// The communication step of this run.
     pub step: f64,
+    /// The statistic at this step.
     pub estimate: Estimate,
     /// Difference to the finest step's estimate, with its interval.
     pub diff: f64,
+    /// Lower end of the difference's interval.
     pub diff_lo: f64,
+    /// Upper end of the difference's interval.
     pub diff_hi: f64,
     /// `reference` (the finest step), `converged`, `not converged` or `n/a` (not finite).
     pub verdict: &'static str,
@@ -93,10 +104,13 @@ pub struct Row {
 
 /// The steps run and the comparison.
 pub struct Converged {
+    /// The folder of the whole comparison.
     pub out_dir: PathBuf,
     /// Each step's run, in decreasing step order.
     pub runs: Vec<(f64, StudyOutcome)>,
+    /// One row per point, output and step.
     pub rows: Vec<Row>,
+    /// `convergence.csv`.
     pub table: PathBuf,
 }
 
@@ -106,7 +120,7 @@ pub fn number(x: f64) -> String {
 }
 
 /// The folder of step `h` inside `out`: `step-H` with H as the shortest round-trip decimal.
-pub fn step_dir(out: &Path, h: f64) -> PathBuf {
+pub(crate) fn step_dir(out: &Path, h: f64) -> PathBuf {
     out.join(format!("step-{}", number(h)))
 }
 

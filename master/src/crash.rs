@@ -12,9 +12,9 @@ thread_local! {
 }
 
 /// Marks an FMU step in progress on this thread until dropped. `name` must outlive the guard.
-pub struct StepGuard(());
+pub(crate) struct StepGuard(());
 
-pub fn entering_step(name: &str, t: f64) -> StepGuard {
+pub(crate) fn entering_step(name: &str, t: f64) -> StepGuard {
     CURRENT.with(|c| c.set((name.as_ptr(), name.len(), t)));
     StepGuard(())
 }
@@ -62,7 +62,7 @@ fn put_time(t: f64) {
 }
 
 /// How the handler's line starts (the parent of an isolated case looks for it).
-pub const PREFIX: &str = "cosim: killed by signal ";
+pub(crate) const PREFIX: &str = "cosim: killed by signal ";
 
 extern "C" fn on_fatal_signal(sig: c_int) {
     let (p, n, t) = CURRENT.with(|c| c.get());

@@ -6,10 +6,13 @@ use std::path::PathBuf;
 /// A problem in a user's file (study or test cases), located by file, line and column.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FileError {
+    /// The file.
     pub file: PathBuf,
     /// 1-based; 0 when the position is unknown.
     pub line: usize,
+    /// 1-based; 0 when unknown.
     pub column: usize,
+    /// What is wrong.
     pub message: String,
     /// E.g. "did you mean `rotor.omega`?".
     pub hint: Option<String>,
@@ -32,8 +35,11 @@ impl fmt::Display for FileError {
 /// A message the FMU logged through the callback.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LogRecord {
+    /// The FMI status the message was logged with.
     pub status: String,
+    /// The FMU's category.
     pub category: String,
+    /// The text.
     pub message: String,
 }
 
@@ -46,11 +52,15 @@ impl fmt::Display for LogRecord {
 /// The FMU call that failed, with the FMU's own messages.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FmuCallError {
+    /// The instance's name in the study.
     pub instance: String,
+    /// The FMI function, e.g. `fmi2DoStep`.
     pub function: &'static str,
+    /// What it returned.
     pub status: String,
     /// Simulation time of the call, when the caller knows it.
     pub time: Option<f64>,
+    /// What the FMU logged before the failure.
     pub messages: Vec<LogRecord>,
 }
 
@@ -71,15 +81,19 @@ impl fmt::Display for FmuCallError {
     }
 }
 
+/// Every failure of the library, each with the context a user needs to act on it.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// Unsafe or unreadable `.fmu` archive.
+    #[allow(missing_docs)] // the fields are the file and the message
     #[error("{}: {message}", path.display())]
     Archive { path: PathBuf, message: String },
     /// Malformed or unsupported `modelDescription.xml`.
+    #[allow(missing_docs)] // the fields are the file, the XML line and the message
     #[error("{}: modelDescription.xml{}: {message}", path.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
     ModelDescription { path: PathBuf, line: Option<usize>, message: String },
     /// Platform binary missing, not loadable, or missing functions.
+    #[allow(missing_docs)] // the fields are the file and the message
     #[error("{}: {message}", path.display())]
     Binary { path: PathBuf, message: String },
     /// A user's file (study, test cases) is wrong.
@@ -98,21 +112,27 @@ pub enum Error {
     /// A failure of `cosim` itself (a poisoned lock, a state that cannot happen): a bug.
     #[error("internal error: {0}")]
     Internal(String),
+    /// Reading or writing a file failed: what was being done, and the OS error.
     #[error("{context}: {source}")]
     Io {
+        /// What was being done.
         context: String,
+        /// The OS error.
         #[source]
         source: std::io::Error,
     },
 }
 
+/// The library's result, [`Error`] by default.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 impl Error {
+    /// An [`Error::Io`]: what was being done, and the OS error.
     pub fn io(context: impl Into<String>, source: std::io::Error) -> Self {
         Error::Io { context: context.into(), source }
     }
 
+    /// An [`Error::File`]: a problem at `line:column` of `file` (0 when unknown).
     pub fn file(
         file: impl Into<PathBuf>,
         line: usize,
@@ -137,7 +157,7 @@ impl Error {
 }
 
 /// "did you mean `x`?" for the closest candidate, when one is reasonably close.
-pub fn suggest<'a>(wanted: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<String> {
+pub(crate) fn suggest<'a>(wanted: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<String> {
     let mut best: Option<(f64, &str)> = None;
     for c in candidates {
         let score = strsim::jaro_winkler(wanted, c);

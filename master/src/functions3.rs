@@ -6,7 +6,7 @@ use libloading::Library;
 
 /// The symbols an FMI 3.0 CS binary must export for this master to drive it.
 #[derive(Clone, Copy)]
-pub struct Functions3 {
+pub(crate) struct Functions3 {
     pub get_version: abi3::fmi3GetVersionTYPE,
     pub set_debug_logging: abi3::fmi3SetDebugLoggingTYPE,
     pub instantiate: abi3::fmi3InstantiateCoSimulationTYPE,
@@ -49,7 +49,7 @@ pub struct Functions3 {
 }
 
 /// The functions of `lib`, or the name of the first required one it lacks.
-pub fn resolve3(lib: &Library) -> std::result::Result<Functions3, &'static str> {
+pub(crate) fn resolve3(lib: &Library) -> std::result::Result<Functions3, &'static str> {
     macro_rules! req {
         ($name:literal) => {
             // SAFETY: the type is the standard's signature for this symbol (fmi3-abi's typedef).

@@ -21,7 +21,7 @@ use tempfile::TempDir;
 mod values3;
 
 /// The FMI 2.0 platform folder for this host.
-pub const PLATFORM: &str = if cfg!(target_os = "windows") {
+pub(crate) const PLATFORM: &str = if cfg!(target_os = "windows") {
     "win64"
 } else if cfg!(target_os = "macos") {
     "darwin64"
@@ -29,7 +29,7 @@ pub const PLATFORM: &str = if cfg!(target_os = "windows") {
     "linux64"
 };
 /// The FMI 3.0 platform tuple for this host (`<arch>-<sys>`).
-pub const PLATFORM3: &str = if cfg!(target_os = "windows") {
+pub(crate) const PLATFORM3: &str = if cfg!(target_os = "windows") {
     "x86_64-windows"
 } else if cfg!(target_os = "macos") {
     if cfg!(target_arch = "aarch64") {
@@ -43,7 +43,7 @@ pub const PLATFORM3: &str = if cfg!(target_os = "windows") {
     "x86_64-linux"
 };
 /// Shared-library suffix on this host.
-pub const LIB_SUFFIX: &str = if cfg!(target_os = "windows") {
+pub(crate) const LIB_SUFFIX: &str = if cfg!(target_os = "windows") {
     "dll"
 } else if cfg!(target_os = "macos") {
     "dylib"
@@ -106,11 +106,13 @@ enum Api {
 
 /// An unpacked FMU with its binary loaded. Shared by all instances made from it.
 pub struct Fmu {
+    /// Its `modelDescription.xml`.
     pub md: ModelDescription,
     /// The `.fmu` file it came from.
     pub archive: PathBuf,
     /// Where it is unpacked.
     pub dir: PathBuf,
+    /// The loaded platform binary.
     pub binary: PathBuf,
     /// Standard functions the binary does not export (empty for a complete FMU).
     pub missing_functions: Vec<&'static str>,
@@ -317,7 +319,7 @@ impl Fmu {
 
     /// The resources folder as the FMU's version wants it: FMI 2.0 a `file://` URI, FMI 3.0 a
     /// native path ending in the separator.
-    pub fn resource_location(&self) -> String {
+    pub(crate) fn resource_location(&self) -> String {
         if self.md.is_fmi3() {
             let abs = std::fs::canonicalize(&self.dir).unwrap_or_else(|_| self.dir.clone()).join("resources");
             format!("{}{}", abs.display(), std::path::MAIN_SEPARATOR)
@@ -327,7 +329,7 @@ impl Fmu {
     }
 
     /// `file://` URI of the resources folder, as fmpy passes it (absolute, percent-encoded).
-    pub fn resource_uri(&self) -> String {
+    pub(crate) fn resource_uri(&self) -> String {
         let p = self.dir.join("resources");
         let abs = std::fs::canonicalize(&self.dir).map(|d| d.join("resources")).unwrap_or(p);
         file_uri(&abs)
@@ -335,7 +337,7 @@ impl Fmu {
 }
 
 /// `file:///abs/path` with every byte outside the URI "unreserved" set and `/` percent-encoded.
-pub fn file_uri(path: &Path) -> String {
+pub(crate) fn file_uri(path: &Path) -> String {
     let s = path.to_string_lossy();
     let mut out = String::from("file://");
     if !s.starts_with('/') {
@@ -473,10 +475,13 @@ pub struct InstanceOptions {
 /// What a `fmi2DoStep` call came to (errors are `Err`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum StepOutcome {
+    /// The step completed.
     Done,
     /// `fmi2Discard`; `terminated` from `fmi2GetBooleanStatus(fmi2Terminated)`.
     Discarded {
+        /// The FMU asks to end the simulation.
         terminated: bool,
+        /// `fmi2LastSuccessfulTime`, when the FMU reports it.
         last_successful_time: Option<f64>,
     },
 }
@@ -525,6 +530,7 @@ impl std::fmt::Debug for Instance {
 }
 
 impl Instance {
+    /// Instantiates `fmu` as `name` (`fmi2Instantiate` or `fmi3InstantiateCoSimulation`).
     pub fn new(fmu: &Arc<Fmu>, name: &str, opts: InstanceOptions) -> Result<Instance> {
         let cname = CString::new(name)
             .map_err(|_| Error::Usage(format!("instance name `{name}` contains a NUL byte")))?;
@@ -629,14 +635,17 @@ impl Instance {
         Ok(inst)
     }
 
+    /// The instance's name in the study.
     pub fn name(&self) -> &str {
         &self.env.name
     }
 
+    /// The FMU it was made from.
     pub fn fmu(&self) -> &Arc<Fmu> {
         &self.fmu
     }
 
+    /// The FMU's model description.
     pub fn model_description(&self) -> &ModelDescription {
         &self.fmu.md
     }
@@ -647,7 +656,7 @@ impl Instance {
     }
 
     /// The FMU's latest log messages (up to 64), oldest first.
-    pub fn recent_messages(&self) -> Vec<LogRecord> {
+    pub(crate) fn recent_messages(&self) -> Vec<LogRecord> {
         self.env.records.lock().map(|r| r.iter().cloned().collect()).unwrap_or_default()
     }
 
@@ -712,7 +721,7 @@ impl Instance {
         self.error(function, name)
     }
 
-    pub fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Result<()> {
+    pub(crate) fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Result<()> {
         let function = self.name_of("fmi2SetDebugLogging", "fmi3SetDebugLogging");
         self.guard(function)?;
         let cats: Vec<CString> = categories
@@ -758,6 +767,7 @@ impl Instance {
         self.check("fmi2SetupExperiment", st)
     }
 
+    /// `fmi2EnterInitializationMode`, after `fmi2SetupExperiment`.
     pub fn enter_initialization_mode(&mut self) -> Result<()> {
         let function = self.name_of("fmi2EnterInitializationMode", "fmi3EnterInitializationMode");
         self.guard(function)?;
@@ -786,6 +796,7 @@ impl Instance {
         }
     }
 
+    /// `fmi2ExitInitializationMode`.
     pub fn exit_initialization_mode(&mut self) -> Result<()> {
         let function = self.name_of("fmi2ExitInitializationMode", "fmi3ExitInitializationMode");
         self.guard(function)?;
@@ -804,6 +815,7 @@ impl Instance {
         }
     }
 
+    /// `fmi2Terminate`.
     pub fn terminate(&mut self) -> Result<()> {
         let function = self.name_of("fmi2Terminate", "fmi3Terminate");
         self.guard(function)?;
@@ -822,6 +834,7 @@ impl Instance {
         }
     }
 
+    /// `fmi2Reset`: back to the instantiated state.
     pub fn reset(&mut self) -> Result<()> {
         let function = self.name_of("fmi2Reset", "fmi3Reset");
         if self.health == Health::Fatal {
@@ -853,6 +866,7 @@ impl Instance {
         Error::Usage(format!("{vrs} value references but room for {values} values"))
     }
 
+    /// `fmi2GetReal` of `vrs` into `out` (as long as `vrs`).
     #[inline]
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<()> {
         Self::lengths(vrs.len(), out.len())?;
@@ -875,6 +889,7 @@ impl Instance {
         }
     }
 
+    /// `fmi2GetInteger` of `vrs` into `out` (as long as `vrs`).
     #[inline]
     pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<()> {
         Self::lengths(vrs.len(), out.len())?;
@@ -926,7 +941,7 @@ impl Instance {
         }
     }
 
-    pub fn get_string(&mut self, vrs: &[u32]) -> Result<Vec<String>> {
+    pub(crate) fn get_string(&mut self, vrs: &[u32]) -> Result<Vec<String>> {
         let n = vrs.len();
         let mut ptrs: Vec<abi::fmi2String> = vec![std::ptr::null(); n];
         match &self.fmu.f {
@@ -950,6 +965,7 @@ impl Instance {
         Ok(ptrs.into_iter().map(|p| unsafe { cstr_opt(p) }.unwrap_or_default()).collect())
     }
 
+    /// `fmi2SetReal` of `values` to `vrs`.
     #[inline]
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<()> {
         Self::lengths(vrs.len(), values.len())?;
@@ -972,6 +988,7 @@ impl Instance {
         }
     }
 
+    /// `fmi2SetInteger` of `values` to `vrs`.
     #[inline]
     pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Result<()> {
         Self::lengths(vrs.len(), values.len())?;
@@ -994,6 +1011,7 @@ impl Instance {
         }
     }
 
+    /// `fmi2SetBoolean` of `values` (0 or 1) to `vrs`.
     #[inline]
     pub fn set_boolean(&mut self, vrs: &[u32], values: &[i32]) -> Result<()> {
         Self::lengths(vrs.len(), values.len())?;
@@ -1017,7 +1035,7 @@ impl Instance {
         }
     }
 
-    pub fn set_string(&mut self, vrs: &[u32], values: &[&str]) -> Result<()> {
+    pub(crate) fn set_string(&mut self, vrs: &[u32], values: &[&str]) -> Result<()> {
         Self::lengths(vrs.len(), values.len())?;
         let owned: Vec<CString> = values
             .iter()
@@ -1045,7 +1063,7 @@ impl Instance {
 
     /// Save the FMU's state as this instance's rollback point (`fmi2GetFMUstate`,
     /// `fmi3GetFMUState`), over the previous one.
-    pub fn save_state(&mut self) -> Result<()> {
+    pub(crate) fn save_state(&mut self) -> Result<()> {
         let (function, code) = match &self.fmu.f {
             Api::V2(f) => {
                 let get = f.get_fmu_state.ok_or_else(|| self.lacks("fmi2GetFMUstate"))?;
@@ -1064,7 +1082,7 @@ impl Instance {
     }
 
     /// Return the FMU to the state [`Instance::save_state`] saved.
-    pub fn restore_state(&mut self) -> Result<()> {
+    pub(crate) fn restore_state(&mut self) -> Result<()> {
         if self.saved.is_null() {
             return Err(Error::Usage(format!("{}: no saved FMU state to restore", self.env.name)));
         }
@@ -1092,7 +1110,7 @@ impl Instance {
 
     /// Reads `vrs` of C type `native`, scalars or whole FMI 3.0 arrays: Reals into `reals`, the
     /// others into `ints` (Booleans as 0 or 1), the slice used holding every value. Strings are
-    /// read by [`Instance::get_string`].
+    /// read by `Instance::get_string`.
     #[inline]
     pub fn read(&mut self, native: Native, vrs: &[u32], reals: &mut [f64], ints: &mut [i32]) -> Result<()> {
         if let Api::V3(_) = self.fmu.f {
@@ -1143,7 +1161,7 @@ impl Instance {
     }
 
     /// Writes one scalar variable; the value must already have the variable's kind. An array's
-    /// elements are set all at once, by [`Instance::set_array`].
+    /// elements are set all at once, by `Instance::set_array`.
     pub fn set(&mut self, var: &ScalarVariable, value: &Value) -> Result<()> {
         if let Some(e) = &var.element {
             return Err(Error::Usage(format!(
@@ -1156,7 +1174,7 @@ impl Instance {
 
     /// Writes every value of the array `elements` belongs to (or of one scalar), in row-major
     /// order: one value per element.
-    pub fn set_array(&mut self, elements: &[&ScalarVariable], values: &[Value]) -> Result<()> {
+    pub(crate) fn set_array(&mut self, elements: &[&ScalarVariable], values: &[Value]) -> Result<()> {
         match elements.first() {
             Some(first) => self.set_values(first, values),
             None => Ok(()),
@@ -1250,7 +1268,7 @@ impl Instance {
     }
 
     /// `fmi2GetBooleanStatus`; `None` when the FMU does not export it or refuses the kind.
-    pub fn boolean_status(&mut self, kind: abi::fmi2StatusKind) -> Result<Option<bool>> {
+    pub(crate) fn boolean_status(&mut self, kind: abi::fmi2StatusKind) -> Result<Option<bool>> {
         let Api::V2(Functions { get_boolean_status: Some(f), .. }) = &self.fmu.f else {
             return Ok(None);
         };
@@ -1262,7 +1280,7 @@ impl Instance {
     }
 
     /// `fmi2GetRealStatus`; `None` when not available.
-    pub fn real_status(&mut self, kind: abi::fmi2StatusKind) -> Option<f64> {
+    pub(crate) fn real_status(&mut self, kind: abi::fmi2StatusKind) -> Option<f64> {
         let Api::V2(Functions { get_real_status: Some(f), .. }) = &self.fmu.f else {
             return None;
         };

@@ -19,7 +19,7 @@ use std::time::{Duration, Instant};
 
 /// How long a child asked to stop (SIGTERM) may take before it is killed (SIGKILL): it stops
 /// at its next communication point, which a healthy FMU reaches in far less.
-pub const GRACE: Duration = Duration::from_secs(5);
+pub(crate) const GRACE: Duration = Duration::from_secs(5);
 
 /// How much of a child's stderr is kept: its last 64 KiB (the messages before a crash), so a
 /// chatty FMU cannot fill the parent's memory.

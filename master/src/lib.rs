@@ -3,48 +3,48 @@
 //! It knows nothing about any particular model: it unpacks FMUs safely ([`archive`]), reads
 //! their `modelDescription.xml` ([`model_description`]), loads their binaries ([`instance`]),
 //! builds a coupled system from a TOML study file ([`study`], [`system`]), steps it with
-//! Gauss-Seidel or Jacobi, records CSV ([`recorder`]) and a JSON summary ([`summary`]), runs
+//! Gauss-Seidel or Jacobi, records CSV (`recorder`) and a JSON summary ([`summary`]), runs
 //! sweeps and ensembles in parallel ([`cases`], [`sampling`], [`sweep`]) with their statistics
-//! and sensitivity indices ([`statistics`], [`sensitivity`]), and unit-tests one FMU alone
-//! ([`harness`]). Shared pieces: positions in the user's files ([`located`]), TOML values as FMI
-//! values ([`convert`]), FMI 3.0 arrays set whole ([`arrays`]), the stepping order ([`order`])
-//! and what a sweep keeps between its cases ([`cache`]).
+//! and sensitivity indices ([`statistics`], `sensitivity`), and unit-tests one FMU alone
+//! ([`harness`]). Shared pieces: positions in the user's files (`located`), TOML values as FMI
+//! values (`convert`), FMI 3.0 arrays set whole (`arrays`), the stepping order (`order`)
+//! and what a sweep keeps between its cases (`cache`).
 
 #![deny(clippy::undocumented_unsafe_blocks)]
 
-pub mod algorithm;
+pub(crate) mod algorithm;
 pub mod archive;
-pub mod arrays;
-pub mod cache;
-pub mod case_result;
+pub(crate) mod arrays;
+pub(crate) mod cache;
+pub(crate) mod case_result;
 pub mod cases;
 pub mod child;
 pub mod cli_args;
 pub mod converge;
-pub mod convert;
+pub(crate) mod convert;
 pub mod crash;
 pub mod error;
-pub mod functions3;
+pub(crate) mod functions3;
 pub mod instance;
-pub mod isolate;
+pub(crate) mod isolate;
 pub mod load;
-pub mod located;
+pub(crate) mod located;
 pub mod merge;
 pub mod model_description;
-pub mod order;
+pub(crate) mod order;
 pub mod output;
 
 pub use error::{Error, Result};
 pub mod harness;
-pub mod recorder;
+pub(crate) mod recorder;
 pub mod sampling;
-pub mod sensitivity;
+pub(crate) mod sensitivity;
 pub mod signal;
 pub mod ssp;
 pub mod statistics;
 pub mod study;
 pub mod summary;
 pub mod sweep;
-pub mod sweep_table;
+pub(crate) mod sweep_table;
 pub mod system;
-pub mod user_file;
+pub(crate) mod user_file;

@@ -9,8 +9,11 @@ use std::path::Path;
 /// A name or value with its position in the study file.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Located<T> {
+    /// The name or value.
     pub value: T,
+    /// 1-based line.
     pub line: usize,
+    /// 1-based column.
     pub column: usize,
 }
 

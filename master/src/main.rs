@@ -143,7 +143,7 @@ enum Command {
         /// Apply only the parameter sets of this name.
         #[arg(long)]
         parameter_set: Option<String>,
-        /// Output folder (default: results/<SSP file stem>).
+        /// Output folder (default: `results/<SSP file stem>`).
         #[arg(long)]
         out: Option<PathBuf>,
         /// Empty an output folder that holds another study's results, instead of refusing it.
@@ -181,7 +181,7 @@ enum Command {
         /// Record every Nth communication point (and the last).
         #[arg(long)]
         every: Option<u64>,
-        /// Output folder (default: results/<FMU file stem>).
+        /// Output folder (default: `results/<FMU file stem>`).
         #[arg(long)]
         out: Option<PathBuf>,
         /// Turn on the FMU's own debug logging (loggingOn = true).

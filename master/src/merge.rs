@@ -11,11 +11,16 @@ use crate::sweep_table::{is_final, read_table, Aggregates, Header, TableWriter, 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+/// What [`merge`] wrote.
 #[derive(Debug)]
 pub struct Merged {
+    /// The merged sweep table.
     pub table: PathBuf,
+    /// `statistics.csv`, for an ensemble.
     pub statistics: Option<PathBuf>,
+    /// `sensitivity.csv`, for a Sobol' ensemble.
     pub sensitivity: Option<PathBuf>,
+    /// The cases in the merged table.
     pub cases: usize,
     /// Cases whose row says `failed` or `crashed` (final, but not results).
     pub failed: Vec<usize>,

@@ -13,18 +13,22 @@ use std::collections::BTreeMap;
 use std::fs::File;
 use std::path::{Path, PathBuf};
 
+/// The manifest's file name in an output folder.
 pub const MANIFEST: &str = "manifest.json";
+/// The copy of the study file in an output folder (what `--resume` and `merge` read back).
 pub const STUDY_COPY: &str = "study.toml";
 const LOCK: &str = ".cosim.lock";
 
 /// What produced a folder's results.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Manifest {
+    /// The study's name.
     pub study: String,
     /// SHA-256 of the study file's text.
     pub study_sha256: String,
     /// Instance name -> SHA-256 of its `.fmu`.
     pub fmus: BTreeMap<String, String>,
+    /// The number of cases.
     pub cases: usize,
     /// The master that ran it (`cosim` version).
     pub tool: String,
@@ -33,6 +37,7 @@ pub struct Manifest {
 }
 
 impl Manifest {
+    /// The manifest of a run of `study` from `study_file`, hashing its text and FMUs.
     pub fn new(
         study: &str,
         study_file: &Path,
@@ -56,6 +61,7 @@ impl Manifest {
         })
     }
 
+    /// The manifest in `dir`, if there is one.
     pub fn read(dir: &Path) -> Result<Option<Manifest>> {
         let p = dir.join(MANIFEST);
         match std::fs::read_to_string(&p) {
@@ -99,7 +105,7 @@ fn hex(bytes: &[u8]) -> String {
 
 /// An output folder opened for writing: locked until dropped.
 #[derive(Debug)]
-pub struct OutputDir {
+pub(crate) struct OutputDir {
     pub path: PathBuf,
     _lock: File,
 }
@@ -193,7 +199,7 @@ fn foreign_entries(dir: &Path) -> Result<Option<String>> {
 
 /// Why `--force` must not empty `dir`: it is or holds `/`, `$HOME`, the current folder or one
 /// of `inputs`; emptying it would take what the run needs, or a user's files.
-pub fn refuse_force_on(dir: &Path, inputs: &[PathBuf]) -> Result<()> {
+pub(crate) fn refuse_force_on(dir: &Path, inputs: &[PathBuf]) -> Result<()> {
     // A folder not there yet holds nothing.
     let Ok(d) = dir.canonicalize() else { return Ok(()) };
     let refuse = |what: String| {
@@ -227,7 +233,7 @@ pub fn refuse_force_on(dir: &Path, inputs: &[PathBuf]) -> Result<()> {
 }
 
 /// The sub-folder of a sweep's case files.
-pub const CASES: &str = "cases";
+pub(crate) const CASES: &str = "cases";
 
 /// Names a run of cosim writes at the top of its folder (also as `.NAME.part` while it writes
 /// them); and the shard tables and summaries `STEM-shard-I-of-N.EXT`.
@@ -313,7 +319,7 @@ fn entries(dir: &Path) -> Result<Vec<PathBuf>> {
 
 /// Opens `path` for writing, created and truncated, without following a symbolic link there
 /// (O_NOFOLLOW): a link planted in an output folder would send the write elsewhere.
-pub fn create_file(path: &Path) -> Result<File> {
+pub(crate) fn create_file(path: &Path) -> Result<File> {
     open_no_follow(path, true)
 }
 
@@ -336,7 +342,7 @@ fn open_no_follow(path: &Path, truncate: bool) -> Result<File> {
 
 /// The `cases` folder of a sweep in `dir`, created if needed; a symbolic link there is refused,
 /// since every case file would go where it leads.
-pub fn case_dir(dir: &Path) -> Result<PathBuf> {
+pub(crate) fn case_dir(dir: &Path) -> Result<PathBuf> {
     let d = dir.join(CASES);
     match d.symlink_metadata() {
         Ok(m) if m.file_type().is_symlink() => Err(Error::Usage(format!(
@@ -353,20 +359,20 @@ pub fn case_dir(dir: &Path) -> Result<PathBuf> {
 }
 
 /// The name a file is written under until it is whole: `.NAME.part` in the same folder.
-pub fn part_path(path: &Path) -> PathBuf {
+pub(crate) fn part_path(path: &Path) -> PathBuf {
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     path.with_file_name(format!(".{name}.part"))
 }
 
 /// Moves a finished `.part` file to its final name (atomic within a folder).
-pub fn publish(path: &Path) -> Result<()> {
+pub(crate) fn publish(path: &Path) -> Result<()> {
     let part = part_path(path);
     std::fs::rename(&part, path)
         .map_err(|e| Error::io(format!("renaming {} to {}", part.display(), path.display()), e))
 }
 
 /// Writes `bytes` to `path` through a `.part` file, so that `path` is whole or absent.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     use std::io::Write;
     let part = part_path(path);
     create_file(&part)?.write_all(bytes).map_err(|e| Error::io(format!("writing {}", part.display()), e))?;
@@ -375,7 +381,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 
 /// A temporary folder of this process: `cosim-<pid>-<kind>-XXXXXX` in TMPDIR, so that the ones
 /// a killed master leaves can be told from those of a master still running.
-pub fn scratch_dir(kind: &str) -> Result<tempfile::TempDir> {
+pub(crate) fn scratch_dir(kind: &str) -> Result<tempfile::TempDir> {
     tempfile::Builder::new()
         .prefix(&format!("cosim-{}-{kind}-", std::process::id()))
         .tempdir()
@@ -383,7 +389,7 @@ pub fn scratch_dir(kind: &str) -> Result<tempfile::TempDir> {
 }
 
 /// Removes the temporary folders of cosim processes that no longer exist; returns how many.
-pub fn sweep_stale_scratch() -> usize {
+pub(crate) fn sweep_stale_scratch() -> usize {
     let Ok(rd) = std::fs::read_dir(std::env::temp_dir()) else { return 0 };
     let mut removed = 0;
     for e in rd.flatten() {

@@ -13,41 +13,51 @@ use rand::{RngExt, SeedableRng};
 use statrs::distribution::{ContinuousCDF, Normal};
 
 /// The largest base sample count of a Sobol' design: `sobol_burley` indexes points with 16 bits.
-pub const SOBOL_MAX_SAMPLES: usize = 1 << 16;
+pub(crate) const SOBOL_MAX_SAMPLES: usize = 1 << 16;
 
 /// The most random variables of a Sobol' design: A and B take 2 k of sobol_burley's dimensions.
-pub const SOBOL_MAX_VARIABLES: usize = sobol_burley::NUM_DIMENSIONS as usize / 2;
+pub(crate) const SOBOL_MAX_VARIABLES: usize = sobol_burley::NUM_DIMENSIONS as usize / 2;
 
 /// The distribution of one swept variable (`[sweep.random]`).
 #[derive(Debug, Clone, PartialEq)]
 pub enum Distribution {
+    /// Uniform on [lo, hi].
     Uniform {
+        /// Lower bound.
         lo: f64,
+        /// Upper bound.
         hi: f64,
     },
     /// Optionally truncated to [min, max] (by the quantile of the truncated law, no rejection).
     Normal {
+        /// Mean.
         mean: f64,
+        /// Standard deviation.
         std: f64,
+        /// Lower truncation bound.
         min: Option<f64>,
+        /// Upper truncation bound.
         max: Option<f64>,
     },
     /// exp(N(mu, sigma)).
     LogNormal {
+        /// Mean of the logarithm.
         mu: f64,
+        /// Standard deviation of the logarithm.
         sigma: f64,
     },
     /// One of the listed values, each with probability 1/len.
     Choice(Vec<toml::Value>),
     /// The variable's own value plus a uniform perturbation in [-s, s].
     Perturb {
+        /// Half-width of the perturbation.
         s: f64,
     },
 }
 
 /// A value drawn from a [`Distribution`].
 #[derive(Debug, Clone, PartialEq)]
-pub enum Draw {
+pub(crate) enum Draw {
     Number(f64),
     /// A `choice`, as written in the study (integer, Boolean, string or float).
     Value(toml::Value),
@@ -58,7 +68,7 @@ pub enum Draw {
 impl Distribution {
     /// Parses `{ uniform = [a, b] }`, `{ normal = [m, s], min = .., max = .. }`,
     /// `{ lognormal = [mu, sigma] }`, `{ choice = [..] }` or `{ perturb = s }`.
-    pub fn from_toml(v: &toml::Value) -> std::result::Result<Distribution, String> {
+    pub(crate) fn from_toml(v: &toml::Value) -> std::result::Result<Distribution, String> {
         const FORMS: &str = "{ uniform = [a, b] }, { normal = [mean, std] } (optional min, max), \
                              { lognormal = [mu, sigma] }, { choice = [v1, v2, ...] } or { perturb = s }";
         let t = v.as_table().ok_or_else(|| format!("a distribution is a table: {FORMS}"))?;
@@ -161,7 +171,7 @@ impl Distribution {
     }
 
     /// The value at unit sample `u` in (0, 1): the quantile function.
-    pub fn quantile(&self, u: f64) -> Draw {
+    pub(crate) fn quantile(&self, u: f64) -> Draw {
         match self {
             Distribution::Uniform { lo, hi } => Draw::Number(lo + (hi - lo) * u),
             Distribution::Normal { mean, std, min, max } => {
@@ -186,7 +196,9 @@ impl Distribution {
 /// How the unit samples of an ensemble are laid out.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Design {
+    /// Independent uniform draws.
     MonteCarlo,
+    /// One draw in each of `n` equal strata per variable, the strata paired at random.
     LatinHypercube,
     /// Saltelli's scheme: per base sample j, the rows A_j, AB_j^(1..k), B_j (k + 2 runs), in
     /// the order SALib's `saltelli`/`sobol` sampler writes them without second-order terms.
@@ -195,7 +207,7 @@ pub enum Design {
 
 impl Design {
     /// Runs per base sample for `k` variables.
-    pub fn runs_per_sample(self, k: usize) -> usize {
+    pub(crate) fn runs_per_sample(self, k: usize) -> usize {
         match self {
             Design::Sobol => k + 2,
             _ => 1,
@@ -205,7 +217,7 @@ impl Design {
 
 /// The unit-hypercube points of one ensemble: `samples` base samples of `dims` variables.
 #[derive(Debug, Clone)]
-pub struct Sampler {
+pub(crate) struct Sampler {
     design: Design,
     samples: usize,
     dims: usize,

@@ -12,38 +12,54 @@ use std::path::Path;
 /// A signal of time.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Signal {
+    /// The same value at every time.
     Constant(f64),
     /// `before` until `time`, then `after`.
     Step {
+        /// When the step happens.
         time: f64,
+        /// Value before it.
         before: f64,
+        /// Value from it on.
         after: f64,
     },
     /// `offset` until `start`, then rising with `slope`, held after `stop` (if any).
     Ramp {
+        /// When the ramp starts.
         start: f64,
+        /// Rise per second.
         slope: f64,
+        /// Value before the start.
         offset: f64,
+        /// When the ramp holds its value.
         stop: Option<f64>,
     },
     /// `offset + amplitude` on `[start, start + width)`, else `offset`; repeated every `period`
     /// when one is given.
     Pulse {
+        /// Start of the first pulse.
         start: f64,
+        /// Duration of a pulse.
         width: f64,
+        /// Height of a pulse over `offset`.
         amplitude: f64,
+        /// Value between pulses.
         offset: f64,
+        /// Time between pulse starts (`None`: a single pulse).
         period: Option<f64>,
     },
     /// `(time, value)` points, sorted by time; held before the first and after the last;
     /// `linear` interpolates between points, else each value holds until the next point.
     Table {
+        /// (time, value) points, in increasing time.
         points: Vec<(f64, f64)>,
+        /// Whether to interpolate linearly.
         linear: bool,
     },
 }
 
 impl Signal {
+    /// The signal's value at time `t`.
     pub fn at(&self, t: f64) -> f64 {
         match self {
             Signal::Constant(v) => *v,
@@ -103,7 +119,7 @@ impl Signal {
     }
 
     /// The signal as a study file writes it (what [`Signal::from_toml`] reads back).
-    pub fn to_toml(&self) -> toml::Value {
+    pub(crate) fn to_toml(&self) -> toml::Value {
         use toml::Value as T;
         let table =
             |pairs: Vec<(&str, T)>| T::Table(pairs.into_iter().map(|(k, v)| (k.to_string(), v)).collect());
@@ -151,7 +167,7 @@ impl Signal {
 
     /// Parses a signal: a number or boolean (constant), or a table with `step`, `ramp`,
     /// `pulse`, `table` or `csv`; `dir` anchors a relative CSV path.
-    pub fn from_toml(v: &toml::Value, dir: &Path) -> Result<Signal, String> {
+    pub(crate) fn from_toml(v: &toml::Value, dir: &Path) -> Result<Signal, String> {
         use toml::Value as T;
         let num = |t: &toml::Table, k: &str| -> Result<Option<f64>, String> {
             match t.get(k) {
@@ -339,7 +355,7 @@ fn read_csv(path: &Path, column: Option<&str>) -> Result<Vec<(f64, f64)>, String
 
 /// A signal's value at one time as a value of `var`'s type: Integer inputs take integral
 /// values only, Booleans are true for non-zero.
-pub fn value_for(var: &ScalarVariable, x: f64) -> Result<Value, String> {
+pub(crate) fn value_for(var: &ScalarVariable, x: f64) -> Result<Value, String> {
     match var.ty.base() {
         BaseType::Real => Ok(Value::Real(x)),
         BaseType::Integer => {
@@ -358,7 +374,7 @@ pub fn value_for(var: &ScalarVariable, x: f64) -> Result<Value, String> {
 
 /// Why `signal` cannot drive `var`, checked before a run: a String input, or an Integer or
 /// Boolean one with a ramp, an interpolated table or a level that is not an integer.
-pub fn check_for(var: &ScalarVariable, signal: &Signal) -> Result<(), String> {
+pub(crate) fn check_for(var: &ScalarVariable, signal: &Signal) -> Result<(), String> {
     if let Some(e) = &var.element {
         return Err(format!(
             "`{}` is an element of the FMI 3.0 array `{}`, which is set whole: signals drive scalar inputs",

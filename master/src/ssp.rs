@@ -33,15 +33,15 @@ use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
-pub const NS_SSD: &str = "http://ssp-standard.org/SSP1/SystemStructureDescription";
-pub const NS_SSC: &str = "http://ssp-standard.org/SSP1/SystemStructureCommon";
-pub const NS_SSV: &str = "http://ssp-standard.org/SSP1/SystemStructureParameterValues";
+pub(crate) const NS_SSD: &str = "http://ssp-standard.org/SSP1/SystemStructureDescription";
+pub(crate) const NS_SSC: &str = "http://ssp-standard.org/SSP1/SystemStructureCommon";
+pub(crate) const NS_SSV: &str = "http://ssp-standard.org/SSP1/SystemStructureParameterValues";
 /// OSP's annotations (libcosim's `osp:FixedStepAlgorithm`).
-pub const NS_OSP: &str = "http://opensimulationplatform.com/SSP/OSPAnnotations";
-pub const OSP_TYPE: &str = "com.opensimulationplatform";
+pub(crate) const NS_OSP: &str = "http://opensimulationplatform.com/SSP/OSPAnnotations";
+pub(crate) const OSP_TYPE: &str = "com.opensimulationplatform";
 /// This master's annotation: what a study has and SSP 1.0 does not.
-pub const NS_COSIM: &str = "urn:x-cosim:ssp-study:1";
-pub const COSIM_TYPE: &str = "org.cosim.study";
+pub(crate) const NS_COSIM: &str = "urn:x-cosim:ssp-study:1";
+pub(crate) const COSIM_TYPE: &str = "org.cosim.study";
 
 /// How [`export`] writes the archive.
 #[derive(Debug, Clone, Default)]
@@ -55,11 +55,17 @@ pub struct ExportOptions {
 /// What [`export`] wrote.
 #[derive(Debug, Clone)]
 pub struct Exported {
+    /// The `.ssp` file.
     pub path: PathBuf,
+    /// The case exported.
     pub case: String,
+    /// Components written.
     pub components: usize,
+    /// Connections written.
     pub connections: usize,
+    /// Parameters written.
     pub parameters: usize,
+    /// What the SSP cannot say, each a sentence.
     pub warnings: Vec<String>,
 }
 
@@ -460,13 +466,17 @@ pub fn export(study: &Study, opts: &ExportOptions, out: &Path) -> Result<Exporte
 /// What the command line sets over what the SSP says (`cosim run-ssp`).
 #[derive(Debug, Clone, Default)]
 pub struct ImportOptions {
+    /// Start time over the SSP's `DefaultExperiment`.
     pub start: Option<f64>,
+    /// Stop time over the SSP's.
     pub stop: Option<f64>,
+    /// Communication step (the SSP has none of its own).
     pub step: Option<f64>,
+    /// Master algorithm, as in a study's `[experiment] algorithm`.
     pub algorithm: Option<String>,
     /// Apply only the parameter sets of this name (libcosim's choice of a set).
     pub parameter_set: Option<String>,
-    /// Output folder (default: results/<SSP file stem>).
+    /// Output folder (default: `results/<SSP file stem>`).
     pub out: Option<PathBuf>,
 }
 
@@ -1103,7 +1113,7 @@ const UNPACKED: &str = "# unpacked in ";
 /// The study text as the output folder's manifest hashes it: for a study generated from an
 /// `.ssp`, the unpack folder (new at every run) replaced by a token, so that a rerun of the
 /// same SSP into its folder is the same study.
-pub fn stable_text(text: &str) -> std::borrow::Cow<'_, str> {
+pub(crate) fn stable_text(text: &str) -> std::borrow::Cow<'_, str> {
     let Some(line) = text.lines().nth(1).filter(|l| l.starts_with(UNPACKED)) else {
         return text.into();
     };

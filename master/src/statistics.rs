@@ -18,34 +18,49 @@ pub const CONFIDENCE: f64 = 0.95;
 /// One case's outcome for one output.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Outcome {
+    /// A value output's final value.
     Value(f64),
+    /// Whether an event output's event happened.
     Event(bool),
 }
 
 /// Descriptive statistics of a numeric outcome.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ValueStats {
+    /// Number of cases.
     pub n: usize,
+    /// Sample mean.
     pub mean: f64,
     /// Sample standard deviation (n - 1); NaN for n < 2.
     pub std: f64,
+    /// Smallest value.
     pub min: f64,
+    /// 5 % quantile.
     pub p05: f64,
+    /// Median.
     pub p50: f64,
+    /// 95 % quantile.
     pub p95: f64,
+    /// Largest value.
     pub max: f64,
     /// Student-t interval of the mean; NaN for n < 2.
     pub mean_lo: f64,
+    /// Upper end of the mean's interval.
     pub mean_hi: f64,
 }
 
 /// The probability of an event with its Wilson interval.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EventStats {
+    /// Number of cases.
     pub n: usize,
+    /// Cases in which the event happened.
     pub hits: usize,
+    /// `hits / n`.
     pub p: f64,
+    /// Lower end of the Wilson interval of `p`.
     pub p_lo: f64,
+    /// Upper end of the Wilson interval.
     pub p_hi: f64,
 }
 
@@ -80,7 +95,7 @@ pub fn value_stats(xs: &[f64]) -> Option<ValueStats> {
 }
 
 /// Quantile `q` of sorted data, linear between order statistics (numpy's default).
-pub fn quantile(sorted: &[f64], q: f64) -> f64 {
+pub(crate) fn quantile(sorted: &[f64], q: f64) -> f64 {
     let h = (sorted.len() - 1) as f64 * q;
     let (lo, frac) = (h.floor() as usize, h - h.floor());
     if lo + 1 >= sorted.len() {
@@ -104,7 +119,7 @@ pub fn event_stats(hits: usize, n: usize) -> Option<EventStats> {
 }
 
 /// The two-sided normal quantile of [`CONFIDENCE`] (1.959964 for 95 %).
-pub fn z_value() -> f64 {
+pub(crate) fn z_value() -> f64 {
     Normal::standard().inverse_cdf(0.5 + CONFIDENCE / 2.0)
 }
 
@@ -130,14 +145,20 @@ enum Series {
 /// One line of `statistics.csv`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Line {
+    /// The sweep grid's values of this line's point.
     pub grid: Vec<String>,
+    /// The output.
     pub output: String,
+    /// Its statistics over the point's cases.
     pub stats: Stats,
 }
 
+/// The statistics of a value output or of an event output.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Stats {
+    /// Of a value output.
     Value(ValueStats),
+    /// Of an event output.
     Event(EventStats),
 }
 
@@ -148,7 +169,7 @@ impl Ensemble {
     }
 
     /// Adds one outcome of a case at grid point `point` whose grid values are `grid`.
-    pub fn add(&mut self, point: usize, grid: &[String], output: &str, outcome: Outcome) {
+    pub(crate) fn add(&mut self, point: usize, grid: &[String], output: &str, outcome: Outcome) {
         while self.points.len() <= point {
             self.points.push(Point { grid: Vec::new(), outputs: Vec::new() });
         }
@@ -204,7 +225,7 @@ impl Ensemble {
 
     /// Writes `statistics.csv`: the grid values, `output`, `n`, then the value statistics
     /// (`mean` ... `mean_hi`) or the event's `p`, `p_lo`, `p_hi`; the other group is empty.
-    pub fn write_csv(&self, path: &Path) -> Result<()> {
+    pub(crate) fn write_csv(&self, path: &Path) -> Result<()> {
         let io = |e: csv::Error| {
             Error::io(format!("writing {}", path.display()), std::io::Error::other(e.to_string()))
         };

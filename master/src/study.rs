@@ -7,12 +7,10 @@
 use crate::archive::{self, Limits};
 pub use crate::cases::{Assignment, Case};
 use crate::cases::{RawSweep, Sweep};
-pub use crate::convert::convert_value;
 use crate::error::{suggest, Error, Result};
 pub use crate::located::Located;
 use crate::located::{toml_error, Lines};
 use crate::model_description::{readable, ModelDescription};
-pub use crate::order::topological_order;
 use crate::system::{AdaptiveSettings, Algorithm, SystemSpec};
 use check::Checker;
 use serde::de::{self, Deserializer, MapAccess, SeqAccess, Visitor};
@@ -24,16 +22,19 @@ use std::sync::Arc;
 use toml::Spanned;
 
 /// The most communication steps one run may take (about 3 hours at 10 us per step).
-pub const MAX_STEPS: u64 = 1_000_000_000;
+pub(crate) const MAX_STEPS: u64 = 1_000_000_000;
 
 /// A step must span at least this many units in the last place of the run's times.
 const STEP_RESOLUTION: f64 = 1e6;
 
+/// One `[fmus]` entry: an instance and its `.fmu`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FmuEntry {
+    /// The instance's name.
     pub name: Located<String>,
     /// Resolved against the study file's folder.
     pub path: PathBuf,
+    /// The path as written, for messages.
     pub path_loc: Located<String>,
     /// Variable names here are without the instance prefix.
     pub parameters: Vec<Assignment>,
@@ -41,40 +42,59 @@ pub struct FmuEntry {
     pub inputs: Vec<Assignment>,
 }
 
+/// `[experiment]`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Experiment {
+    /// Start time.
     pub start: f64,
+    /// Stop time.
     pub stop: f64,
+    /// Communication step (the largest one, for the adaptive algorithm).
     pub step: f64,
+    /// Tolerance passed to the FMUs' setup (`None`: none defined).
     pub tolerance: Option<f64>,
+    /// The master algorithm.
     pub algorithm: Algorithm,
     /// `[experiment.adaptive]`: the adaptive algorithm's error test.
     pub adaptive: AdaptiveSettings,
+    /// The stepping order of Gauss-Seidel, when given.
     pub order: Option<Vec<Located<String>>>,
+    /// Where `[experiment]` is, for messages.
     pub loc: Located<()>,
 }
 
+/// One `[[connection]]`: an output to an input.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Connection {
+    /// `instance.variable` of the output.
     pub from: Located<String>,
+    /// `instance.variable` of the input.
     pub to: Located<String>,
 }
 
+/// `[record]`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Record {
     /// `None`: all outputs of all instances.
     pub variables: Option<Vec<Located<String>>>,
+    /// Record every `every`-th communication point.
     pub every: u64,
 }
 
+/// A parsed study file, not yet checked against the FMUs ([`Study::spec`] does that).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Study {
+    /// The study file.
     pub file: PathBuf,
+    /// The study's name.
     pub name: String,
+    /// `[experiment]`.
     pub experiment: Experiment,
     /// In file order.
     pub fmus: Vec<FmuEntry>,
+    /// The `[[connection]]`s, in file order.
     pub connections: Vec<Connection>,
+    /// `[record]`.
     pub record: Record,
     /// From `[output] dir` (relative to the study file), else `results/<study name>` in the
     /// current folder.
@@ -92,7 +112,9 @@ pub struct Study {
 /// One entry of `[parameters]`: `gap = { value = 2.75e-3, to = ["pins.gap", "controller.gap"] }`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SharedParameter {
+    /// `instance.variable`, or a variable of every FMU that has it.
     pub name: Located<String>,
+    /// Its value.
     pub value: Located<toml::Value>,
     /// `instance.variable` names, each set to `value`.
     pub to: Vec<Located<String>>,
@@ -295,26 +317,30 @@ impl<'de> Deserialize<'de> for StringOrList {
 /// One FMU run alone without a study file (`cosim run-single`, as fmpy's `simulate_fmu`).
 #[derive(Debug, Clone, Default)]
 pub struct Single {
+    /// The `.fmu` file.
     pub fmu: PathBuf,
+    /// Default: the FMU's DefaultExperiment, else 0.
     pub start: Option<f64>,
     /// Default: the FMU's DefaultExperiment, else 1 s.
     pub stop: Option<f64>,
     /// Default: the FMU's DefaultExperiment stepSize, else (stop - start) / 500 (fmpy's).
     pub step: Option<f64>,
+    /// Default: the FMU's DefaultExperiment.
     pub tolerance: Option<f64>,
     /// `name=value` (a TOML number, boolean or quoted string; any other text is a string).
     pub set: Vec<String>,
-    /// `name=signal` (a TOML number or inline table, as in a study's [inputs]).
+    /// `name=signal` (a TOML number or inline table, as in a study's `[inputs]`).
     pub inputs: Vec<String>,
     /// Variables to record (default: every output).
     pub record: Vec<String>,
+    /// Record every `every`-th communication point (default 1).
     pub every: Option<u64>,
-    /// Default: results/<FMU file stem>.
+    /// Default: `results/<FMU file stem>`.
     pub out: Option<PathBuf>,
 }
 
 /// Where a `--set` or `--record` of `cosim run-single` came from, in messages.
-pub const SINGLE_SOURCE: &str = "cosim run-single";
+pub(crate) const SINGLE_SOURCE: &str = "cosim run-single";
 
 impl Study {
     /// The study of one FMU run alone, as `cosim run-single` builds it: the instance is named
@@ -570,7 +596,7 @@ pub(crate) fn parse_algorithm(name: &str) -> Option<Algorithm> {
 }
 
 /// The names of the experiment's settings a sweep may set, like any variable.
-pub const SWEPT_EXPERIMENT: [&str; 2] = ["experiment.step", "experiment.algorithm"];
+pub(crate) const SWEPT_EXPERIMENT: [&str; 2] = ["experiment.step", "experiment.algorithm"];
 
 /// The steps of [`Study::parse`]: each table of the raw study checked and located.
 struct Parse<'a> {
@@ -855,7 +881,7 @@ fn is_identifier(s: &str) -> bool {
 }
 
 /// Logs a warning once per process: a study's findings are the same for each case of a sweep.
-pub fn warn_once(message: &str) {
+pub(crate) fn warn_once(message: &str) {
     static SEEN: std::sync::Mutex<Option<std::collections::HashSet<String>>> = std::sync::Mutex::new(None);
     let mut seen = SEEN.lock().unwrap_or_else(|e| e.into_inner());
     if seen.get_or_insert_with(Default::default).insert(message.to_string()) {

@@ -28,7 +28,9 @@ use std::time::{Duration, Instant};
 /// `--shard I/N`: this machine runs the cases whose 0-based index `k` has `k % N == I - 1`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Shard {
+    /// `I`, 1-based.
     pub index: usize,
+    /// `N`.
     pub count: usize,
 }
 
@@ -47,7 +49,7 @@ impl std::str::FromStr for Shard {
 }
 
 /// The most shards a sweep is split into: as many as the cases of the largest sweep.
-pub const MAX_SHARDS: usize = crate::cases::MAX_CASES;
+pub(crate) const MAX_SHARDS: usize = crate::cases::MAX_CASES;
 
 impl Shard {
     /// `--shard auto`: the shard of this task of a Slurm job array (SLURM_ARRAY_TASK_ID,
@@ -108,24 +110,32 @@ impl Shard {
 /// columns of `sweep.csv` must not depend on which case finishes first) and makes each case's
 /// observer.
 pub trait Observers: Send + Sync {
+    /// The names of the outcomes its observers end with.
     fn outcome_names(&self) -> Vec<String>;
+    /// An observer for case `index`.
     fn observer(&self, index: usize, case: &Case) -> Box<dyn CaseObserver>;
 }
 
 /// A [`RowObserver`] for one case that ends with named outcomes (metrics) of the case.
 pub trait CaseObserver: RowObserver + Send {
+    /// The outcomes of the case, once it has run.
     fn finish(self: Box<Self>, report: &RunReport) -> Vec<(String, Outcome)>;
 }
 
+/// How to run a study (`cosim run` and its options).
 #[derive(Clone, Default)]
 pub struct StudyOptions {
+    /// Cases run side by side (0: one per core).
     pub jobs: usize,
+    /// Only this shard's cases.
     pub shard: Option<Shard>,
     /// Overrides the study's output folder.
     pub out: Option<PathBuf>,
+    /// How each case runs.
     pub run: RunOptions,
     /// Show a progress bar on stderr (when it is a terminal) for runs longer than ~1 s.
     pub progress: bool,
+    /// Derives outcomes of each case from its rows (`pinstudy`'s metrics).
     pub observer: Option<Arc<dyn Observers>>,
     /// Empty an output folder that holds another study's results instead of refusing it.
     pub force: bool,
@@ -152,8 +162,10 @@ impl std::fmt::Debug for StudyOptions {
 
 pub use crate::case_result::CaseResult;
 
+/// What [`run_study`] did.
 #[derive(Debug)]
 pub struct StudyOutcome {
+    /// The output folder.
     pub out_dir: PathBuf,
     /// The study as run (with its sweep's `perturb` values bound).
     pub study: Study,
@@ -163,7 +175,9 @@ pub struct StudyOutcome {
     pub cases: Vec<CaseResult>,
     /// Cases run now, and of those the ones that failed or crashed, and that finished.
     pub ran: usize,
+    /// Cases run now that failed or crashed.
     pub failed: usize,
+    /// Cases run now that finished (completed or terminated).
     pub finished: usize,
     /// Cases whose earlier results `--resume` kept.
     pub resumed: usize,
@@ -178,6 +192,7 @@ pub struct StudyOutcome {
 }
 
 impl StudyOutcome {
+    /// Cases that failed or crashed now.
     pub fn failed(&self) -> usize {
         self.failed
     }
@@ -284,7 +299,7 @@ fn write_sweep_summary(
 }
 
 /// The table of this shard's cases: `sweep.csv`, or `sweep-shard-I-of-N.csv`.
-pub fn table_path(dir: &Path, shard: Option<Shard>) -> PathBuf {
+pub(crate) fn table_path(dir: &Path, shard: Option<Shard>) -> PathBuf {
     dir.join(format!("sweep{}.csv", shard.map_or(String::new(), Shard::suffix)))
 }
 

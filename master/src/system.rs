@@ -1,6 +1,6 @@
 //! A coupled system of FMU instances: instantiation, initialization with connected values
-//! propagated in dependency order, and stepping by a coupling algorithm ([`crate::algorithm`])
-//! through the system's [`Coupled`] view.
+//! propagated in dependency order, and stepping by a coupling algorithm (`algorithm`)
+//! through the system's `Coupled` view.
 
 pub use crate::algorithm::{AdaptiveSettings, Algorithm, Statistics, SystemStep};
 use crate::algorithm::{Coupled, CouplingAlgorithm};
@@ -19,41 +19,61 @@ use tempfile::TempDir;
 /// A variable of one instance: indices into [`SystemSpec::instances`] and its variables.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct VarRef {
+    /// Index into [`SystemSpec::instances`].
     pub instance: usize,
+    /// Index into that instance's variables.
     pub variable: usize,
 }
 
+/// One instance of the system: a name and its FMU.
 #[derive(Debug, Clone, PartialEq)]
 pub struct InstanceSpec {
+    /// The instance's name.
     pub name: String,
+    /// Its `.fmu` file.
     pub path: PathBuf,
+    /// Its model description.
     pub md: Arc<ModelDescription>,
     /// (variable index, value), set before initialization.
     pub parameters: Vec<(usize, Value)>,
 }
 
+/// A connection: `from`'s value is set on `to` at each communication point.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ConnectionSpec {
+    /// The output.
     pub from: VarRef,
+    /// The input.
     pub to: VarRef,
+    /// The type both have.
     pub base: BaseType,
 }
 
 /// Everything a run needs, checked: built by [`crate::study::Study::spec`] or by hand.
+/// A system checked and ready to run: instances, connections, experiment, recording.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SystemSpec {
+    /// The instances, in study order.
     pub instances: Vec<InstanceSpec>,
+    /// The connections, in study order.
     pub connections: Vec<ConnectionSpec>,
+    /// The master algorithm.
     pub algorithm: Algorithm,
     /// The error test of the adaptive algorithm (unused by the others).
     pub adaptive: AdaptiveSettings,
     /// Stepping order for Gauss-Seidel (every instance once).
     pub order: Vec<usize>,
+    /// Start time.
     pub start: f64,
+    /// Stop time.
     pub stop: f64,
+    /// Communication step.
     pub step: f64,
+    /// Tolerance passed to the FMUs' setup.
     pub tolerance: Option<f64>,
+    /// The recorded variables, in column order.
     pub record: Vec<VarRef>,
+    /// Record every `record_every`-th communication point.
     pub record_every: u64,
     /// Inputs that follow a signal of time: set to its value at each communication point (and
     /// at the start, before initialization), held over the step.
@@ -63,6 +83,7 @@ pub struct SystemSpec {
 }
 
 impl SystemSpec {
+    /// The variable `r` refers to.
     pub fn var(&self, r: VarRef) -> &ScalarVariable {
         &self.instances[r.instance].md.variables[r.variable]
     }
@@ -74,7 +95,7 @@ impl SystemSpec {
 
     /// The communication points: `n` full steps, plus a shorter last one when the run is not
     /// a whole number of steps and every FMU can take a step of another size (else the run
-    /// ends at the last full step: see [`SystemSpec::fixed_step_instances`]).
+    /// ends at the last full step: see `SystemSpec::fixed_step_instances`).
     pub fn steps(&self) -> (u64, Option<f64>) {
         let span = self.stop - self.start;
         let r = span / self.step;
@@ -92,7 +113,7 @@ impl SystemSpec {
 
     /// Instances whose FMU says `canHandleVariableCommunicationStepSize="false"`: they get
     /// the one step `step`, never a shorter last one.
-    pub fn fixed_step_instances(&self) -> Vec<&str> {
+    pub(crate) fn fixed_step_instances(&self) -> Vec<&str> {
         self.instances
             .iter()
             .filter(|i| {
@@ -260,7 +281,9 @@ enum Column {
 /// Options for instantiating and running.
 #[derive(Debug, Clone, Default)]
 pub struct RunOptions {
+    /// `loggingOn` of every instance (the FMUs' debug logging).
     pub logging_on: bool,
+    /// Bounds on unpacking each FMU.
     pub limits: Limits,
     /// Inflate each archive once for many systems (a sweep), copying it per system.
     pub unpacked: Option<Arc<UnpackCache>>,
@@ -271,7 +294,7 @@ pub struct RunOptions {
     /// [`RunStatus::Interrupted`] (the rows so far stay written).
     pub cancel: Option<Arc<std::sync::atomic::AtomicBool>>,
     /// `--isolate`: the wall-time limit of one case's child process; past it the child gets
-    /// SIGTERM, then SIGKILL after [`crate::isolate::GRACE`].
+    /// SIGTERM, then SIGKILL after `isolate::GRACE`.
     pub case_timeout: Option<std::time::Duration>,
 }
 
@@ -502,10 +525,12 @@ impl System {
         })
     }
 
+    /// The system's spec.
     pub fn spec(&self) -> &SystemSpec {
         &self.spec
     }
 
+    /// The current communication point.
     pub fn time(&self) -> f64 {
         self.time
     }
@@ -520,7 +545,7 @@ impl System {
     }
 
     /// Column names of the recorded variables (`instance.variable`).
-    pub fn record_columns(&self) -> Vec<String> {
+    pub(crate) fn record_columns(&self) -> Vec<String> {
         self.spec.record.iter().map(|r| self.spec.full_name(*r)).collect()
     }
 
@@ -665,7 +690,7 @@ impl System {
     }
 
     /// What the adaptive algorithm took so far (None for the fixed-step ones).
-    pub fn coupling_statistics(&self) -> Option<Statistics> {
+    pub(crate) fn coupling_statistics(&self) -> Option<Statistics> {
         self.algorithm.as_ref().and_then(|a| a.statistics())
     }
 
@@ -743,7 +768,7 @@ impl System {
     }
 
     /// Positions of the recorded String columns (NaN in [`System::sample`]'s row).
-    pub fn text_columns(&self) -> Vec<usize> {
+    pub(crate) fn text_columns(&self) -> Vec<usize> {
         (self.record.iter().enumerate())
             .filter_map(|(k, c)| matches!(c, Column::Text(..)).then_some(k))
             .collect()
@@ -757,7 +782,7 @@ impl System {
 
     /// The recorded String columns' values now, in [`System::text_columns`] order: read from
     /// their instances only when a row is written, since no connection needs them per step.
-    pub fn sample_texts(&mut self) -> Result<Vec<String>> {
+    pub(crate) fn sample_texts(&mut self) -> Result<Vec<String>> {
         let mut texts = Vec::new();
         for c in &self.record {
             if let Column::Text(i, vr) = *c {
@@ -888,9 +913,11 @@ impl Coupled for System {
 /// How a run ended.
 #[derive(Debug)]
 pub enum RunStatus {
+    /// The run reached its stop time.
     Completed,
     /// An FMU ended the run early and cleanly (fmi2Discard + fmi2Terminated).
     Terminated {
+        /// The instance that asked.
         instance: String,
     },
     /// An FMU call failed; results up to `end_time` are on disk.
@@ -899,7 +926,9 @@ pub enum RunStatus {
     Interrupted,
     /// The case's process died (an isolated case, `--isolate`): by `signal`, or with `code`.
     Crashed {
+        /// The signal that killed it.
         signal: Option<i32>,
+        /// Its exit code.
         code: Option<i32>,
         /// The last line the process wrote on stderr (the crash handler names the FMU call).
         said: String,
@@ -907,6 +936,7 @@ pub enum RunStatus {
 }
 
 impl RunStatus {
+    /// A one-word label: `completed`, `terminated`, `failed`, `interrupted` or `crashed`.
     pub fn label(&self) -> &'static str {
         match self {
             RunStatus::Completed => "completed",
@@ -934,7 +964,7 @@ impl RunStatus {
     }
 
     /// The run's results will not change if it is run again (everything but an interruption).
-    pub fn is_final(&self) -> bool {
+    pub(crate) fn is_final(&self) -> bool {
         !matches!(self, RunStatus::Interrupted)
     }
 }
@@ -942,14 +972,19 @@ impl RunStatus {
 /// The outcome of [`simulate`].
 #[derive(Debug)]
 pub struct RunReport {
+    /// How it ended.
     pub status: RunStatus,
     /// Time of the last completed communication point.
     pub end_time: f64,
+    /// Communication steps done.
     pub steps: u64,
+    /// Rows written to the CSV.
     pub rows: u64,
+    /// Wall time of the run.
     pub wall_time: Duration,
     /// Last recorded value of each recorded variable, by column name.
     pub final_values: Vec<(String, f64)>,
+    /// The recorded columns.
     pub columns: Vec<String>,
     /// What the adaptive algorithm took (None for the fixed-step ones).
     pub coupling: Option<Statistics>,
@@ -977,11 +1012,12 @@ pub trait RowObserver {
     /// How many rows the run will pass if it runs to its stop time, before the first row (to
     /// reserve room for them).
     fn expect_rows(&mut self, _rows: usize) {}
+    /// One communication point: its time and the recorded values.
     fn row(&mut self, time: f64, values: &[f64]);
 }
 
 /// [`simulate`], with every communication point also passed to `observer`.
-pub fn simulate_observed(
+pub(crate) fn simulate_observed(
     spec: &SystemSpec,
     opts: &RunOptions,
     csv: Option<&Path>,

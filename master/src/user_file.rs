@@ -6,14 +6,14 @@ use std::io::Read;
 use std::path::Path;
 
 /// The largest CSV signal file read, bytes.
-pub const MAX_SIGNAL_BYTES: u64 = 256 << 20;
+pub(crate) const MAX_SIGNAL_BYTES: u64 = 256 << 20;
 /// The largest SSV parameter set read, bytes.
-pub const MAX_PARAMETER_SET_BYTES: u64 = 64 << 20;
+pub(crate) const MAX_PARAMETER_SET_BYTES: u64 = 64 << 20;
 
 /// Opens `path` for reading if it is a regular file of at most `cap` bytes. The open does not
 /// block on a FIFO (O_NONBLOCK) and the check is on the opened file (fstat), so that nothing
 /// can be swapped in between. The reader stops at `cap` bytes even if the file grows.
-pub fn open_regular(path: &Path, cap: u64) -> Result<std::io::Take<File>, String> {
+pub(crate) fn open_regular(path: &Path, cap: u64) -> Result<std::io::Take<File>, String> {
     use std::os::unix::fs::OpenOptionsExt;
     let shown = path.display();
     let f = File::options()
@@ -34,7 +34,7 @@ pub fn open_regular(path: &Path, cap: u64) -> Result<std::io::Take<File>, String
 }
 
 /// The whole text of a regular file of at most `cap` bytes (see [`open_regular`]).
-pub fn read_text(path: &Path, cap: u64) -> Result<String, String> {
+pub(crate) fn read_text(path: &Path, cap: u64) -> Result<String, String> {
     let mut s = String::new();
     open_regular(path, cap)?
         .read_to_string(&mut s)

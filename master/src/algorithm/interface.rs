@@ -8,12 +8,15 @@ use serde::Serialize;
 /// How a step of the whole system went.
 #[derive(Debug, Clone, PartialEq)]
 pub enum SystemStep {
+    /// Every instance completed the step.
     Done,
     /// An instance returned fmi2Discard and reports fmi2Terminated (FMI 3.0: terminateSimulation):
     /// a clean early end, at `time`, its last successful time (the step's start when it does
     /// not report one).
     Terminated {
+        /// The instance that asked to end.
         instance: String,
+        /// Where the system ended.
         time: f64,
     },
 }
@@ -74,6 +77,7 @@ pub struct Statistics {
     pub fmu_steps: u64,
     /// Smallest and largest accepted macro step.
     pub h_min: f64,
+    /// Largest accepted macro step.
     pub h_max: f64,
     /// Largest weighted error estimate of an accepted step (at most 1 unless the step was at
     /// `h_min`).

@@ -23,7 +23,7 @@ pub enum Algorithm {
     /// All inputs are set from the outputs at the start of the step, then all instances step.
     Jacobi,
     /// Gauss-Seidel macro steps of a variable size, error-controlled by step doubling, with
-    /// rollback through FMU states ([`StepDoubling`]).
+    /// rollback through FMU states (`StepDoubling`).
     Adaptive,
 }
 

@@ -25,11 +25,13 @@ use std::time::Instant;
 pub struct AdaptiveSettings {
     /// Relative and absolute tolerance of every connected Real value.
     pub rtol: f64,
+    /// Absolute tolerance of every connected Real value.
     pub atol: f64,
     /// Per source variable (`instance.variable`): its own (rtol, atol).
     pub tolerances: Vec<(String, f64, f64)>,
     /// Bounds of the macro step (a step never passes an output point either).
     pub h_min: f64,
+    /// Largest macro step (`None`: the output interval).
     pub h_max: Option<f64>,
     /// A period the macro steps must land on (a sampled controller's), from the start.
     pub sync: Option<f64>,

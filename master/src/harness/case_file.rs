@@ -67,14 +67,16 @@ struct RawExpect {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Expected {
     /// Equal to within `tolerance` (absolute, relative parts added).
+    #[allow(missing_docs)] // the fields are the words of the line above
     Value { value: f64, tolerance: f64 },
     /// `min <= x <= max` (a missing bound is infinite).
+    #[allow(missing_docs)] // the fields are the words of the line above
     Range { min: f64, max: f64 },
 }
 
 impl Expected {
     /// How far `got` is outside what is expected (0 when it holds; infinite for NaN).
-    pub fn violation(&self, got: f64) -> f64 {
+    pub(crate) fn violation(&self, got: f64) -> f64 {
         if got.is_nan() {
             return f64::INFINITY;
         }
@@ -107,16 +109,23 @@ impl std::fmt::Display for Expected {
 /// One expectation that did not hold: at its worst point, with how many of its points failed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Failure {
+    /// The variable checked.
     pub variable: String,
     /// The worst point (or, when `not_reached`, where the run ended).
     pub time: f64,
+    /// Its value there.
     pub got: f64,
+    /// What was expected.
     pub expected: Expected,
+    /// The expectation's line in the cases file.
     pub line: usize,
     /// The points of `[from, until]` that failed, and those checked.
     pub failed_points: usize,
+    /// The points checked.
     pub points: usize,
+    /// The checked interval of time.
     pub from: f64,
+    /// End of the checked interval.
     pub until: f64,
     /// The run ended before the expectation's last time.
     pub not_reached: bool,
@@ -157,9 +166,11 @@ impl std::fmt::Display for Failure {
 /// The result of one case.
 #[derive(Debug)]
 pub struct CaseReport {
+    /// The case's name.
     pub name: String,
     /// Points checked, all expectations together, and how many of them failed.
     pub checked: usize,
+    /// Failed expectations.
     pub failed: usize,
     /// One per expectation that did not hold.
     pub failures: Vec<Failure>,
@@ -168,6 +179,7 @@ pub struct CaseReport {
 }
 
 impl CaseReport {
+    /// Whether no expectation failed.
     pub fn passed(&self) -> bool {
         self.failures.is_empty() && self.error.is_none()
     }

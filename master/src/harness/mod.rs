@@ -22,6 +22,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 /// A value for [`Harness::set`]: converted to the variable's declared type.
+#[allow(missing_docs)] // the variants are the FMI 2.0 types
 #[derive(Debug, Clone, PartialEq)]
 pub enum Param {
     Real(f64),
@@ -111,7 +112,7 @@ impl Harness {
     }
 
     /// A new instance of an already loaded FMU (instances are independent).
-    pub fn from_fmu(fmu: &Arc<Fmu>, name: &str) -> Result<Harness> {
+    pub(crate) fn from_fmu(fmu: &Arc<Fmu>, name: &str) -> Result<Harness> {
         let inst = Instance::new(fmu, name, InstanceOptions::default())?;
         Ok(Harness {
             inst,
@@ -132,10 +133,12 @@ impl Harness {
         })
     }
 
+    /// The instance, for what the harness does not wrap.
     pub fn instance(&mut self) -> &mut Instance {
         &mut self.inst
     }
 
+    /// The current simulation time.
     pub fn time(&self) -> f64 {
         self.time
     }
@@ -255,6 +258,7 @@ impl Harness {
         Ok(true)
     }
 
+    /// A variable's value, by name.
     pub fn get(&mut self, name: &str) -> Result<Value> {
         let var = self.variable(name)?;
         self.inst.get(&var)
@@ -266,6 +270,7 @@ impl Harness {
         v.as_f64().ok_or_else(|| Error::Usage(format!("`{name}` is a String, not a number")))
     }
 
+    /// An Integer variable, by name (an error for other types).
     pub fn integer(&mut self, name: &str) -> Result<i32> {
         match self.get(name)? {
             Value::Integer(i) => Ok(i),
@@ -273,6 +278,7 @@ impl Harness {
         }
     }
 
+    /// A Boolean variable, by name (an error for other types).
     pub fn boolean(&mut self, name: &str) -> Result<bool> {
         match self.get(name)? {
             Value::Boolean(b) => Ok(b),

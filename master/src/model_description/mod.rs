@@ -1,4 +1,4 @@
-//! `modelDescription.xml` (FMI 2.0, and FMI 3.0 through [`fmi3`]) parsed with quick-xml into typed
+//! `modelDescription.xml` (FMI 2.0, and FMI 3.0 through its module `fmi3`) parsed with quick-xml into typed
 //! structs.
 //!
 //! Structural errors (not well-formed XML, missing `guid`, a variable without a type) are
@@ -21,6 +21,9 @@ mod fmi3;
 mod native;
 pub use native::Native;
 
+/// The type element of a variable (`<Real>`, ... in FMI 2.0; FMI 3.0's numeric types map onto
+/// the four it is accessed through, see [`Native`]).
+#[allow(missing_docs)] // the variants are the type elements
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum VarType {
     Real,
@@ -35,6 +38,7 @@ pub enum VarType {
 pub use fmi2_abi::{BaseType, Value};
 
 impl VarType {
+    /// The access family of this type (Enumeration is an Integer).
     pub fn base(self) -> BaseType {
         match self {
             VarType::Real => BaseType::Real,
@@ -74,22 +78,32 @@ impl fmt::Display for VarType {
 
 pub use fmi2_abi::{rules, Causality, Initial, Phase, Variability};
 
+/// One variable of the model description (FMI 3.0 variables come in as FMI 2.0-like ones).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ScalarVariable {
+    /// The variable's name, unique in the model.
     pub name: String,
+    /// The value reference the FMU's functions take.
     pub value_reference: u32,
+    /// Its `description` attribute.
     pub description: Option<String>,
+    /// Its causality.
     pub causality: Causality,
+    /// Its variability.
     pub variability: Variability,
     /// As written in the file; see [`ScalarVariable::initial`] for the effective one.
     pub initial_attr: Option<Initial>,
+    /// Its type element.
     pub ty: VarType,
+    /// The `start` value, parsed to its type.
     pub start: Option<Value>,
     /// The unit, from the variable or its declared type.
     pub unit: Option<String>,
+    /// The `declaredType` attribute: a TypeDefinitions name.
     pub declared_type: Option<String>,
     /// `min` and `max` of a Real, Integer or Enumeration, from the variable or its declared type.
     pub min: Option<f64>,
+    /// The upper bound (see `min`).
     pub max: Option<f64>,
     /// 1-based position in ModelVariables (what ModelStructure refers to).
     pub index: usize,
@@ -119,12 +133,17 @@ pub struct Element {
 /// Strings): it cannot be connected, set nor recorded, and saying so names it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Unmoved {
+    /// The variable's name.
     pub name: String,
+    /// Its value reference.
     pub value_reference: u32,
     /// The type element (`Binary`).
     pub ty: String,
+    /// Its causality.
     pub causality: Causality,
+    /// Its variability.
     pub variability: Variability,
+    /// Its `description` attribute.
     pub description: Option<String>,
     /// The start value's text, as written.
     pub start: Option<String>,
@@ -144,7 +163,7 @@ impl ScalarVariable {
     }
 
     /// May be set in `phase` ([`rules::settable_in`], the rule the exporter applies too).
-    pub fn settable_in(&self, phase: Phase) -> bool {
+    pub(crate) fn settable_in(&self, phase: Phase) -> bool {
         rules::settable_in(phase, self.causality, self.variability, self.initial_attr)
     }
 
@@ -158,12 +177,12 @@ impl ScalarVariable {
     }
 
     /// May be set between instantiation and the end of initialization.
-    pub fn settable_before_init(&self) -> bool {
+    pub(crate) fn settable_before_init(&self) -> bool {
         self.settable_in(Phase::InitializationMode)
     }
 
     /// May be set while stepping (inputs and tunable parameters).
-    pub fn settable_while_stepping(&self) -> bool {
+    pub(crate) fn settable_while_stepping(&self) -> bool {
         self.settable_in(Phase::StepComplete)
     }
 }
@@ -199,6 +218,8 @@ mod version_tests {
     }
 }
 
+/// The `<CoSimulation>` element.
+#[allow(missing_docs)] // the fields are its attributes of the same name, in snake case
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct CoSimulation {
     pub model_identifier: String,
@@ -220,6 +241,8 @@ pub struct CoSimulation {
     pub might_return_early: bool,
 }
 
+/// The `<DefaultExperiment>` element: what the FMU suggests for a run.
+#[allow(missing_docs)] // the fields are its attributes of the same name, in snake case
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct DefaultExperiment {
     pub start_time: Option<f64>,
@@ -228,20 +251,32 @@ pub struct DefaultExperiment {
     pub step_size: Option<f64>,
 }
 
+/// A parsed `modelDescription.xml` (FMI 2.0 or 3.0), with the checks the master relies on done.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct ModelDescription {
+    /// `fmiVersion`, e.g. "2.0" or "3.0".
     pub fmi_version: String,
+    /// `modelName`.
     pub model_name: String,
+    /// `guid` (FMI 3.0: `instantiationToken`), passed to instantiation.
     pub guid: String,
+    /// `description`.
     pub description: Option<String>,
+    /// `generationTool`.
     pub generation_tool: Option<String>,
+    /// `variableNamingConvention`.
     pub variable_naming_convention: Option<String>,
+    /// The co-simulation interface (`None`: the FMU cannot be co-simulated).
     pub co_simulation: Option<CoSimulation>,
+    /// Whether it also has a model-exchange interface.
     pub has_model_exchange: bool,
+    /// Names from UnitDefinitions.
     pub unit_names: Vec<String>,
     /// Names from LogCategories.
     pub log_categories: Vec<String>,
+    /// The `<DefaultExperiment>`, if any.
     pub default_experiment: Option<DefaultExperiment>,
+    /// The variables, in file order (the 1-based indices of ModelStructure refer to it).
     pub variables: Vec<ScalarVariable>,
     /// 1-based indices from ModelStructure/Outputs.
     pub structure_outputs: Vec<usize>,
@@ -261,14 +296,17 @@ impl ModelDescription {
         self.fmi_version.starts_with("3.")
     }
 
+    /// The variable named `name`.
     pub fn variable(&self, name: &str) -> Option<&ScalarVariable> {
         self.by_name.get(name).map(|&i| &self.variables[i])
     }
 
+    /// The variables of causality output.
     pub fn outputs(&self) -> impl Iterator<Item = &ScalarVariable> {
         self.variables.iter().filter(|v| v.causality == Causality::Output)
     }
 
+    /// The variables' names, in file order.
     pub fn names(&self) -> impl Iterator<Item = &str> {
         self.variables.iter().map(|v| v.name.as_str())
     }

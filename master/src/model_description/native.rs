@@ -10,6 +10,7 @@
 use super::VarType;
 
 /// The C type of a variable's values (see the module).
+#[allow(missing_docs)] // the variants are the FMI 3.0 types of the same name
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Native {
     Float32,
@@ -29,7 +30,7 @@ pub enum Native {
 impl Native {
     /// The FMI 3.0 type element of this name (not Binary, Clock nor Enumeration, which have
     /// no native of their own here).
-    pub fn from_fmi3(ty: &str) -> Option<Native> {
+    pub(crate) fn from_fmi3(ty: &str) -> Option<Native> {
         Some(match ty {
             "Float32" => Native::Float32,
             "Float64" => Native::Float64,
@@ -76,7 +77,7 @@ impl Native {
     }
 
     /// The values an integer type holds, `None` for the others.
-    pub fn int_range(self) -> Option<(i128, i128)> {
+    pub(crate) fn int_range(self) -> Option<(i128, i128)> {
         Some(match self {
             Native::Int8 => (i8::MIN.into(), i8::MAX.into()),
             Native::UInt8 => (0, u8::MAX.into()),
@@ -94,7 +95,7 @@ impl Native {
     /// this type is a value of `to`, within one kind (Float32 to Float64, Int8 to Int16,
     /// UInt16 to Int32, ...). Nothing narrows, and nothing crosses kinds (no Int32 to Float64,
     /// no Boolean to Int8): a connection never changes or reinterprets a value.
-    pub fn connects_to(self, to: Native) -> bool {
+    pub(crate) fn connects_to(self, to: Native) -> bool {
         if self == to {
             return true;
         }
@@ -106,7 +107,7 @@ impl Native {
 
     /// `x` as a value of this integer type, or why not (out of its range, or of 32 bits for the
     /// types wider than the master's integers).
-    pub fn check_int(self, x: i128) -> Result<(), String> {
+    pub(crate) fn check_int(self, x: i128) -> Result<(), String> {
         let (lo, hi) = self.int_range().unwrap_or((i32::MIN.into(), i32::MAX.into()));
         if x < lo || x > hi {
             return Err(format!("{x} is outside the range of {} [{lo}, {hi}]", self.name()));
