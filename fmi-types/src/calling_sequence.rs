@@ -68,7 +68,7 @@ macro_rules! calling_sequence {
         /// A function of the version's C interface.
         #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
         pub enum Function {
-            $($function),+
+            $(#[doc = concat!("`", $name, "`.")] $function),+
         }
 
         impl Function {

@@ -12,6 +12,8 @@
 //! combinations, start values, set permissions and the calling sequence) and the one [`Value`]
 //! type.
 #![allow(non_camel_case_types, non_upper_case_globals, non_snake_case)]
+// The C declarations keep the headers' names and are documented there; `rules` warns.
+#![allow(missing_docs)]
 #![forbid(unsafe_code)]
 
 use std::os::raw::{c_char, c_double, c_int, c_uint, c_void};

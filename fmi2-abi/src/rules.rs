@@ -7,6 +7,7 @@
 //! phase where the FMU would have to refuse it. The calling-sequence table lives here, not in
 //! the exporter, because its phases are the ones the set rules are stated in, and both belong to
 //! the standard rather than to one side.
+#![warn(missing_docs)]
 
 use crate::{Causality, Initial, Variability};
 /// The attribute rules both versions share, here so that `rules::legal` reads as before.
@@ -21,9 +22,13 @@ use Variability as V;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Phase {
+    /// After `fmi2Instantiate` (and after `fmi2Reset`).
     Instantiated,
+    /// Between `fmi2EnterInitializationMode` and `fmi2ExitInitializationMode`.
     InitializationMode,
+    /// Between communication points: `fmi2DoStep` is called here.
     StepComplete,
+    /// After `fmi2Terminate`.
     Terminated,
     /// After a call returned `fmi2Error` that left the model inconsistent: only `Get*`,
     /// `Reset`, `FreeInstance` and the state functions remain.

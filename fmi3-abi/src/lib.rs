@@ -18,6 +18,8 @@
 //! attribute vocabulary FMI 2.0 and 3.0 share (causality, variability, initial) comes from
 //! `fmi-types` and is re-exported.
 #![allow(non_camel_case_types, non_upper_case_globals)]
+// The C declarations keep the headers' names and are documented there; `rules` warns.
+#![allow(missing_docs)]
 #![forbid(unsafe_code)]
 
 use std::os::raw::{c_char, c_int, c_void};

@@ -9,6 +9,7 @@
 //! of co-simulation FMUs refuses them through the same [`Function::check`] as a call out of
 //! sequence. The attribute rules FMI 2.0 and 3.0 share (legal combinations, default `initial`)
 //! are `fmi_types::attribute_rules`.
+#![warn(missing_docs)]
 
 use crate::{Causality, Initial, Variability};
 use fmi_types::attribute_rules::effective_initial;
@@ -25,9 +26,11 @@ use Variability as V;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Phase {
+    /// After `fmi3InstantiateCoSimulation` (and after `fmi3Reset`).
     Instantiated,
     /// Entered from `Instantiated` to set structural parameters; back to `Instantiated` on exit.
     ConfigurationMode,
+    /// Between `fmi3EnterInitializationMode` and `fmi3ExitInitializationMode`.
     InitializationMode,
     /// Between communication points: `fmi3DoStep` is called here.
     StepMode,
@@ -36,6 +39,7 @@ pub enum Phase {
     /// Entered from `StepMode` or `EventMode` to set tunable structural parameters; exits to
     /// `StepMode`.
     ReconfigurationMode,
+    /// After `fmi3Terminate`.
     Terminated,
     /// After a call returned `fmi3Error`: the standard leaves `fmi3SetFMUState`, `fmi3Reset` and
     /// `fmi3FreeInstance` (section 2.2.3); the getters stay too, their values for debugging only.
