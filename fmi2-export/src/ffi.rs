@@ -1,4 +1,4 @@
-//! The C side: argument checks and conversions, then a call into [`Instance`](crate::instance::Instance).
+//! The C side: argument checks and conversions, then a call into the instance (`Instance`).
 //!
 //! Every function catches panics (nothing unwinds across the ABI), refuses null pointers, and
 //! turns an `Err` into `fmi2Error` with a log line that names the function.
@@ -11,7 +11,7 @@
 //! `unsafe` block below relies on that contract and nothing else unless its comment says so.
 //!
 //! Which function may be called in which phase is the calling-sequence table of fmi2-abi
-//! ([`Function::allowed`]), which the instance consults.
+//! (`Function::allowed`), which the instance consults.
 #![allow(clippy::missing_safety_doc)]
 
 use crate::abi::*;

@@ -35,7 +35,8 @@ pub type Core<M> = fmu_model::Core<M, Phase>;
 #[macro_export]
 macro_rules! export_fmu {
     ($model:ty) => {
-        #[allow(non_snake_case, clippy::missing_safety_doc)]
+        /// The C entry points: each is the FMI 2.0 function of its name, documented by the standard.
+        #[allow(non_snake_case, missing_docs, clippy::missing_safety_doc)]
         pub mod fmi2_functions {
             use super::*;
             use $crate::abi::*;

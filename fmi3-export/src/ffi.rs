@@ -1,4 +1,4 @@
-//! The C side: argument checks and conversions, then a call into [`Instance`].
+//! The C side: argument checks and conversions, then a call into the instance (`Instance`).
 //!
 //! Every function catches panics (nothing unwinds across the ABI), refuses null pointers, and
 //! turns an `Err` into `fmi3Error` with a log line that names the function.

@@ -66,7 +66,8 @@ macro_rules! __fmi3_fn {
 #[macro_export]
 macro_rules! export_fmu {
     ($model:ty) => {
-        #[allow(non_snake_case, clippy::missing_safety_doc, clippy::too_many_arguments)]
+        /// The C entry points: each is the FMI 3.0 function of its name, documented by the standard.
+        #[allow(non_snake_case, missing_docs, clippy::missing_safety_doc, clippy::too_many_arguments)]
         pub mod fmi3_functions {
             use super::*;
             use $crate::abi::*;

@@ -10,6 +10,7 @@ use models::controller::{
 use models::params::Choice;
 use serde::{Deserialize, Serialize};
 
+/// The alarm controller with its signal conditioning as an FMU (`models::controller`).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct ControllerFmu {
     params: ControllerParams,

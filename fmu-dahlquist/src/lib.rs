@@ -6,6 +6,7 @@
 use fmu_model::{Model, ModelInfo, Variable};
 use serde::{Deserialize, Serialize};
 
+/// The Dahlquist test model: its parameters, input and exact state.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Dahlquist {
     k: f64,

@@ -36,10 +36,10 @@ pub unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str) -> Result<&'a [T],
     Ok(unsafe { std::slice::from_raw_parts(p, n) })
 }
 
-/// As [`slice`], for an array the call writes.
+/// As [`slice()`], for an array the call writes.
 ///
 /// # Safety
-/// As [`slice`], and nothing else refers to the array while the slice is used.
+/// As [`slice()`], and nothing else refers to the array while the slice is used.
 pub unsafe fn slice_mut<'a, T>(p: *mut T, n: usize, what: &str) -> Result<&'a mut [T], String> {
     if n == 0 {
         return Ok(&mut []);

@@ -13,6 +13,7 @@
 use fmu_model::{Model, ModelInfo, Variable};
 use serde::{Deserialize, Serialize};
 
+/// One mass of the coupled oscillator (see the crate docs), as an FMU.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct HalfOscillator {
     m: f64,

@@ -7,6 +7,7 @@ use models::params::Choice;
 use models::pins::{LoadLaw, PinBank, PinInputs, PinMode, PinOutputs, PinParams, MAX_PINS};
 use serde::{Deserialize, Serialize};
 
+/// The pin bank as an FMU (`models::pins`).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct PinsFmu {
     params: PinParams,

@@ -11,6 +11,7 @@ use models::rotor::{
 };
 use serde::{Deserialize, Serialize};
 
+/// The rotor as an FMU (`models::rotor`).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct RotorFmu {
     params: RotorParams,

@@ -1,3 +1,5 @@
+//! The rotor FMU's packing tool: writes its model description or packs its `.fmu`
+//! (`cargo xtask pack` runs it; see `fmu_model::pack::main`).
 fn main() {
     use fmu_rotor::RotorFmu as M;
     fmu_model::pack::main(
