@@ -943,7 +943,7 @@ struct IndexRow {
 
 /// For each output in `outputs` found in `sensitivity` (all of its outputs if `outputs` is
 /// empty), grouped bars of S1 and ST per parameter with ±conf error bars, one panel per grid
-/// point (the first [`MAX_PANELS`]): `DIR/sobol-<output>.svg`.
+/// point (the first `MAX_PANELS`): `DIR/sobol-<output>.svg`.
 pub fn sobol_bars(sensitivity: &Path, outputs: &[String], dir: &Path) -> Result<Vec<Figure>> {
     let s = Csv::read(sensitivity)?;
     let grid = grid_of(&s);

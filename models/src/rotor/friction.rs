@@ -38,7 +38,7 @@ pub enum Grip {
     Forward,
     /// Slipping with v_t < 0: f = +mu N.
     Backward,
-    /// Rolling without slip: f is solved ([`stick_forces`]).
+    /// Rolling without slip: f is solved (`stick_forces`).
     Stick,
 }
 

@@ -32,7 +32,7 @@ struct Config {
     about = "Metrics, plots and reports of rotor runs recorded by the co-simulation master"
 )]
 struct Cli {
-    /// TOML file with [setup], [layout], [options] (see studies::metrics).
+    /// TOML file with `[setup]`, `[layout]`, `[options]` (see `studies::metrics`).
     #[arg(long, global = true)]
     config: Option<PathBuf>,
     /// Use the rig-like geometry (docs/model.md, rig-like parameters) instead of Appendix A.
@@ -75,7 +75,7 @@ enum Cmd {
         #[command(flatten)]
         output: OutputArgs,
     },
-    /// Metrics (JSON on stdout and <out>/<name>.metrics.json) and plots of one results CSV.
+    /// Metrics (JSON on stdout and `<out>/<name>.metrics.json`) and plots of one results CSV.
     Analyze {
         csv: PathBuf,
         /// Output folder (default: the CSV's folder).
