@@ -30,6 +30,8 @@ echo "== cargo fmt --check"
 cargo fmt --all -- --check
 echo "== cargo clippy"
 cargo clippy --quiet --release --workspace --all-targets -- -D warnings
+echo "== cargo doc"
+RUSTDOCFLAGS="-D warnings" cargo doc --quiet --no-deps --workspace
 echo "== cargo xtask pack"
 cargo xtask pack
 echo "== the Reference FMUs, FMI 2.0 and 3.0 (third-party/Reference-FMUs)"
