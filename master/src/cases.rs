@@ -54,7 +54,7 @@ pub(crate) struct RawSweep {
     case: Vec<Spanned<RawCase>>,
 }
 
-#[derive(Deserialize)]
+#[derive(Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawCase {
     name: Option<String>,
@@ -157,21 +157,6 @@ impl Sweep {
                 ));
             }
         }
-        if mode_name == "cases" && !s.values.is_empty() {
-            return Err(err(&loc, "sweep.mode = \"cases\" takes [[sweep.case]], not [sweep.values]".into()));
-        }
-        if mode_name == "product" && !s.case.is_empty() {
-            return Err(err(
-                &loc,
-                "sweep.mode = \"product\" takes [sweep.values], not [[sweep.case]]".into(),
-            ));
-        }
-        if design.is_some() && !s.case.is_empty() && !s.values.is_empty() {
-            return Err(err(
-                &loc,
-                "an ensemble's grid points are either [sweep.values] or [[sweep.case]], not both".into(),
-            ));
-        }
 
         let mut grid = Vec::new();
         for (k, v) in s.values {
@@ -206,15 +191,23 @@ impl Sweep {
                 ))
             }
         };
-        let (kind, per_point) = match (mode_name.as_str(), design) {
-            ("cases", _) => (Kind::Cases(parse_cases(s.case, file, lines, &loc)?), 1),
+        // Named cases with a grid: every case at every grid point (the grid then lives in them).
+        let named = if s.case.is_empty() && mode_name != "cases" {
+            None
+        } else {
+            let cases = parse_cases(s.case.clone(), file, lines, &loc)?;
+            Some(if grid.is_empty() { cases } else { cross(cases, &grid, file, &loc)? })
+        };
+        let crossed = named.is_some() && !grid.is_empty();
+        let (kind, per_point) = match (named, design) {
+            (Some(cases), None) => (Kind::Cases(cases), 1),
             (_, None) => {
                 if grid.is_empty() {
                     return Err(err(&loc, "the sweep has no [sweep.values]".into()));
                 }
                 (Kind::Product, 1)
             }
-            (_, Some(design)) => {
+            (named, Some(design)) => {
                 let mut vars = Vec::new();
                 for (k, v) in s.random {
                     let name = lines.locate(k.span(), k.into_inner());
@@ -284,14 +277,13 @@ impl Sweep {
                     .ok_or_else(|| {
                         err(&loc, format!("{samples} samples make more than {MAX_CASES} cases"))
                     })?;
-                {
-                    let points =
-                        if s.case.is_empty() { Vec::new() } else { parse_cases(s.case, file, lines, &loc)? };
-                    let sampler = Sampler::new(design, samples, vars.len(), seed);
-                    (Kind::Random { sampler, vars, points }, per)
-                }
+                let sampler = Sampler::new(design, samples, vars.len(), seed);
+                (Kind::Random { sampler, vars, points: named.unwrap_or_default() }, per)
             }
         };
+        if crossed {
+            grid.clear();
+        }
         let grid_size = match &kind {
             Kind::Random { points, .. } if !points.is_empty() => points.len(),
             Kind::Cases(cases) => cases.len(),
@@ -363,7 +355,7 @@ impl Sweep {
                 return (point, vec![points[point].name.clone()]);
             }
         }
-        let picks = self.picks(point);
+        let picks = picks(&self.grid, point);
         (point, self.grid.iter().zip(picks).map(|((_, vals), p)| cell(&vals[p].value)).collect())
     }
 
@@ -427,16 +419,6 @@ impl Sweep {
         Ok(())
     }
 
-    fn picks(&self, point: usize) -> Vec<usize> {
-        let mut idx = point;
-        let mut picks = vec![0usize; self.grid.len()];
-        for (a, (_, vals)) in self.grid.iter().enumerate().rev() {
-            picks[a] = idx % vals.len();
-            idx /= vals.len();
-        }
-        picks
-    }
-
     /// Case `k` (0 <= k < len()).
     pub fn case(&self, k: usize) -> Case {
         assert!(k < self.len, "case {k} of {}", self.len);
@@ -444,7 +426,7 @@ impl Sweep {
         let mut values: Vec<Assignment> = self
             .grid
             .iter()
-            .zip(self.picks(point))
+            .zip(picks(&self.grid, point))
             .map(|((n, vals), p)| Assignment { name: n.clone(), value: vals[p].clone() })
             .collect();
         let mut grid_name = values
@@ -480,6 +462,53 @@ impl Sweep {
             }
         }
     }
+}
+
+/// Grid axes with their values, in file order.
+type Grid = Vec<(Located<String>, Vec<Located<toml::Value>>)>;
+
+/// The value index on each axis of grid point `point` (the last axis varies fastest).
+fn picks(grid: &Grid, point: usize) -> Vec<usize> {
+    let mut idx = point;
+    let mut picks = vec![0usize; grid.len()];
+    for (a, (_, vals)) in grid.iter().enumerate().rev() {
+        picks[a] = idx % vals.len();
+        idx /= vals.len();
+    }
+    picks
+}
+
+/// Every named case at every point of the grid, in that order: `case,name=value,...`, setting
+/// what the case sets and the point's values. A case may not set a grid variable.
+fn cross(cases: Vec<Case>, grid: &Grid, file: &Path, loc: &Located<()>) -> Result<Vec<Case>> {
+    let size: usize = grid.iter().map(|(_, v)| v.len()).product();
+    if cases.len().checked_mul(size).is_none_or(|n| n > MAX_CASES) {
+        let msg = format!("{} cases x {size} grid points is more than {MAX_CASES} cases", cases.len());
+        return Err(Error::file(file, loc.line, loc.column, msg, None));
+    }
+    for c in &cases {
+        if let Some(a) = c.values.iter().find(|a| grid.iter().any(|(g, _)| g.value == a.name.value)) {
+            let g = grid.iter().find(|(g, _)| g.value == a.name.value).map_or(0, |(g, _)| g.line);
+            let msg = format!(
+                "case `{}` sets `{}`, which the grid (line {g}) sweeps: give it one or the other",
+                c.name, a.name.value
+            );
+            return Err(Error::file(file, a.name.line, a.name.column, msg, None));
+        }
+    }
+    let mut out = Vec::with_capacity(cases.len() * size);
+    for c in &cases {
+        for point in 0..size {
+            let mut values = c.values.clone();
+            let mut name = c.name.clone();
+            for ((n, vals), p) in grid.iter().zip(picks(grid, point)) {
+                name.push_str(&format!(",{}={}", n.value, vals[p].value));
+                values.push(Assignment { name: n.clone(), value: vals[p].clone() });
+            }
+            out.push(Case { name, values });
+        }
+    }
+    Ok(out)
 }
 
 /// `[[sweep.case]]` tables: named cases (the sweep's cases, or an ensemble's grid points).

@@ -324,3 +324,49 @@ fn a_child_checks_only_its_own_draws() {
         .expect("a case whose draw is in range");
     s.check_sweep_for(&mds, Some(good)).unwrap();
 }
+
+/// A grid and named cases give their product (issue 30): every case at every grid point, in
+/// that order, named `case,variable=value`, for a plain sweep and as an ensemble's points; a
+/// case that sets a grid variable is refused with its line.
+#[test]
+fn a_grid_and_named_cases_give_their_product() {
+    let d = tempfile::tempdir().unwrap();
+    let fmu = fake(d.path());
+    let cases = "[[sweep.case]]\nname = \"one\"\nvalues = { \"a.count\" = 1 }\n[[sweep.case]]\nname = \"two\"\nvalues = { \"a.count\" = 2 }\n";
+    let s = check(
+        d.path(),
+        &fmu,
+        "stop = 1.0\nstep = 0.1",
+        &format!("[sweep]\n[sweep.values]\n\"a.k\" = [3.0, 4.0, 5.0]\n{cases}"),
+    )
+    .unwrap();
+    let names: Vec<String> = (0..s.case_count()).map(|k| s.case(k).name).collect();
+    assert_eq!(
+        names,
+        ["one,a.k=3.0", "one,a.k=4.0", "one,a.k=5.0", "two,a.k=3.0", "two,a.k=4.0", "two,a.k=5.0"]
+    );
+    let get =
+        |k: usize, n: &str| s.case(k).values.iter().find(|a| a.name.value == n).unwrap().value.value.clone();
+    assert_eq!((get(4, "a.count").as_integer(), get(4, "a.k").as_float()), (Some(2), Some(4.0)));
+    // An ensemble over the product: 6 points x 3 samples.
+    let e = check(
+        d.path(),
+        &fmu,
+        "stop = 1.0\nstep = 0.1",
+        &format!(
+            "[sweep]\nmode = \"monte-carlo\"\nsamples = 3\nseed = 1\n[sweep.values]\n\"a.k\" = [3.0, 4.0, 5.0]\n{cases}\
+             [sweep.random]\n\"a.e\" = {{ uniform = [0.1, 0.9] }}\n"
+        ),
+    )
+    .unwrap();
+    assert_eq!(e.case_count(), 18);
+    assert_eq!(e.case(16).name, "two,a.k=5.0,sample=1");
+    assert_eq!(e.sweep.as_ref().unwrap().grid_point(16), (5, vec!["two,a.k=5.0".to_string()]));
+    // A case may not set what the grid sweeps.
+    let bad = "[sweep]\n[sweep.values]\n\"a.k\" = [3.0, 4.0]\n[[sweep.case]]\nname = \"x\"\nvalues = { \"a.k\" = 1.0 }\n";
+    let Err(Error::File(f)) = check(d.path(), &fmu, "stop = 1.0\nstep = 0.1", bad) else {
+        panic!("a case setting a grid variable was accepted")
+    };
+    assert!(f.message.contains("case `x` sets `a.k`, which the grid (line 8) sweeps"), "{f}");
+    assert_eq!(f.line, 11, "{f}");
+}
