@@ -1,9 +1,8 @@
 #!/usr/bin/env bash
 # The cost of `pinstudy converge` on the flagship ensemble (issue 27's benchmark): 5 steps
 # (4, 2, 1, 0.5, 0.25 ms) x 200 runs x 2 points, 20 s each, on --jobs 2; the target is under
-# 10 minutes on 2 cores. Prints the wall and user time, the peak resident memory and the wall
-# time per run at each step (from each step's summary.json). Run under the shared cargo lock so
-# that no build runs beside it:
+# 10 minutes on 2 cores. Prints the wall and user time and the peak resident memory. Run under
+# the shared cargo lock so that no build runs beside it:
 #   flock /tmp/build.lock bash benches/ensemble/converge.sh
 # shellcheck source=benches/ensemble/prelude.sh
 source "$(dirname "$0")/prelude.sh"

@@ -191,14 +191,17 @@ impl Sweep {
                 ))
             }
         };
-        // Named cases with a grid: every case at every grid point (the grid then lives in them).
+        if mode_name == "product" && grid.is_empty() {
+            return Err(err(&loc, "the sweep has no [sweep.values]".into()));
+        }
+        // Named cases with a grid: every case at every grid point.
         let named = if s.case.is_empty() && mode_name != "cases" {
             None
         } else {
             let cases = parse_cases(s.case.clone(), file, lines, &loc)?;
-            Some(if grid.is_empty() { cases } else { cross(cases, &grid, file, &loc)? })
+            check_cross(&cases, &grid, file)?;
+            Some(cases)
         };
-        let crossed = named.is_some() && !grid.is_empty();
         let (kind, per_point) = match (named, design) {
             (Some(cases), None) => (Kind::Cases(cases), 1),
             (_, None) => {
@@ -281,12 +284,19 @@ impl Sweep {
                 (Kind::Random { sampler, vars, points: named.unwrap_or_default() }, per)
             }
         };
-        if crossed {
-            grid.clear();
-        }
+        // Named cases with a grid: every case at every grid point, built when asked for.
         let grid_size = match &kind {
-            Kind::Random { points, .. } if !points.is_empty() => points.len(),
-            Kind::Cases(cases) => cases.len(),
+            Kind::Random { points: named, .. } | Kind::Cases(named) if !named.is_empty() => {
+                named.len().checked_mul(grid_size).filter(|n| *n <= MAX_CASES).ok_or_else(|| {
+                    err(
+                        &loc,
+                        format!(
+                            "{} cases x {grid_size} grid points is more than {MAX_CASES} cases",
+                            named.len()
+                        ),
+                    )
+                })?
+            }
             _ => grid_size,
         };
         let len = grid_size.checked_mul(per_point).filter(|n| *n <= MAX_CASES).ok_or_else(|| {
@@ -352,7 +362,7 @@ impl Sweep {
         let point = k / self.runs_per_point();
         if let Kind::Random { points, .. } = &self.kind {
             if !points.is_empty() {
-                return (point, vec![points[point].name.clone()]);
+                return (point, vec![self.point(point).name]);
             }
         }
         let picks = picks(&self.grid, point);
@@ -423,26 +433,9 @@ impl Sweep {
     pub fn case(&self, k: usize) -> Case {
         assert!(k < self.len, "case {k} of {}", self.len);
         let (point, run) = (k / self.runs_per_point(), k % self.runs_per_point());
-        let mut values: Vec<Assignment> = self
-            .grid
-            .iter()
-            .zip(picks(&self.grid, point))
-            .map(|((n, vals), p)| Assignment { name: n.clone(), value: vals[p].clone() })
-            .collect();
-        let mut grid_name = values
-            .iter()
-            .map(|a| format!("{}={}", a.name.value, a.value.value))
-            .collect::<Vec<_>>()
-            .join(",");
-        if let Kind::Random { points, .. } = &self.kind {
-            if let Some(p) = points.get(point) {
-                values = p.values.clone();
-                grid_name = p.name.clone();
-            }
-        }
+        let Case { name: grid_name, mut values } = self.point(point);
         match &self.kind {
-            Kind::Product => Case { name: grid_name, values },
-            Kind::Cases(cases) => cases[k].clone(),
+            Kind::Product | Kind::Cases(_) => Case { name: grid_name, values },
             Kind::Random { sampler, vars, .. } => {
                 for (v, u) in vars.iter().zip(sampler.point(run)) {
                     let value = match v.dist.quantile(u) {
@@ -464,6 +457,35 @@ impl Sweep {
     }
 }
 
+impl Sweep {
+    /// Grid point or named case `point`, with what it sets: a named case at a grid point
+    /// (`case,name=value,...`) when the sweep has both, the case alone, or the grid point alone.
+    fn point(&self, point: usize) -> Case {
+        let size: usize = self.grid.iter().map(|(_, v)| v.len()).product();
+        let (named, at) = match &self.kind {
+            Kind::Cases(named) | Kind::Random { points: named, .. } if !named.is_empty() => {
+                (Some(&named[point / size]), point % size)
+            }
+            _ => (None, point),
+        };
+        let grid: Vec<Assignment> = self
+            .grid
+            .iter()
+            .zip(picks(&self.grid, at))
+            .map(|((n, vals), p)| Assignment { name: n.clone(), value: vals[p].clone() })
+            .collect();
+        let grid_name =
+            grid.iter().map(|a| format!("{}={}", a.name.value, a.value.value)).collect::<Vec<_>>();
+        match named {
+            None => Case { name: grid_name.join(","), values: grid },
+            Some(c) => Case {
+                name: std::iter::once(c.name.clone()).chain(grid_name).collect::<Vec<_>>().join(","),
+                values: c.values.iter().cloned().chain(grid).collect(),
+            },
+        }
+    }
+}
+
 /// Grid axes with their values, in file order.
 type Grid = Vec<(Located<String>, Vec<Located<toml::Value>>)>;
 
@@ -478,37 +500,21 @@ fn picks(grid: &Grid, point: usize) -> Vec<usize> {
     picks
 }
 
-/// Every named case at every point of the grid, in that order: `case,name=value,...`, setting
-/// what the case sets and the point's values. A case may not set a grid variable.
-fn cross(cases: Vec<Case>, grid: &Grid, file: &Path, loc: &Located<()>) -> Result<Vec<Case>> {
-    let size: usize = grid.iter().map(|(_, v)| v.len()).product();
-    if cases.len().checked_mul(size).is_none_or(|n| n > MAX_CASES) {
-        let msg = format!("{} cases x {size} grid points is more than {MAX_CASES} cases", cases.len());
-        return Err(Error::file(file, loc.line, loc.column, msg, None));
-    }
-    for c in &cases {
-        if let Some(a) = c.values.iter().find(|a| grid.iter().any(|(g, _)| g.value == a.name.value)) {
-            let g = grid.iter().find(|(g, _)| g.value == a.name.value).map_or(0, |(g, _)| g.line);
-            let msg = format!(
-                "case `{}` sets `{}`, which the grid (line {g}) sweeps: give it one or the other",
-                c.name, a.name.value
-            );
-            return Err(Error::file(file, a.name.line, a.name.column, msg, None));
-        }
-    }
-    let mut out = Vec::with_capacity(cases.len() * size);
-    for c in &cases {
-        for point in 0..size {
-            let mut values = c.values.clone();
-            let mut name = c.name.clone();
-            for ((n, vals), p) in grid.iter().zip(picks(grid, point)) {
-                name.push_str(&format!(",{}={}", n.value, vals[p].value));
-                values.push(Assignment { name: n.clone(), value: vals[p].clone() });
+/// With a grid beside them, named cases are crossed with it: a case may not set a grid
+/// variable (the point would set it twice).
+fn check_cross(cases: &[Case], grid: &Grid, file: &Path) -> Result<()> {
+    for c in cases {
+        for a in &c.values {
+            if let Some((g, _)) = grid.iter().find(|(g, _)| g.value == a.name.value) {
+                let msg = format!(
+                    "case `{}` sets `{}`, which the grid (line {}) sweeps: give it one or the other",
+                    c.name, a.name.value, g.line
+                );
+                return Err(Error::file(file, a.name.line, a.name.column, msg, None));
             }
-            out.push(Case { name, values });
         }
     }
-    Ok(out)
+    Ok(())
 }
 
 /// `[[sweep.case]]` tables: named cases (the sweep's cases, or an ensemble's grid points).

@@ -369,4 +369,18 @@ fn a_grid_and_named_cases_give_their_product() {
     };
     assert!(f.message.contains("case `x` sets `a.k`, which the grid (line 8) sweeps"), "{f}");
     assert_eq!(f.line, 11, "{f}");
+    // The product counts against the case limit: 1001 cases x 1000 values.
+    let values: Vec<String> = (0..1000).map(|v| format!("{v}.0")).collect();
+    let cases: String = (0..1001).map(|i| format!("[[sweep.case]]\nname = \"c{i}\"\n")).collect();
+    let big = format!("[sweep]\n[sweep.values]\n\"a.k\" = [{}]\n{cases}", values.join(", "));
+    let m = message(check(d.path(), &fmu, "stop = 1.0\nstep = 0.1", &big));
+    assert!(m.contains("1001 cases x 1000 grid points is more than 1000000 cases"), "{m}");
+    // An explicit product needs its grid.
+    let m = message(check(
+        d.path(),
+        &fmu,
+        "stop = 1.0\nstep = 0.1",
+        "[sweep]\nmode = \"product\"\n[[sweep.case]]\nname = \"x\"\n",
+    ));
+    assert!(m.contains("the sweep has no [sweep.values]"), "{m}");
 }

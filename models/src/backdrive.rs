@@ -26,9 +26,9 @@
 //!
 //! The rotor counts the periods per pin and impact ([`SlipLaw`], given `J_1` and `beta` as its
 //! parameters); the pins apply 4 steps per period once per impact, whatever the communication
-//! step and the pulse clock. The rotor also finds, inside its steps, the intervals in which each
-//! pin's load is above `F_push`; a pulse toward the wall issued inside one is lost (see
-//! [`crate::pins`]), whatever the communication step.
+//! step and the pulse clock. A pulse toward the wall is lost while the load at the communication
+//! point is above `F_push` (see [`crate::pins`]); the rotor also accounts the time each pin's
+//! load spent above it, found inside its steps (`pin[i].overload_time`).
 
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{PI, TAU};
@@ -163,8 +163,8 @@ pub struct SlipLaw {
     /// energy an impact can give it is capped by the disc's normal kinetic energy at onset.
     pub energy: f64,
     /// F_push: the largest axial load the motor pushes the pin against, N
-    /// ([`Backdrive::push_force`]). The rotor finds the intervals with each pin's load above it
-    /// (`pin[i].overload_from`, `_to`), and the pins lose a pulse toward the wall inside one.
+    /// ([`Backdrive::push_force`]). The rotor accounts the time each pin's load spends above it
+    /// (`pin[i].overload_time`).
     pub stall: f64,
 }
 

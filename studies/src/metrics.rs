@@ -483,7 +483,8 @@ fn full_rub(
     opts: &Options,
 ) -> (Option<f64>, bool) {
     let n = t.len();
-    let travelled: Vec<f64> = match travel {
+    // A plant account with a non-finite row is not trusted: the sampled orbit instead.
+    let travelled: Vec<f64> = match travel.filter(|acc| acc.iter().all(|v| v.is_finite())) {
         Some(acc) => acc.iter().map(|&a| a - acc[0]).collect(),
         None => {
             let phi = unwrapped_angle(x, y);
@@ -506,7 +507,9 @@ fn full_rub(
     let mut onset = None;
     let mut j = 0;
     for i in 0..n {
-        while j < n && travelled[j] - travelled[i] < span {
+        // A NaN travel (a lost orbit) must not end the search as if it had arrived.
+        let short = |d: f64| d.is_nan() || d < span;
+        while j < n && short(travelled[j] - travelled[i]) {
             j += 1;
         }
         if j == n {
@@ -640,7 +643,8 @@ impl Metrics {
                 match contact_acc {
                     _ if k == 0 => 0.0,
                     _ if by_radius => t[k] - t[k - 1],
-                    Some(acc) => acc[k] - acc[k - 1],
+                    Some(acc) if (acc[k] - acc[k - 1]).is_finite() => acc[k] - acc[k - 1],
+                    Some(_) => 0.0,
                     None if contact[k - 1] => t[k] - t[k - 1],
                     None => 0.0,
                 }

@@ -130,3 +130,14 @@ def test_the_drive_torque_can_be_stated_in_t_min(eps):
     assert np.all(r["drive.torque_out"] == pytest.approx(5 * t_min, rel=1e-12))
     r = rotor(0.1, 0.01, ["drive.torque_out"], eps=eps, **{"drive.torque_ratio": 5.0, "drive.torque": 0.01})
     assert r["drive.torque_out"][-1] == pytest.approx(0.01 + 5 * t_min, rel=1e-12)
+
+
+def test_a_torque_ratio_runs_as_the_same_torque_given_in_newton_metres():
+    # The ratio is the torque: the same spin-up and work as drive.torque = 5 T_min given directly.
+    t_min = 1.3 * (M * EPS ** 2 / I) ** (2 / 3) * I * OMEGA ** 2
+    out = ["omega", "x", "work_in"]
+    a = rotor(0.5, 0.01, out, **{"drive.torque_ratio": 5.0})
+    b = rotor(0.5, 0.01, out, **{"drive.torque": 5 * t_min})
+    for v in out:
+        assert a[v] == pytest.approx(b[v], rel=1e-9, abs=1e-15), v
+    assert a["omega"][-1] > 0.0

@@ -323,6 +323,13 @@ impl RotorParams {
         Self::DRIVE_GAIN.check(self.drive_gain)?;
         Self::DRIVE_TORQUE_MAX.check(self.drive_torque_max)?;
         Self::DRIVE_TORQUE_RATIO.check(self.drive_torque_ratio)?;
+        if self.drive_torque_ratio != 0.0 && self.drive_mode != DriveMode::Torque {
+            return Err(ParamError {
+                name: Self::DRIVE_TORQUE_RATIO.name.to_string(),
+                value: self.drive_torque_ratio,
+                allowed: "0 outside torque mode (drive.mode 0): the speed modes set their own torque".into(),
+            });
+        }
         Self::RTOL.check(self.rtol)?;
         Self::ATOL.check(self.atol)?;
         for (p, &v) in Self::Q0.iter().zip(&self.q0) {

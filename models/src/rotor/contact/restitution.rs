@@ -86,9 +86,10 @@ impl NormalLaw for Restitution {
         Restitution { d: self.alpha / v_in.max(V_IN_MIN), ..self }
     }
 
+    /// Undamped (e = 1, alpha = 0), D stays 0 whatever the onset.
     #[inline(always)]
     fn remembers_onset(&self) -> bool {
-        true
+        self.alpha != 0.0
     }
 
     #[inline(always)]
@@ -98,7 +99,10 @@ impl NormalLaw for Restitution {
 
     #[inline(always)]
     fn normal(&self, delta: f64, ddot: f64) -> (f64, f64) {
-        let fe = self.k * pow_n(delta.max(0.0), self.n);
+        // Undamped and linear (e = 1, n = 1) this is the linear spring: its elastic force goes on
+        // into tension past release, as the linear law's does (see `elastic_past_release`).
+        let fe =
+            if self.elastic_past_release() { self.k * delta } else { self.k * pow_n(delta.max(0.0), self.n) };
         (fe, (fe * (1.0 + self.d * ddot)).max(0.0))
     }
 
@@ -110,7 +114,8 @@ impl NormalLaw for Restitution {
     #[inline(always)]
     fn slopes(&self, delta: f64, ddot: f64) -> Slopes {
         let dp = delta.max(0.0);
-        let fe = self.k * pow_n(dp, self.n);
+        // The elastic force as `normal` has it (continued past release when undamped and linear).
+        let fe = self.normal(delta, ddot).0;
         let ke = self.stiffness_at(dp);
         let g = 1.0 + self.d * ddot;
         Slopes { fe, ke, nraw: fe * g, a: ke * g, b: fe * self.d }
@@ -132,10 +137,14 @@ impl NormalLaw for Restitution {
         }
     }
 
-    /// The elastic force K max(delta, 0)^n is itself clipped at delta = 0: nothing to continue.
+    /// Undamped and linear (e = 1, n = 1): the linear spring, continued past release as the
+    /// linear law is, so that an integrator trial past a release sees no kink (with it, pins at
+    /// zero clearance chattered the step size down to 5e-15 s; issue 32 item 7). Otherwise the
+    /// elastic force K max(delta, 0)^n is itself clipped at delta = 0: nothing to continue (at
+    /// n > 1 it has no kink there; with damping the continued force would not be the law's).
     #[inline(always)]
     fn elastic_past_release(&self) -> bool {
-        false
+        self.alpha == 0.0 && self.n == 1.0
     }
 }
 
