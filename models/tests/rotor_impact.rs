@@ -8,6 +8,7 @@
 
 use models::params::Choice;
 use models::rotor::{ContactLaw, Rotor, RotorInputs, RotorOutputs, RotorParams};
+use std::f64::consts::PI;
 
 const RESTITUTIONS: [f64; 6] = [0.3, 0.5, 0.7, 0.9, 0.95, 1.0];
 const SPEEDS: [f64; 5] = [0.01, 0.03, 0.1, 0.3, 1.0];
@@ -307,5 +308,36 @@ fn the_whirl_travel_of_a_circular_orbit_is_omega_n_t() {
         }
         let got = rotor.outputs(&u).whirl_travel;
         assert!((got - 2.0 * wn).abs() < 1e-6 * 2.0 * wn, "h = {h}: {got} rad, want {}", 2.0 * wn);
+    }
+}
+
+/// A straight oscillation off the centre, x = a cos(omega_n t) at y = b (a constant load k1 b
+/// holds it there): the centre's angle about the bearing centre swings between atan2(b, a) and
+/// atan2(b, -a), reversing every half period, so the travel adds |delta phi| of each swing. At a
+/// coarse and a fine step, and with an input changed at every call (which drops the steps taken
+/// past the point) and without.
+#[test]
+fn the_whirl_travel_of_a_swinging_centre_counts_each_swing() {
+    let (a, b) = (1e-3, 0.5e-3);
+    let mut p = RotorParams { eps: 0.0, c1: 0.0, pin_count: 0, ..Default::default() };
+    let wn = (p.k1 / p.m).sqrt();
+    p.q0 = [a, b, 0.0, 0.0, 0.0, 0.0];
+    let stop = 2.0;
+    let phi = |t: f64| b.atan2(a * (wn * t).cos());
+    let reversals = (0..).map(|k| k as f64 * PI / wn).take_while(|&t| t < stop).chain([stop]);
+    let ends: Vec<f64> = reversals.collect();
+    let want: f64 = ends.windows(2).map(|w| (phi(w[1]) - phi(w[0])).abs()).sum();
+    assert!(want > 8.0 * (PI - 2.0 * (b / a).atan()), "the oracle spans eight swings: {want}");
+    for (h, flicker) in [(1e-2_f64, false), (1e-3, false), (1e-3, true)] {
+        let mut rotor = Rotor::new(p.clone()).unwrap();
+        let mut u = RotorInputs { load: [0.0, p.k1 * b], ..Default::default() };
+        for k in 1..=(stop / h).round() as usize {
+            if flicker {
+                u.torque = if k % 2 == 0 { 0.0 } else { 1e-30 };
+            }
+            rotor.advance(k as f64 * h, &u).unwrap();
+        }
+        let got = rotor.outputs(&u).whirl_travel;
+        assert!((got - want).abs() < 1e-6 * want, "h = {h}, flicker {flicker}: {got} rad, want {want}");
     }
 }
