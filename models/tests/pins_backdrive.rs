@@ -96,12 +96,10 @@ fn self_locking_and_the_energy_cap() {
     assert_eq!(law.periods(j, 0.5 * law.energy), 0);
 }
 
-/// The bare disc (k1 = c1 = eps = 0, no friction) hits one pin head on at v, elastically: the
-/// pin takes the impulse 2 m v, and the slips of the law at it, whatever the communication
-/// step.
-#[test]
-fn a_head_on_impact_gives_its_momentum_and_the_same_slips_at_every_step() {
-    let v = 0.5;
+/// The bare disc (k1 = c1 = eps = 0, no friction, the linear undamped law) 1 ms before it
+/// touches pin 1, standing 1 mm out at angle 0, moving toward it head on at `v`; the inputs
+/// that hold the pin there.
+fn bare_disc_toward_one_pin(v: f64) -> (RotorParams, RotorInputs) {
     let l = 1e-3;
     let mut p = RotorParams { k1: 0.0, c1: 0.0, eps: 0.0, pin_count: 1, ..Default::default() };
     p.inertia = p.m * p.r_disc * p.r_disc / 2.0;
@@ -109,11 +107,20 @@ fn a_head_on_impact_gives_its_momentum_and_the_same_slips_at_every_step() {
     p.pin.mu = 0.0;
     p.pin_angles[0] = 0.0;
     p.contact_law = ContactLaw::Linear;
+    p.q0 = [p.gap() - l - v * 1e-3, 0.0, 0.0, v, 0.0, 0.0];
+    let u = RotorInputs { protrusion: [l, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], ..Default::default() };
+    (p, u)
+}
+
+/// The bare disc (k1 = c1 = eps = 0, no friction) hits one pin head on at v, elastically: the
+/// pin takes the impulse 2 m v, and the slips of the law at it, whatever the communication
+/// step.
+#[test]
+fn a_head_on_impact_gives_its_momentum_and_the_same_slips_at_every_step() {
+    let v = 0.5;
+    let (mut p, u) = bare_disc_toward_one_pin(v);
     // The whole impulse counts (slip_force 0), J_1 at 1.9 m v: an impact of 2 m v slips.
     p.slip = SlipLaw { impulse: 1.9 * p.m * v, force: 0.0, ..ideal().slip_law() };
-    let x_touch = p.gap() - l;
-    p.q0 = [x_touch - v * 1e-3, 0.0, 0.0, v, 0.0, 0.0];
-    let u = RotorInputs { protrusion: [l, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], ..Default::default() };
     let expected = p.slip.periods(2.0 * p.m * v, 0.5 * p.m * v * v);
     assert!(expected > 0);
     let mut seen = Vec::new();
@@ -193,17 +200,10 @@ fn a_slip_count_that_decreases_is_refused() {
 #[test]
 fn the_rotor_times_a_pins_load_above_its_stall_force() {
     let v = 0.5;
-    let l = 1e-3;
-    let mut p = RotorParams { k1: 0.0, c1: 0.0, eps: 0.0, pin_count: 1, ..Default::default() };
-    p.inertia = p.m * p.r_disc * p.r_disc / 2.0;
-    p.wall.mu = 0.0;
-    p.pin.mu = 0.0;
-    p.contact_law = ContactLaw::Linear;
+    let (mut p, u) = bare_disc_toward_one_pin(v);
     let (f_peak, w) = (v * (p.pin.k * p.m).sqrt(), (p.pin.k / p.m).sqrt());
     p.slip.stall = 0.3 * f_peak;
     let want = (PI - 2.0 * 0.3_f64.asin()) / w;
-    p.q0 = [p.gap() - l - v * 1e-3, 0.0, 0.0, v, 0.0, 0.0];
-    let u = RotorInputs { protrusion: [l, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], ..Default::default() };
     for h in [5e-3_f64, 1e-3, 2e-4, 1e-4] {
         let mut r = Rotor::new(p.clone()).unwrap();
         for k in 1..=(0.01 / h).round() as usize {
