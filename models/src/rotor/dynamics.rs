@@ -240,11 +240,14 @@ impl Plant {
         let ddot = n[0] * vx + n[1] * vy;
         let (fe, mut nf) = law.normal(delta, ddot);
         // A contact of the located set evaluated past its release (`ext`, only in an integrator
-        // trial that is then redone to end on the release): the undamped linear law continues
-        // as k delta, so the trial's field stays smooth and its error test does not fail on the
-        // kink of the clip. Never in an accepted step (there delta >= 0 up to the location).
-        if ext && delta < 0.0 && law.elastic_past_release() {
-            nf = fe;
+        // trial that is then redone to end on the release): a law continues into tension where
+        // it can (`NormalLaw::past_release`), so the trial's field stays smooth and its error
+        // test does not fail on the kink of the clip. Never in an accepted step (there
+        // delta >= 0 up to the location).
+        if ext && delta < 0.0 {
+            if let Some(continued) = law.past_release(delta, ddot) {
+                nf = continued;
+            }
         }
         // t = z x n = (-n_y, n_x); slip of the disc material at the contact point.
         let vt = -n[1] * vx + n[0] * vy + om * lever;

@@ -46,9 +46,12 @@ pub(crate) trait NormalLaw: Copy {
     /// after an onset, and the unit of the no-tunnel bounds.
     fn onset_cap(&self, m: f64, v: f64) -> f64;
 
-    /// Whether a contact evaluated past its release may continue its elastic force into
-    /// tension (see `Plant::contact_force`): only where the force has no kink at delta = 0 to smooth.
-    fn elastic_past_release(&self) -> bool;
+    /// The force a contact evaluated past its release (`delta` < 0, rate `ddot`) continues with
+    /// (see `Plant::contact_force`), tensile: the unclipped law, where it meets N = 0 at
+    /// delta = 0 with a kink for the continuation to smooth. None where there is none to smooth
+    /// (a power law n > 1), or where the clip acts before delta = 0 (a linear dashpot), so that
+    /// the continued law would not meet the force at the release.
+    fn past_release(&self, delta: f64, ddot: f64) -> Option<f64>;
 }
 
 /// Fraction of the impact's duration scale taken as the onset cap (1/20 of the half-period

@@ -65,8 +65,10 @@ impl NormalLaw for Linear {
     }
 
     /// Undamped, k delta continues smoothly through delta = 0 (the clip is the only kink).
+    /// Damped, k delta + c delta_dot reaches 0 before delta = 0 on the way out: the clip acts
+    /// inside the contact, and its continuation would not meet N = 0 at the release.
     #[inline(always)]
-    fn elastic_past_release(&self) -> bool {
-        self.c == 0.0
+    fn past_release(&self, delta: f64, _ddot: f64) -> Option<f64> {
+        (self.c == 0.0).then_some(self.k * delta)
     }
 }

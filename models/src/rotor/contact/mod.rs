@@ -97,7 +97,7 @@ impl NormalLaw for Law {
     }
 
     #[inline(always)]
-    fn elastic_past_release(&self) -> bool {
-        dispatch!(self, l => l.elastic_past_release())
+    fn past_release(&self, delta: f64, ddot: f64) -> Option<f64> {
+        dispatch!(self, l => l.past_release(delta, ddot))
     }
 }

@@ -99,11 +99,12 @@ impl NormalLaw for Restitution {
 
     #[inline(always)]
     fn normal(&self, delta: f64, ddot: f64) -> (f64, f64) {
-        // Undamped and linear (e = 1, n = 1) this is the linear spring: its elastic force goes on
-        // into tension past release, as the linear law's does (see `elastic_past_release`).
-        let fe =
-            if self.elastic_past_release() { self.k * delta } else { self.k * pow_n(delta.max(0.0), self.n) };
-        (fe, (fe * (1.0 + self.d * ddot)).max(0.0))
+        // Linear (n = 1), the elastic force goes on into tension past release, as the linear
+        // law's does (see `past_release`); K delta^n is clipped at delta = 0.
+        let fe = if self.n == 1.0 { self.k * delta } else { self.k * pow_n(delta.max(0.0), self.n) };
+        // fe (1 + D delta_dot) with the factor clipped first: apart and receding fast, both
+        // factors are negative and their product must not push.
+        (fe, (fe * (1.0 + self.d * ddot).max(0.0)).max(0.0))
     }
 
     #[inline(always)]
@@ -114,10 +115,14 @@ impl NormalLaw for Restitution {
     #[inline(always)]
     fn slopes(&self, delta: f64, ddot: f64) -> Slopes {
         let dp = delta.max(0.0);
-        // The elastic force as `normal` has it (continued past release when undamped and linear).
+        // The elastic force as `normal` has it (continued past release when linear).
         let fe = self.normal(delta, ddot).0;
         let ke = self.stiffness_at(dp);
         let g = 1.0 + self.d * ddot;
+        if delta < 0.0 && g <= 0.0 {
+            // Apart and receding faster than 1/D: the continued force is 0 (see `past_release`).
+            return Slopes { fe, ke, nraw: 0.0, a: 0.0, b: 0.0 };
+        }
         Slopes { fe, ke, nraw: fe * g, a: ke * g, b: fe * self.d }
     }
 
@@ -137,14 +142,15 @@ impl NormalLaw for Restitution {
         }
     }
 
-    /// Undamped and linear (e = 1, n = 1): the linear spring, continued past release as the
-    /// linear law is, so that an integrator trial past a release sees no kink (with it, pins at
-    /// zero clearance chattered the step size down to 5e-15 s; issue 32 item 7). Otherwise the
-    /// elastic force K max(delta, 0)^n is itself clipped at delta = 0: nothing to continue (at
-    /// n > 1 it has no kink there; with damping the continued force would not be the law's).
+    /// Linear (n = 1): K delta (1 + D delta_dot), continued into tension, so that an integrator
+    /// trial past a release sees no kink (with it, pins at zero clearance chattered the step
+    /// size down to 5e-15 s; issue 32 item 7). Unlike the linear dashpot, this force is zero at
+    /// delta = 0 whatever the rate, so the continuation meets the law at the release. Where
+    /// 1 + D delta_dot <= 0 the law is already 0 on both sides, and stays so. At n > 1 the force
+    /// has no kink at delta = 0: nothing to continue.
     #[inline(always)]
-    fn elastic_past_release(&self) -> bool {
-        self.alpha == 0.0 && self.n == 1.0
+    fn past_release(&self, delta: f64, ddot: f64) -> Option<f64> {
+        (self.n == 1.0).then(|| self.k * delta * (1.0 + self.d * ddot).max(0.0))
     }
 }
 

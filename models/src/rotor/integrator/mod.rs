@@ -389,7 +389,8 @@ impl Integrator {
             steps += 1;
             if steps > self.max_steps {
                 return Err(format!(
-                    "rotor: more than {} internal steps in one call (t = {})",
+                    "rotor: more than {} internal steps in one call (t = {} s): raise the \
+                     parameter max_steps, or shorten the communication step",
                     self.max_steps, *t
                 ));
             }
