@@ -7,7 +7,6 @@
 //! allow (counted on the bytes actually inflated, so a header that lies about its size does not
 //! help a zip bomb). Every refusal is an [`Error::Archive`] (bad input), never an I/O error.
 
-pub use crate::cache::UnpackCache;
 use crate::error::{Error, Result};
 use std::collections::HashMap;
 use std::fs;
@@ -263,11 +262,11 @@ pub fn entry_names(archive: &Path) -> Result<Vec<String>> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
-    use std::os::unix::fs::MetadataExt;
 
-    fn write_zip(path: &Path) {
+    /// A small FMU-like archive at `path`: a model description and a 1000-byte binary.
+    pub(crate) fn write_zip(path: &Path) {
         let mut w = zip::ZipWriter::new(fs::File::create(path).unwrap());
         let opts = zip::write::SimpleFileOptions::default();
         w.start_file("modelDescription.xml", opts).unwrap();
@@ -284,46 +283,5 @@ mod tests {
         let e = safe_entry_path(&format!("resources/{}.txt", "a".repeat(300))).unwrap_err();
         assert!(e.contains("304 bytes") && e.contains("255"), "{e}");
         assert!(safe_entry_path(&format!("resources/{}", "b".repeat(255))).is_ok());
-    }
-
-    /// The cache inflates an archive once (the second use works with the archive gone) and
-    /// gives every use its own files (distinct inodes: no library is shared by dlopen).
-    #[test]
-    fn unpack_cache_inflates_once_and_copies_per_use() {
-        let tmp = tempfile::tempdir().unwrap();
-        let archive = tmp.path().join("m.fmu");
-        write_zip(&archive);
-        let cache = UnpackCache::new().unwrap();
-        let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
-        for d in [&a, &b] {
-            fs::create_dir(d).unwrap();
-        }
-        cache.unpack(&archive, &a, &Limits::default()).unwrap();
-        fs::remove_file(&archive).unwrap();
-        cache.unpack(&archive, &b, &Limits::default()).unwrap();
-        for rel in ["modelDescription.xml", "binaries/linux64/m.so"] {
-            let (fa, fb) = (a.join(rel), b.join(rel));
-            assert_eq!(fs::read(&fa).unwrap(), fs::read(&fb).unwrap(), "{rel}");
-            assert_ne!(fs::metadata(&fa).unwrap().ino(), fs::metadata(&fb).unwrap().ino(), "{rel}");
-        }
-        assert_eq!(fs::read(b.join("binaries/linux64/m.so")).unwrap(), vec![7u8; 1000]);
-    }
-
-    /// A refused archive reports its own error and leaves nothing that blocks the next one.
-    #[test]
-    fn unpack_cache_failure_does_not_spoil_the_next_archive() {
-        let tmp = tempfile::tempdir().unwrap();
-        let (bad, good) = (tmp.path().join("bad.fmu"), tmp.path().join("good.fmu"));
-        fs::write(&bad, b"not a zip").unwrap();
-        write_zip(&good);
-        let cache = UnpackCache::new().unwrap();
-        let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
-        for d in [&a, &b] {
-            fs::create_dir(d).unwrap();
-        }
-        let err = cache.unpack(&bad, &a, &Limits::default()).unwrap_err().to_string();
-        assert!(err.contains("bad.fmu") && err.contains("zip"), "{err}");
-        cache.unpack(&good, &b, &Limits::default()).unwrap();
-        assert!(b.join("modelDescription.xml").is_file());
     }
 }

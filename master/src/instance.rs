@@ -150,7 +150,7 @@ impl Fmu {
         dir: &Path,
         guard: Option<Arc<TempDir>>,
         limits: &Limits,
-        cache: Option<&archive::UnpackCache>,
+        cache: Option<&crate::unpack_cache::UnpackCache>,
     ) -> Result<Arc<Fmu>> {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(format!("creating {}", dir.display()), e))?;
         match cache {

@@ -8,14 +8,13 @@
 //! and sensitivity indices ([`statistics`], `sensitivity`), and unit-tests one FMU alone
 //! ([`harness`]). Shared pieces: positions in the user's files (`located`), TOML values as FMI
 //! values (`convert`), FMI 3.0 arrays set whole (`arrays`), the stepping order (`order`)
-//! and what a sweep keeps between its cases (`cache`).
+//! and what a sweep keeps between its cases (`unpack_cache`, `kept_fmus`).
 
 #![deny(clippy::undocumented_unsafe_blocks)]
 
 pub(crate) mod algorithm;
 pub mod archive;
 pub(crate) mod arrays;
-pub(crate) mod cache;
 pub(crate) mod case_result;
 pub mod cases;
 pub mod child;
@@ -27,12 +26,14 @@ pub mod error;
 pub(crate) mod functions3;
 pub mod instance;
 pub(crate) mod isolate;
+pub(crate) mod kept_fmus;
 pub mod load;
 pub(crate) mod located;
 pub mod merge;
 pub mod model_description;
 pub(crate) mod order;
 pub mod output;
+pub(crate) mod unpack_cache;
 
 pub use error::{Error, Result};
 pub mod harness;

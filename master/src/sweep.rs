@@ -9,7 +9,6 @@
 //! at their next step; the finished ones keep their rows, the others are marked `interrupted`
 //! for `--resume` to run.
 
-use crate::archive::UnpackCache;
 use crate::error::{Error, Result};
 use crate::model_description::VarType;
 use crate::output::{self, part_path, publish, write_atomic, Manifest, OutputDir};
@@ -18,6 +17,7 @@ use crate::study::{Case, Study};
 use crate::summary::Summary;
 use crate::sweep_table::{self, Aggregates, Header, TableWriter};
 use crate::system::{simulate_observed, KeptFmus, RowObserver, RunOptions, RunReport, RunStatus, SystemSpec};
+use crate::unpack_cache::UnpackCache;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};

@@ -4,12 +4,13 @@
 
 pub use crate::algorithm::{AdaptiveSettings, Algorithm, Statistics, SystemStep};
 use crate::algorithm::{Coupled, CouplingAlgorithm};
-use crate::archive::{Limits, UnpackCache};
-pub use crate::cache::KeptFmus;
+use crate::archive::Limits;
 use crate::error::{Error, Result};
 use crate::instance::{Fmu, Instance, InstanceOptions, StepOutcome};
+pub use crate::kept_fmus::KeptFmus;
 use crate::model_description::{BaseType, ModelDescription, Native, ScalarVariable, Value, VarType};
 use crate::recorder::Recorder;
+use crate::unpack_cache::UnpackCache;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;

@@ -1,15 +1,11 @@
-//! What a sweep keeps between its cases so that it does not redo work: archives inflated once
-//! ([`UnpackCache`], copied for each case) and FMUs loaded once per worker ([`KeptFmus`]).
+//! Archives inflated once and copied for every use ([`UnpackCache`]), so that a sweep does not
+//! inflate an FMU again for each case.
 
 use crate::archive::{self, Limits};
 use crate::error::{Error, Result};
-use crate::instance::Fmu;
 use std::collections::HashMap;
 use std::fs;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
-use tempfile::TempDir;
-
 /// Archives inflated once and copied for every use. A sweep gives each case its own copy of
 /// every FMU (no shared files, no shared loaded library: `dlopen` of one path twice returns
 /// the same library), and a plain file copy costs a fraction of inflating the archive again.
@@ -69,58 +65,50 @@ fn copy_tree(from: &Path, to: &Path) -> Result<()> {
     Ok(())
 }
 
-/// FMUs loaded by one sweep worker and reused by its cases one after another: each case
-/// instantiates and frees its own instances in the same library, as FMI 2.0 allows. Not kept:
-/// an FMU that says `canBeInstantiatedOnlyOncePerProcess` (loaded afresh for every instance),
-/// and one whose instance failed fatally (FMI 2.0 holds all its instances corrupt). Workers
-/// never share one, so a library is only ever used by one thread at a time; the kept FMUs
-/// live in the worker's own folder, not in a case's.
-#[derive(Debug)]
-pub struct KeptFmus {
-    dir: Arc<TempDir>,
-    /// Archive -> its loaded FMU, and how many folders were made in `dir`.
-    map: std::sync::Mutex<(HashMap<PathBuf, Arc<Fmu>>, usize)>,
-}
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::archive::tests::write_zip;
+    use std::os::unix::fs::MetadataExt;
 
-impl KeptFmus {
-    /// None kept yet, in a fresh scratch folder.
-    pub fn new() -> Result<KeptFmus> {
-        let dir = crate::output::scratch_dir("kept")?;
-        Ok(KeptFmus { dir: Arc::new(dir), map: Default::default() })
-    }
-
-    /// How many FMUs are kept.
-    pub fn len(&self) -> usize {
-        self.map.lock().map_or(0, |m| m.0.len())
-    }
-
-    /// Whether no FMU is kept.
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-
-    /// The kept FMU of `archive`, unless it is poisoned (then it is dropped).
-    pub fn get(&self, archive: &Path) -> Option<Arc<Fmu>> {
-        let mut m = self.map.lock().ok()?;
-        match m.0.get(archive) {
-            Some(f) if f.is_poisoned() => {
-                m.0.remove(archive);
-                None
-            }
-            other => other.cloned(),
+    /// The cache inflates an archive once (the second use works with the archive gone) and
+    /// gives every use its own files (distinct inodes: no library is shared by dlopen).
+    #[test]
+    fn unpack_cache_inflates_once_and_copies_per_use() {
+        let tmp = tempfile::tempdir().unwrap();
+        let archive = tmp.path().join("m.fmu");
+        write_zip(&archive);
+        let cache = UnpackCache::new().unwrap();
+        let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+        for d in [&a, &b] {
+            fs::create_dir(d).unwrap();
         }
-    }
-
-    /// A new folder to load an FMU into, and the guard that keeps it.
-    pub(crate) fn place(&self, name: &str) -> Result<(PathBuf, Arc<TempDir>)> {
-        let mut m = self.map.lock().map_err(|_| Error::Internal("kept FMUs poisoned".into()))?;
-        m.1 += 1;
-        Ok((self.dir.path().join(format!("{}-{name}", m.1)), self.dir.clone()))
-    }
-
-    pub(crate) fn keep(&self, archive: &Path, fmu: &Arc<Fmu>) {
-        if let Ok(mut m) = self.map.lock() {
-            m.0.insert(archive.to_path_buf(), fmu.clone());
+        cache.unpack(&archive, &a, &Limits::default()).unwrap();
+        fs::remove_file(&archive).unwrap();
+        cache.unpack(&archive, &b, &Limits::default()).unwrap();
+        for rel in ["modelDescription.xml", "binaries/linux64/m.so"] {
+            let (fa, fb) = (a.join(rel), b.join(rel));
+            assert_eq!(fs::read(&fa).unwrap(), fs::read(&fb).unwrap(), "{rel}");
+            assert_ne!(fs::metadata(&fa).unwrap().ino(), fs::metadata(&fb).unwrap().ino(), "{rel}");
         }
+        assert_eq!(fs::read(b.join("binaries/linux64/m.so")).unwrap(), vec![7u8; 1000]);
+    }
+
+    /// A refused archive reports its own error and leaves nothing that blocks the next one.
+    #[test]
+    fn unpack_cache_failure_does_not_spoil_the_next_archive() {
+        let tmp = tempfile::tempdir().unwrap();
+        let (bad, good) = (tmp.path().join("bad.fmu"), tmp.path().join("good.fmu"));
+        fs::write(&bad, b"not a zip").unwrap();
+        write_zip(&good);
+        let cache = UnpackCache::new().unwrap();
+        let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+        for d in [&a, &b] {
+            fs::create_dir(d).unwrap();
+        }
+        let err = cache.unpack(&bad, &a, &Limits::default()).unwrap_err().to_string();
+        assert!(err.contains("bad.fmu") && err.contains("zip"), "{err}");
+        cache.unpack(&good, &b, &Limits::default()).unwrap();
+        assert!(b.join("modelDescription.xml").is_file());
     }
 }
