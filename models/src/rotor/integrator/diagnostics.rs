@@ -75,9 +75,11 @@ impl Integrator {
                 // and its time above the load its motor can push.
                 let law = plant.slip_law();
                 let threshold = if j > 0 { law.force } else { 0.0 };
-                self.impulse_now[j] += excess_integral(dt, threshold, force);
+                // Both accounts cut the step at the same sample points: one set of samples.
+                let at = Samples::of(&force);
+                self.impulse_now[j] += excess_integral(dt, threshold, &at, force);
                 if j > 0 {
-                    self.overload[j] += time_above(dt, law.stall, force);
+                    self.overload[j] += time_above(dt, law.stall, &at, force);
                 }
             }
         }
@@ -85,11 +87,11 @@ impl Integrator {
 }
 
 /// The integral over a step of length `dt` of max(g(s) - `threshold`, 0), g the force on the
-/// step's dense output, s in [0, 1]: each piece above the threshold ([`pieces_above`]) takes
-/// 3-point Gauss-Legendre (exact for degree 5; a step in contact is at most 1/20 of an impact).
-/// Interior nodes only: at an onset or release the force's rate jumps, which a rule on the end
-/// values would miss.
-pub(super) fn excess_integral(dt: f64, threshold: f64, g: impl Fn(f64) -> f64) -> f64 {
+/// step's dense output, s in [0, 1], sampled `at` the cuts of [`pieces_above`]: each piece above
+/// the threshold takes 3-point Gauss-Legendre (exact for degree 5; a step in contact is at most
+/// 1/20 of an impact). Interior nodes only: at an onset or release the force's rate jumps,
+/// which a rule on the end values would miss.
+pub(super) fn excess_integral(dt: f64, threshold: f64, at: &Samples, g: impl Fn(f64) -> f64) -> f64 {
     // Nodes and weights on [0, 1].
     const NODES: [f64; 3] = [0.112_701_665_379_258_31, 0.5, 0.887_298_334_620_741_7];
     const WEIGHTS: [f64; 3] = [5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0];
@@ -97,13 +99,13 @@ pub(super) fn excess_integral(dt: f64, threshold: f64, g: impl Fn(f64) -> f64) -
     let piece = |a: f64, b: f64| -> f64 {
         NODES.iter().zip(WEIGHTS).map(|(x, w)| w * p(a + x * (b - a)).max(0.0)).sum::<f64>() * (b - a)
     };
-    dt * pieces_above(&p).iter().map(|&(a, b)| piece(a, b)).sum::<f64>()
+    dt * pieces_above(at, threshold, &g).as_slice().iter().map(|&(a, b)| piece(a, b)).sum::<f64>()
 }
 
 /// The time over a step of length `dt` during which g(s) > `threshold` (a pin's load above what
-/// its motor can push).
-pub(super) fn time_above(dt: f64, threshold: f64, g: impl Fn(f64) -> f64) -> f64 {
-    dt * pieces_above(&|s| g(s) - threshold).iter().map(|&(a, b)| b - a).sum::<f64>()
+/// its motor can push), g sampled `at` the cuts of [`pieces_above`].
+pub(super) fn time_above(dt: f64, threshold: f64, at: &Samples, g: impl Fn(f64) -> f64) -> f64 {
+    dt * pieces_above(at, threshold, &g).as_slice().iter().map(|&(a, b)| b - a).sum::<f64>()
 }
 
 /// The whirl angle travelled over a step from `y0` to `y1`, either way: the angle between the
@@ -131,22 +133,56 @@ pub(super) fn whirl_travel(y0: &Y, y1: &Y, q: impl Fn(f64) -> (f64, f64, f64)) -
     turn(p0, (x, y)) + turn((x, y), p1)
 }
 
-/// The pieces of [0, 1] where p > 0: sign changes are found on 8 sub-intervals, then by
-/// bisection to 1e-12 of the step (a step in contact is short against an impact, so p crosses
-/// zero at most once per sub-interval).
-fn pieces_above(p: &impl Fn(f64) -> f64) -> Vec<(f64, f64)> {
-    const PIECES: usize = 8;
-    let mut pieces = Vec::new();
-    let mut before = p(0.0);
+/// Sub-intervals of a step on which [`pieces_above`] looks for sign changes.
+const PIECES: usize = 8;
+
+/// A force's values at the ends of the [`PIECES`] sub-intervals of a step, s = k / PIECES.
+pub(super) struct Samples([f64; PIECES + 1]);
+
+impl Samples {
+    /// The values of `g` at s = k / PIECES, k = 0..=PIECES.
+    pub(super) fn of(g: &impl Fn(f64) -> f64) -> Samples {
+        Samples(std::array::from_fn(|k| g(k as f64 / PIECES as f64)))
+    }
+}
+
+/// At most this many pieces: a sign change per sub-interval, starting above.
+const MAX_PIECES: usize = PIECES / 2 + 1;
+
+/// The pieces of a step above a threshold, in order (no allocation on the per-step path).
+pub(super) struct Pieces {
+    list: [(f64, f64); MAX_PIECES],
+    len: usize,
+}
+
+impl Pieces {
+    fn push(&mut self, piece: (f64, f64)) {
+        self.list[self.len] = piece;
+        self.len += 1;
+    }
+
+    /// The pieces found.
+    pub(super) fn as_slice(&self) -> &[(f64, f64)] {
+        &self.list[..self.len]
+    }
+}
+
+/// The pieces of [0, 1] where p = g - `threshold` > 0: sign changes are found on the
+/// [`PIECES`] sub-intervals from the samples `at`, then by bisection on `g` to 1e-12 of the step
+/// (a step in contact is short against an impact, so p crosses zero at most once per
+/// sub-interval).
+fn pieces_above(at: &Samples, threshold: f64, g: &impl Fn(f64) -> f64) -> Pieces {
+    let mut pieces = Pieces { list: [(0.0, 0.0); MAX_PIECES], len: 0 };
+    let mut before = at.0[0] - threshold;
     let mut start = (before > 0.0).then_some(0.0);
     for k in 0..PIECES {
         let (mut lo, mut hi) = (k as f64 / PIECES as f64, (k + 1) as f64 / PIECES as f64);
-        let after = p(hi);
+        let after = at.0[k + 1] - threshold;
         if (before > 0.0) != (after > 0.0) {
             let up = before <= 0.0;
             while hi - lo > 1e-12 {
                 let mid = 0.5 * (lo + hi);
-                if (p(mid) > 0.0) == up {
+                if (g(mid) - threshold > 0.0) == up {
                     hi = mid;
                 } else {
                     lo = mid;
@@ -212,7 +248,7 @@ pub(super) fn golden_max(g: impl Fn(f64) -> f64) -> (f64, f64) {
 
 #[cfg(test)]
 mod tests {
-    use super::{excess_integral, pieces_above, whirl_travel};
+    use super::{excess_integral, pieces_above, whirl_travel, Samples};
 
     /// A centre on the unit circle that turns forward by 0.3 rad and back again, phi(s) =
     /// 0.3 sin(pi s): it travels 0.6 rad though it ends where it started.
@@ -238,15 +274,19 @@ mod tests {
         let g = |s: f64| 4.0 * s * (1.0 - s);
         for c in [0.0, 0.3, 0.75, 0.99] {
             let half = (0.25 - c / 4.0_f64).sqrt();
-            let got = pieces_above(&|s| g(s) - c);
+            let got = pieces_above(&Samples::of(&g), c, &g);
+            let got = got.as_slice();
             assert_eq!(got.len(), 1, "threshold {c}");
             assert!(
                 (got[0].0 - (0.5 - half)).abs() < 1e-11 && (got[0].1 - (0.5 + half)).abs() < 1e-11,
                 "{got:?}"
             );
         }
-        assert!(pieces_above(&|s| g(s) - 1.5).is_empty());
-        assert_eq!(pieces_above(&|s| g(s) + 1.0), vec![(0.0, 1.0)]);
+        assert!(pieces_above(&Samples::of(&g), 1.5, &g).as_slice().is_empty());
+        assert_eq!(pieces_above(&Samples::of(&g), -1.0, &g).as_slice(), [(0.0, 1.0)]);
+        // A sign change in every sub-interval, starting above: the most pieces there can be.
+        let wave = |s: f64| (8.0 * std::f64::consts::PI * s).cos();
+        assert_eq!(pieces_above(&Samples::of(&wave), 0.0, &wave).as_slice().len(), 5);
     }
 
     /// Against a fine midpoint sum of a clipped cubic, with the threshold below, across and
@@ -259,11 +299,11 @@ mod tests {
         for thr in [0.0, 60.0, 100.0, 110.0, 1e4] {
             let sum: f64 =
                 (0..n).map(|k| (g((k as f64 + 0.5) / n as f64) - thr).max(0.0)).sum::<f64>() * dt / n as f64;
-            let got = excess_integral(dt, thr, g);
+            let got = excess_integral(dt, thr, &Samples::of(&g), g);
             assert!((got - sum).abs() <= 1e-9 * dt * 100.0, "threshold {thr}: {got} vs {sum}");
         }
         // No threshold: exact for the cubic, 100 + 40 - 130/3 + 7/4.
         let whole = dt * (100.0 + 40.0 - 130.0 / 3.0 + 1.75);
-        assert!((excess_integral(dt, 0.0, g) - whole).abs() < 1e-12 * whole);
+        assert!((excess_integral(dt, 0.0, &Samples::of(&g), g) - whole).abs() < 1e-12 * whole);
     }
 }
