@@ -92,9 +92,10 @@ impl Hertz {
         (6.0 * force.max(0.0) * e * e / (PI.powi(3) * r * r)).cbrt()
     }
 
-    /// p_0 over the pressure of first yield, 1.60 Y: above 1 the pin (or the rim) yields.
-    pub fn yield_ratio(&self, force: f64, r_disc: f64) -> f64 {
-        self.peak_pressure(force, r_disc) / (YIELD_PRESSURE_RATIO * self.yield_strength)
+    /// A peak pressure `p0` (Pa, from [`Hertz::peak_pressure`]) over the pressure of first
+    /// yield, 1.60 Y: above 1 the pin (or the rim) yields.
+    pub fn yield_ratio(&self, p0: f64) -> f64 {
+        p0 / (YIELD_PRESSURE_RATIO * self.yield_strength)
     }
 }
 
@@ -117,6 +118,6 @@ mod tests {
         let p0 = 3.0 * f / (2.0 * PI * a * a);
         assert!((h.peak_pressure(f, 0.05) - p0).abs() < 1e-9 * p0);
         // 1500 N on that tip: 2.0 GPa, far above 1.6 x 350 MPa.
-        assert!(h.yield_ratio(f, 0.05) > 3.0);
+        assert!(h.yield_ratio(h.peak_pressure(f, 0.05)) > 3.0);
     }
 }

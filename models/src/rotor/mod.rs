@@ -273,6 +273,7 @@ impl Rotor {
         let r = (q[0] * q[0] + q[1] * q[1]).sqrt();
         let c = plant.contact_sum_sc(q, sc, &self.integ.memory);
         let pin_force_max = self.integ.force_max[1..].iter().fold(0.0, |a: f64, &b| a.max(b));
+        let pin_pressure_max = self.params.hertz.peak_pressure(pin_force_max, self.params.r_disc);
         *out = RotorOutputs {
             x: q[0],
             y: q[1],
@@ -304,8 +305,8 @@ impl Rotor {
             whirl_travel: self.integ.whirl_travel,
             wall_force_max: self.integ.force_max[0],
             pin_force_max,
-            pin_pressure_max: self.params.hertz.peak_pressure(pin_force_max, self.params.r_disc),
-            pin_yield_ratio: self.params.hertz.yield_ratio(pin_force_max, self.params.r_disc),
+            pin_pressure_max,
+            pin_yield_ratio: self.params.hertz.yield_ratio(pin_pressure_max),
             wall_first_contact: self.integ.first_wall,
         };
     }

@@ -71,15 +71,25 @@ impl Integrator {
                 );
                 let force = |s: f64| plant.normal_force_and_rate(j, &at(s), &[0.0; NY], &self.memory).0;
                 self.force_max[j] = step_max(self.force_max[j], dt, n0, n1, force);
-                // A pin's impulse above the force its motor holds (the wall's whole impulse),
-                // and its time above the load its motor can push.
+                if j == 0 {
+                    // No output reads the wall's impulse: it is not integrated.
+                    continue;
+                }
+                // A pin's impulse above the force its motor holds, and its time above the load
+                // its motor can push.
                 let law = plant.slip_law();
-                let threshold = if j > 0 { law.force } else { 0.0 };
-                // Both accounts cut the step at the same sample points: one set of samples.
-                let at = Samples::of(&force);
-                self.impulse_now[j] += excess_integral(dt, threshold, &at, force);
-                if j > 0 {
-                    self.overload[j] += time_above(dt, law.stall, &at, force);
+                // Most steps in contact stay below both loads (a light, sustained contact): no
+                // search then.
+                let (hold, stall) = (reaches(dt, n0, n1, law.force), reaches(dt, n0, n1, law.stall));
+                if hold || stall {
+                    // Both accounts cut the step at the same sample points: one set of samples.
+                    let at = Samples::of(&force);
+                    if hold {
+                        self.impulse_now[j] += excess_integral(dt, law.force, &at, force);
+                    }
+                    if stall {
+                        self.overload[j] += time_above(dt, law.stall, &at, force);
+                    }
                 }
             }
         }
@@ -92,14 +102,25 @@ impl Integrator {
 /// 1/20 of an impact). Interior nodes only: at an onset or release the force's rate jumps,
 /// which a rule on the end values would miss.
 pub(super) fn excess_integral(dt: f64, threshold: f64, at: &Samples, g: impl Fn(f64) -> f64) -> f64 {
+    let p = |s: f64| (g(s) - threshold).max(0.0);
+    dt * pieces_above(at, threshold, &g).as_slice().iter().map(|&(a, b)| gauss_legendre(a, b, p)).sum::<f64>()
+}
+
+/// 3-point Gauss-Legendre on [a, b].
+fn gauss_legendre(a: f64, b: f64, f: impl Fn(f64) -> f64) -> f64 {
     // Nodes and weights on [0, 1].
     const NODES: [f64; 3] = [0.112_701_665_379_258_31, 0.5, 0.887_298_334_620_741_7];
     const WEIGHTS: [f64; 3] = [5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0];
-    let p = |s: f64| g(s) - threshold;
-    let piece = |a: f64, b: f64| -> f64 {
-        NODES.iter().zip(WEIGHTS).map(|(x, w)| w * p(a + x * (b - a)).max(0.0)).sum::<f64>() * (b - a)
-    };
-    dt * pieces_above(at, threshold, &g).as_slice().iter().map(|&(a, b)| piece(a, b)).sum::<f64>()
+    NODES.iter().zip(WEIGHTS).map(|(x, w)| w * f(a + x * (b - a))).sum::<f64>() * (b - a)
+}
+
+/// Whether a force with (value, rate) `a` and `b` at the ends of a step of length `dt` can reach
+/// `threshold` inside it, on the assumption [`step_max`] makes (at most one extremum per step):
+/// at an end, or at a peak no higher than the Hermite bound.
+fn reaches(dt: f64, a: (f64, f64), b: (f64, f64), threshold: f64) -> bool {
+    let ends = a.0.max(b.0);
+    let peak = if a.1 > 0.0 && b.1 < 0.0 { ends + OVERSHOOT * dt * (a.1 - b.1) } else { ends };
+    peak > threshold
 }
 
 /// The time over a step of length `dt` during which g(s) > `threshold` (a pin's load above what

@@ -172,9 +172,11 @@ pub(crate) struct Integrator {
     pub contact_time: [f64; NC],
     /// Largest normal force of each contact since the start, N (see [`Integrator::accumulate`]).
     pub force_max: [f64; NC],
-    /// Normal impulse of each contact's current impact so far, N s (0 out of contact).
+    /// Normal impulse above the holding force of each pin's current impact so far, N s (0 out
+    /// of contact; index 0, the wall, stays 0: no output reads it).
     pub impulse_now: [f64; NC],
-    /// Normal impulse of each contact's finished impacts since the start, N s.
+    /// Normal impulse above the holding force of each pin's finished impacts since the start,
+    /// N s (index 0 stays 0).
     pub impulse: [f64; NC],
     /// Motor periods each pin's finished impacts slipped it (docs/model.md, pin back-drive).
     pub slips: [u64; NC],
