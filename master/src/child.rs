@@ -2,17 +2,23 @@
 //! process into the sweep's folder, its progress and its table row printed on stdout for the
 //! parent (`isolate`).
 
+use crate::cli_args::ObserversFor;
 use crate::error::{Error, Result};
 use crate::output::{Manifest, STUDY_COPY};
 use crate::study::Study;
-use crate::sweep::{run_case, StudyOptions};
-use crate::sweep_table::Header;
+use crate::sweep::{case_files, header, run_case, StudyOptions};
 use crate::system::RunOptions;
 use std::path::{Path, PathBuf};
 
 /// The child's side (`cosim run-case STUDY --index K --out DIR`): runs case `k` into `out_dir`
-/// and prints its row.
-pub fn child_main(study_file: &Path, k: usize, out_dir: &Path, run: RunOptions) -> Result<()> {
+/// with the `observers` of the parent's run, and prints its row.
+pub fn child_main(
+    study_file: &Path,
+    k: usize,
+    out_dir: &Path,
+    run: RunOptions,
+    observers: ObserversFor,
+) -> Result<()> {
     // The study the parent runs is the folder's copy (the file may have been edited since), and
     // its FMUs must still be the ones the manifest names: else rows would mix two studies.
     let manifest = Manifest::read(out_dir)?
@@ -33,20 +39,16 @@ pub fn child_main(study_file: &Path, k: usize, out_dir: &Path, run: RunOptions) 
     if k >= study.case_count() {
         return Err(Error::Usage(format!("case {k} of a study with {} cases", study.case_count())));
     }
-    let keep = study.keep_trajectories || study.sweep.is_none();
-    let files = keep.then(|| {
-        let d = out_dir.join("cases");
-        (d.join(format!("{k:04}.csv")), d.join(format!("{k:04}.json")))
-    });
+    let files = case_files(&study, out_dir, k);
     let spec0 = study.spec(&mds, &study.case(0).values)?;
-    let header = Header {
-        values: study.sweep.as_ref().map(|s| s.value_columns()).unwrap_or_default(),
-        outcomes: spec0.record.iter().map(|r| format!("final:{}", spec0.full_name(*r))).collect(),
-    };
-    let opts = StudyOptions::default();
+    let opts = StudyOptions { observer: observers(&study, &mds)?, ..StudyOptions::default() };
+    // The parent's columns, the observers' outcomes included.
+    let header = header(&study, &spec0, &opts);
     let case = study.case(k);
     let r = run_case(&study, &mds, k, case, files, &opts, &run, &mut |t| println!("progress {t}"))?;
     let row = header.format(k, &r.case, &r.report, &r.outcomes);
+    // Not a column of the table, but what a post-processor checks before it reads the CSV.
+    println!("rows {}", r.report.rows);
     println!("row {}", serde_json::to_string(&row).expect("strings serialise"));
     Ok(())
 }

@@ -18,7 +18,7 @@ pub(crate) mod arrays;
 pub(crate) mod cache;
 pub(crate) mod case_result;
 pub mod cases;
-pub mod child;
+pub(crate) mod child;
 pub mod cli_args;
 pub mod converge;
 pub(crate) mod convert;

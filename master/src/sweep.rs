@@ -141,8 +141,8 @@ pub struct StudyOptions {
     pub force: bool,
     /// Keep the cases whose rows in the folder's table are final; run the others.
     pub resume: bool,
-    /// Run each case in a child process of this `cosim` binary, so that a crash fails only
-    /// that case.
+    /// Run each case in a child process of this binary (its `run-case` command), so that a
+    /// crash fails only that case.
     pub isolate: Option<PathBuf>,
 }
 
@@ -303,9 +303,23 @@ pub(crate) fn table_path(dir: &Path, shard: Option<Shard>) -> PathBuf {
     dir.join(format!("sweep{}.csv", shard.map_or(String::new(), Shard::suffix)))
 }
 
+/// The CSV and summary of case `k` in `out_dir`: `results.csv` and `summary.json` of a single
+/// run, `cases/KKKK.{csv,json}` of a sweep's case, none when the sweep keeps no trajectories.
+/// The same for a case run in process and in the child of `--isolate`.
+pub(crate) fn case_files(study: &Study, out_dir: &Path, k: usize) -> Option<(PathBuf, PathBuf)> {
+    if study.sweep.is_none() {
+        Some((out_dir.join("results.csv"), out_dir.join("summary.json")))
+    } else if study.keep_trajectories {
+        let d = out_dir.join("cases");
+        Some((d.join(format!("{k:04}.csv")), d.join(format!("{k:04}.json"))))
+    } else {
+        None
+    }
+}
+
 /// The columns of the sweep table: the swept values, the recorded variables' final values and
 /// the observer's outcomes.
-fn header(study: &Study, spec0: &SystemSpec, opts: &StudyOptions) -> Header {
+pub(crate) fn header(study: &Study, spec0: &SystemSpec, opts: &StudyOptions) -> Header {
     let values = study.sweep.as_ref().map(|s| s.value_columns()).unwrap_or_default();
     let mut outcomes: Vec<String> =
         spec0.record.iter().map(|r| format!("final:{}", spec0.full_name(*r))).collect();
@@ -348,16 +362,7 @@ pub fn run_study(study: &Study, opts: &StudyOptions) -> Result<StudyOutcome> {
     if is_sweep && keep {
         output::case_dir(&out_dir)?;
     }
-    let paths = |k: usize| -> Option<(PathBuf, PathBuf)> {
-        if !keep {
-            None
-        } else if is_sweep {
-            let d = out_dir.join("cases");
-            Some((d.join(format!("{k:04}.csv")), d.join(format!("{k:04}.json"))))
-        } else {
-            Some((out_dir.join("results.csv"), out_dir.join("summary.json")))
-        }
-    };
+    let paths = |k: usize| case_files(&study, &out_dir, k);
     let header = header(&study, &spec0, opts);
     let table_file = table_path(&out_dir, opts.shard);
 

@@ -420,6 +420,26 @@ fn an_isolated_case_that_hangs_is_stopped_at_its_time_limit() {
     assert!(text(&o).contains("--case-timeout needs --isolate"), "{}", text(&o));
 }
 
+/// `--fmu-logging` reaches an isolated case's process at the parent's log level (issue 30 item
+/// 6): with -v the FMU's OK-level message comes back as the in-process run prints it, without
+/// -v it does not; and a single run isolated writes results.csv, as in process.
+#[test]
+fn fmu_logging_reaches_an_isolated_case_at_the_parents_level() {
+    let Some(fmu) = common::packed("oscillator") else { return };
+    let d = tempfile::tempdir().unwrap();
+    let study = format!("[experiment]\nstop = 0.05\nstep = 1e-3\n[fmu.osc]\npath = \"{}\"\n", fmu.display());
+    std::fs::write(d.path().join("s.toml"), study).unwrap();
+    let line = "debug: [osc] logEvents: initialized at t = 0";
+    let o = run(d.path(), &["-v", "run", "s.toml", "--fmu-logging", "--out", "plain"]);
+    assert!(o.status.success() && text(&o).contains(line), "{}", text(&o));
+    let o = run(d.path(), &["-v", "run", "s.toml", "--fmu-logging", "--isolate", "--out", "iso"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains(&format!("case 0: {line}")), "{}", text(&o));
+    assert_eq!(read(d.path().join("iso/results.csv")), read(d.path().join("plain/results.csv")));
+    let o = run(d.path(), &["run", "s.toml", "--fmu-logging", "--isolate", "--out", "quiet"]);
+    assert!(o.status.success() && !text(&o).contains("logEvents"), "{}", text(&o));
+}
+
 #[test]
 fn a_write_error_leaves_whole_rows_and_a_failed_summary() {
     let Some(fmu) = dahlquist() else { return };
