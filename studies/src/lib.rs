@@ -40,22 +40,63 @@ pub use table::Table;
 /// Errors of this crate; each names the file or column involved.
 #[derive(Debug)]
 pub enum Error {
-    Io { what: String, source: std::io::Error },
-    Csv { path: String, line: Option<u64>, message: String },
+    /// Writing results failed.
+    Io {
+        what: String,
+        source: std::io::Error,
+    },
+    /// An input (a results CSV) could not be read.
+    Unreadable {
+        what: String,
+        source: std::io::Error,
+    },
+    Csv {
+        path: String,
+        line: Option<u64>,
+        message: String,
+    },
     MissingColumn(String),
     Invalid(String),
-    Plot { path: String, message: String },
+    Plot {
+        path: String,
+        message: String,
+    },
+    /// From the master: a study that does not load, a run that could not go on.
+    Master(master::Error),
+    /// A case ended too early to be analysed.
+    Failed(String),
+}
+
+impl Error {
+    /// The exit code of `pinstudy`, by cosim's table (master/README.md, "Exit codes"): 1 a run
+    /// failed, 2 bad input, 4 writing results failed, and the master's own code for its errors.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            Error::Master(e) => e.exit_code() as u8,
+            Error::Failed(_) => 1,
+            Error::Unreadable { .. } | Error::Csv { .. } | Error::MissingColumn(_) | Error::Invalid(_) => 2,
+            Error::Io { .. } | Error::Plot { .. } => 4,
+        }
+    }
+}
+
+impl From<master::Error> for Error {
+    fn from(e: master::Error) -> Self {
+        Error::Master(e)
+    }
 }
 
 impl std::fmt::Display for Error {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Error::Io { what, source } => write!(f, "{what}: {source}"),
+            Error::Io { what, source } | Error::Unreadable { what, source } => write!(f, "{what}: {source}"),
             Error::Csv { path, line: Some(l), message } => write!(f, "{path}:{l}: {message}"),
             Error::Csv { path, line: None, message } => write!(f, "{path}: {message}"),
             Error::MissingColumn(c) => write!(f, "the results have no column `{c}`"),
             Error::Invalid(m) => write!(f, "{m}"),
             Error::Plot { path, message } => write!(f, "plotting {path}: {message}"),
+            Error::Master(e) => write!(f, "{e}"),
+            Error::Failed(m) => write!(f, "{m}"),
         }
     }
 }
@@ -63,7 +104,8 @@ impl std::fmt::Display for Error {
 impl std::error::Error for Error {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
         match self {
-            Error::Io { source, .. } => Some(source),
+            Error::Io { source, .. } | Error::Unreadable { source, .. } => Some(source),
+            Error::Master(e) => Some(e),
             _ => None,
         }
     }

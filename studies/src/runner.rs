@@ -14,7 +14,7 @@ use crate::table::Table;
 use crate::{Error, Result};
 use master::model_description::ModelDescription;
 use master::study::{Assignment, Case, Located, Study};
-use master::sweep::{run_study, StudyOptions};
+use master::sweep::{run_study, Observers, StudyOptions};
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -37,12 +37,36 @@ fn ensemble_observer(
     for w in fine_perturbations(study, mds, &analysis.layout) {
         eprintln!("warning: {w}");
     }
-    Ok(Arc::new(EnsembleMetrics {
+    Ok(ensemble_metrics(study, mds, analysis))
+}
+
+fn ensemble_metrics(
+    study: &Study,
+    mds: &HashMap<String, Arc<ModelDescription>>,
+    analysis: &Analysis,
+) -> Arc<EnsembleMetrics> {
+    Arc::new(EnsembleMetrics {
         study: study.clone(),
         mds: mds.clone(),
         layout: analysis.layout.clone(),
         options: analysis.options.clone(),
-    }))
+    })
+}
+
+/// The observers of one case in the child process of `--isolate` (`pinstudy run-case`), which
+/// must be those of [`run`]: an ensemble's metrics (the `[analysis]` table of `study_copy`, the
+/// output folder's copy of the study), nothing for other studies, whose cases are analysed
+/// from their CSVs after the run. The checks and warnings were the parent's.
+pub fn case_observers(
+    study: &Study,
+    mds: &HashMap<String, Arc<ModelDescription>>,
+    study_copy: &Path,
+) -> Result<Option<Arc<dyn Observers>>> {
+    if study.sweep.as_ref().is_none_or(|s| s.design().is_none()) {
+        return Ok(None);
+    }
+    let analysis = Analysis::of_file(study_copy)?;
+    Ok(Some(ensemble_metrics(study, mds, &analysis)))
 }
 
 /// `study_file` at each of `steps` with the same cases (`master::converge`), an ensemble's
@@ -54,15 +78,14 @@ pub fn converge(
     opts: &StudyOptions,
     tol: master::converge::Tolerance,
 ) -> Result<master::converge::Converged> {
-    let me = |e: master::Error| Error::Invalid(e.to_string());
-    let study = master::load::study(study_file).map_err(me)?;
+    let study = master::load::user_study(study_file)?;
     let analysis = Analysis::of_file(study_file)?;
-    let mds = study.model_descriptions().map_err(me)?;
+    let mds = study.model_descriptions()?;
     let mut opts = opts.clone();
     if study.sweep.as_ref().is_some_and(|s| s.design().is_some()) {
         opts.observer = Some(ensemble_observer(&study, &mds, &analysis)?);
     }
-    let c = master::converge::converge(&study, steps, &opts, tol).map_err(me)?;
+    let c = master::converge::converge(&study, steps, &opts, tol)?;
     let page = c.out_dir.join("convergence.md");
     let md = crate::ensemble_report::convergence_section(&c.rows, &analysis.options);
     std::fs::write(&page, md).map_err(|e| Error::Invalid(format!("writing {}: {e}", page.display())))?;
@@ -73,10 +96,9 @@ pub fn converge(
 /// `png` also converts each plot to PNG (needs `rsvg-convert`). An ensemble (a random sweep)
 /// gets its metrics computed in memory as each case runs, and a report of their statistics.
 pub fn run(study_file: &Path, opts: &StudyOptions, png: bool) -> Result<Outcome> {
-    let me = |e: master::Error| Error::Invalid(e.to_string());
-    let study = master::load::study(study_file).map_err(me)?;
+    let study = master::load::user_study(study_file)?;
     let analysis = Analysis::of_file(study_file)?;
-    let mds = study.model_descriptions().map_err(me)?;
+    let mds = study.model_descriptions()?;
     let is_ensemble = study.sweep.as_ref().is_some_and(|s| s.design().is_some());
     let mut opts = opts.clone();
     // Checked before the ensemble runs: a misspelt variable fails now, not after the cases.
@@ -87,7 +109,7 @@ pub fn run(study_file: &Path, opts: &StudyOptions, png: bool) -> Result<Outcome>
     if is_ensemble {
         opts.observer = Some(ensemble_observer(&study, &mds, &analysis)?);
     }
-    let outcome = run_study(&study, &opts).map_err(me)?;
+    let outcome = run_study(&study, &opts)?;
     if let Some(cases) = &divergence {
         run_divergence(&study, &mds, cases, &opts.run, &outcome.out_dir)?;
     }
@@ -105,7 +127,7 @@ pub fn run(study_file: &Path, opts: &StudyOptions, png: bool) -> Result<Outcome>
                 master::system::RunStatus::Failed(e) => e.to_string(),
                 s => s.label().to_string(),
             };
-            return Err(Error::Invalid(format!(
+            return Err(Error::Failed(format!(
                 "case `{}` stopped at t = {}: {why}",
                 c.name(),
                 c.report.end_time
@@ -200,14 +222,13 @@ fn run_divergence(
     run: &master::system::RunOptions,
     out_dir: &Path,
 ) -> Result<()> {
-    let me = |e: master::Error| Error::Invalid(e.to_string());
     let (a, b) = crate::ensemble_plots::divergence_files(out_dir);
     if let Some(d) = a.parent() {
         std::fs::create_dir_all(d).map_err(crate::io_err(format!("creating {}", d.display())))?;
     }
     for (values, csv) in cases.iter().zip([a, b]) {
-        let spec = study.spec(mds, values).map_err(me)?;
-        let report = master::system::simulate(&spec, run, Some(&csv), &mut |_| {}).map_err(me)?;
+        let spec = study.spec(mds, values)?;
+        let report = master::system::simulate(&spec, run, Some(&csv), &mut |_| {})?;
         if !report.status.is_ok() {
             eprintln!(
                 "warning: divergence run {}: {} at t = {}",

@@ -2,7 +2,7 @@
 //! one row per recorded step. Booleans may be written `0/1` or `true/false`; `NaN`, `inf` and
 //! empty fields are read as floats (empty = NaN) so a failed run's partial file still loads.
 
-use crate::{io_err, Error, Result};
+use crate::{Error, Result};
 use std::io::Read;
 use std::path::Path;
 
@@ -28,7 +28,8 @@ impl Table {
 
     /// Reads a CSV file.
     pub fn from_path(path: &Path) -> Result<Table> {
-        let f = std::fs::File::open(path).map_err(io_err(format!("opening {}", path.display())))?;
+        let f = std::fs::File::open(path)
+            .map_err(|source| Error::Unreadable { what: format!("opening {}", path.display()), source })?;
         Table::from_reader(f, &path.display().to_string())
     }
 

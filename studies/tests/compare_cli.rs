@@ -3,57 +3,11 @@
 //! introduction lists the study's own points, not those its header comment names. The FMUs
 //! come from `cargo xtask pack` (target/fmu, or the folder FMU_DIR names).
 
+mod common;
+
+use common::{ensemble_study as study, ok, pinstudy};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn pinstudy(args: &[&dyn AsRef<std::ffi::OsStr>]) -> Output {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_pinstudy"));
-    for a in args {
-        c.arg(a);
-    }
-    c.output().unwrap()
-}
-
-fn ok(args: &[&dyn AsRef<std::ffi::OsStr>]) -> String {
-    let o = pinstudy(args);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn fmu_dir() -> PathBuf {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
-    let dir = std::env::var_os("FMU_DIR").map_or_else(|| root.join("target/fmu"), PathBuf::from);
-    assert!(
-        dir.join("rotor.fmu").exists(),
-        "no rotor.fmu in {}: run `cargo xtask pack` first",
-        dir.display()
-    );
-    dir
-}
-
-/// A 3 s run-up of sweep-pins-pulse-rate.toml's closed loop, `samples` runs per point from
-/// uniform rotor.theta0, at the named points `(name, pulse rate)`. The header comment names a
-/// point "stick-pins" that the study does not have.
-fn study(dir: &Path, name: &str, samples: usize, seed: u64, points: &[(&str, f64)]) -> PathBuf {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(root.join("sweep-pins-pulse-rate.toml")).unwrap();
-    let start = text.find("[experiment]").expect("an [experiment]");
-    let end = text.find("[sweep]").expect("a [sweep]");
-    let body = text[start..end]
-        .replace("stop = 8.0", "stop = 3.0")
-        .replace("\"../target/fmu/", &format!("\"{}/", fmu_dir().display()));
-    assert!(body.contains("stop = 3.0"), "sweep-pins-pulse-rate.toml changed shape");
-    let mut s = format!("# Points: elastic-pins and stick-pins.\n{body}");
-    s += &format!("[sweep]\nmode = \"monte-carlo\"\nsamples = {samples}\nseed = {seed}\n");
-    s += "[sweep.random]\n\"rotor.theta0\" = { uniform = [0.0, 6.283185307179586] }\n";
-    for (p, rate) in points {
-        s += &format!("[[sweep.case]]\nname = \"{p}\"\nvalues = {{ \"pins.pulse_rate\" = {rate:?}, \"pins.start_rate\" = {rate:?} }}\n");
-    }
-    let path = dir.join(format!("{name}.toml"));
-    std::fs::write(&path, s).unwrap();
-    path
-}
 
 /// Every file under `dir` with its size and modification time.
 fn snapshot(dir: &Path) -> BTreeMap<PathBuf, (u64, std::time::SystemTime)> {
