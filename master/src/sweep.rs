@@ -342,80 +342,23 @@ pub fn run_study(study: &Study, opts: &StudyOptions) -> Result<StudyOutcome> {
     let study = study;
     let n_cases = study.case_count();
     let spec0 = study.spec(&mds, &study.case(0).values)?;
-    let out_path = opts.out.clone().unwrap_or_else(|| study.output_dir.clone());
-    let fmus: Vec<(String, PathBuf)> =
-        study.fmus.iter().map(|f| (f.name.value.clone(), f.path.clone())).collect();
-    let manifest =
-        Manifest::new(&study.name, &study.file, &crate::ssp::stable_text(&study.text), &fmus, n_cases)?;
-    let inputs: Vec<PathBuf> =
-        std::iter::once(study.file.clone()).chain(fmus.into_iter().map(|f| f.1)).collect();
-    let out = OutputDir::open(&out_path, &manifest, &study.text, opts.force, &inputs)?;
+    let out = open_output(&study, opts, n_cases)?;
     let out_dir = out.path.clone();
     let is_sweep = study.sweep.is_some();
     let keep = study.keep_trajectories || !is_sweep;
-    // This shard's cases: k = I-1, I-1+N, ... (never listed, so a shard of a huge sweep is
-    // cheap). A single run is shard 1's: the other shards of a cluster job have nothing to do.
-    let (first, stride) = opts.shard.map_or((0, 1), |s| (s.index - 1, s.count));
-    let mine =
-        if is_sweep { n_cases.saturating_sub(first).div_ceil(stride) } else { usize::from(first == 0) };
-    let case_of = |j: usize| first + j * stride;
+    let mine = Mine::of(opts.shard, is_sweep, n_cases);
     if is_sweep && keep {
         output::case_dir(&out_dir)?;
     }
     let paths = |k: usize| case_files(&study, &out_dir, k);
     let header = header(&study, &spec0, opts);
     let table_file = table_path(&out_dir, opts.shard);
-
-    // --resume: the final rows of the table already there, by case index.
-    let mut kept_rows: HashMap<usize, Vec<String>> = HashMap::new();
-    if opts.resume && is_sweep {
-        if let Some((h, rows)) = sweep_table::read_table(&table_file)? {
-            if h != header.row() {
-                return Err(Error::Usage(format!(
-                    "cannot resume from {}: its columns are not this study's",
-                    table_file.display()
-                )));
-            }
-            for row in rows {
-                let Ok(k) = row[0].parse::<usize>() else { continue };
-                // A failed or crashed case's result is its row; a finished one also needs its files.
-                let files_ok = sweep_table::counts(&row[2])
-                    .then(|| paths(k))
-                    .flatten()
-                    .is_none_or(|(c, j)| c.exists() && j.exists());
-                let mine = k < n_cases && k >= first && (k - first) % stride == 0;
-                if !(sweep_table::is_final(&row[2]) && files_ok && mine) {
-                    continue;
-                }
-                // Only a row of this study's case k is its result.
-                match header.mismatch(&row, k, &study.case(k)) {
-                    None => {
-                        kept_rows.insert(k, row);
-                    }
-                    Some(why) => log::warn!(
-                        "{}: the row of case {k} is not this study's ({why}): case {k} runs again",
-                        table_file.display()
-                    ),
-                }
-            }
-        }
-    }
+    let kept_rows = match opts.resume && is_sweep {
+        true => resumable_rows(&out_dir, &table_file, &header, &study, mine)?,
+        false => HashMap::new(),
+    };
     let resumed = kept_rows.len();
-    if is_sweep {
-        write_sweep_summary(
-            &out_dir,
-            opts.shard,
-            &study,
-            "running",
-            &[("cases", mine), ("resumed", resumed)],
-        )?;
-    } else if let Some((_, json)) = paths(0) {
-        let text = format!(
-            "{{\n  \"study\": {:?},\n  \"case\": \"base\",\n  \"status\": \"running\"\n}}\n",
-            study.name
-        );
-        write_atomic(&json, text.as_bytes())?;
-    }
+    write_running(&study, &out_dir, opts.shard, mine.count, resumed)?;
 
     // Each case gets its own copy of the FMUs, inflated once for the whole sweep.
     let run = if is_sweep && opts.run.unpacked.is_none() && opts.isolate.is_none() {
@@ -423,7 +366,6 @@ pub fn run_study(study: &Study, opts: &StudyOptions) -> Result<StudyOutcome> {
     } else {
         opts.run.clone()
     };
-    let cancelled = || opts.run.cancel.as_ref().is_some_and(|c| c.load(Ordering::Relaxed));
     let run_one = |k: usize, run: &RunOptions, progress: &mut dyn FnMut(f64)| -> Result<CaseResult> {
         let case = study.case(k);
         match &opts.isolate {
@@ -431,184 +373,51 @@ pub fn run_study(study: &Study, opts: &StudyOptions) -> Result<StudyOutcome> {
             None => run_case(&study, &mds, k, case, paths(k), opts, run, progress),
         }
     };
-
-    let mut table = if is_sweep { Some(TableWriter::create(&table_file, &header.row())?) } else { None };
-    let mut aggregates =
-        study.sweep.as_ref().map(|s| Aggregates::new(s, header.clone(), opts.shard.is_none()));
-    let mut results: Vec<CaseResult> = Vec::with_capacity(mine.min(1 << 16));
-    let mut interrupted = 0usize;
-    let mut counts = Counts::default();
+    let mut sink = Sink {
+        table: if is_sweep { Some(TableWriter::create(&table_file, &header.row())?) } else { None },
+        aggregates: study.sweep.as_ref().map(|s| Aggregates::new(s, header.clone(), opts.shard.is_none())),
+        interrupted: 0,
+        mine,
+    };
+    let mut done = Done { results: Vec::with_capacity(mine.count.min(1 << 16)), counts: Counts::default() };
     if !is_sweep {
-        if mine == 1 {
-            let spec = &spec0;
-            let span = spec.stop - spec.start;
-            let bar = LazyBar::new(1000, opts.progress, "{elapsed_precise} [{bar:40}] {percent}% t = {msg}");
-            let mut cb = |t: f64| {
-                bar.set((((t - spec.start) / span) * 1000.0).clamp(0.0, 1000.0) as u64);
-                bar.bar.set_message(format!("{t:.4}"));
-            };
-            let r = match run_one(0, &run, &mut cb) {
-                Ok(r) => r,
-                Err(e) => {
-                    // The run could not go on (a write error, a full disk): its CSV ends on a
-                    // whole row, and the summary says why instead of `running`.
-                    if let Some((csv, json)) = paths(0) {
-                        let text = serde_json::json!({
-                            "study": study.name, "case": "base", "status": "failed", "error": e.to_string(),
-                            "csv": part_path(&csv).file_name().map(|n| n.to_string_lossy().into_owned()),
-                        });
-                        let _ = write_atomic(&json, format!("{text:#}\n").as_bytes());
-                    }
-                    return Err(e);
-                }
-            };
+        if mine.count == 1 {
+            let r = run_single(&study, &spec0, opts.progress, paths(0), &run_one, &run)?;
             if matches!(r.report.status, RunStatus::Interrupted) {
-                interrupted += 1;
+                sink.interrupted += 1;
             }
-            counts.add(&r.report.status);
-            results.push(r);
-            bar.finish();
+            done.add(r, true);
         }
     } else {
-        let todo: Vec<usize> = (0..mine).filter(|j| !kept_rows.contains_key(&case_of(*j))).collect();
-        let bar = LazyBar::new(
-            todo.len() as u64,
-            opts.progress,
-            "{elapsed_precise} [{bar:40}] {pos}/{len} cases ({per_sec}, ETA {eta})",
-        );
-        let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let jobs = opts.jobs.clamp(1, todo.len().max(1)).min(JOBS_PER_CPU * cpus);
-        if jobs < opts.jobs && opts.jobs > JOBS_PER_CPU * cpus {
-            log::warn!("--jobs {} capped at {jobs} ({JOBS_PER_CPU} per CPU, {cpus} CPUs)", opts.jobs);
-        }
-        let next = AtomicUsize::new(0);
-        let done = AtomicUsize::new(0);
-        let kept: Vec<Arc<KeptFmus>> = if opts.isolate.is_some() {
-            Vec::new()
-        } else {
-            (0..jobs).map(|_| KeptFmus::new().map(Arc::new)).collect::<Result<_>>()?
-        };
-        let (tx, rx) = std::sync::mpsc::channel::<(usize, Result<CaseResult>)>();
-        let mut first_error = None;
-        let mut emit = |j: usize, row: Vec<String>| -> Result<()> {
-            if let Some(a) = aggregates.as_mut() {
-                a.add(case_of(j), &row);
-            }
-            if row[2] == "interrupted" {
-                interrupted += 1;
-            }
-            match table.as_mut() {
-                Some(t) => t.row(&row),
-                None => Ok(()),
-            }
-        };
-        std::thread::scope(|s| {
-            for w in 0..jobs {
-                // Each worker keeps the FMUs it loaded for its next case.
-                let run = RunOptions { kept: kept.get(w).cloned(), ..run.clone() };
-                let (next, done, bar, run_one, tx, todo) = (&next, &done, &bar, &run_one, tx.clone(), &todo);
-                s.spawn(move || loop {
-                    let t = next.fetch_add(1, Ordering::SeqCst);
-                    if t >= todo.len() || cancelled() {
-                        break;
-                    }
-                    let j = todo[t];
-                    let r = run_one(case_of(j), &run, &mut |_| bar.set(done.load(Ordering::Relaxed) as u64));
-                    bar.set(done.fetch_add(1, Ordering::SeqCst) as u64 + 1);
-                    let stop = r.is_err();
-                    if tx.send((j, r)).is_err() || stop {
-                        // A case that could not start (not an FMU failure) stops the sweep.
-                        next.store(todo.len(), Ordering::SeqCst);
-                        break;
-                    }
-                });
-            }
-            drop(tx);
-            // Results arrive in any order; the table is written in case order as it fills.
-            let mut waiting: BTreeMap<usize, Vec<String>> = BTreeMap::new();
-            let mut want = 0usize;
-            type Rows = BTreeMap<usize, Vec<String>>;
-            let flush = |kept: &mut HashMap<usize, Vec<String>>,
-                         waiting: &mut Rows,
-                         want: &mut usize,
-                         first_error: &mut Option<Error>,
-                         emit: &mut dyn FnMut(usize, Vec<String>) -> Result<()>| {
-                while *want < mine {
-                    let row = match kept.remove(&case_of(*want)) {
-                        Some(r) => r,
-                        None => match waiting.remove(want) {
-                            Some(r) => r,
-                            None => break,
-                        },
-                    };
-                    if first_error.is_none() {
-                        if let Err(e) = emit(*want, row) {
-                            *first_error = Some(e);
-                        }
-                    }
-                    if first_error.is_some() {
-                        // The table cannot take more rows: the cases not started are not run.
-                        next.store(todo.len(), Ordering::SeqCst);
-                    }
-                    *want += 1;
-                }
-            };
-            flush(&mut kept_rows, &mut waiting, &mut want, &mut first_error, &mut emit);
-            for (j, r) in rx {
-                match r {
-                    Ok(c) => {
-                        waiting.insert(j, header.format(c.index, &c.case, &c.report, &c.outcomes));
-                        counts.add(&c.report.status);
-                        if keep || !c.report.status.is_ok() {
-                            results.push(c);
-                        }
-                    }
-                    Err(e) => {
-                        first_error.get_or_insert(e);
-                    }
-                }
-                flush(&mut kept_rows, &mut waiting, &mut want, &mut first_error, &mut emit);
-            }
-            // Cases that never started (an interruption) are marked for --resume.
-            for j in want..mine {
-                if !kept_rows.contains_key(&case_of(j)) && !waiting.contains_key(&j) {
-                    waiting.insert(j, header.interrupted(case_of(j), &study.case(case_of(j))));
-                }
-            }
-            flush(&mut kept_rows, &mut waiting, &mut want, &mut first_error, &mut emit);
-        });
-        bar.finish();
-        results.sort_by_key(|c| c.index);
-        if let Some(e) = first_error {
-            write_sweep_summary(&out_dir, opts.shard, &study, "failed", &[("cases", mine)])?;
+        let sweep = Sweep { study: &study, opts, run: &run, mine, header: &header, keep, run_one: &run_one };
+        if let Err(e) = sweep.run(kept_rows, &mut sink, &mut done) {
+            write_sweep_summary(&out_dir, opts.shard, &study, "failed", &[("cases", mine.count)])?;
             return Err(e);
         }
+        done.results.sort_by_key(|c| c.index);
     }
-    let table = match table {
+    let table = match sink.table {
         Some(t) => Some(t.finish()?),
         None => None,
     };
     let suffix = opts.shard.map_or(String::new(), Shard::suffix);
-    let (statistics, sensitivity) = match aggregates {
+    let (statistics, sensitivity) = match sink.aggregates {
         Some(a) => a.write(&out_dir, &suffix)?,
         None => (None, None),
     };
-    let failed = counts.failed;
+    let (counts, interrupted) = (done.counts, sink.interrupted);
     if is_sweep {
         let status = if interrupted > 0 { "interrupted" } else { "completed" };
-        write_sweep_summary(
-            &out_dir,
-            opts.shard,
-            &study,
-            status,
-            &[("cases", mine), ("resumed", resumed), ("interrupted", interrupted), ("failed", failed)],
-        )?;
+        let failed = counts.failed;
+        let what =
+            [("cases", mine.count), ("resumed", resumed), ("interrupted", interrupted), ("failed", failed)];
+        write_sweep_summary(&out_dir, opts.shard, &study, status, &what)?;
     }
     drop(out);
     Ok(StudyOutcome {
         out_dir,
         study,
-        cases: results,
+        cases: done.results,
         ran: counts.ran,
         failed: counts.failed,
         finished: counts.finished,
@@ -618,6 +427,336 @@ pub fn run_study(study: &Study, opts: &StudyOptions) -> Result<StudyOutcome> {
         statistics,
         sensitivity,
     })
+}
+
+/// The output folder, opened for this study (locked, and refused if it holds another's).
+fn open_output(study: &Study, opts: &StudyOptions, n_cases: usize) -> Result<OutputDir> {
+    let out_path = opts.out.clone().unwrap_or_else(|| study.output_dir.clone());
+    let fmus: Vec<(String, PathBuf)> =
+        study.fmus.iter().map(|f| (f.name.value.clone(), f.path.clone())).collect();
+    let manifest =
+        Manifest::new(&study.name, &study.file, &crate::ssp::stable_text(&study.text), &fmus, n_cases)?;
+    let inputs: Vec<PathBuf> =
+        std::iter::once(study.file.clone()).chain(fmus.into_iter().map(|f| f.1)).collect();
+    OutputDir::open(&out_path, &manifest, &study.text, opts.force, &inputs)
+}
+
+/// This shard's cases: k = I-1, I-1+N, ... (never listed, so a shard of a huge sweep is
+/// cheap). A single run is shard 1's: the other shards of a cluster job have nothing to do.
+#[derive(Debug, Clone, Copy)]
+struct Mine {
+    first: usize,
+    stride: usize,
+    /// How many.
+    count: usize,
+}
+
+impl Mine {
+    fn of(shard: Option<Shard>, is_sweep: bool, n_cases: usize) -> Mine {
+        let (first, stride) = shard.map_or((0, 1), |s| (s.index - 1, s.count));
+        let count =
+            if is_sweep { n_cases.saturating_sub(first).div_ceil(stride) } else { usize::from(first == 0) };
+        Mine { first, stride, count }
+    }
+
+    /// The case index of this shard's `j`-th case.
+    fn case_of(&self, j: usize) -> usize {
+        self.first + j * self.stride
+    }
+
+    fn has(&self, k: usize) -> bool {
+        k >= self.first
+            && (k - self.first).is_multiple_of(self.stride)
+            && (k - self.first) / self.stride < self.count
+    }
+}
+
+/// `--resume`: the final rows of the table already there, by case index.
+fn resumable_rows(
+    out_dir: &Path,
+    table_file: &Path,
+    header: &Header,
+    study: &Study,
+    mine: Mine,
+) -> Result<HashMap<usize, Vec<String>>> {
+    let mut kept_rows = HashMap::new();
+    let Some((h, rows)) = sweep_table::read_table(table_file)? else { return Ok(kept_rows) };
+    if h != header.row() {
+        return Err(Error::Usage(format!(
+            "cannot resume from {}: its columns are not this study's",
+            table_file.display()
+        )));
+    }
+    for row in rows {
+        let Ok(k) = row[0].parse::<usize>() else { continue };
+        // A failed or crashed case's result is its row; a finished one also needs its files.
+        let files_ok = sweep_table::counts(&row[2])
+            .then(|| case_files(study, out_dir, k))
+            .flatten()
+            .is_none_or(|(c, j)| c.exists() && j.exists());
+        if !(sweep_table::is_final(&row[2]) && files_ok && mine.has(k)) {
+            continue;
+        }
+        // Only a row of this study's case k is its result.
+        match header.mismatch(&row, k, &study.case(k)) {
+            None => {
+                kept_rows.insert(k, row);
+            }
+            Some(why) => log::warn!(
+                "{}: the row of case {k} is not this study's ({why}): case {k} runs again",
+                table_file.display()
+            ),
+        }
+    }
+    Ok(kept_rows)
+}
+
+/// The summary of a run that has started: the sweep's, or the single run's.
+fn write_running(
+    study: &Study,
+    out_dir: &Path,
+    shard: Option<Shard>,
+    mine: usize,
+    resumed: usize,
+) -> Result<()> {
+    if study.sweep.is_some() {
+        write_sweep_summary(out_dir, shard, study, "running", &[("cases", mine), ("resumed", resumed)])
+    } else if let Some((_, json)) = case_files(study, out_dir, 0) {
+        let text = format!(
+            "{{\n  \"study\": {:?},\n  \"case\": \"base\",\n  \"status\": \"running\"\n}}\n",
+            study.name
+        );
+        write_atomic(&json, text.as_bytes())
+    } else {
+        Ok(())
+    }
+}
+
+/// The one case of a study without a sweep, with its progress bar over time. A run that could
+/// not go on (a write error, a full disk) leaves its CSV ending on a whole row and a summary
+/// that says why instead of `running`.
+fn run_single(
+    study: &Study,
+    spec: &SystemSpec,
+    progress: bool,
+    files: Option<(PathBuf, PathBuf)>,
+    run_one: &RunOne,
+    run: &RunOptions,
+) -> Result<CaseResult> {
+    let span = spec.stop - spec.start;
+    let bar = LazyBar::new(1000, progress, "{elapsed_precise} [{bar:40}] {percent}% t = {msg}");
+    let mut cb = |t: f64| {
+        bar.set((((t - spec.start) / span) * 1000.0).clamp(0.0, 1000.0) as u64);
+        bar.bar.set_message(format!("{t:.4}"));
+    };
+    let r = run_one(0, run, &mut cb);
+    if let (Err(e), Some((csv, json))) = (&r, files) {
+        let text = serde_json::json!({
+            "study": study.name, "case": "base", "status": "failed", "error": e.to_string(),
+            "csv": part_path(&csv).file_name().map(|n| n.to_string_lossy().into_owned()),
+        });
+        let _ = write_atomic(&json, format!("{text:#}\n").as_bytes());
+    }
+    let r = r?;
+    bar.finish();
+    Ok(r)
+}
+
+/// Where the rows go, in case order: the table, the ensemble's aggregates, and the count of
+/// interrupted cases.
+struct Sink<'a> {
+    table: Option<TableWriter>,
+    aggregates: Option<Aggregates<'a>>,
+    interrupted: usize,
+    mine: Mine,
+}
+
+impl Sink<'_> {
+    /// The row of this shard's `j`-th case.
+    fn emit(&mut self, j: usize, row: Vec<String>) -> Result<()> {
+        if let Some(a) = self.aggregates.as_mut() {
+            a.add(self.mine.case_of(j), &row);
+        }
+        if row[2] == "interrupted" {
+            self.interrupted += 1;
+        }
+        match self.table.as_mut() {
+            Some(t) => t.row(&row),
+            None => Ok(()),
+        }
+    }
+}
+
+/// The cases run now: those kept (all of a run with trajectories, else the failures), and how
+/// they ended.
+struct Done {
+    results: Vec<CaseResult>,
+    counts: Counts,
+}
+
+impl Done {
+    fn add(&mut self, c: CaseResult, keep: bool) {
+        self.counts.add(&c.report.status);
+        if keep || !c.report.status.is_ok() {
+            self.results.push(c);
+        }
+    }
+}
+
+/// Runs one case: its index, the run's options and a progress callback.
+type RunOne<'a> = dyn Fn(usize, &RunOptions, &mut dyn FnMut(f64)) -> Result<CaseResult> + Sync + 'a;
+
+/// A sweep's cases on `--jobs` worker threads.
+struct Sweep<'a> {
+    study: &'a Study,
+    opts: &'a StudyOptions,
+    run: &'a RunOptions,
+    mine: Mine,
+    header: &'a Header,
+    keep: bool,
+    run_one: &'a RunOne<'a>,
+}
+
+impl Sweep<'_> {
+    /// Runs this shard's cases not in `kept_rows` (--resume's), and writes every row to `sink`
+    /// in case order as the results arrive; the first error stops the cases not started.
+    fn run(
+        &self,
+        mut kept_rows: HashMap<usize, Vec<String>>,
+        sink: &mut Sink,
+        done: &mut Done,
+    ) -> Result<()> {
+        let (mine, study, header) = (self.mine, self.study, self.header);
+        let todo: Vec<usize> =
+            (0..mine.count).filter(|j| !kept_rows.contains_key(&mine.case_of(*j))).collect();
+        let bar = LazyBar::new(
+            todo.len() as u64,
+            self.opts.progress,
+            "{elapsed_precise} [{bar:40}] {pos}/{len} cases ({per_sec}, ETA {eta})",
+        );
+        let next = AtomicUsize::new(0);
+        let (tx, rx) = std::sync::mpsc::channel::<(usize, Result<CaseResult>)>();
+        let mut first_error = None;
+        std::thread::scope(|s| -> Result<()> {
+            self.spawn_workers(s, &todo, &next, &bar, tx)?;
+            // Results arrive in any order; the table is written in case order as it fills.
+            let mut order = InOrder { waiting: BTreeMap::new(), want: 0, mine };
+            let mut flush = |kept: &mut HashMap<usize, Vec<String>>,
+                             order: &mut InOrder,
+                             first_error: &mut Option<Error>| {
+                order.flush(kept, first_error, &mut |j, row| sink.emit(j, row));
+                if first_error.is_some() {
+                    // The table cannot take more rows: the cases not started are not run.
+                    next.store(todo.len(), Ordering::SeqCst);
+                }
+            };
+            flush(&mut kept_rows, &mut order, &mut first_error);
+            for (j, r) in rx {
+                match r {
+                    Ok(c) => {
+                        order.waiting.insert(j, header.format(c.index, &c.case, &c.report, &c.outcomes));
+                        done.add(c, self.keep);
+                    }
+                    Err(e) => {
+                        first_error.get_or_insert(e);
+                    }
+                }
+                flush(&mut kept_rows, &mut order, &mut first_error);
+            }
+            // Cases that never started (an interruption) are marked for --resume.
+            for j in order.want..mine.count {
+                let k = mine.case_of(j);
+                if !kept_rows.contains_key(&k) && !order.waiting.contains_key(&j) {
+                    order.waiting.insert(j, header.interrupted(k, &study.case(k)));
+                }
+            }
+            flush(&mut kept_rows, &mut order, &mut first_error);
+            Ok(())
+        })?;
+        bar.finish();
+        first_error.map_or(Ok(()), Err)
+    }
+
+    /// The `--jobs` workers (at most [`JOBS_PER_CPU`] per CPU), each taking the next case of
+    /// `todo` until none is left, the run is cancelled or a case cannot start.
+    fn spawn_workers<'s>(
+        &'s self,
+        s: &'s std::thread::Scope<'s, '_>,
+        todo: &'s [usize],
+        next: &'s AtomicUsize,
+        bar: &'s LazyBar,
+        tx: std::sync::mpsc::Sender<(usize, Result<CaseResult>)>,
+    ) -> Result<()> {
+        let opts = self.opts;
+        let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let jobs = opts.jobs.clamp(1, todo.len().max(1)).min(JOBS_PER_CPU * cpus);
+        if jobs < opts.jobs && opts.jobs > JOBS_PER_CPU * cpus {
+            log::warn!("--jobs {} capped at {jobs} ({JOBS_PER_CPU} per CPU, {cpus} CPUs)", opts.jobs);
+        }
+        let kept: Vec<Arc<KeptFmus>> = if opts.isolate.is_some() {
+            Vec::new()
+        } else {
+            (0..jobs).map(|_| KeptFmus::new().map(Arc::new)).collect::<Result<_>>()?
+        };
+        let cancelled = || opts.run.cancel.as_ref().is_some_and(|c| c.load(Ordering::Relaxed));
+        let done = Arc::new(AtomicUsize::new(0));
+        for w in 0..jobs {
+            // Each worker keeps the FMUs it loaded for its next case.
+            let run = RunOptions { kept: kept.get(w).cloned(), ..self.run.clone() };
+            let (tx, done, mine, run_one) = (tx.clone(), done.clone(), self.mine, self.run_one);
+            s.spawn(move || loop {
+                let t = next.fetch_add(1, Ordering::SeqCst);
+                if t >= todo.len() || cancelled() {
+                    break;
+                }
+                let j = todo[t];
+                let r = run_one(mine.case_of(j), &run, &mut |_| bar.set(done.load(Ordering::Relaxed) as u64));
+                bar.set(done.fetch_add(1, Ordering::SeqCst) as u64 + 1);
+                let stop = r.is_err();
+                if tx.send((j, r)).is_err() || stop {
+                    // A case that could not start (not an FMU failure) stops the sweep.
+                    next.store(todo.len(), Ordering::SeqCst);
+                    break;
+                }
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The rows that arrived, waiting for those before them.
+struct InOrder {
+    waiting: BTreeMap<usize, Vec<String>>,
+    /// This shard's next case to write.
+    want: usize,
+    mine: Mine,
+}
+
+impl InOrder {
+    /// Writes the rows that are next in case order, kept (--resume's) or arrived; after the
+    /// first error, counts them without writing.
+    fn flush(
+        &mut self,
+        kept: &mut HashMap<usize, Vec<String>>,
+        first_error: &mut Option<Error>,
+        emit: &mut dyn FnMut(usize, Vec<String>) -> Result<()>,
+    ) {
+        while self.want < self.mine.count {
+            let row = match kept.remove(&self.mine.case_of(self.want)) {
+                Some(r) => r,
+                None => match self.waiting.remove(&self.want) {
+                    Some(r) => r,
+                    None => break,
+                },
+            };
+            if first_error.is_none() {
+                if let Err(e) = emit(self.want, row) {
+                    *first_error = Some(e);
+                }
+            }
+            self.want += 1;
+        }
+    }
 }
 
 /// How the cases run now ended.
