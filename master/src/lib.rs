@@ -17,7 +17,7 @@ pub mod archive;
 pub(crate) mod arrays;
 pub(crate) mod case_result;
 pub mod cases;
-pub mod child;
+pub(crate) mod child;
 pub mod cli_args;
 pub mod converge;
 pub(crate) mod convert;
