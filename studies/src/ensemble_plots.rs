@@ -17,14 +17,15 @@
 //! * [`divergence`]: the distance between the disc centres of two runs whose initial states
 //!   differ by a tiny amount, on a log scale against time: chaos made visible.
 //!
-//! Every chart keeps its legend in a column to the right of the plot, clear of the data.
+//! Every chart keeps its legend in a strip below the plot, clear of the data; series that can
+//! coincide (equal probabilities at two points) carry markers of distinct shapes, staggered or
+//! shifted sideways, so that none hides another ([`crate::legend`]).
 
 use crate::analysis::{sanitize, Divergence};
 use crate::csv_table::Csv;
+use crate::legend::{self, text_width, Glyph, Key, Shape};
 use crate::metrics::Layout;
-use crate::plots::{
-    captioned, decimate, finish, line_key, root, wrap, Figure, Res, FONT, ORBIT, PALETTE, PIN, WALL,
-};
+use crate::plots::{captioned, decimate, finish, root, wrap, Figure, Res, FONT, ORBIT, PALETTE, PIN, WALL};
 use crate::table::Table;
 use crate::{Error, Result};
 use master::statistics::{event_stats, EventStats, CONFIDENCE};
@@ -159,7 +160,7 @@ fn percent() -> String {
 
 /// "Nice" tick positions (steps of 1, 2, 2.5 or 5 times a power of ten) inside [lo, hi], and
 /// the step.
-fn nice_ticks(lo: f64, hi: f64, target: usize) -> (Vec<f64>, f64) {
+pub(crate) fn nice_ticks(lo: f64, hi: f64, target: usize) -> (Vec<f64>, f64) {
     let span = hi - lo;
     if !span.is_finite() || span <= 0.0 {
         return (vec![lo], 1.0);
@@ -182,7 +183,7 @@ fn nice_ticks(lo: f64, hi: f64, target: usize) -> (Vec<f64>, f64) {
 }
 
 /// Tick label of `x` on an axis with ticks `step` apart whose values reach `max_abs`.
-fn tick_label(x: f64, step: f64, max_abs: f64) -> String {
+pub(crate) fn tick_label(x: f64, step: f64, max_abs: f64) -> String {
     if x == 0.0 {
         return "0".into();
     }
@@ -316,76 +317,10 @@ impl Ranged for Ticked {
 
 type Area<'a> = DrawingArea<SVGBackend<'a>, Shift>;
 
-/// One legend entry: its glyph, colour and text.
-struct Key {
-    text: String,
-    color: RGBColor,
-    glyph: Glyph,
-}
-
-#[derive(Clone, Copy, PartialEq)]
-enum Glyph {
-    /// A filled square (a bar, a curve's colour).
-    Swatch,
-    /// A line on a light band (an estimate with its interval).
-    Band,
-    /// A vertical error bar with caps.
-    ErrorBar,
-}
-
-/// Pixel width of a text at 13 px (sans-serif averages a little over half the size).
-fn text_width(s: &str) -> u32 {
-    (s.chars().count() as f64 * 7.2).ceil() as u32
-}
-
-/// Width of a legend column holding `title` and `keys`.
-fn legend_width(title: &str, keys: &[Key]) -> u32 {
-    let w = keys.iter().map(|k| text_width(&k.text) + 40).chain([text_width(title) + 16]).max().unwrap_or(0);
-    w.clamp(120, 420)
-}
-
-/// Splits the titled `root` into the chart area and a legend column of `width` on the right.
-fn with_legend<'a>(root: &Area<'a>, title: &str, width: u32) -> Res<(Area<'a>, Area<'a>)> {
-    let area = root.titled(title, (FONT, 20))?;
-    let (w, _) = area.dim_in_pixel();
-    Ok(area.split_horizontally(w.saturating_sub(width)))
-}
-
-/// Draws the legend column: an optional heading, then one entry per key.
-fn draw_legend(area: &Area<'_>, heading: &str, keys: &[Key]) -> Res<()> {
-    let mut y = 24;
-    if !heading.is_empty() {
-        area.draw(&Text::new(
-            heading.to_string(),
-            (8, y - 8),
-            (FONT, 13).into_font().style(FontStyle::Bold),
-        ))?;
-        y += 22;
-    }
-    for k in keys {
-        match k.glyph {
-            Glyph::Band => {
-                area.draw(&Rectangle::new([(8, y - 7), (32, y + 7)], k.color.mix(0.2).filled()))?;
-                area.draw(&Rectangle::new([(8, y - 1), (32, y + 1)], k.color.filled()))?;
-            }
-            Glyph::Swatch => area.draw(&Rectangle::new([(8, y - 6), (32, y + 6)], k.color.filled()))?,
-            Glyph::ErrorBar => {
-                for r in [[(19, y - 8), (21, y + 8)], [(15, y - 8), (25, y - 7)], [(15, y + 7), (25, y + 8)]]
-                {
-                    area.draw(&Rectangle::new(r, k.color.filled()))?;
-                }
-            }
-        }
-        area.draw(&Text::new(k.text.clone(), (40, y - 8), (FONT, 13)))?;
-        y += 22;
-    }
-    Ok(())
-}
-
 /// A chart on the ticked axes of [`Axis::coord`].
 type TickedChart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<Ticked, Ticked>>;
 
-/// What a 960 x 520 chart with a legend column shows around its data: the axes with their
+/// What a 960 x 520 chart with its legend below shows around its data: the axes with their
 /// descriptions, and the legend's heading and keys.
 struct Frame<'a> {
     x: &'a Axis,
@@ -398,16 +333,19 @@ struct Frame<'a> {
 
 impl Frame<'_> {
     /// Writes the figure at `path`: `title` above, the chart with its mesh and axes, the data
-    /// drawn by `data`, the legend column on the right.
+    /// drawn by `data` (given the figure's whole area, for markers in pixels), the legend in a
+    /// strip below.
     fn draw(
         &self,
         path: &Path,
         title: &str,
-        data: impl FnOnce(&mut TickedChart<'_, '_>) -> Res<()>,
+        data: impl FnOnce(&mut TickedChart<'_, '_>, &Area<'_>) -> Res<()>,
     ) -> Res<()> {
         let (x, y) = (self.x, self.y);
-        let root = root(path, (960, 520))?;
-        let (plot, side) = with_legend(&root, title, legend_width(self.heading, self.keys))?;
+        let (w, h) = (960, 520);
+        let root = root(path, (w, h + legend::height(self.heading, self.keys, w)))?;
+        let area = root.titled(title, (FONT, 20))?;
+        let (plot, below) = legend::split(&area, self.heading, self.keys);
         let mut chart = ChartBuilder::on(&plot)
             .margin(15)
             .x_label_area_size(45)
@@ -421,11 +359,20 @@ impl Frame<'_> {
             .y_label_formatter(&|v| y.label(*v))
             .label_style((FONT, 14))
             .draw()?;
-        data(&mut chart)?;
-        draw_legend(&side, self.heading, self.keys)?;
+        data(&mut chart, &root)?;
+        legend::frame(&root, &chart)?;
+        legend::draw(&below, legend::left_of(&below, &chart), self.heading, self.keys)?;
         root.present()?;
         Ok(())
     }
+}
+
+/// Draws markers (shape, pixel, radius, colour) after every line, which would cover them.
+fn draw_marks(root: &Area<'_>, marks: &[(Shape, (i32, i32), i32, RGBColor)]) -> Res<()> {
+    for &(shape, at, r, c) in marks {
+        legend::marker(root, shape, at, r, c)?;
+    }
+    Ok(())
 }
 
 fn color(k: usize) -> RGBColor {
@@ -629,12 +576,14 @@ fn probability_inner(rows: &[&EventRow], grid: &[String], xi: usize, title: &str
     let n_min = rows.iter().map(|r| r.n).min().unwrap_or(0);
     let n_max = rows.iter().map(|r| r.n).max().unwrap_or(0);
     let n_text = if n_min == n_max { format!("n = {n_min}") } else { format!("n = {n_min}..{n_max}") };
-    let glyph = if axis.names.is_some() { Glyph::ErrorBar } else { Glyph::Band };
+    let nominal = axis.names.is_some();
+    let glyph =
+        |k: usize| if nominal { Glyph::Marker(Shape::of(k)) } else { Glyph::BandMarker(Shape::of(k)) };
     let keys: Vec<Key> = if others.is_empty() {
-        let what = if glyph == Glyph::Band { "band" } else { "interval" };
-        vec![Key { text: format!("P, {} Wilson {what}", percent()), color: color(0), glyph }]
+        let what = if nominal { "interval (bar)" } else { "band" };
+        vec![Key::new(format!("P, {} Wilson {what}", percent()), color(0), glyph(0))]
     } else {
-        groups.iter().enumerate().map(|(k, g)| Key { text: g.clone(), color: color(k), glyph }).collect()
+        groups.iter().enumerate().map(|(k, g)| Key::new(g.clone(), color(k), glyph(k))).collect()
     };
     let heading = if others.is_empty() {
         n_text.clone()
@@ -650,13 +599,20 @@ fn probability_inner(rows: &[&EventRow], grid: &[String], xi: usize, title: &str
         keys: &keys,
     };
     // Named points (a categorical axis) are not a scale to draw lines across: a dot with its
-    // interval as a bar per point, the groups side by side.
-    let nominal = axis.names.is_some();
-    let width = if groups.len() > 1 { (0.6 / groups.len() as f64).min(0.15) } else { 0.0 };
-    frame.draw(path, title, |chart| {
+    // interval as a bar per point, the groups side by side. On a numeric axis the groups are
+    // shifted sideways by a little (1.2 % of the axis a group) so equal values stay visible.
+    let width = if groups.len() < 2 {
+        0.0
+    } else if nominal {
+        (0.6 / groups.len() as f64).min(0.15)
+    } else {
+        0.012 * (axis.range.end - axis.range.start)
+    };
+    frame.draw(path, title, |chart, root| {
+        let mut marks = Vec::new();
         for (k, g) in groups.iter().enumerate() {
             let c = color(k);
-            let shift = if nominal { (k as f64 - (groups.len() - 1) as f64 / 2.0) * width } else { 0.0 };
+            let shift = (k as f64 - (groups.len() - 1) as f64 / 2.0) * width;
             let mut pts: Vec<(f64, &EventRow)> =
                 rows.iter().filter(|r| key(r) == *g).map(|r| (pos(&r.grid[xi]) + shift, *r)).collect();
             pts.retain(|(x, r)| x.is_finite() && r.p.is_finite());
@@ -666,8 +622,9 @@ fn probability_inner(rows: &[&EventRow], grid: &[String], xi: usize, title: &str
                     let bar = c.stroke_width(3);
                     chart
                         .draw_series(std::iter::once(PathElement::new(vec![(*x, r.lo), (*x, r.hi)], bar)))?;
+                    let cap_w = if nominal { 0.04 } else { 0.01 * (axis.range.end - axis.range.start) };
                     for e in [r.lo, r.hi] {
-                        let cap = vec![(*x - 0.04, e), (*x + 0.04, e)];
+                        let cap = vec![(*x - cap_w, e), (*x + cap_w, e)];
                         chart.draw_series(std::iter::once(PathElement::new(cap, c.stroke_width(2))))?;
                     }
                 }
@@ -680,9 +637,9 @@ fn probability_inner(rows: &[&EventRow], grid: &[String], xi: usize, title: &str
                 chart.draw_series(std::iter::once(Polygon::new(band, c.mix(0.18).filled())))?;
                 chart.draw_series(LineSeries::new(pts.iter().map(|(x, r)| (*x, r.p)), c.stroke_width(2)))?;
             }
-            chart.draw_series(pts.iter().map(|(x, r)| Circle::new((*x, r.p), 5, c.filled())))?;
+            marks.extend(pts.iter().map(|(x, r)| (Shape::of(k), chart.backend_coord(&(*x, r.p)), 5, c)));
         }
-        Ok(())
+        draw_marks(root, &marks)
     })
 }
 
@@ -739,6 +696,9 @@ fn forest_inner(rows: &[EventRow], title: &str, path: &Path) -> Res<()> {
 
 /// The most steps drawn per ECDF curve (more cases are drawn at evenly spaced ranks).
 const ECDF_POINTS: usize = 2000;
+
+/// Markers per ECDF curve.
+const ECDF_MARKERS: usize = 6;
 
 /// For each output in `metrics` found in `sweep` (a `sweep.csv` whose grid columns are
 /// `grid`), the ECDF of its per-case values, one curve per grid point:
@@ -806,7 +766,7 @@ fn ecdf_inner(
             } else {
                 format!("{} (n = {})", points.label(k), v.len())
             };
-            Key { text, color: color(k), glyph: Glyph::Swatch }
+            Key::new(text, color(k), Glyph::LineMarker(Shape::of(k)))
         })
         .collect();
     let heading = grid_heading(grid);
@@ -818,14 +778,22 @@ fn ecdf_inner(
         heading: &heading,
         keys: &keys,
     };
-    frame.draw(path, title, |chart| {
+    let count = per.len();
+    frame.draw(path, title, |chart, root| {
+        let mut marks = Vec::new();
         for (k, v) in per.iter().enumerate().filter(|(_, v)| !v.is_empty()) {
             chart.draw_series(LineSeries::new(
                 ecdf_path(v, x.range.start, x.range.end),
                 color(k).stroke_width(2),
             ))?;
+            // Markers where the curve crosses staggered levels: on its risers, at heights of
+            // their own, so that equal distributions show every curve's markers.
+            for level in legend::staggered(k, count, ECDF_MARKERS) {
+                let i = ((level * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1;
+                marks.push((Shape::of(k), chart.backend_coord(&(v[i], level)), 4, color(k)));
+            }
         }
-        Ok(())
+        draw_marks(root, &marks)
     })
 }
 
@@ -833,6 +801,9 @@ fn ecdf_inner(
 
 /// The most points drawn per convergence curve.
 const CONVERGENCE_POINTS: usize = 2000;
+
+/// Markers per convergence curve.
+const CONVERGENCE_MARKERS: usize = 8;
 
 /// An event's cell in `sweep.csv`: `true`/`false` (or `1`/`0`); empty when the case has no
 /// outcome.
@@ -892,11 +863,8 @@ fn convergence_inner(
         .filter_map(|(k, r)| r.last().map(|e| (k, e)))
         .map(|(k, e)| {
             let at = if grid.is_empty() { String::new() } else { format!("{}: ", points.label(k)) };
-            Key {
-                text: format!("{at}p = {:.3} [{:.3}, {:.3}], {}/{}", e.p, e.p_lo, e.p_hi, e.hits, e.n),
-                color: color(k),
-                glyph: Glyph::Band,
-            }
+            let text = format!("{at}p = {:.3} [{:.3}, {:.3}], {}/{}", e.p, e.p_lo, e.p_hi, e.hits, e.n);
+            Key::new(text, color(k), Glyph::BandMarker(Shape::of(k)))
         })
         .collect();
     let heading = if grid.is_empty() { "final estimate".to_string() } else { grid_heading(grid) };
@@ -908,7 +876,9 @@ fn convergence_inner(
         heading: &heading,
         keys: &keys,
     };
-    frame.draw(path, title, |chart| {
+    let count = runs.len();
+    frame.draw(path, title, |chart, root| {
+        let mut marks = Vec::new();
         for (k, r) in runs.iter().enumerate().filter(|(_, r)| !r.is_empty()) {
             let c = color(k);
             let stride = r.len().div_ceil(CONVERGENCE_POINTS).max(1);
@@ -923,8 +893,13 @@ fn convergence_inner(
                 .collect();
             chart.draw_series(std::iter::once(Polygon::new(band, c.mix(0.15).filled())))?;
             chart.draw_series(LineSeries::new(idx.iter().map(|&i| (at(i), r[i].p)), c.stroke_width(2)))?;
+            // Markers at staggered n: points with equal p(n) (all 0, all 1) show every series.
+            for s in legend::staggered(k, count, CONVERGENCE_MARKERS) {
+                let i = (s * (r.len() - 1) as f64).round() as usize;
+                marks.push((Shape::of(k), chart.backend_coord(&(at(i), r[i].p)), 4, c));
+            }
         }
-        Ok(())
+        draw_marks(root, &marks)
     })
 }
 
@@ -1002,7 +977,7 @@ fn sobol_inner(rows: &[IndexRow], grid: &[String], title: &str, path: &Path) -> 
     let (s1c, stc) = (color(0), color(1));
     // One scale for every panel: [0, 1] at least, stretched to the indices themselves and to
     // the error bars' ends within [-1, 2] (a small ensemble's intervals can be huge); bars
-    // beyond it end in an arrowhead and are listed in the legend column.
+    // beyond it end in an arrowhead and are listed in the legend.
     let values = rows.iter().flat_map(|r| [r.s1, r.st]).filter(|v| v.is_finite());
     let (vlo, vhi) = values.fold((0.0f64, 1.0f64), |(a, b), v| (a.min(v), b.max(v)));
     let ends =
@@ -1024,23 +999,27 @@ fn sobol_inner(rows: &[IndexRow], grid: &[String], title: &str, path: &Path) -> 
             }
         }
     }
-    let keys = vec![
-        Key { text: "S1 (first order)".into(), color: s1c, glyph: Glyph::Swatch },
-        Key { text: "ST (total)".into(), color: stc, glyph: Glyph::Swatch },
-        Key { text: format!("±conf ({} bootstrap)", percent()), color: BLACK, glyph: Glyph::ErrorBar },
+    let mut keys = vec![
+        Key::new("S1 (first order)", s1c, Glyph::Swatch),
+        Key::new("ST (total)", stc, Glyph::Swatch),
+        Key::new(format!("±conf ({} bootstrap)", percent()), BLACK, Glyph::ErrorBar),
     ];
+    if !off_scale.is_empty() {
+        keys.push(Key::new("off the scale (arrowheads):", BLACK, Glyph::Note));
+        keys.extend(off_scale.iter().map(|t| Key::new(t.clone(), BLACK, Glyph::Note)));
+    }
     let title = if points.len() > shown {
         format!("{title} (first {shown} of {} grid points)", points.len())
     } else {
         title.to_string()
     };
-    let legend_w =
-        legend_width("", &keys).max(off_scale.iter().map(|t| text_width(t) + 16).max().unwrap_or(0));
     let panel_h = 340u32;
-    let root =
-        root(path, (((180 * params.len() as u32 + 160).max(640) + legend_w), 50 + panel_h * shown as u32))?;
-    let (plot, side) = with_legend(&root, &title, legend_w.min(420))?;
+    let w = (180 * params.len() as u32 + 160).max(640);
+    let root = root(path, (w, 50 + panel_h * shown as u32 + legend::height("", &keys, w)))?;
+    let area = root.titled(&title, (FONT, 20))?;
+    let (plot, below) = legend::split(&area, "", &keys);
     let panels = plot.split_evenly((shown, 1));
+    let mut left = 0;
     let arrow = 0.035 * (yhi - ylo);
     for (panel, g) in panels.iter().zip(&points) {
         let mut b = ChartBuilder::on(panel);
@@ -1093,16 +1072,10 @@ fn sobol_inner(rows: &[IndexRow], grid: &[String], title: &str, path: &Path) -> 
                 }
             }
         }
+        legend::frame(&root, &chart)?;
+        left = legend::left_of(&below, &chart);
     }
-    draw_legend(&side, "", &keys)?;
-    if !off_scale.is_empty() {
-        let mut yy = 24 + 22 * keys.len() as i32 + 12;
-        side.draw(&Text::new("off the scale (arrowheads):", (8, yy), (FONT, 12)))?;
-        for t in &off_scale {
-            yy += 18;
-            side.draw(&Text::new(t.clone(), (8, yy), (FONT, 12)))?;
-        }
-    }
+    legend::draw(&below, left, "", &keys)?;
     root.present()?;
     Ok(())
 }
@@ -1191,8 +1164,24 @@ fn divergence_inner(c: &DivergenceCurve, spec: &Divergence, limit: Option<f64>, 
     let title =
         format!("Two runs whose {} differs by {:e}: distance of the disc centres", spec.variable, spec.delta);
 
-    let root = root(path, (960, 520))?;
-    let mut chart = captioned(&root, &title, 20, 70)
+    let mut keys = vec![Key::new(
+        format!("initial difference of {}: {:e}", spec.variable, spec.delta),
+        PIN,
+        Glyph::Line { width: 1, dashed: true },
+    )];
+    let limit = limit.filter(|l| *l > 0.0);
+    if let Some(l) = limit {
+        let text = format!("2 r0 = {:.3} mm (largest possible)", l * 1e3);
+        keys.push(Key::new(text, WALL, Glyph::Line { width: 2, dashed: true }));
+    }
+    keys.push(Key::new(
+        format!("distance (floored at {floor:e} m)"),
+        ORBIT,
+        Glyph::Line { width: 2, dashed: false },
+    ));
+    let root = root(path, (960, 520 + legend::height("", &keys, 960)))?;
+    let (top, below) = legend::split(&root, "", &keys);
+    let mut chart = captioned(&top, &title, 20, 70)
         .build_cartesian_2d(x.coord(), (10f64.powi(e0)..10f64.powi(e1)).log_scale().with_key_points(ticks))?;
     chart
         .configure_mesh()
@@ -1203,21 +1192,17 @@ fn divergence_inner(c: &DivergenceCurve, spec: &Divergence, limit: Option<f64>, 
         .label_style((FONT, 14))
         .draw()?;
     let hline = |v: f64| vec![(t0, v), (t1, v)];
-    chart
-        .draw_series(DashedLineSeries::new(hline(spec.delta.abs().max(floor)), 6, 4, PIN.stroke_width(1)))?
-        .label(format!("initial difference of {}: {:e}", spec.variable, spec.delta))
-        .legend(line_key(PIN.stroke_width(1)));
-    if let Some(l) = limit.filter(|l| *l > 0.0) {
-        chart
-            .draw_series(DashedLineSeries::new(hline(l), 8, 5, WALL.stroke_width(2)))?
-            .label(format!("2 r0 = {:.3} mm (largest possible)", l * 1e3))
-            .legend(line_key(WALL.stroke_width(2)));
+    chart.draw_series(DashedLineSeries::new(
+        hline(spec.delta.abs().max(floor)),
+        6,
+        4,
+        PIN.stroke_width(1),
+    ))?;
+    if let Some(l) = limit {
+        chart.draw_series(DashedLineSeries::new(hline(l), 8, 5, WALL.stroke_width(2)))?;
     }
-    chart
-        .draw_series(LineSeries::new(decimate(&c.time, &d, 1500), ORBIT.stroke_width(1)))?
-        .label(format!("distance (floored at {floor:e} m)"))
-        .legend(line_key(ORBIT.stroke_width(2)));
-    finish(&mut chart, &root, SeriesLabelPosition::LowerRight)
+    chart.draw_series(LineSeries::new(decimate(&c.time, &d, 1500), ORBIT.stroke_width(1)))?;
+    finish(&root, &below, &chart, "", &keys)
 }
 
 /// Where the divergence runs of an ensemble in `out_dir` are written.

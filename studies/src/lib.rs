@@ -28,10 +28,15 @@ pub mod ensemble;
 pub mod ensemble_plots;
 pub mod ensemble_report;
 pub mod introduction;
+mod legend;
+// The SVG reader of the integration tests, for the plots' unit tests too.
 pub mod metrics;
 pub mod plots;
 pub mod report;
 pub mod runner;
+#[cfg(test)]
+#[path = "../tests/svg/mod.rs"]
+mod svg_test;
 pub mod table;
 
 pub use metrics::{Layout, Metrics, Options, Setup};
@@ -40,11 +45,28 @@ pub use table::Table;
 /// Errors of this crate; each names the file or column involved.
 #[derive(Debug)]
 pub enum Error {
-    Io { what: String, source: std::io::Error },
-    Csv { path: String, line: Option<u64>, message: String },
+    Io {
+        what: String,
+        source: std::io::Error,
+    },
+    Csv {
+        path: String,
+        line: Option<u64>,
+        message: String,
+    },
     MissingColumn(String),
     Invalid(String),
-    Plot { path: String, message: String },
+    Plot {
+        path: String,
+        message: String,
+    },
+    /// Bad input at a place in a user's file (a study's `[analysis]`).
+    Input {
+        file: String,
+        line: usize,
+        column: usize,
+        message: String,
+    },
 }
 
 impl std::fmt::Display for Error {
@@ -56,6 +78,18 @@ impl std::fmt::Display for Error {
             Error::MissingColumn(c) => write!(f, "the results have no column `{c}`"),
             Error::Invalid(m) => write!(f, "{m}"),
             Error::Plot { path, message } => write!(f, "plotting {path}: {message}"),
+            Error::Input { file, line, column, message } => write!(f, "{file}:{line}:{column}: {message}"),
+        }
+    }
+}
+
+impl Error {
+    /// The exit code of `pinstudy` for this error: 2 for bad input at a place in a file (as
+    /// `cosim` exits on a bad study), 1 otherwise.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            Error::Input { .. } => 2,
+            _ => 1,
         }
     }
 }

@@ -7,80 +7,8 @@ use studies::ensemble_plots as ep;
 use studies::runner::Divergence;
 use studies::Layout;
 
-/// An SVG's elements (name and attributes) and texts; panics unless it is well-formed XML
-/// whose root is `svg`.
-struct Svg {
-    elems: Vec<(String, Vec<(String, String)>)>,
-    texts: Vec<String>,
-}
-
-impl Svg {
-    fn read(path: &Path) -> Svg {
-        use quick_xml::events::Event;
-        let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-        let mut rd = quick_xml::Reader::from_str(&text);
-        let (mut elems, mut texts) = (Vec::new(), Vec::new());
-        let mut depth = 0i32;
-        let attrs = |e: &quick_xml::events::BytesStart| {
-            e.attributes()
-                .map(|a| {
-                    let a = a.unwrap();
-                    (
-                        String::from_utf8_lossy(a.key.as_ref()).into_owned(),
-                        a.unescape_value().unwrap().into_owned(),
-                    )
-                })
-                .collect::<Vec<_>>()
-        };
-        loop {
-            match rd.read_event().unwrap_or_else(|e| panic!("{}: {e}", path.display())) {
-                Event::Start(e) => {
-                    depth += 1;
-                    elems.push((String::from_utf8_lossy(e.name().as_ref()).into_owned(), attrs(&e)));
-                }
-                Event::Empty(e) => {
-                    elems.push((String::from_utf8_lossy(e.name().as_ref()).into_owned(), attrs(&e)))
-                }
-                Event::End(_) => depth -= 1,
-                Event::Text(t) => texts.push(t.unescape().unwrap().into_owned()),
-                Event::Eof => break,
-                _ => {}
-            }
-        }
-        assert_eq!(depth, 0, "unbalanced tags in {}", path.display());
-        assert_eq!(elems.first().map(|e| e.0.as_str()), Some("svg"), "{}", path.display());
-        Svg { elems, texts }
-    }
-
-    fn count(&self, name: &str) -> usize {
-        self.elems.iter().filter(|e| e.0 == name).count()
-    }
-
-    /// Elements `name` whose attribute `attr` is `value`.
-    fn count_with(&self, name: &str, attr: &str, value: &str) -> usize {
-        self.elems.iter().filter(|e| e.0 == name && e.1.iter().any(|(k, v)| k == attr && v == value)).count()
-    }
-
-    /// The data curves (polylines 2 px wide; axes and ticks are 1 px): their vertex counts.
-    fn curves(&self) -> Vec<usize> {
-        self.elems
-            .iter()
-            .filter(|e| e.0 == "polyline" && e.1.iter().any(|(k, v)| k == "stroke-width" && v == "2"))
-            .map(|e| e.1.iter().find(|(k, _)| k == "points").map_or(0, |p| p.1.split_whitespace().count()))
-            .collect()
-    }
-
-    fn has(&self, s: &str) -> bool {
-        self.texts.iter().any(|t| t.contains(s))
-    }
-
-    /// Panics unless every text of `wanted` is in the SVG.
-    fn assert_has<'a>(&self, wanted: impl IntoIterator<Item = &'a str>) {
-        for s in wanted {
-            assert!(self.has(s), "no `{s}` in {:?}", self.texts);
-        }
-    }
-}
+mod svg;
+use svg::Svg;
 
 fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     let p = dir.join(name);
@@ -160,8 +88,11 @@ fn probability_vs_draws_one_band_and_line_per_group() {
         // Per value of rotor.pin.count: a Wilson band, a line, a marker per torque.
         assert_eq!(svg.count("polygon"), 2, "{}", f.path.display());
         assert_eq!(svg.curves(), [3, 3], "{}", f.path.display());
-        assert_eq!(svg.count("circle"), 6, "{}", f.path.display());
+        // Group 4 has circles, group 8 squares (three dots and a legend key each).
+        assert_eq!(svg.count("circle"), 4, "{}", f.path.display());
+        assert_eq!(svg.markers("rect", "#FF7F0E").len(), 4 + 1, "and the key's band");
         svg.assert_has(["rotor.drive.torque", "rotor.pin.count", "4", "8", "95 % Wilson"]);
+        svg.assert_legend_outside(&["rotor.pin.count", "4", "8"]);
     }
     keep(&figs);
 }
@@ -186,10 +117,11 @@ fn probability_at_named_points_draws_intervals_not_lines() {
     }
     let (figs, svg) = one_probability_chart(dir.path(), &csv, "probability-passed_resonance-vs-point.svg");
     assert_eq!(svg.count("polygon"), 0, "no band across named points");
-    assert_eq!(svg.count("circle"), 3);
+    assert_eq!(svg.count("circle"), 3 + 1, "a dot per point, and the key's");
     // A bar per point (3 px) and no line joining them.
     assert_eq!(svg.count_with("polyline", "stroke-width", "3"), 3);
     svg.assert_has(["elastic-pins", "e07-pins", "no-pins", "95 % Wilson interval"]);
+    svg.assert_legend_outside(&["P, 95 % Wilson interval (bar)"]);
     keep(&figs);
 }
 
@@ -263,6 +195,7 @@ fn ecdf_has_one_curve_per_grid_point() {
         assert_eq!(svg.curves().len(), 3, "{}: one ECDF per grid point", f.path.display());
         // The failed case is not counted.
         svg.assert_has(["0.03 (n = 24)", "0.04 (n = 25)", "0.05 (n = 25)", "fraction of cases"]);
+        svg.assert_legend_outside(&["0.03 (n = 24)", "0.04 (n = 25)", "0.05 (n = 25)"]);
     }
     assert!(Svg::read(&figs[0].path).has("final_speed_ratio [Ω/ω_n]"));
     // Each curve is a step function: two vertices per case plus the two ends.
@@ -291,6 +224,43 @@ fn convergence_ends_at_the_estimate_of_the_data() {
         assert_eq!(e.p, k as f64 / n as f64);
         let want = format!("{torque}: p = {:.3} [{:.3}, {:.3}], {k}/{n}", e.p, e.p_lo, e.p_hi);
         assert!(svg.has(&want), "no `{want}` in {:?}", svg.texts);
+    }
+    keep(&figs);
+}
+
+/// Two grid points with the same outcomes in every case (never, then always, the hardest case
+/// for a chart: the curves lie on one another at p = 0 and p = 1): both stay visible by their
+/// markers, of distinct shapes and at distinct places, and the legend is clear of the data.
+#[test]
+fn convergence_keeps_equal_series_visible() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut csv =
+        "case,name,status,end_time,steps,rotor.drive.torque,metric:passed_resonance,metric:captured,error\n"
+            .to_string();
+    for (p, torque) in ["0.03", "0.05"].iter().enumerate() {
+        for j in 0..40 {
+            let k = 40 * p + j;
+            csv += &format!(
+                "{k},\"rotor.drive.torque={torque},sample={j}\",completed,8,8000,{torque},false,true,\n"
+            );
+        }
+    }
+    let sweep = write(dir.path(), "sweep.csv", &csv);
+    let grid = vec!["rotor.drive.torque".to_string()];
+    let events = ["metric:passed_resonance".to_string(), "metric:captured".to_string()];
+    let figs = ep::convergence(&sweep, &grid, &events, dir.path()).unwrap();
+    assert_eq!(figs.len(), 2);
+    for f in &figs {
+        let svg = Svg::read(&f.path);
+        // Point 0.03 has circles (blue), point 0.05 squares (orange): the data's and the key's.
+        let circles = svg.markers("circle", "#1F77B4");
+        let squares: Vec<(f64, f64)> = svg.markers("rect", "#FF7F0E");
+        assert!(circles.len() > 8 && squares.len() > 8, "{}: {circles:?} {squares:?}", f.path.display());
+        assert_eq!(svg.markers("rect", "#1F77B4").len(), 1, "no squares of point 0.03 but its key's band");
+        // The curves coincide, their markers do not.
+        let d = svg::nearest(&circles, &squares);
+        assert!(d > 8.0, "{}: markers {d} px apart", f.path.display());
+        svg.assert_legend_outside(&["0.03: p = ", "0.05: p = ", "rotor.drive.torque"]);
     }
     keep(&figs);
 }
@@ -352,6 +322,7 @@ fn sobol_bars_draw_s1_and_st_per_parameter() {
     let svg = Svg::read(&figs[0].path);
     assert_eq!(svg.count("polygon"), 2, "the huge bar runs off both ends: two arrowheads");
     assert!(svg.has("ST rotor.x0: 0.200 ± 3.00e16"), "{:?}", svg.texts);
+    svg.assert_legend_outside(&["S1 (first order)", "ST (total)", "ST rotor.x0: 0.200 ± 3.00e16"]);
     assert_eq!(Svg::read(&figs[1].path).count("polygon"), 0);
     // All outputs when none is asked for.
     assert_eq!(ep::sobol_bars(&sens, &[], &dir.path().join("all")).unwrap().len(), 4);
@@ -405,6 +376,7 @@ fn divergence_plots_the_distance_on_a_log_axis() {
     assert!((t - want).abs() < 2e-3, "{t} vs {want}");
     let svg = Svg::read(&path);
     svg.assert_has(["rotor.x0 differs by 1e-12", "1e-16", "1e-12", "1e-2", "2 r0 = 10.000 mm", "time [s]"]);
+    svg.assert_legend_outside(&["initial difference of rotor.x0", "2 r0 = 10.000 mm", "distance (floored"]);
     // The distance (1 px), the initial difference and 2 r0 (dashed: many short segments).
     assert!(svg.count_with("polyline", "stroke", "#1F5AB4") >= 2);
 
