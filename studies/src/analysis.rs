@@ -14,6 +14,10 @@
 //! variable = "rotor.x0"          # second with this value increased by delta, and plot the
 //! delta = 1e-12                  # distance between the two disc centres against time
 //! ```
+//!
+//! and, for an ensemble, `baseline = "POINT"` (a key of `[analysis]`, before its sub-tables):
+//! the report then compares every other point with that one, as `pinstudy compare DIR
+//! --baseline POINT` does.
 
 use crate::metrics::{Layout, Options, Setup};
 use crate::{Error, Result};
@@ -53,6 +57,8 @@ pub struct Analysis {
     pub options: Options,
     pub sweep_plot: Vec<SweepPlot>,
     pub divergence: Option<Divergence>,
+    /// The point of an ensemble that the report compares every other point with.
+    pub baseline: Option<String>,
 }
 
 impl Analysis {
@@ -68,6 +74,54 @@ impl Analysis {
                 .clone()
                 .try_into()
                 .map_err(|e| Error::Invalid(format!("{}: [analysis]: {e}", path.display()))),
+        }
+    }
+}
+
+/// Where `[analysis] baseline` is written in the study file `path`: 1-based line and column
+/// (1, 1 if it cannot be found, which a file that parsed as a study always allows).
+fn baseline_position(path: &Path) -> (usize, usize) {
+    #[derive(Deserialize)]
+    struct Doc {
+        analysis: Option<Table>,
+    }
+    #[derive(Deserialize)]
+    struct Table {
+        baseline: Option<toml::Spanned<String>>,
+    }
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    let Some(start) = toml::from_str::<Doc>(&text)
+        .ok()
+        .and_then(|d| d.analysis?.baseline)
+        .map(|b| b.span().start)
+        .filter(|s| *s <= text.len())
+    else {
+        return (1, 1);
+    };
+    let before = &text[..start];
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    (before.matches('\n').count() + 1, before[line_start..].chars().count() + 1)
+}
+
+/// Refuses `[analysis] baseline` of the study file `path` unless it is one of `points` (the
+/// ensemble's, [`crate::compare::point_names`]) and another point is there to compare with it;
+/// the error names the file and line.
+pub fn check_baseline(path: &Path, baseline: &str, points: &[String]) -> Result<()> {
+    let message = if points.is_empty() {
+        Some("[analysis] baseline needs an ensemble (a random [sweep]) to compare its points".to_string())
+    } else if !points.iter().any(|p| p == baseline) {
+        let list: Vec<String> = points.iter().map(|p| format!("`{p}`")).collect();
+        Some(format!("[analysis] baseline: no point `{baseline}` (the study's points: {})", list.join(", ")))
+    } else if points.len() < 2 {
+        Some(format!("[analysis] baseline: no point besides `{baseline}` to compare with it"))
+    } else {
+        None
+    };
+    match message {
+        None => Ok(()),
+        Some(message) => {
+            let (line, column) = baseline_position(path);
+            Err(Error::Input { file: path.display().to_string(), line, column, message })
         }
     }
 }

@@ -58,7 +58,8 @@ impl Ensemble {
         self.points.iter().find(|(n, _)| n == name).map(|(_, s)| &s[..])
     }
 
-    fn names(&self) -> Vec<&str> {
+    /// The names of its points, in file order.
+    pub fn names(&self) -> Vec<&str> {
         self.points.iter().map(|(n, _)| n.as_str()).collect()
     }
 }
@@ -90,6 +91,14 @@ pub fn point_name(grid: &[String], values: &[String]) -> String {
         [p] if p == master::cases::POINT => values[0].clone(),
         _ => grid.iter().zip(values).map(|(c, v)| format!("{c} = {v}")).collect::<Vec<_>>().join(", "),
     }
+}
+
+/// The names of the points of a study's ensemble as `statistics.csv` will have them (see
+/// [`point_name`]), in order; none without a random `[sweep]`.
+pub fn point_names(study: &master::study::Study) -> Vec<String> {
+    let Some(s) = study.sweep.as_ref().filter(|s| s.design().is_some()) else { return Vec::new() };
+    let (runs, grid) = (s.runs_per_point().max(1), s.grid_columns());
+    (0..s.len() / runs).map(|k| point_name(&grid, &s.grid_point(k * runs).1)).collect()
 }
 
 /// A row as the master wrote it: an event's probability (`p` set), else a number's statistics.

@@ -64,13 +64,38 @@ fn shown(c: &Comparison) -> impl Fn(&Row) -> bool {
 
 /// `compare.md`.
 pub fn markdown(c: &Comparison) -> String {
-    let keep = shown(c);
     let mut md = match &c.baseline {
         Some(b) => format!("# Comparison with the baseline point `{b}`\n\n"),
         None => "# Comparison of two ensembles\n\n".to_string(),
     };
     let base = c.baseline.as_ref().map_or(String::new(), |b| format!(", its point `{b}`"));
-    let _ = writeln!(md, "- A: `{}`{base}\n- B: `{}`\n\n{HOW}\n", c.a.dir.display(), c.b.dir.display());
+    let _ = writeln!(md, "- A: `{}`{base}\n- B: `{}`\n", c.a.dir.display(), c.b.dir.display());
+    md.push_str(&body(c, "##", "compare.csv (`--csv`)"));
+    let keep = shown(c);
+    let outputs = c.pairs.iter().flat_map(|p| &p.rows).filter(|r| keep(r)).map(|r| r.output.as_str());
+    md.push_str(&definitions_of(outputs, &c.a.options));
+    md
+}
+
+/// The section of an ensemble's report that compares every point with its baseline (`[analysis]
+/// baseline`): the tables of [`markdown`] a level down, without the definitions the report has.
+pub fn section(c: &Comparison) -> String {
+    let b = c.baseline.as_deref().unwrap_or_default();
+    let mut md = format!("## Comparison with the baseline point `{b}`\n\n");
+    let _ = writeln!(
+        md,
+        "A is the baseline `{b}`, B each other point (`pinstudy compare DIR --baseline {b}`).\n"
+    );
+    let csv = format!("`pinstudy compare DIR --baseline {b} --csv`");
+    md.push_str(&body(c, "###", &csv));
+    md
+}
+
+/// How to read, the summary and each pair's tables, under headings of `level` (`##`); `csv`
+/// says where the rows not shown are.
+fn body(c: &Comparison, level: &str, csv: &str) -> String {
+    let keep = shown(c);
+    let mut md = format!("{HOW}\n\n");
     if c.a.options != c.b.options {
         md.push_str(
             "> **Note:** A and B measured their metrics with different thresholds (`[analysis.options]` \
@@ -78,20 +103,18 @@ pub fn markdown(c: &Comparison) -> String {
         );
     }
     md.push_str(&unmatched(c));
-    md.push_str("## Summary\n\n");
+    let _ = writeln!(md, "{level} Summary\n");
     for p in &c.pairs {
         let _ = writeln!(md, "- {}: {}", pair_name(c, p), summary(p, &keep));
     }
     md.push('\n');
     for p in &c.pairs {
-        md.push_str(&pair_tables(c, p, &keep));
+        md.push_str(&pair_tables(c, p, &keep, level));
     }
     let hidden = c.pairs.iter().flat_map(|p| &p.rows).filter(|r| !keep(r)).count();
     if hidden > 0 {
-        let _ = writeln!(md, "The {hidden} rows of `final:` values are in compare.csv (`--csv`).\n");
+        let _ = writeln!(md, "The {hidden} rows of `final:` values are in {csv}.\n");
     }
-    let outputs = c.pairs.iter().flat_map(|p| &p.rows).filter(|r| keep(r)).map(|r| r.output.as_str());
-    md.push_str(&definitions_of(outputs, &c.a.options));
     md
 }
 
@@ -151,9 +174,9 @@ fn summary(p: &Pair, keep: &impl Fn(&Row) -> bool) -> String {
     parts.join("; ") + "."
 }
 
-/// The pair's table of probabilities, then its table of means.
-fn pair_tables(c: &Comparison, p: &Pair, keep: &impl Fn(&Row) -> bool) -> String {
-    let mut md = format!("## {}\n\n", pair_name(c, p));
+/// The pair's table of probabilities, then its table of means, under a heading of `level`.
+fn pair_tables(c: &Comparison, p: &Pair, keep: &impl Fn(&Row) -> bool, level: &str) -> String {
+    let mut md = format!("{level} {}\n\n", pair_name(c, p));
     for (events, head) in [(true, "event | P"), (false, "output | mean")] {
         let rows: Vec<&Row> = p.rows.iter().filter(|r| keep(r) && r.is_event() == events).collect();
         if rows.is_empty() {

@@ -4,6 +4,7 @@
 //! folder gives the same page as the run that wrote it.
 
 use crate::analysis::{description_of, setup_for, Analysis};
+use crate::compare;
 use crate::ensemble_plots::{self as ep, DivergenceCurve};
 use crate::metrics::{self, Options};
 use crate::plots::Figure;
@@ -48,7 +49,12 @@ pub fn write(outcome: &StudyOutcome, analysis: &Analysis, study_file: &Path, png
     if let Some(p) = &outcome.statistics {
         let st = Csv::read(p)?;
         let grid = sweep.map(|s| s.grid_columns()).unwrap_or_default();
-        md.push_str(&statistics_section(&st, &grid, &analysis.options));
+        md.push_str(&summary(&st, &grid));
+        md.push_str(&definitions(&st, &analysis.options));
+        if let Some(b) = &analysis.baseline {
+            md.push_str(&baseline_section(dir, b, study_file)?);
+        }
+        md.push_str(&statistics_tables(&st, &grid));
     }
     if let Some(p) = &outcome.sensitivity {
         let s = Csv::read(p)?;
@@ -76,13 +82,14 @@ pub fn write(outcome: &StudyOutcome, analysis: &Analysis, study_file: &Path, png
     Ok(page)
 }
 
-/// The summary, the definition of every output and the tables of each grid point, from a
-/// `statistics.csv` whose grid columns are `grid`; `opts` are the thresholds the metrics used.
-pub fn statistics_section(st: &Csv, grid: &[String], opts: &Options) -> String {
-    let mut md = summary(st, grid);
-    md.push_str(&definitions(st, opts));
-    md.push_str(&statistics_tables(st, grid));
-    md
+/// Every point of the ensemble in `dir` against its `baseline` point (`[analysis] baseline` of
+/// `study_file`, which an unknown point is refused at), as `pinstudy compare DIR --baseline`.
+fn baseline_section(dir: &Path, baseline: &str, study_file: &Path) -> Result<String> {
+    let ensemble = compare::Ensemble::read(dir)?;
+    let names: Vec<String> = ensemble.names().into_iter().map(String::from).collect();
+    crate::analysis::check_baseline(study_file, baseline, &names)?;
+    let c = compare::against_baseline(ensemble.clone(), ensemble, baseline)?;
+    Ok(crate::compare_report::section(&c))
 }
 
 /// What a `final:` output is (the master's, not a rotor metric).

@@ -79,7 +79,11 @@ pub fn run(study_file: &Path, opts: &StudyOptions, png: bool) -> Result<Outcome>
     let mds = study.model_descriptions().map_err(me)?;
     let is_ensemble = study.sweep.as_ref().is_some_and(|s| s.design().is_some());
     let mut opts = opts.clone();
-    // Checked before the ensemble runs: a misspelt variable fails now, not after the cases.
+    // Checked before the ensemble runs: a misspelt point or variable fails now, not after the
+    // cases.
+    if let Some(b) = &analysis.baseline {
+        crate::analysis::check_baseline(study_file, b, &crate::compare::point_names(&study))?;
+    }
     let divergence = match (&analysis.divergence, is_ensemble) {
         (Some(d), true) => Some(divergence_cases(&study, &mds, d)?),
         _ => None,

@@ -202,3 +202,71 @@ fn bad_folders_and_points_are_named() {
     let o = pinstudy(&[&"compare", &a]);
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--baseline POINT"));
 }
+
+/// The tables of `## HEADING` in a compare page: from that line to the next section, or to the
+/// note on the `final:` rows.
+fn pair_section<'a>(md: &'a str, heading: &str) -> &'a str {
+    let start = md.find(&format!("## {heading}\n")).unwrap_or_else(|| panic!("no `## {heading}` in {md}"));
+    let rest = &md[start + 3..];
+    let end = [rest.find("\n## "), rest.find("\nThe ")].into_iter().flatten().min().unwrap_or(rest.len());
+    &md[start..start + 3 + end]
+}
+
+/// `[analysis] baseline = "POINT"` (issue 30): the ensemble's report holds the comparison of
+/// every other point with the baseline, the very tables `pinstudy compare DIR --baseline POINT`
+/// prints; a point the study does not have is refused before anything runs, and by `report`,
+/// naming the file and line, with exit code 2.
+#[test]
+fn a_baseline_in_the_study_puts_the_comparison_in_its_report() {
+    let d = tempfile::tempdir().unwrap();
+    let path = study(d.path(), "a", 4, 1, &[("slow", 100.0), ("fast", 400.0), ("faster", 700.0)]);
+    let text = std::fs::read_to_string(&path).unwrap();
+    std::fs::write(&path, format!("{text}[analysis]\nbaseline = \"slow\"\n")).unwrap();
+    let a = d.path().join("A");
+    ok(&[&"run", &path, &"--out", &a]);
+    let report = std::fs::read_to_string(a.join("report.md")).unwrap();
+    assert!(report.contains("## Comparison with the baseline point `slow`\n"), "{report}");
+    let printed = ok(&[&"compare", &a, &"--baseline", &"slow"]);
+    for pair in ["`fast` against `slow`", "`faster` against `slow`"] {
+        let table = pair_section(&printed, pair);
+        assert!(
+            table.contains("| event | A: P [95 %] | n | B: P [95 %] | n | B − A [95 %] | verdict |"),
+            "{table}"
+        );
+        assert!(table.contains("| `metric:captured` |"), "{table}");
+        let down = table.replacen("## ", "### ", 1);
+        assert!(report.contains(&down), "no\n{down}\nin\n{report}");
+    }
+    assert!(report.contains("- `fast` against `slow`: "), "the summary: {report}");
+    assert!(!report.contains("`slow` against `slow`"), "{report}");
+    // `pinstudy report` writes the same page.
+    std::fs::remove_file(a.join("report.md")).unwrap();
+    ok(&[&"report", &a]);
+    assert_eq!(std::fs::read_to_string(a.join("report.md")).unwrap(), report);
+
+    // An unknown point: refused before any case runs, at its line.
+    let line = text.lines().count() + 2;
+    std::fs::write(&path, format!("{text}[analysis]\nbaseline = \"medium\"\n")).unwrap();
+    let b = d.path().join("B");
+    let o = pinstudy(&[&"run", &path, &"--out", &b]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    let want = format!(
+        "{}:{line}:12: [analysis] baseline: no point `medium` (the study's points: `slow`, `fast`, `faster`)",
+        path.display()
+    );
+    assert!(err.contains(&want), "{err}\nwanted {want}");
+    assert!(!b.exists(), "nothing ran");
+    // ... and in a folder's copy of the study, by `pinstudy report`.
+    let copy = a.join("study.toml");
+    let text = std::fs::read_to_string(&copy).unwrap();
+    let at = text.lines().position(|l| l == "baseline = \"slow\"").expect("the copy keeps [analysis]") + 1;
+    std::fs::write(&copy, text.replace("baseline = \"slow\"", "baseline = \"nope\"")).unwrap();
+    let o = pinstudy(&[&"report", &a]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains(&format!("{}:{at}:12: [analysis] baseline: no point `nope`", copy.display())),
+        "{err}"
+    );
+}

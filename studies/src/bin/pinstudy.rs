@@ -138,9 +138,24 @@ fn load_config(cli: &Cli) -> Result<Config, String> {
     Ok(cfg)
 }
 
-fn run(cli: &Cli) -> Result<(), String> {
+/// Why `pinstudy` stops, and its exit code (studies::Error::exit_code; 1 for the rest).
+struct Failure(String, u8);
+
+impl From<String> for Failure {
+    fn from(msg: String) -> Failure {
+        Failure(msg, 1)
+    }
+}
+
+impl From<studies::Error> for Failure {
+    fn from(e: studies::Error) -> Failure {
+        Failure(e.to_string(), e.exit_code())
+    }
+}
+
+fn run(cli: &Cli) -> Result<(), Failure> {
     let cfg = load_config(cli)?;
-    let e = |e: studies::Error| e.to_string();
+    let e = Failure::from;
     match &cli.cmd {
         Cmd::Run { study, jobs, shard, output: OutputArgs { out, force, resume } } => {
             let opts = master::sweep::StudyOptions {
@@ -160,7 +175,7 @@ fn run(cli: &Cli) -> Result<(), String> {
             }
             println!("report: {}", outcome.report.display());
             if outcome.failed > 0 {
-                return Err(format!("{} case(s) failed; see the report", outcome.failed));
+                return Err(format!("{} case(s) failed; see the report", outcome.failed).into());
             }
         }
         Cmd::Converge { study, args, jobs, output: OutputArgs { out, force, resume } } => {
@@ -329,9 +344,9 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(&cli) {
         Ok(()) => ExitCode::SUCCESS,
-        Err(msg) => {
+        Err(Failure(msg, code)) => {
             eprintln!("pinstudy: {msg}");
-            ExitCode::FAILURE
+            ExitCode::from(code)
         }
     }
 }
