@@ -28,10 +28,15 @@ pub mod ensemble;
 pub mod ensemble_plots;
 pub mod ensemble_report;
 pub mod introduction;
+mod legend;
 pub mod metrics;
 pub mod plots;
 pub mod report;
 pub mod runner;
+// The SVG reader of the integration tests, for the plots' unit tests too.
+#[cfg(test)]
+#[path = "../tests/svg/mod.rs"]
+mod svg_test;
 pub mod table;
 
 pub use metrics::{Layout, Metrics, Options, Setup};
@@ -61,6 +66,13 @@ pub enum Error {
         path: String,
         message: String,
     },
+    /// Bad input at a place in a user's file (a study's `[analysis]`).
+    Input {
+        file: String,
+        line: usize,
+        column: usize,
+        message: String,
+    },
     /// From the master: a study that does not load, a run that could not go on.
     Master(master::Error),
     /// A case ended too early to be analysed.
@@ -74,7 +86,11 @@ impl Error {
         match self {
             Error::Master(e) => e.exit_code() as u8,
             Error::Failed(_) => 1,
-            Error::Unreadable { .. } | Error::Csv { .. } | Error::MissingColumn(_) | Error::Invalid(_) => 2,
+            Error::Input { .. }
+            | Error::Unreadable { .. }
+            | Error::Csv { .. }
+            | Error::MissingColumn(_)
+            | Error::Invalid(_) => 2,
             Error::Io { .. } | Error::Plot { .. } => 4,
         }
     }
@@ -97,6 +113,7 @@ impl std::fmt::Display for Error {
             Error::Plot { path, message } => write!(f, "plotting {path}: {message}"),
             Error::Master(e) => write!(f, "{e}"),
             Error::Failed(m) => write!(f, "{m}"),
+            Error::Input { file, line, column, message } => write!(f, "{file}:{line}:{column}: {message}"),
         }
     }
 }
