@@ -60,6 +60,8 @@
 //! * `dop853.rs`: the Dormand-Prince 8(5,3) tableau, its trial step and step control;
 //! * `rodas5.rs`: the RODAS5 tableau, its trial step and predictive step control;
 //! * `stage_solver.rs`: the linear stage solve of a Rosenbrock step;
+//! * `stepping.rs`: the parts of one step of `advance`: its size, its trial, a rejection, the
+//!   switch it meets, and the method for the next;
 //! * `events.rs`: contact onset and release: location on the dense output, the contact set;
 //! * `step_caps.rs`: the bounds a contact puts on the step (no tunnelling, onset cap, grading);
 //! * `diagnostics.rs`: solver counters and the running accounts (maxima, contact times).
@@ -75,14 +77,15 @@ mod events;
 mod rodas5;
 mod stage_solver;
 mod step_caps;
+mod stepping;
 mod trial;
 
 pub use diagnostics::SolverStats;
 
 use super::contact::ContactMemory;
 use super::dynamics::{Plant, NC, NY};
-use events::Passed;
 use serde::{Deserialize, Serialize};
+use stepping::{Call, Switch};
 use trial::{Angle, Tol};
 
 /// Largest step, s (keeps the contact sampling dense enough to catch grazing contacts).
@@ -335,7 +338,9 @@ impl Integrator {
         }
     }
 
-    /// Integrate from `*t` to exactly `t_end` with the plant's inputs held.
+    /// Integrate from `*t` to exactly `t_end` with the plant's inputs held: steps sized by the
+    /// method's control and the contacts' caps, each trial checked for a switch on its dense
+    /// output and redone to end on it (see `stepping.rs` for each part of a step).
     pub(crate) fn advance(
         &mut self,
         plant: &Plant,
@@ -346,46 +351,9 @@ impl Integrator {
         t_end: f64,
     ) -> Result<(), String> {
         let tol = Self::tol(rtol, atol);
-        let resumed = self.resume_ahead(t, y, t_end);
-        if let ahead::Resumed::Done = resumed {
-            // Inside a step past the last point: no contact is active in it (see `ahead.rs`).
-            self.peak = [0.0; NC];
-            self.end = None;
-            return Ok(());
-        }
-        let events = self.stats.events;
-        self.sync_contacts(plant, *t, y);
-        if plant.coulomb() && !self.end.as_ref().is_some_and(|e| e.y == *y) {
-            // The inputs (a load, a torque, a prescribed spin) or the state may have moved a grip
-            // out of its cone since the last call, which did not end here with these inputs.
-            self.check_grips(plant, y);
-        }
-        let mut g = [0.0; NC];
-        plant.penetrations(y[0], y[1], &mut g);
-        self.peak = g.map(|gj| gj.max(0.0));
-        // FSAL across calls: the last call ended where this one starts, with the same plant;
-        // or the step ahead ended inside this call.
-        let (mut f0, mut a0) = match (resumed, self.end.take()) {
-            (ahead::Resumed::AtEnd(f, (s, c)), _) if self.stats.events == events => {
-                (f, Angle { theta: y[2], s, c })
-            }
-            (ahead::Resumed::No, Some(e)) if e.y == *y && self.stats.events == events => {
-                (e.f, Angle { theta: y[2], s: e.s, c: e.c })
-            }
-            _ => (self.f(plant, y), Angle::new(y[2])),
-        };
-        if self.h.is_nan() || self.h <= 0.0 {
-            self.h = H_INIT;
-        }
-        let mut jac: Option<Mat> = None;
-        // Pending event: (end time of the redo step, contact index, step size to resume with).
-        let mut pending: Option<(f64, usize)> = None;
-        // A step past the point met a contact: this call's steps end on the point.
-        let mut ahead_found_event = false;
-        // Grips switched at the start of the step: their own switches are not looked for again
-        // until a step is accepted (a force exactly at mu N could otherwise flip one back and
-        // forth at one instant, or two contacts each other's).
-        let mut regripped = [false; NC];
+        let Some((f0, a0)) = self.start_call(plant, t, y, t_end) else { return Ok(()) };
+        let mut c =
+            Call { f0, a0, jac: None, pending: None, ahead_found_event: false, regripped: [false; NC] };
         let mut steps: u64 = 0;
         while *t < t_end {
             steps += 1;
@@ -396,174 +364,51 @@ impl Integrator {
                     self.max_steps, *t
                 ));
             }
-            let remaining = t_end - *t;
-            let h_max = self.h.min(H_MAX);
-            let (tunnel, clear) = self.no_tunnel(plant, y, &f0, h_max);
-            let mut h = h_max.min(tunnel).min(self.grade(plant, y, rtol));
-            let (mut to_end, mut past) = (false, false);
-            if let Some((te, _)) = pending {
-                h = te - *t;
-            } else if h > remaining * (1.0 + END_AHEAD) && !ahead_found_event && self.ahead_ok() {
-                // No contact located: the whole step, past the point (see `ahead.rs`).
-                past = true;
-            } else if h >= remaining * (1.0 - END_ROUND) || remaining - h < END_STRETCH * h {
-                h = remaining;
-                to_end = true;
-            }
-            if h.is_nan() || h <= time_res(*t) {
-                return Err(format!("rotor: step size underflow (h = {h:e}) at t = {}", *t));
-            }
+            let plan = self.plan_step(plant, rtol, &c, *t, y, t_end)?;
+            let h = plan.h;
             if self.method == Method::Explicit8 && self.slip_stiff(plant, y, h) {
                 self.set_method(Method::Rosenbrock);
             }
-            let trial = match self.method {
-                Method::Explicit => Some(self.dopri(plant, &tol, &a0, y, &f0, h)),
-                Method::Explicit8 => Some(self.dop853(plant, &tol, &a0, y, &f0, h)),
-                Method::Rosenbrock => {
-                    if jac.is_none() {
-                        jac = Some(self.jacobian(plant, &a0, y));
-                    }
-                    let j = jac.as_ref().expect("set above");
-                    self.rodas(plant, &tol, &a0, y, &f0, j, h)
+            let tr = match self.trial(plant, &tol, &mut c, y, h) {
+                Some(tr) if tr.err <= 1.0 && tr.y1.iter().all(|v| v.is_finite()) => tr,
+                failed => {
+                    self.reject(plant, h, failed.map_or(f64::INFINITY, |tr| tr.err), &mut c);
+                    continue;
                 }
             };
-            let ok = trial.as_ref().is_some_and(|tr| tr.err <= 1.0 && tr.y1.iter().all(|v| v.is_finite()));
-            if !ok {
-                self.stats.rejected += 1;
-                let err = trial.map_or(f64::INFINITY, |tr| tr.err);
-                let err = if err.is_finite() { err } else { ERR_NON_FINITE };
-                self.h = match self.method {
-                    Method::Explicit => self.dp_control(h, err, false),
-                    Method::Explicit8 => self.dp8_control(h, err, false),
-                    Method::Rosenbrock => self.ros_control(h, err, false),
-                };
-                if self.method == Method::Explicit8 && err > ERR_KINK && !plant.coulomb() {
-                    // Not a step a bit too long: the slip reached its kink at zero (a slow
-                    // disc), where the friction is stiff. RODAS5 takes the rest of the impact.
-                    self.set_method(Method::Rosenbrock);
-                    jac = None;
-                }
-                self.rejected_last = true;
-                pending = None;
-                continue;
-            }
-            let tr = trial.expect("checked");
-            let event_j = pending.take().map(|(_, j)| j);
-            let mut end_j = None;
-            // No contact located and none within reach (see `no_tunnel`): no switch to look for.
-            let search = event_j.is_some() || h > clear || self.any_active();
-            if let Some((s, j)) = search
-                .then(|| {
-                    self.find_event(plant, &tr, &a0, h, *t, &Passed { event: event_j, grips: regripped })
-                })
-                .flatten()
-            {
-                if past {
-                    // Events are handled on steps that end on the point (or before it): redo.
-                    ahead_found_event = true;
-                    continue;
-                }
-                let tol_s = time_res(*t) / h;
-                if s <= 2.0 * tol_s {
-                    // The switch is at the start of the step: retry from the same state with the
-                    // new contact set, and the Jacobian of that set.
-                    if j >= NC {
-                        self.regrip(plant, j - NC, y);
-                        // The friction force jumps at a switch of grip: f(y) of the new one.
-                        f0 = self.fs(plant, &a0, y);
-                        regripped[j - NC] = true;
-                    } else {
-                        self.flip(plant, j, !self.active[j], *t, y);
-                        self.cap_after_onset(plant, j);
-                    }
-                    jac = None;
-                    continue;
-                }
-                if s < 1.0 - tol_s {
-                    pending = Some((*t + s * h, j));
-                    continue;
-                }
-                // At the end of the step: accept and switch there.
-                end_j = Some(j);
-            }
+            let event_j = c.pending.take().map(|(_, j)| j);
+            let end_j = match self.switch_in(plant, &tr, &mut c, event_j, &plan, *t, y) {
+                Switch::Redo => continue,
+                Switch::AtEnd(j) => Some(j),
+                Switch::None => None,
+            };
             // Accept.
             self.stats.accepted += 1;
             if self.method == Method::Rosenbrock {
                 self.stats.stiff_steps += 1;
-                jac = None;
+                c.jac = None;
             }
-            let h_new = match self.method {
-                Method::Explicit => self.dp_control(h, tr.err, true),
-                Method::Explicit8 => self.dp8_control(h, tr.err, true),
-                Method::Rosenbrock => self.ros_control(h, tr.err, true),
-            };
+            let h_new = self.control(h, tr.err, true);
             self.rejected_last = false;
-            regripped = [false; NC];
-            if past {
+            c.regripped = [false; NC];
+            if plan.past {
                 self.h = h_new;
-                let t0 = *t;
-                let y0 = *y;
+                let (t0, y0) = (*t, *y);
                 self.keep_ahead(&tr, &y0, t0, h, t, y, t_end);
                 return Ok(());
             }
             let t0 = *t;
-            *t = if to_end { t_end } else { *t + h };
-            self.accumulate(plant, y, &f0, &tr, *t - t0);
+            *t = if plan.to_end { t_end } else { *t + h };
+            self.accumulate(plant, y, &c.f0, &tr, *t - t0);
             *y = tr.y1;
-            f0 = tr.f1;
-            a0 = Angle { theta: y[2], s: tr.sc1.0, c: tr.sc1.1 };
+            c.f0 = tr.f1;
+            c.a0 = Angle { theta: y[2], s: tr.sc1.0, c: tr.sc1.1 };
             let h_prev = self.h;
-            self.h = if to_end { h_new.max(h_prev) } else { h_new };
-            for j in [event_j, end_j].into_iter().flatten() {
-                if j >= NC {
-                    self.regrip(plant, j - NC, y);
-                    f0 = self.fs(plant, &a0, y);
-                    continue;
-                }
-                self.flip(plant, j, !self.active[j], *t, y);
-                self.cap_after_onset(plant, j);
-                if self.active[j] && plant.onset_sets_force(j) {
-                    // The onset set this contact's damping: f(y) with it, for the next step.
-                    f0 = self.f(plant, y);
-                } else if plant.coulomb() {
-                    // The contact's grip began with it (and a damped law's force with it).
-                    f0 = self.fs(plant, &a0, y);
-                }
-            }
-            match self.method {
-                // The wall is handed to RODAS5 at once (a slip below v_reg is stiff, and a
-                // chattering or rolling contact is RODAS5's work); a pin impact to DOP853 while
-                // the disc slides on it, to RODAS5 if its slip is near zero.
-                // With Coulomb friction and stick nothing is stiff: DOP853 takes every contact,
-                // DOPRI5 the flight between (a hold in DOP853 between a chattering wall's
-                // bounces, as RODAS5 has, cost 10 % more evaluations on the no-pin run-up).
-                Method::Explicit | Method::Explicit8 if plant.coulomb() => {
-                    self.set_method(if self.any_active() { Method::Explicit8 } else { Method::Explicit });
-                }
-                Method::Explicit | Method::Explicit8 => {
-                    if self.active[0] || (self.any_active() && self.slip_stiff(plant, y, self.h)) {
-                        self.set_method(Method::Rosenbrock);
-                    } else if self.any_active() {
-                        self.set_method(Method::Explicit8);
-                    } else {
-                        self.set_method(Method::Explicit);
-                    }
-                }
-                Method::Rosenbrock => {
-                    // Chattering contact returns within milliseconds: stay implicit until the
-                    // disc has been free for a while.
-                    if self.any_active() {
-                        self.free_time = 0.0;
-                    } else {
-                        self.free_time += h;
-                        if self.free_time > FREE_HOLD {
-                            self.set_method(Method::Explicit);
-                        }
-                    }
-                }
-            }
+            self.h = if plan.to_end { h_new.max(h_prev) } else { h_new };
+            self.switch_at_end(plant, [event_j, end_j], &mut c, *t, y);
+            self.choose_method(plant, y, h);
         }
-        self.end = Some(StepEnd { y: *y, f: f0, s: a0.s, c: a0.c });
+        self.end = Some(StepEnd { y: *y, f: c.f0, s: c.a0.s, c: c.a0.c });
         Ok(())
     }
 
