@@ -1,7 +1,8 @@
 //! SSP 1.0 (issue 16, item 1), on the master's side: `cosim export-ssp` writes an archive that
 //! validates against the standard's XSDs (tests/data/ssp, with xmllint when installed) and that
-//! `cosim run` runs to the same bytes as the study; `--case` and `--ssv`; an `.ssd` beside its
-//! FMUs; the features that are refused with a message. The interoperability (libcosim, fmpy,
+//! `cosim run` runs to the same bytes as the study; `--case` and `--ssv`; links from calculated
+//! parameters into parameters written as the values the FMUs compute; an `.ssd` beside its FMUs;
+//! the features that are refused with a message. The interoperability (libcosim, fmpy,
 //! a pythonfmu FMU in another tool's conventions) is tests/python/test_ssp.py.
 
 mod common;
@@ -419,4 +420,100 @@ fn export_ssp_into_a_folder_names_the_archive_after_the_study() {
         .filter(|n| n.ends_with(".part"))
         .collect();
     assert!(left.is_empty(), "{left:?}");
+}
+
+/// The calculated parameter `name` of the packed FMU `fmu` after its initialization with the
+/// Real parameters `set`: the FMU alone, without cosim's system.
+fn calculated(fmu: &str, set: &[(&str, f64)], name: &str) -> f64 {
+    use master::instance::{Fmu, Instance, InstanceOptions};
+    use master::model_description::Value;
+    let f = Fmu::load(&packed(fmu).unwrap()).unwrap();
+    let mut i = Instance::new(&f, fmu, InstanceOptions::default()).unwrap();
+    i.setup_experiment(None, 0.0, None).unwrap();
+    for (n, v) in set {
+        i.set(f.md.variable(n).unwrap(), &Value::Real(*v)).unwrap();
+    }
+    i.enter_initialization_mode().unwrap();
+    i.exit_initialization_mode().unwrap();
+    let Value::Real(x) = i.get(f.md.variable(name).unwrap()).unwrap() else { panic!("{name}: not a Real") };
+    i.terminate().unwrap();
+    x
+}
+
+/// A study's links from calculated parameters into parameters (tests/data/parameter-links.toml:
+/// the rotor's gap into the pins and the controller, the pins' back-drive law into the rotor)
+/// become values in the exported case's parameter set, since other SSP masters would set a
+/// connected parameter at every step: no connection for them in the SSD, each value what the
+/// source FMU computes with that case's parameters, and the archive runs to the study's bytes.
+#[test]
+fn links_into_parameters_are_exported_as_the_values_the_fmus_compute() {
+    if packed("rotor").is_none() {
+        return;
+    }
+    let d = tempfile::tempdir().unwrap();
+    let study = root().join("tests/data/parameter-links.toml");
+    ok(&cosim(&[&"run", &study, &"--out", &d.path().join("study")]));
+    // Each case: its name, and the Real parameters it sets on the rotor and on the pins.
+    type Values = &'static [(&'static str, f64)];
+    let cases: [(&str, Values, Values); 3] = [
+        ("rig", &[], &[]),
+        ("ideal-screw", &[], &[("screw.friction", 0.0)]),
+        ("wide-gap", &[("R_b", 0.0565)], &[]),
+    ];
+    let mut seen = Vec::new();
+    for (k, (case, rotor, pins)) in cases.into_iter().enumerate() {
+        let ssp = d.path().join(format!("{case}.ssp"));
+        let o = Command::new(env!("CARGO_BIN_EXE_cosim"))
+            .args(["export-ssp"])
+            .arg(&study)
+            .arg("-o")
+            .arg(&ssp)
+            .args(["--case", case])
+            .output()
+            .unwrap();
+        let text = ok(&o);
+        assert!(text.contains("18 connections"), "{text}");
+        assert!(!text.contains("links a calculated parameter"), "{text}");
+        let x = d.path().join(case);
+        unzip(&ssp, &x);
+        validate(&x.join("SystemStructure.ssd"), "SystemStructureDescription.xsd");
+        let ssd = std::fs::read_to_string(x.join("SystemStructure.ssd")).unwrap();
+        for gone in [r#"startConnector="r0""#, r#"startConnector="backdrive."#, r#"endConnector="gap""#] {
+            assert!(!ssd.contains(gone), "{case}: {gone} is still a connection");
+        }
+        let r0 = calculated("rotor", rotor, "r0");
+        let mut want = vec![("gap", "rotor.r0".to_string(), r0)];
+        for (to, from) in [
+            ("pin.slip_impulse", "slip_impulse"),
+            ("pin.slip_increment", "slip_increment"),
+            ("pin.slip_force", "holding_force"),
+            ("pin.stall_force", "push_force"),
+            ("pin.slip_energy", "slip_energy"),
+        ] {
+            let name = format!("backdrive.{from}");
+            want.push((to, format!("pins.{name}"), calculated("pins", pins, &name)));
+        }
+        for (to, from, x) in &want {
+            let line = format!(
+                r#"<ssv:Parameter name="{to}" description="{from} at initialization"><ssv:Real value="{x:?}"/></ssv:Parameter>"#
+            );
+            assert!(ssd.contains(&line), "{case}: missing {line}");
+        }
+        // The gap reaches both of its destinations.
+        assert_eq!(
+            ssd.matches(&format!(
+                r#"name="gap" description="rotor.r0 at initialization"><ssv:Real value="{r0:?}"/>"#
+            ))
+            .count(),
+            2
+        );
+        seen.push(want.iter().map(|w| w.2).collect::<Vec<_>>());
+        ok(&cosim(&[&"run", &ssp, &"--out", &d.path().join(format!("{case}-run"))]));
+        let a = std::fs::read(d.path().join(format!("{case}-run/results.csv"))).unwrap();
+        let b = std::fs::read(d.path().join(format!("study/cases/{k:04}.csv"))).unwrap();
+        assert!(a == b, "{case}: the SSP's run differs from the study's");
+    }
+    // Each case's values are its own: the screw changes the back-drive law, the gap r0.
+    assert_ne!(seen[0][1..], seen[1][1..]);
+    assert_ne!(seen[0][0], seen[2][0]);
 }

@@ -11,6 +11,9 @@
 - fmpy's own SSP runner (`fmpy.ssp.simulation.simulate_ssp`) runs it too, given the parameter
   values as a parameter set, because it does not apply the SSD's ParameterBindings (see
   test_fmpy_ignores_the_ssd_parameter_bindings for what else it lacks);
+- a study that links calculated parameters into parameters (tests/data/parameter-links.toml)
+  is exported with those links as the values the FMUs compute for each case (fmpy computes the
+  same ones), and its cases run in an fmpy loop and in libcosim as in cosim;
 - an SSP written by hand in fmpy's and OMSimulator's conventions (system-level parameter
   binding with component.variable names, an .ssv file, OMSimulator's FixedStepMaster annotation,
   no cosim annotation), around the project's dahlquist.fmu and a pythonfmu FMU, is read and
@@ -323,6 +326,93 @@ def test_fmpy_ignores_the_ssd_parameter_bindings(flagship):
     r = simulate_ssp(str(flagship["ssp"]), stop_time=0.2, step_size=H)
     assert max(abs(float(x)) for x in r["rotor.omega"]) == 0.0
     assert flagship["cosim"]["rotor.omega"][200] > 1.0
+
+
+# --------------------------------------------------------------------------- links into parameters
+
+LINKS = ROOT / "tests" / "data" / "parameter-links.toml"
+LINK_CASES = ["rig", "ideal-screw", "wide-gap"]
+LINK_STOP = 5.0  # the study's stop: the FMUs get the same setupExperiment in every master
+
+
+@pytest.fixture(scope="module")
+def linked(tmp_path_factory):
+    """tests/data/parameter-links.toml (calculated parameters linked into parameters: the rotor's
+    gap into the pins and the controller, the pins' back-drive law into the rotor) run by cosim,
+    and each of its cases exported: {case: (archive, cosim's CSV of the case)}."""
+    for n in ("rotor", "pins", "controller"):
+        fmu_path(n)
+    d = tmp_path_factory.mktemp("links")
+    cosim("-q", "run", LINKS, "--out", d / "study")
+    out = {}
+    for k, case in enumerate(LINK_CASES):
+        ssp = d / f"{case}.ssp"
+        cosim("-q", "export-ssp", LINKS, "-o", ssp, "--case", case)
+        out[case] = (ssp, read_csv(d / "study" / "cases" / f"{k:04d}.csv"))
+    return out
+
+
+def fmpy_calculated(fmu, values, name):
+    """The calculated parameter `name` of `fmu` after fmpy initializes it with the Real `values`."""
+    import fmpy
+    from fmpy import read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    md = read_model_description(fmu)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    tmp = fmpy.extract(fmu)
+    s = FMU2Slave(guid=md.guid, unzipDirectory=tmp, modelIdentifier=md.coSimulation.modelIdentifier,
+                  instanceName="alone")
+    s.instantiate()
+    s.setupExperiment(startTime=0.0)
+    for n, x in values.items():
+        s.setReal([vr[n]], [x])
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    x = s.getReal([vr[name]])[0]
+    s.terminate()
+    s.freeInstance()
+    shutil.rmtree(tmp, ignore_errors=True)
+    return x
+
+
+def test_linked_calculated_parameters_are_exported_as_the_values_the_fmus_compute(linked):
+    """No connection is left for a link into a parameter; the destination's value in the case's
+    parameter set is what the source FMU, initialized alone by fmpy with the case's values,
+    computes."""
+    from fmpy.ssp.ssd import find_components, read_ssd
+    case_values = {"rig": ({}, {}), "ideal-screw": ({}, {"screw.friction": 0.0}),
+                   "wide-gap": ({"R_b": 0.0565}, {})}
+    for case, (ssp, _) in linked.items():
+        ssd = read_ssd(str(ssp))
+        for c in ssd.system.connections:
+            assert c.startConnector != "r0" and not c.startConnector.startswith("backdrive."), case
+        bound = {(comp.name, p.name): float(p.value) for comp in find_components(ssd.system)
+                 for b in comp.parameterBindings for s in b.parameterValues for p in s.parameters}
+        rotor, pins = case_values[case]
+        r0 = fmpy_calculated(fmu_path("rotor"), rotor, "r0")
+        assert bound[("pins", "gap")] == r0 and bound[("controller", "gap")] == r0, case
+        for to, frm in [("pin.slip_impulse", "slip_impulse"), ("pin.slip_force", "holding_force"),
+                        ("pin.stall_force", "push_force"), ("pin.slip_energy", "slip_energy")]:
+            assert bound[("rotor", to)] == fmpy_calculated(fmu_path("pins"), pins, f"backdrive.{frm}"), (case, to)
+
+
+def test_linked_cases_run_in_fmpy_and_libcosim_as_in_cosim(linked):
+    """Each exported case runs: a Jacobi loop over fmpy that applies the SSD's bindings equals
+    cosim's run of the study to the bit, and libcosim (which could not load the archive while
+    the links were connections) equals the same loop on its nanosecond time points."""
+    n = int(round(LINK_STOP / H))
+    for case, (ssp, ours) in linked.items():
+        mine = fmpy_jacobi(ssp, LINK_STOP, "cosim")
+        for name in REALS + INTS:
+            assert ours[name] == [float(x) for x in mine[name]], f"{case}: {name}: cosim vs fmpy"
+        lc = run_libcosim(ssp, LINK_STOP)
+        ns = fmpy_jacobi(ssp, LINK_STOP, "ns")
+        steps = sorted(k for k in lc["rotor.x"] if k <= n)
+        assert len(steps) >= n, f"{case}: libcosim sampled every step"
+        for name in REALS + INTS:
+            assert [lc[name][k] for k in steps] == [ns[name][k] for k in steps], f"{case}: {name}: libcosim"
+    # The pins went in: the runs cover impacts on them, where the back-drive values act.
+    assert max(linked["rig"][1]["rotor.impacts.pins"]) > 0
 
 
 # --------------------------------------------------------------------------- another tool's SSP

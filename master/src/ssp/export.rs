@@ -4,8 +4,8 @@ use super::{COSIM_TYPE, NS_COSIM, NS_OSP, NS_SSC, NS_SSD, NS_SSV, OSP_TYPE};
 use crate::error::{Error, Result};
 use crate::model_description::{Causality, Value, VarType};
 use crate::study::{Assignment, Study};
-use crate::system::{Algorithm, InstanceSpec, SystemSpec};
-use std::collections::BTreeSet;
+use crate::system::{Algorithm, ConnectionSpec, InstanceSpec, RunOptions, System, SystemSpec, VarRef};
+use std::collections::{BTreeSet, HashMap};
 use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -98,17 +98,21 @@ fn ssv_value(v: &Value) -> String {
 /// An `ssv:ParameterSet` (the root of an .ssv file when `root`). Every component's set is named
 /// after the case: ecos applies the sets of one name (`init(parameter_set="base")`), so it applies
 /// them all.
-fn parameter_set(name: &str, params: &[(String, Value)], root: bool, indent: &str) -> String {
+fn parameter_set(name: &str, params: &[Parameter], root: bool, indent: &str) -> String {
     let mut s = String::new();
     let ns = if root { format!(" xmlns:ssv=\"{NS_SSV}\" xmlns:ssc=\"{NS_SSC}\"") } else { String::new() };
     let _ = writeln!(s, "{indent}<ssv:ParameterSet{ns} version=\"1.0\" name=\"{}\">", escape(name));
     let _ = writeln!(s, "{indent}  <ssv:Parameters>");
-    for (n, v) in params {
+    for p in params {
+        let description = match &p.from {
+            Some(from) => format!(" description=\"{} at initialization\"", escape(from.as_str())),
+            None => String::new(),
+        };
         let _ = writeln!(
             s,
-            "{indent}    <ssv:Parameter name=\"{}\">{}</ssv:Parameter>",
-            escape(n.as_str()),
-            ssv_value(v)
+            "{indent}    <ssv:Parameter name=\"{}\"{description}>{}</ssv:Parameter>",
+            escape(p.name.as_str()),
+            ssv_value(&p.value)
         );
     }
     let _ = writeln!(s, "{indent}  </ssv:Parameters>");
@@ -123,7 +127,8 @@ pub fn export(study: &Study, opts: &ExportOptions, out: &Path) -> Result<Exporte
     study.check_sweep(&mds)?;
     let mut warnings = Vec::new();
     let (case, values) = chosen_case(&study, opts, &mut warnings)?;
-    let spec = study.spec(&mds, &values)?;
+    let mut spec = study.spec(&mds, &values)?;
+    let linked = bind_parameter_links(&mut spec)?;
     let resources = resources(&spec);
 
     let mut ssd = String::new();
@@ -141,9 +146,8 @@ pub fn export(study: &Study, opts: &ExportOptions, out: &Path) -> Result<Exporte
         String::new()
     };
     let _ = writeln!(ssd, "  <ssd:System name=\"{}\"{description}>", escape(study.name.as_str()));
-    let elements = elements(&spec, &resources, &case, opts.ssv, &mut warnings)?;
+    let elements = elements(&spec, &linked, &resources, &case, opts.ssv, &mut warnings)?;
     ssd += &elements.xml;
-    warn_parameter_links(&spec, &mut warnings);
     ssd += &connections(&spec);
     let _ = writeln!(ssd, "  </ssd:System>");
     ssd += &default_experiment(&spec);
@@ -233,6 +237,7 @@ struct Elements {
 /// in a `.ssv` file with `ssv`).
 fn elements(
     spec: &SystemSpec,
+    linked: &Linked,
     resources: &[(PathBuf, String)],
     case: &str,
     ssv: bool,
@@ -252,7 +257,7 @@ fn elements(
             escape(source_of(&is.path).as_str())
         );
         *ssd += &connectors_of(is, &connectors[i], warnings);
-        let params = parameter_values(is)?;
+        let params = parameter_values(is, |v| linked.get(&VarRef { instance: i, variable: v }).cloned())?;
         out.parameters += params.len();
         if !params.is_empty() {
             let _ = writeln!(ssd, "        <ssd:ParameterBindings>");
@@ -322,12 +327,22 @@ fn connectors_of(is: &InstanceSpec, variables: &BTreeSet<usize>, warnings: &mut 
     ssd
 }
 
-/// An instance's parameter values by variable name; an error for a name or text XML cannot hold.
-fn parameter_values(is: &InstanceSpec) -> Result<Vec<(String, Value)>> {
-    let params: Vec<(String, Value)> =
-        is.parameters.iter().map(|(v, x)| (is.md.variables[*v].name.clone(), x.clone())).collect();
-    for (name, v) in &params {
-        if let Some(c) = xml_forbidden(name).or(match v {
+/// One value of an instance's parameter set.
+struct Parameter {
+    name: String,
+    value: Value,
+    /// The calculated parameter it was read from (`instance.variable`), for a study's link.
+    from: Option<String>,
+}
+
+/// An instance's parameter values by variable name (`from` gives a linked one's source); an error
+/// for a name or text XML cannot hold.
+fn parameter_values(is: &InstanceSpec, from: impl Fn(usize) -> Option<String>) -> Result<Vec<Parameter>> {
+    let params: Vec<Parameter> = (is.parameters.iter())
+        .map(|(v, x)| Parameter { name: is.md.variables[*v].name.clone(), value: x.clone(), from: from(*v) })
+        .collect();
+    for Parameter { name, value, .. } in &params {
+        if let Some(c) = xml_forbidden(name).or(match value {
             Value::String(text) => xml_forbidden(text),
             _ => None,
         }) {
@@ -340,19 +355,57 @@ fn parameter_values(is: &InstanceSpec) -> Result<Vec<(String, Value)>> {
     Ok(params)
 }
 
-/// A link from a calculated parameter into a parameter is passed once, at initialization,
-/// by cosim (which reads this SSP back so). SSP has no such connection: other masters
-/// (fmpy, libcosim) set connected variables at every step, which a fixed parameter refuses.
-fn warn_parameter_links(spec: &SystemSpec, warnings: &mut Vec<String>) {
-    for c in spec.connections.iter().filter(|c| spec.var(c.to).causality == Causality::Parameter) {
-        warnings.push(format!(
-            "connection {} -> {} links a calculated parameter into a parameter: cosim passes it once at \
-             initialization, but SSP has no such connection and other SSP masters (fmpy, libcosim) set \
-             it at every step, which the FMU refuses for a fixed parameter",
-            spec.full_name(c.from),
-            spec.full_name(c.to)
-        ));
+/// Each parameter bound from a study's link, with the calculated parameter it was read from.
+type Linked = HashMap<VarRef, String>;
+
+/// A study's links from calculated parameters into parameters, made values of the parameters.
+/// cosim passes such a link once, in initialization mode; SSP has no connection of that kind,
+/// and other masters (fmpy, libcosim, ecos) set a connected variable at every step, which a
+/// fixed parameter refuses. So each destination gets the value its source takes in this case:
+/// the system instantiated and initialized as a run does it (a chain of links, and the case's
+/// values, included), then the source read.
+fn bind_parameter_links(spec: &mut SystemSpec) -> Result<Linked> {
+    let (links, stepped): (Vec<ConnectionSpec>, Vec<ConnectionSpec>) =
+        spec.connections.iter().partition(|c| spec.var(c.to).causality == Causality::Parameter);
+    let mut linked = Linked::new();
+    if links.is_empty() {
+        return Ok(linked);
     }
+    let values = initialized_values(spec, &links).map_err(|e| {
+        let names: Vec<String> = links.iter().map(|c| spec.full_name(c.from)).collect();
+        Error::Usage(format!(
+            "the values of {} (linked into parameters, so written into the SSP as values) could not be \
+             computed: {e}",
+            names.join(", ")
+        ))
+    })?;
+    for (c, value) in links.iter().zip(values) {
+        log::info!(
+            "connection {} -> {}: exported as the value {} = {value:?} (SSP has no connection passed once at initialization)",
+            spec.full_name(c.from),
+            spec.full_name(c.to),
+            spec.full_name(c.to),
+        );
+        let params = &mut spec.instances[c.to.instance].parameters;
+        match params.iter_mut().find(|(v, _)| *v == c.to.variable) {
+            Some(p) => p.1 = value,
+            None => params.push((c.to.variable, value)),
+        }
+        linked.insert(c.to, spec.full_name(c.from));
+    }
+    spec.connections = stepped;
+    Ok(linked)
+}
+
+/// The values of the links' sources after the system's initialization.
+fn initialized_values(spec: &SystemSpec, links: &[ConnectionSpec]) -> Result<Vec<Value>> {
+    let mut system = System::new(spec.clone(), &RunOptions::default())?;
+    let values = system.initialize().and_then(|()| {
+        let instances = system.instances_mut();
+        links.iter().map(|c| instances[c.from.instance].get(spec.var(c.from))).collect()
+    });
+    system.terminate();
+    values
 }
 
 /// The `ssd:Connections` (nothing when there are none).

@@ -5,11 +5,13 @@
 //! **Export** ([`export`]): `SystemStructure.ssd` with one `ssd:Component` per instance (its FMU
 //! under `resources/`), a connector for every connected or recorded variable (typed, with the
 //! FMU's causality as its kind), the connections, each instance's parameter values (inline
-//! `ssd:ParameterValues`, or `.ssv` files), and the `ssd:DefaultExperiment` with two
-//! annotations: the OSP one that libcosim reads (`osp:FixedStepAlgorithm baseStepSize`), and
-//! this master's (`cosim:Study`: step, algorithm, order, tolerance, record list, and the inputs
-//! that follow signals, which SSP 1.0 has no element for). The `ssd`, `ssc` and `ssv` prefixes
-//! are the standard's: libcosim's parser matches them literally.
+//! `ssd:ParameterValues`, or `.ssv` files; a study's link from a calculated parameter into a
+//! parameter is one of these values, the one the source computes for the case, not a
+//! connection), and the `ssd:DefaultExperiment` with two annotations: the OSP one that
+//! libcosim reads (`osp:FixedStepAlgorithm baseStepSize`), and this master's (`cosim:Study`:
+//! step, algorithm, order, tolerance, record list, and the inputs that follow signals, which
+//! SSP 1.0 has no element for). The `ssd`, `ssc` and `ssv` prefixes are the standard's:
+//! libcosim's parser matches them literally.
 //!
 //! **Import** ([`study_text`], and [`load`] that [`crate::load::study`] calls for `.ssp` and
 //! `.ssd`):
