@@ -81,7 +81,7 @@ impl Backdrive {
     pub const DRAG_TORQUE: Param = Param::new("motor.drag_torque", "N.m", Bounds::POSITIVE);
 
     /// Refuse values outside their ranges.
-    pub fn validate(&self) -> Result<(), ParamError> {
+    pub(crate) fn validate(&self) -> Result<(), ParamError> {
         Self::HOLDING_TORQUE.check(self.holding_torque)?;
         Self::SCREW_DIAMETER.check(self.screw_diameter)?;
         Self::SCREW_FRICTION.check(self.screw_friction)?;
@@ -91,12 +91,12 @@ impl Backdrive {
     }
 
     /// Lead angle lambda, rad, for the lead `l` (m per turn).
-    pub fn lead_angle(&self, lead: f64) -> f64 {
+    pub(crate) fn lead_angle(&self, lead: f64) -> f64 {
         (lead / (PI * self.screw_diameter)).atan()
     }
 
     /// Friction angle phi of the V thread, rad.
-    pub fn friction_angle(&self) -> f64 {
+    pub(crate) fn friction_angle(&self) -> f64 {
         (self.screw_friction / self.thread_angle.cos()).atan()
     }
 
@@ -117,7 +117,7 @@ impl Backdrive {
     }
 
     /// Static axial force that overcomes the holding torque, N (infinite when self-locking).
-    pub fn holding_force(&self, lead: f64) -> f64 {
+    pub(crate) fn holding_force(&self, lead: f64) -> f64 {
         TAU * self.holding_torque / (lead * self.efficiency(lead))
     }
 
@@ -176,7 +176,7 @@ impl SlipLaw {
     pub const STALL: Param = Param::new("pin.stall_force", "N", Bounds::NON_NEGATIVE);
 
     /// Refuse values outside their ranges.
-    pub fn validate(&self) -> Result<(), ParamError> {
+    pub(crate) fn validate(&self) -> Result<(), ParamError> {
         Self::IMPULSE.check(self.impulse)?;
         Self::INCREMENT.check(self.increment)?;
         Self::FORCE.check(self.force)?;

@@ -13,7 +13,7 @@ pub fn gap(r_disc: f64, r_bearing: f64) -> f64 {
 
 /// Rounding allowance on a length compared with the gap, in units of the largest length the
 /// comparison involves ([`within_gap`]).
-pub const GAP_ULPS: f64 = 16.0;
+pub(crate) const GAP_ULPS: f64 = 16.0;
 
 /// Whether `length <= gap` up to rounding: `length <= gap + GAP_ULPS * EPSILON * scale`, where
 /// `scale` is the largest length the two numbers were computed from (R_b for the rotor's
@@ -23,7 +23,7 @@ pub const GAP_ULPS: f64 = 16.0;
 /// R_b = 0.055 and R_d = 0.05, r0 = 0.0049999999999999975, while 800 steps of 6.25 um give
 /// 0.005000000000000001; R_b - R_d alone carries up to 1 ulp of R_b (8 ulps of r0). A
 /// length within 16 ulps of R_b (2e-16 m here) of the gap is the gap: the rotor clamps it to r0.
-pub fn within_gap(length: f64, gap: f64, scale: f64) -> bool {
+pub(crate) fn within_gap(length: f64, gap: f64, scale: f64) -> bool {
     length <= gap + GAP_ULPS * f64::EPSILON * scale.abs().max(gap.abs())
 }
 

@@ -40,25 +40,25 @@ pub struct Bounds {
 
 impl Bounds {
     /// Any finite value.
-    pub const FINITE: Bounds = Bounds { min: f64::NEG_INFINITY, max: f64::INFINITY };
+    pub(crate) const FINITE: Bounds = Bounds { min: f64::NEG_INFINITY, max: f64::INFINITY };
     /// `> 0`.
-    pub const POSITIVE: Bounds = Bounds { min: f64::MIN_POSITIVE, max: f64::INFINITY };
+    pub(crate) const POSITIVE: Bounds = Bounds { min: f64::MIN_POSITIVE, max: f64::INFINITY };
     /// `>= 0`.
-    pub const NON_NEGATIVE: Bounds = Bounds { min: 0.0, max: f64::INFINITY };
+    pub(crate) const NON_NEGATIVE: Bounds = Bounds { min: 0.0, max: f64::INFINITY };
 
     /// `[min, max]`.
-    pub const fn closed(min: f64, max: f64) -> Bounds {
+    pub(crate) const fn closed(min: f64, max: f64) -> Bounds {
         Bounds { min, max }
     }
 
     /// `(0, max]`.
-    pub const fn positive_up_to(max: f64) -> Bounds {
+    pub(crate) const fn positive_up_to(max: f64) -> Bounds {
         Bounds { min: f64::MIN_POSITIVE, max }
     }
 
     /// Finite and within the bounds.
     #[inline]
-    pub fn contains(self, x: f64) -> bool {
+    pub(crate) fn contains(self, x: f64) -> bool {
         x.is_finite() && x >= self.min && x <= self.max
     }
 
@@ -97,7 +97,7 @@ pub struct Param {
 }
 
 impl Param {
-    pub const fn new(name: &'static str, unit: &'static str, bounds: Bounds) -> Param {
+    pub(crate) const fn new(name: &'static str, unit: &'static str, bounds: Bounds) -> Param {
         Param { name: Cow::Borrowed(name), unit, bounds }
     }
 
@@ -170,7 +170,7 @@ pub trait Choice: Copy + PartialEq + Sized + 'static {
 /// Name and range are only turned into text on failure: inputs are checked on every step, so
 /// pass `format_args!(..)` rather than `&format!(..)` there.
 #[inline]
-pub fn check(
+pub(crate) fn check(
     name: impl fmt::Display,
     value: f64,
     ok: bool,

@@ -8,7 +8,7 @@
 //! * Steps happen only at the instants of a fixed pulse clock `t_k = k / pulse_rate`
 //!   (`k` an integer). [`PinBank::advance`] processes every `t_k` in `(t, t_end]`, using the inputs
 //!   held over that step. The clock index is computed from the time with a small tolerance
-//!   ([`CLOCK_TOL`]), never accumulated, so the outputs at a communication point are the same
+//!   (`CLOCK_TOL`, 1e-6 periods), never accumulated, so the outputs at a communication point are the same
 //!   whatever the communication steps that led there. An order given at `t` moves the pin first at
 //!   the next clock instant strictly after `t`: inserting from `t = 0` at 100 pulses/s reaches
 //!   280 steps at exactly 2.80 s.
@@ -69,7 +69,7 @@ use crate::backdrive::{Backdrive, STEPS_PER_PERIOD};
 use crate::params::{check, Bounds, Choice, Indexed, Param, ParamError};
 
 /// Most pulse instants one [`PinBank::advance`] call processes while pins move.
-pub const MAX_PULSES_PER_STEP: i64 = 10_000_000;
+pub(crate) const MAX_PULSES_PER_STEP: i64 = 10_000_000;
 
 /// Largest number of pins, for the actuators and the rotor alike.
 pub const MAX_PINS: usize = 8;
@@ -77,10 +77,10 @@ pub const MAX_PINS: usize = 8;
 /// Tolerance, in clock periods, when a time is mapped onto a clock: a communication point that is
 /// a clock instant up to rounding (e.g. 400 accumulated steps of 7 ms) counts as that instant.
 /// 1e-6 periods is far above the rounding of any realistic simulated time and far below a period.
-pub const CLOCK_TOL: f64 = 1e-6;
+pub(crate) const CLOCK_TOL: f64 = 1e-6;
 
 /// Number of the last clock instant at or before `t`: `floor(t * rate)`, with [`CLOCK_TOL`].
-pub fn clock_index(t: f64, rate: f64) -> i64 {
+pub(crate) fn clock_index(t: f64, rate: f64) -> i64 {
     (t * rate + CLOCK_TOL).floor() as i64
 }
 
@@ -245,7 +245,7 @@ impl PinParams {
     }
 
     /// Rate of the first pulse of a ramped move, Hz.
-    pub fn ramp_start(&self) -> f64 {
+    pub(crate) fn ramp_start(&self) -> f64 {
         self.start_rate.min(self.pulse_rate)
     }
 
@@ -257,7 +257,7 @@ impl PinParams {
     /// Rate of the clock the loads (and, in closed loop, the encoders) are checked on, Hz: the
     /// pulse rate without a ramp (every pulse instant), the start rate with one (so that a
     /// faster top rate does not back-drive an overloaded pin faster).
-    pub fn clock_rate(&self) -> f64 {
+    pub(crate) fn clock_rate(&self) -> f64 {
         if self.ramped() {
             self.ramp_start()
         } else {

@@ -59,7 +59,7 @@ impl Choice for AntiWindup {
 
 /// Alarm conditions at one sample.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Flags {
+pub(crate) struct Flags {
     pub resonance: bool,
     pub position: bool,
     /// Clear with hysteresis (AfterHold policy).
@@ -68,7 +68,7 @@ pub struct Flags {
 }
 
 /// Evaluate the alarm conditions of docs/model.md (controller) for a speed and radius estimate.
-pub fn flags(p: &ControllerParams, omega_est: f64, r_est: f64) -> Flags {
+pub(crate) fn flags(p: &ControllerParams, omega_est: f64, r_est: f64) -> Flags {
     let f = omega_est / TAU;
     let listed = p.f_res.iter().filter(|&&fk| fk > 0.0);
     let resonance = listed.clone().any(|&fk| (f - fk).abs() <= p.band * fk);
@@ -80,7 +80,7 @@ pub fn flags(p: &ControllerParams, omega_est: f64, r_est: f64) -> Flags {
 
 /// State of the decision logic.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Logic {
+pub(crate) struct Logic {
     /// Level: 1 insert order stands, −1 retract order stands, 0 no order yet.
     pub command: i32,
     /// Time since when the alarm has been clear while the insert order stood (AfterHold).
@@ -96,12 +96,12 @@ pub struct Logic {
 
 impl Logic {
     /// No order yet.
-    pub fn new() -> Self {
+    pub(crate) fn new() -> Self {
         Self { command: 0, clear_since: None, integ: 0.0, deriv: 0.0, r_prev: None, target: 0.0 }
     }
 
     /// One sample at time `t`.
-    pub fn sample(&mut self, p: &ControllerParams, t: f64, fl: &Flags, r_est: f64, inserted: bool) {
+    pub(crate) fn sample(&mut self, p: &ControllerParams, t: f64, fl: &Flags, r_est: f64, inserted: bool) {
         let alarm = fl.resonance || fl.position;
         if fl.standstill {
             // Pins always retracted at standstill.

@@ -18,7 +18,7 @@
 //!   std dev `noise` (m) on each axis; `r_est = hypot(x_est, y_est)`.
 //! * Speed: Hall pulses from the sampled angle, `magnets` per revolution, estimated by sample
 //!   count (the rig) or edge timing, averaged over `avg_len` readings, optional relative noise
-//!   `speed_noise` per reading; see [`sensors::HallSpeed`] for zero speed.
+//!   `speed_noise` per reading; see docs/model.md (sensors: speed) for zero speed.
 //! * Noise comes from one [`SplitMix64`] seeded with `seed`: the same seed gives the same run.
 //!
 //! # Decisions (docs/model.md, controller), at each sample
@@ -36,8 +36,8 @@
 //! by a clamp or by back-calculation, [`AntiWindup`]), clipped to `[0, length_max]`, reset to 0 at
 //! standstill; in alarm mode it stays 0.
 
-pub mod alarm;
-pub mod sensors;
+pub(crate) mod alarm;
+pub(crate) mod sensors;
 
 use serde::{Deserialize, Serialize};
 use std::f64::consts::TAU;
@@ -47,7 +47,7 @@ pub use alarm::{AntiWindup, ControlMode, RetractPolicy};
 pub use sensors::{ProbeParams, SpeedEstimator, SplitMix64};
 
 /// Most sample instants one [`Controller::advance`] call processes (about a second of CPU).
-pub const MAX_SAMPLES_PER_STEP: i64 = 10_000_000;
+pub(crate) const MAX_SAMPLES_PER_STEP: i64 = 10_000_000;
 
 /// Tolerance, in sample periods, when a time is mapped onto the sample clock.
 const CLOCK_TOL: f64 = 1e-6;
@@ -88,12 +88,12 @@ pub struct ControllerParams {
     /// Relative std dev of the Gaussian noise on each speed reading (0 = off).
     pub speed_noise: f64,
     /// Tracking estimators: spectral density of the white speed noise of the filter's model,
-    /// rad²/s³ ([`sensors::Track`]).
+    /// rad²/s³ (docs/model.md, sensors: tracking filter).
     pub track_q: f64,
     /// Extrapolate the angle inside a communication step (see the module documentation).
     pub extrapolate: bool,
     /// The `theta` input may wrap (to [0, 2π), (−π, π] or any 2π-periodic range): resolve each
-    /// step's whole turns with `omega` ([`Unwrap`]). Off: `theta` must be unwrapped (the seed).
+    /// step's whole turns with `omega` (docs/model.md, sensors: wrapped angles). Off: `theta` must be unwrapped (the seed).
     pub unwrap_theta: bool,
     /// Inductive-probe model.
     pub probe: ProbeParams,
@@ -392,14 +392,14 @@ impl Controller {
 /// comes out unchanged, bit for bit (the correction is 0 turns). The first input is taken as it
 /// is (the count of edges only looks at changes, so the offset of a convention does not matter).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct Unwrap {
+pub(crate) struct Unwrap {
     /// Previous communication point: (time, resolved angle, omega).
     prev: Option<(f64, f64, f64)>,
 }
 
 impl Unwrap {
     /// The resolved angle for the raw input `theta` and speed `omega` at time `t`.
-    pub fn resolve(&mut self, t: f64, theta: f64, omega: f64) -> f64 {
+    pub(crate) fn resolve(&mut self, t: f64, theta: f64, omega: f64) -> f64 {
         let out = match self.prev {
             None => theta,
             Some((t0, th0, w0)) => {

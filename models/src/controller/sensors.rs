@@ -26,7 +26,7 @@ impl SplitMix64 {
     }
 
     /// Next 64 random bits.
-    pub fn next_u64(&mut self) -> u64 {
+    pub(crate) fn next_u64(&mut self) -> u64 {
         self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.state;
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -40,7 +40,7 @@ impl SplitMix64 {
     }
 
     /// Standard normal (Box–Muller; the second value is dropped to keep the state one word).
-    pub fn normal(&mut self) -> f64 {
+    pub(crate) fn normal(&mut self) -> f64 {
         let u1 = 1.0 - self.uniform(); // (0, 1]: ln is finite
         let u2 = self.uniform();
         (-2.0 * u1.ln()).sqrt() * (TAU * u2).cos()
@@ -90,7 +90,7 @@ impl Default for ProbeParams {
 
 impl ProbeParams {
     /// Refuse values outside their ranges.
-    pub fn validate(&self) -> Result<(), ParamError> {
+    pub(crate) fn validate(&self) -> Result<(), ParamError> {
         Self::LIN_MIN.check(self.lin_min)?;
         Self::LIN_MAX.check(self.lin_max)?;
         let above = self.lin_max > self.lin_min;
@@ -102,7 +102,7 @@ impl ProbeParams {
     }
 
     /// Axis estimate from the probe pair at true coordinate `c` (gap `r0`).
-    pub fn axis(&self, c: f64, r0: f64, rng: &mut SplitMix64) -> f64 {
+    pub(crate) fn axis(&self, c: f64, r0: f64, rng: &mut SplitMix64) -> f64 {
         let u = c - self.offset;
         let mut read = |d: f64| {
             let n = if self.noise > 0.0 { self.noise * rng.normal() } else { 0.0 };
@@ -124,10 +124,10 @@ pub enum SpeedEstimator {
     /// A counter-timed edge: the crossing instant is interpolated linearly between the two samples
     /// around it (exact at constant speed), `Ω = 2π Δe / (n_mag · Δt_edges)`.
     EdgeTiming,
-    /// The rig's sampled pulse times (as `SampleCount`) through the tracking filter [`Track`]
-    /// instead of the moving average.
+    /// The rig's sampled pulse times (as `SampleCount`) through the tracking filter
+    /// (docs/model.md, sensors) instead of the moving average.
     TrackSampleCount,
-    /// The interpolated pulse times (as `EdgeTiming`) through the tracking filter [`Track`].
+    /// The interpolated pulse times (as `EdgeTiming`) through the tracking filter.
     TrackEdgeTiming,
 }
 
@@ -148,7 +148,7 @@ impl SpeedEstimator {
     }
 
     /// The estimate comes from the tracking filter (else from the moving average).
-    pub fn tracking(self) -> bool {
+    pub(crate) fn tracking(self) -> bool {
         matches!(self, Self::TrackSampleCount | Self::TrackEdgeTiming)
     }
 }
@@ -170,7 +170,7 @@ impl SpeedEstimator {
 /// The first reading initialises it (ω = the reading, with the two-point covariance); every
 /// later pulse is one predict and update. The estimate is max(ω, 0).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Track {
+pub(crate) struct Track {
     /// Angle since the last pulse (rad) and speed (rad/s).
     phi: f64,
     omega: f64,
@@ -214,7 +214,7 @@ impl Track {
     }
 
     /// The speed estimate, rad/s (>= 0: a Hall sensor does not know the sense).
-    pub fn estimate(&self) -> f64 {
+    pub(crate) fn estimate(&self) -> f64 {
         self.omega.max(0.0)
     }
 }
@@ -230,7 +230,7 @@ impl Track {
 /// must then be below `ω_min`) the readings are dropped and the estimate is exactly 0, which is
 /// the seed's `Ω_meas == 0`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct HallSpeed {
+pub(crate) struct HallSpeed {
     /// Previous sample: (time, angle, edge count).
     prev: Option<(f64, f64, i64)>,
     /// Last edge: (sample index it was seen at, crossing instant).
@@ -244,7 +244,7 @@ pub struct HallSpeed {
 }
 
 /// Configuration the estimator needs at each sample.
-pub struct HallConfig {
+pub(crate) struct HallConfig {
     pub magnets: u32,
     pub ts: f64,
     pub avg_len: usize,
@@ -258,7 +258,7 @@ pub struct HallConfig {
 
 impl HallSpeed {
     /// Estimator with no history.
-    pub fn new(avg_len: usize) -> Self {
+    pub(crate) fn new(avg_len: usize) -> Self {
         Self {
             prev: None,
             last_edge: None,
@@ -270,7 +270,7 @@ impl HallSpeed {
     }
 
     /// Process sample `k` at time `t` with shaft angle `theta`.
-    pub fn sample(&mut self, c: &HallConfig, k: i64, t: f64, theta: f64, rng: &mut SplitMix64) {
+    pub(crate) fn sample(&mut self, c: &HallConfig, k: i64, t: f64, theta: f64, rng: &mut SplitMix64) {
         let m = f64::from(c.magnets);
         // Saturating throughout: a huge or wild angle (1e300, or +-1e12 alternating) must give a
         // count that stops at the maximum, never one that wraps round to a negative or small one.
@@ -333,7 +333,7 @@ impl HallSpeed {
 
     /// The speed estimate, rad/s (0 with no reading): the moving average of the readings, or
     /// the tracking filter's.
-    pub fn estimate(&self) -> f64 {
+    pub(crate) fn estimate(&self) -> f64 {
         if let Some(f) = &self.track {
             return f.estimate();
         }
@@ -345,12 +345,12 @@ impl HallSpeed {
     }
 
     /// Hall edges seen since the start.
-    pub fn edges(&self) -> i64 {
+    pub(crate) fn edges(&self) -> i64 {
         self.edges
     }
 
     /// The newest single reading, rad/s (0 before the first and after a zero-speed reset).
-    pub fn last_reading(&self) -> f64 {
+    pub(crate) fn last_reading(&self) -> f64 {
         self.last_reading
     }
 }

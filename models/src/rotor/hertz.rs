@@ -15,12 +15,12 @@ use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
 /// Young's modulus of the default steel pins, Pa.
-pub const PIN_E: f64 = 200e9;
+pub(crate) const PIN_E: f64 = 200e9;
 /// Diameter of the default pins (0.375 in), m.
-pub const PIN_DIAMETER: f64 = 0.375 * 0.0254;
+pub(crate) const PIN_DIAMETER: f64 = 0.375 * 0.0254;
 
 /// p_0 / Y at the first yield of a Hertz point contact (ν = 0.3, von Mises).
-pub const YIELD_PRESSURE_RATIO: f64 = 1.60;
+pub(crate) const YIELD_PRESSURE_RATIO: f64 = 1.60;
 
 /// Geometry and materials of the pin tip and the disc rim (SI units).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -60,7 +60,7 @@ impl Hertz {
     pub const YIELD: Param = Param::new("pin.yield_strength", "Pa", Bounds::POSITIVE);
 
     /// Refuse values outside their ranges.
-    pub fn validate(&self) -> Result<(), ParamError> {
+    pub(crate) fn validate(&self) -> Result<(), ParamError> {
         Self::TIP_RADIUS.check(self.tip_radius)?;
         Self::E_PIN.check(self.e_pin)?;
         Self::NU_PIN.check(self.nu_pin)?;
@@ -70,7 +70,7 @@ impl Hertz {
     }
 
     /// The contact modulus E*, Pa.
-    pub fn modulus(&self) -> f64 {
+    pub(crate) fn modulus(&self) -> f64 {
         1.0 / ((1.0 - self.nu_pin * self.nu_pin) / self.e_pin
             + (1.0 - self.nu_disc * self.nu_disc) / self.e_disc)
     }
@@ -87,13 +87,13 @@ impl Hertz {
     }
 
     /// Peak contact pressure p_0 under the normal force `force`, Pa.
-    pub fn peak_pressure(&self, force: f64, r_disc: f64) -> f64 {
+    pub(crate) fn peak_pressure(&self, force: f64, r_disc: f64) -> f64 {
         let (e, r) = (self.modulus(), self.radius(r_disc));
         (6.0 * force.max(0.0) * e * e / (PI.powi(3) * r * r)).cbrt()
     }
 
     /// p_0 over the pressure of first yield, 1.60 Y: above 1 the pin (or the rim) yields.
-    pub fn yield_ratio(&self, force: f64, r_disc: f64) -> f64 {
+    pub(crate) fn yield_ratio(&self, force: f64, r_disc: f64) -> f64 {
         self.peak_pressure(force, r_disc) / (YIELD_PRESSURE_RATIO * self.yield_strength)
     }
 }

@@ -12,14 +12,14 @@ mod hertz;
 mod integrator;
 mod params;
 
-pub use contact::{restitution_alpha, restitution_of_alpha, V_IN_MIN};
+pub use contact::restitution_of_alpha;
 pub use dynamics::{angular_momentum, contact_forces, energy, penetrations, rhs, whirl_rate, ContactSum};
 pub use friction::Grip;
-pub use hertz::{Hertz, PIN_DIAMETER, PIN_E, YIELD_PRESSURE_RATIO};
-pub use integrator::{Method, SolverStats, DEFAULT_MAX_STEPS, H_MAX};
+pub use hertz::Hertz;
+pub use integrator::{Method, SolverStats, DEFAULT_MAX_STEPS};
 pub use params::{
-    default_pin_stiffness, ContactLaw, ContactNames, ContactParams, DriveMode, FrictionLaw, PinStiffness,
-    RotorInputs, RotorParams, MAX_STEPS,
+    ContactLaw, ContactNames, ContactParams, DriveMode, FrictionLaw, PinStiffness, RotorInputs, RotorParams,
+    MAX_STEPS,
 };
 
 use crate::params::ParamError;

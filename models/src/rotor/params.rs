@@ -168,7 +168,7 @@ pub const MAX_STEPS: Param = Param::new("max_steps", "", Bounds::closed(1.0, f64
 
 /// Default pin stiffness K_p = E A / L with the elastic length equal to the Appendix-A insertion
 /// 1.1 L_min (docs/model.md, contact stiffness: 8.1501e9 N/m).
-pub fn default_pin_stiffness() -> f64 {
+pub(crate) fn default_pin_stiffness() -> f64 {
     let a = PI * PIN_DIAMETER * PIN_DIAMETER / 4.0;
     PIN_E * a / (1.1 * crate::geometry::min_protrusion(0.05, 0.055, 4))
 }
@@ -254,7 +254,7 @@ impl ContactParams {
 /// parameters and defaults). `validate` checks them; the rotor FMU declares them.
 impl RotorParams {
     /// The pins' contact constants in effect: as given, or K and n = 1.5 from Hertz.
-    pub fn pin_contact(&self) -> ContactParams {
+    pub(crate) fn pin_contact(&self) -> ContactParams {
         match self.pin_stiffness {
             PinStiffness::Given => self.pin.clone(),
             PinStiffness::Hertz => {
@@ -406,7 +406,7 @@ impl RotorInputs {
     }
 
     /// The rule for `pin[i+1].protrusion` (index `i` from 0): a pin in use stands out by [0, r0],
-    /// where a length that is r0 up to rounding counts as r0 ([`within_gap`]); the others need
+    /// where a length that is r0 up to rounding counts as r0 (`geometry::within_gap`); the others need
     /// only be finite.
     pub fn check_protrusion(p: &RotorParams, i: usize, l: f64) -> Result<(), ParamError> {
         let name = format_args!("pin[{}].protrusion", i + 1);

@@ -17,7 +17,7 @@ mod restitution;
 
 pub(crate) use law::{NormalLaw, Slopes};
 pub(crate) use memory::ContactMemory;
-pub use restitution::{restitution_alpha, restitution_of_alpha, V_IN_MIN};
+pub use restitution::restitution_of_alpha;
 
 use super::params::{ContactLaw, ContactParams};
 use linear::Linear;

@@ -168,7 +168,7 @@ fn pow_n(x: f64, n: f64) -> f64 {
 /// negative penetration rate (a graze, a rolling disc, a pin moved into a resting disc) has no
 /// impact speed; below this floor it is damped as an impact at this speed would be. The oracles'
 /// slowest impact is 0.01 m/s.
-pub const V_IN_MIN: f64 = 1e-4;
+pub(crate) const V_IN_MIN: f64 = 1e-4;
 
 /// phi(u) = u - ln(1 + u), u > -1.
 fn phi(u: f64) -> f64 {
@@ -206,7 +206,7 @@ fn scaled_gap(a: f64, e: f64) -> (f64, f64) {
 
 /// alpha = D v_in of the Hunt-Crossley law whose head-on impact rebounds with restitution `e`
 /// (in (0, 1]; 0 at e = 1): the root in (0, 1/e) of phi(alpha) = phi(-e alpha).
-pub fn restitution_alpha(e: f64) -> f64 {
+pub(crate) fn restitution_alpha(e: f64) -> f64 {
     if e >= 1.0 {
         return 0.0;
     }
@@ -232,7 +232,7 @@ pub fn restitution_alpha(e: f64) -> f64 {
 }
 
 /// Restitution of a head-on impact under the Hunt-Crossley law with damping `alpha` = D v_in
-/// (the inverse of [`restitution_alpha`]): the root in (0, 1/alpha) of phi(-e alpha) = phi(alpha).
+/// (the inverse of `restitution_alpha`): the root in (0, 1/alpha) of phi(-e alpha) = phi(alpha).
 pub fn restitution_of_alpha(alpha: f64) -> f64 {
     if alpha <= 0.0 {
         return 1.0;

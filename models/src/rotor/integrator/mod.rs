@@ -86,7 +86,7 @@ use serde::{Deserialize, Serialize};
 use trial::{Angle, Tol};
 
 /// Largest step, s (keeps the contact sampling dense enough to catch grazing contacts).
-pub const H_MAX: f64 = 0.01;
+pub(crate) const H_MAX: f64 = 0.01;
 /// Contact-free time after which the Rosenbrock phase ends, s.
 pub const FREE_HOLD: f64 = 0.02;
 /// Default bound on internal steps per `advance` call: about 1-3 s of CPU, so an impossible
