@@ -9,6 +9,8 @@
 //! The run-up bench (`--bench runup`) prints the RHS counts of the 20 s run-ups; run-up time
 //! divided by RHS count is the cost per evaluation including the integrator's own work.
 
+#![allow(missing_docs)] // criterion_group! defines an undocumented public function
+
 use criterion::{criterion_group, criterion_main, Criterion};
 use models::geometry::min_protrusion;
 use models::rotor::{penetrations, rhs, RotorInputs, RotorParams};

@@ -11,6 +11,8 @@
 //! [`ENSEMBLE`] runs started k 3e-8 m apart (`flagship::member`), reported per run; the single
 //! unperturbed run is kept beside it (`*_single`) for its trace.
 
+#![allow(missing_docs)] // criterion_group! defines an undocumented public function
+
 use criterion::{criterion_group, criterion_main, Criterion};
 use models::rotor::{FrictionLaw, Rotor, RotorInputs, RotorParams};
 use std::time::{Duration, Instant};

@@ -71,11 +71,15 @@ impl Default for Backdrive {
 }
 
 impl Backdrive {
+    /// Declaration of [`Self::holding_torque`], N m.
     pub const HOLDING_TORQUE: Param = Param::new("motor.holding_torque", "N.m", Bounds::POSITIVE);
+    /// Declaration of [`Self::screw_diameter`], d_m, m.
     pub const SCREW_DIAMETER: Param = Param::new("screw.diameter", "m", Bounds::POSITIVE);
+    /// Declaration of [`Self::screw_friction`], mu.
     pub const SCREW_FRICTION: Param = Param::new("screw.friction", "", Bounds::closed(0.0, 1.0));
     /// Below a right angle: the thread's flank must carry the axial load.
     pub const THREAD_ANGLE: Param = Param::new("screw.thread_angle", "rad", Bounds::closed(0.0, 1.5));
+    /// Declaration of [`Self::motor_inertia`], J_m, kg m2.
     pub const MOTOR_INERTIA: Param = Param::new("motor.inertia", "kg.m2", Bounds::POSITIVE);
     /// Positive: without drag a motor kicked over one barrier would run on for ever.
     pub const DRAG_TORQUE: Param = Param::new("motor.drag_torque", "N.m", Bounds::POSITIVE);
@@ -169,10 +173,15 @@ pub struct SlipLaw {
 }
 
 impl SlipLaw {
+    /// Declaration of [`Self::impulse`], J_1, N s (0: a self-locking screw, which never slips).
     pub const IMPULSE: Param = Param::new("pin.slip_impulse", "N.s", Bounds::NON_NEGATIVE);
+    /// Declaration of [`Self::increment`], beta (> 0: the count divides by it).
     pub const INCREMENT: Param = Param::new("pin.slip_increment", "", Bounds::POSITIVE);
+    /// Declaration of [`Self::force`], F_h, N.
     pub const FORCE: Param = Param::new("pin.slip_force", "N", Bounds::NON_NEGATIVE);
+    /// Declaration of [`Self::energy`], E_1, J (> 0: it divides the energy available).
     pub const ENERGY: Param = Param::new("pin.slip_energy", "J", Bounds::POSITIVE);
+    /// Declaration of [`Self::stall`], F_push, N.
     pub const STALL: Param = Param::new("pin.stall_force", "N", Bounds::NON_NEGATIVE);
 
     /// Refuse values outside their ranges.

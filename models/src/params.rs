@@ -34,7 +34,9 @@ impl std::error::Error for ParamError {}
 /// exactly the same values (only subnormals lie between, which no physical parameter takes).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Bounds {
+    /// Smallest allowed value (`-inf`: unbounded; `f64::MIN_POSITIVE` stands for `> 0`).
     pub min: f64,
+    /// Largest allowed value (`inf`: unbounded).
     pub max: f64,
 }
 
@@ -91,8 +93,11 @@ impl fmt::Display for Bounds {
 /// One parameter: its FMU variable name, unit (`""` for none) and static range.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Param {
+    /// The FMU variable name, without the instance (`pin.count`, `pin[3].angle`).
     pub name: Cow<'static, str>,
+    /// The modelDescription unit (`""`: no unit attribute).
     pub unit: &'static str,
+    /// The static range, written as the XML `min` and `max`.
     pub bounds: Bounds,
 }
 
@@ -115,7 +120,9 @@ pub struct Indexed {
     pub stem: &'static str,
     /// The name after the index: `.angle` in `pin[3].angle`.
     pub field: &'static str,
+    /// The unit of every entry, as [`Param::unit`].
     pub unit: &'static str,
+    /// The static range of every entry.
     pub bounds: Bounds,
 }
 

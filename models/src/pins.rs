@@ -160,9 +160,12 @@ pub struct PinParams {
 /// The pin bank's parameters as data: FMU name, unit and static range of each. `validate`
 /// checks them; the pins FMU declares them.
 impl PinParams {
+    /// Declaration of [`Self::count`], 1..=[`MAX_PINS`].
     pub const COUNT: Param = Param::new("count", "", Bounds::closed(1.0, MAX_PINS as f64));
+    /// Declaration of [`Self::step_angle`], rad per full step, at most a turn.
     pub const STEP_ANGLE: Param =
         Param::new("step_angle", "rad", Bounds::positive_up_to(std::f64::consts::TAU));
+    /// Declaration of [`Self::lead`], m per turn.
     pub const LEAD: Param = Param::new("lead", "m", Bounds::POSITIVE);
     /// The upper bound keeps one communication step's pulse loop bounded.
     pub const PULSE_RATE: Param = Param::new("pulse_rate", "Hz", Bounds::positive_up_to(1e6));
@@ -170,11 +173,15 @@ impl PinParams {
     pub const STROKE: Param = Param::new("stroke", "m", Bounds::POSITIVE);
     /// Also at most the stroke after rounding up to a whole step (checked in `validate`).
     pub const INSERT_LENGTH: Param = Param::new("insert_length", "m", Bounds::POSITIVE);
+    /// Declaration of [`Self::holding_force`], N (`load.law` 1).
     pub const HOLDING_FORCE: Param = Param::new("holding_force", "N", Bounds::POSITIVE);
+    /// Declaration of [`Self::gap`], r0, m.
     pub const GAP: Param = Param::new("gap", "m", Bounds::POSITIVE);
+    /// Declaration of [`Self::start_rate`], Hz; bounded as [`Self::PULSE_RATE`] is.
     pub const START_RATE: Param = Param::new("start_rate", "Hz", Bounds::positive_up_to(1e6));
     /// Pulses/s2 (no unit attribute: the FMU's unit table has no 1/s2).
     pub const ACCEL: Param = Param::new("accel", "", Bounds::closed(0.0, 1e12));
+    /// Declaration of [`Self::pullout_rate`], Hz.
     pub const PULLOUT_RATE: Param = Param::new("pullout_rate", "Hz", Bounds::POSITIVE);
 }
 
@@ -298,9 +305,13 @@ pub struct PinInputs {
 
 /// The inputs' static ranges (the pins FMU declares them).
 impl PinInputs {
+    /// Declaration of [`Self::command`]: 1 insert, 0 hold, -1 retract.
     pub const COMMAND: Param = Param::new("command", "", Bounds::closed(-1.0, 1.0));
+    /// Declarations of [`Self::force`], `pin[i].force`, N (a contact only pushes).
     pub const FORCE: Indexed =
         Indexed { stem: "pin", field: ".force", unit: "N", bounds: Bounds::NON_NEGATIVE };
+    /// Declarations of [`Self::slips`], `pin[i].slips`, periods; at most `i32::MAX`, as the
+    /// FMU passes them as Integers.
     pub const SLIPS: Indexed =
         Indexed { stem: "pin", field: ".slips", unit: "", bounds: Bounds::closed(0.0, i32::MAX as f64) };
 }

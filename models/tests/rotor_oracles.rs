@@ -435,7 +435,9 @@ fn o9_first_contact_formula(p: &RotorParams) -> f64 {
     hi
 }
 
-pub fn o9_first_contact_model(rtol: f64) -> (f64, f64) {
+/// First wall contact of the same run in the model at `rtol`, and the closed form
+/// ([`o9_first_contact_formula`]), s.
+fn o9_first_contact_model(rtol: f64) -> (f64, f64) {
     let (mut p, u) = prescribed(1.0, 0.05);
     p.r_bearing = 0.055;
     p.wall.k = 1e7;

@@ -157,29 +157,49 @@ impl Default for ControllerParams {
 /// The controller's parameters as data: FMU name, unit and static range of each. `validate`
 /// checks them; the controller FMU declares them.
 impl ControllerParams {
+    /// Declarations of [`Self::f_res`], `f_res[1]` to `f_res[4]`, Hz (0: unused).
     pub const F_RES: Indexed = Indexed { stem: "f_res", field: "", unit: "Hz", bounds: Bounds::NON_NEGATIVE };
+    /// Declaration of [`Self::band`], relative to each f_res.
     pub const BAND: Param = Param::new("band", "", Bounds::closed(0.0, 1.0));
+    /// Declaration of [`Self::gap`], r0, m.
     pub const GAP: Param = Param::new("gap", "m", Bounds::POSITIVE);
+    /// Declaration of [`Self::pos_ratio`], fraction of the gap.
     pub const POS_RATIO: Param = Param::new("pos_ratio", "", Bounds::positive_up_to(2.0));
+    /// Declaration of [`Self::omega_min`], rad/s (> 0: it sets the zero-speed timeout
+    /// 2 pi / (magnets omega_min)).
     pub const OMEGA_MIN: Param = Param::new("omega_min", "rad/s", Bounds::POSITIVE);
+    /// Declaration of [`Self::ts`], the sampling period, s.
     pub const TS: Param = Param::new("Ts", "s", Bounds::POSITIVE);
+    /// Declaration of [`Self::avg_len`], readings.
     pub const AVG_LEN: Param = Param::new("avg_len", "", Bounds::closed(1.0, 1000.0));
+    /// Declaration of [`Self::magnets`], Hall pulses per revolution.
     pub const MAGNETS: Param = Param::new("magnets", "", Bounds::closed(1.0, 360.0));
+    /// Declaration of [`Self::noise`], std dev per axis, m.
     pub const NOISE: Param = Param::new("noise", "m", Bounds::NON_NEGATIVE);
+    /// Declaration of [`Self::speed_noise`], relative std dev per reading.
     pub const SPEED_NOISE: Param = Param::new("speed_noise", "", Bounds::NON_NEGATIVE);
     /// The FMU's range (it stores the seed as an fmi2Integer); the model takes any u64, so
     /// `validate` does not check it.
     pub const SEED: Param = Param::new("seed", "", Bounds::closed(0.0, i32::MAX as f64));
+    /// Declaration of [`Self::hold_time`], s.
     pub const HOLD_TIME: Param = Param::new("hold_time", "s", Bounds::NON_NEGATIVE);
+    /// Declaration of [`Self::hysteresis`], relative.
     pub const HYSTERESIS: Param = Param::new("hysteresis", "", Bounds::closed(0.0, 1.0));
     /// rad2/s3 (no unit attribute: the FMU's unit table has none).
     pub const TRACK_Q: Param = Param::new("track.q", "", Bounds::positive_up_to(1e12));
+    /// Declaration of [`Self::length_ref`], m.
     pub const LENGTH_REF: Param = Param::new("length_ref", "m", Bounds::NON_NEGATIVE);
+    /// Declaration of [`Self::kp`], m of pin per m of radius error.
     pub const KP: Param = Param::new("kp", "", Bounds::NON_NEGATIVE);
+    /// Declaration of [`Self::ki`], 1/s.
     pub const KI: Param = Param::new("ki", "1/s", Bounds::NON_NEGATIVE);
+    /// Declaration of [`Self::length_max`], m.
     pub const LENGTH_MAX: Param = Param::new("length_max", "m", Bounds::POSITIVE);
+    /// Declaration of [`Self::kd`], s (m of pin per m/s of radius).
     pub const KD: Param = Param::new("kd", "s", Bounds::NON_NEGATIVE);
+    /// Declaration of [`Self::td_filter`], s.
     pub const TD_FILTER: Param = Param::new("td_filter", "s", Bounds::NON_NEGATIVE);
+    /// Declaration of [`Self::tt`], s (> 0: the back-calculation divides by it).
     pub const TT: Param = Param::new("tt", "s", Bounds::POSITIVE);
 
     /// Refuse values outside their ranges; the error names the variable and the range.
@@ -214,8 +234,9 @@ impl ControllerParams {
 /// Inputs of one communication step, held over it.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct ControllerInputs {
-    /// Disc centre, m.
+    /// Disc centre x, m.
     pub x: f64,
+    /// Disc centre y, m.
     pub y: f64,
     /// Shaft angle, rad (the Hall pulses come from it).
     pub theta: f64,
@@ -230,8 +251,11 @@ pub struct ControllerInputs {
 pub struct ControllerOutputs {
     /// 1 insert order stands, −1 retract order stands, 0 no order yet.
     pub command: i32,
+    /// Either alarm: `alarm_resonance || alarm_position`.
     pub alarm: bool,
+    /// The averaged speed `omega_est` is within `±band` of a listed `f_res[k]`.
     pub alarm_resonance: bool,
+    /// The radius estimate is at or above the threshold: `r_est >= pos_ratio · gap`.
     pub alarm_position: bool,
     /// Moving average of the speed readings, rad/s (>= 0).
     pub omega_est: f64,
@@ -239,8 +263,9 @@ pub struct ControllerOutputs {
     pub omega_reading: f64,
     /// Radius estimate, m.
     pub r_est: f64,
-    /// Position estimates, m.
+    /// Position estimate x, m (through the probe model and the noise).
     pub x_est: f64,
+    /// Position estimate y, m.
     pub y_est: f64,
     /// Length-mode target for the pins, m (0 in alarm mode).
     pub target: f64,

@@ -74,11 +74,15 @@ pub struct ProbeParams {
 
 /// The probe model's parameters as data (the controller FMU declares them).
 impl ProbeParams {
+    /// Declaration of [`Self::lin_min`], m.
     pub const LIN_MIN: Param = Param::new("probe.lin_min", "m", Bounds::NON_NEGATIVE);
     /// Also > probe.lin_min (checked in `validate`).
     pub const LIN_MAX: Param = Param::new("probe.lin_max", "m", Bounds::NON_NEGATIVE);
+    /// Declaration of [`Self::mount`], m.
     pub const MOUNT: Param = Param::new("probe.mount", "m", Bounds::NON_NEGATIVE);
+    /// Declaration of [`Self::offset`], m (either sign).
     pub const OFFSET: Param = Param::new("probe.offset", "m", Bounds::FINITE);
+    /// Declaration of [`Self::noise`], std dev per probe, m.
     pub const NOISE: Param = Param::new("probe.noise", "m", Bounds::NON_NEGATIVE);
 }
 

@@ -27,11 +27,13 @@ pub(crate) const YIELD_PRESSURE_RATIO: f64 = 1.60;
 pub struct Hertz {
     /// `pin.tip_radius`: radius of the pin's spherical tip, m (the pin's own radius, 0.1875 in).
     pub tip_radius: f64,
-    /// `pin.E`, `pin.nu`: Young's modulus, Pa, and Poisson's ratio of the pin (steel).
+    /// `pin.E`: Young's modulus of the pin, Pa (steel).
     pub e_pin: f64,
+    /// `pin.nu`: Poisson's ratio of the pin (steel, 0.3).
     pub nu_pin: f64,
-    /// `disc.E`, `disc.nu`: the same for the disc (steel).
+    /// `disc.E`: Young's modulus of the disc, Pa (steel).
     pub e_disc: f64,
+    /// `disc.nu`: Poisson's ratio of the disc (steel, 0.3).
     pub nu_disc: f64,
     /// `pin.yield_strength`: tensile yield strength Y of the softer body, Pa (350 MPa: a
     /// cold-drawn low-carbon steel; the seed names none).
@@ -52,11 +54,17 @@ impl Default for Hertz {
 }
 
 impl Hertz {
+    /// Declaration of [`Self::tip_radius`], R_t, m.
     pub const TIP_RADIUS: Param = Param::new("pin.tip_radius", "m", Bounds::POSITIVE);
+    /// Declaration of [`Self::e_pin`], Pa.
     pub const E_PIN: Param = Param::new("pin.E", "Pa", Bounds::POSITIVE);
+    /// Declaration of [`Self::nu_pin`]; at most 0.5, the incompressible limit.
     pub const NU_PIN: Param = Param::new("pin.nu", "", Bounds::closed(0.0, 0.5));
+    /// Declaration of [`Self::e_disc`], Pa.
     pub const E_DISC: Param = Param::new("disc.E", "Pa", Bounds::POSITIVE);
+    /// Declaration of [`Self::nu_disc`]; at most 0.5, the incompressible limit.
     pub const NU_DISC: Param = Param::new("disc.nu", "", Bounds::closed(0.0, 0.5));
+    /// Declaration of [`Self::yield_strength`], Y, Pa.
     pub const YIELD: Param = Param::new("pin.yield_strength", "Pa", Bounds::POSITIVE);
 
     /// Refuse values outside their ranges.

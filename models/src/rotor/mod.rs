@@ -31,13 +31,19 @@ use serde::{Deserialize, Serialize};
 /// Outputs at the current time (for the inputs given to [`Rotor::outputs`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct RotorOutputs {
+    /// Disc centre B, x, m (from the bearing centre O).
     pub x: f64,
+    /// Disc centre B, y, m.
     pub y: f64,
+    /// Velocity of B, x, m/s.
     pub vx: f64,
+    /// Velocity of B, y, m/s.
     pub vy: f64,
     /// Radius |r_B|, m.
     pub r: f64,
+    /// Shaft angle theta, rad: the mass centre is at C = B + eps e(theta).
     pub theta: f64,
+    /// Spin speed omega, rad/s.
     pub omega: f64,
     /// Disc penetrates the wall now.
     pub wall_contact: bool,
@@ -90,9 +96,9 @@ pub struct RotorOutputs {
     pub wall_force_max: f64,
     /// Largest normal force on any pin since the start, N.
     pub pin_force_max: f64,
-    /// Hertz peak contact pressure of `pin_force_max` on the tip and rim geometry, Pa, and its
-    /// ratio to the pressure of first yield (1.60 Y): above 1 the contact yields.
+    /// Hertz peak contact pressure of `pin_force_max` on the tip and rim geometry, Pa.
     pub pin_pressure_max: f64,
+    /// `pin_pressure_max` over the pressure of first yield, 1.60 Y: above 1 the contact yields.
     pub pin_yield_ratio: f64,
     /// Time of the first wall contact, s; -1 before it.
     pub wall_first_contact: f64,
@@ -136,10 +142,12 @@ impl Rotor {
         self.integ.validate(self.params.r_bearing)
     }
 
+    /// Parameters in use.
     pub fn params(&self) -> &RotorParams {
         &self.params
     }
 
+    /// Current time, s.
     pub fn time(&self) -> f64 {
         self.t
     }
@@ -310,6 +318,7 @@ impl Rotor {
         };
     }
 
+    /// The integrator's cumulative counters.
     pub fn stats(&self) -> SolverStats {
         self.integ.stats
     }

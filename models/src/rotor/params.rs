@@ -130,9 +130,10 @@ pub struct RotorParams {
     pub pin_count: usize,
     /// `pin[i].angle` (i = 1..8), rad, counter-clockwise from +x. Entries beyond `pin_count` are unused.
     pub pin_angles: [f64; MAX_PINS],
-    /// `pin.stiffness`, and the Hertz geometry and materials it uses (also for the contact
-    /// pressure of `pin.pressure_max`, whatever the stiffness).
+    /// `pin.stiffness`: where the pins' K and n come from.
     pub pin_stiffness: PinStiffness,
+    /// The Hertz geometry and materials of pin tip and rim: the stiffness of `pin.stiffness` 1,
+    /// and the contact pressure of `pin.pressure_max` whatever the stiffness.
     pub hertz: Hertz,
     /// `pin.slip_impulse`, `pin.slip_increment`: the motor periods an impact slips a pin
     /// (docs/model.md, pin back-drive), counted per pin as `pin[i].slips`.
@@ -215,10 +216,15 @@ impl Default for RotorParams {
 
 /// The five parameters of one kind of contact, `<kind>.k`, `.zeta`, `.mu`, `.e`, `.n`.
 pub struct ContactNames {
+    /// `<kind>.k`: [`ContactParams::k`], declared in N/m (the unit for n = 1; N/m^n otherwise).
     pub k: Param,
+    /// `<kind>.zeta`: [`ContactParams::zeta`], [0, 10].
     pub zeta: Param,
+    /// `<kind>.mu`: [`ContactParams::mu`], [0, 10].
     pub mu: Param,
+    /// `<kind>.e`: [`ContactParams::e`], (0, 1].
     pub e: Param,
+    /// `<kind>.n`: [`ContactParams::n`], [1, 3].
     pub n: Param,
 }
 
@@ -263,25 +269,41 @@ impl RotorParams {
         }
     }
 
+    /// Declaration of [`Self::m`], kg.
     pub const M: Param = Param::new("m", "kg", Bounds::POSITIVE);
+    /// Declaration of [`Self::r_disc`], m.
     pub const R_D: Param = Param::new("R_d", "m", Bounds::POSITIVE);
     /// Also > R_d (checked in `validate`).
     pub const R_B: Param = Param::new("R_b", "m", Bounds::POSITIVE);
     /// Also < R_d (checked in `validate`).
     pub const EPS: Param = Param::new("eps", "m", Bounds::NON_NEGATIVE);
+    /// Declaration of [`Self::k1`], N/m.
     pub const K1: Param = Param::new("k1", "N/m", Bounds::NON_NEGATIVE);
+    /// Declaration of [`Self::c1`], N s/m.
     pub const C1: Param = Param::new("c1", "N.s/m", Bounds::NON_NEGATIVE);
+    /// Declaration of [`Self::inertia`], kg m^2.
     pub const I: Param = Param::new("I", "kg.m2", Bounds::POSITIVE);
+    /// Declarations of [`Self::wall`]: `wall.k`, `.zeta`, `.mu`, `.e`, `.n`.
     pub const WALL: ContactNames = ContactNames::of("wall.k", "wall.zeta", "wall.mu", "wall.e", "wall.n");
+    /// Declarations of [`Self::pin`]: `pin.k`, `.zeta`, `.mu`, `.e`, `.n`.
     pub const PIN: ContactNames = ContactNames::of("pin.k", "pin.zeta", "pin.mu", "pin.e", "pin.n");
+    /// Declaration of [`Self::pin_count`], 0..=[`MAX_PINS`] (0: the wall alone).
     pub const PIN_COUNT: Param = Param::new("pin.count", "", Bounds::closed(0.0, MAX_PINS as f64));
+    /// Declarations of [`Self::pin_angles`], `pin[i].angle`, rad, within one turn either way.
     pub const PIN_ANGLE: Indexed =
         Indexed { stem: "pin", field: ".angle", unit: "rad", bounds: Bounds::closed(-2.0 * PI, 2.0 * PI) };
+    /// Declaration of [`Self::v_reg`], m/s (> 0: at 0 the regularised law is 0/0 at rest).
     pub const V_REG: Param = Param::new("v_reg", "m/s", Bounds::POSITIVE);
+    /// Declaration of [`Self::drive_gain`], N m s/rad.
     pub const DRIVE_GAIN: Param = Param::new("drive.gain", "N.m.s/rad", Bounds::NON_NEGATIVE);
+    /// Declaration of [`Self::drive_torque_max`], N m.
     pub const DRIVE_TORQUE_MAX: Param = Param::new("drive.torque_max", "N.m", Bounds::NON_NEGATIVE);
+    /// Declaration of [`Self::drive_torque_ratio`], multiples of T_min (0 outside torque mode,
+    /// checked in `validate`).
     pub const DRIVE_TORQUE_RATIO: Param = Param::new("drive.torque_ratio", "1", Bounds::closed(-1e6, 1e6));
+    /// Declaration of [`Self::rtol`].
     pub const RTOL: Param = Param::new("rtol", "1", Bounds::closed(1e-13, 1e-2));
+    /// Declaration of [`Self::atol`], m on x and y (the other states scale it).
     pub const ATOL: Param = Param::new("atol", "1", Bounds::closed(1e-20, 1e-3));
     /// `x0, y0, theta0, vx0, vy0, omega0`; (x0, y0) also within R_b (checked in `validate`).
     pub const Q0: [Param; 6] = [
