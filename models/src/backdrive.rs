@@ -71,17 +71,21 @@ impl Default for Backdrive {
 }
 
 impl Backdrive {
+    /// Declaration of [`Self::holding_torque`], N m.
     pub const HOLDING_TORQUE: Param = Param::new("motor.holding_torque", "N.m", Bounds::POSITIVE);
+    /// Declaration of [`Self::screw_diameter`], d_m, m.
     pub const SCREW_DIAMETER: Param = Param::new("screw.diameter", "m", Bounds::POSITIVE);
+    /// Declaration of [`Self::screw_friction`], mu.
     pub const SCREW_FRICTION: Param = Param::new("screw.friction", "", Bounds::closed(0.0, 1.0));
     /// Below a right angle: the thread's flank must carry the axial load.
     pub const THREAD_ANGLE: Param = Param::new("screw.thread_angle", "rad", Bounds::closed(0.0, 1.5));
+    /// Declaration of [`Self::motor_inertia`], J_m, kg m2.
     pub const MOTOR_INERTIA: Param = Param::new("motor.inertia", "kg.m2", Bounds::POSITIVE);
     /// Positive: without drag a motor kicked over one barrier would run on for ever.
     pub const DRAG_TORQUE: Param = Param::new("motor.drag_torque", "N.m", Bounds::POSITIVE);
 
     /// Refuse values outside their ranges.
-    pub fn validate(&self) -> Result<(), ParamError> {
+    pub(crate) fn validate(&self) -> Result<(), ParamError> {
         Self::HOLDING_TORQUE.check(self.holding_torque)?;
         Self::SCREW_DIAMETER.check(self.screw_diameter)?;
         Self::SCREW_FRICTION.check(self.screw_friction)?;
@@ -91,12 +95,12 @@ impl Backdrive {
     }
 
     /// Lead angle lambda, rad, for the lead `l` (m per turn).
-    pub fn lead_angle(&self, lead: f64) -> f64 {
+    pub(crate) fn lead_angle(&self, lead: f64) -> f64 {
         (lead / (PI * self.screw_diameter)).atan()
     }
 
     /// Friction angle phi of the V thread, rad.
-    pub fn friction_angle(&self) -> f64 {
+    pub(crate) fn friction_angle(&self) -> f64 {
         (self.screw_friction / self.thread_angle.cos()).atan()
     }
 
@@ -117,7 +121,7 @@ impl Backdrive {
     }
 
     /// Static axial force that overcomes the holding torque, N (infinite when self-locking).
-    pub fn holding_force(&self, lead: f64) -> f64 {
+    pub(crate) fn holding_force(&self, lead: f64) -> f64 {
         TAU * self.holding_torque / (lead * self.efficiency(lead))
     }
 
@@ -169,14 +173,19 @@ pub struct SlipLaw {
 }
 
 impl SlipLaw {
+    /// Declaration of [`Self::impulse`], J_1, N s (0: a self-locking screw, which never slips).
     pub const IMPULSE: Param = Param::new("pin.slip_impulse", "N.s", Bounds::NON_NEGATIVE);
+    /// Declaration of [`Self::increment`], beta (> 0: the count divides by it).
     pub const INCREMENT: Param = Param::new("pin.slip_increment", "", Bounds::POSITIVE);
+    /// Declaration of [`Self::force`], F_h, N.
     pub const FORCE: Param = Param::new("pin.slip_force", "N", Bounds::NON_NEGATIVE);
+    /// Declaration of [`Self::energy`], E_1, J (> 0: it divides the energy available).
     pub const ENERGY: Param = Param::new("pin.slip_energy", "J", Bounds::POSITIVE);
+    /// Declaration of [`Self::stall`], F_push, N.
     pub const STALL: Param = Param::new("pin.stall_force", "N", Bounds::NON_NEGATIVE);
 
     /// Refuse values outside their ranges.
-    pub fn validate(&self) -> Result<(), ParamError> {
+    pub(crate) fn validate(&self) -> Result<(), ParamError> {
         Self::IMPULSE.check(self.impulse)?;
         Self::INCREMENT.check(self.increment)?;
         Self::FORCE.check(self.force)?;

@@ -34,31 +34,33 @@ impl std::error::Error for ParamError {}
 /// exactly the same values (only subnormals lie between, which no physical parameter takes).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Bounds {
+    /// Smallest allowed value (`-inf`: unbounded; `f64::MIN_POSITIVE` stands for `> 0`).
     pub min: f64,
+    /// Largest allowed value (`inf`: unbounded).
     pub max: f64,
 }
 
 impl Bounds {
     /// Any finite value.
-    pub const FINITE: Bounds = Bounds { min: f64::NEG_INFINITY, max: f64::INFINITY };
+    pub(crate) const FINITE: Bounds = Bounds { min: f64::NEG_INFINITY, max: f64::INFINITY };
     /// `> 0`.
-    pub const POSITIVE: Bounds = Bounds { min: f64::MIN_POSITIVE, max: f64::INFINITY };
+    pub(crate) const POSITIVE: Bounds = Bounds { min: f64::MIN_POSITIVE, max: f64::INFINITY };
     /// `>= 0`.
-    pub const NON_NEGATIVE: Bounds = Bounds { min: 0.0, max: f64::INFINITY };
+    pub(crate) const NON_NEGATIVE: Bounds = Bounds { min: 0.0, max: f64::INFINITY };
 
     /// `[min, max]`.
-    pub const fn closed(min: f64, max: f64) -> Bounds {
+    pub(crate) const fn closed(min: f64, max: f64) -> Bounds {
         Bounds { min, max }
     }
 
     /// `(0, max]`.
-    pub const fn positive_up_to(max: f64) -> Bounds {
+    pub(crate) const fn positive_up_to(max: f64) -> Bounds {
         Bounds { min: f64::MIN_POSITIVE, max }
     }
 
     /// Finite and within the bounds.
     #[inline]
-    pub fn contains(self, x: f64) -> bool {
+    pub(crate) fn contains(self, x: f64) -> bool {
         x.is_finite() && x >= self.min && x <= self.max
     }
 
@@ -91,13 +93,16 @@ impl fmt::Display for Bounds {
 /// One parameter: its FMU variable name, unit (`""` for none) and static range.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Param {
+    /// The FMU variable name, without the instance (`pin.count`, `pin[3].angle`).
     pub name: Cow<'static, str>,
+    /// The modelDescription unit (`""`: no unit attribute).
     pub unit: &'static str,
+    /// The static range, written as the XML `min` and `max`.
     pub bounds: Bounds,
 }
 
 impl Param {
-    pub const fn new(name: &'static str, unit: &'static str, bounds: Bounds) -> Param {
+    pub(crate) const fn new(name: &'static str, unit: &'static str, bounds: Bounds) -> Param {
         Param { name: Cow::Borrowed(name), unit, bounds }
     }
 
@@ -115,7 +120,9 @@ pub struct Indexed {
     pub stem: &'static str,
     /// The name after the index: `.angle` in `pin[3].angle`.
     pub field: &'static str,
+    /// The unit of every entry, as [`Param::unit`].
     pub unit: &'static str,
+    /// The static range of every entry.
     pub bounds: Bounds,
 }
 
@@ -170,7 +177,7 @@ pub trait Choice: Copy + PartialEq + Sized + 'static {
 /// Name and range are only turned into text on failure: inputs are checked on every step, so
 /// pass `format_args!(..)` rather than `&format!(..)` there.
 #[inline]
-pub fn check(
+pub(crate) fn check(
     name: impl fmt::Display,
     value: f64,
     ok: bool,

@@ -8,7 +8,7 @@
 //! * Steps happen only at the instants of a fixed pulse clock `t_k = k / pulse_rate`
 //!   (`k` an integer). [`PinBank::advance`] processes every `t_k` in `(t, t_end]`, using the inputs
 //!   held over that step. The clock index is computed from the time with a small tolerance
-//!   ([`CLOCK_TOL`]), never accumulated, so the outputs at a communication point are the same
+//!   (`CLOCK_TOL`, 1e-6 periods), never accumulated, so the outputs at a communication point are the same
 //!   whatever the communication steps that led there. An order given at `t` moves the pin first at
 //!   the next clock instant strictly after `t`: inserting from `t = 0` at 100 pulses/s reaches
 //!   280 steps at exactly 2.80 s.
@@ -69,7 +69,7 @@ use crate::backdrive::{Backdrive, STEPS_PER_PERIOD};
 use crate::params::{check, Bounds, Choice, Indexed, Param, ParamError};
 
 /// Most pulse instants one [`PinBank::advance`] call processes while pins move.
-pub const MAX_PULSES_PER_STEP: i64 = 10_000_000;
+pub(crate) const MAX_PULSES_PER_STEP: i64 = 10_000_000;
 
 /// Largest number of pins, for the actuators and the rotor alike.
 pub const MAX_PINS: usize = 8;
@@ -77,10 +77,10 @@ pub const MAX_PINS: usize = 8;
 /// Tolerance, in clock periods, when a time is mapped onto a clock: a communication point that is
 /// a clock instant up to rounding (e.g. 400 accumulated steps of 7 ms) counts as that instant.
 /// 1e-6 periods is far above the rounding of any realistic simulated time and far below a period.
-pub const CLOCK_TOL: f64 = 1e-6;
+pub(crate) const CLOCK_TOL: f64 = 1e-6;
 
 /// Number of the last clock instant at or before `t`: `floor(t * rate)`, with [`CLOCK_TOL`].
-pub fn clock_index(t: f64, rate: f64) -> i64 {
+pub(crate) fn clock_index(t: f64, rate: f64) -> i64 {
     (t * rate + CLOCK_TOL).floor() as i64
 }
 
@@ -160,9 +160,12 @@ pub struct PinParams {
 /// The pin bank's parameters as data: FMU name, unit and static range of each. `validate`
 /// checks them; the pins FMU declares them.
 impl PinParams {
+    /// Declaration of [`Self::count`], 1..=[`MAX_PINS`].
     pub const COUNT: Param = Param::new("count", "", Bounds::closed(1.0, MAX_PINS as f64));
+    /// Declaration of [`Self::step_angle`], rad per full step, at most a turn.
     pub const STEP_ANGLE: Param =
         Param::new("step_angle", "rad", Bounds::positive_up_to(std::f64::consts::TAU));
+    /// Declaration of [`Self::lead`], m per turn.
     pub const LEAD: Param = Param::new("lead", "m", Bounds::POSITIVE);
     /// The upper bound keeps one communication step's pulse loop bounded.
     pub const PULSE_RATE: Param = Param::new("pulse_rate", "Hz", Bounds::positive_up_to(1e6));
@@ -170,11 +173,15 @@ impl PinParams {
     pub const STROKE: Param = Param::new("stroke", "m", Bounds::POSITIVE);
     /// Also at most the stroke after rounding up to a whole step (checked in `validate`).
     pub const INSERT_LENGTH: Param = Param::new("insert_length", "m", Bounds::POSITIVE);
+    /// Declaration of [`Self::holding_force`], N (`load.law` 1).
     pub const HOLDING_FORCE: Param = Param::new("holding_force", "N", Bounds::POSITIVE);
+    /// Declaration of [`Self::gap`], r0, m.
     pub const GAP: Param = Param::new("gap", "m", Bounds::POSITIVE);
+    /// Declaration of [`Self::start_rate`], Hz; bounded as [`Self::PULSE_RATE`] is.
     pub const START_RATE: Param = Param::new("start_rate", "Hz", Bounds::positive_up_to(1e6));
     /// Pulses/s2 (no unit attribute: the FMU's unit table has no 1/s2).
     pub const ACCEL: Param = Param::new("accel", "", Bounds::closed(0.0, 1e12));
+    /// Declaration of [`Self::pullout_rate`], Hz.
     pub const PULLOUT_RATE: Param = Param::new("pullout_rate", "Hz", Bounds::POSITIVE);
 }
 
@@ -245,7 +252,7 @@ impl PinParams {
     }
 
     /// Rate of the first pulse of a ramped move, Hz.
-    pub fn ramp_start(&self) -> f64 {
+    pub(crate) fn ramp_start(&self) -> f64 {
         self.start_rate.min(self.pulse_rate)
     }
 
@@ -257,7 +264,7 @@ impl PinParams {
     /// Rate of the clock the loads (and, in closed loop, the encoders) are checked on, Hz: the
     /// pulse rate without a ramp (every pulse instant), the start rate with one (so that a
     /// faster top rate does not back-drive an overloaded pin faster).
-    pub fn clock_rate(&self) -> f64 {
+    pub(crate) fn clock_rate(&self) -> f64 {
         if self.ramped() {
             self.ramp_start()
         } else {
@@ -298,9 +305,13 @@ pub struct PinInputs {
 
 /// The inputs' static ranges (the pins FMU declares them).
 impl PinInputs {
+    /// Declaration of [`Self::command`]: 1 insert, 0 hold, -1 retract.
     pub const COMMAND: Param = Param::new("command", "", Bounds::closed(-1.0, 1.0));
+    /// Declarations of [`Self::force`], `pin[i].force`, N (a contact only pushes).
     pub const FORCE: Indexed =
         Indexed { stem: "pin", field: ".force", unit: "N", bounds: Bounds::NON_NEGATIVE };
+    /// Declarations of [`Self::slips`], `pin[i].slips`, periods; at most `i32::MAX`, as the
+    /// FMU passes them as Integers.
     pub const SLIPS: Indexed =
         Indexed { stem: "pin", field: ".slips", unit: "", bounds: Bounds::closed(0.0, i32::MAX as f64) };
 }

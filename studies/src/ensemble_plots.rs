@@ -19,7 +19,7 @@
 //!
 //! Every chart keeps its legend in a strip below the plot, clear of the data; series that can
 //! coincide (equal probabilities at two points) carry markers of distinct shapes, staggered or
-//! shifted sideways, so that none hides another ([`crate::legend`]).
+//! shifted sideways, so that none hides another (`legend.rs`).
 
 use crate::analysis::{sanitize, Divergence};
 use crate::csv_table::Csv;

@@ -15,23 +15,25 @@ use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
 /// Young's modulus of the default steel pins, Pa.
-pub const PIN_E: f64 = 200e9;
+pub(crate) const PIN_E: f64 = 200e9;
 /// Diameter of the default pins (0.375 in), m.
-pub const PIN_DIAMETER: f64 = 0.375 * 0.0254;
+pub(crate) const PIN_DIAMETER: f64 = 0.375 * 0.0254;
 
 /// p_0 / Y at the first yield of a Hertz point contact (ν = 0.3, von Mises).
-pub const YIELD_PRESSURE_RATIO: f64 = 1.60;
+pub(crate) const YIELD_PRESSURE_RATIO: f64 = 1.60;
 
 /// Geometry and materials of the pin tip and the disc rim (SI units).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Hertz {
     /// `pin.tip_radius`: radius of the pin's spherical tip, m (the pin's own radius, 0.1875 in).
     pub tip_radius: f64,
-    /// `pin.E`, `pin.nu`: Young's modulus, Pa, and Poisson's ratio of the pin (steel).
+    /// `pin.E`: Young's modulus of the pin, Pa (steel).
     pub e_pin: f64,
+    /// `pin.nu`: Poisson's ratio of the pin (steel, 0.3).
     pub nu_pin: f64,
-    /// `disc.E`, `disc.nu`: the same for the disc (steel).
+    /// `disc.E`: Young's modulus of the disc, Pa (steel).
     pub e_disc: f64,
+    /// `disc.nu`: Poisson's ratio of the disc (steel, 0.3).
     pub nu_disc: f64,
     /// `pin.yield_strength`: tensile yield strength Y of the softer body, Pa (350 MPa: a
     /// cold-drawn low-carbon steel; the seed names none).
@@ -52,15 +54,21 @@ impl Default for Hertz {
 }
 
 impl Hertz {
+    /// Declaration of [`Self::tip_radius`], R_t, m.
     pub const TIP_RADIUS: Param = Param::new("pin.tip_radius", "m", Bounds::POSITIVE);
+    /// Declaration of [`Self::e_pin`], Pa.
     pub const E_PIN: Param = Param::new("pin.E", "Pa", Bounds::POSITIVE);
+    /// Declaration of [`Self::nu_pin`]; at most 0.5, the incompressible limit.
     pub const NU_PIN: Param = Param::new("pin.nu", "", Bounds::closed(0.0, 0.5));
+    /// Declaration of [`Self::e_disc`], Pa.
     pub const E_DISC: Param = Param::new("disc.E", "Pa", Bounds::POSITIVE);
+    /// Declaration of [`Self::nu_disc`]; at most 0.5, the incompressible limit.
     pub const NU_DISC: Param = Param::new("disc.nu", "", Bounds::closed(0.0, 0.5));
+    /// Declaration of [`Self::yield_strength`], Y, Pa.
     pub const YIELD: Param = Param::new("pin.yield_strength", "Pa", Bounds::POSITIVE);
 
     /// Refuse values outside their ranges.
-    pub fn validate(&self) -> Result<(), ParamError> {
+    pub(crate) fn validate(&self) -> Result<(), ParamError> {
         Self::TIP_RADIUS.check(self.tip_radius)?;
         Self::E_PIN.check(self.e_pin)?;
         Self::NU_PIN.check(self.nu_pin)?;
@@ -70,7 +78,7 @@ impl Hertz {
     }
 
     /// The contact modulus E*, Pa.
-    pub fn modulus(&self) -> f64 {
+    pub(crate) fn modulus(&self) -> f64 {
         1.0 / ((1.0 - self.nu_pin * self.nu_pin) / self.e_pin
             + (1.0 - self.nu_disc * self.nu_disc) / self.e_disc)
     }
@@ -87,14 +95,14 @@ impl Hertz {
     }
 
     /// Peak contact pressure p_0 under the normal force `force`, Pa.
-    pub fn peak_pressure(&self, force: f64, r_disc: f64) -> f64 {
+    pub(crate) fn peak_pressure(&self, force: f64, r_disc: f64) -> f64 {
         let (e, r) = (self.modulus(), self.radius(r_disc));
         (6.0 * force.max(0.0) * e * e / (PI.powi(3) * r * r)).cbrt()
     }
 
     /// A peak pressure `p0` (Pa, from [`Hertz::peak_pressure`]) over the pressure of first
     /// yield, 1.60 Y: above 1 the pin (or the rim) yields.
-    pub fn yield_ratio(&self, p0: f64) -> f64 {
+    pub(crate) fn yield_ratio(&self, p0: f64) -> f64 {
         p0 / (YIELD_PRESSURE_RATIO * self.yield_strength)
     }
 }
