@@ -111,94 +111,34 @@ impl Sweep {
             .as_ref()
             .map(|m| m.get_ref().clone())
             .unwrap_or_else(|| if s.case.is_empty() { "product" } else { "cases" }.to_string());
-        // Without a `mode` key, errors point at the first value or case.
-        let anchor = s
-            .mode
-            .as_ref()
-            .map(|m| m.span().start)
-            .or_else(|| s.values.keys().next().map(|k| k.span().start))
-            .or_else(|| s.random.keys().next().map(|k| k.span().start))
-            .or_else(|| s.case.first().map(|c| c.span().start))
-            .unwrap_or(0);
+        let anchor = s.anchor();
         let loc = lines.locate(anchor..anchor, ());
-        let err = |at: &Located<()>, msg: String| Error::file(file, at.line, at.column, msg, None);
-        let design = match mode_name.as_str() {
-            "product" | "cases" => None,
-            "monte-carlo" => Some(Design::MonteCarlo),
-            "latin-hypercube" => Some(Design::LatinHypercube),
-            "sobol" => Some(Design::Sobol),
-            other => {
-                const MODES: [&str; 5] = ["product", "cases", "monte-carlo", "latin-hypercube", "sobol"];
-                return Err(Error::file(
-                    file,
-                    loc.line,
-                    loc.column,
-                    format!("unknown sweep.mode `{other}`: use one of {}", MODES.join(", ")),
-                    suggest(other, MODES),
-                ));
-            }
-        };
+        let design = design_of(&mode_name, file, &loc)?;
         if design.is_none() {
-            for (key, v) in [
-                ("samples", s.samples.as_ref().map(|x| x.span())),
-                ("seed", s.seed.as_ref().map(|x| x.span())),
-            ] {
-                if let Some(sp) = v {
-                    return Err(err(
-                        &lines.locate(sp, ()),
-                        format!("sweep.{key} is for the random modes (monte-carlo, latin-hypercube, sobol), not `{mode_name}`"),
-                    ));
-                }
-            }
-            if let Some(k) = s.random.keys().next() {
-                return Err(err(
-                    &lines.locate(k.span(), ()),
-                    format!("[sweep.random] needs a random sweep.mode (monte-carlo, latin-hypercube, sobol), not `{mode_name}`"),
-                ));
-            }
+            s.refuse_random_keys(&mode_name, file, lines)?;
         }
-
-        let mut grid = Vec::new();
-        for (k, v) in s.values {
-            let name = lines.locate(k.span(), k.into_inner());
-            let vspan = v.span();
-            let vals: Vec<Located<toml::Value>> =
-                v.into_inner().into_iter().map(|x| lines.locate(x.span(), x.into_inner())).collect();
-            if vals.is_empty() {
-                return Err(err(
-                    &lines.locate(vspan, ()),
-                    format!("sweep value list for `{}` is empty", name.value),
-                ));
-            }
-            grid.push((name, vals));
-        }
-        grid.sort_by_key(|(n, _)| (n.line, n.column));
-        let grid_size = grid
-            .iter()
-            .try_fold(1usize, |acc, (_, v)| acc.checked_mul(v.len()).filter(|n| *n <= MAX_CASES))
-            .ok_or_else(|| {
-                let exact: f64 = grid.iter().map(|(_, v)| v.len() as f64).product();
-                err(&loc, format!("the sweep's grid has {exact:e} cases, more than {MAX_CASES}"))
-            })?;
-
-        let seed = match &s.seed {
+        let RawSweep { samples, seed, values, random, case, .. } = s;
+        let grid = parse_grid(values, file, lines)?;
+        let grid_size = grid_size(&grid, file, &loc)?;
+        let seed = match &seed {
             None => 0,
             Some(x) if *x.get_ref() >= 0 => *x.get_ref() as u64,
             Some(x) => {
-                return Err(err(
+                return Err(file_err(
+                    file,
                     &lines.locate(x.span(), ()),
                     "sweep.seed must be a non-negative integer".into(),
                 ))
             }
         };
         if mode_name == "product" && grid.is_empty() {
-            return Err(err(&loc, "the sweep has no [sweep.values]".into()));
+            return Err(file_err(file, &loc, "the sweep has no [sweep.values]".into()));
         }
         // Named cases with a grid: every case at every grid point.
-        let named = if s.case.is_empty() && mode_name != "cases" {
+        let named = if case.is_empty() && mode_name != "cases" {
             None
         } else {
-            let cases = parse_cases(s.case.clone(), file, lines, &loc)?;
+            let cases = parse_cases(case.clone(), file, lines, &loc)?;
             check_cross(&cases, &grid, file)?;
             Some(cases)
         };
@@ -206,105 +146,26 @@ impl Sweep {
             (Some(cases), None) => (Kind::Cases(cases), 1),
             (_, None) => {
                 if grid.is_empty() {
-                    return Err(err(&loc, "the sweep has no [sweep.values]".into()));
+                    return Err(file_err(file, &loc, "the sweep has no [sweep.values]".into()));
                 }
                 (Kind::Product, 1)
             }
             (named, Some(design)) => {
-                let mut vars = Vec::new();
-                for (k, v) in s.random {
-                    let name = lines.locate(k.span(), k.into_inner());
-                    let at = lines.locate(v.span(), ());
-                    let dist = Distribution::from_toml(v.get_ref())
-                        .map_err(|m| err(&at, format!("sweep.random `{}`: {m}", name.value)))?;
-                    if let Some((g, _)) = grid.iter().find(|(g, _)| g.value == name.value) {
-                        return Err(err(
-                            &at,
-                            format!("`{}` is both on the grid (line {}) and random", name.value, g.line),
-                        ));
-                    }
-                    let set_by_point =
-                        s.case.iter().find(|c| c.get_ref().values.keys().any(|k| k.get_ref() == &name.value));
-                    if let Some(c) = set_by_point {
-                        return Err(err(
-                            &at,
-                            format!(
-                                "`{}` is random and also set by the point on line {}: give it one or the other",
-                                name.value,
-                                lines.locate(c.span(), ()).line
-                            ),
-                        ));
-                    }
-                    vars.push(RandomVar { name, dist, base: None });
-                }
-                vars.sort_by_key(|v| (v.name.line, v.name.column));
+                let vars = parse_random(random, &grid, &case, file, lines)?;
                 if vars.is_empty() {
-                    return Err(err(
+                    return Err(file_err(
+                        file,
                         &loc,
                         format!("sweep.mode = \"{mode_name}\" needs a [sweep.random] table"),
                     ));
                 }
-                let samples = match &s.samples {
-                    Some(n) if *n.get_ref() >= 1 => *n.get_ref() as usize,
-                    Some(n) => {
-                        return Err(err(
-                            &lines.locate(n.span(), ()),
-                            "sweep.samples must be at least 1".into(),
-                        ))
-                    }
-                    None => {
-                        return Err(err(
-                            &loc,
-                            format!("sweep.mode = \"{mode_name}\" needs sweep.samples = N"),
-                        ))
-                    }
-                };
-                if design == Design::Sobol && vars.len() > SOBOL_MAX_VARIABLES {
-                    return Err(err(
-                        &loc,
-                        format!(
-                            "a Sobol' design takes at most {SOBOL_MAX_VARIABLES} random variables, not {}",
-                            vars.len()
-                        ),
-                    ));
-                }
-                if design == Design::Sobol && !(2..=SOBOL_MAX_SAMPLES).contains(&samples) {
-                    return Err(err(
-                        &loc,
-                        format!("a Sobol' design takes 2 to {SOBOL_MAX_SAMPLES} samples, not {samples}"),
-                    ));
-                }
-                let per = samples
-                    .checked_mul(design.runs_per_sample(vars.len()))
-                    .filter(|n| *n <= MAX_CASES)
-                    .ok_or_else(|| {
-                        err(&loc, format!("{samples} samples make more than {MAX_CASES} cases"))
-                    })?;
+                let ensemble = Ensemble { design, mode_name: &mode_name, vars: vars.len() };
+                let (samples, per) = ensemble.runs(samples.as_ref(), file, lines, &loc)?;
                 let sampler = Sampler::new(design, samples, vars.len(), seed);
                 (Kind::Random { sampler, vars, points: named.unwrap_or_default() }, per)
             }
         };
-        // Named cases with a grid: every case at every grid point, built when asked for.
-        let grid_size = match &kind {
-            Kind::Random { points: named, .. } | Kind::Cases(named) if !named.is_empty() => {
-                named.len().checked_mul(grid_size).filter(|n| *n <= MAX_CASES).ok_or_else(|| {
-                    err(
-                        &loc,
-                        format!(
-                            "{} cases x {grid_size} grid points is more than {MAX_CASES} cases",
-                            named.len()
-                        ),
-                    )
-                })?
-            }
-            _ => grid_size,
-        };
-        let len = grid_size.checked_mul(per_point).filter(|n| *n <= MAX_CASES).ok_or_else(|| {
-            err(
-                &loc,
-                format!("{grid_size} grid points x {per_point} runs each is more than {MAX_CASES} cases"),
-            )
-        })?;
+        let len = case_count(&kind, grid_size, per_point, file, &loc)?;
         Ok(Sweep { grid, kind, seed, len, loc })
     }
 
@@ -515,6 +376,230 @@ fn check_cross(cases: &[Case], grid: &Grid, file: &Path) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// An error at `at` in `file`, with no suggestion.
+fn file_err(file: &Path, at: &Located<()>, msg: String) -> Error {
+    Error::file(file, at.line, at.column, msg, None)
+}
+
+impl RawSweep {
+    /// Where messages about the sweep as a whole point: its `mode`, else (without a `mode` key)
+    /// the first value or case.
+    fn anchor(&self) -> usize {
+        self.mode
+            .as_ref()
+            .map(|m| m.span().start)
+            .or_else(|| self.values.keys().next().map(|k| k.span().start))
+            .or_else(|| self.random.keys().next().map(|k| k.span().start))
+            .or_else(|| self.case.first().map(|c| c.span().start))
+            .unwrap_or(0)
+    }
+
+    /// Refuses `samples`, `seed` and `[sweep.random]` in a mode that draws nothing.
+    fn refuse_random_keys(&self, mode_name: &str, file: &Path, lines: &Lines) -> Result<()> {
+        for (key, v) in [
+            ("samples", self.samples.as_ref().map(|x| x.span())),
+            ("seed", self.seed.as_ref().map(|x| x.span())),
+        ] {
+            if let Some(sp) = v {
+                return Err(file_err(
+                    file,
+                    &lines.locate(sp, ()),
+                    format!("sweep.{key} is for the random modes (monte-carlo, latin-hypercube, sobol), not `{mode_name}`"),
+                ));
+            }
+        }
+        if let Some(k) = self.random.keys().next() {
+            return Err(file_err(
+                file,
+                &lines.locate(k.span(), ()),
+                format!("[sweep.random] needs a random sweep.mode (monte-carlo, latin-hypercube, sobol), not `{mode_name}`"),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The random design of `sweep.mode`, `None` for the modes that draw nothing.
+fn design_of(mode_name: &str, file: &Path, loc: &Located<()>) -> Result<Option<Design>> {
+    Ok(match mode_name {
+        "product" | "cases" => None,
+        "monte-carlo" => Some(Design::MonteCarlo),
+        "latin-hypercube" => Some(Design::LatinHypercube),
+        "sobol" => Some(Design::Sobol),
+        other => {
+            const MODES: [&str; 5] = ["product", "cases", "monte-carlo", "latin-hypercube", "sobol"];
+            return Err(Error::file(
+                file,
+                loc.line,
+                loc.column,
+                format!("unknown sweep.mode `{other}`: use one of {}", MODES.join(", ")),
+                suggest(other, MODES),
+            ));
+        }
+    })
+}
+
+/// `[sweep.values]`: the grid's axes, in file order.
+fn parse_grid(
+    values: BTreeMap<Spanned<String>, Spanned<Vec<Spanned<toml::Value>>>>,
+    file: &Path,
+    lines: &Lines,
+) -> Result<Grid> {
+    let mut grid = Vec::new();
+    for (k, v) in values {
+        let name = lines.locate(k.span(), k.into_inner());
+        let vspan = v.span();
+        let vals: Vec<Located<toml::Value>> =
+            v.into_inner().into_iter().map(|x| lines.locate(x.span(), x.into_inner())).collect();
+        if vals.is_empty() {
+            return Err(file_err(
+                file,
+                &lines.locate(vspan, ()),
+                format!("sweep value list for `{}` is empty", name.value),
+            ));
+        }
+        grid.push((name, vals));
+    }
+    grid.sort_by_key(|(n, _)| (n.line, n.column));
+    Ok(grid)
+}
+
+/// The number of grid points, at most `MAX_CASES`.
+fn grid_size(grid: &Grid, file: &Path, loc: &Located<()>) -> Result<usize> {
+    grid.iter()
+        .try_fold(1usize, |acc, (_, v)| acc.checked_mul(v.len()).filter(|n| *n <= MAX_CASES))
+        .ok_or_else(|| {
+            let exact: f64 = grid.iter().map(|(_, v)| v.len() as f64).product();
+            file_err(file, loc, format!("the sweep's grid has {exact:e} cases, more than {MAX_CASES}"))
+        })
+}
+
+/// `[sweep.random]`: the random variables, in file order. None may be on the grid or set by a
+/// named point.
+fn parse_random(
+    random: BTreeMap<Spanned<String>, Spanned<toml::Value>>,
+    grid: &Grid,
+    points: &[Spanned<RawCase>],
+    file: &Path,
+    lines: &Lines,
+) -> Result<Vec<RandomVar>> {
+    let mut vars = Vec::new();
+    for (k, v) in random {
+        let name = lines.locate(k.span(), k.into_inner());
+        let at = lines.locate(v.span(), ());
+        let dist = Distribution::from_toml(v.get_ref())
+            .map_err(|m| file_err(file, &at, format!("sweep.random `{}`: {m}", name.value)))?;
+        if let Some((g, _)) = grid.iter().find(|(g, _)| g.value == name.value) {
+            return Err(file_err(
+                file,
+                &at,
+                format!("`{}` is both on the grid (line {}) and random", name.value, g.line),
+            ));
+        }
+        let set_by_point =
+            points.iter().find(|c| c.get_ref().values.keys().any(|k| k.get_ref() == &name.value));
+        if let Some(c) = set_by_point {
+            return Err(file_err(
+                file,
+                &at,
+                format!(
+                    "`{}` is random and also set by the point on line {}: give it one or the other",
+                    name.value,
+                    lines.locate(c.span(), ()).line
+                ),
+            ));
+        }
+        vars.push(RandomVar { name, dist, base: None });
+    }
+    vars.sort_by_key(|v| (v.name.line, v.name.column));
+    Ok(vars)
+}
+
+/// A random design over `vars` random variables, as `sweep.mode` names it.
+struct Ensemble<'a> {
+    design: Design,
+    mode_name: &'a str,
+    vars: usize,
+}
+
+impl Ensemble<'_> {
+    /// `sweep.samples`, checked against the design, and the runs per grid point it makes.
+    fn runs(
+        &self,
+        samples: Option<&Spanned<i64>>,
+        file: &Path,
+        lines: &Lines,
+        loc: &Located<()>,
+    ) -> Result<(usize, usize)> {
+        let Ensemble { design, mode_name, vars } = *self;
+        let samples = match samples {
+            Some(n) if *n.get_ref() >= 1 => *n.get_ref() as usize,
+            Some(n) => {
+                return Err(file_err(
+                    file,
+                    &lines.locate(n.span(), ()),
+                    "sweep.samples must be at least 1".into(),
+                ))
+            }
+            None => {
+                return Err(file_err(
+                    file,
+                    loc,
+                    format!("sweep.mode = \"{mode_name}\" needs sweep.samples = N"),
+                ))
+            }
+        };
+        if design == Design::Sobol && vars > SOBOL_MAX_VARIABLES {
+            return Err(file_err(
+                file,
+                loc,
+                format!("a Sobol' design takes at most {SOBOL_MAX_VARIABLES} random variables, not {vars}"),
+            ));
+        }
+        if design == Design::Sobol && !(2..=SOBOL_MAX_SAMPLES).contains(&samples) {
+            return Err(file_err(
+                file,
+                loc,
+                format!("a Sobol' design takes 2 to {SOBOL_MAX_SAMPLES} samples, not {samples}"),
+            ));
+        }
+        let per = samples.checked_mul(design.runs_per_sample(vars)).filter(|n| *n <= MAX_CASES).ok_or_else(
+            || file_err(file, loc, format!("{samples} samples make more than {MAX_CASES} cases")),
+        )?;
+        Ok((samples, per))
+    }
+}
+
+/// The sweep's number of cases: named cases (if any) at every grid point, `per_point` runs at
+/// each; at most `MAX_CASES`.
+fn case_count(
+    kind: &Kind,
+    grid_size: usize,
+    per_point: usize,
+    file: &Path,
+    loc: &Located<()>,
+) -> Result<usize> {
+    let grid_size = match kind {
+        Kind::Random { points: named, .. } | Kind::Cases(named) if !named.is_empty() => {
+            named.len().checked_mul(grid_size).filter(|n| *n <= MAX_CASES).ok_or_else(|| {
+                file_err(
+                    file,
+                    loc,
+                    format!("{} cases x {grid_size} grid points is more than {MAX_CASES} cases", named.len()),
+                )
+            })?
+        }
+        _ => grid_size,
+    };
+    grid_size.checked_mul(per_point).filter(|n| *n <= MAX_CASES).ok_or_else(|| {
+        file_err(
+            file,
+            loc,
+            format!("{grid_size} grid points x {per_point} runs each is more than {MAX_CASES} cases"),
+        )
+    })
 }
 
 /// `[[sweep.case]]` tables: named cases (the sweep's cases, or an ensemble's grid points).
