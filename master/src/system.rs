@@ -259,6 +259,11 @@ impl Outputs {
         };
         first + var.offset()
     }
+
+    /// Where the group of type `native` of `list` starts in [`Values`] (0 if there is none).
+    fn start_of(list: &[Outputs], native: Native) -> usize {
+        list.iter().find(|o| o.native == native).map_or(0, |o| o.start)
+    }
 }
 
 /// Every instance's [`Outputs`], in two flat arrays: connections and recorded columns index
@@ -341,168 +346,12 @@ impl System {
             refuse_without_rollback(&spec)?;
         }
         let tmp = Arc::new(crate::output::scratch_dir("system")?);
-        let mut loaded: HashMap<PathBuf, Arc<Fmu>> = HashMap::new();
-        let mut instances = Vec::with_capacity(spec.instances.len());
-        for (i, is) in spec.instances.iter().enumerate() {
-            // Instances of one FMU share its library, unless the FMU may be instantiated only
-            // once per process: then each gets a copy of its own.
-            let once =
-                is.md.co_simulation.as_ref().is_some_and(|cs| cs.can_be_instantiated_only_once_per_process);
-            let kept = opts.kept.as_deref().filter(|_| !once);
-            let shared = if once { None } else { loaded.get(&is.path).cloned() };
-            let fmu = match shared.or_else(|| kept.and_then(|k| k.get(&is.path))) {
-                Some(f) => f,
-                None => {
-                    let (dir, guard) = match kept {
-                        Some(k) => k.place(&is.name)?,
-                        None => (tmp.path().join(format!("{i}-{}", is.name)), tmp.clone()),
-                    };
-                    let f =
-                        Fmu::load_into(&is.path, &dir, Some(guard), &opts.limits, opts.unpacked.as_deref())?;
-                    if f.md.guid != is.md.guid {
-                        return Err(Error::ModelDescription {
-                            path: is.path.clone(),
-                            line: None,
-                            message: format!(
-                                "the FMU changed while the study was checked (guid {} became {})",
-                                is.md.guid, f.md.guid
-                            ),
-                        });
-                    }
-                    if let Some(k) = kept {
-                        k.keep(&is.path, &f);
-                    }
-                    f
-                }
-            };
-            if !once {
-                loaded.insert(is.path.clone(), fmu.clone());
-            }
-            instances.push(Instance::new(&fmu, &is.name, InstanceOptions { logging_on: opts.logging_on })?);
-        }
-
-        // Group connections per destination, then per (source, type), keeping file order.
-        let n = spec.instances.len();
-        let mut inputs: Vec<Vec<Transfer>> = (0..n).map(|_| Vec::new()).collect();
-        let mut init_inputs: Vec<Vec<Transfer>> = (0..n).map(|_| Vec::new()).collect();
-        let mut outputs: Vec<Vec<Outputs>> = (0..n).map(|_| Vec::new()).collect();
-        for c in &spec.connections {
-            let init_only = spec.var(c.to).causality != crate::model_description::Causality::Input;
-            let list = if init_only { &mut init_inputs[c.to.instance] } else { &mut inputs[c.to.instance] };
-            let (src_native, dst_native) = (spec.var(c.from).native, spec.var(c.to).native);
-            let same = |t: &Transfer| {
-                (t.src, t.src_native, t.dst_native) == (c.from.instance, src_native, dst_native)
-            };
-            let k = match list.iter().position(same) {
-                Some(k) => k,
-                None => {
-                    list.push(Transfer {
-                        src: c.from.instance,
-                        src_native,
-                        dst_native,
-                        src_vrs: Vec::new(),
-                        src_at: Vec::new(),
-                        dst_vrs: Vec::new(),
-                        reals: Vec::new(),
-                        ints: Vec::new(),
-                        strings: Vec::new(),
-                        held: false,
-                        due: false,
-                    });
-                    list.len() - 1
-                }
-            };
-            let t = &mut list[k];
-            let vr = spec.var(c.from).value_reference;
-            if c.base != BaseType::String && !init_only {
-                // The position within the source's group for now; made flat below.
-                t.src_at.push(Outputs::slot(&mut outputs[c.from.instance], spec.var(c.from)));
-            }
-            t.src_vrs.push(vr);
-            t.dst_vrs.push(spec.var(c.to).value_reference);
-            t.reals.push(0.0);
-            t.ints.push(0);
-        }
-
-        let record_at: Vec<Option<(usize, Native, usize)>> = spec
-            .record
-            .iter()
-            .map(|r| {
-                let var = spec.var(*r);
-                (var.native != Native::String)
-                    .then(|| (r.instance, var.native, Outputs::slot(&mut outputs[r.instance], var)))
-            })
-            .collect();
-        // Lay the groups out in the flat arrays, then turn positions within a group into
-        // positions in the arrays.
-        let mut values = Values::default();
-        for o in outputs.iter_mut().flatten() {
-            if o.native.kind() == VarType::Real {
-                o.start = values.reals.len();
-                values.reals.resize(o.start + o.len, f64::NAN);
-            } else {
-                o.start = values.ints.len();
-                values.ints.resize(o.start + o.len, 0);
-            }
-        }
-        let start =
-            |i: usize, native: Native| outputs[i].iter().find(|o| o.native == native).map_or(0, |o| o.start);
-        for t in inputs.iter_mut().flatten() {
-            let s0 = start(t.src, t.src_native);
-            for k in &mut t.src_at {
-                *k += s0;
-            }
-        }
-        let record = record_at
-            .iter()
-            .zip(&spec.record)
-            .map(|(at, r)| match *at {
-                Some((i, native, k)) if native.kind() == VarType::Real => Column::Real(start(i, native) + k),
-                Some((i, native, k)) => Column::Int(start(i, native) + k),
-                None => {
-                    let var = spec.var(*r);
-                    Column::Text(r.instance, var.value_reference)
-                }
-            })
-            .collect::<Vec<_>>();
-        let numeric = |real: bool| -> Vec<(usize, usize)> {
-            (record.iter().enumerate())
-                .filter_map(|(c, col)| match *col {
-                    Column::Real(k) if real => Some((c, k)),
-                    Column::Int(k) if !real => Some((c, k)),
-                    _ => None,
-                })
-                .collect()
-        };
-        let (record_reals, record_ints) = (numeric(true), numeric(false));
+        let instances = instantiate(&spec, opts, &tmp)?;
+        let Wiring { inputs, init_inputs, outputs, values, record } = Wiring::new(&spec);
+        let (record_reals, record_ints) = (numeric_columns(&record, true), numeric_columns(&record, false));
         let row = vec![f64::NAN; spec.record.len()];
         let time = spec.start;
-        // The Real values the connections carry while stepping, once each: what the adaptive
-        // algorithm's error test compares.
-        let mut coupled: Vec<(usize, String)> = Vec::new();
-        let stepping = |c: &&ConnectionSpec| {
-            c.base == BaseType::Real && spec.var(c.to).causality == crate::model_description::Causality::Input
-        };
-        for c in spec.connections.iter().filter(stepping) {
-            let from = spec.var(c.from);
-            let Some(g) = outputs[c.from.instance].iter().find(|o| o.native == from.native) else {
-                continue;
-            };
-            let Some(at) = g.vrs.iter().position(|&v| v == from.value_reference) else { continue };
-            let k = g.start + g.at[at] + from.offset();
-            if !coupled.iter().any(|(j, _)| *j == k) {
-                coupled.push((k, spec.full_name(c.from)));
-            }
-        }
-        for (name, ..) in &spec.adaptive.tolerances {
-            if !coupled.iter().any(|(_, n)| n == name) {
-                let known: Vec<&str> = coupled.iter().map(|(_, n)| n.as_str()).collect();
-                return Err(Error::Usage(format!(
-                    "experiment.adaptive.tolerances names `{name}`, which is not a connected Real output (those are: {})",
-                    known.join(", ")
-                )));
-            }
-        }
+        let coupled = coupled_reals(&spec, &outputs)?;
         let algorithm =
             crate::algorithm::build(spec.algorithm, &spec.order, &spec.adaptive, spec.start, spec.step);
         Ok(System {
@@ -804,6 +653,210 @@ impl System {
     }
 }
 
+/// Loads every FMU of `spec` and instantiates each instance, in `spec`'s order. Instances of
+/// one FMU share its library, unless the FMU may be instantiated only once per process: then
+/// each gets a copy of its own.
+fn instantiate(spec: &SystemSpec, opts: &RunOptions, tmp: &Arc<TempDir>) -> Result<Vec<Instance>> {
+    let mut loaded: HashMap<PathBuf, Arc<Fmu>> = HashMap::new();
+    let mut instances = Vec::with_capacity(spec.instances.len());
+    for (i, is) in spec.instances.iter().enumerate() {
+        let once =
+            is.md.co_simulation.as_ref().is_some_and(|cs| cs.can_be_instantiated_only_once_per_process);
+        let kept = opts.kept.as_deref().filter(|_| !once);
+        let shared = if once { None } else { loaded.get(&is.path).cloned() };
+        let fmu = match shared.or_else(|| kept.and_then(|k| k.get(&is.path))) {
+            Some(f) => f,
+            None => load_fmu(i, is, kept, tmp, opts)?,
+        };
+        if !once {
+            loaded.insert(is.path.clone(), fmu.clone());
+        }
+        instances.push(Instance::new(&fmu, &is.name, InstanceOptions { logging_on: opts.logging_on })?);
+    }
+    Ok(instances)
+}
+
+/// Unpacks and loads the FMU of instance `i` into a folder of its own (the kept FMUs', else one
+/// in `tmp`), refusing an FMU that is no longer the one the study was checked with.
+fn load_fmu(
+    i: usize,
+    is: &InstanceSpec,
+    kept: Option<&KeptFmus>,
+    tmp: &Arc<TempDir>,
+    opts: &RunOptions,
+) -> Result<Arc<Fmu>> {
+    let (dir, guard) = match kept {
+        Some(k) => k.place(&is.name)?,
+        None => (tmp.path().join(format!("{i}-{}", is.name)), tmp.clone()),
+    };
+    let f = Fmu::load_into(&is.path, &dir, Some(guard), &opts.limits, opts.unpacked.as_deref())?;
+    if f.md.guid != is.md.guid {
+        return Err(Error::ModelDescription {
+            path: is.path.clone(),
+            line: None,
+            message: format!(
+                "the FMU changed while the study was checked (guid {} became {})",
+                is.md.guid, f.md.guid
+            ),
+        });
+    }
+    if let Some(k) = kept {
+        k.keep(&is.path, &f);
+    }
+    Ok(f)
+}
+
+/// Where a system's values go: the transfers into each instance, the output groups read after
+/// each step, laid out in [`Values`], and the recorded columns.
+struct Wiring {
+    inputs: Vec<Vec<Transfer>>,
+    init_inputs: Vec<Vec<Transfer>>,
+    outputs: Vec<Vec<Outputs>>,
+    values: Values,
+    record: Vec<Column>,
+}
+
+impl Wiring {
+    fn new(spec: &SystemSpec) -> Wiring {
+        let mut w = Wiring::connections(spec);
+        let record_at: Vec<Option<(usize, Native, usize)>> = spec
+            .record
+            .iter()
+            .map(|r| {
+                let var = spec.var(*r);
+                (var.native != Native::String)
+                    .then(|| (r.instance, var.native, Outputs::slot(&mut w.outputs[r.instance], var)))
+            })
+            .collect();
+        w.lay_out();
+        let start = |i: usize, native: Native| Outputs::start_of(&w.outputs[i], native);
+        w.record = record_at
+            .iter()
+            .zip(&spec.record)
+            .map(|(at, r)| match *at {
+                Some((i, native, k)) if native.kind() == VarType::Real => Column::Real(start(i, native) + k),
+                Some((i, native, k)) => Column::Int(start(i, native) + k),
+                None => {
+                    let var = spec.var(*r);
+                    Column::Text(r.instance, var.value_reference)
+                }
+            })
+            .collect();
+        w
+    }
+
+    /// The connections, per destination instance and grouped per (source, type) in file
+    /// order: those into inputs, and those into parameters (initialization only); and the
+    /// output groups they read, with positions within a group until [`Wiring::lay_out`].
+    fn connections(spec: &SystemSpec) -> Wiring {
+        let n = spec.instances.len();
+        let mut inputs: Vec<Vec<Transfer>> = (0..n).map(|_| Vec::new()).collect();
+        let mut init_inputs: Vec<Vec<Transfer>> = (0..n).map(|_| Vec::new()).collect();
+        let mut outputs: Vec<Vec<Outputs>> = (0..n).map(|_| Vec::new()).collect();
+        for c in &spec.connections {
+            let init_only = spec.var(c.to).causality != crate::model_description::Causality::Input;
+            let list = if init_only { &mut init_inputs[c.to.instance] } else { &mut inputs[c.to.instance] };
+            let (src_native, dst_native) = (spec.var(c.from).native, spec.var(c.to).native);
+            let same = |t: &Transfer| {
+                (t.src, t.src_native, t.dst_native) == (c.from.instance, src_native, dst_native)
+            };
+            let k = match list.iter().position(same) {
+                Some(k) => k,
+                None => {
+                    list.push(Transfer {
+                        src: c.from.instance,
+                        src_native,
+                        dst_native,
+                        src_vrs: Vec::new(),
+                        src_at: Vec::new(),
+                        dst_vrs: Vec::new(),
+                        reals: Vec::new(),
+                        ints: Vec::new(),
+                        strings: Vec::new(),
+                        held: false,
+                        due: false,
+                    });
+                    list.len() - 1
+                }
+            };
+            let t = &mut list[k];
+            let vr = spec.var(c.from).value_reference;
+            if c.base != BaseType::String && !init_only {
+                // The position within the source's group for now; made flat by `lay_out`.
+                t.src_at.push(Outputs::slot(&mut outputs[c.from.instance], spec.var(c.from)));
+            }
+            t.src_vrs.push(vr);
+            t.dst_vrs.push(spec.var(c.to).value_reference);
+            t.reals.push(0.0);
+            t.ints.push(0);
+        }
+        Wiring { inputs, init_inputs, outputs, values: Values::default(), record: Vec::new() }
+    }
+
+    /// Lays the output groups out in the flat arrays of [`Values`], then turns the
+    /// transfers' positions within a group into positions in the arrays.
+    fn lay_out(&mut self) {
+        let values = &mut self.values;
+        for o in self.outputs.iter_mut().flatten() {
+            if o.native.kind() == VarType::Real {
+                o.start = values.reals.len();
+                values.reals.resize(o.start + o.len, f64::NAN);
+            } else {
+                o.start = values.ints.len();
+                values.ints.resize(o.start + o.len, 0);
+            }
+        }
+        for t in self.inputs.iter_mut().flatten() {
+            let s0 = Outputs::start_of(&self.outputs[t.src], t.src_native);
+            for k in &mut t.src_at {
+                *k += s0;
+            }
+        }
+    }
+}
+
+/// `record`'s Real (`real`) or integer columns as (column, index into [`Values`]).
+fn numeric_columns(record: &[Column], real: bool) -> Vec<(usize, usize)> {
+    (record.iter().enumerate())
+        .filter_map(|(c, col)| match *col {
+            Column::Real(k) if real => Some((c, k)),
+            Column::Int(k) if !real => Some((c, k)),
+            _ => None,
+        })
+        .collect()
+}
+
+/// The Real values the connections carry while stepping, once each, as (index into
+/// `values.reals`, source's name): what the adaptive algorithm's error test compares. Each
+/// `experiment.adaptive.tolerances` entry must name one of them.
+fn coupled_reals(spec: &SystemSpec, outputs: &[Vec<Outputs>]) -> Result<Vec<(usize, String)>> {
+    let mut coupled: Vec<(usize, String)> = Vec::new();
+    let stepping = |c: &&ConnectionSpec| {
+        c.base == BaseType::Real && spec.var(c.to).causality == crate::model_description::Causality::Input
+    };
+    for c in spec.connections.iter().filter(stepping) {
+        let from = spec.var(c.from);
+        let Some(g) = outputs[c.from.instance].iter().find(|o| o.native == from.native) else {
+            continue;
+        };
+        let Some(at) = g.vrs.iter().position(|&v| v == from.value_reference) else { continue };
+        let k = g.start + g.at[at] + from.offset();
+        if !coupled.iter().any(|(j, _)| *j == k) {
+            coupled.push((k, spec.full_name(c.from)));
+        }
+    }
+    for (name, ..) in &spec.adaptive.tolerances {
+        if !coupled.iter().any(|(_, n)| n == name) {
+            let known: Vec<&str> = coupled.iter().map(|(_, n)| n.as_str()).collect();
+            return Err(Error::Usage(format!(
+                "experiment.adaptive.tolerances names `{name}`, which is not a connected Real output (those are: {})",
+                known.join(", ")
+            )));
+        }
+    }
+    Ok(coupled)
+}
+
 /// The adaptive algorithm rolls steps back through FMU states and changes the step: every FMU
 /// must say it can do both (FMI 2.0 `canGetAndSetFMUstate`, FMI 3.0 `canGetAndSetFMUState`).
 fn refuse_without_rollback(spec: &SystemSpec) -> Result<()> {
@@ -1046,100 +1099,24 @@ pub(crate) fn simulate_observed(
     if let Some(o) = observer.as_mut() {
         o.columns(&columns);
     }
-    let mut rec = match csv {
+    let rec = match csv {
         Some(p) => Some(Recorder::create(p, &columns)?.with_text_columns(sys.text_columns())),
         None => None,
     };
-    let every = spec.record_every.max(1);
-    let (n_full, last_partial) = spec.steps();
-    let last_partial = last_partial.is_some();
-    if let Some(o) = observer.as_mut() {
-        o.expect_rows(usize::try_from(n_full + 1 + u64::from(last_partial)).unwrap_or(usize::MAX));
-    }
-    let mut steps = 0u64;
-    let mut last_row_time = spec.start;
-    let mut have_row = false;
-
-    let mut run = |sys: &mut System, rec: &mut Option<Recorder>| -> Result<RunStatus> {
-        sys.initialize()?;
-        let row = sys.sample()?;
-        if let Some(o) = observer.as_mut() {
-            o.row(spec.start, row);
-        }
-        if let Some(r) = rec.as_mut() {
-            sys.record(r, spec.start)?;
-        }
-        have_row = true;
-        let total = n_full + last_partial as u64;
-        for k in 1..=total {
-            // Communication points are start + k step, not a running sum, so they do not
-            // drift; the step is the difference of two points, so an FMU that computes t + h
-            // lands on the point exactly (as fmpy does it).
-            let t_next = if k <= n_full { spec.start + k as f64 * spec.step } else { spec.stop };
-            if opts.cancel.as_ref().is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed)) {
-                return Ok(RunStatus::Interrupted);
-            }
-            let t0 = sys.time();
-            match sys.advance(t_next)? {
-                SystemStep::Done => {}
-                SystemStep::Terminated { instance, time } => {
-                    // The run ends at the FMU's last successful time (as fmpy ends it).
-                    if time > t0 {
-                        sys.time = time;
-                        steps = k;
-                    }
-                    return Ok(RunStatus::Terminated { instance });
-                }
-            }
-            sys.time = t_next;
-            steps = k;
-            if let Some(o) = observer.as_mut() {
-                let row = sys.sample()?;
-                o.row(t_next, row);
-            }
-            if k % every == 0 || k == total {
-                let t = sys.time();
-                // Sampled with or without a CSV: the last row is the run's final values.
-                match rec.as_mut() {
-                    Some(r) => sys.record(r, t)?,
-                    // The observer's sample above is this step's row.
-                    None if observer.is_some() => {}
-                    None => drop(sys.sample()?),
-                }
-                last_row_time = t;
-            }
-            if k & 1023 == 0 {
-                progress(sys.time());
-            }
-        }
-        Ok(RunStatus::Completed)
-    };
-
-    let status = match run(&mut sys, &mut rec) {
+    let mut run = Run::new(spec, opts, progress, observer, rec);
+    let status = match run.run_to_stop(&mut sys) {
         Ok(s) => s,
         Err(e @ Error::Fmu(_)) => RunStatus::Failed(e),
         Err(e) => return Err(e),
     };
-    // A clean early end records the state it ended in, at the time it ended, if that row is
-    // not written yet.
-    if matches!(status, RunStatus::Terminated { .. }) && sys.time() != last_row_time {
-        let t = sys.time();
-        // An FMU that cannot be read after it ended leaves the rows before (not an error).
-        if let Ok(row) = sys.sample() {
-            if let Some(o) = observer.as_mut() {
-                o.row(t, row);
-            }
-            if let Some(r) = rec.as_mut() {
-                if let Ok(texts) = sys.sample_texts() {
-                    r.row(t, sys.sample()?, &texts)?;
-                }
-            }
-        }
+    if matches!(status, RunStatus::Terminated { .. }) {
+        run.record_end(&mut sys)?;
     }
     let end_time = sys.time();
     if status.is_ok() {
         sys.terminate();
     }
+    let Run { rec, steps, have_row, progress, .. } = run;
     let rows = match rec {
         Some(r) => r.finish()?,
         None => 0,
@@ -1158,4 +1135,136 @@ pub(crate) fn simulate_observed(
         columns,
         coupling,
     })
+}
+
+/// A run from its start to its stop time: where its rows go (the CSV, every `record.every`
+/// steps, and the observer, every step) and how far it got.
+struct Run<'a, 'o> {
+    spec: &'a SystemSpec,
+    opts: &'a RunOptions,
+    progress: &'a mut dyn FnMut(f64),
+    observer: Option<&'o mut dyn RowObserver>,
+    rec: Option<Recorder>,
+    /// Full steps, then whether a shorter last one reaches the stop time.
+    n_full: u64,
+    last_partial: bool,
+    /// Communication steps done.
+    steps: u64,
+    last_row_time: f64,
+    /// Whether the start was sampled: then the last row is the run's final values.
+    have_row: bool,
+}
+
+impl<'a, 'o> Run<'a, 'o> {
+    fn new(
+        spec: &'a SystemSpec,
+        opts: &'a RunOptions,
+        progress: &'a mut dyn FnMut(f64),
+        mut observer: Option<&'o mut dyn RowObserver>,
+        rec: Option<Recorder>,
+    ) -> Run<'a, 'o> {
+        let (n_full, last_partial) = spec.steps();
+        let last_partial = last_partial.is_some();
+        if let Some(o) = observer.as_mut() {
+            o.expect_rows(usize::try_from(n_full + 1 + u64::from(last_partial)).unwrap_or(usize::MAX));
+        }
+        Run {
+            spec,
+            opts,
+            progress,
+            observer,
+            rec,
+            n_full,
+            last_partial,
+            steps: 0,
+            last_row_time: spec.start,
+            have_row: false,
+        }
+    }
+
+    /// Initializes `sys`, records its start, and steps it to the stop time, unless an FMU ends
+    /// the run first or it is cancelled.
+    fn run_to_stop(&mut self, sys: &mut System) -> Result<RunStatus> {
+        let spec = self.spec;
+        sys.initialize()?;
+        let row = sys.sample()?;
+        if let Some(o) = self.observer.as_mut() {
+            o.row(spec.start, row);
+        }
+        if let Some(r) = self.rec.as_mut() {
+            sys.record(r, spec.start)?;
+        }
+        self.have_row = true;
+        let total = self.n_full + self.last_partial as u64;
+        for k in 1..=total {
+            // Communication points are start + k step, not a running sum, so they do not
+            // drift; the step is the difference of two points, so an FMU that computes t + h
+            // lands on the point exactly (as fmpy does it).
+            let t_next = if k <= self.n_full { spec.start + k as f64 * spec.step } else { spec.stop };
+            if self.opts.cancel.as_ref().is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed)) {
+                return Ok(RunStatus::Interrupted);
+            }
+            let t0 = sys.time();
+            match sys.advance(t_next)? {
+                SystemStep::Done => {}
+                SystemStep::Terminated { instance, time } => {
+                    // The run ends at the FMU's last successful time (as fmpy ends it).
+                    if time > t0 {
+                        sys.time = time;
+                        self.steps = k;
+                    }
+                    return Ok(RunStatus::Terminated { instance });
+                }
+            }
+            sys.time = t_next;
+            self.steps = k;
+            self.pass_row(sys, k == total)?;
+            if k & 1023 == 0 {
+                (self.progress)(sys.time());
+            }
+        }
+        Ok(RunStatus::Completed)
+    }
+
+    /// After step `self.steps`: the row to the observer, and to the CSV every `record.every`
+    /// steps and at the `last`.
+    fn pass_row(&mut self, sys: &mut System, last: bool) -> Result<()> {
+        let t = sys.time();
+        if let Some(o) = self.observer.as_mut() {
+            let row = sys.sample()?;
+            o.row(t, row);
+        }
+        if self.steps.is_multiple_of(self.spec.record_every.max(1)) || last {
+            // Sampled with or without a CSV: the last row is the run's final values.
+            match self.rec.as_mut() {
+                Some(r) => sys.record(r, t)?,
+                // The observer's sample above is this step's row.
+                None if self.observer.is_some() => {}
+                None => drop(sys.sample()?),
+            }
+            self.last_row_time = t;
+        }
+        Ok(())
+    }
+
+    /// A clean early end records the state it ended in, at the time it ended, if that row is
+    /// not written yet.
+    fn record_end(&mut self, sys: &mut System) -> Result<()> {
+        if sys.time() == self.last_row_time {
+            return Ok(());
+        }
+        let t = sys.time();
+        // An FMU that cannot be read after it ended leaves the rows before (not an error).
+        if let Ok(row) = sys.sample() {
+            if let Some(o) = self.observer.as_mut() {
+                o.row(t, row);
+            }
+            if let Some(r) = self.rec.as_mut() {
+                if let Ok(texts) = sys.sample_texts() {
+                    r.row(t, sys.sample()?, &texts)?;
+                }
+            }
+        }
+        Ok(())
+    }
 }
