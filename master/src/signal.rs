@@ -169,38 +169,6 @@ impl Signal {
     /// `pulse`, `table` or `csv`; `dir` anchors a relative CSV path.
     pub(crate) fn from_toml(v: &toml::Value, dir: &Path) -> Result<Signal, String> {
         use toml::Value as T;
-        let num = |t: &toml::Table, k: &str| -> Result<Option<f64>, String> {
-            match t.get(k) {
-                None => Ok(None),
-                Some(T::Float(x)) if x.is_finite() => Ok(Some(*x)),
-                Some(T::Integer(x)) => Ok(Some(*x as f64)),
-                Some(T::Boolean(b)) => Ok(Some(*b as i32 as f64)),
-                Some(o) => Err(format!("`{k}` must be a finite number, not {o}")),
-            }
-        };
-        let check_keys = |t: &toml::Table, allowed: &[&str]| -> Result<(), String> {
-            for k in t.keys() {
-                if !allowed.contains(&k.as_str()) {
-                    return Err(format!("unknown key `{k}` (allowed: {})", allowed.join(", ")));
-                }
-            }
-            Ok(())
-        };
-        let interpolation = |t: &toml::Table| match t.get("interpolation").map(|v| v.as_str()) {
-            None => Ok(true),
-            Some(Some("linear")) => Ok(true),
-            Some(Some("hold")) => Ok(false),
-            Some(o) => Err(format!("interpolation {o:?}: use \"linear\" or \"hold\"")),
-        };
-        let table = |points: Vec<(f64, f64)>, linear: bool| -> Result<Signal, String> {
-            if points.is_empty() {
-                return Err("the table is empty".into());
-            }
-            if let Some(w) = points.windows(2).find(|w| w[1].0 < w[0].0) {
-                return Err(format!("table times must not decrease ({} after {})", w[1].0, w[0].0));
-            }
-            Ok(Signal::Table { points, linear })
-        };
         match v {
             T::Float(x) if x.is_finite() => Ok(Signal::Constant(*x)),
             T::Integer(x) => Ok(Signal::Constant(*x as f64)),
@@ -208,54 +176,24 @@ impl Signal {
             T::Table(t) if t.contains_key("step") => {
                 check_keys(t, &["step", "before", "after"])?;
                 Ok(Signal::Step {
-                    time: num(t, "step")?.unwrap_or(0.0),
-                    before: num(t, "before")?.unwrap_or(0.0),
-                    after: num(t, "after")?.ok_or("a step needs `after`")?,
+                    time: number(t, "step")?.unwrap_or(0.0),
+                    before: number(t, "before")?.unwrap_or(0.0),
+                    after: number(t, "after")?.ok_or("a step needs `after`")?,
                 })
             }
             T::Table(t) if t.contains_key("ramp") => {
                 check_keys(t, &["ramp", "slope", "offset", "until"])?;
                 Ok(Signal::Ramp {
-                    start: num(t, "ramp")?.unwrap_or(0.0),
-                    slope: num(t, "slope")?.ok_or("a ramp needs `slope`")?,
-                    offset: num(t, "offset")?.unwrap_or(0.0),
-                    stop: num(t, "until")?,
+                    start: number(t, "ramp")?.unwrap_or(0.0),
+                    slope: number(t, "slope")?.ok_or("a ramp needs `slope`")?,
+                    offset: number(t, "offset")?.unwrap_or(0.0),
+                    stop: number(t, "until")?,
                 })
             }
-            T::Table(t) if t.contains_key("pulse") => {
-                check_keys(t, &["pulse", "width", "amplitude", "offset", "period"])?;
-                let width = num(t, "width")?.ok_or("a pulse needs `width`")?;
-                let period = num(t, "period")?;
-                if width <= 0.0 {
-                    return Err(format!("a pulse's width must be positive, not {width}"));
-                }
-                if let Some(p) = period.filter(|p| *p < width) {
-                    return Err(format!("a pulse's period ({p}) must be at least its width ({width})"));
-                }
-                Ok(Signal::Pulse {
-                    start: num(t, "pulse")?.unwrap_or(0.0),
-                    width,
-                    amplitude: num(t, "amplitude")?.ok_or("a pulse needs `amplitude`")?,
-                    offset: num(t, "offset")?.unwrap_or(0.0),
-                    period,
-                })
-            }
+            T::Table(t) if t.contains_key("pulse") => pulse_from_toml(t),
             T::Table(t) if t.contains_key("table") => {
                 check_keys(t, &["table", "interpolation"])?;
-                let rows = t["table"].as_array().ok_or("`table` must be a list of [time, value]")?;
-                let mut points = Vec::with_capacity(rows.len());
-                for r in rows {
-                    let pair = r.as_array().filter(|p| p.len() == 2).ok_or("each table row is [time, value]")?;
-                    let f = |x: &T| {
-                        x.as_float()
-                            .filter(|x| x.is_finite())
-                            .or_else(|| x.as_integer().map(|i| i as f64))
-                            .or_else(|| x.as_bool().map(|b| b as i32 as f64))
-                            .ok_or("table entries must be finite numbers")
-                    };
-                    points.push((f(&pair[0])?, f(&pair[1])?));
-                }
-                table(points, interpolation(t)?)
+                checked_table(table_rows(&t["table"])?, interpolation(t)?)
             }
             T::Table(t) if t.contains_key("csv") => {
                 check_keys(t, &["csv", "column", "interpolation"])?;
@@ -264,13 +202,96 @@ impl Signal {
                     None => None,
                     Some(c) => Some(c.as_str().ok_or("`column` must be a column name")?),
                 };
-                table(read_csv(&dir.join(file), column)?, interpolation(t)?)
+                checked_table(read_csv(&dir.join(file), column)?, interpolation(t)?)
             }
             other => Err(format!(
                 "an input signal is a number, a boolean, or a table with `step`, `ramp`, `pulse`, `table` or `csv`, not {other}"
             )),
         }
     }
+}
+
+/// Key `k` of a signal's table as a number (a boolean is 0 or 1), if present.
+fn number(t: &toml::Table, k: &str) -> Result<Option<f64>, String> {
+    use toml::Value as T;
+    match t.get(k) {
+        None => Ok(None),
+        Some(T::Float(x)) if x.is_finite() => Ok(Some(*x)),
+        Some(T::Integer(x)) => Ok(Some(*x as f64)),
+        Some(T::Boolean(b)) => Ok(Some(*b as i32 as f64)),
+        Some(o) => Err(format!("`{k}` must be a finite number, not {o}")),
+    }
+}
+
+/// Refuses a key of `t` that is not `allowed` (a misspelt key would silently take a default).
+fn check_keys(t: &toml::Table, allowed: &[&str]) -> Result<(), String> {
+    for k in t.keys() {
+        if !allowed.contains(&k.as_str()) {
+            return Err(format!("unknown key `{k}` (allowed: {})", allowed.join(", ")));
+        }
+    }
+    Ok(())
+}
+
+/// A table's `interpolation`: whether it is linear (the default) rather than `hold`.
+fn interpolation(t: &toml::Table) -> Result<bool, String> {
+    match t.get("interpolation").map(|v| v.as_str()) {
+        None => Ok(true),
+        Some(Some("linear")) => Ok(true),
+        Some(Some("hold")) => Ok(false),
+        Some(o) => Err(format!("interpolation {o:?}: use \"linear\" or \"hold\"")),
+    }
+}
+
+/// A table signal, whose points must be some and in time order.
+fn checked_table(points: Vec<(f64, f64)>, linear: bool) -> Result<Signal, String> {
+    if points.is_empty() {
+        return Err("the table is empty".into());
+    }
+    if let Some(w) = points.windows(2).find(|w| w[1].0 < w[0].0) {
+        return Err(format!("table times must not decrease ({} after {})", w[1].0, w[0].0));
+    }
+    Ok(Signal::Table { points, linear })
+}
+
+/// `{ pulse = START, width, amplitude, offset, period }`: a width above 0 and a period, if
+/// any, of at least the width.
+fn pulse_from_toml(t: &toml::Table) -> Result<Signal, String> {
+    check_keys(t, &["pulse", "width", "amplitude", "offset", "period"])?;
+    let width = number(t, "width")?.ok_or("a pulse needs `width`")?;
+    let period = number(t, "period")?;
+    if width <= 0.0 {
+        return Err(format!("a pulse's width must be positive, not {width}"));
+    }
+    if let Some(p) = period.filter(|p| *p < width) {
+        return Err(format!("a pulse's period ({p}) must be at least its width ({width})"));
+    }
+    Ok(Signal::Pulse {
+        start: number(t, "pulse")?.unwrap_or(0.0),
+        width,
+        amplitude: number(t, "amplitude")?.ok_or("a pulse needs `amplitude`")?,
+        offset: number(t, "offset")?.unwrap_or(0.0),
+        period,
+    })
+}
+
+/// `table = [[time, value], ...]`: the points, as written.
+fn table_rows(rows: &toml::Value) -> Result<Vec<(f64, f64)>, String> {
+    use toml::Value as T;
+    let rows = rows.as_array().ok_or("`table` must be a list of [time, value]")?;
+    let mut points = Vec::with_capacity(rows.len());
+    for r in rows {
+        let pair = r.as_array().filter(|p| p.len() == 2).ok_or("each table row is [time, value]")?;
+        let f = |x: &T| {
+            x.as_float()
+                .filter(|x| x.is_finite())
+                .or_else(|| x.as_integer().map(|i| i as f64))
+                .or_else(|| x.as_bool().map(|b| b as i32 as f64))
+                .ok_or("table entries must be finite numbers")
+        };
+        points.push((f(&pair[0])?, f(&pair[1])?));
+    }
+    Ok(points)
 }
 
 /// `t` is at or past `edge`, up to the rounding of communication points (`0.2 + 0.1` is past
