@@ -601,6 +601,196 @@ fn insertion(table: &Table, layout: &Layout, setup: &Setup, opts: &Options) -> I
     }
 }
 
+/// The last finite value of the rotor's `name`: the plant's exact accounts, where recorded
+/// (maxima over its dense output, contact times from located onsets and releases, whatever the
+/// communication step and decimation).
+fn last_account(table: &Table, layout: &Layout, name: &str) -> Option<f64> {
+    table.column(&layout.rotor(name)).and_then(|c| c.iter().rev().find(|v| v.is_finite()).copied())
+}
+
+/// The disc's radius and its contact with the wall.
+struct Wall {
+    /// |(x, y)| at each sample.
+    r: Vec<f64>,
+    max_radius: f64,
+    max_radius_at: f64,
+    /// In contact at each sample, and which signal said so.
+    contact: Vec<bool>,
+    source: &'static str,
+    contact_iv: Vec<[f64; 2]>,
+    wall_contacts: u64,
+    full_rub_onset: Option<f64>,
+    full_rub_at_end: bool,
+}
+
+fn wall(table: &Table, layout: &Layout, (x, y): (&[f64], &[f64]), r0: f64, opts: &Options) -> Wall {
+    let t = table.time();
+    let n = t.len();
+    // As the rotor's own r (sqrt, not hypot).
+    let r: Vec<f64> = x.iter().zip(y).map(|(a, b)| (a * a + b * b).sqrt()).collect();
+    let (k_max, &sampled_max) = r
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| v.is_finite())
+        .fold((0, &0.0), |a, b| if b.1 > a.1 { b } else { a });
+    let max_radius = last_account(table, layout, "r_max").unwrap_or(sampled_max).max(sampled_max);
+    let contact_acc = table.column(&layout.rotor("wall.contact_time"));
+
+    let (contact, source) = wall_contact(table, layout, &r, r0);
+    let contact_iv = on_intervals(t, |k| contact[k]);
+    let wall_impacts = table.column(&layout.rotor("impacts.wall"));
+    let wall_contacts = wall_impacts.and_then(counter_increase).unwrap_or(contact_iv.len() as u64);
+
+    // Time near the wall in each row: with the plant's contact account, its exact contact
+    // time unless the row starts near by radius (a row's flag would count a 55 µs impact as
+    // the whole row); else the sampled flags.
+    let near_dt: Vec<f64> = (0..n)
+        .map(|k| {
+            let by_radius = k > 0 && r[k - 1] >= opts.rub_radius_ratio * r0;
+            match contact_acc {
+                _ if k == 0 => 0.0,
+                _ if by_radius => t[k] - t[k - 1],
+                Some(acc) if (acc[k] - acc[k - 1]).is_finite() => acc[k] - acc[k - 1],
+                Some(_) => 0.0,
+                None if contact[k - 1] => t[k] - t[k - 1],
+                None => 0.0,
+            }
+        })
+        .collect();
+    let travel = table.column(&layout.rotor("whirl.travel"));
+    let (full_rub_onset, full_rub_at_end) = full_rub(t, (x, y, travel), &near_dt, opts);
+    Wall {
+        max_radius_at: t[k_max],
+        r,
+        max_radius,
+        contact,
+        source,
+        contact_iv,
+        wall_contacts,
+        full_rub_onset,
+        full_rub_at_end,
+    }
+}
+
+/// Whirl over the end window and the spin speed against the resonance.
+struct Speed {
+    /// The end window's first sample.
+    i0: usize,
+    whirl: Whirl,
+    max_speed_ratio: Option<f64>,
+    passage: Passage,
+    final_speed: Option<f64>,
+}
+
+fn speed(table: &Table, layout: &Layout, (x, y): (&[f64], &[f64]), wn: f64, opts: &Options) -> Speed {
+    let t = table.time();
+    let n = t.len();
+    let (t_start, t_end) = (t[0], t[n - 1]);
+    let omega = table.column(&layout.rotor("omega"));
+    let w = opts.whirl_window.unwrap_or(opts.whirl_fraction * (t_end - t_start));
+    let i0 = t.iter().position(|&tk| tk >= t_end - w).unwrap_or(0).min(n - 2);
+    Speed {
+        i0,
+        whirl: whirl_between(t, x, y, omega, i0, n - 1),
+        max_speed_ratio: omega
+            .map(|w| w.iter().filter(|v| v.is_finite()).fold(f64::MIN, |a, &b| a.max(b)) / wn),
+        passage: passage(t, omega, wn, opts, i0),
+        final_speed: omega.and_then(|w| w.iter().rev().find(|v| v.is_finite()).copied()),
+    }
+}
+
+/// The loads on the pins and the steps their actuators lost.
+struct PinLoads {
+    pin_impacts: Option<u64>,
+    pin_impacts_per_pin: Vec<u64>,
+    pin_force_max: Vec<f64>,
+    pin_force_peak: Option<f64>,
+    lost_steps: Option<u64>,
+}
+
+fn pin_loads(table: &Table, layout: &Layout, setup: &Setup) -> PinLoads {
+    let t = table.time();
+    let np = setup.pin_count();
+    let forces: Vec<&[f64]> = (1..=np).filter_map(|i| table.column(&layout.pin_force(i))).collect();
+    let pin_impacts_per_pin: Vec<u64> =
+        forces.iter().map(|f| on_intervals(t, |k| f[k] > 0.0).len() as u64).collect();
+    let lost: Vec<f64> = (1..=setup.pin_count())
+        .filter_map(|i| table.column(&layout.pins(&format!("pin[{i}].lost_steps")))?.last().copied())
+        .collect();
+    let lost_steps = (!lost.is_empty()).then(|| lost.iter().map(|v| v.max(0.0) as u64).sum());
+    let pin_force_max: Vec<f64> =
+        forces.iter().map(|f| f.iter().filter(|v| v.is_finite()).fold(0.0, |a: f64, &b| a.max(b))).collect();
+    let pin_force_peak = last_account(table, layout, "pin.force_max")
+        .or_else(|| pin_force_max.iter().copied().reduce(f64::max));
+    PinLoads {
+        pin_impacts: table.column(&layout.rotor("impacts.pins")).and_then(counter_increase),
+        pin_impacts_per_pin,
+        pin_force_max,
+        pin_force_peak,
+        lost_steps,
+    }
+}
+
+/// The wall contact that the pins, once in, failed to prevent.
+struct PinsIn {
+    intervals: Vec<[f64; 2]>,
+    insertion_duration: Option<f64>,
+    /// Wall contact time while the pins are in.
+    wall_while_in: Option<f64>,
+    /// Wall contact time, count and largest radius from the first "pins in" on.
+    wall_after: Option<(f64, u64, f64)>,
+}
+
+fn pins_in(table: &Table, layout: &Layout, ins: &Insertion, wall: &Wall) -> PinsIn {
+    let t = table.time();
+    let n = t.len();
+    let contact_acc = table.column(&layout.rotor("wall.contact_time"));
+    let intervals = on_intervals(t, |k| ins.inserted[k]);
+    let insertion_duration = match (ins.pins_inserted_at.or(ins.pins_full_at), ins.pins_command_at) {
+        (Some(f), Some(c)) => Some(f - c),
+        _ => None,
+    };
+    let t_in = ins.pins_inserted_at.or(ins.pins_full_at).or(if ins.pins_fixed { Some(t[0]) } else { None });
+    // The account's growth over the sample steps ending at the samples where `keep` holds.
+    let accrued = |keep: &dyn Fn(usize) -> bool| {
+        contact_acc.map(|a| (1..n).filter(|&k| keep(k)).map(|k| (a[k] - a[k - 1]).max(0.0)).sum::<f64>())
+    };
+    let wall_after = t_in.map(|t0| {
+        let count = wall.contact_iv.iter().filter(|[a, _]| *a >= t0).count() as u64;
+        let rmax = (0..n).filter(|&k| t[k] >= t0).map(|k| wall.r[k]).fold(0.0, f64::max);
+        let time = accrued(&|k| t[k - 1] >= t0).unwrap_or_else(|| total_after(&wall.contact_iv, t0));
+        (time, count, rmax)
+    });
+    let wall_while_in = t_in.map(|_| {
+        accrued(&|k| ins.inserted[k] && ins.inserted[k - 1])
+            .unwrap_or_else(|| total(&on_intervals(t, |k| wall.contact[k] && ins.inserted[k])))
+    });
+    PinsIn { intervals, insertion_duration, wall_while_in, wall_after }
+}
+
+/// The controller's alarms.
+struct Alarm {
+    first_at: Option<f64>,
+    count: Option<u64>,
+    time: Option<f64>,
+    resonance_first_at: Option<f64>,
+    position_first_at: Option<f64>,
+}
+
+fn alarm(table: &Table, layout: &Layout) -> Alarm {
+    let t = table.time();
+    let iv = table.column(&layout.controller("alarm")).map(|a| on_intervals(t, |k| on(a[k])));
+    let first_on =
+        |name: &str| table.column(&layout.controller(name)).and_then(|c| first_where(t, |k| on(c[k])));
+    Alarm {
+        first_at: iv.as_ref().and_then(|iv| iv.first().map(|i| i[0])),
+        count: iv.as_ref().map(|iv| iv.len() as u64),
+        time: iv.as_ref().map(|iv| total(iv)),
+        resonance_first_at: first_on("alarm.resonance"),
+        position_first_at: first_on("alarm.position"),
+    }
+}
+
 impl Metrics {
     /// Computes every metric; needs `time`, and `x`, `y` of the rotor.
     pub fn compute(table: &Table, layout: &Layout, setup: &Setup, opts: &Options) -> Result<Metrics> {
@@ -609,148 +799,55 @@ impl Metrics {
         if n < 2 {
             return Err(Error::Invalid(format!("{n} rows: a run needs at least two")));
         }
-        let x = table.require(&layout.rotor("x"))?;
-        let y = table.require(&layout.rotor("y"))?;
-        // As the rotor's own r (sqrt, not hypot).
-        let r: Vec<f64> = x.iter().zip(y).map(|(a, b)| (a * a + b * b).sqrt()).collect();
-        let r0 = setup.gap();
-        let (t_start, t_end) = (t[0], t[n - 1]);
-
-        let (k_max, &sampled_max) = r
-            .iter()
-            .enumerate()
-            .filter(|(_, v)| v.is_finite())
-            .fold((0, &0.0), |a, b| if b.1 > a.1 { b } else { a });
-        // The plant's exact accounts, where recorded: maxima over its dense output and contact
-        // times from located onsets and releases, whatever the communication step and decimation.
-        let last = |name: &str| {
-            table.column(&layout.rotor(name)).and_then(|c| c.iter().rev().find(|v| v.is_finite()).copied())
-        };
-        let max_radius = last("r_max").unwrap_or(sampled_max).max(sampled_max);
-        let contact_acc = table.column(&layout.rotor("wall.contact_time"));
-
-        let (contact, source) = wall_contact(table, layout, &r, r0);
-        let contact_iv = on_intervals(t, |k| contact[k]);
-        let wall_impacts = table.column(&layout.rotor("impacts.wall"));
-        let wall_contacts = wall_impacts.and_then(counter_increase).unwrap_or(contact_iv.len() as u64);
-
-        // Time near the wall in each row: with the plant's contact account, its exact contact
-        // time unless the row starts near by radius (a row's flag would count a 55 µs impact as
-        // the whole row); else the sampled flags.
-        let near_dt: Vec<f64> = (0..n)
-            .map(|k| {
-                let by_radius = k > 0 && r[k - 1] >= opts.rub_radius_ratio * r0;
-                match contact_acc {
-                    _ if k == 0 => 0.0,
-                    _ if by_radius => t[k] - t[k - 1],
-                    Some(acc) if (acc[k] - acc[k - 1]).is_finite() => acc[k] - acc[k - 1],
-                    Some(_) => 0.0,
-                    None if contact[k - 1] => t[k] - t[k - 1],
-                    None => 0.0,
-                }
-            })
-            .collect();
-        let travel = table.column(&layout.rotor("whirl.travel"));
-        let (full_rub_onset, full_rub_at_end) = full_rub(t, (x, y, travel), &near_dt, opts);
-
-        // Whirl over the end window.
-        let omega = table.column(&layout.rotor("omega"));
-        let w = opts.whirl_window.unwrap_or(opts.whirl_fraction * (t_end - t_start));
-        let i0 = t.iter().position(|&tk| tk >= t_end - w).unwrap_or(0).min(n - 2);
-        let wh = whirl_between(t, x, y, omega, i0, n - 1);
-
-        // Speed.
-        let wn = setup.omega_n;
-        let max_speed_ratio =
-            omega.map(|w| w.iter().filter(|v| v.is_finite()).fold(f64::MIN, |a, &b| a.max(b)) / wn);
-        let pass = passage(t, omega, wn, opts, i0);
-        let final_speed = omega.and_then(|w| w.iter().rev().find(|v| v.is_finite()).copied());
-
-        // Pins.
-        let np = setup.pin_count();
-        let forces: Vec<&[f64]> = (1..=np).filter_map(|i| table.column(&layout.pin_force(i))).collect();
-        let pin_impacts_per_pin: Vec<u64> =
-            forces.iter().map(|f| on_intervals(t, |k| f[k] > 0.0).len() as u64).collect();
-        let lost: Vec<f64> = (1..=setup.pin_count())
-            .filter_map(|i| table.column(&layout.pins(&format!("pin[{i}].lost_steps")))?.last().copied())
-            .collect();
-        let lost_steps = (!lost.is_empty()).then(|| lost.iter().map(|v| v.max(0.0) as u64).sum());
-        let pin_force_max: Vec<f64> = forces
-            .iter()
-            .map(|f| f.iter().filter(|v| v.is_finite()).fold(0.0, |a: f64, &b| a.max(b)))
-            .collect();
-        let pin_force_peak = last("pin.force_max").or_else(|| pin_force_max.iter().copied().reduce(f64::max));
-        let pin_impacts = table.column(&layout.rotor("impacts.pins")).and_then(counter_increase);
-
+        let xy = (table.require(&layout.rotor("x"))?, table.require(&layout.rotor("y"))?);
+        let (r0, wn) = (setup.gap(), setup.omega_n);
+        let last = |name: &str| last_account(table, layout, name);
+        let wall = wall(table, layout, xy, r0, opts);
+        let sp = speed(table, layout, xy, wn, opts);
+        let loads = pin_loads(table, layout, setup);
         let ins = insertion(table, layout, setup, opts);
-        let pins_in_intervals = on_intervals(t, |k| ins.inserted[k]);
-        let insertion_duration = match (ins.pins_inserted_at.or(ins.pins_full_at), ins.pins_command_at) {
-            (Some(f), Some(c)) => Some(f - c),
-            _ => None,
-        };
-        let t_in =
-            ins.pins_inserted_at.or(ins.pins_full_at).or(if ins.pins_fixed { Some(t_start) } else { None });
-        // The account's growth over the sample steps ending at the samples where `keep` holds.
-        let accrued = |keep: &dyn Fn(usize) -> bool| {
-            contact_acc.map(|a| (1..n).filter(|&k| keep(k)).map(|k| (a[k] - a[k - 1]).max(0.0)).sum::<f64>())
-        };
-        let wall_after = t_in.map(|t0| {
-            let count = contact_iv.iter().filter(|[a, _]| *a >= t0).count() as u64;
-            let rmax = (0..n).filter(|&k| t[k] >= t0).map(|k| r[k]).fold(0.0, f64::max);
-            let time = accrued(&|k| t[k - 1] >= t0).unwrap_or_else(|| total_after(&contact_iv, t0));
-            (time, count, rmax)
-        });
-        let wall_pins_in = t_in.map(|_| {
-            accrued(&|k| ins.inserted[k] && ins.inserted[k - 1])
-                .unwrap_or_else(|| total(&on_intervals(t, |k| contact[k] && ins.inserted[k])))
-        });
+        let pins = pins_in(table, layout, &ins, &wall);
+        let alarm = alarm(table, layout);
         let first_contact = last("wall.first_contact").filter(|t0| *t0 >= 0.0);
-
-        // Alarm.
-        let alarm = table.column(&layout.controller("alarm"));
-        let alarm_iv = alarm.map(|a| on_intervals(t, |k| on(a[k])));
-        let first_on =
-            |name: &str| table.column(&layout.controller(name)).and_then(|c| first_where(t, |k| on(c[k])));
-
         Ok(Metrics {
-            t_start,
-            t_end,
+            t_start: t[0],
+            t_end: t[n - 1],
             samples: n,
             r0,
-            max_radius,
-            max_radius_at: t[k_max],
-            max_radius_ratio: max_radius / r0,
-            wall_contact_time: last("wall.contact_time").unwrap_or_else(|| total(&contact_iv)),
-            wall_contacts,
-            wall_contact_source: source.to_string(),
-            first_wall_contact_at: first_contact.or(contact_iv.first().map(|iv| iv[0])),
-            last_wall_contact_at: (0..n).rev().find(|&k| contact[k]).map(|k| t[k]),
-            full_rub: full_rub_onset.is_some(),
-            full_rub_onset,
-            full_rub_at_end,
-            whirl_from: t[i0],
-            whirl_to: t_end,
-            whirl_rate: wh.rate,
-            spin_rate: wh.spin,
-            whirl_ratio: wh.ratio,
-            backward_whirl: wh.ratio.map(|q| q < 0.0),
+            max_radius: wall.max_radius,
+            max_radius_at: wall.max_radius_at,
+            max_radius_ratio: wall.max_radius / r0,
+            wall_contact_time: last("wall.contact_time").unwrap_or_else(|| total(&wall.contact_iv)),
+            wall_contacts: wall.wall_contacts,
+            wall_contact_source: wall.source.to_string(),
+            first_wall_contact_at: first_contact.or(wall.contact_iv.first().map(|iv| iv[0])),
+            last_wall_contact_at: (0..n).rev().find(|&k| wall.contact[k]).map(|k| t[k]),
+            full_rub: wall.full_rub_onset.is_some(),
+            full_rub_onset: wall.full_rub_onset,
+            full_rub_at_end: wall.full_rub_at_end,
+            whirl_from: t[sp.i0],
+            whirl_to: t[n - 1],
+            whirl_rate: sp.whirl.rate,
+            spin_rate: sp.whirl.spin,
+            whirl_ratio: sp.whirl.ratio,
+            backward_whirl: sp.whirl.ratio.map(|q| q < 0.0),
             rolling_ratio: -setup.r_disc / r0,
             omega_n: wn,
             passage_ratio: opts.passage_ratio,
             capture_ratio: opts.capture_ratio,
-            max_speed_ratio,
-            passage_at: pass.at,
-            reached_resonance: pass.at.is_some(),
-            passed_from: pass.from,
-            passed_resonance: pass.passed,
-            captured: pass.captured,
-            final_speed,
-            final_speed_ratio: final_speed.map(|w| w / wn),
-            pin_impacts,
-            pin_impacts_per_pin,
-            pin_force_max,
-            lost_steps,
-            pin_force_peak,
+            max_speed_ratio: sp.max_speed_ratio,
+            passage_at: sp.passage.at,
+            reached_resonance: sp.passage.at.is_some(),
+            passed_from: sp.passage.from,
+            passed_resonance: sp.passage.passed,
+            captured: sp.passage.captured,
+            final_speed: sp.final_speed,
+            final_speed_ratio: sp.final_speed.map(|w| w / wn),
+            pin_impacts: loads.pin_impacts,
+            pin_impacts_per_pin: loads.pin_impacts_per_pin,
+            pin_force_max: loads.pin_force_max,
+            lost_steps: loads.lost_steps,
+            pin_force_peak: loads.pin_force_peak,
             pin_pressure_max: last("pin.pressure_max"),
             pin_yield_ratio: last("pin.yield_ratio"),
             pins_fixed: ins.pins_fixed,
@@ -758,20 +855,20 @@ impl Metrics {
             pins_command_at: ins.pins_command_at,
             pins_inserted_at: ins.pins_inserted_at,
             pins_full_at: ins.pins_full_at,
-            insertion_duration,
+            insertion_duration: pins.insertion_duration,
             pins_retract_command_at: ins.pins_retract_command_at,
             pins_retracted_at: ins.pins_retracted_at,
-            pins_in_time: total(&pins_in_intervals),
-            wall_contact_time_pins_in: wall_pins_in,
-            pins_in_intervals,
-            wall_contact_time_after_pins_in: wall_after.map(|w| w.0),
-            wall_contacts_after_pins_in: wall_after.map(|w| w.1),
-            max_radius_after_pins_in: wall_after.map(|w| w.2),
-            alarm_first_at: alarm_iv.as_ref().and_then(|iv| iv.first().map(|i| i[0])),
-            alarm_count: alarm_iv.as_ref().map(|iv| iv.len() as u64),
-            alarm_time: alarm_iv.as_ref().map(|iv| total(iv)),
-            alarm_resonance_first_at: first_on("alarm.resonance"),
-            alarm_position_first_at: first_on("alarm.position"),
+            pins_in_time: total(&pins.intervals),
+            wall_contact_time_pins_in: pins.wall_while_in,
+            pins_in_intervals: pins.intervals,
+            wall_contact_time_after_pins_in: pins.wall_after.map(|w| w.0),
+            wall_contacts_after_pins_in: pins.wall_after.map(|w| w.1),
+            max_radius_after_pins_in: pins.wall_after.map(|w| w.2),
+            alarm_first_at: alarm.first_at,
+            alarm_count: alarm.count,
+            alarm_time: alarm.time,
+            alarm_resonance_first_at: alarm.resonance_first_at,
+            alarm_position_first_at: alarm.position_first_at,
         })
     }
 }
