@@ -204,6 +204,13 @@ pub fn orbit(run: &RunData, title: &str, path: &Path) -> Result<()> {
     wrap(path, orbit_inner(run, title, path))
 }
 
+/// The orbit's chart: millimetres on both axes.
+type OrbitChart<'a, 'b> = ChartContext<
+    'a,
+    SVGBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
 fn orbit_inner(run: &RunData, title: &str, path: &Path) -> Res<()> {
     let RunData { table, layout, setup, metrics: m } = *run;
     let t = table.time();
@@ -211,21 +218,49 @@ fn orbit_inner(run: &RunData, title: &str, path: &Path) -> Res<()> {
     let y = table.require(&layout.rotor("y"))?;
     let r0 = mm(setup.gap());
     let prot = drawn_protrusions(table, layout, setup);
-    let has_pins = prot.iter().any(|&l| l > 0.0);
     let rmax = x.iter().zip(y).map(|(a, b)| mm(a.hypot(*b))).filter(|v| v.is_finite()).fold(0.0, f64::max);
     let span = 1.08 * r0.max(rmax);
     let (t0, t1) = (m.t_start, m.t_end.max(m.t_start + 1e-9));
     let ins: Vec<f64> = m.pins_in_intervals.iter().map(|iv| iv[0]).collect();
     // A period still open at the end is not a retraction.
     let outs: Vec<f64> = m.pins_in_intervals.iter().map(|iv| iv[1]).filter(|b| *b < t1 - 1e-9).collect();
+    let keys = orbit_keys(m, r0, &prot, (t0, t1), (&ins, &outs));
 
+    let (w, h) = (800u32, 760u32);
+    let root = root(path, (w, h + legend::height("", &keys, w)))?;
+    let area = root.titled(title, (FONT, 22))?;
+    let (upper, below) = legend::split(&area, "", &keys);
+    let (main, bar) = upper.split_horizontally(w - 110);
+    let mut chart = orbit_axes(&main, span)?;
+    draw_bearing(&mut chart, setup, r0, &prot)?;
+    let tol = span / 1500.0;
+    let pts = thin_path(
+        t,
+        &x.iter().map(|v| mm(*v)).collect::<Vec<_>>(),
+        &y.iter().map(|v| mm(*v)).collect::<Vec<_>>(),
+        tol,
+    );
+    draw_orbit_path(&root, &mut chart, &pts, (t0, t1), (&ins, &outs))?;
+    time_scale(&bar, &chart, (t0, t1), &m.pins_in_intervals, &ins, &outs)?;
+    finish(&root, &below, &chart, "", &keys)
+}
+
+/// The orbit's legend: the bearing and pins, the path, and the pins' going in (`ins`) and out
+/// (`outs`).
+fn orbit_keys(
+    m: &Metrics,
+    r0: f64,
+    prot: &[f64],
+    (t0, t1): (f64, f64),
+    (ins, outs): (&[f64], &[f64]),
+) -> Vec<Key> {
     let lmax = prot.iter().copied().fold(0.0, f64::max);
     let mut keys = vec![Key::new(
         format!("wall contact r0 = {r0:.3} mm"),
         WALL,
         Glyph::Line { width: 2, dashed: false },
     )];
-    if has_pins {
+    if prot.iter().any(|&l| l > 0.0) {
         keys.push(Key::new(
             "free-region boundary r_free(φ)",
             FREE_ORBIT,
@@ -246,14 +281,14 @@ fn orbit_inner(run: &RunData, title: &str, path: &Path) -> Res<()> {
     keys.push(Key::new(format!("end, t = {t1:.2} s"), BLACK, Glyph::Marker(Shape::Cross)));
     if !ins.is_empty() {
         keys.push(Key::new(
-            format!("{} at {}", pins_in_label(m), times_list(&ins)),
+            format!("{} at {}", pins_in_label(m), times_list(ins)),
             BLACK,
             Glyph::Marker(Shape::TriangleUp),
         ));
     }
     if !outs.is_empty() {
         keys.push(Key::new(
-            format!("pins out at {}", times_list(&outs)),
+            format!("pins out at {}", times_list(outs)),
             BLACK,
             Glyph::Marker(Shape::TriangleDown),
         ));
@@ -261,12 +296,11 @@ fn orbit_inner(run: &RunData, title: &str, path: &Path) -> Res<()> {
     if !m.pins_in_intervals.is_empty() {
         keys.push(Key::new("pins in (bar by the time scale)", PINS_IN, Glyph::Swatch));
     }
+    keys
+}
 
-    let (w, h) = (800u32, 760u32);
-    let root = root(path, (w, h + legend::height("", &keys, w)))?;
-    let area = root.titled(title, (FONT, 22))?;
-    let (upper, below) = legend::split(&area, "", &keys);
-    let (main, bar) = upper.split_horizontally(w - 110);
+/// The orbit's axes on `main`, ±`span` mm at least.
+fn orbit_axes<'a, 'b>(main: &'a DrawingArea<SVGBackend<'b>, Shift>, span: f64) -> Res<OrbitChart<'a, 'b>> {
     let (mw, mh) = main.dim_in_pixel();
     let (margin, xlab, ylab) = (15u32, 50u32, 60u32);
     // Equal scales: the same mm per pixel on both axes, the bearing centred.
@@ -276,7 +310,7 @@ fn orbit_inner(run: &RunData, title: &str, path: &Path) -> Res<()> {
     } else {
         (-span..span, -span * ph / pw..span * ph / pw)
     };
-    let mut chart = ChartBuilder::on(&main)
+    let mut chart = ChartBuilder::on(main)
         .margin(margin)
         .x_label_area_size(xlab)
         .y_label_area_size(ylab)
@@ -288,45 +322,52 @@ fn orbit_inner(run: &RunData, title: &str, path: &Path) -> Res<()> {
         .light_line_style(WHITE)
         .label_style((FONT, 14))
         .draw()?;
+    Ok(chart)
+}
 
+/// The wall-contact circle r0 (mm), and with pins the free-region boundary and each pin as a
+/// radial bar of its protrusion `prot`.
+fn draw_bearing(chart: &mut OrbitChart, setup: &Setup, r0: f64, prot: &[f64]) -> Res<()> {
     let circle = |rad: f64| {
         (0..=360).map(move |k| (rad * (k as f64).to_radians().cos(), rad * (k as f64).to_radians().sin()))
     };
     chart.draw_series(LineSeries::new(circle(r0), WALL.stroke_width(2)))?;
-    if has_pins {
-        let free: Vec<(f64, f64)> = (0..=720)
-            .map(|k| {
-                let phi = TAU * k as f64 / 720.0;
-                let rf = mm(models::geometry::free_radius(
-                    phi,
-                    setup.r_disc,
-                    setup.r_bearing,
-                    &setup.pin_angles,
-                    &prot,
-                ));
-                (rf * phi.cos(), rf * phi.sin())
-            })
-            .collect();
-        chart.draw_series(DashedLineSeries::new(free, 6, 4, FREE_ORBIT.stroke_width(2)))?;
-        for (&a, &l) in setup.pin_angles.iter().zip(&prot) {
-            let (s, c) = a.sin_cos();
-            let (ra, rb) = (r0, r0 - mm(l));
-            chart.draw_series(LineSeries::new(
-                vec![(ra * c, ra * s), (rb * c, rb * s)],
-                PIN.stroke_width(6),
-            ))?;
-        }
+    if !prot.iter().any(|&l| l > 0.0) {
+        return Ok(());
     }
+    let free: Vec<(f64, f64)> = (0..=720)
+        .map(|k| {
+            let phi = TAU * k as f64 / 720.0;
+            let rf = mm(models::geometry::free_radius(
+                phi,
+                setup.r_disc,
+                setup.r_bearing,
+                &setup.pin_angles,
+                prot,
+            ));
+            (rf * phi.cos(), rf * phi.sin())
+        })
+        .collect();
+    chart.draw_series(DashedLineSeries::new(free, 6, 4, FREE_ORBIT.stroke_width(2)))?;
+    for (&a, &l) in setup.pin_angles.iter().zip(prot) {
+        let (s, c) = a.sin_cos();
+        let (ra, rb) = (r0, r0 - mm(l));
+        chart.draw_series(LineSeries::new(vec![(ra * c, ra * s), (rb * c, rb * s)], PIN.stroke_width(6)))?;
+    }
+    Ok(())
+}
 
-    let tol = span / 1500.0;
-    let pts = thin_path(
-        t,
-        &x.iter().map(|v| mm(*v)).collect::<Vec<_>>(),
-        &y.iter().map(|v| mm(*v)).collect::<Vec<_>>(),
-        tol,
-    );
-    let cuts: Vec<f64> = ins.iter().chain(&outs).copied().collect();
-    for piece in orbit_pieces(&pts, t0, t1, &cuts) {
+/// The thinned path `pts` (t, x, y in mm) coloured by time over [t0, t1], with triangles where
+/// the pins go in (`ins`) and out (`outs`), a ring at the start and a cross at the end.
+fn draw_orbit_path(
+    root: &DrawingArea<SVGBackend<'_>, Shift>,
+    chart: &mut OrbitChart,
+    pts: &[(f64, f64, f64)],
+    (t0, t1): (f64, f64),
+    (ins, outs): (&[f64], &[f64]),
+) -> Res<()> {
+    let cuts: Vec<f64> = ins.iter().chain(outs).copied().collect();
+    for piece in orbit_pieces(pts, t0, t1, &cuts) {
         let c = time_colour((0.5 * (piece.from + piece.to) - t0) / (t1 - t0));
         chart.draw_series(LineSeries::new(piece.points, c.stroke_width(1)))?;
     }
@@ -334,20 +375,19 @@ fn orbit_inner(run: &RunData, title: &str, path: &Path) -> Res<()> {
     let at = |s: f64| {
         pts.iter().rev().find(|p| p.0 <= s + 1e-12).or(pts.first()).map(|p| chart.backend_coord(&(p.1, p.2)))
     };
-    for (times, shape) in [(&ins, Shape::TriangleUp), (&outs, Shape::TriangleDown)] {
+    for (times, shape) in [(ins, Shape::TriangleUp), (outs, Shape::TriangleDown)] {
         for &s in times.iter() {
             if let Some(p) = at(s) {
-                legend::marker(&root, shape, p, 7, WHITE)?;
-                legend::marker(&root, shape, p, 5, BLACK)?;
+                legend::marker(root, shape, p, 7, WHITE)?;
+                legend::marker(root, shape, p, 5, BLACK)?;
             }
         }
     }
     if let (Some(first), Some(last)) = (pts.first(), pts.last()) {
-        legend::marker(&root, Shape::Ring, chart.backend_coord(&(first.1, first.2)), 5, BLACK)?;
-        legend::marker(&root, Shape::Cross, chart.backend_coord(&(last.1, last.2)), 6, BLACK)?;
+        legend::marker(root, Shape::Ring, chart.backend_coord(&(first.1, first.2)), 5, BLACK)?;
+        legend::marker(root, Shape::Cross, chart.backend_coord(&(last.1, last.2)), 6, BLACK)?;
     }
-    time_scale(&bar, &chart, (t0, t1), &m.pins_in_intervals, &ins, &outs)?;
-    finish(&root, &below, &chart, "", &keys)
+    Ok(())
 }
 
 /// The time scale beside the orbit: the colours from t0 (bottom) to t1 (top) over the plot's
