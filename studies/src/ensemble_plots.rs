@@ -541,28 +541,46 @@ fn labelled(grid: &[String], values: &[String]) -> String {
     grid.iter().zip(values).map(|(g, v)| format!("{g} = {v}")).collect::<Vec<_>>().join(", ")
 }
 
-fn probability_inner(rows: &[&EventRow], grid: &[String], xi: usize, title: &str, path: &Path) -> Res<()> {
-    // The x axis: the grid values as numbers, else one position per value in file order.
-    let mut xs: Vec<&str> = Vec::new();
-    for r in rows {
-        if !xs.contains(&r.grid[xi].as_str()) {
-            xs.push(&r.grid[xi]);
+/// The x axis of a probability plot: the values of grid variable `xi` as numbers, else one
+/// position per value in file order.
+struct GridAxis<'a> {
+    names: Vec<&'a str>,
+    numeric: bool,
+    axis: Axis,
+}
+
+impl<'a> GridAxis<'a> {
+    fn of(rows: &[&'a EventRow], xi: usize) -> GridAxis<'a> {
+        let mut names: Vec<&str> = Vec::new();
+        for r in rows {
+            if !names.contains(&r.grid[xi].as_str()) {
+                names.push(&r.grid[xi]);
+            }
+        }
+        let numeric: Option<Vec<f64>> = names.iter().map(|s| s.parse::<f64>().ok()).collect();
+        let axis = match &numeric {
+            Some(v) => {
+                let (lo, hi) = v.iter().fold((f64::MAX, f64::MIN), |(a, b), x| (a.min(*x), b.max(*x)));
+                Axis::numeric(lo, hi, 0.05)
+            }
+            None => Axis::categorical(names.iter().map(|s| s.to_string()).collect()),
+        };
+        GridAxis { names, numeric: numeric.is_some(), axis }
+    }
+
+    /// Where the value `s` sits on the axis.
+    fn pos(&self, s: &str) -> f64 {
+        if self.numeric {
+            s.parse().unwrap_or(f64::NAN)
+        } else {
+            self.names.iter().position(|n| *n == s).map_or(f64::NAN, |k| k as f64)
         }
     }
-    let numeric: Option<Vec<f64>> = xs.iter().map(|s| s.parse::<f64>().ok()).collect();
-    let axis = match &numeric {
-        Some(v) => {
-            let (lo, hi) = v.iter().fold((f64::MAX, f64::MIN), |(a, b), x| (a.min(*x), b.max(*x)));
-            Axis::numeric(lo, hi, 0.05)
-        }
-        None => Axis::categorical(xs.iter().map(|s| s.to_string()).collect()),
-    };
-    let pos = |s: &str| -> f64 {
-        match numeric {
-            Some(_) => s.parse().unwrap_or(f64::NAN),
-            None => xs.iter().position(|n| *n == s).map_or(f64::NAN, |k| k as f64),
-        }
-    };
+}
+
+fn probability_inner(rows: &[&EventRow], grid: &[String], xi: usize, title: &str, path: &Path) -> Res<()> {
+    let gx = GridAxis::of(rows, xi);
+    let axis = &gx.axis;
     // The other grid variables group the lines.
     let others: Vec<usize> = (0..grid.len()).filter(|&i| i != xi).collect();
     let key = |r: &EventRow| others.iter().map(|&i| r.grid[i].clone()).collect::<Vec<_>>().join(", ");
@@ -577,21 +595,14 @@ fn probability_inner(rows: &[&EventRow], grid: &[String], xi: usize, title: &str
     let n_max = rows.iter().map(|r| r.n).max().unwrap_or(0);
     let n_text = if n_min == n_max { format!("n = {n_min}") } else { format!("n = {n_min}..{n_max}") };
     let nominal = axis.names.is_some();
-    let glyph =
-        |k: usize| if nominal { Glyph::Marker(Shape::of(k)) } else { Glyph::BandMarker(Shape::of(k)) };
-    let keys: Vec<Key> = if others.is_empty() {
-        let what = if nominal { "interval (bar)" } else { "band" };
-        vec![Key::new(format!("P, {} Wilson {what}", percent()), color(0), glyph(0))]
-    } else {
-        groups.iter().enumerate().map(|(k, g)| Key::new(g.clone(), color(k), glyph(k))).collect()
-    };
+    let keys = probability_keys(&groups, others.is_empty(), nominal);
     let heading = if others.is_empty() {
         n_text.clone()
     } else {
         others.iter().map(|&i| grid[i].as_str()).collect::<Vec<_>>().join(", ")
     };
     let frame = Frame {
-        x: &axis,
+        x: axis,
         x_desc: grid[xi].clone(),
         y: &Axis::unit(),
         y_desc: format!("probability ({} Wilson interval, {n_text})", percent()),
@@ -608,39 +619,60 @@ fn probability_inner(rows: &[&EventRow], grid: &[String], xi: usize, title: &str
     } else {
         0.012 * (axis.range.end - axis.range.start)
     };
+    let cap_w = if nominal { 0.04 } else { 0.01 * (axis.range.end - axis.range.start) };
     frame.draw(path, title, |chart, root| {
         let mut marks = Vec::new();
         for (k, g) in groups.iter().enumerate() {
             let c = color(k);
             let shift = (k as f64 - (groups.len() - 1) as f64 / 2.0) * width;
             let mut pts: Vec<(f64, &EventRow)> =
-                rows.iter().filter(|r| key(r) == *g).map(|r| (pos(&r.grid[xi]) + shift, *r)).collect();
+                rows.iter().filter(|r| key(r) == *g).map(|r| (gx.pos(&r.grid[xi]) + shift, *r)).collect();
             pts.retain(|(x, r)| x.is_finite() && r.p.is_finite());
             pts.sort_by(|a, b| a.0.total_cmp(&b.0));
             if nominal || pts.len() == 1 {
-                for (x, r) in &pts {
-                    let bar = c.stroke_width(3);
-                    chart
-                        .draw_series(std::iter::once(PathElement::new(vec![(*x, r.lo), (*x, r.hi)], bar)))?;
-                    let cap_w = if nominal { 0.04 } else { 0.01 * (axis.range.end - axis.range.start) };
-                    for e in [r.lo, r.hi] {
-                        let cap = vec![(*x - cap_w, e), (*x + cap_w, e)];
-                        chart.draw_series(std::iter::once(PathElement::new(cap, c.stroke_width(2))))?;
-                    }
-                }
+                draw_interval_bars(chart, &pts, c, cap_w)?;
             } else {
-                let band: Vec<(f64, f64)> = pts
-                    .iter()
-                    .map(|(x, r)| (*x, r.lo))
-                    .chain(pts.iter().rev().map(|(x, r)| (*x, r.hi)))
-                    .collect();
-                chart.draw_series(std::iter::once(Polygon::new(band, c.mix(0.18).filled())))?;
-                chart.draw_series(LineSeries::new(pts.iter().map(|(x, r)| (*x, r.p)), c.stroke_width(2)))?;
+                draw_interval_band(chart, &pts, c)?;
             }
             marks.extend(pts.iter().map(|(x, r)| (Shape::of(k), chart.backend_coord(&(*x, r.p)), 5, c)));
         }
         draw_marks(root, &marks)
     })
+}
+
+/// The legend of a probability plot: one key per group of lines (`groups`), or one for the
+/// probability and its interval when nothing groups them (`single`).
+fn probability_keys(groups: &[String], single: bool, nominal: bool) -> Vec<Key> {
+    let glyph =
+        |k: usize| if nominal { Glyph::Marker(Shape::of(k)) } else { Glyph::BandMarker(Shape::of(k)) };
+    if single {
+        let what = if nominal { "interval (bar)" } else { "band" };
+        vec![Key::new(format!("P, {} Wilson {what}", percent()), color(0), glyph(0))]
+    } else {
+        groups.iter().enumerate().map(|(k, g)| Key::new(g.clone(), color(k), glyph(k))).collect()
+    }
+}
+
+/// Each point's interval as a vertical bar with caps `cap_w` wide either side.
+fn draw_interval_bars(chart: &mut TickedChart, pts: &[(f64, &EventRow)], c: RGBColor, cap_w: f64) -> Res<()> {
+    for (x, r) in pts {
+        let bar = c.stroke_width(3);
+        chart.draw_series(std::iter::once(PathElement::new(vec![(*x, r.lo), (*x, r.hi)], bar)))?;
+        for e in [r.lo, r.hi] {
+            let cap = vec![(*x - cap_w, e), (*x + cap_w, e)];
+            chart.draw_series(std::iter::once(PathElement::new(cap, c.stroke_width(2))))?;
+        }
+    }
+    Ok(())
+}
+
+/// The points' intervals as a shaded band, their probabilities as a line through it.
+fn draw_interval_band(chart: &mut TickedChart, pts: &[(f64, &EventRow)], c: RGBColor) -> Res<()> {
+    let band: Vec<(f64, f64)> =
+        pts.iter().map(|(x, r)| (*x, r.lo)).chain(pts.iter().rev().map(|(x, r)| (*x, r.hi))).collect();
+    chart.draw_series(std::iter::once(Polygon::new(band, c.mix(0.18).filled())))?;
+    chart.draw_series(LineSeries::new(pts.iter().map(|(x, r)| (*x, r.p)), c.stroke_width(2)))?;
+    Ok(())
 }
 
 /// Every event's probability as a dot with its interval as a bar, one row per event.
@@ -974,40 +1006,9 @@ fn sobol_inner(rows: &[IndexRow], grid: &[String], title: &str, path: &Path) -> 
         }
     }
     let shown = points.len().min(MAX_PANELS);
-    let (s1c, stc) = (color(0), color(1));
-    // One scale for every panel: [0, 1] at least, stretched to the indices themselves and to
-    // the error bars' ends within [-1, 2] (a small ensemble's intervals can be huge); bars
-    // beyond it end in an arrowhead and are listed in the legend.
-    let values = rows.iter().flat_map(|r| [r.s1, r.st]).filter(|v| v.is_finite());
-    let (vlo, vhi) = values.fold((0.0f64, 1.0f64), |(a, b), v| (a.min(v), b.max(v)));
-    let ends =
-        rows.iter().flat_map(|r| [r.s1 - r.s1_conf, r.s1 + r.s1_conf, r.st - r.st_conf, r.st + r.st_conf]);
-    let (elo, ehi) = ends.filter(|v| v.is_finite()).fold((0.0f64, 1.0f64), |(a, b), v| (a.min(v), b.max(v)));
-    let (lo, hi) = (vlo.min(elo.max(-1.0)).max(-5.0), vhi.max(ehi.min(2.0)).min(5.0));
-    let y = Axis::numeric(lo, hi, 0.03);
-    let (ylo, yhi) = (y.range.start, y.range.end);
+    let y = index_scale(rows);
     let x = Axis::categorical(params.clone());
-
-    let mut off_scale: Vec<String> = Vec::new();
-    for g in points.iter().take(shown) {
-        for r in rows.iter().filter(|r| r.grid == *g) {
-            for (name, v, conf) in [("S1", r.s1, r.s1_conf), ("ST", r.st, r.st_conf)] {
-                if v.is_finite() && (v + conf > yhi || v - conf < ylo) {
-                    let at = if shown > 1 { format!(" at {}", g.join(", ")) } else { String::new() };
-                    off_scale.push(format!("{name} {}{at}: {} ± {}", r.parameter, short(v), short(conf)));
-                }
-            }
-        }
-    }
-    let mut keys = vec![
-        Key::new("S1 (first order)", s1c, Glyph::Swatch),
-        Key::new("ST (total)", stc, Glyph::Swatch),
-        Key::new(format!("±conf ({} bootstrap)", percent()), BLACK, Glyph::ErrorBar),
-    ];
-    if !off_scale.is_empty() {
-        keys.push(Key::new("off the scale (arrowheads):", BLACK, Glyph::Note));
-        keys.extend(off_scale.iter().map(|t| Key::new(t.clone(), BLACK, Glyph::Note)));
-    }
+    let keys = sobol_keys(&off_scale(rows, &points[..shown], &y));
     let title = if points.len() > shown {
         format!("{title} (first {shown} of {} grid points)", points.len())
     } else {
@@ -1020,63 +1021,126 @@ fn sobol_inner(rows: &[IndexRow], grid: &[String], title: &str, path: &Path) -> 
     let (plot, below) = legend::split(&area, "", &keys);
     let panels = plot.split_evenly((shown, 1));
     let mut left = 0;
-    let arrow = 0.035 * (yhi - ylo);
     for (panel, g) in panels.iter().zip(&points) {
-        let mut b = ChartBuilder::on(panel);
-        b.margin(12).x_label_area_size(35).y_label_area_size(60);
-        if !grid.is_empty() {
-            b.caption(labelled(grid, g), (FONT, 15));
-        }
-        let mut chart = b.build_cartesian_2d(x.coord(), y.coord())?;
-        chart
-            .configure_mesh()
-            .disable_x_mesh()
-            .y_desc("Sobol' index")
-            .x_label_formatter(&|v| x.label(*v))
-            .y_label_formatter(&|v| y.label(*v))
-            .label_style((FONT, 14))
-            .draw()?;
-        chart.draw_series(std::iter::once(PathElement::new(
-            vec![(x.range.start, 0.0), (x.range.end, 0.0)],
-            BLACK.stroke_width(1),
-        )))?;
-        for r in rows.iter().filter(|r| r.grid == *g) {
-            let Some(i) = params.iter().position(|p| *p == r.parameter) else { continue };
-            for (off, v, conf, c) in [(-0.19, r.s1, r.s1_conf, s1c), (0.19, r.st, r.st_conf, stc)] {
-                if !v.is_finite() {
-                    continue;
-                }
-                let xc = i as f64 + off;
-                chart.draw_series(std::iter::once(Rectangle::new(
-                    [(xc - 0.16, 0.0), (xc + 0.16, v.clamp(ylo, yhi))],
-                    c.filled(),
-                )))?;
-                if !(conf.is_finite() && conf > 0.0) {
-                    continue;
-                }
-                let (a, b) = ((v - conf).max(ylo), (v + conf).min(yhi));
-                let s = BLACK.stroke_width(2);
-                chart.draw_series(std::iter::once(PathElement::new(vec![(xc, a), (xc, b)], s)))?;
-                // A cap where the bar ends, an arrowhead where it runs off the scale.
-                for (e, clipped, dir) in [(a, v - conf < ylo, -1.0), (b, v + conf > yhi, 1.0)] {
-                    let shape = if clipped {
-                        vec![(xc - 0.05, e - dir * arrow), (xc + 0.05, e - dir * arrow), (xc, e)]
-                    } else {
-                        vec![(xc - 0.06, e), (xc + 0.06, e)]
-                    };
-                    if clipped {
-                        chart.draw_series(std::iter::once(Polygon::new(shape, BLACK.filled())))?;
-                    } else {
-                        chart.draw_series(std::iter::once(PathElement::new(shape, s)))?;
-                    }
-                }
-            }
-        }
+        let caption = (!grid.is_empty()).then(|| labelled(grid, g));
+        let chart = sobol_panel(panel, caption, (&x, &y), &params, rows.iter().filter(|r| r.grid == *g))?;
         legend::frame(&root, &chart)?;
         left = legend::left_of(&below, &chart);
     }
     legend::draw(&below, left, "", &keys)?;
     root.present()?;
+    Ok(())
+}
+
+/// One scale for every panel: [0, 1] at least, stretched to the indices themselves and to the
+/// error bars' ends within [-1, 2] (a small ensemble's intervals can be huge); bars beyond it
+/// end in an arrowhead and are listed in the legend.
+fn index_scale(rows: &[IndexRow]) -> Axis {
+    let values = rows.iter().flat_map(|r| [r.s1, r.st]).filter(|v| v.is_finite());
+    let (vlo, vhi) = values.fold((0.0f64, 1.0f64), |(a, b), v| (a.min(v), b.max(v)));
+    let ends =
+        rows.iter().flat_map(|r| [r.s1 - r.s1_conf, r.s1 + r.s1_conf, r.st - r.st_conf, r.st + r.st_conf]);
+    let (elo, ehi) = ends.filter(|v| v.is_finite()).fold((0.0f64, 1.0f64), |(a, b), v| (a.min(v), b.max(v)));
+    let (lo, hi) = (vlo.min(elo.max(-1.0)).max(-5.0), vhi.max(ehi.min(2.0)).min(5.0));
+    Axis::numeric(lo, hi, 0.03)
+}
+
+/// The legend's lines on the error bars of the `shown` grid points that run off the scale `y`.
+fn off_scale(rows: &[IndexRow], shown: &[Vec<String>], y: &Axis) -> Vec<String> {
+    let (ylo, yhi) = (y.range.start, y.range.end);
+    let mut out: Vec<String> = Vec::new();
+    for g in shown {
+        for r in rows.iter().filter(|r| r.grid == *g) {
+            for (name, v, conf) in [("S1", r.s1, r.s1_conf), ("ST", r.st, r.st_conf)] {
+                if v.is_finite() && (v + conf > yhi || v - conf < ylo) {
+                    let at = if shown.len() > 1 { format!(" at {}", g.join(", ")) } else { String::new() };
+                    out.push(format!("{name} {}{at}: {} ± {}", r.parameter, short(v), short(conf)));
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The colours of the S1 and ST bars.
+const S1_FILL: RGBColor = PALETTE[0];
+const ST_FILL: RGBColor = PALETTE[1];
+
+fn sobol_keys(off_scale: &[String]) -> Vec<Key> {
+    let mut keys = vec![
+        Key::new("S1 (first order)", S1_FILL, Glyph::Swatch),
+        Key::new("ST (total)", ST_FILL, Glyph::Swatch),
+        Key::new(format!("±conf ({} bootstrap)", percent()), BLACK, Glyph::ErrorBar),
+    ];
+    if !off_scale.is_empty() {
+        keys.push(Key::new("off the scale (arrowheads):", BLACK, Glyph::Note));
+        keys.extend(off_scale.iter().map(|t| Key::new(t.clone(), BLACK, Glyph::Note)));
+    }
+    keys
+}
+
+/// One grid point's panel: the S1 and ST bars of each of `params` side by side.
+fn sobol_panel<'a, 'b, 'r>(
+    panel: &'a Area<'b>,
+    caption: Option<String>,
+    (x, y): (&Axis, &Axis),
+    params: &[String],
+    rows: impl Iterator<Item = &'r IndexRow>,
+) -> Res<TickedChart<'a, 'b>> {
+    let mut b = ChartBuilder::on(panel);
+    b.margin(12).x_label_area_size(35).y_label_area_size(60);
+    if let Some(c) = caption {
+        b.caption(c, (FONT, 15));
+    }
+    let mut chart = b.build_cartesian_2d(x.coord(), y.coord())?;
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .y_desc("Sobol' index")
+        .x_label_formatter(&|v| x.label(*v))
+        .y_label_formatter(&|v| y.label(*v))
+        .label_style((FONT, 14))
+        .draw()?;
+    chart.draw_series(std::iter::once(PathElement::new(
+        vec![(x.range.start, 0.0), (x.range.end, 0.0)],
+        BLACK.stroke_width(1),
+    )))?;
+    for r in rows {
+        let Some(i) = params.iter().position(|p| *p == r.parameter) else { continue };
+        for (off, v, conf, c) in [(-0.19, r.s1, r.s1_conf, S1_FILL), (0.19, r.st, r.st_conf, ST_FILL)] {
+            index_bar(&mut chart, i as f64 + off, (v, conf), c, y)?;
+        }
+    }
+    Ok(chart)
+}
+
+/// An index `v` as a bar at `xc`, its ±`conf` as an error bar: a cap where the error bar ends,
+/// an arrowhead where it runs off the scale `y`.
+fn index_bar(chart: &mut TickedChart, xc: f64, (v, conf): (f64, f64), c: RGBColor, y: &Axis) -> Res<()> {
+    let (ylo, yhi) = (y.range.start, y.range.end);
+    if !v.is_finite() {
+        return Ok(());
+    }
+    chart.draw_series(std::iter::once(Rectangle::new(
+        [(xc - 0.16, 0.0), (xc + 0.16, v.clamp(ylo, yhi))],
+        c.filled(),
+    )))?;
+    if !(conf.is_finite() && conf > 0.0) {
+        return Ok(());
+    }
+    let arrow = 0.035 * (yhi - ylo);
+    let (a, b) = ((v - conf).max(ylo), (v + conf).min(yhi));
+    let s = BLACK.stroke_width(2);
+    chart.draw_series(std::iter::once(PathElement::new(vec![(xc, a), (xc, b)], s)))?;
+    for (e, clipped, dir) in [(a, v - conf < ylo, -1.0), (b, v + conf > yhi, 1.0)] {
+        if clipped {
+            let head = vec![(xc - 0.05, e - dir * arrow), (xc + 0.05, e - dir * arrow), (xc, e)];
+            chart.draw_series(std::iter::once(Polygon::new(head, BLACK.filled())))?;
+        } else {
+            let cap = vec![(xc - 0.06, e), (xc + 0.06, e)];
+            chart.draw_series(std::iter::once(PathElement::new(cap, s)))?;
+        }
+    }
     Ok(())
 }
 
