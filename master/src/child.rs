@@ -2,13 +2,19 @@
 //! process into the sweep's folder, its progress and its table row printed on stdout for the
 //! parent (`isolate`).
 
-use crate::cli_args::ObserversFor;
 use crate::error::{Error, Result};
+use crate::model_description::ModelDescription;
 use crate::output::{Manifest, STUDY_COPY};
 use crate::study::Study;
-use crate::sweep::{case_files, header, run_case, StudyOptions};
+use crate::sweep::{case_files, header, run_case, Observers, StudyOptions};
 use crate::system::RunOptions;
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// The observers of a case (pinstudy's metrics), made from the study as the child loaded it.
+pub type ObserversFor<'a> =
+    &'a dyn Fn(&Study, &HashMap<String, Arc<ModelDescription>>) -> Result<Option<Arc<dyn Observers>>>;
 
 /// The child's side (`cosim run-case STUDY --index K --out DIR`): runs case `k` into `out_dir`
 /// with the `observers` of the parent's run, and prints its row.

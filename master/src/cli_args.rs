@@ -2,12 +2,10 @@
 //! flags, the hidden `run-case` command of `--isolate` and the exit codes, so that each is
 //! declared, checked and documented once.
 
+use crate::child::ObserversFor;
 use crate::error::{Error, Result};
-use crate::model_description::ModelDescription;
-use crate::study::Study;
-use crate::sweep::{Observers, Shard, StudyOptions};
+use crate::sweep::{Shard, StudyOptions};
 use crate::system::RunOptions;
-use std::collections::HashMap;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -208,10 +206,6 @@ pub struct RunCaseArgs {
     pub fmu_logging: bool,
 }
 
-/// The observers of a case (pinstudy's metrics), made from the study as the child loaded it.
-pub type ObserversFor<'a> =
-    &'a dyn Fn(&Study, &HashMap<String, Arc<ModelDescription>>) -> Result<Option<Arc<dyn Observers>>>;
-
 impl RunCaseArgs {
     /// Runs the case; SIGINT and SIGTERM (the parent's, on its own stop or `--case-timeout`)
     /// stop it at its next step. `observers` must be those of the parent's run, since the row
@@ -251,16 +245,6 @@ impl LogArgs {
         if log::set_logger(logger).is_ok() {
             log::set_max_level(level);
         }
-    }
-}
-
-/// The flags that give a child process (`run-case`) the log level of this one.
-pub(crate) fn log_flags() -> &'static [&'static str] {
-    match log::max_level() {
-        log::LevelFilter::Trace => &["-vv"],
-        log::LevelFilter::Debug | log::LevelFilter::Info => &["-v"],
-        log::LevelFilter::Error => &["-q"],
-        log::LevelFilter::Warn | log::LevelFilter::Off => &[],
     }
 }
 

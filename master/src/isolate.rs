@@ -120,7 +120,7 @@ fn spawn(exe: &Path, study: &Study, k: usize, out_dir: &Path, run: &RunOptions) 
     if run.logging_on {
         // The parent's log level too: an FMU's OK-level messages are `debug` lines, which a
         // child at the default level would drop before they reach the parent.
-        cmd.arg("--fmu-logging").args(crate::cli_args::log_flags());
+        cmd.arg("--fmu-logging").args(log_flags());
     }
     cmd.stdin(Stdio::null())
         .stdout(Stdio::piped())
@@ -214,4 +214,14 @@ fn crashed(status: ExitStatus, stderr: &str) -> RunStatus {
         None => lines().next().map(|l| format!("its last line on stderr was: {l}")).unwrap_or_default(),
     };
     RunStatus::Crashed { signal: status.signal(), code: status.code(), said }
+}
+
+/// The flags that give a child process (`run-case`) the log level of this one.
+fn log_flags() -> &'static [&'static str] {
+    match log::max_level() {
+        log::LevelFilter::Trace => &["-vv"],
+        log::LevelFilter::Debug | log::LevelFilter::Info => &["-v"],
+        log::LevelFilter::Error => &["-q"],
+        log::LevelFilter::Warn | log::LevelFilter::Off => &[],
+    }
 }

@@ -4,8 +4,8 @@
 
 use crate::compare::{Comparison, Pair, Row, Verdict};
 use crate::ensemble_plots::pretty;
-use crate::ensemble_report::{definitions_of, num};
 use crate::io_err;
+use crate::report_text::{definitions_of, num};
 use crate::Result;
 use master::converge::number;
 use master::statistics::Stats;

@@ -9,21 +9,13 @@ use crate::ensemble_plots::{self as ep, DivergenceCurve};
 use crate::metrics::{self, Options};
 use crate::plots::Figure;
 use crate::report::relative_link;
+use crate::report_text::{definitions_of, num};
 use crate::{io_err, Error, Result};
 use master::sweep::StudyOutcome;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 pub use crate::csv_table::Csv;
-
-/// A number as the report shows it: 4 significant digits.
-pub(crate) fn num(s: &str) -> String {
-    match s.parse::<f64>() {
-        Ok(x) if x != 0.0 && (x.abs() < 1e-3 || x.abs() >= 1e5) => format!("{x:.3e}"),
-        Ok(x) => format!("{}", (x * 1e4).round() / 1e4),
-        Err(_) => s.to_string(),
-    }
-}
 
 /// Writes `report.md` for an ensemble that ran into `outcome.out_dir`; returns its path.
 pub fn write(outcome: &StudyOutcome, analysis: &Analysis, study_file: &Path, png: bool) -> Result<PathBuf> {
@@ -92,39 +84,11 @@ fn baseline_section(dir: &Path, baseline: &str, study_file: &Path) -> Result<Str
     Ok(crate::compare_report::section(&c))
 }
 
-/// What a `final:` output is (the master's, not a rotor metric).
-const FINAL_DEFINITION: &str = "`final:<instance>.<variable>`: the recorded variable at the end of the run (the master's last communication point)";
-
 /// "## Definitions": a line per output of `statistics.csv`, in its order, each `metric:` output's
 /// from [`crate::metrics::DEFINITIONS`], one line for all `final:` outputs.
 fn definitions(st: &Csv, opts: &Options) -> String {
     let Some(out) = st.col("output") else { return String::new() };
     definitions_of(st.rows.iter().map(|r| r[out].as_str()), opts)
-}
-
-/// "## Definitions" of these outputs (repeats allowed), in their order: each `metric:` output's
-/// from [`crate::metrics::DEFINITIONS`], one line for all `final:` outputs; empty if neither.
-pub(crate) fn definitions_of<'a>(outputs: impl IntoIterator<Item = &'a str>, opts: &Options) -> String {
-    let mut metrics: Vec<&str> = Vec::new();
-    let mut finals = false;
-    for o in outputs {
-        finals |= o.starts_with("final:");
-        if let Some(m) = o.strip_prefix("metric:") {
-            if !metrics.contains(&m) {
-                metrics.push(m);
-            }
-        }
-    }
-    if metrics.is_empty() && !finals {
-        return String::new();
-    }
-    let rows = metrics.iter().map(|m| (format!("`metric:{m}`"), *m));
-    let mut md = format!("## Definitions\n\n{}", metrics::definitions_table(rows, opts));
-    if finals {
-        let _ = writeln!(md, "\n{FINAL_DEFINITION}.");
-    }
-    md.push('\n');
-    md
 }
 
 /// The events a reader of a rotor ensemble asks about first, with how to say them.

@@ -6,7 +6,7 @@
 //! Series that may coincide (equal probabilities, equal distributions) carry markers of
 //! distinct shapes ([`Shape::of`]) at staggered positions, so each stays visible.
 
-use crate::plots::{Res, FONT};
+use crate::chart::{Res, FONT};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 

@@ -20,6 +20,7 @@
 #![forbid(unsafe_code)]
 
 pub mod analysis;
+mod chart;
 pub mod compare;
 pub mod compare_report;
 pub mod csv_table;
@@ -32,6 +33,7 @@ mod legend;
 pub mod metrics;
 pub mod plots;
 pub mod report;
+mod report_text;
 pub mod runner;
 // The SVG reader of the integration tests, for the plots' unit tests too.
 #[cfg(test)]

@@ -9,6 +9,7 @@
 //!   passage threshold, and the periods with the pins in.
 //! * [`sweep`]: one outcome against a swept parameter, one line per value of a second one.
 
+use crate::chart::{nice_ticks, tick_label, Res, FONT};
 use crate::legend::{self, Glyph, Key, Shape};
 use crate::metrics::{Layout, Metrics, Setup};
 use crate::table::Table;
@@ -19,9 +20,6 @@ use plotters::series::DashedLineSeries;
 use std::f64::consts::TAU;
 use std::path::{Path, PathBuf};
 
-pub(crate) type Res<T> = std::result::Result<T, Box<dyn std::error::Error>>;
-
-pub(crate) const FONT: &str = "sans-serif";
 pub(crate) const ORBIT: RGBColor = RGBColor(31, 90, 180);
 pub(crate) const WALL: RGBColor = BLACK;
 pub(crate) const PIN: RGBColor = RGBColor(200, 30, 30);
@@ -415,12 +413,12 @@ fn time_scale<CT: CoordTranslate>(
     bar.draw(&Rectangle::new([(x0, top), (x1, bottom)], BLACK.mix(0.5).stroke_width(1)))?;
     // Under the scale, clear of its top tick label.
     bar.draw(&Text::new("time [s]", (x0 - 10, bottom + 12), (FONT, 13)))?;
-    let (ticks, step) = crate::ensemble_plots::nice_ticks(t0, t1, 8);
+    let (ticks, step) = nice_ticks(t0, t1, 8);
     let max_abs = t0.abs().max(t1.abs());
     for s in ticks {
         let yy = ypix(s);
         bar.draw(&PathElement::new(vec![(x1, yy), (x1 + 4, yy)], BLACK.stroke_width(1)))?;
-        let label = crate::ensemble_plots::tick_label(s, step, max_abs);
+        let label = tick_label(s, step, max_abs);
         bar.draw(&Text::new(label, (x1 + 7, yy - 6), (FONT, 12)))?;
     }
     for iv in pins_in {
