@@ -17,18 +17,7 @@ fn fatal_fmu(dir: &Path) -> Option<PathBuf> {
 /// Compile tests/fmus/`name`.c into `dir/name.fmu` with the model description `xml` (its
 /// modelIdentifier must be `name`), or `None` when gcc is absent.
 fn c_fmu(dir: &Path, name: &str, xml: &str) -> Option<PathBuf> {
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("tests/fmus/{name}.c"));
-    let so = dir.join(format!("{name}.so"));
-    let ok = Command::new("gcc").args(["-shared", "-fPIC", "-O1", "-o"]).arg(&so).arg(&src).status();
-    if !ok.is_ok_and(|s| s.success()) {
-        common::skip(&format!("gcc could not build {}", src.display()));
-        return None;
-    }
-    let fmu = dir.join(format!("{name}.fmu"));
-    let bin = std::fs::read(&so).unwrap();
-    let entry = format!("binaries/linux64/{name}.so");
-    common::zip_with(&fmu, &[("modelDescription.xml", xml.as_bytes()), (&entry, &bin)]);
-    Some(fmu)
+    common::c_fmu(dir, name, xml, &[])
 }
 
 /// tests/fmus/ends_early.c: ends with fmi2Discard + fmi2Terminated at `end_at`.

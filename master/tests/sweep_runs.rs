@@ -324,22 +324,9 @@ fn shard_auto_reads_slurm_and_kubernetes() {
 /// `dir/s.toml`: a sweep of three cases of tests/fmus/fatal.c built with `flag`, the middle one
 /// reaching its fault at t = 0.5; false (with a skip message) when gcc cannot build it.
 fn fatal_sweep(dir: &Path, flag: &str) -> bool {
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fmus/fatal.c");
-    let so = dir.join("fatal.so");
-    let ok = Command::new("gcc").args(["-shared", "-fPIC", "-O1", flag, "-o"]).arg(&so).arg(&src).status();
-    if !ok.is_ok_and(|s| s.success()) {
-        common::skip("gcc could not build tests/fmus/fatal.c");
+    let Some(fmu) = common::c_fmu(dir, "fatal", include_str!("fmus/fatal.xml"), &[flag]) else {
         return false;
-    }
-    let xml = include_str!("fmus/fatal.xml");
-    let fmu = dir.join("fatal.fmu");
-    common::zip_with(
-        &fmu,
-        &[
-            ("modelDescription.xml", xml.as_bytes()),
-            ("binaries/linux64/fatal.so", &std::fs::read(&so).unwrap()),
-        ],
-    );
+    };
     std::fs::write(
         dir.join("s.toml"),
         format!(

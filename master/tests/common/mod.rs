@@ -41,6 +41,30 @@ pub fn model_description(name: &str, vars: &str) -> String {
     )
 }
 
+/// Compiles tests/fmus/`name`.c with gcc (and `flags`) into `dir/name.fmu` with the model
+/// description `xml` (its modelIdentifier must be `name`), or `None` (with a skip message) when
+/// gcc cannot build it.
+pub fn c_fmu(dir: &Path, name: &str, xml: &str, flags: &[&str]) -> Option<PathBuf> {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("tests/fmus/{name}.c"));
+    let so = dir.join(format!("{name}.so"));
+    let ok = Command::new("gcc")
+        .args(["-shared", "-fPIC", "-O1"])
+        .args(flags)
+        .arg("-o")
+        .arg(&so)
+        .arg(&src)
+        .status();
+    if !ok.is_ok_and(|s| s.success()) {
+        skip(&format!("gcc could not build {}", src.display()));
+        return None;
+    }
+    let fmu = dir.join(format!("{name}.fmu"));
+    let bin = std::fs::read(&so).unwrap();
+    let entry = format!("binaries/linux64/{name}.so");
+    zip_with(&fmu, &[("modelDescription.xml", xml.as_bytes()), (&entry, &bin)]);
+    Some(fmu)
+}
+
 /// Writes a fake `.fmu` (XML only, no binary) into `dir`.
 pub fn fake_fmu(dir: &Path, name: &str, vars: &str) -> PathBuf {
     let p = dir.join(format!("{name}.fmu"));
