@@ -13,6 +13,8 @@ use std::path::{Path, PathBuf};
 /// The child's side (`cosim run-case STUDY --index K --out DIR`): runs case `k` into `out_dir`
 /// and prints its row.
 pub fn child_main(study_file: &Path, k: usize, out_dir: &Path, run: RunOptions) -> Result<()> {
+    // The parent traces: the lines go to it on stdout.
+    let run = RunOptions { trace: crate::instance::trace::Trace::from_parent(), ..run };
     // The study the parent runs is the folder's copy (the file may have been edited since), and
     // its FMUs must still be the ones the manifest names: else rows would mix two studies.
     let manifest = Manifest::read(out_dir)?
@@ -46,6 +48,10 @@ pub fn child_main(study_file: &Path, k: usize, out_dir: &Path, run: RunOptions) 
     let opts = StudyOptions::default();
     let case = study.case(k);
     let r = run_case(&study, &mds, k, case, files, &opts, &run, &mut |t| println!("progress {t}"))?;
+    if let Some(t) = &run.trace {
+        // Its end is the parent's to report; a child's stdout that fails has no one to tell.
+        let _ = t.finish();
+    }
     let row = header.format(k, &r.case, &r.report, &r.outcomes);
     println!("row {}", serde_json::to_string(&row).expect("strings serialise"));
     Ok(())

@@ -61,6 +61,9 @@ pub(crate) fn run_in_child(
     if run.logging_on {
         cmd.arg("--fmu-logging");
     }
+    if let Some(t) = &run.trace {
+        cmd.env(crate::instance::trace::PARENT_ENV, t.child_env());
+    }
     let mut child = cmd
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
@@ -68,10 +71,15 @@ pub(crate) fn run_in_child(
         .spawn()
         .map_err(|e| Error::io(format!("starting {} run-case", exe.display()), e))?;
     let (stdout, mut stderr) = (child.stdout.take().expect("piped"), child.stderr.take().expect("piped"));
+    let trace = run.trace.clone();
     let reader = std::thread::spawn(move || {
         let (mut last_t, mut row) = (None, None);
         for line in BufReader::new(stdout).lines().map_while(std::result::Result::ok) {
-            if let Some(t) = line.strip_prefix("progress ") {
+            if let Some(l) = line.strip_prefix(crate::instance::trace::CHILD_LINE) {
+                if let Some(t) = &trace {
+                    t.child_line(l);
+                }
+            } else if let Some(t) = line.strip_prefix("progress ") {
                 last_t = t.trim().parse::<f64>().ok();
             } else if let Some(r) = line.strip_prefix("row ") {
                 row = serde_json::from_str::<Vec<String>>(r).ok();

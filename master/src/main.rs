@@ -4,6 +4,7 @@ use clap::{Parser, Subcommand};
 use master::archive::Limits;
 use master::cli_args::OutputArgs;
 use master::error::Error;
+use master::instance::trace::{Trace, TraceArgs};
 use master::instance::{Fmu, Instance, InstanceOptions, StepOutcome};
 use master::model_description::{readable, Causality, ModelDescription, Value};
 use master::study::Study;
@@ -68,6 +69,8 @@ enum Command {
         /// Turn on the FMUs' own debug logging (loggingOn = true).
         #[arg(long)]
         fmu_logging: bool,
+        #[command(flatten)]
+        trace: TraceArgs,
     },
     /// Run a study at several communication steps with the same cases (an ensemble included),
     /// each into OUT/step-H, and compare every statistic with the finest step's:
@@ -187,9 +190,16 @@ enum Command {
         /// Turn on the FMU's own debug logging (loggingOn = true).
         #[arg(long)]
         fmu_logging: bool,
+        #[command(flatten)]
+        trace: TraceArgs,
     },
     /// Unit-test an FMU with a case file (input signals, expected outputs).
-    Test { fmu: PathBuf, cases: PathBuf },
+    Test {
+        fmu: PathBuf,
+        cases: PathBuf,
+        #[command(flatten)]
+        trace: TraceArgs,
+    },
 }
 
 struct StderrLog {
@@ -241,6 +251,7 @@ fn main() -> ExitCode {
             isolate,
             case_timeout,
             fmu_logging,
+            trace,
         } => {
             let shard = match shard.as_deref().map(|s| match s {
                 "auto" => Shard::auto(|k| std::env::var(k).ok(), shards),
@@ -268,7 +279,7 @@ fn main() -> ExitCode {
                 }
             };
             let run_opts = RunFlags { jobs, shard, out, force, resume, isolate, case_timeout, fmu_logging };
-            run(study, run_opts)
+            trace.around(|t| run(study, run_opts, t))
         }
         Command::Converge { study, args, jobs, output: OutputArgs { out, force, resume } } => {
             let flags = RunFlags {
@@ -319,6 +330,7 @@ fn main() -> ExitCode {
             every,
             out,
             fmu_logging,
+            trace,
         } => {
             let single = master::study::Single {
                 fmu,
@@ -332,9 +344,9 @@ fn main() -> ExitCode {
                 every,
                 out,
             };
-            run_single(&single, fmu_logging)
+            trace.around(|t| run_single(&single, fmu_logging, t))
         }
-        Command::Test { fmu, cases } => test(fmu, cases),
+        Command::Test { fmu, cases, trace } => trace.around(|t| test(fmu, cases, t)),
     };
     ExitCode::from(code)
 }
@@ -430,23 +442,24 @@ fn converge(study: PathBuf, steps: Vec<f64>, tol: master::converge::Tolerance, f
     }
 }
 
-fn run(study: PathBuf, f: RunFlags) -> u8 {
+fn run(study: PathBuf, f: RunFlags, trace: Option<&Trace>) -> u8 {
     if let Some(problem) = unreadable_study(&study) {
         eprintln!("error: {problem}");
         return 2;
     }
     match master::load::study(&study) {
-        Ok(s) => run_loaded(s, f),
+        Ok(s) => run_loaded(s, f, trace),
         Err(e) => fail(&e),
     }
 }
 
 /// [`run`] of a study already loaded (from a file, or from an SSP with `run-ssp`'s options).
-fn run_loaded(study: master::study::Study, f: RunFlags) -> u8 {
-    let (opts, (int, term)) = match study_options(f) {
+fn run_loaded(study: master::study::Study, f: RunFlags, trace: Option<&Trace>) -> u8 {
+    let (mut opts, (int, term)) = match study_options(f) {
         Ok(o) => o,
         Err(code) => return code,
     };
+    opts.run.trace = trace.cloned();
     let outcome = match run_study(&study, &opts) {
         Ok(o) => o,
         Err(e) => return fail(&e),
@@ -983,11 +996,12 @@ fn run_ssp(ssp: &Path, opts: &master::ssp::ImportOptions, force: bool, fmu_loggi
             case_timeout: None,
             fmu_logging,
         },
+        None,
     )
 }
 
 /// `cosim run-single`: one FMU, no study file; the CSV and summary.json of a study's run.
-fn run_single(single: &master::study::Single, fmu_logging: bool) -> u8 {
+fn run_single(single: &master::study::Single, fmu_logging: bool, trace: Option<&Trace>) -> u8 {
     if let Err(e) = std::fs::File::open(&single.fmu) {
         eprintln!("error: {}: cannot read the FMU: {e}", single.fmu.display());
         return 2;
@@ -1001,7 +1015,7 @@ fn run_single(single: &master::study::Single, fmu_logging: bool) -> u8 {
         Err(e) => return fail(&e),
     };
     let csv = study.output_dir.join("results.csv");
-    let opts = RunOptions { logging_on: fmu_logging, ..RunOptions::default() };
+    let opts = RunOptions { logging_on: fmu_logging, trace: trace.cloned(), ..RunOptions::default() };
     let report = match master::system::simulate(&spec, &opts, Some(&csv), &mut |_| {}) {
         Ok(r) => r,
         Err(e) => return fail(&e),
@@ -1035,8 +1049,8 @@ fn run_single(single: &master::study::Single, fmu_logging: bool) -> u8 {
     }
 }
 
-fn test(fmu: PathBuf, cases: PathBuf) -> u8 {
-    let reports = match master::harness::run_cases(&fmu, &cases) {
+fn test(fmu: PathBuf, cases: PathBuf, trace: Option<&Trace>) -> u8 {
+    let reports = match master::harness::run_cases(&fmu, &cases, trace) {
         Ok(r) => r,
         Err(e) => return fail(&e),
     };

@@ -663,6 +663,15 @@ pub(crate) fn run_case(
     progress: &mut dyn FnMut(f64),
 ) -> Result<CaseResult> {
     let spec = study.spec(mds, &case.values)?;
+    // In a sweep, each trace line names its case (the instances' names repeat in every case).
+    let traced;
+    let run = match &run.trace {
+        Some(t) if study.sweep.is_some() => {
+            traced = RunOptions { trace: Some(t.for_case(k)), ..run.clone() };
+            &traced
+        }
+        _ => run,
+    };
     let mut observer = opts.observer.as_ref().map(|f| f.observer(k, &case));
     let part = files.as_ref().map(|f| part_path(&f.0));
     let report = simulate_observed(

@@ -296,6 +296,8 @@ pub struct RunOptions {
     /// `--isolate`: the wall-time limit of one case's child process; past it the child gets
     /// SIGTERM, then SIGKILL after `isolate::GRACE`.
     pub case_timeout: Option<std::time::Duration>,
+    /// `--trace-fmi`: every FMI call of every instance into this trace.
+    pub trace: Option<crate::instance::trace::Trace>,
 }
 
 /// Live instances of a [`SystemSpec`], each FMU unpacked into one temporary folder per
@@ -377,7 +379,8 @@ impl System {
             if !once {
                 loaded.insert(is.path.clone(), fmu.clone());
             }
-            instances.push(Instance::new(&fmu, &is.name, InstanceOptions { logging_on: opts.logging_on })?);
+            let inst_opts = InstanceOptions { logging_on: opts.logging_on, trace: opts.trace.clone() };
+            instances.push(Instance::new(&fmu, &is.name, inst_opts)?);
         }
 
         // Group connections per destination, then per (source, type), keeping file order.

@@ -5,7 +5,7 @@
 use super::{Drive, Harness, Signal};
 use crate::convert::convert_value;
 use crate::error::{Error, Result};
-use crate::instance::Fmu;
+use crate::instance::{trace::Trace, Fmu};
 use crate::located::{toml_error, Lines};
 use crate::model_description::{ModelDescription, ScalarVariable, Value, VarType};
 use serde::Deserialize;
@@ -201,14 +201,15 @@ struct Tally {
     worst: Option<(f64, f64, f64)>,
 }
 
-/// Runs every case of a case file on `fmu` (one fresh instance per case): the whole file is
-/// checked first (`CaseFile::plan`), then each case runs (`run_case`).
-pub fn run_cases(fmu_path: &Path, cases_file: &Path) -> Result<Vec<CaseReport>> {
+/// Runs every case of a case file on `fmu` (one fresh instance per case, named `caseN`): the
+/// whole file is checked first (`CaseFile::plan`), then each case runs (`run_case`), its FMI
+/// calls into `trace` if given.
+pub fn run_cases(fmu_path: &Path, cases_file: &Path, trace: Option<&Trace>) -> Result<Vec<CaseReport>> {
     let (text, raw) = read(cases_file)?;
     let fmu = Fmu::load(fmu_path)?;
     let file = CaseFile { path: cases_file, lines: Lines::new(&text), md: &fmu.md };
     let planned = file.plan(raw)?;
-    Ok(planned.into_iter().enumerate().map(|(ci, p)| run_case(&fmu, ci, p)).collect())
+    Ok(planned.into_iter().enumerate().map(|(ci, p)| run_case(&fmu, ci, p, trace)).collect())
 }
 
 /// The case file's text and its raw shape (at least one case).
@@ -432,12 +433,12 @@ impl CaseFile<'_> {
 
 /// Runs one planned case on a fresh instance; an FMU failure ends the case (reported in
 /// [`CaseReport::error`]) after the points checked so far.
-fn run_case(fmu: &Arc<Fmu>, ci: usize, p: Planned) -> CaseReport {
+fn run_case(fmu: &Arc<Fmu>, ci: usize, p: Planned, trace: Option<&Trace>) -> CaseReport {
     let mut tallies: Vec<Tally> = p.expects.iter().map(|_| Tally::default()).collect();
     let mut end = p.start;
     let tol = p.step * 1e-6;
     let res = (|| -> Result<()> {
-        let mut h = Harness::from_fmu(fmu, &format!("case{}", ci + 1))?;
+        let mut h = Harness::from_fmu(fmu, &format!("case{}", ci + 1), trace)?;
         for (var, val) in &p.params {
             h.inst.set(var, val)?;
         }

@@ -16,6 +16,7 @@
 //! that reached it, and held by the FMU over the next step.
 
 use crate::error::{Error, Result};
+use crate::instance::trace::Trace;
 use crate::instance::{Fmu, Instance, InstanceOptions};
 use crate::model_description::{ScalarVariable, Value, VarType};
 use std::path::Path;
@@ -108,12 +109,13 @@ impl std::fmt::Debug for Harness {
 impl Harness {
     /// Unpacks and loads `fmu`, and instantiates it as `instance`.
     pub fn new(fmu: &Path) -> Result<Harness> {
-        Harness::from_fmu(&Fmu::load(fmu)?, "instance")
+        Harness::from_fmu(&Fmu::load(fmu)?, "instance", None)
     }
 
-    /// A new instance of an already loaded FMU (instances are independent).
-    pub(crate) fn from_fmu(fmu: &Arc<Fmu>, name: &str) -> Result<Harness> {
-        let inst = Instance::new(fmu, name, InstanceOptions::default())?;
+    /// A new instance of an already loaded FMU (instances are independent), its calls into
+    /// `trace` if given.
+    pub(crate) fn from_fmu(fmu: &Arc<Fmu>, name: &str, trace: Option<&Trace>) -> Result<Harness> {
+        let inst = Instance::new(fmu, name, InstanceOptions { logging_on: false, trace: trace.cloned() })?;
         Ok(Harness {
             inst,
             inputs: Vec::new(),

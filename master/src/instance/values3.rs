@@ -10,22 +10,28 @@ use super::*;
 use crate::model_description::Native;
 
 /// A read or set through an optional function: the FMU's status, or that it lacks the function.
+/// `$vrs` and `$values` are what the trace shows (the buffer as the FMU has it after the call).
 macro_rules! call3 {
-    ($self:ident, $f:expr, $name:literal, |$fun:ident| $call:expr) => {{
+    ($self:ident, $f:expr, $name:literal, |$fun:ident| $call:expr, $vrs:expr, $values:expr) => {{
         let $fun = $f.ok_or_else(|| $self.missing3($name))?;
         $self.guard($name)?;
         // SAFETY: the invariant of `Instance`; the buffers hold the nValues passed.
         let st = unsafe { $call };
+        traced_values!($self, $name, st.0, $vrs, $values);
         $self.check3($name, st)
     }};
 }
 
 /// Reads through `fmi3Get<T>` into a buffer of `T`, then converts each value into `out`.
 macro_rules! get_as {
-    ($self:ident, $f:expr, $name:literal, $t:ty, $vrs:ident, $out:ident, $conv:expr) => {{
+    ($self:ident, $f:expr, $name:literal, $t:ty, $vrs:ident, $out:ident, $conv:expr) => {
+        get_as!($self, $f, $name, $t, $vrs, $out, $conv, std::convert::identity)
+    };
+    // `$view`: how the trace shows the buffer.
+    ($self:ident, $f:expr, $name:literal, $t:ty, $vrs:ident, $out:ident, $conv:expr, $view:expr) => {{
         let mut buf: Vec<$t> = vec![Default::default(); $out.len()];
         let (vp, nv, bp, nb) = ($vrs.as_ptr(), $vrs.len(), buf.as_mut_ptr(), buf.len());
-        call3!($self, $f, $name, |get| get($self.comp, vp, nv, bp, nb))?;
+        call3!($self, $f, $name, |get| get($self.comp, vp, nv, bp, nb), $vrs, $view(&buf[..]))?;
         for (k, (o, x)) in $out.iter_mut().zip(buf).enumerate() {
             *o = $conv(x).map_err(|m: String| $self.unfit($vrs, k, &m))?;
         }
@@ -35,13 +41,17 @@ macro_rules! get_as {
 
 /// Converts `values` into a buffer of `T`, then sets it through `fmi3Set<T>`.
 macro_rules! set_as {
-    ($self:ident, $f:expr, $name:literal, $t:ty, $vrs:ident, $values:ident, $conv:expr) => {{
+    ($self:ident, $f:expr, $name:literal, $t:ty, $vrs:ident, $values:ident, $conv:expr) => {
+        set_as!($self, $f, $name, $t, $vrs, $values, $conv, std::convert::identity)
+    };
+    // `$view`: how the trace shows the buffer.
+    ($self:ident, $f:expr, $name:literal, $t:ty, $vrs:ident, $values:ident, $conv:expr, $view:expr) => {{
         let mut buf: Vec<$t> = Vec::with_capacity($values.len());
         for (k, &x) in $values.iter().enumerate() {
             buf.push($conv(x).map_err(|m: String| $self.unfit($vrs, k, &m))?);
         }
         let (vp, nv, bp, nb) = ($vrs.as_ptr(), $vrs.len(), buf.as_ptr(), buf.len());
-        call3!($self, $f, $name, |set| set($self.comp, vp, nv, bp, nb))
+        call3!($self, $f, $name, |set| set($self.comp, vp, nv, bp, nb), $vrs, $view(&buf[..]))
     }};
 }
 
@@ -73,11 +83,25 @@ impl Instance {
         match native {
             N::Float64 => {
                 let (vp, nv, op, no) = (vrs.as_ptr(), vrs.len(), reals.as_mut_ptr(), reals.len());
-                call3!(self, Some(f.get_float64), "fmi3GetFloat64", |get| get(self.comp, vp, nv, op, no))
+                call3!(
+                    self,
+                    Some(f.get_float64),
+                    "fmi3GetFloat64",
+                    |get| get(self.comp, vp, nv, op, no),
+                    vrs,
+                    &*reals
+                )
             }
             N::Int32 => {
                 let (vp, nv, op, no) = (vrs.as_ptr(), vrs.len(), ints.as_mut_ptr(), ints.len());
-                call3!(self, Some(f.get_int32), "fmi3GetInt32", |get| get(self.comp, vp, nv, op, no))
+                call3!(
+                    self,
+                    Some(f.get_int32),
+                    "fmi3GetInt32",
+                    |get| get(self.comp, vp, nv, op, no),
+                    vrs,
+                    &*ints
+                )
             }
             N::Float32 => {
                 get_as!(self, f.get_float32, "fmi3GetFloat32", f32, vrs, reals, |x: f32| Ok::<f64, String>(
@@ -92,7 +116,8 @@ impl Instance {
                     u8,
                     vrs,
                     ints,
-                    |x: u8| Ok::<i32, String>((x != 0).into())
+                    |x: u8| Ok::<i32, String>((x != 0).into()),
+                    Bools
                 )
             }
             N::Int8 => get_as!(self, f.get_int8, "fmi3GetInt8", i8, vrs, ints, narrow(native)),
@@ -113,11 +138,25 @@ impl Instance {
         match native {
             N::Float64 => {
                 let (vp, nv, xp, nx) = (vrs.as_ptr(), vrs.len(), reals.as_ptr(), reals.len());
-                call3!(self, Some(f.set_float64), "fmi3SetFloat64", |set| set(self.comp, vp, nv, xp, nx))
+                call3!(
+                    self,
+                    Some(f.set_float64),
+                    "fmi3SetFloat64",
+                    |set| set(self.comp, vp, nv, xp, nx),
+                    vrs,
+                    reals
+                )
             }
             N::Int32 => {
                 let (vp, nv, xp, nx) = (vrs.as_ptr(), vrs.len(), ints.as_ptr(), ints.len());
-                call3!(self, Some(f.set_int32), "fmi3SetInt32", |set| set(self.comp, vp, nv, xp, nx))
+                call3!(
+                    self,
+                    Some(f.set_int32),
+                    "fmi3SetInt32",
+                    |set| set(self.comp, vp, nv, xp, nx),
+                    vrs,
+                    ints
+                )
             }
             N::Float32 => {
                 set_as!(self, f.set_float32, "fmi3SetFloat32", f32, vrs, reals, |x: f64| Ok::<f32, String>(
@@ -132,7 +171,8 @@ impl Instance {
                     u8,
                     vrs,
                     ints,
-                    |x: i32| Ok::<u8, String>((x != 0).into())
+                    |x: i32| Ok::<u8, String>((x != 0).into()),
+                    Bools
                 )
             }
             N::Int8 => set_as!(self, f.set_int8, "fmi3SetInt8", i8, vrs, ints, widen(native)),
