@@ -25,6 +25,8 @@ pub fn child_main(
     run: RunOptions,
     observers: ObserversFor,
 ) -> Result<()> {
+    // The parent traces: the lines go to it on stdout.
+    let run = RunOptions { trace: crate::instance::trace::Trace::from_parent(), ..run };
     // The study the parent runs is the folder's copy (the file may have been edited since), and
     // its FMUs must still be the ones the manifest names: else rows would mix two studies.
     let manifest = Manifest::read(out_dir)?
@@ -52,6 +54,10 @@ pub fn child_main(
     let header = header(&study, &spec0, &opts);
     let case = study.case(k);
     let r = run_case(&study, &mds, k, case, files, &opts, &run, &mut |t| println!("progress {t}"))?;
+    if let Some(t) = &run.trace {
+        // Its end is the parent's to report; a child's stdout that fails has no one to tell.
+        let _ = t.finish();
+    }
     let row = header.format(k, &r.case, &r.report, &r.outcomes);
     // Not a column of the table, but what a post-processor checks before it reads the CSV.
     println!("rows {}", r.report.rows);

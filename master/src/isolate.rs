@@ -61,7 +61,8 @@ pub(crate) fn run_in_child(
     let wall = Instant::now();
     let mut child = spawn(exe, study, k, out_dir, run)?;
     let (stdout, mut stderr) = (child.stdout.take().expect("piped"), child.stderr.take().expect("piped"));
-    let reader = std::thread::spawn(move || Said::read(stdout));
+    let trace = run.trace.clone();
+    let reader = std::thread::spawn(move || Said::read(stdout, trace));
     let err_reader = std::thread::spawn(move || tail_of(&mut stderr));
     let (status, timed_out) = wait(&mut child, run, wall)?;
     let said = reader.join().unwrap_or_default();
@@ -122,6 +123,9 @@ fn spawn(exe: &Path, study: &Study, k: usize, out_dir: &Path, run: &RunOptions) 
         // child at the default level would drop before they reach the parent.
         cmd.arg("--fmu-logging").args(log_flags());
     }
+    if let Some(t) = &run.trace {
+        cmd.env(crate::instance::trace::PARENT_ENV, t.child_env());
+    }
     cmd.stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -138,10 +142,15 @@ struct Said {
 }
 
 impl Said {
-    fn read(stdout: impl Read) -> Said {
+    /// Reads the child's stdout to its end; its FMI trace lines go on into the parent's `trace`.
+    fn read(stdout: impl Read, trace: Option<crate::instance::trace::Trace>) -> Said {
         let mut said = Said::default();
         for line in BufReader::new(stdout).lines().map_while(std::result::Result::ok) {
-            if let Some(t) = line.strip_prefix("progress ") {
+            if let Some(l) = line.strip_prefix(crate::instance::trace::CHILD_LINE) {
+                if let Some(t) = &trace {
+                    t.child_line(l);
+                }
+            } else if let Some(t) = line.strip_prefix("progress ") {
                 said.last_t = t.trim().parse::<f64>().ok();
             } else if let Some(n) = line.strip_prefix("rows ") {
                 said.rows = n.trim().parse::<u64>().unwrap_or(0);

@@ -14,7 +14,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     cli.log.install();
     let code = match cli.command {
-        Command::Run { study, run } => run::run(study, &run),
+        Command::Run { study, run, trace } => trace.around(|t| run::run(study, &run, t)),
         Command::Converge { study, args, jobs, output: OutputArgs { out, force, resume } } => {
             let flags = RunFlags { jobs, out, force, resume, ..RunFlags::default() };
             let tol = args.tolerance();
@@ -27,7 +27,7 @@ fn main() -> ExitCode {
         Command::ExportSsp { study, output, case, ssv } => ssp::export_ssp(&study, &output, case, ssv),
         Command::RunSsp(args) => ssp::run_ssp(args),
         Command::RunSingle(args) => single::run_single(args),
-        Command::Test { fmu, cases } => single::test(fmu, cases),
+        Command::Test { fmu, cases, trace } => trace.around(|t| single::test(fmu, cases, t)),
     };
     ExitCode::from(code)
 }

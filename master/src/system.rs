@@ -302,6 +302,8 @@ pub struct RunOptions {
     /// `--isolate`: the wall-time limit of one case's child process; past it the child gets
     /// SIGTERM, then SIGKILL after `isolate::GRACE`.
     pub case_timeout: Option<std::time::Duration>,
+    /// `--trace-fmi`: every FMI call of every instance into this trace.
+    pub trace: Option<crate::instance::trace::Trace>,
 }
 
 /// Live instances of a [`SystemSpec`], each FMU unpacked into one temporary folder per
@@ -671,7 +673,11 @@ fn instantiate(spec: &SystemSpec, opts: &RunOptions, tmp: &Arc<TempDir>) -> Resu
         if !once {
             loaded.insert(is.path.clone(), fmu.clone());
         }
-        instances.push(Instance::new(&fmu, &is.name, InstanceOptions { logging_on: opts.logging_on })?);
+        instances.push(Instance::new(
+            &fmu,
+            &is.name,
+            InstanceOptions { logging_on: opts.logging_on, trace: opts.trace.clone() },
+        )?);
     }
     Ok(instances)
 }

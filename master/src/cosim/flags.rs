@@ -3,6 +3,7 @@
 
 use clap::{Args, Parser, Subcommand};
 use master::cli_args::{LogArgs, OutputArgs, RunArgs, RunCaseArgs, EXIT_CODES};
+use master::instance::trace::TraceArgs;
 use std::path::PathBuf;
 
 #[derive(Parser)]
@@ -21,6 +22,8 @@ pub enum Command {
         study: PathBuf,
         #[command(flatten)]
         run: RunArgs,
+        #[command(flatten)]
+        trace: TraceArgs,
     },
     /// Run a study at several communication steps with the same cases (an ensemble included),
     /// each into OUT/step-H, and compare every statistic with the finest step's:
@@ -75,7 +78,12 @@ pub enum Command {
     /// Run one FMU alone, without a study file, into the CSV and summary a study writes.
     RunSingle(RunSingleArgs),
     /// Unit-test an FMU with a case file (input signals, expected outputs).
-    Test { fmu: PathBuf, cases: PathBuf },
+    Test {
+        fmu: PathBuf,
+        cases: PathBuf,
+        #[command(flatten)]
+        trace: TraceArgs,
+    },
 }
 
 /// `cosim run-ssp`'s flags.
@@ -142,4 +150,6 @@ pub struct RunSingleArgs {
     /// Turn on the FMU's own debug logging (loggingOn = true).
     #[arg(long)]
     pub fmu_logging: bool,
+    #[command(flatten)]
+    pub trace: TraceArgs,
 }

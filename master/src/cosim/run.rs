@@ -3,19 +3,20 @@
 
 use super::fail;
 use master::cli_args::{RunArgs, RunCaseArgs, RunFlags};
+use master::instance::trace::Trace;
 use master::study::Study;
 use master::sweep::{run_study, StudyOutcome};
 use master::system::RunStatus;
 use std::path::PathBuf;
 
 /// `cosim run`.
-pub fn run(study: PathBuf, args: &RunArgs) -> u8 {
+pub fn run(study: PathBuf, args: &RunArgs, trace: Option<&Trace>) -> u8 {
     let flags = match args.flags() {
         Ok(f) => f,
         Err(e) => return fail(&e),
     };
     match master::load::user_study(&study) {
-        Ok(s) => run_loaded(s, flags),
+        Ok(s) => run_loaded(s, flags, trace),
         Err(e) => fail(&e),
     }
 }
@@ -58,12 +59,14 @@ pub fn converge(study: PathBuf, steps: Vec<f64>, tol: master::converge::Toleranc
     }
 }
 
-/// [`run`] of a study already loaded (from a file, or from an SSP with `run-ssp`'s options).
-pub fn run_loaded(study: Study, f: RunFlags) -> u8 {
-    let (opts, signals) = match f.study_options() {
+/// [`run`] of a study already loaded (from a file, or from an SSP with `run-ssp`'s options),
+/// its FMI calls into `trace` if given.
+pub fn run_loaded(study: Study, f: RunFlags, trace: Option<&Trace>) -> u8 {
+    let (mut opts, signals) = match f.study_options() {
         Ok(o) => o,
         Err(e) => return fail(&e),
     };
+    opts.run.trace = trace.cloned();
     let outcome = match run_study(&study, &opts) {
         Ok(o) => o,
         Err(e) => return fail(&e),

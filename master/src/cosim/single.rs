@@ -2,6 +2,7 @@
 
 use super::fail;
 use super::flags::RunSingleArgs;
+use master::instance::trace::Trace;
 use master::model_description::readable;
 use master::study::Study;
 use master::system::{RunOptions, RunStatus};
@@ -9,10 +10,27 @@ use std::path::PathBuf;
 
 /// `cosim run-single`: one FMU, no study file; the CSV and summary.json of a study's run.
 pub fn run_single(args: RunSingleArgs) -> u8 {
-    let RunSingleArgs { fmu, start, stop, step, tolerance, set, input, record, every, out, fmu_logging } =
-        args;
+    let RunSingleArgs {
+        fmu,
+        start,
+        stop,
+        step,
+        tolerance,
+        set,
+        input,
+        record,
+        every,
+        out,
+        fmu_logging,
+        trace,
+    } = args;
     let single =
-        &master::study::Single { fmu, start, stop, step, tolerance, set, inputs: input, record, every, out };
+        master::study::Single { fmu, start, stop, step, tolerance, set, inputs: input, record, every, out };
+    trace.around(|t| simulate_single(&single, fmu_logging, t))
+}
+
+/// [`run_single`] once the trace (if any) is open.
+fn simulate_single(single: &master::study::Single, fmu_logging: bool, trace: Option<&Trace>) -> u8 {
     if let Err(e) = std::fs::File::open(&single.fmu) {
         eprintln!("error: {}: cannot read the FMU: {e}", single.fmu.display());
         return 2;
@@ -26,7 +44,7 @@ pub fn run_single(args: RunSingleArgs) -> u8 {
         Err(e) => return fail(&e),
     };
     let csv = study.output_dir.join("results.csv");
-    let opts = RunOptions { logging_on: fmu_logging, ..RunOptions::default() };
+    let opts = RunOptions { logging_on: fmu_logging, trace: trace.cloned(), ..RunOptions::default() };
     let report = match master::system::simulate(&spec, &opts, Some(&csv), &mut |_| {}) {
         Ok(r) => r,
         Err(e) => return fail(&e),
@@ -61,8 +79,8 @@ pub fn run_single(args: RunSingleArgs) -> u8 {
 }
 
 /// `cosim test`.
-pub fn test(fmu: PathBuf, cases: PathBuf) -> u8 {
-    let reports = match master::harness::run_cases(&fmu, &cases) {
+pub fn test(fmu: PathBuf, cases: PathBuf, trace: Option<&Trace>) -> u8 {
+    let reports = match master::harness::run_cases(&fmu, &cases, trace) {
         Ok(r) => r,
         Err(e) => return fail(&e),
     };

@@ -49,5 +49,5 @@ pub fn run_ssp(args: RunSspArgs) -> u8 {
     };
     let stem = ssp.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or("ssp".into());
     let out = Some(opts.out.unwrap_or_else(|| PathBuf::from("results").join(&stem)));
-    run_loaded(study, RunFlags { jobs: 1, out, force, fmu_logging, ..RunFlags::default() })
+    run_loaded(study, RunFlags { jobs: 1, out, force, fmu_logging, ..RunFlags::default() }, None)
 }
