@@ -203,84 +203,28 @@ impl Fmu {
                 archive::unpack(archive, dir, limits)?;
             }
         }
-        let md_path = dir.join("modelDescription.xml");
-        let meta = std::fs::metadata(&md_path).map_err(|_| Error::Archive {
-            path: archive.to_path_buf(),
-            message: "no modelDescription.xml at the root of the archive".into(),
-        })?;
-        if !meta.is_file() {
-            return Err(Error::Archive {
-                path: archive.to_path_buf(),
-                message: "modelDescription.xml is a folder, not a file".into(),
-            });
-        }
-        let len = meta.len();
-        if len > limits.max_model_description_bytes {
-            return Err(Error::Archive {
-                path: archive.to_path_buf(),
-                message: format!(
-                    "modelDescription.xml has {len} bytes, more than the limit of {}",
-                    limits.max_model_description_bytes
-                ),
-            });
-        }
-        let xml = std::fs::read_to_string(&md_path).map_err(|e| Error::Archive {
-            path: archive.to_path_buf(),
-            message: if e.kind() == std::io::ErrorKind::InvalidData {
-                "modelDescription.xml is not UTF-8".into()
-            } else {
-                format!("cannot read modelDescription.xml: {e}")
-            },
-        })?;
-        let md = ModelDescription::parse(&xml, archive)?;
-        let cs = md.co_simulation.as_ref().ok_or_else(|| Error::ModelDescription {
-            path: archive.to_path_buf(),
-            line: None,
-            message: "not a co-simulation FMU (no <CoSimulation> element)".into(),
-        })?;
-        // The parser refuses an identifier that is not a plain file name; the binary must
-        // still resolve inside the unpacked folder (nothing else on this host gets loaded).
+        let md = read_model_description(archive, dir, limits)?;
+        // Some: read_model_description refuses an FMU without co-simulation.
+        let id = md.co_simulation.as_ref().map_or(String::new(), |cs| cs.model_identifier.clone());
         let platform = if md.is_fmi3() { PLATFORM3 } else { PLATFORM };
-        let binary =
-            dir.join("binaries").join(platform).join(format!("{}.{LIB_SUFFIX}", cs.model_identifier));
-        if let (Ok(real), Ok(root)) = (binary.canonicalize(), dir.canonicalize()) {
-            if !real.starts_with(&root) {
-                return Err(bin_err(
-                    archive,
-                    format!(
-                        "binaries/{platform}/{}.{LIB_SUFFIX} resolves to {}, outside the unpacked FMU: refused",
-                        cs.model_identifier,
-                        real.display()
-                    ),
-                ));
-            }
-        }
-        if !binary.is_file() {
-            let have: Vec<String> = std::fs::read_dir(dir.join("binaries"))
-                .map(|rd| {
-                    rd.filter_map(|e| e.ok()).map(|e| e.file_name().to_string_lossy().into_owned()).collect()
-                })
-                .unwrap_or_default();
-            return Err(bin_err(
-                archive,
-                format!(
-                    "no binary binaries/{platform}/{}.{LIB_SUFFIX} for this platform (binaries/ holds: {})",
-                    cs.model_identifier,
-                    if have.is_empty() { "nothing".to_string() } else { have.join(", ") }
-                ),
-            ));
-        }
-        // SAFETY: loading a library runs its initializers; that is what loading an FMU means.
-        let lib = unsafe { Library::new(&binary) }.map_err(|e| {
-            let mut m = format!("cannot load binaries/{platform}/{}.{LIB_SUFFIX}: {e}", cs.model_identifier);
-            if m.contains("undefined symbol: Py") {
-                m.push_str(" (a pythonfmu FMU needs libpython in the host process: run with LD_PRELOAD=<libpython3.x.so.1.0> and PYTHONPATH=<site-packages>)");
-            }
-            bin_err(archive, m)
-        })?;
+        let binary = binary_path(archive, dir, platform, &id)?;
+        let lib = open_library(archive, &binary, platform, &id)?;
         if md.is_fmi3() {
             return Fmu::load3(md, archive, dir, binary, lib, guard);
         }
+        Fmu::load2(md, archive, dir, binary, lib, guard)
+    }
+
+    /// The FMI 2.0 half of [`Fmu::load_into`]: resolve the fmi2 functions and check the
+    /// platform and version the binary reports.
+    fn load2(
+        md: ModelDescription,
+        archive: &Path,
+        dir: &Path,
+        binary: PathBuf,
+        lib: Library,
+        guard: Option<Arc<TempDir>>,
+    ) -> Result<Arc<Fmu>> {
         let missing_functions: Vec<&'static str> = abi::CS_FUNCTIONS
             .iter()
             .copied()
@@ -595,111 +539,29 @@ impl Instance {
             records: Mutex::new(VecDeque::new()),
             fmi3: fmu.md.is_fmi3(),
         });
-        let env_ptr = &*env as *const LogEnv as *mut c_void;
         let mut tracer = opts.trace.as_ref().map(|t| t.tracer(name, fmu.md.is_fmi3()));
         if let Some(t) = tracer.as_deref_mut() {
-            let md = &fmu.md;
-            let tool =
-                md.generation_tool.as_deref().map_or(String::new(), |g| format!(", generated by {g:?}"));
-            t.note(&format!(
-                "{}: FMI {} model {:?}{tool}",
-                fmu.archive.display(),
-                md.fmi_version,
-                md.model_name
-            ));
-            // An FMU may crash in its instantiation.
-            t.flush();
+            trace_origin(t, fmu);
         }
+        let call = Instantiation {
+            fmu,
+            name,
+            cname: &cname,
+            guid: &guid,
+            resources: &resources,
+            env_ptr: &*env as *const LogEnv as *mut c_void,
+            logging_on: opts.logging_on,
+        };
         // Instantiation is serialized process-wide: exporters often do one-time global set-up
         // there (pythonfmu starts its interpreter) that races when sweep workers start together.
         static INSTANTIATE: Mutex<()> = Mutex::new(());
         let serial = INSTANTIATE.lock().unwrap_or_else(|e| e.into_inner());
         let (comp, callbacks) = match &fmu.f {
             Api::V2(f) => {
-                let callbacks = Box::new(abi::fmi2CallbackFunctions {
-                    logger: Some(cosim_logger),
-                    allocateMemory: Some(cosim_calloc),
-                    freeMemory: Some(cosim_free),
-                    stepFinished: None,
-                    componentEnvironment: env_ptr,
-                });
-                // SAFETY: all pointers are valid, NUL-terminated and outlive the instance.
-                let comp = unsafe {
-                    (f.instantiate)(
-                        cname.as_ptr(),
-                        abi::fmi2CoSimulation,
-                        guid.as_ptr(),
-                        resources.as_ptr(),
-                        &*callbacks,
-                        abi::fmi2False,
-                        if opts.logging_on { abi::fmi2True } else { abi::fmi2False },
-                    )
-                };
-                if let Some(t) = tracer.as_deref_mut() {
-                    let functions = format!(
-                        "fmi2CallbackFunctions(logger={:#x}, allocateMemory={:#x}, freeMemory={:#x}, stepFinished=NULL, componentEnvironment={:#x})",
-                        cosim_logger as *const () as usize,
-                        cosim_calloc as *const () as usize,
-                        cosim_free as *const () as usize, env_ptr as usize
-                    );
-                    t.instantiate(
-                        "fmi2Instantiate",
-                        &[
-                            ("instanceName", &name),
-                            ("fmuType", &Word("fmi2CoSimulation")),
-                            ("fmuGUID", &fmu.md.guid),
-                            ("fmuResourceLocation", &resources.to_string_lossy().into_owned()),
-                            ("functions", &Word(&functions)),
-                            ("visible", &B2(0)),
-                            ("loggingOn", &B2(opts.logging_on.into())),
-                        ],
-                        Ret::Ptr(comp),
-                    );
-                }
+                let (comp, callbacks) = call.fmi2(f, tracer.as_deref_mut());
                 (comp, Some(callbacks))
             }
-            // No event mode, no early return, no intermediate updates: this master steps on
-            // its communication grid only.
-            Api::V3(f) => {
-                // SAFETY: all pointers are valid, NUL-terminated and outlive the instance.
-                let comp = unsafe {
-                    (f.instantiate)(
-                        cname.as_ptr(),
-                        guid.as_ptr(),
-                        resources.as_ptr(),
-                        abi3::fmi3False,
-                        opts.logging_on as u8,
-                        abi3::fmi3False,
-                        abi3::fmi3False,
-                        std::ptr::null(),
-                        0,
-                        env_ptr,
-                        Some(log3),
-                        None,
-                    )
-                };
-                if let Some(t) = tracer.as_deref_mut() {
-                    t.instantiate(
-                        "fmi3InstantiateCoSimulation",
-                        &[
-                            ("instanceName", &name),
-                            ("instantiationToken", &fmu.md.guid),
-                            ("resourcePath", &resources.to_string_lossy().into_owned()),
-                            ("visible", &B3(0)),
-                            ("loggingOn", &B3(opts.logging_on.into())),
-                            ("eventModeUsed", &B3(0)),
-                            ("earlyReturnAllowed", &B3(0)),
-                            ("requiredIntermediateVariables", &Vec::<u32>::new()),
-                            ("nRequiredIntermediateVariables", &0usize),
-                            ("instanceEnvironment", &Ptr(env_ptr)),
-                            ("logMessage", &Ptr(log3 as *const c_void)),
-                            ("intermediateUpdate", &Ptr(std::ptr::null::<c_void>())),
-                        ],
-                        Ret::Ptr(comp),
-                    );
-                }
-                (comp, None)
-            }
+            Api::V3(f) => (call.fmi3(f, tracer.as_deref_mut()), None),
         };
         if let Some(t) = tracer.as_deref_mut() {
             t.component(comp);
@@ -725,23 +587,29 @@ impl Instance {
             return Err(inst.error(function, "NULL (instantiation failed)".into()));
         }
         if !opts.logging_on {
-            // Some exporters (pythonfmu among them) stay silent about their own failures
-            // unless logging is on: turn on just the categories that report problems.
-            let problems: Vec<&str> = fmu
-                .md
-                .log_categories
-                .iter()
-                .map(String::as_str)
-                .filter(|c| {
-                    let c = c.to_ascii_lowercase();
-                    ["error", "fatal", "warning", "discard"].iter().any(|w| c.contains(w))
-                })
-                .collect();
-            if !problems.is_empty() {
-                inst.set_debug_logging(true, &problems)?;
-            }
+            inst.log_problems_only()?;
         }
         Ok(inst)
+    }
+
+    /// Some exporters (pythonfmu among them) stay silent about their own failures unless logging
+    /// is on: with logging off, turn on just the categories that report problems.
+    fn log_problems_only(&mut self) -> Result<()> {
+        let fmu = self.fmu.clone();
+        let problems: Vec<&str> = fmu
+            .md
+            .log_categories
+            .iter()
+            .map(String::as_str)
+            .filter(|c| {
+                let c = c.to_ascii_lowercase();
+                ["error", "fatal", "warning", "discard"].iter().any(|w| c.contains(w))
+            })
+            .collect();
+        if !problems.is_empty() {
+            self.set_debug_logging(true, &problems)?;
+        }
+        Ok(())
     }
 
     /// The instance's name in the study.
@@ -1564,4 +1432,210 @@ fn status_kind(kind: abi::fmi2StatusKind) -> &'static str {
         3 => "fmi2Terminated",
         _ => "fmi2StatusKind(?)",
     }
+}
+
+/// The trace's first line for an instance: the FMU it comes from. Flushed: an FMU may crash in
+/// its instantiation.
+fn trace_origin(t: &mut trace::Tracer, fmu: &Fmu) {
+    let md = &fmu.md;
+    let tool = md.generation_tool.as_deref().map_or(String::new(), |g| format!(", generated by {g:?}"));
+    t.note(&format!("{}: FMI {} model {:?}{tool}", fmu.archive.display(), md.fmi_version, md.model_name));
+    t.flush();
+}
+
+/// The arguments of one instantiation, whichever the FMI version.
+struct Instantiation<'a> {
+    fmu: &'a Fmu,
+    name: &'a str,
+    cname: &'a CString,
+    guid: &'a CString,
+    resources: &'a CString,
+    env_ptr: *mut c_void,
+    logging_on: bool,
+}
+
+impl Instantiation<'_> {
+    /// fmi2Instantiate (co-simulation, invisible), traced; the callbacks must outlive the
+    /// instance.
+    fn fmi2(
+        &self,
+        f: &Functions,
+        tracer: Option<&mut trace::Tracer>,
+    ) -> (*mut c_void, Box<abi::fmi2CallbackFunctions>) {
+        let Instantiation { fmu, name, cname, guid, resources, env_ptr, logging_on } = *self;
+        let callbacks = Box::new(abi::fmi2CallbackFunctions {
+            logger: Some(cosim_logger),
+            allocateMemory: Some(cosim_calloc),
+            freeMemory: Some(cosim_free),
+            stepFinished: None,
+            componentEnvironment: env_ptr,
+        });
+        // SAFETY: all pointers are valid, NUL-terminated and outlive the instance.
+        let comp = unsafe {
+            (f.instantiate)(
+                cname.as_ptr(),
+                abi::fmi2CoSimulation,
+                guid.as_ptr(),
+                resources.as_ptr(),
+                &*callbacks,
+                abi::fmi2False,
+                if logging_on { abi::fmi2True } else { abi::fmi2False },
+            )
+        };
+        if let Some(t) = tracer {
+            let functions = format!(
+                "fmi2CallbackFunctions(logger={:#x}, allocateMemory={:#x}, freeMemory={:#x}, stepFinished=NULL, componentEnvironment={:#x})",
+                cosim_logger as *const () as usize,
+                cosim_calloc as *const () as usize,
+                cosim_free as *const () as usize, env_ptr as usize
+            );
+            t.instantiate(
+                "fmi2Instantiate",
+                &[
+                    ("instanceName", &name),
+                    ("fmuType", &Word("fmi2CoSimulation")),
+                    ("fmuGUID", &fmu.md.guid),
+                    ("fmuResourceLocation", &resources.to_string_lossy().into_owned()),
+                    ("functions", &Word(&functions)),
+                    ("visible", &B2(0)),
+                    ("loggingOn", &B2(logging_on.into())),
+                ],
+                Ret::Ptr(comp),
+            );
+        }
+        (comp, callbacks)
+    }
+
+    /// fmi3InstantiateCoSimulation, traced. No event mode, no early return, no intermediate
+    /// updates: this master steps on its communication grid only.
+    fn fmi3(&self, f: &Functions3, tracer: Option<&mut trace::Tracer>) -> *mut c_void {
+        let Instantiation { fmu, name, cname, guid, resources, env_ptr, logging_on } = *self;
+        // SAFETY: all pointers are valid, NUL-terminated and outlive the instance.
+        let comp = unsafe {
+            (f.instantiate)(
+                cname.as_ptr(),
+                guid.as_ptr(),
+                resources.as_ptr(),
+                abi3::fmi3False,
+                logging_on as u8,
+                abi3::fmi3False,
+                abi3::fmi3False,
+                std::ptr::null(),
+                0,
+                env_ptr,
+                Some(log3),
+                None,
+            )
+        };
+        if let Some(t) = tracer {
+            t.instantiate(
+                "fmi3InstantiateCoSimulation",
+                &[
+                    ("instanceName", &name),
+                    ("instantiationToken", &fmu.md.guid),
+                    ("resourcePath", &resources.to_string_lossy().into_owned()),
+                    ("visible", &B3(0)),
+                    ("loggingOn", &B3(logging_on.into())),
+                    ("eventModeUsed", &B3(0)),
+                    ("earlyReturnAllowed", &B3(0)),
+                    ("requiredIntermediateVariables", &Vec::<u32>::new()),
+                    ("nRequiredIntermediateVariables", &0usize),
+                    ("instanceEnvironment", &Ptr(env_ptr)),
+                    ("logMessage", &Ptr(log3 as *const c_void)),
+                    ("intermediateUpdate", &Ptr(std::ptr::null::<c_void>())),
+                ],
+                Ret::Ptr(comp),
+            );
+        }
+        comp
+    }
+}
+
+/// The model description of the FMU unpacked in `dir`: a file of at most the limit's size, UTF-8,
+/// parsed, and of a co-simulation FMU (errors name `archive`).
+fn read_model_description(archive: &Path, dir: &Path, limits: &Limits) -> Result<ModelDescription> {
+    let md_path = dir.join("modelDescription.xml");
+    let meta = std::fs::metadata(&md_path).map_err(|_| Error::Archive {
+        path: archive.to_path_buf(),
+        message: "no modelDescription.xml at the root of the archive".into(),
+    })?;
+    if !meta.is_file() {
+        return Err(Error::Archive {
+            path: archive.to_path_buf(),
+            message: "modelDescription.xml is a folder, not a file".into(),
+        });
+    }
+    let len = meta.len();
+    if len > limits.max_model_description_bytes {
+        return Err(Error::Archive {
+            path: archive.to_path_buf(),
+            message: format!(
+                "modelDescription.xml has {len} bytes, more than the limit of {}",
+                limits.max_model_description_bytes
+            ),
+        });
+    }
+    let xml = std::fs::read_to_string(&md_path).map_err(|e| Error::Archive {
+        path: archive.to_path_buf(),
+        message: if e.kind() == std::io::ErrorKind::InvalidData {
+            "modelDescription.xml is not UTF-8".into()
+        } else {
+            format!("cannot read modelDescription.xml: {e}")
+        },
+    })?;
+    let md = ModelDescription::parse(&xml, archive)?;
+    md.co_simulation.as_ref().ok_or_else(|| Error::ModelDescription {
+        path: archive.to_path_buf(),
+        line: None,
+        message: "not a co-simulation FMU (no <CoSimulation> element)".into(),
+    })?;
+    Ok(md)
+}
+
+/// The binary `binaries/<platform>/<id>.so` of the FMU unpacked in `dir`, which must resolve
+/// inside `dir`.
+fn binary_path(archive: &Path, dir: &Path, platform: &str, id: &str) -> Result<PathBuf> {
+    // The parser refuses an identifier that is not a plain file name; the binary must
+    // still resolve inside the unpacked folder (nothing else on this host gets loaded).
+    let binary = dir.join("binaries").join(platform).join(format!("{id}.{LIB_SUFFIX}"));
+    if let (Ok(real), Ok(root)) = (binary.canonicalize(), dir.canonicalize()) {
+        if !real.starts_with(&root) {
+            return Err(bin_err(
+                archive,
+                format!(
+                    "binaries/{platform}/{id}.{LIB_SUFFIX} resolves to {}, outside the unpacked FMU: refused",
+                    real.display()
+                ),
+            ));
+        }
+    }
+    if !binary.is_file() {
+        let have: Vec<String> = std::fs::read_dir(dir.join("binaries"))
+            .map(|rd| {
+                rd.filter_map(|e| e.ok()).map(|e| e.file_name().to_string_lossy().into_owned()).collect()
+            })
+            .unwrap_or_default();
+        return Err(bin_err(
+            archive,
+            format!(
+                "no binary binaries/{platform}/{id}.{LIB_SUFFIX} for this platform (binaries/ holds: {})",
+                if have.is_empty() { "nothing".to_string() } else { have.join(", ") }
+            ),
+        ));
+    }
+    Ok(binary)
+}
+
+/// Loads the FMU's `binary`, saying what a pythonfmu FMU needs when libpython is missing.
+fn open_library(archive: &Path, binary: &Path, platform: &str, id: &str) -> Result<Library> {
+    const PYTHON_HINT: &str = " (a pythonfmu FMU needs libpython in the host process: run with \
+        LD_PRELOAD=<libpython3.x.so.1.0> and PYTHONPATH=<site-packages>)";
+    // SAFETY: loading a library runs its initializers; that is what loading an FMU means.
+    unsafe { Library::new(binary) }.map_err(|e| {
+        let mut m = format!("cannot load binaries/{platform}/{id}.{LIB_SUFFIX}: {e}");
+        if m.contains("undefined symbol: Py") {
+            m.push_str(PYTHON_HINT);
+        }
+        bin_err(archive, m)
+    })
 }
