@@ -14,7 +14,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     cli.log.install();
     let code = match cli.command {
-        Command::Run { study, run, trace } => trace.around(|t| run::run(study, &run, t)),
+        Command::Run { study, run, trace } => run::run(study, &run, &trace),
         Command::Converge { study, args, jobs, output: OutputArgs { out, force, resume } } => {
             let flags = RunFlags { jobs, out, force, resume, ..RunFlags::default() };
             let tol = args.tolerance();

@@ -3,7 +3,9 @@
 //!
 //! What counts as an import: a path that names another module of the same crate, in a `use`
 //! or inline (`crate::a::b`, `super::x`, `self::child`, or a child module by its bare name),
-//! resolved to the deepest module that has a file. `mod x;` declarations are not imports, and
+//! resolved to the deepest module that has a file (an item the crate root re-exports, to the
+//! module that defines it; a path inside an inline `mod tests { … }` from that module, so its
+//! `super` is the file's module). `mod x;` declarations are not imports, and
 //! neither are comments or strings (doc links included). A module and the modules nested in it
 //! are one unit: a submodule naming its parent's items (`use super::Integrator` in
 //! `integrator/events.rs`, whose `impl` blocks extend the parent's type) is not a circle with the
@@ -21,6 +23,8 @@ type ModPath = Vec<String>;
 /// The files of one crate, by module path, as its root's `mod` declarations reach them.
 struct Crate {
     files: BTreeMap<ModPath, PathBuf>,
+    /// Items the root re-exports, by name, with the module that defines each.
+    reexports: BTreeMap<String, ModPath>,
 }
 
 /// Source text with comments, string and character literals blanked out (newlines kept).
@@ -197,7 +201,7 @@ fn child_file(file: &Path, name: &str) -> Option<PathBuf> {
     [base.join(format!("{name}.rs")), base.join(name).join("mod.rs")].into_iter().find(|p| p.is_file())
 }
 
-/// The crate rooted at `root_file`, following its `mod` declarations.
+/// The crate rooted at `root_file`, following its `mod` declarations, with the root's re-exports.
 fn read_crate(root_file: &Path) -> Crate {
     let mut files = BTreeMap::new();
     let mut todo = vec![(ModPath::new(), root_file.to_path_buf())];
@@ -210,26 +214,82 @@ fn read_crate(root_file: &Path) -> Crate {
         }
         files.insert(path, file);
     }
-    Crate { files }
+    let mut krate = Crate { files, reexports: BTreeMap::new() };
+    krate.reexports = root_reexports(&krate, root_file);
+    krate
 }
 
-/// The module files `file` (module `at` of `krate`) imports.
+/// The items the crate root re-exports (`pub use metrics::{Layout, Metrics}`), each with the
+/// module that defines it: `crate::Metrics` then imports `metrics`, not the root.
+fn root_reexports(krate: &Crate, root_file: &Path) -> BTreeMap<String, ModPath> {
+    let src = std::fs::read_to_string(root_file).unwrap_or_else(|e| panic!("{}: {e}", root_file.display()));
+    let t = tokens(&code_only(&src));
+    let children = declared_modules(&t);
+    let mut out = BTreeMap::new();
+    for i in 0..t.len().saturating_sub(1) {
+        // `pub use`, `pub(crate) use`.
+        let public = t[i] == "pub"
+            && (t[i + 1] == "use" || t.get(i + 5).is_some_and(|s| s == "use") && t[i + 1] == "(");
+        if !public {
+            continue;
+        }
+        let at = if t[i + 1] == "use" { i + 2 } else { i + 6 };
+        if !t.get(at).is_some_and(|s| is_ident(s)) {
+            continue;
+        }
+        for p in paths_at(&t, at).0 {
+            let (Some(name), Some(module)) = (p.last(), resolve(krate, &Vec::new(), &children, &p)) else {
+                continue;
+            };
+            if !module.is_empty() {
+                out.insert(name.clone(), module);
+            }
+        }
+    }
+    out
+}
+
+/// The module files `file` (module `at` of `krate`) imports. Inside an inline `mod name { … }`
+/// (a `tests` module) paths are read from that module: its `super` is the file's module.
 fn imports(krate: &Crate, at: &ModPath, file: &Path) -> BTreeSet<ModPath> {
     let src = std::fs::read_to_string(file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
     let t = tokens(&code_only(&src));
     let children = declared_modules(&t);
     let mut out = BTreeSet::new();
+    // The inline modules around token i: (name, the brace depth outside it).
+    let (mut inline, mut depth): (Vec<(String, usize)>, usize) = (Vec::new(), 0);
     let mut i = 0;
     while i < t.len() {
+        match t[i].as_str() {
+            "mod"
+                if is_ident(t.get(i + 1).map_or("", String::as_str))
+                    && t.get(i + 2).is_some_and(|s| s == "{") =>
+            {
+                inline.push((t[i + 1].clone(), depth));
+                depth += 1;
+                i += 3;
+                continue;
+            }
+            "{" => depth += 1,
+            "}" => {
+                depth = depth.saturating_sub(1);
+                if inline.last().is_some_and(|&(_, d)| d == depth) {
+                    inline.pop();
+                }
+            }
+            _ => {}
+        }
         let starts_path =
             is_ident(&t[i]) && (i == 0 || t[i - 1] != "::") && t.get(i + 1).is_some_and(|s| s == "::");
         if !starts_path {
             i += 1;
             continue;
         }
+        let here: ModPath = at.iter().cloned().chain(inline.iter().map(|(n, _)| n.clone())).collect();
+        let top = if inline.is_empty() { children.as_slice() } else { &[] };
         let (paths, next) = paths_at(&t, i);
         for p in paths {
-            if let Some(target) = resolve(krate, at, &children, &p) {
+            if let Some(target) = resolve(krate, &here, top, &p) {
                 out.insert(target);
             }
         }
@@ -239,8 +299,9 @@ fn imports(krate: &Crate, at: &ModPath, file: &Path) -> BTreeSet<ModPath> {
     out
 }
 
-/// The deepest module with a file that path `p`, written in module `at`, names; None for paths
-/// into other crates, std, or items of `at` itself.
+/// The deepest module with a file that path `p`, written in module `at`, names (through the
+/// crate root's `pub use` to the module that defines the item); None for paths into other
+/// crates or std.
 fn resolve(krate: &Crate, at: &ModPath, children: &[String], p: &[String]) -> Option<ModPath> {
     let (mut abs, rest): (ModPath, &[String]) = match p[0].as_str() {
         "crate" => (Vec::new(), &p[1..]),
@@ -256,6 +317,11 @@ fn resolve(krate: &Crate, at: &ModPath, children: &[String], p: &[String]) -> Op
         let mut next = abs.clone();
         next.push(seg.clone());
         if !krate.files.contains_key(&next) {
+            if abs.is_empty() {
+                if let Some(m) = krate.reexports.get(seg) {
+                    return Some(m.clone());
+                }
+            }
             break;
         }
         abs = next;
@@ -400,7 +466,11 @@ fn the_checker_finds_a_circle_and_only_circles() {
         std::fs::create_dir_all(p.parent().expect("a parent")).expect("a folder");
         std::fs::write(p, text).expect("a file");
     };
-    write("lib.rs", "mod a;\nmod b;\nmod c;\nmod p;\n");
+    write("lib.rs", "mod a;\nmod b;\nmod c;\nmod p;\nmod r;\nmod s;\npub use s::S;\n");
+    // s's tests reach r through `super::super` (the inline module's parent is s, its parent the
+    // root), and r names the root's re-export of s's item: a circle r <-> s.
+    write("r.rs", "pub struct R;\nfn f() -> crate::S { todo() }\n");
+    write("s.rs", "pub struct S;\n#[cfg(test)]\nmod tests {\n    use super::super::r::R;\n}\n");
     // a -> b (grouped use), b -> c (inline path), c -> a (super from a nested module's view: c is
     // a sibling, so `crate::a`); p/q.rs names its parent, which names it: one unit.
     write("a.rs", "use crate::{b::{Thing, Other}};\n// crate::p::X in a comment\n");
@@ -409,14 +479,19 @@ fn the_checker_finds_a_circle_and_only_circles() {
     write("p/mod.rs", "mod q;\nuse q::Q;\npub struct P;\n");
     write("p/q.rs", "use super::P;\npub struct Q;\n");
     let krate = read_crate(&src.join("lib.rs"));
-    assert_eq!(krate.files.len(), 6, "{:?}", krate.files.keys().collect::<Vec<_>>());
+    assert_eq!(krate.files.len(), 8, "{:?}", krate.files.keys().collect::<Vec<_>>());
     let g = edges(&krate);
     let m = |s: &str| s.split('/').filter(|x| !x.is_empty()).map(String::from).collect::<ModPath>();
     assert_eq!(g[&m("a")], BTreeSet::from([m("b")]), "a comment is not an import");
     assert_eq!(g[&m("b")], BTreeSet::from([m("c")]), "a string is not an import");
     assert_eq!(g[&m("c")], BTreeSet::from([m("a")]));
     assert!(g[&m("p")].is_empty() && g[&m("p/q")].is_empty(), "a module and its submodule are one unit");
-    let found = circles(&g);
-    assert_eq!(found.len(), 1, "{found:?}");
-    assert_eq!(found[0].iter().cloned().collect::<BTreeSet<_>>(), BTreeSet::from([m("a"), m("b"), m("c")]));
+    assert_eq!(g[&m("r")], BTreeSet::from([m("s")]), "a root re-export leads to its module");
+    assert_eq!(g[&m("s")], BTreeSet::from([m("r")]), "super inside an inline module");
+    let found: BTreeSet<BTreeSet<ModPath>> =
+        circles(&g).into_iter().map(|c| c.into_iter().collect()).collect();
+    assert_eq!(
+        found,
+        BTreeSet::from([BTreeSet::from([m("a"), m("b"), m("c")]), BTreeSet::from([m("r"), m("s")])]),
+    );
 }

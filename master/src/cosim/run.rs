@@ -3,20 +3,21 @@
 
 use super::fail;
 use master::cli_args::{RunArgs, RunCaseArgs, RunFlags};
-use master::instance::trace::Trace;
+use master::instance::trace::{Trace, TraceArgs};
 use master::study::Study;
 use master::sweep::{run_study, StudyOutcome};
 use master::system::RunStatus;
 use std::path::PathBuf;
 
-/// `cosim run`.
-pub fn run(study: PathBuf, args: &RunArgs, trace: Option<&Trace>) -> u8 {
+/// `cosim run`. The flags and the study are checked before the trace opens: a usage error
+/// exits 2 and leaves an earlier trace file as it was.
+pub fn run(study: PathBuf, args: &RunArgs, trace: &TraceArgs) -> u8 {
     let flags = match args.flags() {
         Ok(f) => f,
         Err(e) => return fail(&e),
     };
     match master::load::user_study(&study) {
-        Ok(s) => run_loaded(s, flags, trace),
+        Ok(s) => trace.around(|t| run_loaded(s, flags, t)),
         Err(e) => fail(&e),
     }
 }
