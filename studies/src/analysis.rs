@@ -32,10 +32,10 @@ use std::sync::Arc;
 /// One sweep plot: `metric` against the swept value `x`, a line per value of `group`.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct SweepPlot {
-    pub x: String,
-    pub group: Option<String>,
-    pub metric: String,
+pub(crate) struct SweepPlot {
+    pub(crate) x: String,
+    pub(crate) group: Option<String>,
+    pub(crate) metric: String,
 }
 
 /// `[analysis.divergence]`: two runs of an ensemble's base case whose `variable` differs by
@@ -44,7 +44,10 @@ pub struct SweepPlot {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Divergence {
+    /// The variable perturbed in the second run, as `instance.variable` (`rotor.x0`).
     pub variable: String,
+    /// What the second run adds to the variable's value in the base case, in the variable's
+    /// unit; finite and non-zero.
     pub delta: f64,
 }
 
@@ -52,13 +55,14 @@ pub struct Divergence {
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Analysis {
+    /// The report's title; the study's name if not given.
     pub title: Option<String>,
-    pub layout: Layout,
-    pub options: Options,
-    pub sweep_plot: Vec<SweepPlot>,
-    pub divergence: Option<Divergence>,
+    pub(crate) layout: Layout,
+    pub(crate) options: Options,
+    pub(crate) sweep_plot: Vec<SweepPlot>,
+    pub(crate) divergence: Option<Divergence>,
     /// The point of an ensemble that the report compares every other point with.
-    pub baseline: Option<String>,
+    pub(crate) baseline: Option<String>,
 }
 
 impl Analysis {
@@ -106,7 +110,7 @@ fn baseline_position(path: &Path) -> (usize, usize) {
 /// Refuses `[analysis] baseline` of the study file `path` unless it is one of `points` (the
 /// ensemble's, [`crate::compare::point_names`]) and another point is there to compare with it;
 /// the error names the file and line.
-pub fn check_baseline(path: &Path, baseline: &str, points: &[String]) -> Result<()> {
+pub(crate) fn check_baseline(path: &Path, baseline: &str, points: &[String]) -> Result<()> {
     let message = if points.is_empty() {
         Some("[analysis] baseline needs an ensemble (a random [sweep]) to compare its points".to_string())
     } else if !points.iter().any(|p| p == baseline) {
@@ -177,11 +181,11 @@ fn number(v: &toml::Value) -> Option<f64> {
 /// flagship's elastic-pins point, 3,000 to 10,000 runs at rtol 1e-8 and 1e-9 (BENCHMARKS.md 5c):
 /// 2e-4 x rtol x gap (1e-12 m) moved P(backward whirl) by 4 sigma, 20 x left one pin's lost steps
 /// 3 sigma apart, 2,000 x and 20,000 x agreed on every statistic.
-pub const PERTURB_FLOOR: f64 = 1000.0;
+pub(crate) const PERTURB_FLOOR: f64 = 1000.0;
 
 /// Whether a perturbation `s` of the start `name` is too fine for the tolerance `rtol` and the
 /// gap: the warning to give.
-pub fn fine_perturbation(name: &str, s: f64, rtol: f64, gap: f64) -> Option<String> {
+pub(crate) fn fine_perturbation(name: &str, s: f64, rtol: f64, gap: f64) -> Option<String> {
     let floor = PERTURB_FLOOR * rtol * gap;
     (s > 0.0 && s < floor).then(|| {
         format!(
@@ -194,7 +198,7 @@ pub fn fine_perturbation(name: &str, s: f64, rtol: f64, gap: f64) -> Option<Stri
 
 /// [`fine_perturbation`] for each perturbed start of the disc (x0, y0) in the study's ensemble,
 /// at the base case's tolerance and gap.
-pub fn fine_perturbations(
+pub(crate) fn fine_perturbations(
     study: &Study,
     mds: &HashMap<String, Arc<ModelDescription>>,
     layout: &Layout,

@@ -1,10 +1,10 @@
 //! `pinstudy compare`: the statistics of two finished ensembles side by side, point by point,
-//! each difference with its 95 % interval ([`crate::difference`]) and a verdict in words.
+//! each difference with its 95 % interval and a verdict in words.
 //!
 //! What is compared is each folder's `statistics.csv` (the master's, one row per grid point
 //! and output: a probability with its Wilson interval or a mean with its Student-t interval).
 //! Points are matched by name: the `point` of an ensemble at `[[sweep.case]]` points, the grid
-//! values (`a = 1, b = 2`) of an ensemble over `[sweep.values]`, [`WHOLE`] for a pure
+//! values (`a = 1, b = 2`) of an ensemble over `[sweep.values]`, `all runs` for a pure
 //! ensemble. With a baseline, every other point is compared with that one point instead.
 //! Nothing is dropped: a point or an output on one side only is listed as such.
 //! [`crate::compare_report`] writes the result.
@@ -18,19 +18,19 @@ use master::statistics::{event_stats, EventStats, Stats, ValueStats};
 use std::path::{Path, PathBuf};
 
 /// The name of the one point of an ensemble without a grid.
-pub const WHOLE: &str = "all runs";
+pub(crate) const WHOLE: &str = "all runs";
 
 /// A point's statistics: each output's name and statistic, in the order of `statistics.csv`.
-pub type Statistics = Vec<(String, Stats)>;
+pub(crate) type Statistics = Vec<(String, Stats)>;
 
 /// One side of a comparison: a study folder's statistics, point by point.
 #[derive(Debug, Clone)]
 pub struct Ensemble {
-    pub dir: PathBuf,
+    pub(crate) dir: PathBuf,
     /// Each point's name and its statistics, in the order of `statistics.csv`.
-    pub points: Vec<(String, Statistics)>,
+    pub(crate) points: Vec<(String, Statistics)>,
     /// The thresholds the metrics were measured with (the study's `[analysis.options]`).
-    pub options: Options,
+    pub(crate) options: Options,
 }
 
 impl Ensemble {
@@ -54,12 +54,12 @@ impl Ensemble {
     }
 
     /// The statistics of the point `name`.
-    pub fn point(&self, name: &str) -> Option<&[(String, Stats)]> {
+    pub(crate) fn point(&self, name: &str) -> Option<&[(String, Stats)]> {
         self.points.iter().find(|(n, _)| n == name).map(|(_, s)| &s[..])
     }
 
     /// The names of its points, in file order.
-    pub fn names(&self) -> Vec<&str> {
+    pub(crate) fn names(&self) -> Vec<&str> {
         self.points.iter().map(|(n, _)| n.as_str()).collect()
     }
 }
@@ -85,7 +85,7 @@ fn points_of(st: &Csv, path: &Path) -> Result<Vec<(String, Statistics)>> {
 
 /// A point's name, as reports list it and `compare` matches it: the `point` column's value,
 /// grid values as `name = value, ...`, [`WHOLE`] without a grid.
-pub fn point_name(grid: &[String], values: &[String]) -> String {
+pub(crate) fn point_name(grid: &[String], values: &[String]) -> String {
     match grid {
         [] => WHOLE.to_string(),
         [p] if p == master::cases::POINT => values[0].clone(),
@@ -95,7 +95,7 @@ pub fn point_name(grid: &[String], values: &[String]) -> String {
 
 /// The names of the points of a study's ensemble as `statistics.csv` will have them (see
 /// [`point_name`]), in order; none without a random `[sweep]`.
-pub fn point_names(study: &master::study::Study) -> Vec<String> {
+pub(crate) fn point_names(study: &master::study::Study) -> Vec<String> {
     let Some(s) = study.sweep.as_ref().filter(|s| s.design().is_some()) else { return Vec::new() };
     let (runs, grid) = (s.runs_per_point().max(1), s.grid_columns());
     (0..s.len() / runs).map(|k| point_name(&grid, &s.grid_point(k * runs).1)).collect()
@@ -139,7 +139,7 @@ fn stats_of(st: &Csv, r: &[String]) -> std::result::Result<Stats, String> {
 
 /// What the difference B − A says, in words.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Verdict {
+pub(crate) enum Verdict {
     /// The interval of the difference lies above 0.
     Higher,
     /// ... below 0.
@@ -158,7 +158,7 @@ pub enum Verdict {
 
 impl Verdict {
     /// The verdict as the tables write it.
-    pub fn words(self) -> &'static str {
+    pub(crate) fn words(self) -> &'static str {
         match self {
             Verdict::Higher => "higher",
             Verdict::Lower => "lower",
@@ -186,13 +186,13 @@ impl Verdict {
 
 /// One output of a pair of points.
 #[derive(Debug, Clone)]
-pub struct Row {
-    pub output: String,
-    pub a: Option<Stats>,
-    pub b: Option<Stats>,
+pub(crate) struct Row {
+    pub(crate) output: String,
+    pub(crate) a: Option<Stats>,
+    pub(crate) b: Option<Stats>,
     /// B − A with its interval, where both sides have one of the same kind.
-    pub difference: Option<Difference>,
-    pub verdict: Verdict,
+    pub(crate) difference: Option<Difference>,
+    pub(crate) verdict: Verdict,
 }
 
 impl Row {
@@ -217,7 +217,7 @@ impl Row {
     }
 
     /// Whether this row is a probability (on either side).
-    pub fn is_event(&self) -> bool {
+    pub(crate) fn is_event(&self) -> bool {
         matches!((&self.a, &self.b), (Some(Stats::Event(_)), _) | (None, Some(Stats::Event(_))))
     }
 }
@@ -232,11 +232,11 @@ fn moments(v: &ValueStats) -> Moments {
 
 /// Point `b` of side B against point `a` of side A, every output of either.
 #[derive(Debug, Clone)]
-pub struct Pair {
-    pub a: String,
-    pub b: String,
+pub(crate) struct Pair {
+    pub(crate) a: String,
+    pub(crate) b: String,
     /// A's outputs in its order, then those only B has.
-    pub rows: Vec<Row>,
+    pub(crate) rows: Vec<Row>,
 }
 
 fn pair(a_name: &str, a: &[(String, Stats)], b_name: &str, b: &[(String, Stats)]) -> Pair {
@@ -249,20 +249,20 @@ fn pair(a_name: &str, a: &[(String, Stats)], b_name: &str, b: &[(String, Stats)]
 /// Two ensembles compared.
 #[derive(Debug, Clone)]
 pub struct Comparison {
-    pub a: Ensemble,
-    pub b: Ensemble,
+    pub(crate) a: Ensemble,
+    pub(crate) b: Ensemble,
     /// The baseline point of A, if every point of B is compared with it.
-    pub baseline: Option<String>,
-    pub pairs: Vec<Pair>,
+    pub(crate) baseline: Option<String>,
+    pub(crate) pairs: Vec<Pair>,
     /// Points without a match on the other side (by name; none with a baseline).
-    pub only_a: Vec<String>,
-    pub only_b: Vec<String>,
+    pub(crate) only_a: Vec<String>,
+    pub(crate) only_b: Vec<String>,
 }
 
 impl Comparison {
     /// The points without a match as pairs with an empty other side: every output of such a
     /// point is `only in A` or `only in B` (for compare.csv, which lists everything).
-    pub fn unmatched(&self) -> Vec<Pair> {
+    pub(crate) fn unmatched(&self) -> Vec<Pair> {
         let lone = |e: &Ensemble, n: &String| e.point(n).map(|s| s.to_vec()).unwrap_or_default();
         let a = self.only_a.iter().map(|n| pair(n, &lone(&self.a, n), "", &[]));
         a.chain(self.only_b.iter().map(|n| pair("", &[], n, &lone(&self.b, n)))).collect()

@@ -79,7 +79,7 @@ pub fn markdown(c: &Comparison) -> String {
 
 /// The section of an ensemble's report that compares every point with its baseline (`[analysis]
 /// baseline`): the tables of [`markdown`] a level down, without the definitions the report has.
-pub fn section(c: &Comparison) -> String {
+pub(crate) fn section(c: &Comparison) -> String {
     let b = c.baseline.as_deref().unwrap_or_default();
     let mut md = format!("## Comparison with the baseline point `{b}`\n\n");
     let _ = writeln!(

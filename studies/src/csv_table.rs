@@ -6,11 +6,12 @@ use std::path::Path;
 
 /// A CSV file as a header and rows of strings.
 pub struct Csv {
-    pub header: Vec<String>,
-    pub rows: Vec<Vec<String>>,
+    pub(crate) header: Vec<String>,
+    pub(crate) rows: Vec<Vec<String>>,
 }
 
 impl Csv {
+    /// Reads the CSV file at `path`, its first line as the header.
     pub fn read(path: &Path) -> Result<Csv> {
         let mut rd =
             csv::Reader::from_path(path).map_err(|e| Error::Invalid(format!("{}: {e}", path.display())))?;
@@ -28,7 +29,7 @@ impl Csv {
         Ok(Csv { header, rows })
     }
 
-    pub fn col(&self, name: &str) -> Option<usize> {
+    pub(crate) fn col(&self, name: &str) -> Option<usize> {
         self.header.iter().position(|h| h == name)
     }
 }

@@ -15,23 +15,23 @@ use statrs::distribution::{ContinuousCDF, StudentsT};
 
 /// A difference `b − a` with its interval.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Difference {
-    pub value: f64,
-    pub lo: f64,
-    pub hi: f64,
+pub(crate) struct Difference {
+    pub(crate) value: f64,
+    pub(crate) lo: f64,
+    pub(crate) hi: f64,
 }
 
 /// A sample's size, mean and standard deviation (n − 1), as `statistics.csv` gives them.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Moments {
-    pub n: usize,
-    pub mean: f64,
-    pub std: f64,
+pub(crate) struct Moments {
+    pub(crate) n: usize,
+    pub(crate) mean: f64,
+    pub(crate) std: f64,
 }
 
 /// `hits_b / n_b − hits_a / n_a` (each side as `(hits, n)`) with Newcombe's hybrid score
 /// interval; `None` if a side has no runs.
-pub fn of_proportions(a: (usize, usize), b: (usize, usize)) -> Option<Difference> {
+pub(crate) fn of_proportions(a: (usize, usize), b: (usize, usize)) -> Option<Difference> {
     let (ea, eb) = (event_stats(a.0, a.1)?, event_stats(b.0, b.1)?);
     let value = eb.p - ea.p;
     // Each bound takes the near side of one Wilson interval and the far side of the other.
@@ -42,7 +42,7 @@ pub fn of_proportions(a: (usize, usize), b: (usize, usize)) -> Option<Difference
 
 /// `b.mean − a.mean` with Welch's interval; `None` if a side has fewer than 2 runs (no
 /// spread to measure). Two sides without spread give the difference as exact.
-pub fn of_means(a: Moments, b: Moments) -> Option<Difference> {
+pub(crate) fn of_means(a: Moments, b: Moments) -> Option<Difference> {
     if a.n < 2 || b.n < 2 || !a.std.is_finite() || !b.std.is_finite() {
         return None;
     }

@@ -15,7 +15,7 @@ use std::sync::Arc;
 /// cannot measure, such as whirl at standstill, is left empty): [`Metrics::events`] then
 /// [`Metrics::values`], each defined in [`crate::metrics::DEFINITIONS`]. Events become
 /// probabilities in `statistics.csv`, numbers their distribution.
-pub const OUTCOMES: [&str; 21] = [
+pub(crate) const OUTCOMES: [&str; 21] = [
     "metric:passed_resonance",
     "metric:reached_resonance",
     "metric:captured",
@@ -40,7 +40,7 @@ pub const OUTCOMES: [&str; 21] = [
 ];
 
 /// A case's metrics as named outcomes (a subset of [`OUTCOMES`]: those it can measure).
-pub fn outcomes(m: &Metrics) -> Vec<(String, Outcome)> {
+pub(crate) fn outcomes(m: &Metrics) -> Vec<(String, Outcome)> {
     let events = m.events().into_iter().filter_map(|(n, b)| Some((n, Outcome::Event(b?))));
     let values = m.values().into_iter().filter_map(|(n, v)| Some((n, Outcome::Value(v?))));
     let out: Vec<(String, Outcome)> = events.chain(values).map(|(n, o)| (format!("metric:{n}"), o)).collect();
@@ -50,10 +50,10 @@ pub fn outcomes(m: &Metrics) -> Vec<(String, Outcome)> {
 
 /// Keeps a case's rows in memory (one case per worker at a time, so memory does not grow
 /// with the ensemble) and computes its metrics when it ends.
-pub struct MetricsObserver {
-    pub layout: Layout,
-    pub setup: Setup,
-    pub options: Options,
+pub(crate) struct MetricsObserver {
+    pub(crate) layout: Layout,
+    pub(crate) setup: Setup,
+    pub(crate) options: Options,
     names: Vec<String>,
     /// The rows one after the other (time first), turned into columns when the case ends: one
     /// copy of a row per step instead of a push per column.
@@ -61,7 +61,7 @@ pub struct MetricsObserver {
 }
 
 impl MetricsObserver {
-    pub fn new(layout: Layout, setup: Setup, options: Options) -> MetricsObserver {
+    pub(crate) fn new(layout: Layout, setup: Setup, options: Options) -> MetricsObserver {
         MetricsObserver { layout, setup, options, names: Vec::new(), rows: Vec::new() }
     }
 
@@ -109,11 +109,11 @@ impl CaseObserver for MetricsObserver {
 }
 
 /// The observers of an ensemble's cases: each case's geometry from its own values.
-pub struct EnsembleMetrics {
-    pub study: Study,
-    pub mds: HashMap<String, Arc<master::model_description::ModelDescription>>,
-    pub layout: Layout,
-    pub options: Options,
+pub(crate) struct EnsembleMetrics {
+    pub(crate) study: Study,
+    pub(crate) mds: HashMap<String, Arc<master::model_description::ModelDescription>>,
+    pub(crate) layout: Layout,
+    pub(crate) options: Options,
 }
 
 impl Observers for EnsembleMetrics {

@@ -38,20 +38,20 @@ use std::ops::Range;
 use std::path::{Path, PathBuf};
 
 /// The smallest distance drawn on the log axis of [`divergence`], m.
-pub const DIVERGENCE_FLOOR: f64 = 1e-16;
+pub(crate) const DIVERGENCE_FLOOR: f64 = 1e-16;
 
 /// Events whose convergence is plotted when present (see [`key_events`]).
-pub const KEY_EVENTS: [&str; 3] =
+pub(crate) const KEY_EVENTS: [&str; 3] =
     ["metric:passed_resonance", "metric:wall_contact_while_pins_in", "metric:backward_whirl"];
 
 /// The numeric output drawn beside the events in [`sobol_bars`] (see [`sobol_outputs`]).
-pub const SOBOL_VALUE: &str = "metric:final_speed_ratio";
+pub(crate) const SOBOL_VALUE: &str = "metric:final_speed_ratio";
 
 /// The most grid points drawn as panels of one Sobol' chart.
 const MAX_PANELS: usize = 6;
 
-/// The events of `events` whose convergence is worth a plot: the [`KEY_EVENTS`] present, else
-/// all of them.
+/// The events of `events` whose convergence is worth a plot: those of `metric:passed_resonance`,
+/// `metric:wall_contact_while_pins_in` and `metric:backward_whirl` present, else all of them.
 pub fn key_events(events: &[String]) -> Vec<String> {
     let key: Vec<String> =
         KEY_EVENTS.iter().filter(|k| events.iter().any(|e| e == *k)).map(|k| k.to_string()).collect();
@@ -63,7 +63,7 @@ pub fn key_events(events: &[String]) -> Vec<String> {
 }
 
 /// The outputs of a Sobol' study that get a bar chart: the `metric:` events, then
-/// [`SOBOL_VALUE`] if it is an output.
+/// `metric:final_speed_ratio` if it is an output.
 pub fn sobol_outputs(events: &[String], values: &[String]) -> Vec<String> {
     let mut out: Vec<String> = events.iter().filter(|e| e.starts_with("metric:")).cloned().collect();
     if values.iter().any(|v| v == SOBOL_VALUE) {
@@ -112,7 +112,7 @@ pub fn grid_of(table: &Csv) -> Vec<String> {
 }
 
 /// An output as titles show it: `metric:` dropped, `final:` values marked as such.
-pub fn pretty(output: &str) -> String {
+pub(crate) fn pretty(output: &str) -> String {
     if let Some(m) = output.strip_prefix("metric:") {
         m.to_string()
     } else if let Some(f) = output.strip_prefix("final:") {
@@ -1106,6 +1106,7 @@ fn index_bar(chart: &mut TickedChart, xc: f64, (v, conf): (f64, f64), c: RGBColo
 /// The distance between the disc centres of two runs over time.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DivergenceCurve {
+    /// The sample times, s (those of the first run that the second covers).
     pub time: Vec<f64>,
     /// |r_a(t) - r_b(t)|, m (not floored).
     pub distance: Vec<f64>,
@@ -1115,7 +1116,7 @@ impl DivergenceCurve {
     /// The distance between the runs in `a` and `b` (trajectory tables with the rotor's `x`
     /// and `y`), at the times of `a` that `b` covers (`b` linearly interpolated when its
     /// times differ).
-    pub fn of(a: &Table, b: &Table, layout: &Layout) -> Result<DivergenceCurve> {
+    pub(crate) fn of(a: &Table, b: &Table, layout: &Layout) -> Result<DivergenceCurve> {
         let (xa, ya) = (a.require(&layout.rotor("x"))?, a.require(&layout.rotor("y"))?);
         let (xb, yb) = (b.require(&layout.rotor("x"))?, b.require(&layout.rotor("y"))?);
         let (ta, tb) = (a.time(), b.time());
@@ -1148,14 +1149,14 @@ impl DivergenceCurve {
         self.time.iter().zip(&self.distance).find(|(_, d)| **d > level).map(|(t, _)| *t)
     }
 
-    pub fn max(&self) -> f64 {
+    pub(crate) fn max(&self) -> f64 {
         self.distance.iter().copied().filter(|d| d.is_finite()).fold(0.0, f64::max)
     }
 }
 
 /// The distance between the disc centres of the runs in the trajectory CSVs `a` and `b` (the
 /// second started with `spec.variable` increased by `spec.delta`) on a log axis against time,
-/// floored at [`DIVERGENCE_FLOOR`]; `limit` (e.g. 2 r0, the largest distance two orbits inside
+/// floored at 1e-16 m; `limit` (e.g. 2 r0, the largest distance two orbits inside
 /// the clearance can have) is drawn as a line. Returns the curve.
 pub fn divergence(
     a: &Path,
@@ -1227,7 +1228,7 @@ fn divergence_inner(c: &DivergenceCurve, spec: &Divergence, limit: Option<f64>, 
 }
 
 /// Where the divergence runs of an ensemble in `out_dir` are written.
-pub fn divergence_files(out_dir: &Path) -> (PathBuf, PathBuf) {
+pub(crate) fn divergence_files(out_dir: &Path) -> (PathBuf, PathBuf) {
     let d = out_dir.join("divergence");
     (d.join("base.csv"), d.join("perturbed.csv"))
 }

@@ -379,7 +379,7 @@ fn divergence_note(c: &DivergenceCurve, delta: f64, limit: Option<f64>) -> Strin
 /// (`master::converge`), the value and the difference to the finest step with their 95 %
 /// intervals and the verdict, then the metrics' definitions. Only the `metric:` outputs when
 /// there are any (the `final:` ones are in convergence.csv).
-pub fn convergence_section(rows: &[master::converge::Row], opts: &Options) -> String {
+pub(crate) fn convergence_section(rows: &[master::converge::Row], opts: &Options) -> String {
     let n = master::converge::number;
     let shown: Vec<&master::converge::Row> = if rows.iter().any(|r| r.output.starts_with("metric:")) {
         rows.iter().filter(|r| r.output.starts_with("metric:")).collect()

@@ -6,10 +6,11 @@
 //! * [`report`]: a Markdown page gathering a study's runs.
 //! * [`analysis`]: what a study file asks of pinstudy (`[analysis]`) and each case's geometry.
 //! * [`runner`]: run a study file through the master and analyse every case.
-//! * [`ensemble`], [`ensemble_report`]: metrics of random ensembles computed as each case runs,
-//!   and the report of their probabilities, distributions and sensitivity indices.
+//! * [`ensemble_report`]: the report of a random ensemble (whose rotor metrics [`runner`] computes
+//!   in memory as each case runs and hands to the master as the case's outcomes): its
+//!   probabilities, distributions and sensitivity indices.
 //! * [`compare`], [`compare_report`]: two ensembles (or each point with a baseline) side by
-//!   side, each difference with its interval ([`difference`]) and a verdict.
+//!   side, each difference with its 95 % interval and a verdict.
 //! * [`introduction`]: a report's introduction, generated from the study (its points, values
 //!   and draws), the header comment after it as the author's notes.
 //! * [`ensemble_plots`]: the ensemble's plots (probability against a parameter, ECDFs,
@@ -23,9 +24,9 @@ pub mod analysis;
 mod chart;
 pub mod compare;
 pub mod compare_report;
-pub mod csv_table;
-pub mod difference;
-pub mod ensemble;
+mod csv_table;
+mod difference;
+mod ensemble;
 pub mod ensemble_plots;
 pub mod ensemble_report;
 pub mod introduction;
@@ -49,30 +50,49 @@ pub use table::Table;
 pub enum Error {
     /// Writing results failed.
     Io {
+        /// What was being done, with the path (`writing out/report.md`).
         what: String,
+        /// The operating system's error.
         source: std::io::Error,
     },
     /// An input (a results CSV) could not be read.
     Unreadable {
+        /// What was being done, with the path (`opening out/results.csv`).
         what: String,
+        /// The operating system's error.
         source: std::io::Error,
     },
+    /// A results CSV that is not a table of numbers: no header, a row of the wrong length, a
+    /// field that is not a number.
     Csv {
+        /// The file (or the source named by the reader).
         path: String,
+        /// The CSV line of the fault, when the reader knows it.
         line: Option<u64>,
+        /// What is wrong.
         message: String,
     },
+    /// The results have no column of this name (a variable that was not recorded).
     MissingColumn(String),
+    /// Input that cannot be used (a study file that does not parse, a folder that is not a
+    /// study's output, a value the study lacks), with the message to show.
     Invalid(String),
+    /// Drawing or converting a plot failed.
     Plot {
+        /// The SVG or PNG file being written.
         path: String,
+        /// The plotting library's (or `rsvg-convert`'s) message.
         message: String,
     },
     /// Bad input at a place in a user's file (a study's `[analysis]`).
     Input {
+        /// The user's file.
         file: String,
+        /// 1-based line of the fault.
         line: usize,
+        /// 1-based column of the fault.
         column: usize,
+        /// What is wrong.
         message: String,
     },
     /// From the master: a study that does not load, a run that could not go on.
@@ -130,6 +150,7 @@ impl std::error::Error for Error {
     }
 }
 
+/// The result of this crate's functions, with its [`Error`].
 pub type Result<T> = std::result::Result<T, Error>;
 
 pub(crate) fn io_err(what: impl Into<String>) -> impl FnOnce(std::io::Error) -> Error {

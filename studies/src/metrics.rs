@@ -16,9 +16,9 @@ use std::f64::consts::{PI, TAU};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Layout {
-    pub rotor: String,
-    pub pins: String,
-    pub controller: String,
+    pub(crate) rotor: String,
+    pub(crate) pins: String,
+    pub(crate) controller: String,
 }
 
 impl Default for Layout {
@@ -28,21 +28,21 @@ impl Default for Layout {
 }
 
 impl Layout {
-    pub fn rotor(&self, var: &str) -> String {
+    pub(crate) fn rotor(&self, var: &str) -> String {
         format!("{}.{var}", self.rotor)
     }
-    pub fn pins(&self, var: &str) -> String {
+    pub(crate) fn pins(&self, var: &str) -> String {
         format!("{}.{var}", self.pins)
     }
-    pub fn controller(&self, var: &str) -> String {
+    pub(crate) fn controller(&self, var: &str) -> String {
         format!("{}.{var}", self.controller)
     }
     /// `rotor.pin[i].force`, i from 1.
-    pub fn pin_force(&self, i: usize) -> String {
+    pub(crate) fn pin_force(&self, i: usize) -> String {
         self.rotor(&format!("pin[{i}].force"))
     }
     /// `pins.pin[i].protrusion`, i from 1.
-    pub fn pin_protrusion(&self, i: usize) -> String {
+    pub(crate) fn pin_protrusion(&self, i: usize) -> String {
         self.pins(&format!("pin[{i}].protrusion"))
     }
 }
@@ -52,22 +52,22 @@ impl Layout {
 #[serde(default, deny_unknown_fields)]
 pub struct Setup {
     /// Disc radius R_d, m.
-    pub r_disc: f64,
+    pub(crate) r_disc: f64,
     /// Bearing (retainer) inner radius R_b, m.
-    pub r_bearing: f64,
+    pub(crate) r_bearing: f64,
     /// Pin angles, rad; empty = no pins.
-    pub pin_angles: Vec<f64>,
+    pub(crate) pin_angles: Vec<f64>,
     /// Protrusion of fixed pins (used when no protrusion column is recorded) and the insertion
     /// target of moving ones, m. `None`: the largest recorded protrusion is the target.
-    pub protrusion: Option<f64>,
+    pub(crate) protrusion: Option<f64>,
     /// The resonance ω_n, rad/s: speeds are reported as Ω/ω_n, and passage and capture are
-    /// thresholds on it ([`Options::passage_ratio`], [`Options::capture_ratio`]).
+    /// thresholds on it (the options' `passage_ratio` and `capture_ratio`).
     pub omega_n: f64,
     /// Half-width of the controller's resonance band, relative (0.2 = ±20 %).
-    pub band: f64,
+    pub(crate) band: f64,
     /// The controller's listed resonances f_res, Hz (0 = unused), shaded on speed plots;
     /// empty: ω_n alone.
-    pub resonances_hz: Vec<f64>,
+    pub(crate) resonances_hz: Vec<f64>,
 }
 
 impl Default for Setup {
@@ -115,16 +115,16 @@ impl Setup {
     }
 
     /// Radial clearance r0 = R_b - R_d, m.
-    pub fn gap(&self) -> f64 {
+    pub(crate) fn gap(&self) -> f64 {
         models::geometry::gap(self.r_disc, self.r_bearing)
     }
 
-    pub fn pin_count(&self) -> usize {
+    pub(crate) fn pin_count(&self) -> usize {
         self.pin_angles.len()
     }
 
     /// Resonances to shade, rad/s (the listed f_res, or ω_n).
-    pub fn resonances(&self) -> Vec<f64> {
+    pub(crate) fn resonances(&self) -> Vec<f64> {
         let listed: Vec<f64> = self.resonances_hz.iter().filter(|f| **f > 0.0).map(|f| TAU * f).collect();
         if listed.is_empty() {
             vec![self.omega_n]
@@ -134,13 +134,13 @@ impl Setup {
     }
 
     /// Free-region boundary r_free(φ) with every pin at `protrusion` (m).
-    pub fn free_radius(&self, phi: f64, protrusion: f64) -> f64 {
+    pub(crate) fn free_radius(&self, phi: f64, protrusion: f64) -> f64 {
         models::geometry::free_radius_uniform(phi, self.r_disc, self.r_bearing, &self.pin_angles, protrusion)
     }
 
     /// Free-region bounds (toward a pin, at the corner midway between the first two pins), m;
     /// `None` without pins.
-    pub fn free_bounds(&self, protrusion: f64) -> Option<(f64, f64)> {
+    pub(crate) fn free_bounds(&self, protrusion: f64) -> Option<(f64, f64)> {
         let a = self.pin_angles.first()?;
         let corner = match self.pin_angles.get(1) {
             Some(b) => 0.5 * (a + b),
@@ -156,23 +156,23 @@ impl Setup {
 pub struct Options {
     /// Passage of the resonance: Ω > passage_ratio · ω_n (oracle O8 uses 1.5); reached at
     /// one sample, passed when it holds over the whole end window.
-    pub passage_ratio: f64,
+    pub(crate) passage_ratio: f64,
     /// Capture: the run ends below the resonance, last Ω < capture_ratio · ω_n. 1 = below ω_n
     /// itself, the issue's "ends below the resonance".
-    pub capture_ratio: f64,
+    pub(crate) capture_ratio: f64,
     /// Full annular rub: near the wall for at least `rub_fraction` of the time over
     /// `rub_revolutions` whirl revolutions.
-    pub rub_revolutions: f64,
-    pub rub_fraction: f64,
+    pub(crate) rub_revolutions: f64,
+    pub(crate) rub_fraction: f64,
     /// "Near the wall" for rub: in wall contact or r ≥ rub_radius_ratio · r0 (a chattering
     /// rolling contact is often "off" at the sampled instant while r stays at r0).
-    pub rub_radius_ratio: f64,
+    pub(crate) rub_radius_ratio: f64,
     /// End window, s, over which whirl is averaged and passage must hold; `None`: the last
     /// `whirl_fraction` of the run.
-    pub whirl_window: Option<f64>,
-    pub whirl_fraction: f64,
+    pub(crate) whirl_window: Option<f64>,
+    pub(crate) whirl_fraction: f64,
     /// A pin counts as at its target when within this of it, m (a stepper step is 6.25 µm).
-    pub protrusion_tol: f64,
+    pub(crate) protrusion_tol: f64,
 }
 
 impl Default for Options {
@@ -195,120 +195,126 @@ impl Default for Options {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Metrics {
     /// First and last recorded time, and the number of rows.
-    pub t_start: f64,
-    pub t_end: f64,
-    pub samples: usize,
+    pub(crate) t_start: f64,
+    pub(crate) t_end: f64,
+    pub(crate) samples: usize,
     /// Radial clearance r0 = R_b - R_d.
-    pub r0: f64,
+    pub(crate) r0: f64,
     /// Largest |(x, y)| of the disc centre (the plant's exact `r_max` when recorded), when the
     /// samples saw it, and its ratio to r0.
     pub max_radius: f64,
-    pub max_radius_at: f64,
-    pub max_radius_ratio: f64,
+    pub(crate) max_radius_at: f64,
+    pub(crate) max_radius_ratio: f64,
     /// Total time in wall contact: the plant's exact `wall.contact_time` when recorded, else
     /// sample and hold of the contact flag.
-    pub wall_contact_time: f64,
+    pub(crate) wall_contact_time: f64,
     /// Number of wall contacts: increase of `impacts.wall` if recorded, else rising edges of the flag.
     pub wall_contacts: u64,
     /// Which signal gave the contact flag: "wall.contact", "wall.force", or "radius" (r > r0).
-    pub wall_contact_source: String,
+    pub(crate) wall_contact_source: String,
     /// First and last sample in wall contact.
     pub first_wall_contact_at: Option<f64>,
-    pub last_wall_contact_at: Option<f64>,
+    pub(crate) last_wall_contact_at: Option<f64>,
     /// Full annular rub: some window spanning `rub_revolutions` whirl revolutions (travelled whirl
     /// angle ≥ 2π·N) is near the wall for ≥ `rub_fraction` of its time; the onset is the start of
     /// the first such window.
     pub full_rub: bool,
+    /// The start of the first full-rub window, s; `None` without full rub.
     pub full_rub_onset: Option<f64>,
     /// The same test on the last N whirl revolutions of the run (the rub persists to the end).
     pub full_rub_at_end: bool,
     /// Whirl window [from, to] at the end of the run.
-    pub whirl_from: f64,
-    pub whirl_to: f64,
+    pub(crate) whirl_from: f64,
+    pub(crate) whirl_to: f64,
     /// Mean whirl rate over the window: ∫ r² φ' dt / ∫ r² dt with φ = unwrap(atan2(y, x)) (the
     /// plain mean of φ' on a circular orbit; passes near the centre carry little weight).
-    pub whirl_rate: f64,
+    pub(crate) whirl_rate: f64,
     /// Mean spin ∫Ω dt/Δt over the window.
-    pub spin_rate: Option<f64>,
+    pub(crate) spin_rate: Option<f64>,
     /// whirl_rate / spin_rate; `None` if the spin is (nearly) zero.
     pub whirl_ratio: Option<f64>,
     /// whirl_ratio < 0: the centre circulates against the spin.
     pub backward_whirl: Option<bool>,
     /// The rolling-without-slip reference -R_d/r0 (oracle O7).
-    pub rolling_ratio: f64,
+    pub(crate) rolling_ratio: f64,
     /// ω_n, the passage and capture thresholds (times ω_n), the largest Ω/ω_n.
-    pub omega_n: f64,
-    pub passage_ratio: f64,
-    pub capture_ratio: f64,
-    pub max_speed_ratio: Option<f64>,
+    pub(crate) omega_n: f64,
+    pub(crate) passage_ratio: f64,
+    pub(crate) capture_ratio: f64,
+    pub(crate) max_speed_ratio: Option<f64>,
     /// Reached: Ω > passage_ratio·ω_n at some sample; `passage_at` is the first one.
-    pub passage_at: Option<f64>,
-    pub reached_resonance: bool,
+    pub(crate) passage_at: Option<f64>,
+    pub(crate) reached_resonance: bool,
     /// Passed (sustained): Ω > passage_ratio·ω_n at every sample of the end window
     /// [whirl_from, t_end]. `passed_from`: start of the last stretch above it that lasts to the
     /// end (`None`: the run ends at or below it); passed ⇔ passed_from ≤ whirl_from.
-    pub passed_from: Option<f64>,
-    pub passed_resonance: bool,
+    pub(crate) passed_from: Option<f64>,
+    pub(crate) passed_resonance: bool,
     /// Captured: the last Ω < capture_ratio·ω_n; `None` without Ω.
-    pub captured: Option<bool>,
+    pub(crate) captured: Option<bool>,
     /// Last recorded Ω and Ω/ω_n.
-    pub final_speed: Option<f64>,
-    pub final_speed_ratio: Option<f64>,
+    pub(crate) final_speed: Option<f64>,
+    pub(crate) final_speed_ratio: Option<f64>,
     /// Pin contact onsets: increase of `impacts.pins` (exact, all pins together).
     pub pin_impacts: Option<u64>,
     /// Per pin: rising edges of the sampled `pin[i].force > 0` (misses impacts shorter than a step).
-    pub pin_impacts_per_pin: Vec<u64>,
+    pub(crate) pin_impacts_per_pin: Vec<u64>,
     /// Per pin: largest recorded normal force, N.
-    pub pin_force_max: Vec<f64>,
+    pub(crate) pin_force_max: Vec<f64>,
     /// Largest normal force on any pin over the whole run: the plant's exact `pin.force_max`
     /// when recorded, else the largest sampled one.
-    pub pin_force_peak: Option<f64>,
+    pub(crate) pin_force_peak: Option<f64>,
     /// The rotor's Hertz peak contact pressure of that force, Pa, and its ratio to the pressure
     /// of first yield (`pin.pressure_max`, `pin.yield_ratio`; `None` when not recorded).
-    pub pin_pressure_max: Option<f64>,
-    pub pin_yield_ratio: Option<f64>,
+    pub(crate) pin_pressure_max: Option<f64>,
+    pub(crate) pin_yield_ratio: Option<f64>,
     /// Steps the actuators lost to overload, all pins (last value of `pin[i].lost_steps`).
-    pub lost_steps: Option<u64>,
+    pub(crate) lost_steps: Option<u64>,
     /// Pins are fixed inputs (no protrusion or `inserted` column): in for the whole run.
-    pub pins_fixed: bool,
+    pub(crate) pins_fixed: bool,
     /// Insertion target used for `pins_full_at`, m.
-    pub pins_target: Option<f64>,
+    pub(crate) pins_target: Option<f64>,
     /// First controller command to advance (command = +1).
-    pub pins_command_at: Option<f64>,
+    pub(crate) pins_command_at: Option<f64>,
     /// First time `inserted` is true (from the pins FMU, else derived from the protrusions).
-    pub pins_inserted_at: Option<f64>,
+    pub(crate) pins_inserted_at: Option<f64>,
     /// First time every pin's protrusion is within `protrusion_tol` of the target.
-    pub pins_full_at: Option<f64>,
+    pub(crate) pins_full_at: Option<f64>,
     /// pins_inserted_at - pins_command_at (as the pins report it; lost steps show in pins_full_at).
-    pub insertion_duration: Option<f64>,
+    pub(crate) insertion_duration: Option<f64>,
     /// First retract command (command = -1) after the first advance.
-    pub pins_retract_command_at: Option<f64>,
+    pub(crate) pins_retract_command_at: Option<f64>,
     /// First time after insertion that every protrusion is back to ≤ protrusion_tol (or, without
     /// protrusion columns, `inserted` falls).
-    pub pins_retracted_at: Option<f64>,
+    pub(crate) pins_retracted_at: Option<f64>,
     /// Total time with the pins in, and the intervals [on, off].
-    pub pins_in_time: f64,
-    pub pins_in_intervals: Vec<[f64; 2]>,
+    pub(crate) pins_in_time: f64,
+    pub(crate) pins_in_intervals: Vec<[f64; 2]>,
     /// Wall contact time, count (flag edges) and max radius from the first "pins in" on.
-    pub wall_contact_time_after_pins_in: Option<f64>,
+    pub(crate) wall_contact_time_after_pins_in: Option<f64>,
     /// Wall contact time while the pins are in (inside `pins_in_intervals`): what the pins
     /// failed to prevent, as opposed to contact after they were retracted again.
-    pub wall_contact_time_pins_in: Option<f64>,
-    pub wall_contacts_after_pins_in: Option<u64>,
-    pub max_radius_after_pins_in: Option<f64>,
+    pub(crate) wall_contact_time_pins_in: Option<f64>,
+    pub(crate) wall_contacts_after_pins_in: Option<u64>,
+    pub(crate) max_radius_after_pins_in: Option<f64>,
     /// Controller alarm: first time, rising edges, total time; first resonance / position alarm.
-    pub alarm_first_at: Option<f64>,
-    pub alarm_count: Option<u64>,
-    pub alarm_time: Option<f64>,
-    pub alarm_resonance_first_at: Option<f64>,
-    pub alarm_position_first_at: Option<f64>,
+    pub(crate) alarm_first_at: Option<f64>,
+    pub(crate) alarm_count: Option<u64>,
+    pub(crate) alarm_time: Option<f64>,
+    pub(crate) alarm_resonance_first_at: Option<f64>,
+    pub(crate) alarm_position_first_at: Option<f64>,
 }
 
 /// Mean whirl and spin over a time window.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Whirl {
+    /// Mean whirl rate of the disc centre about the bearing centre, rad/s (r²-weighted),
+    /// positive as φ = atan2(y, x) grows.
     pub rate: f64,
-    pub spin: Option<f64>,
+    /// Mean spin speed Ω over the window, rad/s (`None` if Ω is not recorded).
+    pub(crate) spin: Option<f64>,
+    /// Whirl rate over spin speed (negative: backward whirl); `None` without Ω or at standstill
+    /// (|Ω| ≤ 1e-9 rad/s).
     pub ratio: Option<f64>,
 }
 
@@ -327,7 +333,7 @@ fn wrapped(d: f64) -> f64 {
 }
 
 /// Unwrapped polar angle of (x, y).
-pub fn unwrapped_angle(x: &[f64], y: &[f64]) -> Vec<f64> {
+pub(crate) fn unwrapped_angle(x: &[f64], y: &[f64]) -> Vec<f64> {
     let mut out = Vec::with_capacity(x.len());
     let mut prev = None;
     let mut acc = 0.0;
@@ -345,7 +351,7 @@ pub fn unwrapped_angle(x: &[f64], y: &[f64]) -> Vec<f64> {
 }
 
 /// Intervals [first on sample, first off sample) of a flag; the last one closes at the end.
-pub fn on_intervals(t: &[f64], flag: impl Fn(usize) -> bool) -> Vec<[f64; 2]> {
+pub(crate) fn on_intervals(t: &[f64], flag: impl Fn(usize) -> bool) -> Vec<[f64; 2]> {
     let mut out = Vec::new();
     let mut start = None;
     for (k, &tk) in t.iter().enumerate() {
@@ -882,7 +888,7 @@ report `inserted`), s: what the pins failed to prevent";
 /// [`Metrics::events`] and [`Metrics::values`] (`metric:<key>` in an ensemble). The one place a
 /// metric's meaning is written, beside the code that computes it; the reports render it through
 /// [`definitions_table`]. `{name}` stands for a threshold of [`Options`] (see [`definition`]).
-pub const DEFINITIONS: [(&str, &str); 29] = [
+pub(crate) const DEFINITIONS: [(&str, &str); 29] = [
     ("reached_resonance", "Ω > {passage_ratio} ω_n at some recorded sample; the rotor may fall back below it later"),
     ("passage_at", "first recorded time with Ω > {passage_ratio} ω_n, s (– = never: reached_resonance is false)"),
     (
@@ -969,7 +975,7 @@ fn short(x: f64) -> String {
 }
 
 /// The definition of `key` with the thresholds of `opts` filled in; `None` if it has none.
-pub fn definition(key: &str, opts: &Options) -> Option<String> {
+pub(crate) fn definition(key: &str, opts: &Options) -> Option<String> {
     let text = DEFINITIONS.iter().find(|(k, _)| *k == key)?.1;
     let end_window = match opts.whirl_window {
         Some(w) => format!("the last {} s of the run", short(w)),
@@ -988,7 +994,10 @@ pub fn definition(key: &str, opts: &Options) -> Option<String> {
 
 /// The Markdown table "| Metric | Definition |": a row per (label, key), the label as the report
 /// shows the metric. A key without a definition (a folder written by another version) says so.
-pub fn definitions_table<'a>(rows: impl IntoIterator<Item = (String, &'a str)>, opts: &Options) -> String {
+pub(crate) fn definitions_table<'a>(
+    rows: impl IntoIterator<Item = (String, &'a str)>,
+    opts: &Options,
+) -> String {
     let mut md = String::from("| Metric | Definition |\n|---|---|\n");
     for (label, key) in rows {
         let text = definition(key, opts).unwrap_or_else(|| "not defined by this version of pinstudy".into());
@@ -1000,7 +1009,7 @@ pub fn definitions_table<'a>(rows: impl IntoIterator<Item = (String, &'a str)>, 
 impl Metrics {
     /// The run's events, the Boolean outcomes of an ensemble, in the order it lists them
     /// (`None`: not measurable in this run). Each is defined in [`DEFINITIONS`].
-    pub fn events(&self) -> Vec<(&'static str, Option<bool>)> {
+    pub(crate) fn events(&self) -> Vec<(&'static str, Option<bool>)> {
         // Runs whose pins move: did the disc reach the wall before they were in (too slow)?
         let moving = self.pins_command_at.is_some() || self.pins_inserted_at.is_some();
         let before =
@@ -1019,7 +1028,7 @@ impl Metrics {
     }
 
     /// The run's numbers, the numeric outcomes of an ensemble, in the order it lists them.
-    pub fn values(&self) -> Vec<(&'static str, Option<f64>)> {
+    pub(crate) fn values(&self) -> Vec<(&'static str, Option<f64>)> {
         vec![
             ("wall_contact_time", Some(self.wall_contact_time)),
             ("wall_contact_time_after_pins_in", self.wall_contact_time_after_pins_in),

@@ -1,12 +1,12 @@
 //! The plots a rotordynamicist reads, as SVG (plotters' SVG backend needs no system fonts; PNG
-//! would, so it is left to a converter such as `rsvg-convert`, see [`svg_to_png`]).
+//! would, so it is left to a converter such as `rsvg-convert`, see [`to_png`]).
 //!
-//! * [`orbit`]: the disc centre path inside the bearing, in centre coordinates: the wall-contact
-//!   circle r0 = R_b - R_d, each pin as a radial bar from r0 inward by its protrusion, and the
-//!   free-region boundary r_free(φ) (docs/model.md, pin geometry), equal axis scales.
-//! * [`radius`]: r(t) with r0 and the free-region bounds toward a pin and between pins.
-//! * [`speed`]: Ω/ω_n over time (Hz on the right axis) with the resonance bands shaded, the
-//!   passage threshold, and the periods with the pins in.
+//! * [`run_plots`], for each run: the orbit (the disc centre path inside the bearing, in centre
+//!   coordinates: the wall-contact circle r0 = R_b - R_d, each pin as a radial bar from r0
+//!   inward by its protrusion, and the free-region boundary r_free(φ) (docs/model.md, pin
+//!   geometry), equal axis scales); the radius r(t) with r0 and the free-region bounds toward a
+//!   pin and between pins; the speed Ω/ω_n over time (Hz on the right axis) with the resonance
+//!   bands shaded, the passage threshold, and the periods with the pins in.
 //! * [`sweep`]: one outcome against a swept parameter, one line per value of a second one.
 
 use crate::chart::{nice_ticks, tick_label, Res, FONT};
@@ -106,7 +106,7 @@ fn thin_path(t: &[f64], x: &[f64], y: &[f64], tol: f64) -> Vec<(f64, f64, f64)> 
 }
 
 /// Protrusion of each pin to draw, m: the largest recorded, else the setup's fixed value.
-pub fn drawn_protrusions(table: &Table, layout: &Layout, setup: &Setup) -> Vec<f64> {
+pub(crate) fn drawn_protrusions(table: &Table, layout: &Layout, setup: &Setup) -> Vec<f64> {
     (1..=setup.pin_count())
         .map(|i| match table.column(&layout.pin_protrusion(i)) {
             Some(c) => c.iter().copied().filter(|v| v.is_finite()).fold(0.0, f64::max),
@@ -198,7 +198,7 @@ fn times_list(ts: &[f64]) -> String {
 /// their largest protrusion and the free-region boundary. The path is coloured by time (the
 /// scale on the right, with the periods of the pins in beside it), and marked where the pins
 /// go in and come out: 20 s of orbit are a tangle otherwise.
-pub fn orbit(run: &RunData, title: &str, path: &Path) -> Result<()> {
+pub(crate) fn orbit(run: &RunData, title: &str, path: &Path) -> Result<()> {
     wrap(path, orbit_inner(run, title, path))
 }
 
@@ -470,11 +470,11 @@ fn pins_in_label(m: &Metrics) -> &'static str {
 /// One run's table, its column layout, the setup it ran and its metrics: what the time plots
 /// read.
 #[derive(Clone, Copy)]
-pub struct RunData<'a> {
-    pub table: &'a Table,
-    pub layout: &'a Layout,
-    pub setup: &'a Setup,
-    pub metrics: &'a Metrics,
+pub(crate) struct RunData<'a> {
+    pub(crate) table: &'a Table,
+    pub(crate) layout: &'a Layout,
+    pub(crate) setup: &'a Setup,
+    pub(crate) metrics: &'a Metrics,
 }
 
 /// The chart builder of a one-chart figure: `title` in `font` px above, 15 px margins, 45 px
@@ -507,7 +507,7 @@ pub(crate) fn finish<CT: CoordTranslate>(
 
 /// Radius of the disc centre over time (mm) with r0, the free-region bounds (pins at their largest
 /// protrusion) and the periods with the pins in.
-pub fn radius(run: &RunData, title: &str, path: &Path) -> Result<()> {
+pub(crate) fn radius(run: &RunData, title: &str, path: &Path) -> Result<()> {
     wrap(path, radius_inner(run, title, path))
 }
 
@@ -554,7 +554,7 @@ fn radius_inner(run: &RunData, title: &str, path: &Path) -> Res<()> {
 
 /// Spin speed over time as Ω/ω_n (Hz on the right axis), with the resonance bands shaded, the
 /// passage threshold and the periods with the pins in.
-pub fn speed(run: &RunData, title: &str, path: &Path) -> Result<()> {
+pub(crate) fn speed(run: &RunData, title: &str, path: &Path) -> Result<()> {
     wrap(path, speed_inner(run, title, path))
 }
 
@@ -616,9 +616,9 @@ fn speed_inner(run: &RunData, title: &str, path: &Path) -> Res<()> {
 /// One case of a sweep: the swept value `x`, the value of the grouping parameter, the outcome.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SweepPoint {
-    pub x: f64,
-    pub group: String,
-    pub y: f64,
+    pub(crate) x: f64,
+    pub(crate) group: String,
+    pub(crate) y: f64,
 }
 
 /// Axis texts of a sweep plot.
@@ -693,7 +693,9 @@ fn sweep_inner(points: &[SweepPoint], labels: &SweepLabels, title: &str, path: &
 /// A plot written for a run: what it shows and where.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Figure {
+    /// What the plot shows, as the report's image caption.
     pub caption: String,
+    /// The SVG file written.
     pub path: PathBuf,
 }
 
@@ -724,7 +726,7 @@ pub fn run_plots(
 }
 
 /// Converts an SVG to PNG with `rsvg-convert` (Debian: librsvg2-bin) if it is on the PATH.
-pub fn svg_to_png(svg: &Path, png: &Path) -> Result<()> {
+pub(crate) fn svg_to_png(svg: &Path, png: &Path) -> Result<()> {
     let out = std::process::Command::new("rsvg-convert")
         .arg("-b")
         .arg("white")
@@ -743,7 +745,8 @@ pub fn svg_to_png(svg: &Path, png: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Converts each figure to PNG beside its SVG ([`svg_to_png`]). On a terminal a bar shows the
+/// Converts each figure to PNG beside its SVG with `rsvg-convert` (Debian: librsvg2-bin) if it is
+/// on the PATH. On a terminal a bar shows the
 /// figures done, the rate and the time left (rsvg-convert takes ~0.1-0.5 s a figure, and a
 /// report may have hundreds); elsewhere (CI logs, pipes) nothing is drawn.
 pub fn to_png<'a>(figures: impl IntoIterator<Item = &'a Figure>) -> Result<()> {

@@ -13,21 +13,25 @@ use std::path::{Component, Path, PathBuf};
 /// One run (case) of a study.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunEntry {
+    /// The run's name: its case name (from the run's JSON summary), else the CSV's file stem.
     pub name: String,
     /// The values this case set (a sweep case's parameters); one table column per key.
-    pub case_values: BTreeMap<String, String>,
+    pub(crate) case_values: BTreeMap<String, String>,
     /// The master's run status ("completed", "failed", ...), if known.
-    pub status: Option<String>,
-    pub metrics: Metrics,
+    pub(crate) status: Option<String>,
+    pub(crate) metrics: Metrics,
+    /// The run's own plots (orbit, radius, speed), if they were written.
     pub figures: Vec<Figure>,
 }
 
 /// A study's page.
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct StudyReport {
+    /// The page's title (level-1 heading).
     pub title: String,
     /// Free Markdown shown under the title (what the study asks).
     pub description: String,
+    /// The runs, one table row and one section of plots each.
     pub runs: Vec<RunEntry>,
     /// Plots of the whole study (sweep outcomes).
     pub figures: Vec<Figure>,
@@ -37,7 +41,7 @@ pub struct StudyReport {
 
 /// `path` relative to the directory `base`, with `/` separators and spaces escaped for Markdown
 /// links; `path` as given when the two share no root (one relative, one absolute).
-pub fn relative_link(path: &Path, base: &Path) -> String {
+pub(crate) fn relative_link(path: &Path, base: &Path) -> String {
     let p: Vec<Component> = path.components().filter(|c| *c != Component::CurDir).collect();
     let b: Vec<Component> = base.components().filter(|c| *c != Component::CurDir).collect();
     let rel = if path.is_absolute() != base.is_absolute() {
@@ -115,7 +119,7 @@ fn definitions(m: &Metrics, opts: &Options) -> String {
 }
 
 /// The page as Markdown; links are relative to `page_dir` (the folder the page is written to).
-pub fn markdown(report: &StudyReport, page_dir: &Path) -> String {
+pub(crate) fn markdown(report: &StudyReport, page_dir: &Path) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "# {}\n", report.title);
     if !report.description.trim().is_empty() {
@@ -165,7 +169,7 @@ pub fn markdown(report: &StudyReport, page_dir: &Path) -> String {
     s
 }
 
-/// Writes [`markdown`] to `path` (links relative to its folder).
+/// Writes the report's Markdown page to `path` (links relative to its folder).
 pub fn write(report: &StudyReport, path: &Path) -> Result<()> {
     let dir = path.parent().unwrap_or(Path::new(""));
     if !dir.as_os_str().is_empty() {
@@ -177,10 +181,10 @@ pub fn write(report: &StudyReport, path: &Path) -> Result<()> {
 /// The part of the master's JSON run summary this crate reads (unknown fields are ignored).
 #[derive(Clone, Debug, Default, Deserialize)]
 #[serde(default)]
-pub struct RunSummary {
-    pub case: String,
-    pub status: String,
-    pub case_values: BTreeMap<String, String>,
+pub(crate) struct RunSummary {
+    pub(crate) case: String,
+    pub(crate) status: String,
+    pub(crate) case_values: BTreeMap<String, String>,
 }
 
 /// The runs of a master output folder: `results.csv` + `summary.json` (one run) or
@@ -263,7 +267,7 @@ pub fn collect_runs_with(
 }
 
 /// A metric of [`Metrics`] by its field name as a number (booleans 0/1); `None` if absent/null.
-pub fn metric_value(m: &Metrics, name: &str) -> Option<f64> {
+pub(crate) fn metric_value(m: &Metrics, name: &str) -> Option<f64> {
     let v = serde_json::to_value(m).ok()?;
     match v.get(name)? {
         serde_json::Value::Bool(b) => Some(if *b { 1.0 } else { 0.0 }),

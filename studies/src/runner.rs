@@ -1,11 +1,8 @@
 //! Run a study file through the master, then analyse every case with the geometry its own
 //! parameters give (study values, case values, else the FMUs' defaults; see [`crate::analysis`]).
 
-pub use crate::analysis::{
-    description_of, fine_perturbation, fine_perturbations, setup_for, Analysis, Divergence, SweepPlot,
-    PERTURB_FLOOR,
-};
-use crate::analysis::{sanitize, Values};
+use crate::analysis::{description_of, fine_perturbations, sanitize, setup_for, Values};
+pub use crate::analysis::{Analysis, Divergence};
 use crate::ensemble::EnsembleMetrics;
 use crate::metrics::Metrics;
 use crate::plots::{self, Figure, SweepLabels};
@@ -21,8 +18,11 @@ use std::sync::Arc;
 
 /// What `run` produced.
 pub struct Outcome {
+    /// The Markdown page written: `report.md` in the study's output folder.
     pub report: PathBuf,
+    /// The runs analysed, one per case (empty for an ensemble, whose report is statistics).
     pub runs: Vec<RunEntry>,
+    /// The number of cases that failed or crashed.
     pub failed: usize,
 }
 

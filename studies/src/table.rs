@@ -15,7 +15,7 @@ pub struct Table {
 
 impl Table {
     /// Builds a table from columns (first = time); for synthetic data and tests.
-    pub fn from_columns(names: Vec<String>, cols: Vec<Vec<f64>>) -> Result<Table> {
+    pub(crate) fn from_columns(names: Vec<String>, cols: Vec<Vec<f64>>) -> Result<Table> {
         if names.is_empty() || names.len() != cols.len() {
             return Err(Error::Invalid(format!("{} names for {} columns", names.len(), cols.len())));
         }
@@ -34,7 +34,7 @@ impl Table {
     }
 
     /// Reads CSV text; `origin` names the source in error messages.
-    pub fn from_reader<R: Read>(r: R, origin: &str) -> Result<Table> {
+    pub(crate) fn from_reader<R: Read>(r: R, origin: &str) -> Result<Table> {
         let err = |line: Option<u64>, message: String| Error::Csv { path: origin.to_string(), line, message };
         let mut rd = csv::ReaderBuilder::new().has_headers(true).trim(csv::Trim::All).from_reader(r);
         let names: Vec<String> =
@@ -68,6 +68,7 @@ impl Table {
         self.cols[0].len()
     }
 
+    /// Whether the table has no rows.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
@@ -78,7 +79,7 @@ impl Table {
     }
 
     /// A column by exact name.
-    pub fn column(&self, name: &str) -> Option<&[f64]> {
+    pub(crate) fn column(&self, name: &str) -> Option<&[f64]> {
         self.names.iter().position(|n| n == name).map(|k| self.cols[k].as_slice())
     }
 
