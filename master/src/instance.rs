@@ -60,40 +60,58 @@ macro_rules! trace_flush {
     };
 }
 
+/// A get or set of scalars whose two versions differ only in the function and FMI 3.0's
+/// `nValues`: `$f2` (`$fmi2`) or `$f3` (`$fmi3`, nValues = n: every variable this master moves
+/// so is a scalar) of `$vrs` and the values at `$xp`, traced as `$values` and checked.
+macro_rules! scalars {
+    ($self:ident, $f2:ident $fmi2:literal, $f3:ident $fmi3:literal, $vrs:expr, $xp:expr, $values:expr) => {{
+        let (n, vp, xp) = ($vrs.len(), $vrs.as_ptr(), $xp);
+        match &$self.fmu.f {
+            Api::V2(f) => {
+                let call = f.$f2;
+                $self.guard($fmi2)?;
+                // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
+                let st = unsafe { call($self.comp, vp, n, xp) };
+                traced_values!($self, $fmi2, st.0, $vrs, $values);
+                $self.check($fmi2, st)
+            }
+            Api::V3(f) => {
+                let call = f.$f3;
+                $self.guard($fmi3)?;
+                // SAFETY: as above; scalars only (nValues = n).
+                let st = unsafe { call($self.comp, vp, n, xp, n) };
+                traced_values!($self, $fmi3, st.0, $vrs, $values);
+                $self.check3($fmi3, st)
+            }
+        }
+    }};
+}
+
 // After the macros, which they use.
 pub mod trace;
 mod values3;
 
-/// The FMI 2.0 platform folder for this host.
-pub(crate) const PLATFORM: &str = if cfg!(target_os = "windows") {
-    "win64"
-} else if cfg!(target_os = "macos") {
-    "darwin64"
-} else {
-    "linux64"
-};
-/// The FMI 3.0 platform tuple for this host (`<arch>-<sys>`).
-pub(crate) const PLATFORM3: &str = if cfg!(target_os = "windows") {
-    "x86_64-windows"
-} else if cfg!(target_os = "macos") {
-    if cfg!(target_arch = "aarch64") {
-        "aarch64-darwin"
+/// `windows`, `macos` or `other`, by the host's OS: the one choice behind each name below.
+const fn by_os(windows: &'static str, macos: &'static str, other: &'static str) -> &'static str {
+    if cfg!(target_os = "windows") {
+        windows
+    } else if cfg!(target_os = "macos") {
+        macos
     } else {
-        "x86_64-darwin"
+        other
     }
-} else if cfg!(target_arch = "aarch64") {
-    "aarch64-linux"
+}
+
+/// The FMI 2.0 platform folder for this host.
+pub(crate) const PLATFORM: &str = by_os("win64", "darwin64", "linux64");
+/// The FMI 3.0 platform tuple for this host (`<arch>-<sys>`).
+pub(crate) const PLATFORM3: &str = if cfg!(target_arch = "aarch64") {
+    by_os("x86_64-windows", "aarch64-darwin", "aarch64-linux")
 } else {
-    "x86_64-linux"
+    by_os("x86_64-windows", "x86_64-darwin", "x86_64-linux")
 };
 /// Shared-library suffix on this host.
-pub(crate) const LIB_SUFFIX: &str = if cfg!(target_os = "windows") {
-    "dll"
-} else if cfg!(target_os = "macos") {
-    "dylib"
-} else {
-    "so"
-};
+pub(crate) const LIB_SUFFIX: &str = by_os("dll", "dylib", "so");
 
 // The C enums are `int` newtypes in fmi2-abi, so any status an FMU returns is defined
 // behaviour; the standard's function types are used as they are.
@@ -179,6 +197,21 @@ fn bin_err(path: &Path, message: impl Into<String>) -> Error {
     Error::Binary { path: path.to_path_buf(), message: message.into() }
 }
 
+/// The functions of `names` that `lib` does not export.
+fn absent(lib: &Library, names: &[&'static str]) -> Vec<&'static str> {
+    // SAFETY: only the symbol's presence is checked; it is not called.
+    names
+        .iter()
+        .copied()
+        .filter(|name| unsafe { lib.get::<*const c_void>(name.as_bytes()) }.is_err())
+        .collect()
+}
+
+#[cold]
+fn unexported(archive: &Path, name: &str) -> Error {
+    bin_err(archive, format!("the binary does not export the required function {name}"))
+}
+
 impl Fmu {
     /// Unpacks `archive` into a fresh temporary folder and loads it.
     pub fn load(archive: &Path) -> Result<Arc<Fmu>> {
@@ -209,33 +242,26 @@ impl Fmu {
         let platform = if md.is_fmi3() { PLATFORM3 } else { PLATFORM };
         let binary = binary_path(archive, dir, platform, &id)?;
         let lib = open_library(archive, &binary, platform, &id)?;
-        if md.is_fmi3() {
-            return Fmu::load3(md, archive, dir, binary, lib, guard);
-        }
-        Fmu::load2(md, archive, dir, binary, lib, guard)
+        let (f, missing_functions) =
+            if md.is_fmi3() { Fmu::load3(&md, archive, &lib)? } else { Fmu::load2(archive, &lib)? };
+        Ok(Arc::new(Fmu {
+            md,
+            archive: archive.to_path_buf(),
+            dir: dir.to_path_buf(),
+            binary,
+            missing_functions,
+            f,
+            poisoned: Default::default(),
+            _lib: lib,
+            _guard: guard,
+        }))
     }
 
     /// The FMI 2.0 half of [`Fmu::load_into`]: resolve the fmi2 functions and check the
-    /// platform and version the binary reports.
-    fn load2(
-        md: ModelDescription,
-        archive: &Path,
-        dir: &Path,
-        binary: PathBuf,
-        lib: Library,
-        guard: Option<Arc<TempDir>>,
-    ) -> Result<Arc<Fmu>> {
-        let missing_functions: Vec<&'static str> = abi::CS_FUNCTIONS
-            .iter()
-            .copied()
-            .filter(|name| {
-                // SAFETY: only the symbol's presence is checked; it is not called.
-                unsafe { lib.get::<*const c_void>(name.as_bytes()) }.is_err()
-            })
-            .collect();
-        let f = resolve(&lib).map_err(|name| {
-            bin_err(archive, format!("the binary does not export the required function {name}"))
-        })?;
+    /// platform and version the binary reports; the functions and the optional ones missing.
+    fn load2(archive: &Path, lib: &Library) -> Result<(Api, Vec<&'static str>)> {
+        let missing_functions = absent(lib, &abi::CS_FUNCTIONS);
+        let f = resolve(lib).map_err(|name| unexported(archive, name))?;
         // SAFETY: both return pointers to static C strings per the standard; NULL is handled.
         let platform = unsafe { cstr_opt((f.get_types_platform)()) };
         if platform.as_deref() != Some(abi::TYPES_PLATFORM) {
@@ -249,55 +275,23 @@ impl Fmu {
         if !version.as_deref().unwrap_or("").starts_with("2.") {
             return Err(bin_err(archive, format!("fmi2GetVersion returned {version:?}, expected \"2.0\"")));
         }
-        Ok(Arc::new(Fmu {
-            md,
-            archive: archive.to_path_buf(),
-            dir: dir.to_path_buf(),
-            binary,
-            missing_functions,
-            f: Api::V2(f),
-            poisoned: Default::default(),
-            _lib: lib,
-            _guard: guard,
-        }))
+        Ok((Api::V2(f), missing_functions))
     }
 
-    /// The FMI 3.0 half of [`Fmu::load_into`]: resolve the fmi3 functions, check the version and
-    /// refuse what this master cannot drive (naming the capability).
-    fn load3(
-        md: ModelDescription,
-        archive: &Path,
-        dir: &Path,
-        binary: PathBuf,
-        lib: Library,
-        guard: Option<Arc<TempDir>>,
-    ) -> Result<Arc<Fmu>> {
+    /// The FMI 3.0 half of [`Fmu::load_into`]: refuse what this master cannot drive (naming the
+    /// capability), resolve the fmi3 functions and check the version, as [`Fmu::load2`].
+    fn load3(md: &ModelDescription, archive: &Path, lib: &Library) -> Result<(Api, Vec<&'static str>)> {
         if let Some(clock) = md.unmoved.iter().find(|u| u.ty == "Clock") {
             return Err(bin_err(archive, format!("`{}` is {}", clock.name, clock.reason)));
         }
-        let missing_functions: Vec<&'static str> = (abi3::FUNCTIONS.iter().copied())
-            // SAFETY: only the symbol's presence is checked; it is not called.
-            .filter(|name| unsafe { lib.get::<*const c_void>(name.as_bytes()) }.is_err())
-            .collect();
-        let f = resolve3(&lib).map_err(|name| {
-            bin_err(archive, format!("the binary does not export the required function {name}"))
-        })?;
+        let missing_functions = absent(lib, &abi3::FUNCTIONS);
+        let f = resolve3(lib).map_err(|name| unexported(archive, name))?;
         // SAFETY: returns a pointer to a static C string per the standard; NULL is handled.
         let version = unsafe { cstr_opt((f.get_version)()) };
         if !version.as_deref().unwrap_or("").starts_with("3.") {
             return Err(bin_err(archive, format!("fmi3GetVersion returned {version:?}, expected \"3.0\"")));
         }
-        Ok(Arc::new(Fmu {
-            md,
-            archive: archive.to_path_buf(),
-            dir: dir.to_path_buf(),
-            binary,
-            missing_functions,
-            f: Api::V3(f),
-            poisoned: Default::default(),
-            _lib: lib,
-            _guard: guard,
-        }))
+        Ok((Api::V3(f), missing_functions))
     }
 
     /// Whether an instance of this library failed fatally (see the field).
@@ -738,24 +732,24 @@ impl Instance {
             self.experiment = (tolerance, start, stop);
             return Ok(());
         };
-        // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
-        let st = unsafe {
-            (f.setup_experiment)(
-                self.comp,
-                tolerance.is_some() as c_int,
-                tolerance.unwrap_or(0.0),
-                start,
-                stop.is_some() as c_int,
-                stop.unwrap_or(0.0),
-            )
-        };
-        self.trace_experiment("fmi2SetupExperiment", st.0, (tolerance, start, stop));
-        self.check("fmi2SetupExperiment", st)
+        let (setup, comp) = (f.setup_experiment, self.comp);
+        self.experiment_call("fmi2SetupExperiment", (tolerance, start, stop), |a, b, c, d, e| {
+            // SAFETY: the invariant of `Instance` (a live component).
+            unsafe { setup(comp, a, b, c, d, e) }.0
+        })
     }
 
-    /// Traces the call that takes the experiment (fmi2SetupExperiment,
-    /// fmi3EnterInitializationMode), with its arguments.
-    fn trace_experiment(&mut self, function: &'static str, code: c_int, (tol, start, stop): Experiment) {
+    /// Calls `call` with the experiment's arguments (toleranceDefined, tolerance, startTime,
+    /// stopTimeDefined, stopTime: fmi2SetupExperiment and fmi3EnterInitializationMode take the
+    /// same, but for the C type of the flags), traces and checks it.
+    fn experiment_call<B: From<bool>>(
+        &mut self,
+        function: &'static str,
+        (tol, start, stop): Experiment,
+        call: impl FnOnce(B, f64, f64, B, f64) -> c_int,
+    ) -> Result<()> {
+        let code =
+            call(tol.is_some().into(), tol.unwrap_or(0.0), start, stop.is_some().into(), stop.unwrap_or(0.0));
         let fmi3 = self.env.fmi3;
         traced!(
             self,
@@ -767,36 +761,27 @@ impl Instance {
             stopTimeDefined = trace::flag(fmi3, stop.is_some()),
             stopTime = stop.unwrap_or(0.0),
         );
+        self.check(function, abi::fmi2Status(code))
     }
 
     /// `fmi2EnterInitializationMode`, after `fmi2SetupExperiment`.
     pub fn enter_initialization_mode(&mut self) -> Result<()> {
         let function = self.name_of("fmi2EnterInitializationMode", "fmi3EnterInitializationMode");
         self.guard(function)?;
-        let (tol, start, stop) = self.experiment;
         trace_flush!(self);
-        // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
         match &self.fmu.f {
             Api::V2(f) => {
-                // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
+                // SAFETY: the invariant of `Instance` (a live component).
                 let st = unsafe { (f.enter_initialization_mode)(self.comp) };
                 traced!(self, function, Ret::Status(st.0));
                 self.check(function, st)
             }
             Api::V3(f) => {
-                // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
-                let st = unsafe {
-                    (f.enter_initialization_mode)(
-                        self.comp,
-                        tol.is_some() as u8,
-                        tol.unwrap_or(0.0),
-                        start,
-                        stop.is_some() as u8,
-                        stop.unwrap_or(0.0),
-                    )
-                };
-                self.trace_experiment(function, st.0, (tol, start, stop));
-                self.check3(function, st)
+                let (enter, comp) = (f.enter_initialization_mode, self.comp);
+                self.experiment_call(function, self.experiment, |a, b, c, d, e| {
+                    // SAFETY: as above.
+                    unsafe { enter(comp, a, b, c, d, e) }.0
+                })
             }
         }
     }
@@ -805,44 +790,16 @@ impl Instance {
     pub fn exit_initialization_mode(&mut self) -> Result<()> {
         let function = self.name_of("fmi2ExitInitializationMode", "fmi3ExitInitializationMode");
         self.guard(function)?;
-        trace_flush!(self);
-        // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
-        match &self.fmu.f {
-            Api::V2(f) => {
-                // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
-                let st = unsafe { (f.exit_initialization_mode)(self.comp) };
-                traced!(self, function, Ret::Status(st.0));
-                self.check(function, st)
-            }
-            Api::V3(f) => {
-                // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
-                let st = unsafe { (f.exit_initialization_mode)(self.comp) };
-                traced!(self, function, Ret::Status(st.0));
-                self.check3(function, st)
-            }
-        }
+        let code = self.bare(function, |f| f.exit_initialization_mode, |f| f.exit_initialization_mode);
+        self.check(function, abi::fmi2Status(code))
     }
 
     /// `fmi2Terminate`.
     pub fn terminate(&mut self) -> Result<()> {
         let function = self.name_of("fmi2Terminate", "fmi3Terminate");
         self.guard(function)?;
-        trace_flush!(self);
-        // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
-        match &self.fmu.f {
-            Api::V2(f) => {
-                // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
-                let st = unsafe { (f.terminate)(self.comp) };
-                traced!(self, function, Ret::Status(st.0));
-                self.check(function, st)
-            }
-            Api::V3(f) => {
-                // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
-                let st = unsafe { (f.terminate)(self.comp) };
-                traced!(self, function, Ret::Status(st.0));
-                self.check3(function, st)
-            }
-        }
+        let code = self.bare(function, |f| f.terminate, |f| f.terminate);
+        self.check(function, abi::fmi2Status(code))
     }
 
     /// `fmi2Reset`: back to the instantiated state.
@@ -851,18 +808,30 @@ impl Instance {
         if self.health == Health::Fatal {
             return Err(self.error(function, "not called after the FMU's fatal status".into()));
         }
-        trace_flush!(self);
-        let code = match &self.fmu.f {
-            // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
-            Api::V2(f) => unsafe { (f.reset)(self.comp) }.0,
-            // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
-            Api::V3(f) => unsafe { (f.reset)(self.comp) }.0,
-        };
-        traced!(self, function, Ret::Status(code));
+        let code = self.bare(function, |f| f.reset, |f| f.reset);
         if code <= 1 {
             self.health = Health::Ok;
         }
         self.check(function, abi::fmi2Status(code))
+    }
+
+    /// Calls the function that `v2` or `v3` picks, in the FMU's version, of those that take only
+    /// the instance (the trace flushed first, as the FMU may crash); the caller checks the code.
+    fn bare(
+        &mut self,
+        function: &'static str,
+        v2: fn(&Functions) -> unsafe extern "C" fn(abi::fmi2Component) -> St,
+        v3: fn(&Functions3) -> unsafe extern "C" fn(abi3::fmi3Instance) -> abi3::fmi3Status,
+    ) -> c_int {
+        trace_flush!(self);
+        let code = match &self.fmu.f {
+            // SAFETY: the invariant of `Instance` (a live component).
+            Api::V2(f) => unsafe { v2(f)(self.comp) }.0,
+            // SAFETY: as above.
+            Api::V3(f) => unsafe { v3(f)(self.comp) }.0,
+        };
+        traced!(self, function, Ret::Status(code));
+        code
     }
 
     #[inline]
@@ -883,50 +852,14 @@ impl Instance {
     #[inline]
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<()> {
         Self::lengths(vrs.len(), out.len())?;
-        let (n, vp, op) = (vrs.len(), vrs.as_ptr(), out.as_mut_ptr());
-        match &self.fmu.f {
-            Api::V2(f) => {
-                let get = f.get_real;
-                self.guard("fmi2GetReal")?;
-                // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
-                let st = unsafe { get(self.comp, vp, n, op) };
-                traced_values!(self, "fmi2GetReal", st.0, vrs, &*out);
-                self.check("fmi2GetReal", st)
-            }
-            Api::V3(f) => {
-                let get = f.get_float64;
-                self.guard("fmi3GetFloat64")?;
-                // SAFETY: as above; every variable this master moves is a scalar (nValues = n).
-                let st = unsafe { get(self.comp, vp, n, op, n) };
-                traced_values!(self, "fmi3GetFloat64", st.0, vrs, &*out);
-                self.check3("fmi3GetFloat64", st)
-            }
-        }
+        scalars!(self, get_real "fmi2GetReal", get_float64 "fmi3GetFloat64", vrs, out.as_mut_ptr(), &*out)
     }
 
     /// `fmi2GetInteger` of `vrs` into `out` (as long as `vrs`).
     #[inline]
     pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<()> {
         Self::lengths(vrs.len(), out.len())?;
-        let (n, vp, op) = (vrs.len(), vrs.as_ptr(), out.as_mut_ptr());
-        match &self.fmu.f {
-            Api::V2(f) => {
-                let get = f.get_integer;
-                self.guard("fmi2GetInteger")?;
-                // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
-                let st = unsafe { get(self.comp, vp, n, op) };
-                traced_values!(self, "fmi2GetInteger", st.0, vrs, &*out);
-                self.check("fmi2GetInteger", st)
-            }
-            Api::V3(f) => {
-                let get = f.get_int32;
-                self.guard("fmi3GetInt32")?;
-                // SAFETY: as above; scalars only (nValues = n).
-                let st = unsafe { get(self.comp, vp, n, op, n) };
-                traced_values!(self, "fmi3GetInt32", st.0, vrs, &*out);
-                self.check3("fmi3GetInt32", st)
-            }
-        }
+        scalars!(self, get_integer "fmi2GetInteger", get_int32 "fmi3GetInt32", vrs, out.as_mut_ptr(), &*out)
     }
 
     /// Booleans as the C `fmi2Boolean` (an `int`, 0 false): avoids a conversion per value for
@@ -994,50 +927,14 @@ impl Instance {
     #[inline]
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<()> {
         Self::lengths(vrs.len(), values.len())?;
-        let (n, vp, xp) = (vrs.len(), vrs.as_ptr(), values.as_ptr());
-        match &self.fmu.f {
-            Api::V2(f) => {
-                let set = f.set_real;
-                self.guard("fmi2SetReal")?;
-                // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
-                let st = unsafe { set(self.comp, vp, n, xp) };
-                traced_values!(self, "fmi2SetReal", st.0, vrs, values);
-                self.check("fmi2SetReal", st)
-            }
-            Api::V3(f) => {
-                let set = f.set_float64;
-                self.guard("fmi3SetFloat64")?;
-                // SAFETY: as above; scalars only (nValues = n).
-                let st = unsafe { set(self.comp, vp, n, xp, n) };
-                traced_values!(self, "fmi3SetFloat64", st.0, vrs, values);
-                self.check3("fmi3SetFloat64", st)
-            }
-        }
+        scalars!(self, set_real "fmi2SetReal", set_float64 "fmi3SetFloat64", vrs, values.as_ptr(), values)
     }
 
     /// `fmi2SetInteger` of `values` to `vrs`.
     #[inline]
     pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Result<()> {
         Self::lengths(vrs.len(), values.len())?;
-        let (n, vp, xp) = (vrs.len(), vrs.as_ptr(), values.as_ptr());
-        match &self.fmu.f {
-            Api::V2(f) => {
-                let set = f.set_integer;
-                self.guard("fmi2SetInteger")?;
-                // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
-                let st = unsafe { set(self.comp, vp, n, xp) };
-                traced_values!(self, "fmi2SetInteger", st.0, vrs, values);
-                self.check("fmi2SetInteger", st)
-            }
-            Api::V3(f) => {
-                let set = f.set_int32;
-                self.guard("fmi3SetInt32")?;
-                // SAFETY: as above; scalars only (nValues = n).
-                let st = unsafe { set(self.comp, vp, n, xp, n) };
-                traced_values!(self, "fmi3SetInt32", st.0, vrs, values);
-                self.check3("fmi3SetInt32", st)
-            }
-        }
+        scalars!(self, set_integer "fmi2SetInteger", set_int32 "fmi3SetInt32", vrs, values.as_ptr(), values)
     }
 
     /// `fmi2SetBoolean` of `values` (0 or 1) to `vrs`.
@@ -1073,25 +970,7 @@ impl Instance {
             .map(|s| CString::new(*s).map_err(|_| Error::Usage("string value with a NUL byte".into())))
             .collect::<Result<_>>()?;
         let ptrs: Vec<abi::fmi2String> = owned.iter().map(|c| c.as_ptr()).collect();
-        let n = vrs.len();
-        match &self.fmu.f {
-            Api::V2(f) => {
-                let set = f.set_string;
-                self.guard("fmi2SetString")?;
-                // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
-                let st = unsafe { set(self.comp, vrs.as_ptr(), n, ptrs.as_ptr()) };
-                traced_values!(self, "fmi2SetString", st.0, vrs, values);
-                self.check("fmi2SetString", st)
-            }
-            Api::V3(f) => {
-                let set = f.set_string;
-                self.guard("fmi3SetString")?;
-                // SAFETY: as above; scalars only (nValues = n).
-                let st = unsafe { set(self.comp, vrs.as_ptr(), n, ptrs.as_ptr(), n) };
-                traced_values!(self, "fmi3SetString", st.0, vrs, values);
-                self.check3("fmi3SetString", st)
-            }
-        }
+        scalars!(self, set_string "fmi2SetString", set_string "fmi3SetString", vrs, ptrs.as_ptr(), values)
     }
 
     /// Save the FMU's state as this instance's rollback point (`fmi2GetFMUstate`,
