@@ -4,6 +4,7 @@
 use clap::{Args, Parser, Subcommand};
 use master::cli_args::{LogArgs, OutputArgs, RunArgs, RunCaseArgs, EXIT_CODES};
 use master::instance::trace::TraceArgs;
+use std::marker::PhantomData;
 use std::path::PathBuf;
 
 #[derive(Parser)]
@@ -86,18 +87,51 @@ pub enum Command {
     },
 }
 
+/// `--start`, `--stop` and `--step` of `run-ssp` and `run-single`, whose help texts name each
+/// command's own defaults (given by `H`).
+#[derive(Args)]
+pub struct Span<H: SpanHelp> {
+    #[arg(long, help = H::START)]
+    pub start: Option<f64>,
+    #[arg(long, help = H::STOP)]
+    pub stop: Option<f64>,
+    #[arg(long, help = H::STEP)]
+    pub step: Option<f64>,
+    #[arg(skip)]
+    _help: PhantomData<H>,
+}
+
+/// The help texts of a [`Span`] (as clap shows a doc comment: one line, no final period).
+pub trait SpanHelp {
+    const START: Option<&'static str>;
+    const STOP: Option<&'static str>;
+    const STEP: &'static str;
+}
+
+/// `run-ssp`: the SSP gives the span.
+pub struct SspSpan;
+impl SpanHelp for SspSpan {
+    const START: Option<&'static str> = None;
+    const STOP: Option<&'static str> = None;
+    const STEP: &'static str =
+        "Communication step (default: the SSP's annotation, cosim's or OSP's, or its FixedStepMaster)";
+}
+
+/// `run-single`: the FMU's DefaultExperiment gives it.
+pub struct SingleSpan;
+impl SpanHelp for SingleSpan {
+    const START: Option<&'static str> = Some("Default: the FMU's DefaultExperiment (else 0)");
+    const STOP: Option<&'static str> = Some("Default: the FMU's DefaultExperiment (else start + 1)");
+    const STEP: &'static str =
+        "Communication step. Default: the FMU's DefaultExperiment, else (stop - start) / 500";
+}
+
 /// `cosim run-ssp`'s flags.
 #[derive(Args)]
 pub struct RunSspArgs {
     pub ssp: PathBuf,
-    #[arg(long)]
-    pub start: Option<f64>,
-    #[arg(long)]
-    pub stop: Option<f64>,
-    /// Communication step (default: the SSP's annotation, cosim's or OSP's, or its
-    /// FixedStepMaster).
-    #[arg(long)]
-    pub step: Option<f64>,
+    #[command(flatten)]
+    pub span: Span<SspSpan>,
     /// gauss-seidel, jacobi or adaptive (default: the cosim annotation's, else jacobi).
     #[arg(long)]
     pub algorithm: Option<String>,
@@ -119,15 +153,8 @@ pub struct RunSspArgs {
 #[derive(Args)]
 pub struct RunSingleArgs {
     pub fmu: PathBuf,
-    /// Default: the FMU's DefaultExperiment (else 0).
-    #[arg(long)]
-    pub start: Option<f64>,
-    /// Default: the FMU's DefaultExperiment (else start + 1).
-    #[arg(long)]
-    pub stop: Option<f64>,
-    /// Communication step. Default: the FMU's DefaultExperiment, else (stop - start) / 500.
-    #[arg(long)]
-    pub step: Option<f64>,
+    #[command(flatten)]
+    pub span: Span<SingleSpan>,
     /// Passed to fmi2SetupExperiment.
     #[arg(long)]
     pub tolerance: Option<f64>,

@@ -1,7 +1,7 @@
 //! The commands on one FMU without a study file: `cosim run-single` and `cosim test`.
 
 use super::fail;
-use super::flags::RunSingleArgs;
+use super::flags::{RunSingleArgs, Span};
 use master::instance::trace::Trace;
 use master::model_description::readable;
 use master::study::Study;
@@ -12,9 +12,7 @@ use std::path::PathBuf;
 pub fn run_single(args: RunSingleArgs) -> u8 {
     let RunSingleArgs {
         fmu,
-        start,
-        stop,
-        step,
+        span: Span { start, stop, step, .. },
         tolerance,
         set,
         input,

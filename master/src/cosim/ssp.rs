@@ -1,7 +1,7 @@
 //! `cosim export-ssp` and `cosim run-ssp`.
 
 use super::fail;
-use super::flags::RunSspArgs;
+use super::flags::{RunSspArgs, Span};
 use super::run::run_loaded;
 use master::cli_args::RunFlags;
 use std::path::{Path, PathBuf};
@@ -35,7 +35,8 @@ pub fn export_ssp(study: &Path, output: &Path, case: Option<String>, ssv: bool) 
 /// `cosim run-ssp`: the SSP's study with the command line's experiment, run as `cosim run` runs
 /// a study file (written beside the unpacked SSP).
 pub fn run_ssp(args: RunSspArgs) -> u8 {
-    let RunSspArgs { ssp, start, stop, step, algorithm, parameter_set, out, force, fmu_logging } = args;
+    let RunSspArgs { ssp, span, algorithm, parameter_set, out, force, fmu_logging } = args;
+    let Span { start, stop, step, .. } = span;
     if let Err(e) = std::fs::File::open(&ssp) {
         eprintln!("error: {}: cannot read the SSP: {e}", ssp.display());
         return 2;
