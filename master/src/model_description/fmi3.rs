@@ -12,19 +12,8 @@
 
 use super::*;
 
-pub(super) const ROOT_ATTRS3: &[&str] = &[
-    "fmiVersion",
-    "modelName",
-    "instantiationToken",
-    "description",
-    "author",
-    "version",
-    "copyright",
-    "license",
-    "generationTool",
-    "generationDateAndTime",
-    "variableNamingConvention",
-];
+/// FMI 3.0's own attribute of `<fmiModelDescription>`, beside those of both versions.
+pub(super) const ROOT_ATTRS3: &[&str] = &["instantiationToken"];
 const CS_ATTRS3: &[&str] = &[
     "modelIdentifier",
     "needsExecutionTool",
@@ -44,40 +33,35 @@ const CS_ATTRS3: &[&str] = &[
     "hasEventMode",
     "providesEvaluateDiscreteStates",
 ];
-const VAR_ATTRS3: &[&str] = &[
-    "name",
-    "valueReference",
-    "description",
-    "causality",
-    "variability",
-    "canHandleMultipleSetPerTimeInstant",
-    "intermediateUpdate",
-    "previous",
-    "clocks",
-    "declaredType",
-    "initial",
-    "quantity",
-    "unit",
-    "displayUnit",
-    "relativeQuantity",
-    "unbounded",
-    "min",
-    "max",
-    "nominal",
-    "start",
-    "derivative",
-    "reinit",
-    "mimeType",
-    "maxSize",
-    "canBeDeactivated",
-    "priority",
-    "intervalVariability",
-    "intervalDecimal",
-    "shiftDecimal",
-    "supportsFraction",
-    "resolution",
-    "intervalCounter",
-    "shiftCounter",
+const VAR_ATTRS3: &[&[&str]] = &[
+    QUANTITY_ATTRS,
+    &[
+        "name",
+        "valueReference",
+        "description",
+        "causality",
+        "variability",
+        "canHandleMultipleSetPerTimeInstant",
+        "intermediateUpdate",
+        "previous",
+        "clocks",
+        "declaredType",
+        "initial",
+        "start",
+        "derivative",
+        "reinit",
+        "mimeType",
+        "maxSize",
+        "canBeDeactivated",
+        "priority",
+        "intervalVariability",
+        "intervalDecimal",
+        "shiftDecimal",
+        "supportsFraction",
+        "resolution",
+        "intervalCounter",
+        "shiftCounter",
+    ],
 ];
 /// The type elements of `<ModelVariables>`.
 pub(super) const TYPES3: &[&str] = &[
@@ -175,24 +159,11 @@ impl Parser<'_> {
     /// A type element of `<ModelVariables>`: the variable itself. One this master does not
     /// move is noted in `unmoved3`, and joins [`ModelDescription::unmoved`] at its end.
     pub(super) fn variable3(&mut self, ty: &str, e: &BytesStart, pos: u64) -> Result<()> {
-        let attrs = self.attrs(e, VAR_ATTRS3, pos)?;
+        let attrs = self.attrs_of(e, VAR_ATTRS3, pos)?;
         let mut var = ScalarVariable {
-            name: String::new(),
-            value_reference: 0,
-            description: None,
-            causality: Causality::Local,
-            variability: Variability::Continuous,
-            initial_attr: None,
             ty: moved(ty).map_or(VarType::Real, |m| m.0),
-            start: None,
-            unit: None,
-            declared_type: None,
-            min: None,
-            max: None,
-            index: self.md.variables.len() + 1,
             native: moved(ty).map_or(Native::Float64, |m| m.1),
-            element: None,
-            structural: false,
+            ..self.next_variable()
         };
         let mut variability = None;
         let mut start = None;
@@ -248,15 +219,7 @@ impl Parser<'_> {
         } else {
             Variability::Discrete
         });
-        if let Some(t) = &var.declared_type {
-            if var.unit.is_none() {
-                var.unit = self.type_units.get(t).cloned();
-            }
-            if let Some(&(lo, hi)) = self.type_ranges.get(t) {
-                var.min = var.min.or(lo);
-                var.max = var.max.or(hi);
-            }
-        }
+        self.inherit_declared_type(&mut var);
         self.unmoved3 = moved(ty).err().map(|why| (ty.to_string(), why));
         self.dims3.clear();
         // Parsed at the element's end: a `<Dimension>` child may yet make it an array, whose
@@ -438,24 +401,8 @@ impl Parser<'_> {
         let mut name = None;
         let mut unit = None;
         let mut range = (None, None);
-        for (k, v) in self.attrs(
-            e,
-            &[
-                "name",
-                "description",
-                "quantity",
-                "unit",
-                "displayUnit",
-                "relativeQuantity",
-                "min",
-                "max",
-                "nominal",
-                "unbounded",
-                "mimeType",
-                "maxSize",
-            ],
-            pos,
-        )? {
+        let known: &[&[&str]] = &[&["name", "description", "mimeType", "maxSize"], QUANTITY_ATTRS];
+        for (k, v) in self.attrs_of(e, known, pos)? {
             match k.as_str() {
                 "name" => name = Some(v),
                 "unit" => unit = Some(v),

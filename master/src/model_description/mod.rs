@@ -503,10 +503,11 @@ struct Parser<'a> {
     start3: Option<(String, u64)>,
 }
 
+/// `<fmiModelDescription>`'s attributes in both versions; each adds its own (`ROOT_ATTRS2`,
+/// `fmi3::ROOT_ATTRS3`).
 const ROOT_ATTRS: &[&str] = &[
     "fmiVersion",
     "modelName",
-    "guid",
     "description",
     "author",
     "version",
@@ -515,8 +516,8 @@ const ROOT_ATTRS: &[&str] = &[
     "generationTool",
     "generationDateAndTime",
     "variableNamingConvention",
-    "numberOfEventIndicators",
 ];
+const ROOT_ATTRS2: &[&str] = &["guid", "numberOfEventIndicators"];
 const CS_ATTRS: &[&str] = &[
     "modelIdentifier",
     "needsExecutionTool",
@@ -539,22 +540,12 @@ const SV_ATTRS: &[&str] = &[
     "initial",
     "canHandleMultipleSetPerTimeInstant",
 ];
-const REAL_ATTRS: &[&str] = &[
-    "declaredType",
-    "quantity",
-    "unit",
-    "displayUnit",
-    "relativeQuantity",
-    "min",
-    "max",
-    "nominal",
-    "unbounded",
-    "start",
-    "derivative",
-    "reinit",
-];
-const INT_ATTRS: &[&str] = &["declaredType", "quantity", "min", "max", "start"];
-const BOOL_ATTRS: &[&str] = &["declaredType", "start"];
+/// A float quantity's attributes, on FMI 2.0's `<Real>` and FMI 3.0's float types and variables.
+pub(super) const QUANTITY_ATTRS: &[&str] =
+    &["quantity", "unit", "displayUnit", "relativeQuantity", "min", "max", "nominal", "unbounded"];
+const REAL_ATTRS: &[&[&str]] = &[&["declaredType", "start", "derivative", "reinit"], QUANTITY_ATTRS];
+const INT_ATTRS: &[&[&str]] = &[&["declaredType", "quantity", "min", "max", "start"]];
+const BOOL_ATTRS: &[&[&str]] = &[&["declaredType", "start"]];
 const DEFAULT_EXPERIMENT_ATTRS: &[&str] = &["startTime", "stopTime", "tolerance", "stepSize"];
 
 impl<'a> Parser<'a> {
@@ -601,6 +592,11 @@ impl<'a> Parser<'a> {
 
     /// Attributes as (name, value), warning about the ones not in `known`.
     fn attrs(&mut self, e: &BytesStart, known: &[&str], pos: u64) -> Result<Vec<(String, String)>> {
+        self.attrs_of(e, &[known], pos)
+    }
+
+    /// [`Parser::attrs`] with the known names in several lists.
+    fn attrs_of(&mut self, e: &BytesStart, known: &[&[&str]], pos: u64) -> Result<Vec<(String, String)>> {
         let element = String::from_utf8_lossy(e.name().as_ref()).into_owned();
         let mut out = Vec::new();
         for a in e.attributes() {
@@ -611,7 +607,7 @@ impl<'a> Parser<'a> {
                 .map_err(|er| self.err(pos, format!("<{element} {key}>: {er}")))?
                 .into_owned();
             // Namespaced attributes (xmlns, xsi:...) belong to XML, not to FMI.
-            if !key.contains(':') && key != "xmlns" && !known.contains(&key.as_str()) {
+            if !key.contains(':') && key != "xmlns" && !known.iter().any(|k| k.contains(&key.as_str())) {
                 self.md.warnings.push(format!(
                     "line {}: unknown attribute `{key}` on <{element}> ignored",
                     self.line_at(pos)
@@ -620,6 +616,42 @@ impl<'a> Parser<'a> {
             out.push((key, value));
         }
         Ok(out)
+    }
+
+    /// The next variable before its attributes are read (in both versions): a continuous local
+    /// Real, FMI 2.0's type until its type element says otherwise.
+    fn next_variable(&self) -> ScalarVariable {
+        ScalarVariable {
+            name: String::new(),
+            value_reference: 0,
+            description: None,
+            causality: Causality::Local,
+            variability: Variability::Continuous,
+            initial_attr: None,
+            ty: VarType::Real,
+            start: None,
+            unit: None,
+            declared_type: None,
+            min: None,
+            max: None,
+            index: self.md.variables.len() + 1,
+            native: Native::Float64,
+            element: None,
+            structural: false,
+        }
+    }
+
+    /// The unit and range a variable does not give itself, from its declared type (both versions).
+    fn inherit_declared_type(&self, var: &mut ScalarVariable) {
+        if let Some(t) = &var.declared_type {
+            if var.unit.is_none() {
+                var.unit = self.type_units.get(t).cloned();
+            }
+            if let Some(&(lo, hi)) = self.type_ranges.get(t) {
+                var.min = var.min.or(lo);
+                var.max = var.max.or(hi);
+            }
+        }
     }
 
     fn bool_attr(&self, key: &str, value: &str, pos: u64) -> Result<bool> {
@@ -786,12 +818,12 @@ impl<'a> Parser<'a> {
         self.seen_root = true;
         self.v3 =
             e.try_get_attribute("fmiVersion").ok().flatten().is_some_and(|a| a.value.starts_with(b"3."));
-        let (known, token_attr) =
-            if self.v3 { (fmi3::ROOT_ATTRS3, "instantiationToken") } else { (ROOT_ATTRS, "guid") };
+        let (own, token_attr) =
+            if self.v3 { (fmi3::ROOT_ATTRS3, "instantiationToken") } else { (ROOT_ATTRS2, "guid") };
         let mut guid = None;
         let mut model_name = None;
         let mut version = None;
-        for (k, v) in self.attrs(e, known, pos)? {
+        for (k, v) in self.attrs_of(e, &[ROOT_ATTRS, own], pos)? {
             match k.as_str() {
                 "fmiVersion" => version = Some(v),
                 "modelName" => model_name = Some(v),
@@ -889,7 +921,7 @@ impl<'a> Parser<'a> {
         let tname = self.current_type.clone();
         let known = if ty == "Real" { REAL_ATTRS } else { INT_ATTRS };
         let mut range = (None, None);
-        for (k, v) in self.attrs(e, known, pos)? {
+        for (k, v) in self.attrs_of(e, known, pos)? {
             match k.as_str() {
                 "unit" => {
                     if let Some(t) = &tname {
@@ -952,16 +984,7 @@ impl<'a> Parser<'a> {
             causality,
             variability: variability.unwrap_or(Variability::Continuous),
             initial_attr: initial,
-            ty: VarType::Real,
-            start: None,
-            unit: None,
-            declared_type: None,
-            min: None,
-            max: None,
-            index: self.md.variables.len() + 1,
-            native: Native::Float64,
-            element: None,
-            structural: false,
+            ..self.next_variable()
         });
         self.var_has_type = false;
         Ok(())
@@ -977,7 +1000,7 @@ impl<'a> Parser<'a> {
             "Boolean" => (VarType::Boolean, BOOL_ATTRS),
             _ => (VarType::String, BOOL_ATTRS),
         };
-        let attrs = self.attrs(e, known, pos)?;
+        let attrs = self.attrs_of(e, known, pos)?;
         let Some(mut var) = self.current_var.take() else {
             return Ok(());
         };
@@ -1022,15 +1045,7 @@ impl<'a> Parser<'a> {
                 _ => {}
             }
         }
-        if let Some(t) = &var.declared_type {
-            if var.unit.is_none() {
-                var.unit = self.type_units.get(t).cloned();
-            }
-            if let Some(&(lo, hi)) = self.type_ranges.get(t) {
-                var.min = var.min.or(lo);
-                var.max = var.max.or(hi);
-            }
-        }
+        self.inherit_declared_type(&mut var);
         // Variability defaults to continuous, which only Real may be; an exporter that
         // omits it on an Integer means discrete.
         if vt != VarType::Real && var.variability == Variability::Continuous && !self.variability_explicit {
