@@ -118,9 +118,14 @@ fn gauss_legendre(a: f64, b: f64, f: impl Fn(f64) -> f64) -> f64 {
 /// `threshold` inside it, on the assumption [`step_max`] makes (at most one extremum per step):
 /// at an end, or at a peak no higher than the Hermite bound.
 fn reaches(dt: f64, a: (f64, f64), b: (f64, f64), threshold: f64) -> bool {
-    let ends = a.0.max(b.0);
-    let peak = if a.1 > 0.0 && b.1 < 0.0 { ends + OVERSHOOT * dt * (a.1 - b.1) } else { ends };
-    peak > threshold
+    hermite_peak(dt, a, b).is_some_and(|p| p > threshold) || a.0.max(b.0) > threshold
+}
+
+/// A bound on the peak inside a step of length `dt` of a quantity with (value, rate) `a` and
+/// `b` at its ends, when its rate falls from positive to negative across the step (else None:
+/// the largest value is at an end): the larger end plus the Hermite cubic's overshoot.
+fn hermite_peak(dt: f64, a: (f64, f64), b: (f64, f64)) -> Option<f64> {
+    (a.1 > 0.0 && b.1 < 0.0).then(|| a.0.max(b.0) + OVERSHOOT * dt * (a.1 - b.1))
 }
 
 /// The time over a step of length `dt` during which g(s) > `threshold` (a pin's load above what
@@ -233,10 +238,10 @@ fn pieces_above(at: &Samples, threshold: f64, g: &impl Fn(f64) -> f64) -> Pieces
 /// whirl periods ~0.45 s) and for a contact force (steps in contact <= 1/20 of an impact).
 fn step_max(current: f64, dt: f64, a: (f64, f64), b: (f64, f64), g: impl Fn(f64) -> f64) -> f64 {
     let ends = current.max(a.0).max(b.0);
-    if !(a.1 > 0.0 && b.1 < 0.0) || a.0.max(b.0) + OVERSHOOT * dt * (a.1 - b.1) < current {
-        return ends;
+    match hermite_peak(dt, a, b) {
+        Some(peak) if peak >= current => ends.max(golden_max(g).1),
+        _ => ends,
     }
-    ends.max(golden_max(g).1)
 }
 
 /// Golden-section search for the maximum of `g` on (0, 1), assumed unimodal: (s, g(s)) to

@@ -54,6 +54,7 @@ impl Integrator {
     /// The start of a call from `*t`: a step taken past the last point read on (None when it
     /// ends this call), the contact set and grips checked, and f(y) with the angle, from the
     /// last call or the step ahead when they end here (FSAL).
+    #[inline(always)]
     pub(super) fn start_call(
         &mut self,
         plant: &Plant,
@@ -95,6 +96,7 @@ impl Integrator {
 
     /// The next step from `t`: the controller's size within the contacts' caps, cut to a
     /// pending switch or the communication point, or taken past the point in free flight.
+    #[inline(always)]
     pub(super) fn plan_step(
         &self,
         plant: &Plant,
@@ -105,18 +107,24 @@ impl Integrator {
         t_end: f64,
     ) -> Result<Plan, String> {
         let remaining = t_end - t;
-        let h_max = self.h.min(H_MAX);
-        let (tunnel, clear) = self.no_tunnel(plant, y, &c.f0, h_max);
-        let mut h = h_max.min(tunnel).min(self.grade(plant, y, rtol));
         let (mut to_end, mut past) = (false, false);
-        if let Some((te, _)) = c.pending {
-            h = te - t;
-        } else if h > remaining * (1.0 + END_AHEAD) && !c.ahead_found_event && self.ahead_ok() {
-            // No contact located: the whole step, past the point (see `ahead.rs`).
-            past = true;
-        } else if h >= remaining * (1.0 - END_ROUND) || remaining - h < END_STRETCH * h {
-            h = remaining;
-            to_end = true;
+        // A pending switch sets the step, and its search runs whatever `clear` is: no caps.
+        let (mut h, clear) = match c.pending {
+            Some((te, _)) => (te - t, 0.0),
+            None => {
+                let h_max = self.h.min(H_MAX);
+                let (tunnel, clear) = self.no_tunnel(plant, y, &c.f0, h_max);
+                (h_max.min(tunnel).min(self.grade(plant, y, rtol)), clear)
+            }
+        };
+        if c.pending.is_none() {
+            if h > remaining * (1.0 + END_AHEAD) && !c.ahead_found_event && self.ahead_ok() {
+                // No contact located: the whole step, past the point (see `ahead.rs`).
+                past = true;
+            } else if h >= remaining * (1.0 - END_ROUND) || remaining - h < END_STRETCH * h {
+                h = remaining;
+                to_end = true;
+            }
         }
         if h.is_nan() || h <= time_res(t) {
             return Err(format!("rotor: step size underflow (h = {h:e}) at t = {t}"));
@@ -125,6 +133,7 @@ impl Integrator {
     }
 
     /// A trial step of size `h` by the current method (None: RODAS5's stage solve failed).
+    #[inline(always)]
     pub(super) fn trial(&mut self, plant: &Plant, tol: &Tol, c: &mut Call, y: &Y, h: f64) -> Option<Trial> {
         match self.method {
             Method::Explicit => Some(self.dopri(plant, tol, &c.a0, y, &c.f0, h)),
@@ -140,6 +149,7 @@ impl Integrator {
     }
 
     /// The current method's step-size control after a step of size `h` with error `err`.
+    #[inline(always)]
     pub(super) fn control(&mut self, h: f64, err: f64, accepted: bool) -> f64 {
         match self.method {
             Method::Explicit => self.dp_control(h, err, accepted),
@@ -150,6 +160,7 @@ impl Integrator {
 
     /// A rejected trial of size `h` with error `err` (infinite: not finite at all): a smaller
     /// step, and RODAS5 where DOP853 met the friction's kink.
+    #[inline(always)]
     pub(super) fn reject(&mut self, plant: &Plant, h: f64, err: f64, c: &mut Call) {
         self.stats.rejected += 1;
         let err = if err.is_finite() { err } else { ERR_NON_FINITE };
@@ -167,6 +178,7 @@ impl Integrator {
     /// The earliest switch in the accepted trial `tr` from `t` (the step the trial ends on,
     /// `event_j`, passed over): a switch at its start is applied and the step redone, one inside
     /// it becomes the pending end of a shorter step, one at its end is applied after it.
+    #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     pub(super) fn switch_in(
         &mut self,
@@ -215,6 +227,7 @@ impl Integrator {
 
     /// The switches an accepted step ended on, applied at its end (`t`, `y`), with f(y) after
     /// them where they change it.
+    #[inline(always)]
     pub(super) fn switch_at_end(
         &mut self,
         plant: &Plant,
@@ -242,6 +255,7 @@ impl Integrator {
     }
 
     /// The method for the step after an accepted one of size `h`, by the contacts now active.
+    #[inline(always)]
     pub(super) fn choose_method(&mut self, plant: &Plant, y: &Y, h: f64) {
         match self.method {
             // The wall is handed to RODAS5 at once (a slip below v_reg is stiff, and a
