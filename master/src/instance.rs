@@ -1143,12 +1143,7 @@ impl Instance {
                 return self.do_step3(step, t, h);
             }
         };
-        self.guard("fmi2DoStep")?;
-        self.time = Some(t);
-        if let Some(tr) = self.trace.as_deref_mut() {
-            tr.at(t);
-            tr.flush();
-        }
+        self.enter_step("fmi2DoStep", t)?;
         let st = {
             let _in_step = crate::crash::entering_step(&self.env.name, t);
             // SAFETY: the invariant of `Instance` (a live component, arrays of the lengths passed).
@@ -1183,17 +1178,25 @@ impl Instance {
         Ok(StepOutcome::Done)
     }
 
-    /// `fmi3DoStep`: its outputs replace FMI 2.0's status queries. A request to end the
-    /// simulation is a discarded step that terminates; an early return, which this master did
-    /// not allow (`earlyReturnAllowed` false), is an error.
+    /// Before either version's doStep from `t`: the instance must be able to step, its time is
+    /// `t`, and the trace is on the OS's side (an FMU may crash inside the step).
     #[inline]
-    fn do_step3(&mut self, step: abi3::fmi3DoStepTYPE, t: f64, h: f64) -> Result<StepOutcome> {
-        self.guard("fmi3DoStep")?;
+    fn enter_step(&mut self, function: &'static str, t: f64) -> Result<()> {
+        self.guard(function)?;
         self.time = Some(t);
         if let Some(tr) = self.trace.as_deref_mut() {
             tr.at(t);
             tr.flush();
         }
+        Ok(())
+    }
+
+    /// `fmi3DoStep`: its outputs replace FMI 2.0's status queries. A request to end the
+    /// simulation is a discarded step that terminates; an early return, which this master did
+    /// not allow (`earlyReturnAllowed` false), is an error.
+    #[inline]
+    fn do_step3(&mut self, step: abi3::fmi3DoStepTYPE, t: f64, h: f64) -> Result<StepOutcome> {
+        self.enter_step("fmi3DoStep", t)?;
         let (mut event, mut terminate, mut early, mut last) = (0u8, 0u8, 0u8, f64::NAN);
         let st = {
             let _in_step = crate::crash::entering_step(&self.env.name, t);
